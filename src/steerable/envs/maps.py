@@ -1,0 +1,178 @@
+"""Grid maps: ASCII parsing, geometry and the one-step dynamics every env and planner shares.
+
+Positions are ``(x, y)`` tuples: x is the column (0 at the left), y the row (0 at the top), as in Minigrid.
+Map rows use ``.`` for a free cell, ``#`` for a wall, ``S`` for the start and ``G`` for the target.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from enum import IntEnum
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from steerable.errors import InputError
+
+Pos = tuple[int, int]
+
+GRID_CHARS = frozenset(".#SG")
+
+
+class Actions(IntEnum):
+    """The four moves; values are the action indices of every env."""
+
+    UP = 0
+    DOWN = 1
+    LEFT = 2
+    RIGHT = 3
+
+
+# (dx, dy) for each action, indexed by its value.
+MOVES: tuple[Pos, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))
+
+
+def parse_rows(rows: Sequence[str], *, allowed: Iterable[str] = GRID_CHARS) -> dict[str, list[Pos]]:
+    """Read ASCII rows into the positions of every character, checking shape and alphabet.
+
+    Raises `InputError` for ragged or empty rows and for characters outside ``allowed``.
+    """
+    allowed = frozenset(allowed)
+    if isinstance(rows, str) or not rows:
+        raise InputError("a map is a non-empty list of equally long rows")
+    width = len(rows[0])
+    cells: dict[str, list[Pos]] = {}
+    for y, row in enumerate(rows):
+        if not isinstance(row, str):
+            raise InputError(f"map row {y} is not a string")
+        if len(row) != width or width == 0:
+            raise InputError(f"map row {y} has {len(row)} cells, row 0 has {width}")
+        for x, char in enumerate(row):
+            if char not in allowed:
+                raise InputError(f"map row {y} has {char!r} at column {x}; allowed: {''.join(sorted(allowed))}")
+            cells.setdefault(char, []).append((x, y))
+    return cells
+
+
+@dataclass(frozen=True)
+class GridMap:
+    """A rectangular grid with walls and an optional start and target.
+
+    Frozen and hashable, so planners can cache distances per map.
+    """
+
+    width: int
+    height: int
+    walls: frozenset[Pos] = frozenset()
+    start: Pos | None = None
+    target: Pos | None = None
+
+    def __post_init__(self) -> None:
+        if self.width < 1 or self.height < 1:
+            raise InputError(f"a map needs at least one cell, got {self.width} x {self.height}")
+        for label, pos in (("start", self.start), ("target", self.target)):
+            if pos is not None and not self.is_free(pos):
+                raise InputError(f"the {label} {list(pos)} is off the map or on a wall")
+
+    @classmethod
+    def open(cls, width: int, height: int, *, start: Pos | None = None, target: Pos | None = None) -> GridMap:
+        """A map with no walls."""
+        return cls(width, height, frozenset(), start, target)
+
+    @classmethod
+    def from_rows(cls, rows: Sequence[str]) -> GridMap:
+        """Parse ASCII rows (``.`` ``#`` ``S`` ``G``); at most one ``S`` and one ``G``."""
+        cells = parse_rows(rows)
+        marks = {}
+        for char, label in (("S", "start"), ("G", "target")):
+            found = cells.get(char, [])
+            if len(found) > 1:
+                raise InputError(f"a map has at most one {char} ({label}), found {len(found)}")
+            marks[label] = found[0] if found else None
+        return cls(len(rows[0]), len(rows), frozenset(cells.get("#", [])), marks["start"], marks["target"])
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> GridMap:
+        """Read a map from a text file of ASCII rows (blank lines at the ends are ignored)."""
+        path = Path(path)
+        try:
+            text = path.read_bytes().decode("utf-8")
+        except FileNotFoundError:
+            raise InputError(f"{path}: no such map file") from None
+        except IsADirectoryError:
+            raise InputError(f"{path}: is a directory, not a map file") from None
+        except UnicodeDecodeError:
+            raise InputError(f"{path}: not a UTF-8 text file") from None
+        rows = [line.rstrip("\r") for line in text.strip("\n").split("\n")]
+        try:
+            return cls.from_rows(rows)
+        except InputError as err:
+            raise InputError(f"{path}: {err}") from None
+
+    def to_rows(self, *, marks: bool = True) -> list[str]:
+        """The map as ASCII rows; ``marks=False`` leaves out ``S`` and ``G``."""
+        grid = [["#" if (x, y) in self.walls else "." for x in range(self.width)] for y in range(self.height)]
+        if marks:
+            for char, pos in (("S", self.start), ("G", self.target)):
+                if pos is not None:
+                    grid[pos[1]][pos[0]] = char
+        return ["".join(row) for row in grid]
+
+    @cached_property
+    def wall_mask(self) -> np.ndarray:
+        """Boolean array of shape (height, width), True on walls."""
+        mask = np.zeros((self.height, self.width), dtype=bool)
+        for x, y in self.walls:
+            mask[y, x] = True
+        return mask
+
+    @cached_property
+    def free_cells(self) -> list[Pos]:
+        """Every cell that is not a wall, row by row."""
+        return [(x, y) for y in range(self.height) for x in range(self.width) if (x, y) not in self.walls]
+
+    def in_bounds(self, pos: Pos) -> bool:
+        return 0 <= pos[0] < self.width and 0 <= pos[1] < self.height
+
+    def is_free(self, pos: Pos) -> bool:
+        """On the map and not a wall."""
+        return self.in_bounds(pos) and pos not in self.walls
+
+    def same_layout(self, other: GridMap) -> bool:
+        """Same size and walls; start and target marks do not count."""
+        return (self.width, self.height, self.walls) == (other.width, other.height, other.walls)
+
+    def step(self, pos: Pos, action: int) -> tuple[Pos, bool]:
+        """One move: returns ``(next_pos, left_grid)``.
+
+        A move off the grid returns the old position with ``left_grid=True``; a move into a wall stays put.
+        """
+        dx, dy = MOVES[action]
+        nxt = (pos[0] + dx, pos[1] + dy)
+        if not self.in_bounds(nxt):
+            return pos, True
+        if nxt in self.walls:
+            return pos, False
+        return nxt, False
+
+    def normalise(self, pos: Pos) -> np.ndarray:
+        """The observation of a position: float32 ``[x / (W - 1), y / (H - 1)]`` (0 on a 1-cell axis)."""
+        return np.array(
+            [pos[0] / max(self.width - 1, 1), pos[1] / max(self.height - 1, 1)],
+            dtype=np.float32,
+        )
+
+    def describe(self) -> str:
+        return f"{self.width}x{self.height} map with {len(self.walls)} walls"
+
+
+def as_pos(value: object) -> Pos:
+    """Coerce ``[x, y]`` (list, tuple or array of two integers) to a position tuple."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != 2:
+        raise InputError(f"a position is [x, y], got {value!r}")
+    x, y = value[0], value[1]
+    if isinstance(x, bool) or isinstance(y, bool) or not all(isinstance(v, (int, np.integer)) for v in (x, y)):
+        raise InputError(f"a position is two integers [x, y], got {value!r}")
+    return int(x), int(y)

@@ -1,0 +1,60 @@
+"""Every env id of steerable and its defaults, in one table; ``register_envs`` runs on ``import steerable``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+
+from steerable.envs.maps import GridMap, Pos
+
+
+@dataclass(frozen=True)
+class GridDefaults:
+    """The paper's simple 2D grid (SPEC, Environments)."""
+
+    width: int = 20
+    """Columns."""
+    height: int = 20
+    """Rows."""
+    start: Pos = (19, 19)
+    """Training start ``(x, y)``: the bottom-right corner."""
+    target: Pos = (0, 0)
+    """Training target ``(x, y)``: the top-left corner."""
+    max_steps: int = 200
+    """Steps per episode before truncation."""
+    goal_reward: float = 30.0
+    """Reward on reaching the target (all other rewards are 0)."""
+
+
+GRID = GridDefaults()
+
+
+def default_map() -> GridMap:
+    """The default 20 x 20 open grid with start [19, 19] and target [0, 0]."""
+    return GridMap.open(GRID.width, GRID.height, start=GRID.start, target=GRID.target)
+
+
+@dataclass(frozen=True)
+class EnvEntry:
+    id: str
+    entry_point: str
+    summary: str
+
+
+ENVS: tuple[EnvEntry, ...] = (
+    EnvEntry("steerable/Grid-v0", "steerable.envs.grid:GridEnv", "the paper's 2D grid, fixed start and target"),
+    EnvEntry(
+        "steerable/GoalGrid-v0",
+        "steerable.envs.goal_grid:GoalGridEnv",
+        "the same grid, goal-conditioned (Dict observations, random goal per episode)",
+    ),
+)
+
+
+def register_envs() -> None:
+    """Register every env of `ENVS` with Gymnasium (idempotent)."""
+    for entry in ENVS:
+        if entry.id not in gym.registry:
+            # Episodes are truncated by the envs themselves (``max_steps``), so no TimeLimit wrapper.
+            gym.register(id=entry.id, entry_point=entry.entry_point)
