@@ -1,0 +1,197 @@
+"""Scenario files (SPEC, Scenario file): load, validate with errors that name the place, list the shipped sets.
+
+A scenario file is JSON::
+
+    {"map": ["....", ...],            # optional: default is the map the run was trained on
+     "order": "nearest",              # optional: nearest | given | optimal
+     "budget_per_subgoal": 100,       # optional: steps allowed for each given goal
+     "scenarios": [{"name": "...", "start": [x, y], "subgoals": [[x, y], ...], "target": [x, y]}]}
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from steerable.envs.maps import GridMap, Pos, as_pos
+from steerable.envs.registry import default_map
+from steerable.errors import InputError
+from steerable.planning import UNREACHABLE, Order, distance_field
+
+DEFAULT_ORDER = Order.NEAREST
+DEFAULT_BUDGET = 100
+_FILE_KEYS = {"map", "order", "budget_per_subgoal", "scenarios"}
+_SCENARIO_KEYS = {"name", "start", "subgoals", "target"}
+_REQUIRED_SCENARIO_KEYS = ("name", "start", "target")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A start, sub-goals to pass (in any order the protocol chooses) and a final target."""
+
+    name: str
+    start: Pos
+    subgoals: tuple[Pos, ...]
+    target: Pos
+
+    @property
+    def is_round_trip(self) -> bool:
+        return self.start == self.target
+
+
+@dataclass(frozen=True)
+class ScenarioSet:
+    """Validated scenarios on one map, with the protocol's settings."""
+
+    scenarios: tuple[Scenario, ...]
+    grid_map: GridMap
+    order: Order = DEFAULT_ORDER
+    budget_per_subgoal: int = DEFAULT_BUDGET
+    source: str = "<memory>"
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+
+def shipped_sets() -> list[str]:
+    """Names of the scenario sets that ship with steerable (``grid-26``, ``grid-20``, ...)."""
+    folder = resources.files("steerable") / "data" / "scenarios"
+    return sorted(p.name.removesuffix(".json") for p in folder.iterdir() if p.name.endswith(".json"))
+
+
+def _read_source(source: str | Path) -> tuple[str, str]:
+    """The text of a scenario file, or of a shipped set by name; returns (label, text)."""
+    path = Path(source)
+    if not path.exists() and str(source) in shipped_sets():
+        text = (resources.files("steerable") / "data" / "scenarios" / f"{source}.json").read_text("utf-8")
+        return str(source), text
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        hint = f" or shipped scenario set (shipped: {', '.join(shipped_sets())})" if path.suffix == "" else ""
+        raise InputError(f"{source}: no such file{hint}") from None
+    except IsADirectoryError:
+        raise InputError(f"{source}: is a directory, not a scenario file") from None
+    try:
+        return str(source), raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{source}: not a UTF-8 text file (is it binary?)") from None
+
+
+def load_scenarios(source: str | Path, *, grid_map: GridMap | None = None) -> ScenarioSet:
+    """Load and validate a scenario file (a path, or the name of a shipped set).
+
+    ``grid_map`` is the map the scenarios will run on (a trained run's map); a file's own map must have the
+    same size and walls. Without either, the default grid. Raises `InputError` naming the file, the scenario
+    and the field.
+    """
+    label, text = _read_source(source)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InputError(f"{label}: not valid JSON: {err.msg} at line {err.lineno} column {err.colno}") from None
+    return parse_scenarios(data, source=label, grid_map=grid_map)
+
+
+def parse_scenarios(data: Any, *, source: str = "<memory>", grid_map: GridMap | None = None) -> ScenarioSet:
+    """Validate already-parsed JSON; see `load_scenarios`."""
+
+    def fail(field: str, problem: str, where: str = "") -> InputError:
+        return InputError(f"{source}: {where}field {field!r}: {problem}")
+
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: the top level must be a JSON object with a 'scenarios' list")
+    unknown = sorted(set(data) - _FILE_KEYS)
+    if unknown:
+        raise fail(unknown[0], f"unknown key (allowed: {', '.join(sorted(_FILE_KEYS))})")
+
+    file_map = None
+    if "map" in data:
+        try:
+            file_map = GridMap.from_rows(data["map"])
+        except InputError as err:
+            raise fail("map", str(err)) from None
+    if file_map is not None and grid_map is not None and not file_map.same_layout(grid_map):
+        raise fail("map", f"a {file_map.describe()}, but the run uses a {grid_map.describe()}")
+    the_map = grid_map or file_map or default_map()
+
+    order_value = data.get("order", DEFAULT_ORDER.value)
+    if order_value not in {o.value for o in Order}:
+        raise fail("order", f"{order_value!r} is not one of {', '.join(o.value for o in Order)}")
+    budget = data.get("budget_per_subgoal", DEFAULT_BUDGET)
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise fail("budget_per_subgoal", f"must be a whole number of steps >= 1, got {budget!r}")
+
+    items = data.get("scenarios")
+    if not isinstance(items, list):
+        raise fail(
+            "scenarios", "missing or not a list" if items is None else f"must be a list, got {type(items).__name__}"
+        )
+    if not items:
+        raise fail("scenarios", "the list is empty")
+    scenarios = []
+    seen: set[str] = set()
+    for i, item in enumerate(items):
+        scenario = _parse_scenario(item, i, the_map, fail)
+        if scenario.name in seen:
+            raise fail("name", f"{scenario.name!r} is used twice", f"scenario {scenario.name!r} (#{i}): ")
+        seen.add(scenario.name)
+        scenarios.append(scenario)
+    return ScenarioSet(tuple(scenarios), the_map, Order(order_value), budget, source)
+
+
+def _parse_scenario(item: Any, i: int, grid_map: GridMap, fail: Any) -> Scenario:
+    where = f"scenario #{i}: "
+    if not isinstance(item, dict):
+        raise fail(f"scenarios[{i}]", f"must be an object with keys {', '.join(sorted(_SCENARIO_KEYS))}")
+    name = item.get("name")
+    if isinstance(name, str) and name:
+        where = f"scenario {name!r} (#{i}): "
+    unknown = sorted(set(item) - _SCENARIO_KEYS)
+    if unknown:
+        raise fail(unknown[0], f"unknown key (allowed: {', '.join(sorted(_SCENARIO_KEYS))})", where)
+    for key in _REQUIRED_SCENARIO_KEYS:
+        if key not in item:
+            raise fail(key, "missing", where)
+    if not isinstance(name, str) or not name:
+        raise fail("name", f"must be a non-empty string, got {name!r}", where)
+
+    def position(field: str, value: Any) -> Pos:
+        try:
+            pos = as_pos(value)
+        except InputError as err:
+            raise fail(field, str(err), where) from None
+        if not grid_map.in_bounds(pos):
+            raise fail(field, f"{list(pos)} is off the {grid_map.width}x{grid_map.height} map", where)
+        if pos in grid_map.walls:
+            raise fail(field, f"{list(pos)} is on a wall", where)
+        return pos
+
+    start = position("start", item["start"])
+    target = position("target", item["target"])
+    raw_subgoals = item.get("subgoals", [])
+    if not isinstance(raw_subgoals, list):
+        raise fail("subgoals", f"must be a list of [x, y], got {type(raw_subgoals).__name__}", where)
+    subgoals = tuple(position(f"subgoals[{k}]", value) for k, value in enumerate(raw_subgoals))
+    reach = distance_field(grid_map, start)
+    for field, pos in [("target", target), *((f"subgoals[{k}]", g) for k, g in enumerate(subgoals))]:
+        if reach[pos[1], pos[0]] == UNREACHABLE:
+            raise fail(field, f"{list(pos)} cannot be reached from the start {list(start)}", where)
+    return Scenario(name, start, subgoals, target)
+
+
+def scenario_set_to_json(scenario_set: ScenarioSet, *, include_map: bool = True) -> dict[str, Any]:
+    """The JSON object of a scenario set, as `load_scenarios` reads it."""
+    data: dict[str, Any] = {}
+    if include_map:
+        data["map"] = scenario_set.grid_map.to_rows(marks=False)
+    data["order"] = scenario_set.order.value
+    data["budget_per_subgoal"] = scenario_set.budget_per_subgoal
+    data["scenarios"] = [
+        {"name": s.name, "start": list(s.start), "subgoals": [list(g) for g in s.subgoals], "target": list(s.target)}
+        for s in scenario_set.scenarios
+    ]
+    return data
