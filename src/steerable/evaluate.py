@@ -1,0 +1,238 @@
+"""The paper's test protocol (SPEC, Test protocol) for any controller, and its metrics.
+
+A controller maps the agent's position and the goal given at that moment to an action. The evaluator gives
+one goal at a time: the pending sub-goal chosen by the order (nearest to the agent by default), then the final
+target. A goal is given until it is reached or its step budget runs out. A pending sub-goal counts as reached
+whenever the agent stands on it (also one given up on after its budget ran out); the target counts only when
+it is the given goal. Leaving the grid ends the run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from steerable.envs.maps import GridMap, Pos
+from steerable.planning import Order, distance, next_action, optimal_order, tour_steps
+from steerable.scenarios import Scenario, ScenarioSet
+
+
+class Controller(Protocol):
+    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle."""
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        """The action to take at ``position`` while ``goal`` is the given goal."""
+        ...
+
+
+@dataclass(frozen=True)
+class OracleController:
+    """Follows a BFS shortest path to the given goal: the physical limit every learned controller is held to."""
+
+    grid_map: GridMap
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        return next_action(self.grid_map, position, goal)
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """One scenario steered by one controller."""
+
+    name: str
+    success: bool
+    """Target reached, and every sub-goal reached on the way."""
+    subgoals_reached: int
+    subgoals_total: int
+    steps: int
+    optimal_steps: int
+    """Steps of the BFS oracle under the same protocol and order: the physical limit through that order."""
+    optimal_ratio: float
+    """``steps / optimal_steps``; with 0 optimal steps, ``steps + 1``."""
+    optimal_tour_steps: int
+    """BFS length through the best order of sub-goals."""
+    path: list[Pos]
+    left_grid: bool
+    reached: list[bool]
+    """Per sub-goal, in listed order."""
+    goals_given: list[Pos]
+    """Every goal the controller was given, in order (the target last, if it was given)."""
+    subgoals_visited_in_training: list[bool] | None = None
+    """Per sub-goal: was the cell visited in the trajectories the controller learned from (None: unknown)."""
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["path"] = [list(p) for p in self.path]
+        data["goals_given"] = [list(p) for p in self.goals_given]
+        return data
+
+
+@dataclass(frozen=True)
+class EvalSummary:
+    """Aggregates over the scenarios of one evaluation.
+
+    ``mean_steps`` and ``mean_optimal_ratio`` average the successful scenarios only (None when none succeeded),
+    since a run cut short by leaving the grid has few steps without being efficient.
+    """
+
+    n: int
+    success_rate: float
+    subgoal_hit_rate: float
+    mean_steps: float | None
+    mean_optimal_ratio: float | None
+
+    @classmethod
+    def of(cls, results: Sequence[ScenarioResult]) -> EvalSummary:
+        wins = [r for r in results if r.success]
+        total_subgoals = sum(r.subgoals_total for r in results)
+        hits = sum(r.subgoals_reached for r in results)
+        return cls(
+            n=len(results),
+            success_rate=len(wins) / len(results) if results else 0.0,
+            subgoal_hit_rate=hits / total_subgoals if total_subgoals else 1.0,
+            mean_steps=float(np.mean([r.steps for r in wins])) if wins else None,
+            mean_optimal_ratio=float(np.mean([r.optimal_ratio for r in wins])) if wins else None,
+        )
+
+
+@dataclass(frozen=True)
+class EvalReport:
+    """Every scenario's result and the summary; ``to_json`` is the ``evaluate --json`` file (SPEC)."""
+
+    scenarios: list[ScenarioResult]
+    summary: EvalSummary
+    controller: str = ""
+    order: str = Order.NEAREST.value
+    source: str = ""
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scenarios": [r.to_json() for r in self.scenarios],
+            "summary": asdict(self.summary),
+            "controller": self.controller,
+            "order": self.order,
+            "source": self.source,
+            **({"meta": self.meta} if self.meta else {}),
+        }
+
+
+@dataclass
+class _Walk:
+    path: list[Pos]
+    reached: list[bool]
+    goals_given: list[Pos]
+    left_grid: bool = False
+    target_reached: bool = False
+
+
+def _steer(controller: Controller, scenario: Scenario, grid_map: GridMap, order: Order, budget: int) -> _Walk:
+    """The protocol itself: give one goal at a time until the target is reached or the run ends."""
+    subgoals = scenario.subgoals
+    pos = scenario.start
+    walk = _Walk(path=[pos], reached=[g == pos for g in subgoals], goals_given=[])
+    planned = optimal_order(grid_map, pos, subgoals, scenario.target) if order is Order.OPTIMAL else []
+    pending = [i for i in range(len(subgoals)) if not walk.reached[i]]
+
+    def next_goal() -> int | None:
+        if not pending:
+            return None
+        if order is Order.NEAREST:
+            # Nearest to where the agent stands now; ties to the sub-goal listed first.
+            return min(pending, key=lambda i: (distance(grid_map, pos, subgoals[i]), i))
+        ranking = planned if order is Order.OPTIMAL else range(len(subgoals))
+        return next(i for i in ranking if i in pending)
+
+    while not (walk.left_grid or walk.target_reached):
+        index = next_goal()
+        goal = scenario.target if index is None else subgoals[index]
+        walk.goals_given.append(goal)
+        if index is None and pos == scenario.target:
+            walk.target_reached = True  # given while already standing on it
+            break
+        for _ in range(budget):
+            pos, walk.left_grid = grid_map.step(pos, controller.act(pos, goal))
+            walk.path.append(pos)
+            if walk.left_grid:
+                break
+            for i, g in enumerate(subgoals):
+                if g == pos and not walk.reached[i]:  # given up on before still counts when stood on
+                    walk.reached[i] = True
+                    if i in pending:
+                        pending.remove(i)
+            walk.target_reached = index is None and pos == scenario.target
+            if walk.target_reached or (index is not None and walk.reached[index]):
+                break
+        else:
+            if index is None:
+                break  # the target's budget ran out
+            pending.remove(index)  # give up on this sub-goal; the next one is given
+    return walk
+
+
+def run_scenario(
+    controller: Controller,
+    scenario: Scenario,
+    *,
+    grid_map: GridMap,
+    order: Order = Order.NEAREST,
+    budget_per_subgoal: int = 100,
+    visit_counts: np.ndarray | None = None,
+) -> ScenarioResult:
+    """Steer ``controller`` through one scenario by the test protocol and measure it against BFS."""
+    walk = _steer(controller, scenario, grid_map, order, budget_per_subgoal)
+    # The physical limit through the same order: the BFS oracle under the same protocol, with a budget no
+    # shortest path can exhaust (so it also counts pending sub-goals it happens to pass).
+    limit = _steer(OracleController(grid_map), scenario, grid_map, order, grid_map.width * grid_map.height)
+    best = [scenario.subgoals[i] for i in optimal_order(grid_map, scenario.start, scenario.subgoals, scenario.target)]
+    steps, optimal_steps = len(walk.path) - 1, len(limit.path) - 1
+    visited = None
+    if visit_counts is not None:
+        visited = [bool(visit_counts[g[1], g[0]] > 0) for g in scenario.subgoals]
+    return ScenarioResult(
+        name=scenario.name,
+        success=walk.target_reached and all(walk.reached),
+        subgoals_reached=sum(walk.reached),
+        subgoals_total=len(scenario.subgoals),
+        steps=steps,
+        optimal_steps=optimal_steps,
+        optimal_ratio=_ratio(steps, optimal_steps),
+        optimal_tour_steps=tour_steps(grid_map, scenario.start, best, scenario.target),
+        path=walk.path,
+        left_grid=walk.left_grid,
+        reached=walk.reached,
+        goals_given=walk.goals_given,
+        subgoals_visited_in_training=visited,
+    )
+
+
+def _ratio(steps: int, optimal_steps: int) -> float:
+    """Steps over the physical limit; a scenario with nothing to walk (0 optimal steps) counts steps + 1."""
+    return steps / optimal_steps if optimal_steps else float(steps + 1)
+
+
+def evaluate(
+    controller: Controller,
+    scenario_set: ScenarioSet,
+    *,
+    order: Order | None = None,
+    visit_counts: np.ndarray | None = None,
+    controller_name: str = "",
+) -> EvalReport:
+    """Run every scenario of ``scenario_set``; ``order`` overrides the file's order."""
+    order = order or scenario_set.order
+    results = [
+        run_scenario(
+            controller,
+            s,
+            grid_map=scenario_set.grid_map,
+            order=order,
+            budget_per_subgoal=scenario_set.budget_per_subgoal,
+            visit_counts=visit_counts,
+        )
+        for s in scenario_set.scenarios
+    ]
+    return EvalReport(results, EvalSummary.of(results), controller_name, order.value, scenario_set.source)

@@ -1,0 +1,100 @@
+"""Tables and figures from results; reads results, never trains."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure  # the object API: no pyplot state, no GUI backend
+
+from steerable.envs.maps import GridMap, Pos
+from steerable.evaluate import EvalReport
+from steerable.scenarios import Scenario, ScenarioSet
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def format_eval_table(report: EvalReport) -> str:
+    """A readable table of an evaluation: one row a scenario, then the summary."""
+    name_width = max([len("scenario"), *(len(r.name) for r in report.scenarios)])
+    header = f"{'scenario':<{name_width}}  success  subgoals  steps  optimal  ratio"
+    lines = [header, "-" * len(header)]
+    for r in report.scenarios:
+        lines.append(
+            f"{r.name:<{name_width}}  {'yes' if r.success else 'NO':>7}  {r.subgoals_reached:>4}/{r.subgoals_total:<3}"
+            f"  {r.steps:>5}  {r.optimal_steps:>7}  {r.optimal_ratio:>5.2f}"
+        )
+    s = report.summary
+    lines.append("-" * len(header))
+    lines.append(
+        f"{report.source} ({report.controller or 'controller'}, order {report.order}): {s.n} scenarios, "
+        f"success {s.success_rate:.0%}, sub-goals hit {s.subgoal_hit_rate:.0%}, "
+        f"mean steps {_fmt(s.mean_steps, '.2f')}, mean steps/optimal {_fmt(s.mean_optimal_ratio, '.3f')}"
+    )
+    return "\n".join(lines)
+
+
+def draw_map(ax: Axes, grid_map: GridMap, *, heat: np.ndarray | None = None) -> None:
+    """The map on ``ax``: walls dark, optional heat map of visit counts, cell (x, y) centred on (x, y)."""
+    background = np.where(grid_map.wall_mask, 0.25, 0.97)
+    ax.imshow(background, cmap="gray", vmin=0, vmax=1, origin="upper")
+    if heat is not None:
+        shown = np.ma.masked_where(heat <= 0, heat)
+        ax.imshow(shown, cmap="jet", origin="upper", alpha=0.85)
+    ax.set_xticks(np.arange(-0.5, grid_map.width, 1), minor=True)
+    ax.set_yticks(np.arange(-0.5, grid_map.height, 1), minor=True)
+    ax.grid(which="minor", color="0.85", linewidth=0.4)
+    ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
+    ax.set_xlim(-0.5, grid_map.width - 0.5)
+    ax.set_ylim(grid_map.height - 0.5, -0.5)
+
+
+def draw_scenario(ax: Axes, grid_map: GridMap, scenario: Scenario, *, path: Sequence[Pos] | None = None) -> None:
+    """One scenario: start (blue square), numbered sub-goals (orange), target (green star), optional path."""
+    draw_map(ax, grid_map)
+    if path is not None and len(path) > 1:
+        xs, ys = zip(*path, strict=True)
+        ax.plot(xs, ys, color="crimson", linewidth=1.4, alpha=0.8)
+    sx, sy = scenario.start
+    ax.scatter([sx], [sy], marker="s", s=60, color="royalblue", zorder=3)
+    for k, (gx, gy) in enumerate(scenario.subgoals, start=1):
+        ax.scatter([gx], [gy], marker="o", s=70, color="darkorange", zorder=3)
+        ax.text(gx, gy, str(k), ha="center", va="center", fontsize=6, color="white", zorder=4)
+    tx, ty = scenario.target
+    ax.scatter([tx], [ty], marker="*", s=110, color="forestgreen", zorder=4)
+
+
+def draw_scenario_set(
+    scenario_set: ScenarioSet,
+    out: str | Path,
+    *,
+    paths: Sequence[Sequence[Pos]] | None = None,
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+    columns: int = 6,
+) -> Path:
+    """Every scenario of a set on one PNG, a panel each; ``paths`` and ``labels`` (per scenario) are optional."""
+    n = len(scenario_set.scenarios)
+    columns = min(columns, n)
+    rows = -(-n // columns)
+    fig = Figure(figsize=(2.3 * columns, 2.5 * rows))
+    axes = fig.subplots(rows, columns, squeeze=False)
+    for k, ax in enumerate(axes.flat):
+        if k >= n:
+            ax.axis("off")
+            continue
+        scenario = scenario_set.scenarios[k]
+        draw_scenario(ax, scenario_set.grid_map, scenario, path=None if paths is None else paths[k])
+        label = scenario.name if labels is None else f"{scenario.name}\n{labels[k]}"
+        ax.set_title(label, fontsize=6.5)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    return out
