@@ -1,0 +1,27 @@
+# The few commands people type. The README's two set-up commands create .venv.
+PY := .venv/bin/python
+
+.PHONY: test lint typecheck format readme figures check
+
+test:
+	$(PY) -m pytest -q
+
+lint:
+	.venv/bin/ruff check src tests scripts
+	.venv/bin/ruff format --check src tests scripts
+
+format:
+	.venv/bin/ruff format src tests scripts
+	.venv/bin/ruff check --fix src tests scripts
+
+typecheck:
+	.venv/bin/mypy
+
+# Regenerate the results block of README.md and the scenario pictures from the code.
+readme:
+	$(PY) scripts/update_readme.py
+
+figures:
+	for s in grid-26 grid-20 four-rooms; do .venv/bin/steerable scenarios draw $$s --png docs/scenarios/$$s.png --oracle; done
+
+check: lint typecheck test

@@ -1,0 +1,36 @@
+"""The README's promises: two set-up commands, CI running exactly the test one, generated results current."""
+
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import update_readme  # noqa: E402
+
+
+def _setup_commands():
+    section = ROOT.joinpath("README.md").read_text().split("## Set up", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"```bash\n(.*?)\n```", section, flags=re.S)
+
+
+def test_readme_opens_with_exactly_two_setup_commands():
+    commands = _setup_commands()
+    assert len(commands) == 2 and all("\n" not in c for c in commands)
+    assert "pip install -q torch==2.13.0" in commands[0] and "steerable " in commands[0]
+    assert "'.[test]'" in commands[1] and "pytest" in commands[1]
+
+
+def test_ci_runs_exactly_the_readme_test_command():
+    ci_lines = [
+        line
+        for line in ROOT.joinpath(".ci/run").read_text().splitlines()
+        if line and not line.startswith(("#", "set ", "cd "))
+    ]
+    assert ci_lines == [_setup_commands()[1]]
+
+
+def test_generated_readme_block_is_current():
+    text = ROOT.joinpath("README.md").read_text()
+    assert update_readme.render(text) == text, "run `make readme`"
