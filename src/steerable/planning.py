@@ -66,6 +66,17 @@ def distance_field(grid_map: GridMap, source: Pos) -> np.ndarray:
     return _field(grid_map, (int(source[0]), int(source[1])))
 
 
+@lru_cache(maxsize=16)
+def all_pairs_distances(grid_map: GridMap) -> np.ndarray:
+    """(num_cells, num_cells) BFS distances between cells numbered ``y * width + x`` (read-only, cached)."""
+    num_cells = grid_map.width * grid_map.height
+    table = np.full((num_cells, num_cells), UNREACHABLE, dtype=np.int64)
+    for x, y in grid_map.free_cells:
+        table[y * grid_map.width + x] = distance_field(grid_map, (x, y)).ravel()
+    table.setflags(write=False)
+    return table
+
+
 def distance(grid_map: GridMap, a: Pos, b: Pos) -> int:
     """Shortest number of moves from ``a`` to ``b`` (`UNREACHABLE` if walls separate them)."""
     return int(distance_field(grid_map, b)[a[1], a[0]])
