@@ -1,0 +1,154 @@
+"""Memory editing against samples and returns worked out by hand (gamma 0.9, r' = 10)."""
+
+import numpy as np
+import pytest
+
+from steerable.editing import (
+    EditSettings,
+    edit_episode,
+    edit_pairs,
+    reverse_trajectory,
+    sample_goal_steps,
+    trim_off_grid,
+    wrong_moves,
+)
+from steerable.envs import Actions, GridMap
+
+U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT
+OPEN = GridMap.open(5, 5)
+# (0,0) -R-> (1,0) -R-> (2,0) -L-> (1,0) -D-> (1,1): a loop that revisits (1, 0).
+LOOP_POS = np.array([[0, 0], [1, 0], [2, 0], [1, 0], [1, 1]])
+LOOP_ACT = np.array([R, R, L, D])
+
+
+def _settings(shaping):
+    return EditSettings(gamma=0.9, subgoal_reward=10.0, shaping=shaping)
+
+
+def _rows(samples):
+    return [
+        (tuple(p), tuple(g), int(a), round(float(r), 4))
+        for p, g, a, r in zip(samples.positions, samples.goals, samples.actions, samples.returns, strict=True)
+    ]
+
+
+@pytest.mark.parametrize(
+    ("shaping", "expected"),
+    [
+        (
+            False,
+            [
+                ((0, 0), (1, 0), R, 10.0),  # (t, u) = (0, 1): one step
+                ((0, 0), (1, 0), R, 10.0),  # (0, 3): p3 = (1, 0) is first reached at u* = 1
+                ((0, 0), (1, 1), R, 7.29),  # (0, 4): 4 steps, 0.9^3 * 10
+                ((1, 0), (2, 0), R, 10.0),  # (1, 2)
+                ((2, 0), (1, 1), L, 9.0),  # (2, 4): 2 steps
+            ],
+        ),
+        (
+            True,
+            [
+                ((0, 0), (1, 0), R, 10.0),
+                ((0, 0), (1, 0), R, 10.0),
+                ((0, 0), (1, 1), R, 5.832),  # shortest 2, took 4: r_g = 10 + (2 - 4) = 8; 0.9^3 * 8
+                ((1, 0), (2, 0), R, 10.0),
+                ((2, 0), (1, 1), L, 9.0),  # took the shortest 2 steps: no penalty
+            ],
+        ),
+    ],
+)
+def test_forward_editing_of_a_loop(shaping, expected):
+    t = np.array([0, 0, 0, 1, 1, 2])
+    u = np.array([1, 3, 4, 3, 2, 4])  # (1, 3): the goal (1, 0) is where the agent stands: dropped
+    samples = edit_pairs(LOOP_POS, LOOP_ACT, t, u, grid_map=OPEN, settings=_settings(shaping))
+    assert _rows(samples) == expected
+
+
+def test_wall_bump_counts_as_a_step():
+    walled = GridMap.from_rows([".#.", "...", "..."])
+    positions = np.array([[0, 0], [0, 0], [0, 1]])  # bump right into the wall, then down
+    actions = np.array([R, D])
+    for shaping, first in ((False, 9.0), (True, 8.1)):  # 2 steps for a 1-step goal: 0.9 * (10 - 1)
+        samples = edit_pairs(
+            positions, actions, np.array([0, 1]), np.array([2, 2]), grid_map=walled, settings=_settings(shaping)
+        )
+        assert _rows(samples) == [((0, 0), (0, 1), R, first), ((0, 0), (0, 1), D, 10.0)]
+
+
+def test_shaping_uses_bfs_distance_around_walls():
+    walled = GridMap.from_rows(["...", "##.", "..."])
+    # (0,0) to (0,2) is 6 steps around the wall; taking exactly those 6 costs nothing.
+    path = np.array([[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [1, 2], [0, 2]])
+    actions = np.array([R, R, D, D, L, L])
+    samples = edit_pairs(path, actions, np.array([0]), np.array([6]), grid_map=walled, settings=_settings(True))
+    assert _rows(samples) == [((0, 0), (0, 2), R, round(0.9**5 * 10, 4))]
+
+
+def test_off_grid_last_step_is_dropped():
+    positions = np.array([[1, 0], [0, 0], [0, 0]])
+    actions = np.array([L, U])  # up from (0, 0) leaves the grid
+    kept_pos, kept_act = trim_off_grid(positions, actions, left_grid=True)
+    assert kept_pos.tolist() == [[1, 0], [0, 0]] and kept_act.tolist() == [L]
+    edit = edit_episode(
+        positions,
+        actions,
+        left_grid=True,
+        inverse_actions=np.array([R, D]),
+        grid_map=OPEN,
+        settings=_settings(False),
+        rng=np.random.default_rng(0),
+    )
+    assert {tuple(g) for g in edit.samples.goals} == {(0, 0), (1, 0)}
+    assert edit.reverse_steps == 1 and edit.wrong_reverse == 0
+
+
+def test_reverse_of_the_loop_with_true_inverse_actions():
+    inverse = np.array([L, L, R, U])  # undo R, R, L, D
+    rev_pos, rev_act = reverse_trajectory(LOOP_POS, inverse)
+    assert rev_pos.tolist() == [[1, 1], [1, 0], [2, 0], [1, 0], [0, 0]]
+    assert rev_act.tolist() == [U, R, L, L]
+    assert not wrong_moves(rev_pos, rev_act, OPEN).any()
+
+
+def test_reverse_drops_steps_that_did_not_move_and_counts_wrong_actions():
+    positions = np.array([[0, 0], [0, 0], [0, 1], [1, 1]])  # a wall bump, then down and right
+    inverse = np.array([D, U, L])  # the bump's entry is meaningless and dropped
+    rev_pos, rev_act = reverse_trajectory(positions, inverse)
+    assert rev_pos.tolist() == [[1, 1], [0, 1], [0, 0]] and rev_act.tolist() == [L, U]
+    assert wrong_moves(rev_pos, np.array([L, D]), OPEN).tolist() == [False, True]
+    edit = edit_episode(
+        positions,
+        np.array([R, D, R]),
+        left_grid=False,
+        inverse_actions=np.array([D, D, L]),
+        grid_map=OPEN,
+        settings=_settings(False),
+        rng=np.random.default_rng(0),
+        drop_wrong_reverse=True,
+    )
+    assert edit.wrong_reverse == 1 and edit.reverse_steps == 2
+
+
+def test_goal_sampling_stays_in_the_future_and_covers_the_near_future():
+    settings = EditSettings(goals_per_step=8, near_fraction=0.5, near_window=2)
+    t, u = sample_goal_steps(30, settings, np.random.default_rng(1))
+    assert len(t) == 240 and (u > t).all() and (u <= 30).all()
+    assert ((u - t) <= 2).mean() > 0.45  # about half near, plus uniform draws that land near
+    assert (u - t).max() > 10
+
+
+def test_editing_never_crosses_an_episode():
+    rng = np.random.default_rng(0)
+    edit = edit_episode(
+        LOOP_POS,
+        LOOP_ACT,
+        left_grid=False,
+        inverse_actions=np.array([L, L, R, U]),
+        grid_map=OPEN,
+        settings=_settings(True),
+        rng=rng,
+    )
+    visited = {tuple(p) for p in LOOP_POS}
+    assert {tuple(g) for g in edit.samples.goals} <= visited
+    assert {tuple(p) for p in edit.samples.positions} <= visited
+    assert (edit.samples.returns <= 10.0).all()
