@@ -1,0 +1,140 @@
+"""The networks: the policy actor-critic (two value heads), RND, the inverse module, the sub-goal network."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import torch
+from torch import nn
+
+NUM_ACTIONS = 4
+
+
+def mlp(sizes: list[int], *, activation: type[nn.Module] = nn.ReLU, out_gain: float = 1.0) -> nn.Sequential:
+    """Linear layers with ``activation`` between them (none after the last); orthogonal init as in A2C/PPO."""
+    layers: list[nn.Module] = []
+    for k, (fan_in, fan_out) in enumerate(itertools.pairwise(sizes)):
+        linear = nn.Linear(fan_in, fan_out)
+        last = k == len(sizes) - 2
+        nn.init.orthogonal_(linear.weight, out_gain if last else float(np.sqrt(2)))
+        nn.init.zeros_(linear.bias)
+        layers.append(linear)
+        if not last:
+            layers.append(activation())
+    return nn.Sequential(*layers)
+
+
+class ActorCritic(nn.Module):
+    """The policy network: a shared trunk, action logits, and extrinsic and intrinsic value heads (RND)."""
+
+    def __init__(self, obs_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.trunk = mlp([obs_dim, hidden, hidden], activation=nn.Tanh)
+        self.trunk.append(nn.Tanh())
+        self.pi = mlp([hidden, NUM_ACTIONS], out_gain=0.01)
+        self.v_ext = mlp([hidden, 1])
+        self.v_int = mlp([hidden, 1])
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``obs`` (B, obs_dim) -> logits (B, 4), extrinsic value (B,), intrinsic value (B,)."""
+        h = self.trunk(obs)
+        return self.pi(h), self.v_ext(h).squeeze(-1), self.v_int(h).squeeze(-1)
+
+
+class SubgoalNet(nn.Module):
+    """The sub-goal network: policy and value over ``s || g`` features, as two separate MLPs.
+
+    Separate, because with a shared trunk the SIL value (trained only upwards) overshot every return, so
+    ``(R - V)+`` went to zero and learning stopped.
+    """
+
+    def __init__(self, feature_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.pi = mlp([feature_dim, hidden, hidden, NUM_ACTIONS], out_gain=0.01)
+        self.v = mlp([feature_dim, hidden, hidden, 1])
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``features`` (B, feature_dim) -> logits (B, 4), value (B,)."""
+        return self.pi(features), self.v(features).squeeze(-1)
+
+
+class InverseModule(nn.Module):
+    """f(s, s') -> logits of the action that took s to s'; input ``[s, (s' - s) * diff_scale]``.
+
+    ``diff_scale`` (W - 1 on a grid) puts the difference in cell units: one move is then a unit step, not 1/19.
+    """
+
+    diff_scale: torch.Tensor
+
+    def __init__(self, obs_dim: int, hidden: int, diff_scale: float = 1.0) -> None:
+        super().__init__()
+        self.net = mlp([2 * obs_dim, hidden, hidden, NUM_ACTIONS])
+        self.register_buffer("diff_scale", torch.tensor(float(diff_scale)))
+
+    def forward(self, obs: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([obs, (next_obs - obs) * self.diff_scale], dim=-1))
+
+
+class RunningMeanStd(nn.Module):
+    """Running mean and variance over a stream of batches (parallel algorithm); buffers, so they are saved."""
+
+    mean: torch.Tensor
+    var: torch.Tensor
+    count: torch.Tensor
+
+    def __init__(self, shape: tuple[int, ...] = ()) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(shape, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(shape, dtype=torch.float64))
+        self.register_buffer("count", torch.tensor(1e-4, dtype=torch.float64))
+
+    def update(self, batch: torch.Tensor) -> None:
+        batch = batch.to(torch.float64)
+        batch_mean, batch_var, n = batch.mean(0), batch.var(0, unbiased=False), batch.shape[0]
+        delta = batch_mean - self.mean
+        total = self.count + n
+        new_mean = self.mean + delta * n / total
+        m2 = self.var * self.count + batch_var * n + delta.pow(2) * self.count * n / total
+        self.mean.copy_(new_mean)
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
+
+
+class RND(nn.Module):
+    """Random network distillation: a frozen random target, a trained predictor, an observation normaliser.
+
+    The bonus of an observation is the predictor's squared error on the normalised, clipped observation.
+    """
+
+    def __init__(self, obs_dim: int, hidden: int, out_dim: int) -> None:
+        super().__init__()
+        self.obs_rms = RunningMeanStd((obs_dim,))
+        self.target = mlp([obs_dim, hidden, hidden, out_dim], activation=nn.LeakyReLU)
+        self.predictor = mlp([obs_dim, hidden, hidden, out_dim], activation=nn.LeakyReLU)
+        for p in self.target.parameters():
+            p.requires_grad_(False)
+
+    def normalise(self, obs: torch.Tensor) -> torch.Tensor:
+        scaled = (obs - self.obs_rms.mean.float()) / torch.sqrt(self.obs_rms.var.float() + 1e-8)
+        return scaled.clamp(-5.0, 5.0)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Per-sample prediction error (B,), differentiable in the predictor."""
+        x = self.normalise(obs)
+        return (self.predictor(x) - self.target(x)).pow(2).mean(-1)
+
+
+def goal_features(positions: np.ndarray, goals: np.ndarray, width: int, height: int) -> np.ndarray:
+    """Sub-goal network input for positions and goals ``[x, y]`` (N, 2): ``[s, g, g - s]`` as float32 (N, 6).
+
+    ``s`` and ``g`` are normalised like observations; the offset ``g - s`` is in cell units, which the greedy
+    agent needs to stop dithering next to the goal.
+    """
+    scale = np.array([max(width - 1, 1), max(height - 1, 1)], dtype=np.float32)
+    positions = positions.astype(np.float32)
+    goals = goals.astype(np.float32)
+    return np.concatenate([positions / scale, goals / scale, goals - positions], axis=-1)
+
+
+GOAL_FEATURE_DIM = 6

@@ -1,0 +1,164 @@
+"""Self-imitation learning: the replay memory (prioritised by clipped advantage) and the loss.
+
+SIL (Oh et al., 2018): ``L = -log pi(a|s) (R - V(s))+ + beta/2 ((R - V(s))+)^2``, with ``(.)+ = max(., 0)``;
+only past decisions that did better than the current value estimate are imitated.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F  # noqa: N812
+
+_EPS = 1e-8
+
+
+class SILBatch(NamedTuple):
+    indices: np.ndarray
+    """(B,) slots in the replay, for `SILReplay.update_priorities`."""
+    keys: np.ndarray
+    """(B, key_width) int64: what the sample is about (a cell; or a cell and a goal cell)."""
+    actions: np.ndarray
+    """(B,) int64."""
+    returns: np.ndarray
+    """(B,) float32: the discounted return R."""
+    weights: np.ndarray
+    """(B,) float32: importance weights of prioritised sampling, max 1."""
+
+
+class SumTree:
+    """Sums of leaf weights in a binary tree, so sampling in proportion to weight is O(log n), vectorised."""
+
+    def __init__(self, capacity: int) -> None:
+        self.depth = max(capacity - 1, 1).bit_length()
+        self.leaves = 1 << self.depth
+        self.tree = np.zeros(2 * self.leaves, dtype=np.float64)
+
+    @property
+    def total(self) -> float:
+        return float(self.tree[1])
+
+    def set(self, indices: np.ndarray, weights: np.ndarray) -> None:
+        node = np.asarray(indices, dtype=np.int64) + self.leaves
+        self.tree[node] = weights
+        for _ in range(self.depth):  # repeated parents get the same sum, so duplicates do no harm
+            node //= 2
+            self.tree[node] = self.tree[2 * node] + self.tree[2 * node + 1]
+
+    def get(self, indices: np.ndarray) -> np.ndarray:
+        return self.tree[np.asarray(indices) + self.leaves]
+
+    def find(self, values: np.ndarray) -> np.ndarray:
+        """For each value in [0, total), the leaf whose cumulative-weight interval holds it."""
+        node = np.ones(len(values), dtype=np.int64)
+        values = values.copy()
+        for _ in range(self.depth):
+            left = 2 * node
+            go_right = values >= self.tree[left]
+            values = np.where(go_right, values - self.tree[left], values)
+            node = np.where(go_right, left + 1, left)
+        return node - self.leaves
+
+
+class SILReplay:
+    """A FIFO replay of ``(keys, action, return)`` sampled in proportion to ``priority ** alpha``.
+
+    New samples get the highest priority seen so far; `update_priorities` sets ``(R - V)+`` after each update.
+    ``alpha = 0`` samples uniformly.
+    """
+
+    def __init__(self, capacity: int, key_width: int, *, alpha: float = 0.6, beta: float = 0.1) -> None:
+        self.capacity = capacity
+        self.alpha = alpha
+        self.beta = beta
+        self.keys = np.zeros((capacity, key_width), dtype=np.int64)
+        self.actions = np.zeros(capacity, dtype=np.int64)
+        self.returns = np.zeros(capacity, dtype=np.float32)
+        self.tree = SumTree(capacity) if alpha else None
+        self.size = 0
+        self.cursor = 0
+        self.max_priority = 1.0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, keys: np.ndarray, actions: np.ndarray, returns: np.ndarray) -> None:
+        n = len(actions)
+        if n == 0:
+            return
+        if n > self.capacity:
+            keys, actions, returns = keys[-self.capacity :], actions[-self.capacity :], returns[-self.capacity :]
+            n = self.capacity
+        slots = (self.cursor + np.arange(n)) % self.capacity
+        self.keys[slots] = keys.reshape(n, -1)
+        self.actions[slots] = actions
+        self.returns[slots] = returns
+        if self.tree is not None:
+            self.tree.set(slots, np.full(n, self.max_priority**self.alpha + _EPS))
+        self.cursor = int((self.cursor + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> SILBatch:
+        if self.tree is None:  # uniform
+            indices = rng.integers(self.size, size=batch_size)
+            ones = np.ones(batch_size, dtype=np.float32)
+            return SILBatch(indices, self.keys[indices], self.actions[indices], self.returns[indices], ones)
+        total = self.tree.total
+        indices = np.minimum(self.tree.find(rng.random(batch_size) * total), self.size - 1)
+        probs = self.tree.get(indices) / total
+        weights = (self.size * probs) ** -self.beta
+        weights = (weights / weights.max()).astype(np.float32)
+        return SILBatch(indices, self.keys[indices], self.actions[indices], self.returns[indices], weights)
+
+    def update_priorities(self, indices: np.ndarray, clipped_advantages: np.ndarray) -> None:
+        if self.tree is None:
+            return
+        self.tree.set(indices, clipped_advantages.astype(np.float64) ** self.alpha + _EPS)
+        if len(clipped_advantages):
+            self.max_priority = max(self.max_priority, float(clipped_advantages.max()))
+
+
+class SILLoss(NamedTuple):
+    total: torch.Tensor
+    policy: torch.Tensor
+    value: torch.Tensor
+    clipped_advantages: torch.Tensor
+    """(B,) ``(R - V)+``, detached: the new priorities."""
+
+
+def sil_loss(
+    logits: torch.Tensor,
+    values: torch.Tensor,
+    actions: torch.Tensor,
+    returns: torch.Tensor,
+    *,
+    value_coef: float,
+    weights: torch.Tensor | None = None,
+    max_advantage: float | None = None,
+) -> SILLoss:
+    """The SIL loss, averaged over the batch (importance-``weights`` optional).
+
+    ``policy = -log pi(a|s) (R - V)+`` with the advantage detached; ``value = 1/2 ((R - V)+)^2``;
+    ``total = policy + value_coef * value``. ``max_advantage`` clips ``(R - V)+`` from above, as in the
+    reference implementation.
+    """
+    advantages = (returns - values).clamp(min=0.0)
+    if max_advantage is not None:
+        advantages = advantages.clamp(max=max_advantage)
+    w = torch.ones_like(returns) if weights is None else weights
+    log_probs = F.log_softmax(logits, dim=-1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+    policy = -(log_probs * advantages.detach() * w).mean()
+    value = 0.5 * (advantages.pow(2) * w).mean()
+    return SILLoss(policy + value_coef * value, policy, value, advantages.detach())
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """``R_t = sum_k gamma^(k - t) r_k`` over a finished episode (float32)."""
+    out = np.zeros(len(rewards), dtype=np.float32)
+    running = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        running = float(rewards[t]) + gamma * running
+        out[t] = running
+    return out
