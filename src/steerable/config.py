@@ -1,0 +1,223 @@
+"""Training settings: one frozen dataclass whose every field says what it does, and its file format.
+
+A config file is JSON (or TOML) with any subset of the fields; unknown keys and wrong types are refused.
+Library code receives a `TrainConfig` and never changes it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from steerable.errors import InputError
+
+EDITING_MODES = ("bidirectional", "forward", "none")
+SCHEDULES = ("during", "after")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything `steerable.train.train` needs besides the map."""
+
+    # --- the run
+    episodes: int = 10_000
+    """Training episodes of the policy network (the paper: 10,000 on the grid)."""
+    seed: int = 0
+    """Seeds torch and the numpy generator (`steerable.seeding`)."""
+    torch_threads: int = 1
+    """torch threads; one is the fastest for networks this small."""
+    num_envs: int = 16
+    """Parallel copies of the env in the batched rollout."""
+    num_steps: int = 8
+    """Rollout length per copy between updates (n of the n-step returns)."""
+    max_steps: int = 200
+    """Episode length before truncation."""
+    log_every: int = 20
+    """Write a metrics row every this many updates."""
+
+    # --- A2C
+    learning_rate: float = 7e-4
+    """Adam step size of the policy network, RND predictor and inverse module."""
+    gamma: float = 0.99
+    """Discount of extrinsic returns, SIL returns and sub-goal returns."""
+    reward_scale: float = 1 / 30
+    """Extrinsic rewards are multiplied by this (the target's +30 becomes 1)."""
+    ent_coef: float = 0.01
+    """Entropy bonus."""
+    vf_coef: float = 0.5
+    """Weight of the value losses."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping."""
+    hidden: int = 64
+    """Width of the policy network."""
+
+    # --- RND
+    use_rnd: bool = True
+    """Random network distillation as exploration bonus."""
+    ext_coef: float = 2.0
+    """Weight of the extrinsic advantage."""
+    int_coef: float = 1.0
+    """Weight of the intrinsic advantage."""
+    int_gamma: float = 0.99
+    """Discount of intrinsic returns."""
+    int_episodic: bool = True
+    """Cut intrinsic returns at episode ends: leaving the grid then costs the bonus still to come (on this task
+    the non-episodic returns of RND's Atari setting taught the agent nothing before the episode budget ran out)."""
+    rnd_hidden: int = 64
+    """Width of RND's target and predictor."""
+    rnd_out: int = 32
+    """Output size of RND's target and predictor."""
+    obs_norm_warmup: int = 4
+    """Random-policy rollouts (of num_steps x num_envs) to initialise RND's observation normaliser."""
+
+    # --- SIL
+    use_sil: bool = True
+    """Self-imitation learning on D for the policy network."""
+    sil_updates: int = 4
+    """SIL updates per A2C update."""
+    sil_batch: int = 512
+    """SIL batch size."""
+    sil_value_coef: float = 0.01
+    """beta of the SIL loss."""
+    sil_capacity: int = 100_000
+    """Transitions held in D."""
+    sil_alpha: float = 0.6
+    """Priority exponent of D."""
+    sil_beta: float = 0.1
+    """Importance-weight exponent of D."""
+
+    # --- inverse module
+    inverse_hidden: int = 64
+    """Width of the inverse module."""
+    inverse_batch: int = 256
+    """Inverse module batch size (one update per A2C update)."""
+    inverse_capacity: int = 50_000
+    """Real moving transitions kept for the inverse module."""
+    inverse_holdout: float = 0.1
+    """Share of transitions held out to measure the inverse module's accuracy."""
+
+    # --- memory editing
+    editing: str = "bidirectional"
+    """Which trajectories feed D_s: bidirectional, forward (only), none (no sub-goal network)."""
+    shaping: bool = True
+    """Reward shaping for shorter paths (one point off per step above the shortest path)."""
+    subgoal_reward: float = 10.0
+    """r': the reward for reaching a sub-goal; large enough that shaped returns of sensible paths stay positive."""
+    goals_per_step: int = 4
+    """K: hindsight sub-goals sampled per step."""
+    near_fraction: float = 0.5
+    """Share of the K goals drawn from the near future."""
+    near_window: int = 4
+    """How far the near future reaches, in steps."""
+    drop_wrong_reverse: bool = False
+    """Cut reversed trajectories at the first step whose predicted action the env contradicts."""
+
+    # --- sub-goal network
+    subgoal_last_episodes: int = 0
+    """Feed D_s from the last N episodes only (the paper used 300 on key-door); 0: every episode."""
+    subgoal_schedule: str = "after"
+    """Train the sub-goal network during policy training (interleaved) or after it."""
+    subgoal_hidden: int = 128
+    """Width of the sub-goal network (policy and value MLPs)."""
+    subgoal_learning_rate: float = 1e-3
+    """Adam step size of the sub-goal network."""
+    subgoal_batch: int = 512
+    """Sub-goal network batch size."""
+    subgoal_updates_during: int = 1
+    """Sub-goal updates per A2C update when the schedule is 'during'."""
+    subgoal_updates_after: int = 3000
+    """Sub-goal updates after policy training (with either schedule)."""
+    subgoal_value_coef: float = 0.5
+    """beta of the sub-goal network's SIL loss (its value is a separate MLP)."""
+    subgoal_capacity: int = 1_000_000
+    """Edited samples held in D_s."""
+    subgoal_alpha: float = 0.0
+    """Priority exponent of D_s (0: uniform sampling, which is cheap on a D_s this large)."""
+
+    def validate(self) -> TrainConfig:
+        positive = (
+            "episodes",
+            "num_envs",
+            "num_steps",
+            "max_steps",
+            "hidden",
+            "sil_batch",
+            "sil_capacity",
+            "inverse_batch",
+            "inverse_capacity",
+            "goals_per_step",
+            "subgoal_batch",
+            "subgoal_capacity",
+            "subgoal_hidden",
+            "torch_threads",
+            "log_every",
+            "near_window",
+        )
+        for name in positive:
+            if getattr(self, name) < 1:
+                raise InputError(f"config: {name} must be at least 1, got {getattr(self, name)}")
+        if self.editing not in EDITING_MODES:
+            raise InputError(f"config: editing must be one of {', '.join(EDITING_MODES)}, got {self.editing!r}")
+        if self.subgoal_schedule not in SCHEDULES:
+            raise InputError(f"config: subgoal_schedule must be one of {', '.join(SCHEDULES)}")
+        if not 0.0 < self.gamma <= 1.0:
+            raise InputError(f"config: gamma must be in (0, 1], got {self.gamma}")
+        if self.subgoal_last_episodes < 0:
+            raise InputError("config: subgoal_last_episodes must be 0 (all) or a positive count")
+        return self
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def replace(self, **changes: Any) -> TrainConfig:
+        return config_from_dict({**self.to_json(), **changes}, source="overrides")
+
+
+def _coerce(name: str, kind: str, value: Any, source: str) -> Any:
+    if kind == "bool":
+        if isinstance(value, bool):
+            return value
+    elif kind == "int":
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+    elif kind == "float":
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+    elif kind == "str" and isinstance(value, str):
+        return value
+    raise InputError(f"{source}: field {name!r} must be {kind}, got {value!r}")
+
+
+def config_from_dict(data: dict[str, Any], *, source: str = "config") -> TrainConfig:
+    """A validated `TrainConfig` from a mapping of field names; unknown keys and wrong types are refused."""
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: a config is an object of settings")
+    known = {f.name: str(f.type) for f in fields(TrainConfig)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise InputError(f"{source}: unknown setting {unknown[0]!r} (see `steerable train --help`)")
+    values = {name: _coerce(name, known[name], value, source) for name, value in data.items()}
+    try:
+        return TrainConfig(**values).validate()
+    except InputError as err:
+        raise InputError(f"{source}: {err}") from None
+
+
+def load_config(path: str | Path) -> TrainConfig:
+    """Read a JSON or TOML config file (any subset of `TrainConfig`'s fields)."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such config file") from None
+    except (IsADirectoryError, UnicodeDecodeError):
+        raise InputError(f"{path}: not a text config file") from None
+    try:
+        data = tomllib.loads(raw) if path.suffix == ".toml" else json.loads(raw)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
+        raise InputError(f"{path}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {err}") from None
+    return config_from_dict(data, source=str(path))

@@ -1,0 +1,17 @@
+"""The one place randomness is seeded: torch's global generator and the numpy generator every loop draws from."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+
+def seed_everything(seed: int, *, torch_threads: int = 1) -> np.random.Generator:
+    """Seed torch (network initialisation) and return the numpy generator for everything else.
+
+    Also fixes torch's thread count: results are reproducible for a given count, and for networks this small
+    one thread is the fastest on CPU.
+    """
+    torch.manual_seed(seed)
+    torch.set_num_threads(torch_threads)
+    return np.random.default_rng(seed)
