@@ -9,12 +9,15 @@ import argparse
 import os
 import sys
 import traceback
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import NoReturn
 
+from steerable.config import TrainConfig, load_config
 from steerable.envs.maps import GridMap
+from steerable.envs.registry import default_map
 from steerable.errors import InputError
-from steerable.evaluate import OracleController, evaluate
+from steerable.evaluate import Controller, OracleController, evaluate
 from steerable.files import write_json_atomic
 from steerable.planning import Order
 from steerable.report import draw_scenario_set, format_eval_table
@@ -30,13 +33,90 @@ class _Parser(argparse.ArgumentParser):
         raise InputError(f"{self.prog}: {message} (see --help)")
 
 
+def _int_at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse type: a whole number >= ``minimum``, refused with a one-line message otherwise."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be {minimum} or more, got {value}")
+        return value
+
+    return parse
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from steerable.runs import CONFIG_FILE, save_run
+    from steerable.train import train
+
+    config = load_config(args.config) if args.config else TrainConfig()
+    overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
+    config = config.replace(**overrides) if overrides else config
+    grid_map = GridMap.from_file(args.map) if args.map else default_map()
+    if grid_map.start is None or grid_map.target is None:
+        raise InputError(f"{args.map}: the training map needs a start S and a target G")
+    if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
+        raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
+    with _Progress(config.episodes, "train") as bar:
+        result = train(config, grid_map, progress=bar)
+    save_run(result, args.out)
+    s = result.summary
+    print(
+        f"trained {s['episodes']} episodes ({s['env_steps']} env steps) in {s['train_seconds']:.1f} s, "
+        f"{s['env_steps_per_second']:.0f} env steps/s; policy reaches the target greedily: "
+        f"{'yes' if s['policy_reaches_target'] else 'no'}; inverse module accuracy {s['inverse_accuracy']:.3f}"
+    )
+    print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+class _Progress:
+    """A progress bar on a terminal (episodes, success rate, steps/s); silent in CI logs and pipes."""
+
+    def __init__(self, total: int, label: str) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=label, unit="ep", disable=not sys.stderr.isatty(), leave=False)
+
+    def __enter__(self) -> _Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+
+    def __call__(self, info: dict[str, float]) -> None:
+        self.bar.update(int(info["episodes"]) - self.bar.n)
+        self.bar.set_postfix(success=f"{info['success_rate']:.2f}", sps=f"{info['sps']:.0f}", refresh=False)
+
+
+def _controller(args: argparse.Namespace) -> tuple[Controller, GridMap | None, str, object]:
+    """The controller to evaluate, the map it lives on, its name, and the visit counts behind it."""
+    from steerable.controllers import PolicyController, SubgoalController
+    from steerable.runs import load_run
+
+    if args.oracle == bool(args.run):
+        raise InputError("evaluate: give either a run directory or --oracle")
+    if args.oracle:
+        grid_map = GridMap.from_file(args.map) if args.map else None
+        return OracleController(grid_map or default_map()), grid_map, "oracle", None
+    run = load_run(args.run)
+    if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):
+        raise InputError(f"{args.map}: not the map {args.run} was trained on ({run.grid_map.describe()})")
+    if args.controller == "policy":
+        return PolicyController(run.nets.policy, run.grid_map), run.grid_map, "policy", None
+    return SubgoalController(run.nets.subgoal, run.grid_map), run.grid_map, "subgoal", run.visits_subgoal
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    if not args.oracle:
-        raise InputError("evaluate: give --oracle (learned controllers come with `steerable train`)")
-    grid_map = GridMap.from_file(args.map) if args.map else None
+    controller, grid_map, name, visits = _controller(args)
     scenario_set = load_scenarios(args.scenarios, grid_map=grid_map)
+    if isinstance(controller, OracleController):
+        controller = OracleController(scenario_set.grid_map)
     order = Order(args.order) if args.order else None
-    report = evaluate(OracleController(scenario_set.grid_map), scenario_set, order=order, controller_name="oracle")
+    report = evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)  # type: ignore[arg-type]
     if args.json:
         write_json_atomic(args.json, report.to_json())
     print(format_eval_table(report))
@@ -68,20 +148,36 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="steerable", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    tr = sub.add_parser("train", help="train the policy network and the sub-goal network into a run directory")
+    tr.add_argument("task", choices=["grid"], help="the paper's 2D grid")
+    tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
+    tr.add_argument("--map", metavar="FILE", help="ASCII training map with S and G (default: the 20 x 20 grid)")
+    tr.add_argument("--episodes", type=_int_at_least(1), metavar="N", help="training episodes (default 10,000)")
+    tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
+    tr.add_argument("--config", metavar="FILE", help="JSON or TOML file with any TrainConfig settings")
+    tr.set_defaults(handler=_cmd_train)
+
     ev = sub.add_parser("evaluate", help="steer a controller through a scenario file by the paper's protocol")
+    ev.add_argument("run", nargs="?", metavar="RUN", help="a run directory from `steerable train`")
     ev.add_argument("--oracle", action="store_true", help="the BFS shortest-path controller (no training)")
+    ev.add_argument(
+        "--controller",
+        choices=["subgoal", "policy"],
+        default="subgoal",
+        help="with RUN: which network to steer (default: subgoal)",
+    )
     ev.add_argument("--scenarios", required=True, metavar="FILE|NAME", help="scenario file, or a shipped set")
     ev.add_argument("--map", metavar="FILE", help="ASCII map file (default: the file's map, else the default grid)")
     ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
     ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
-    ev.set_defaults(run=_cmd_evaluate)
+    ev.set_defaults(handler=_cmd_evaluate)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenario sets, or draw one")
     sc.add_argument("action", choices=["list", "draw"])
     sc.add_argument("source", nargs="?", metavar="FILE|NAME", help="with draw: the scenario set")
     sc.add_argument("--png", metavar="FILE", help="with draw: where to write the picture")
     sc.add_argument("--oracle", action="store_true", help="with draw: draw the BFS oracle's paths too")
-    sc.set_defaults(run=_cmd_scenarios)
+    sc.set_defaults(handler=_cmd_scenarios)
     return parser
 
 
@@ -89,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``steerable`` console script; returns the exit status."""
     try:
         args = build_parser().parse_args(argv)
-        return int(args.run(args))
+        return int(args.handler(args))
     except InputError as err:
         print(f"steerable: error: {err}", file=sys.stderr)
         return EXIT_INPUT

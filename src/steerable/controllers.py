@@ -1,0 +1,49 @@
+"""Controllers the evaluator steers (`steerable.evaluate.Controller`): the learned networks as policies."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from steerable.envs.maps import GridMap, Pos
+from steerable.nets import ActorCritic, SubgoalNet, goal_features
+
+
+@dataclass
+class SubgoalController:
+    """The sub-goal network, acting greedily (argmax) towards the given goal by default."""
+
+    net: SubgoalNet
+    grid_map: GridMap
+    greedy: bool = True
+    rng: np.random.Generator | None = None
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        features = goal_features(np.array([position]), np.array([goal]), self.grid_map.width, self.grid_map.height)
+        with torch.inference_mode():
+            logits, _ = self.net(torch.from_numpy(features))
+        return _choose(logits[0], self.greedy, self.rng)
+
+
+@dataclass
+class PolicyController:
+    """The policy network: it only knows the training target, so the given goal is ignored."""
+
+    net: ActorCritic
+    grid_map: GridMap
+    greedy: bool = True
+    rng: np.random.Generator | None = None
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        with torch.inference_mode():
+            logits, _, _ = self.net(torch.from_numpy(self.grid_map.normalise(position))[None])
+        return _choose(logits[0], self.greedy, self.rng)
+
+
+def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None) -> int:
+    if greedy:
+        return int(logits.argmax())
+    probs = torch.softmax(logits.double(), -1).numpy()
+    return int((rng or np.random.default_rng()).choice(len(probs), p=probs / probs.sum()))

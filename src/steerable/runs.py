@@ -1,0 +1,162 @@
+"""Run directories: what `steerable train` writes and `steerable evaluate RUN` reads.
+
+A run directory holds::
+
+    config.json            format, version, the resolved TrainConfig, the map rows
+    policy.safetensors     every network, safetensors (never pickle), each tagged with format and version
+    subgoal.safetensors
+    inverse.safetensors
+    rnd.safetensors
+    int_return_rms.safetensors
+    metrics.jsonl          one row of slash-grouped metrics every few updates
+    tb/                    the same metrics as TensorBoard events
+    visits.json            visit counts per cell: every training episode, and the trajectories behind D_s
+    summary.json           wall times, throughput, inverse-module accuracy, reverse-action errors, greedy check
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from steerable import __version__
+from steerable.config import TrainConfig, config_from_dict
+from steerable.envs.maps import GridMap
+from steerable.errors import InputError
+from steerable.files import write_json_atomic, write_text_atomic
+from steerable.train import Networks, TrainResult, build_networks
+
+RUN_FORMAT = "steerable-run"
+RUN_VERSION = 1
+CONFIG_FILE = "config.json"
+
+
+@dataclass
+class Run:
+    """A loaded run directory."""
+
+    path: Path
+    config: TrainConfig
+    grid_map: GridMap
+    nets: Networks
+    visits_all: np.ndarray
+    visits_subgoal: np.ndarray
+    summary: dict[str, Any]
+
+
+def save_run(result: TrainResult, out: str | Path, *, extra_summary: dict[str, Any] | None = None) -> Path:
+    """Write ``result`` to a new run directory ``out`` (refused if ``out`` already holds a run)."""
+    out = Path(out)
+    if (out / CONFIG_FILE).exists():
+        raise InputError(f"{out}: already holds a run; choose another --out or remove it first")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__}
+    for name, module in result.nets.modules().items():
+        tensors = {k: v.detach().clone().contiguous() for k, v in module.state_dict().items()}
+        save_file(tensors, str(out / f"{name}.safetensors"), metadata={**meta, "network": name})
+    write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in result.metrics))
+    _write_tensorboard(out / "tb", result.metrics)
+    write_json_atomic(
+        out / "visits.json",
+        {
+            "all": result.visits_all.tolist(),
+            "subgoal": result.visits_subgoal.tolist(),
+        },
+    )
+    write_json_atomic(out / "summary.json", {**result.summary, **(extra_summary or {})})
+    # config.json last: its presence marks a complete run.
+    write_json_atomic(
+        out / CONFIG_FILE,
+        {
+            "format": RUN_FORMAT,
+            "version": RUN_VERSION,
+            "steerable": __version__,
+            "config": result.config.to_json(),
+            "map": result.grid_map.to_rows(),
+        },
+    )
+    return out
+
+
+def _write_tensorboard(folder: Path, rows: list[dict[str, float]]) -> None:
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:  # tensorboard is a dependency; without it the JSONL metrics still stand
+        return
+    writer = SummaryWriter(log_dir=str(folder))
+    for row in rows:
+        step = int(row.get("global_step", 0))
+        for key, value in row.items():
+            if key != "global_step" and np.isfinite(value):
+                writer.add_scalar(key, value, step)
+    writer.close()
+
+
+def load_run(path: str | Path) -> Run:
+    """Read a run directory; any missing, foreign or corrupt part is an `InputError` naming the file."""
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError(f"{path}: no such run directory")
+    config_path = path / CONFIG_FILE
+    try:
+        header = json.loads(config_path.read_text("utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: not a run directory (no {CONFIG_FILE}; was training interrupted?)") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise InputError(f"{config_path}: corrupt (not JSON)") from None
+    if not isinstance(header, dict) or header.get("format") != RUN_FORMAT:
+        raise InputError(f"{config_path}: not a steerable run")
+    if header.get("version") != RUN_VERSION:
+        raise InputError(
+            f"{config_path}: run format version {header.get('version')}, this steerable reads {RUN_VERSION}"
+        )
+    try:
+        config = config_from_dict(header["config"], source=str(config_path))
+        grid_map = GridMap.from_rows(header["map"])
+    except (KeyError, TypeError):
+        raise InputError(f"{config_path}: corrupt (missing config or map)") from None
+    except InputError as err:
+        raise InputError(f"{config_path}: {err}") from None
+    nets = build_networks(config, grid_map)
+    for name, module in nets.modules().items():
+        _load_module(path / f"{name}.safetensors", name, module)
+    try:
+        visits = json.loads((path / "visits.json").read_text("utf-8"))
+        visits_all = np.asarray(visits["all"], dtype=np.int64)
+        visits_subgoal = np.asarray(visits["subgoal"], dtype=np.int64)
+    except (FileNotFoundError, json.JSONDecodeError, KeyError, TypeError, ValueError):
+        raise InputError(f"{path / 'visits.json'}: missing or corrupt") from None
+    if visits_all.shape != (grid_map.height, grid_map.width) or visits_subgoal.shape != visits_all.shape:
+        raise InputError(f"{path / 'visits.json'}: visit counts do not fit the {grid_map.describe()}")
+    try:
+        summary = json.loads((path / "summary.json").read_text("utf-8"))
+    except (FileNotFoundError, json.JSONDecodeError):
+        summary = {}
+    return Run(path, config, grid_map, nets, visits_all, visits_subgoal, summary)
+
+
+def _load_module(file: Path, name: str, module: torch.nn.Module) -> None:
+    if not file.exists():
+        raise InputError(f"{file}: missing checkpoint")
+    try:
+        tensors = load_file(str(file))
+        with open(file, "rb") as handle:
+            size = int.from_bytes(handle.read(8), "little")
+            meta = json.loads(handle.read(size)).get("__metadata__", {})
+    except (SafetensorError, OSError, ValueError, json.JSONDecodeError) as err:
+        raise InputError(f"{file}: corrupt checkpoint ({str(err).splitlines()[0][:80]})") from None
+    if meta.get("format") != RUN_FORMAT or meta.get("network") != name:
+        raise InputError(f"{file}: not a steerable {name} checkpoint")
+    try:
+        module.load_state_dict(tensors)
+    except RuntimeError:
+        raise InputError(f"{file}: does not fit the network its run's config describes") from None

@@ -1,0 +1,148 @@
+"""`steerable train` and `steerable evaluate RUN`: output, and bad runs, flags and files exiting 2."""
+
+import json
+
+import pytest
+
+from steerable.cli import main
+
+TINY = {"episodes": 60, "max_steps": 24, "subgoal_updates_after": 10, "subgoal_batch": 64}
+
+
+def _run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("runs")
+    map_file = folder / "six.txt"
+    map_file.write_text("......\n......\n......\n......\n......\n.....S\n".replace("......\n", "G.....\n", 1))
+    config = folder / "tiny.json"
+    config.write_text(json.dumps(TINY))
+    code = main(
+        ["train", "grid", "--out", str(folder / "run"), "--map", str(map_file), "--config", str(config), "--seed", "1"]
+    )
+    assert code == 0
+    return folder
+
+
+def test_train_writes_a_complete_run(trained):
+    run = trained / "run"
+    for name in (
+        "config.json",
+        "policy.safetensors",
+        "subgoal.safetensors",
+        "inverse.safetensors",
+        "rnd.safetensors",
+        "metrics.jsonl",
+        "visits.json",
+        "summary.json",
+    ):
+        assert (run / name).is_file(), name
+    assert any((run / "tb").iterdir())
+    header = json.loads((run / "config.json").read_text())
+    assert header["config"]["episodes"] == 60 and header["config"]["seed"] == 1
+    assert header["map"][0] == "G....." and len(header["map"]) == 6
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert rows and "charts/success_rate" in rows[-1] and "inverse/accuracy" in rows[-1]
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["episodes"] == 60 and "policy_reaches_target" in summary
+
+
+def test_evaluate_run_json_marks_visited_subgoals(trained, tmp_path, capsys):
+    scen = tmp_path / "s.json"
+    scen.write_text(
+        json.dumps({"scenarios": [{"name": "a", "start": [0, 0], "subgoals": [[5, 5], [0, 5]], "target": [5, 0]}]})
+    )
+    out_file = tmp_path / "r.json"
+    code, out, _ = _run(capsys, "evaluate", trained / "run", "--scenarios", scen, "--json", out_file)
+    assert code == 0 and "(subgoal, order nearest)" in out
+    result = json.loads(out_file.read_text())["scenarios"][0]
+    assert result["subgoals_visited_in_training"][0] is True  # the training start
+    code, out, _ = _run(capsys, "evaluate", trained / "run", "--scenarios", scen, "--controller", "policy")
+    assert code == 0 and "(policy," in out
+
+
+def _one_line_exit_2(capsys, argv, fragment):
+    code, out, err = _run(capsys, *argv)
+    assert code == 2 and out == "", err
+    assert err.count("\n") == 1 and "Traceback" not in err and fragment in err, err
+
+
+def test_bad_runs_exit_2(trained, tmp_path, capsys):
+    _one_line_exit_2(capsys, ["evaluate", tmp_path / "none", "--scenarios", "grid-26"], "no such run directory")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    _one_line_exit_2(capsys, ["evaluate", empty, "--scenarios", "grid-26"], "not a run directory")
+    # The run was trained on a 6 x 6 map: grid-26 (no map of its own) does not fit, four-rooms (13 x 13) differs.
+    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--scenarios", "grid-26"], "off the 6x6 map")
+    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--scenarios", "four-rooms"], "but the run uses")
+    other_map = tmp_path / "other.txt"
+    other_map.write_text("S....\n....G\n")
+    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--scenarios", "grid-26", "--map", other_map], "not the map")
+    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--oracle", "--scenarios", "grid-26"], "either")
+
+
+@pytest.mark.parametrize("damage", ["missing", "corrupt", "foreign", "config"])
+def test_damaged_checkpoints_exit_2_and_name_the_file(trained, tmp_path, capsys, damage):
+    import shutil
+
+    run = tmp_path / "copy"
+    shutil.copytree(trained / "run", run)
+    if damage == "missing":
+        (run / "subgoal.safetensors").unlink()
+        fragment = "subgoal.safetensors: missing"
+    elif damage == "corrupt":
+        (run / "subgoal.safetensors").write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all}")
+        fragment = "subgoal.safetensors: corrupt"
+    elif damage == "foreign":
+        shutil.copy(run / "policy.safetensors", run / "subgoal.safetensors")
+        fragment = "not a steerable subgoal checkpoint"
+    else:
+        (run / "config.json").write_text("{")
+        fragment = "config.json: corrupt"
+    scen = tmp_path / "s.json"
+    scen.write_text(json.dumps({"scenarios": [{"name": "a", "start": [0, 0], "target": [5, 0]}]}))
+    _one_line_exit_2(capsys, ["evaluate", run, "--scenarios", scen], fragment)
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["train", "grid", "--out", "X", "--episodes", "0"], "1 or more"),
+        (["train", "grid", "--out", "X", "--episodes", "many"], "whole number"),
+        (["train", "grid", "--out", "X", "--seed", "-1"], "0 or more"),
+        (["train", "maze", "--out", "X"], "invalid choice"),
+        (["train", "grid"], "--out"),
+        (["train", "grid", "--out", "X", "--map", "missing.txt"], "no such map file"),
+        (["train", "grid", "--out", "X", "--config", "missing.json"], "no such config file"),
+        (["evaluate", "RUN", "--scenarios", "grid-26", "--controller", "brain"], "invalid choice"),
+    ],
+)
+def test_bad_train_flags_exit_2(capsys, argv, fragment):
+    _one_line_exit_2(capsys, argv, fragment)
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ('{"episodez": 3}', "unknown setting 'episodez'"),
+        ('{"episodes": "3"}', "must be int"),
+        ('{"editing": "sideways"}', "editing must be one of"),
+        ("{", "not valid JSON"),
+    ],
+)
+def test_bad_config_files_exit_2(tmp_path, capsys, content, fragment):
+    config = tmp_path / "c.json"
+    config.write_text(content)
+    _one_line_exit_2(capsys, ["train", "grid", "--out", tmp_path / "r", "--config", config], fragment)
+    assert not (tmp_path / "r").exists()
+
+
+def test_training_into_an_existing_run_is_refused_and_keeps_it(trained, capsys):
+    before = (trained / "run" / "config.json").read_text()
+    _one_line_exit_2(capsys, ["train", "grid", "--out", trained / "run", "--episodes", "5"], "already holds a run")
+    assert (trained / "run" / "config.json").read_text() == before
