@@ -122,7 +122,7 @@ def test_visit_counts_cover_the_trajectories_behind_ds(small_run):
     assert (small_run.visits_all >= small_run.visits_subgoal).all()
 
 
-@pytest.mark.parametrize(("schedule", "last"), [("during", 0), ("after", 50), ("during", 50)])
+@pytest.mark.parametrize(("schedule", "last"), [("during", 0), ("after", 50), ("after", 0)])
 def test_schedules_and_episode_selection(schedule, last):
     config = TrainConfig(
         episodes=120,

@@ -109,12 +109,17 @@ class TrainConfig:
     """r': the reward for reaching a sub-goal; large enough that shaped returns of sensible paths stay positive."""
     goals_per_step: int = 4
     """K: hindsight sub-goals sampled per step."""
-    near_fraction: float = 0.5
-    """Share of the K goals drawn from the near future."""
+    near_fraction: float = 0.75
+    """Share of the K goals drawn from the near future (0.5 left the greedy agent dithering beside an
+    occasional goal; 0.75 steered every scenario in every seed tried)."""
     near_window: int = 4
     """How far the near future reaches, in steps."""
     drop_wrong_reverse: bool = False
     """Cut reversed trajectories at the first step whose predicted action the env contradicts."""
+
+    shared: bool = False
+    """Ablation: no separate sub-goal network; the policy network (goal-conditioned, the training target as
+    its goal) also imitates D_s, with as many updates as SIL on D."""
 
     # --- sub-goal network
     subgoal_last_episodes: int = 0
@@ -168,6 +173,8 @@ class TrainConfig:
             raise InputError(f"config: gamma must be in (0, 1], got {self.gamma}")
         if self.subgoal_last_episodes < 0:
             raise InputError("config: subgoal_last_episodes must be 0 (all) or a positive count")
+        if self.subgoal_last_episodes and self.subgoal_schedule == "during":
+            raise InputError("config: the last N episodes are only known after training: use subgoal_schedule 'after'")
         return self
 
     def to_json(self) -> dict[str, Any]:

@@ -13,9 +13,13 @@ from steerable.nets import ActorCritic, SubgoalNet, goal_features
 
 @dataclass
 class SubgoalController:
-    """The sub-goal network, acting greedily (argmax) towards the given goal by default."""
+    """A goal-conditioned network, acting greedily (argmax) towards the given goal by default.
 
-    net: SubgoalNet
+    The sub-goal network, or the shared ablation's policy network: anything whose first output is the logits
+    over goal features ``[s, g, g - s]``.
+    """
+
+    net: SubgoalNet | ActorCritic
     grid_map: GridMap
     greedy: bool = True
     rng: np.random.Generator | None = None
@@ -23,7 +27,7 @@ class SubgoalController:
     def act(self, position: Pos, goal: Pos) -> int:
         features = goal_features(np.array([position]), np.array([goal]), self.grid_map.width, self.grid_map.height)
         with torch.inference_mode():
-            logits, _ = self.net(torch.from_numpy(features))
+            logits = self.net(torch.from_numpy(features))[0]
         return _choose(logits[0], self.greedy, self.rng)
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import torch
 
@@ -15,3 +17,8 @@ def seed_everything(seed: int, *, torch_threads: int = 1) -> np.random.Generator
     torch.manual_seed(seed)
     torch.set_num_threads(torch_threads)
     return np.random.default_rng(seed)
+
+
+def derive_seed(seed: int, stream: str) -> int:
+    """A seed for a named sub-stream (``"subgoal"``, a trial number...): stable across runs and machines."""
+    return (seed * 1_000_003 + zlib.crc32(stream.encode())) % 2**32

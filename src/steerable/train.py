@@ -9,22 +9,24 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
 
 from steerable.config import TrainConfig
+from steerable.controllers import PolicyController, SubgoalController
 from steerable.editing import EditSettings, edit_episode
-from steerable.envs.maps import GridMap
+from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID
 from steerable.envs.vector import VectorGrid, tabulate
+from steerable.evaluate import Controller
 from steerable.nets import GOAL_FEATURE_DIM, RND, ActorCritic, InverseModule, RunningMeanStd, SubgoalNet, goal_features
-from steerable.seeding import seed_everything
-from steerable.sil import SILReplay, discounted_returns, sil_loss
+from steerable.seeding import derive_seed, seed_everything
+from steerable.sil import SILBatch, SILReplay, discounted_returns, sil_loss
 
 ProgressFn = Callable[[dict[str, float]], None]
 
@@ -52,7 +54,7 @@ class Networks:
 def build_networks(config: TrainConfig, grid_map: GridMap) -> Networks:
     """Fresh networks for ``config`` (initialised from torch's global generator: seed first)."""
     return Networks(
-        policy=ActorCritic(2, config.hidden),
+        policy=ActorCritic(GOAL_FEATURE_DIM if config.shared else 2, config.hidden),
         rnd=RND(2, config.rnd_hidden, config.rnd_out),
         inverse=InverseModule(2, config.inverse_hidden, diff_scale=max(grid_map.width, grid_map.height) - 1),
         subgoal=SubgoalNet(GOAL_FEATURE_DIM, config.subgoal_hidden),
@@ -72,6 +74,8 @@ class TrainResult:
     """(H, W) visit counts of every training episode."""
     visits_subgoal: np.ndarray
     """(H, W) visit counts of the trajectories behind D_s."""
+    trajectories: list[Trajectory]
+    """The trajectories behind D_s (for learning other sub-goal variants from the same policy run)."""
 
 
 class TransitionBuffer:
@@ -112,26 +116,82 @@ def nstep_returns(
     return returns
 
 
-class SubgoalLearner:
-    """D_s and the sub-goal network's SIL updates."""
+class Trajectory(NamedTuple):
+    """A finished episode as positions ``p_0 .. p_T`` (T + 1, 2), actions (T,), and whether it left the grid."""
 
-    def __init__(self, net: SubgoalNet, config: TrainConfig, grid_map: GridMap) -> None:
+    positions: np.ndarray
+    actions: np.ndarray
+    left_grid: bool
+
+
+class SubgoalLearner:
+    """D_s, the memory editing that fills it, and the sub-goal network's SIL updates."""
+
+    def __init__(
+        self,
+        net: SubgoalNet,
+        config: TrainConfig,
+        grid_map: GridMap,
+        inverse: InverseModule,
+        rng: np.random.Generator,
+    ) -> None:
         self.net = net
         self.config = config
+        self.grid_map = grid_map
+        self.inverse = inverse
+        self.rng = rng
         self.width, self.height = grid_map.width, grid_map.height
+        self.obs_of = torch.from_numpy(tabulate(grid_map).obs.copy())
         self.replay = SILReplay(config.subgoal_capacity, 2, alpha=config.subgoal_alpha, beta=config.sil_beta)
         self.optimizer = torch.optim.Adam(net.parameters(), lr=config.subgoal_learning_rate, fused=True)
-        self.num_updates = 0
+        self.settings = EditSettings(
+            goals_per_step=config.goals_per_step,
+            near_fraction=config.near_fraction,
+            near_window=config.near_window,
+            gamma=config.gamma,
+            subgoal_reward=config.subgoal_reward,
+            shaping=config.shaping,
+        )
+        self.visits = np.zeros((self.height, self.width), dtype=np.int64)
+        self.stats = {"edited_episodes": 0, "reverse_steps": 0, "wrong_reverse": 0, "subgoal_updates": 0}
 
-    def add(self, positions: np.ndarray, goals: np.ndarray, actions: np.ndarray, returns: np.ndarray) -> None:
-        keys = np.stack([positions[:, 1] * self.width + positions[:, 0], goals[:, 1] * self.width + goals[:, 0]], 1)
-        self.replay.add(keys, actions, returns)
+    def add_episode(self, trajectory: Trajectory) -> None:
+        """Edit one finished episode (forward, and backward with the inverse module's actions) into D_s."""
+        positions, actions = trajectory.positions, trajectory.actions
+        inverse_actions = None
+        if self.config.editing == "bidirectional" and len(actions):
+            obs = self.obs_of[positions[:, 1] * self.width + positions[:, 0]]
+            with torch.inference_mode():
+                inverse_actions = self.inverse(obs[1:], obs[:-1]).argmax(-1).numpy()  # f(s_t+1, s_t)
+        edit = edit_episode(
+            positions,
+            actions,
+            left_grid=trajectory.left_grid,
+            inverse_actions=inverse_actions,
+            grid_map=self.grid_map,
+            settings=self.settings,
+            rng=self.rng,
+            drop_wrong_reverse=self.config.drop_wrong_reverse,
+        )
+        samples = edit.samples
+        keys = np.stack([_cells(samples.positions, self.width), _cells(samples.goals, self.width)], 1)
+        self.replay.add(keys, samples.actions, samples.returns)
+        self.visits.reshape(-1)[np.unique(_cells(positions, self.width))] += 1
+        self.stats["edited_episodes"] += 1
+        self.stats["reverse_steps"] += edit.reverse_steps
+        self.stats["wrong_reverse"] += edit.wrong_reverse
 
-    def update(self, rng: np.random.Generator) -> dict[str, float]:
-        batch = self.replay.sample(self.config.subgoal_batch, rng)
+    def sample(self) -> tuple[torch.Tensor, SILBatch]:
+        """A batch of D_s and its goal features (B, 6)."""
+        batch = self.replay.sample(self.config.subgoal_batch, self.rng)
         pos = np.stack([batch.keys[:, 0] % self.width, batch.keys[:, 0] // self.width], 1)
         goal = np.stack([batch.keys[:, 1] % self.width, batch.keys[:, 1] // self.width], 1)
-        logits, values = self.net(torch.from_numpy(goal_features(pos, goal, self.width, self.height)))
+        return torch.from_numpy(goal_features(pos, goal, self.width, self.height)), batch
+
+    def update(self) -> dict[str, float]:
+        """One SIL update of the sub-goal network on a batch of D_s."""
+        features, batch = self.sample()
+        logits, values = self.net(features)
         loss = sil_loss(
             logits,
             values,
@@ -145,11 +205,37 @@ class SubgoalLearner:
         torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.config.max_grad_norm * 10)
         self.optimizer.step()
         self.replay.update_priorities(batch.indices, loss.clipped_advantages.numpy())
-        self.num_updates += 1
+        self.stats["subgoal_updates"] += 1
         return {
             "losses/subgoal_policy": float(loss.policy.detach()),
             "losses/subgoal_value": float(loss.value.detach()),
         }
+
+
+def _cells(positions: np.ndarray, width: int) -> np.ndarray:
+    return positions[:, 1] * width + positions[:, 0]
+
+
+def learn_subgoals(
+    trajectories: Iterable[Trajectory],
+    *,
+    inverse: InverseModule,
+    config: TrainConfig,
+    grid_map: GridMap,
+) -> SubgoalLearner:
+    """A fresh sub-goal network trained from ``trajectories`` alone (the 'after' schedule).
+
+    Seeded from ``config.seed`` on a stream of its own, so variants (forward only, no shaping, other episodes)
+    can be learned from one policy run and compared on equal terms.
+    """
+    rng = seed_everything(derive_seed(config.seed, "subgoal"), torch_threads=config.torch_threads)
+    learner = SubgoalLearner(SubgoalNet(GOAL_FEATURE_DIM, config.subgoal_hidden), config, grid_map, inverse, rng)
+    for trajectory in trajectories:
+        learner.add_episode(trajectory)
+    if len(learner.replay):
+        for _ in range(config.subgoal_updates_after):
+            learner.update()
+    return learner
 
 
 def train(
@@ -170,6 +256,12 @@ def train(
     table = tabulate(grid_map)
     obs_of = torch.from_numpy(table.obs.copy())
     width, height = grid_map.width, grid_map.height
+    # What the policy network sees of a cell: the observation, or (shared) s || target as goal features.
+    policy_in = obs_of
+    if config.shared:
+        cells_xy = np.stack([np.arange(width * height) % width, np.arange(width * height) // width], 1)
+        target_xy = np.broadcast_to(np.asarray(grid_map.target), cells_xy.shape)
+        policy_in = torch.from_numpy(goal_features(cells_xy, target_xy, width, height))
     num_envs, num_steps = config.num_envs, config.num_steps
 
     policy, rnd, inverse = nets.policy, nets.rnd, nets.inverse
@@ -178,43 +270,13 @@ def train(
     params = [*policy.parameters(), *rnd.predictor.parameters(), *inverse.parameters()]
     optimizer = torch.optim.Adam(params, lr=config.learning_rate, eps=1e-5, fused=True)
     sil = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
-    subgoals = SubgoalLearner(nets.subgoal, config, grid_map)
-    edit_settings = EditSettings(
-        goals_per_step=config.goals_per_step,
-        near_fraction=config.near_fraction,
-        near_window=config.near_window,
-        gamma=config.gamma,
-        subgoal_reward=config.subgoal_reward,
-        shaping=config.shaping,
-    )
+    during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
+    learner = SubgoalLearner(nets.subgoal, config, grid_map, inverse, rng) if during else None
     inverse_train, inverse_holdout = TransitionBuffer(config.inverse_capacity), TransitionBuffer(10_000)
-    kept: deque[tuple[np.ndarray, np.ndarray, bool]] = deque(
-        maxlen=config.subgoal_last_episodes if config.subgoal_last_episodes else None
-    )
+    # The trajectories behind D_s: every episode, or the last N (edited after policy training).
+    kept: deque[Trajectory] = deque(maxlen=config.subgoal_last_episodes or None)
     visits_all = np.zeros(width * height, dtype=np.int64)
     reward_filter = np.zeros(num_envs)
-    edit_stats = {"reverse_steps": 0, "wrong_reverse": 0, "edited_episodes": 0}
-
-    def edit_into_ds(positions: np.ndarray, actions: np.ndarray, left: bool) -> None:
-        inverse_actions = None
-        if config.editing == "bidirectional" and len(actions):
-            obs = obs_of[positions[:, 1] * width + positions[:, 0]]
-            with torch.no_grad():
-                inverse_actions = inverse(obs[1:], obs[:-1]).argmax(-1).numpy()
-        edit = edit_episode(
-            positions,
-            actions,
-            left_grid=left,
-            inverse_actions=inverse_actions,
-            grid_map=grid_map,
-            settings=edit_settings,
-            rng=rng,
-            drop_wrong_reverse=config.drop_wrong_reverse,
-        )
-        subgoals.add(*edit.samples)
-        edit_stats["reverse_steps"] += edit.reverse_steps
-        edit_stats["wrong_reverse"] += edit.wrong_reverse
-        edit_stats["edited_episodes"] += 1
 
     def finish(cells: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool) -> None:
         visits_all[np.unique(cells)] += 1
@@ -226,11 +288,10 @@ def train(
         inverse_holdout.add(rows[holdout])
         inverse_train.add(rows[~holdout])
         if config.editing != "none":
-            positions = np.stack([cells % width, cells // width], 1)
-            if config.subgoal_schedule == "during" and not config.subgoal_last_episodes:
-                edit_into_ds(positions, actions, left)
-            else:
-                kept.append((positions, actions, left))
+            trajectory = Trajectory(np.stack([cells % width, cells // width], 1), actions, left)
+            kept.append(trajectory)
+            if learner is not None:
+                learner.add_episode(trajectory)
 
     # RND's observation normaliser starts from random-policy observations.
     if config.use_rnd:
@@ -261,7 +322,7 @@ def train(
         for step in range(num_steps):
             cells = venv.cells.copy()
             with torch.inference_mode():
-                logits, _, _ = policy(obs_of[cells])
+                logits, _, _ = policy(policy_in[cells])
             actions = sample_actions(logits, rng)
             out = venv.step(actions)
             buf_cells[step], buf_next[step], buf_actions[step] = cells, out.cells, actions
@@ -290,10 +351,10 @@ def train(
         global_step += num_steps * num_envs
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages
-        obs = obs_of[buf_cells.reshape(-1)]
+        obs = policy_in[buf_cells.reshape(-1)]
         next_obs = obs_of[buf_next.reshape(-1)]
         with torch.no_grad():
-            _, last_ext, last_int = policy(obs_of[venv.cells])
+            _, last_ext, last_int = policy(policy_in[venv.cells])
             _, old_ext, old_int = policy(obs)
         ext_returns = nstep_returns(
             buf_rewards, buf_dones, old_ext.numpy().reshape(num_steps, num_envs), last_ext.numpy(), config.gamma
@@ -351,7 +412,7 @@ def train(
             new_priorities = []
             for k in range(config.sil_updates):
                 part = slice(k * config.sil_batch, (k + 1) * config.sil_batch)
-                logits_b, values_b, _ = policy(obs_of[batches.keys[part, 0]])
+                logits_b, values_b, _ = policy(policy_in[batches.keys[part, 0]])
                 out_loss = sil_loss(
                     logits_b,
                     values_b,
@@ -370,11 +431,28 @@ def train(
                 new_priorities.append(out_loss.clipped_advantages.numpy())
             sil.update_priorities(batches.indices, np.concatenate(new_priorities))
             sil_value = float(out_loss.value.detach())
+        if config.shared and learner is not None and len(learner.replay) >= config.sil_batch:
+            # The ablation the paper finds "confused": the same network also imitates the edited sub-goal samples.
+            for _ in range(config.sil_updates):
+                features, batch = learner.sample()
+                logits_b, values_b, _ = policy(features)
+                shared_loss = sil_loss(
+                    logits_b,
+                    values_b,
+                    torch.from_numpy(batch.actions),
+                    torch.from_numpy(batch.returns),
+                    value_coef=config.sil_value_coef,
+                    weights=torch.from_numpy(batch.weights),
+                )
+                optimizer.zero_grad()
+                shared_loss.total.backward()
+                torch.nn.utils.clip_grad_norm_(policy.parameters(), config.max_grad_norm)
+                optimizer.step()
 
         # --- sub-goal network during policy training
-        if config.subgoal_schedule == "during" and len(subgoals.replay) >= config.subgoal_batch:
+        if learner is not None and not config.shared and len(learner.replay) >= config.subgoal_batch:
             for _ in range(config.subgoal_updates_during):
-                subgoals.update(rng)
+                learner.update()
 
         update += 1
         if update % config.log_every == 0 or num_episodes >= config.episodes:
@@ -408,21 +486,20 @@ def train(
             )
 
     policy_seconds = time.perf_counter() - started
-    # --- sub-goal network after (or finishing) policy training, from the episodes kept for D_s
-    for positions, actions, left in kept:
-        edit_into_ds(positions, actions, left)
+    # --- the sub-goal network after policy training, from the trajectories kept for D_s (or finishing 'during')
     subgoal_started = time.perf_counter()
-    if config.editing != "none" and len(subgoals.replay):
-        for _ in range(config.subgoal_updates_after):
-            subgoals.update(rng)
-
-    visits_subgoal = np.zeros(width * height, dtype=np.int64)
     if config.editing != "none":
-        if config.subgoal_schedule == "during" and not config.subgoal_last_episodes:
-            visits_subgoal = visits_all.copy()
-        for positions, _, _ in kept:
-            visits_subgoal[np.unique(positions[:, 1] * width + positions[:, 0])] += 1
-    greedy_path, reaches = greedy_rollout(policy, grid_map, max_steps=config.max_steps)
+        if learner is None:
+            learner = learn_subgoals(kept, inverse=inverse, config=config, grid_map=grid_map)
+            nets.subgoal = learner.net
+        elif len(learner.replay) and not config.shared:
+            for _ in range(config.subgoal_updates_after):
+                learner.update()
+    visits_subgoal = learner.visits if learner is not None else np.zeros((height, width), dtype=np.int64)
+    edit_stats = learner.stats if learner is not None else {}
+    greedy_path, reaches = greedy_rollout(
+        policy_controller(nets, config, grid_map), grid_map, max_steps=config.max_steps
+    )
     summary = {
         "policy_reaches_target": reaches,
         "policy_greedy_steps": len(greedy_path) - 1,
@@ -436,8 +513,7 @@ def train(
         "final_success_rate": float(np.mean(recent_success)) if recent_success else 0.0,
         "inverse_accuracy": holdout_accuracy(inverse, obs_of, inverse_holdout),
         "inverse_holdout_size": inverse_holdout.size,
-        "subgoal_samples": len(subgoals.replay),
-        "subgoal_updates": subgoals.num_updates,
+        "subgoal_samples": len(learner.replay) if learner is not None else 0,
         **edit_stats,
     }
     return TrainResult(
@@ -447,8 +523,16 @@ def train(
         metrics,
         summary,
         visits_all.reshape(height, width),
-        visits_subgoal.reshape(height, width),
+        visits_subgoal,
+        list(kept),
     )
+
+
+def policy_controller(nets: Networks, config: TrainConfig, grid_map: GridMap) -> Controller:
+    """The policy network as a controller: steered by goal features when shared, else goal-blind."""
+    if config.shared:
+        return SubgoalController(nets.policy, grid_map)
+    return PolicyController(nets.policy, grid_map)
 
 
 def holdout_accuracy(inverse: InverseModule, obs_of: torch.Tensor, holdout: TransitionBuffer) -> float:
@@ -461,15 +545,13 @@ def holdout_accuracy(inverse: InverseModule, obs_of: torch.Tensor, holdout: Tran
     return float((predicted == rows[:, 2]).mean())
 
 
-def greedy_rollout(policy: ActorCritic, grid_map: GridMap, *, max_steps: int) -> tuple[list[tuple[int, int]], bool]:
-    """The policy network's greedy path from the map's start; whether it reached the target."""
-    assert grid_map.start is not None
+def greedy_rollout(controller: Controller, grid_map: GridMap, *, max_steps: int) -> tuple[list[Pos], bool]:
+    """A controller's greedy path from the map's start with the target as goal; whether it got there."""
+    assert grid_map.start is not None and grid_map.target is not None
     pos = grid_map.start
     path = [pos]
     for _ in range(max_steps):
-        with torch.inference_mode():
-            logits, _, _ = policy(torch.from_numpy(grid_map.normalise(pos))[None])
-        pos, left = grid_map.step(pos, int(logits.argmax()))
+        pos, left = grid_map.step(pos, controller.act(pos, grid_map.target))
         if left:
             return path, False
         path.append(pos)
