@@ -144,6 +144,87 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from steerable.experiments import GridBudget, reproduce_grid
+    from steerable.grid_report import write_grid_report
+
+    if (args.out / "results.json").exists():
+        raise InputError(f"{args.out}: already holds a reproduction; choose another --out or remove it first")
+    budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
+    print(f"reproducing the grid experiment: {budget.seeds} seed(s) x {budget.episodes} episodes", file=sys.stderr)
+    results = reproduce_grid(budget=budget, log=lambda line: print(line, file=sys.stderr))
+    command = "steerable reproduce grid --out DIR" + (" --quick" if args.quick else "")
+    command += f" --seeds {args.seeds}" if args.seeds else ""
+    report = write_grid_report(results, args.out, command=command)
+    from steerable.grid_report import ablation_markdown
+
+    print(ablation_markdown(results))
+    print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
+    return EXIT_OK
+
+
+def _position(text: str) -> tuple[int, int]:
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return int(parts[0]), int(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
+
+
+def _cmd_steer(args: argparse.Namespace) -> int:
+    from steerable.controllers import PolicyController, SubgoalController
+    from steerable.evaluate import run_scenario
+    from steerable.report import draw_scenario, path_ascii
+    from steerable.runs import load_run
+    from steerable.scenarios import DEFAULT_BUDGET, parse_scenarios
+
+    run = load_run(args.run)
+    data = {
+        "scenarios": [
+            {
+                "name": "steer",
+                "start": list(args.start),
+                "subgoals": [list(p) for p in args.via],
+                "target": list(args.target),
+            }
+        ]
+    }
+    scenario_set = parse_scenarios(data, source="steer", grid_map=run.grid_map)
+    controller: Controller = (
+        PolicyController(run.nets.policy, run.grid_map)
+        if args.controller == "policy"
+        else SubgoalController(run.nets.subgoal, run.grid_map)
+    )
+    result = run_scenario(
+        controller,
+        scenario_set.scenarios[0],
+        grid_map=run.grid_map,
+        order=Order(args.order),
+        budget_per_subgoal=args.budget or DEFAULT_BUDGET,
+        visit_counts=run.visits_subgoal,
+    )
+    print(path_ascii(run.grid_map, scenario_set.scenarios[0], result.path))
+    print(
+        f"{'success' if result.success else 'FAILED'}: sub-goals {result.subgoals_reached}/{result.subgoals_total}, "
+        f"steps {result.steps}, optimal steps {result.optimal_steps} (ratio {result.optimal_ratio:.2f})"
+        + (", left the grid" if result.left_grid else "")
+    )
+    if args.png:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(4, 4.2))
+        ax = fig.subplots()
+        draw_scenario(ax, run.grid_map, scenario_set.scenarios[0], path=result.path)
+        ax.set_title(f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
+        fig.tight_layout()
+        Path(args.png).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.png, dpi=110)
+        print(f"wrote {args.png}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="steerable", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -171,6 +252,24 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
     ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
     ev.set_defaults(handler=_cmd_evaluate)
+
+    rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
+    rp.add_argument("task", choices=["grid"], help="the 2D grid experiment")
+    rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
+    rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (about 2 minutes)")
+    rp.add_argument("--seeds", type=_int_at_least(1), metavar="N", help="seeds (default 3; 1 with --quick)")
+    rp.set_defaults(handler=_cmd_reproduce)
+
+    st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
+    st.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
+    st.add_argument("--start", required=True, type=_position, metavar="X,Y")
+    st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
+    st.add_argument("--target", required=True, type=_position, metavar="X,Y")
+    st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
+    st.add_argument("--controller", choices=["subgoal", "policy"], default="subgoal")
+    st.add_argument("--budget", type=_int_at_least(1), metavar="N", help="steps per given goal (default 100)")
+    st.add_argument("--png", metavar="FILE", help="also save the picture")
+    st.set_defaults(handler=_cmd_steer)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenario sets, or draw one")
     sc.add_argument("action", choices=["list", "draw"])

@@ -138,8 +138,8 @@ class TrainConfig:
     """Sub-goal updates after policy training (with either schedule)."""
     subgoal_value_coef: float = 0.5
     """beta of the sub-goal network's SIL loss (its value is a separate MLP)."""
-    subgoal_capacity: int = 1_000_000
-    """Edited samples held in D_s."""
+    subgoal_capacity: int = 4_000_000
+    """Edited samples held in D_s (enough for every episode of a 10,000-episode grid run, about 3.2 million)."""
     subgoal_alpha: float = 0.0
     """Priority exponent of D_s (0: uniform sampling, which is cheap on a D_s this large)."""
 

@@ -19,7 +19,7 @@ from steerable.controllers import PolicyController, SubgoalController
 from steerable.envs.maps import GridMap
 from steerable.evaluate import Controller, EvalReport, evaluate
 from steerable.scenarios import ScenarioSet
-from steerable.train import TrainResult, Trajectory, learn_subgoals, train
+from steerable.train import TrainResult, Trajectory, greedy_rollout, learn_subgoals, train
 
 # name -> (editing, shaping) of the sub-goal network, the paper's ablations (SPEC, method step 6).
 SUBGOAL_VARIANTS: dict[str, tuple[str, bool]] = {
@@ -66,70 +66,207 @@ def late_subset(trajectories: Sequence[Trajectory], count: int) -> list[Trajecto
     return list(trajectories[-count:])
 
 
+def _subgoal_variant(
+    name: str,
+    trajectories: Sequence[Trajectory],
+    result: TrainResult,
+    config: TrainConfig,
+    scenario_sets: dict[str, ScenarioSet],
+) -> dict[str, Any]:
+    editing, shaping = SUBGOAL_VARIANTS[name.removesuffix("_all")]
+    variant_config = config.replace(editing=editing, shaping=shaping, subgoal_schedule="after")
+    grid_map = result.grid_map
+    learner = learn_subgoals(trajectories, inverse=result.nets.inverse, config=variant_config, grid_map=grid_map)
+    controller = SubgoalController(learner.net, grid_map)
+    evaluation = evaluate_sets(controller, scenario_sets, learner.visits, name)
+    out: dict[str, Any] = evaluation.to_json()
+    _, reached = greedy_rollout(controller, grid_map, max_steps=config.max_steps)
+    counts = [unvisited_subgoals(report) for report in evaluation.reports.values()]
+    out.update(
+        {
+            "edit_stats": learner.stats,
+            "train_target": {"success": reached},
+            "episodes": len(trajectories),
+            "cells_visited": int((learner.visits > 0).sum()),
+            "unvisited_subgoals": sum(c[0] for c in counts),
+            "unvisited_reached": sum(c[1] for c in counts),
+        }
+    )
+    return out
+
+
 def grid_seed(
     config: TrainConfig,
     grid_map: GridMap,
     scenario_sets: dict[str, ScenarioSet],
     *,
-    variants: Sequence[str] = tuple(SUBGOAL_VARIANTS),
     late_episodes: int = LATE_EPISODES,
+    shared: bool = True,
     progress: Callable[[dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
-    """Everything the grid experiment measures for one seed (``config.seed``)."""
+    """Everything the grid experiment measures for one seed (``config.seed``).
+
+    The sub-goal ablations (forward, bidirectional, bidirectional_shaped) learn from the last
+    ``late_episodes`` episodes, when the policy has converged and walks near-identical routes up and left (the
+    paper's setting: D_s from the policy's trajectories). ``*_all`` variants learn from every episode,
+    exploration included.
+    """
     started = time.perf_counter()
-    result: TrainResult = train(config, grid_map, progress=progress)
+    result: TrainResult = train(config.replace(editing="none"), grid_map, progress=progress)
     out: dict[str, Any] = {"seed": config.seed, "train": result.summary, "variants": {}}
     policy = PolicyController(result.nets.policy, grid_map)
     out["variants"]["policy"] = evaluate_sets(policy, scenario_sets, None, "policy").to_json()
-    inverse = result.nets.inverse
-    for name in variants:
-        editing, shaping = SUBGOAL_VARIANTS[name]
-        variant_config = config.replace(editing=editing, shaping=shaping, subgoal_schedule="after")
-        learner = learn_subgoals(result.trajectories, inverse=inverse, config=variant_config, grid_map=grid_map)
-        controller = SubgoalController(learner.net, grid_map)
-        out["variants"][name] = evaluate_sets(controller, scenario_sets, learner.visits, name).to_json()
-        out["variants"][name]["edit_stats"] = learner.stats
-    # The sub-goal network from late episodes only (the policy has converged: narrow, near-identical routes).
     late = late_subset(result.trajectories, late_episodes)
-    learner = learn_subgoals(late, inverse=inverse, config=config.replace(subgoal_schedule="after"), grid_map=grid_map)
-    late_eval = evaluate_sets(SubgoalController(learner.net, grid_map), scenario_sets, learner.visits, "late")
-    counts = [unvisited_subgoals(report) for report in late_eval.reports.values()]
-    out["late"] = {
-        "episodes": len(late),
-        "cells_visited": int((learner.visits > 0).sum()),
-        "cells_free": len(grid_map.free_cells),
-        "unvisited_subgoals": sum(c[0] for c in counts),
-        "unvisited_reached": sum(c[1] for c in counts),
-        **late_eval.to_json(),
-    }
+    for name in SUBGOAL_VARIANTS:
+        out["variants"][name] = _subgoal_variant(name, late, result, config, scenario_sets)
+    for name in ("forward_all", "bidirectional_shaped_all"):
+        out["variants"][name] = _subgoal_variant(name, result.trajectories, result, config, scenario_sets)
+    out["cells_free"] = len(grid_map.free_cells)
     out["visits_all"] = result.visits_all.tolist()
+    out["metrics"] = result.metrics
+    if shared:
+        # The ablation: one goal-conditioned policy network that also imitates D_s.
+        shared_run = train(config.replace(shared=True, editing="bidirectional"), grid_map)
+        controller = SubgoalController(shared_run.nets.policy, grid_map)
+        out["variants"]["shared"] = evaluate_sets(controller, scenario_sets, None, "shared").to_json()
+        out["shared_train"] = shared_run.summary
+        out["visits_shared"] = shared_run.visits_all.tolist()
     out["seconds"] = time.perf_counter() - started
     return out
 
 
-def summarise(seed_results: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Mean and spread over seeds of every variant's summary numbers, per scenario set."""
+ABLATIONS = (
+    "policy",
+    "shared",
+    "forward",
+    "bidirectional",
+    "bidirectional_shaped",
+    "forward_all",
+    "bidirectional_shaped_all",
+)
+SET_KEYS = {"grid-26": "grid26", "grid-20": "grid20"}
+
+# SPEC's table of the paper's claims, printed beside ours.
+PAPER_GRID = {
+    "policy": "reaches the target always",
+    "shared": "confused, fails to reach the target",
+    "forward": "fails on the test scenarios",
+    "bidirectional": "all sub-goals and targets of the 26 scenarios reached; 20 scenarios: mean 411.45 steps",
+    "bidirectional_shaped": "all reached; 20 scenarios: mean 338.25 steps (17.8% fewer than without shaping)",
+    "forward_all": "-",
+    "bidirectional_shaped_all": "-",
+}
+
+
+@dataclass(frozen=True)
+class GridBudget:
+    """How big a reproduction is: the paper's budgets, or a quick run of the same shape."""
+
+    episodes: int
+    subgoal_updates: int
+    seeds: int
+
+    @classmethod
+    def of(cls, *, quick: bool, seeds: int | None) -> GridBudget:
+        if quick:
+            return cls(episodes=3000, subgoal_updates=1500, seeds=seeds or 1)
+        return cls(episodes=10_000, subgoal_updates=3000, seeds=seeds or 3)
+
+
+def _seed_job(payload: tuple[dict[str, Any], list[str], int]) -> dict[str, Any]:
+    """One seed of the grid experiment, in a worker process (arguments and result are plain data)."""
+    from steerable.config import config_from_dict
+    from steerable.envs.registry import default_map
+    from steerable.scenarios import load_scenarios
+
+    config_data, set_names, late = payload
+    sets = {name: load_scenarios(name) for name in set_names}
+    return grid_seed(config_from_dict(config_data), default_map(), sets, late_episodes=late)
+
+
+def reproduce_grid(
+    *,
+    budget: GridBudget,
+    base: TrainConfig | None = None,
+    workers: int = 2,
+    log: Callable[[str], None] = lambda line: None,
+) -> dict[str, Any]:
+    """The paper's grid experiment over ``budget.seeds`` seeds, seeds in parallel worker processes.
+
+    Returns the ``results.json`` data: per ablation the training-target check and the summary numbers on
+    grid-26 and grid-20 (mean over seeds, with each seed's value), the late-episodes experiment, and per seed
+    everything the figures need.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    started = time.perf_counter()
+    base = (base or TrainConfig()).replace(episodes=budget.episodes, subgoal_updates_after=budget.subgoal_updates)
+    payloads = [(base.replace(seed=seed).to_json(), list(SET_KEYS), LATE_EPISODES) for seed in range(budget.seeds)]
+    seed_results: list[dict[str, Any]] = [{} for _ in payloads]
+    context = multiprocessing.get_context("spawn")  # fresh interpreters: no torch state shared through fork
+    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(payloads))), mp_context=context) as pool:
+        futures = {pool.submit(_seed_job, payload): k for k, payload in enumerate(payloads)}
+        from concurrent.futures import as_completed
+
+        for future in as_completed(futures):
+            k = futures[future]
+            seed_results[k] = future.result()
+            s = seed_results[k]["train"]
+            log(
+                f"seed {k}: {s['episodes']} episodes, policy reaches the target: "
+                f"{'yes' if s['policy_reaches_target'] else 'no'}, {seed_results[k]['seconds']:.0f} s"
+            )
+    return {
+        "experiment": "grid",
+        "budget": {"episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates, "seeds": budget.seeds},
+        "config": base.to_json(),
+        "wall_seconds": time.perf_counter() - started,
+        "ablations": ablation_table(seed_results),
+        "late": late_table(seed_results),
+        "paper": PAPER_GRID,
+        "seeds": seed_results,
+    }
+
+
+def _target_reached(seed: dict[str, Any], name: str) -> bool:
+    if name == "policy":
+        return bool(seed["train"]["policy_reaches_target"])
+    if name == "shared":
+        return bool(seed["shared_train"]["policy_reaches_target"])
+    # A sub-goal network steered from the training start to the training target (no sub-goals).
+    return bool(seed["variants"][name].get("train_target", {}).get("success", False))
+
+
+def ablation_table(seed_results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``{NAME: {"train_target_reached", "grid26": {...}, "grid20": {...}}}``, means over seeds (results.json)."""
     table: dict[str, Any] = {}
-    names = [n for n in seed_results[0]["variants"]]
-    for name in [*names, "late"]:
-        per_set: dict[str, Any] = {}
-
-        def source(r: dict[str, Any], n: str = name) -> dict[str, Any]:
-            return r["late"] if n == "late" else r["variants"][n]
-
-        for set_name, first in source(seed_results[0]).items():
-            if not isinstance(first, dict) or "summary" not in first:
-                continue
-            stats = {}
-            for key in ("success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio"):
-                values = [source(r)[set_name]["summary"][key] for r in seed_results]
+    for name in ABLATIONS:
+        if name not in seed_results[0]["variants"]:
+            continue
+        reached = [_target_reached(seed, name) for seed in seed_results]
+        entry: dict[str, Any] = {"train_target_reached": all(reached), "train_target_reached_seeds": reached}
+        for set_name, key in SET_KEYS.items():
+            summaries = [seed["variants"][name][set_name]["summary"] for seed in seed_results]
+            entry[key] = {}
+            for metric in ("success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio"):
+                values = [s[metric] for s in summaries]
                 known = [v for v in values if v is not None]
-                stats[key] = {
-                    "mean": float(np.mean(known)) if known else None,
-                    "min": float(np.min(known)) if known else None,
-                    "max": float(np.max(known)) if known else None,
-                    "values": values,
-                }
-            per_set[set_name] = stats
-        table[name] = per_set
+                entry[key][metric] = float(np.mean(known)) if known else None
+                entry[key][f"{metric}_seeds"] = values
+        table[name] = entry
     return table
+
+
+def late_table(seed_results: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Sub-goals in cells the trajectories behind D_s never visited, and how many were reached."""
+    out: dict[str, Any] = {"cells_free": seed_results[0]["cells_free"]}
+    for name in ("bidirectional_shaped", "bidirectional_shaped_all"):
+        entries = [seed["variants"][name] for seed in seed_results]
+        out[name] = {
+            "episodes": entries[0]["episodes"],
+            "cells_visited_seeds": [e["cells_visited"] for e in entries],
+            "unvisited_subgoals_seeds": [e["unvisited_subgoals"] for e in entries],
+            "unvisited_reached_seeds": [e["unvisited_reached"] for e in entries],
+        }
+    return out

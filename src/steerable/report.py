@@ -38,6 +38,21 @@ def format_eval_table(report: EvalReport) -> str:
     return "\n".join(lines)
 
 
+SUBGOAL_MARKS = "123456789abcdefghijklmnopqrstuvwxyz"
+
+
+def path_ascii(grid_map: GridMap, scenario: Scenario, path: Sequence[Pos]) -> str:
+    """The map as text with the path drawn: ``*`` path, ``S`` start, ``1 2 ...`` sub-goals, ``G`` target."""
+    rows = [list(row) for row in grid_map.to_rows(marks=False)]
+    for x, y in path:
+        rows[y][x] = "*"
+    for k, (x, y) in enumerate(scenario.subgoals):
+        rows[y][x] = SUBGOAL_MARKS[k] if k < len(SUBGOAL_MARKS) else "o"
+    rows[scenario.start[1]][scenario.start[0]] = "S"
+    rows[scenario.target[1]][scenario.target[0]] = "G"
+    return "\n".join("".join(row) for row in rows)
+
+
 def draw_map(ax: Axes, grid_map: GridMap, *, heat: np.ndarray | None = None) -> None:
     """The map on ``ax``: walls dark, optional heat map of visit counts, cell (x, y) centred on (x, y)."""
     background = np.where(grid_map.wall_mask, 0.25, 0.97)
@@ -94,6 +109,41 @@ def draw_scenario_set(
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
+    return _save(fig, out)
+
+
+def draw_heatmaps(panels: Sequence[tuple[str, GridMap, np.ndarray]], out: str | Path) -> Path:
+    """Visit-count heat maps side by side, blue (rarely) to red (often), log-scaled (the paper's Fig. 4)."""
+    fig = Figure(figsize=(3.6 * len(panels), 3.8))
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    for ax, (title, grid_map, counts) in zip(axes, panels, strict=True):
+        draw_map(ax, grid_map, heat=np.log1p(np.asarray(counts, dtype=float)))
+        ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def draw_training_curves(runs: Sequence[Sequence[dict[str, float]]], out: str | Path) -> Path:
+    """Success rate, episode length and inverse-module accuracy against episodes, one line per seed."""
+    fig = Figure(figsize=(11, 3.2))
+    axes = fig.subplots(1, 3)
+    keys = (
+        ("charts/success_rate", "success rate (last 100 episodes)"),
+        ("charts/episodic_length", "episode length"),
+        ("inverse/accuracy", "inverse module accuracy (held out)"),
+    )
+    for ax, (key, label) in zip(axes, keys, strict=True):
+        for seed, rows in enumerate(runs):
+            ax.plot([r["episodes"] for r in rows], [r[key] for r in rows], linewidth=1, label=f"seed {seed}")
+        ax.set_xlabel("episodes", fontsize=8)
+        ax.set_title(label, fontsize=9)
+        ax.tick_params(labelsize=7)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _save(fig: Figure, out: str | Path) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

@@ -273,7 +273,8 @@ def train(
     during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
     learner = SubgoalLearner(nets.subgoal, config, grid_map, inverse, rng) if during else None
     inverse_train, inverse_holdout = TransitionBuffer(config.inverse_capacity), TransitionBuffer(10_000)
-    # The trajectories behind D_s: every episode, or the last N (edited after policy training).
+    # The trajectories behind D_s: every episode, or the last N (edited after policy training). Kept with
+    # editing "none" too, so that sub-goal variants can be learned from them later (`learn_subgoals`).
     kept: deque[Trajectory] = deque(maxlen=config.subgoal_last_episodes or None)
     visits_all = np.zeros(width * height, dtype=np.int64)
     reward_filter = np.zeros(num_envs)
@@ -287,11 +288,10 @@ def train(
         holdout = rng.random(len(rows)) < config.inverse_holdout
         inverse_holdout.add(rows[holdout])
         inverse_train.add(rows[~holdout])
-        if config.editing != "none":
-            trajectory = Trajectory(np.stack([cells % width, cells // width], 1), actions, left)
-            kept.append(trajectory)
-            if learner is not None:
-                learner.add_episode(trajectory)
+        trajectory = Trajectory(np.stack([cells % width, cells // width], 1), actions, left)
+        kept.append(trajectory)
+        if learner is not None:
+            learner.add_episode(trajectory)
 
     # RND's observation normaliser starts from random-policy observations.
     if config.use_rnd:
