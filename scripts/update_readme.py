@@ -1,16 +1,22 @@
-"""Rewrite the generated block of README.md from the code (``make readme``); tests check it is current."""
+"""Rewrite the generated blocks of README.md from the code and the committed results (``make readme``).
+
+Tests check that the blocks are current, so the README never shows a number the code did not produce.
+"""
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
 from steerable.evaluate import OracleController, evaluate
+from steerable.grid_report import ablation_markdown, contrasts
 from steerable.report import format_eval_table
 from steerable.scenarios import load_scenarios
 
-README = Path(__file__).resolve().parent.parent / "README.md"
-START, END = "<!-- generated:oracle -->", "<!-- /generated:oracle -->"
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+GRID_RESULTS = ROOT / "results" / "grid" / "results.json"
 
 
 def oracle_block() -> str:
@@ -23,10 +29,30 @@ def oracle_block() -> str:
     return "```\n" + "\n".join(lines) + "\n```"
 
 
+def grid_block() -> str:
+    """The ablation table and contrasts of the committed grid reproduction."""
+    results = json.loads(GRID_RESULTS.read_text())
+    budget = results["budget"]
+    cpus = results.get("machine", {}).get("cpus", "?")
+    head = (
+        f"{budget['seeds']} seeds x {budget['episodes']} episodes, {results['wall_seconds']:.0f} s wall time "
+        f"on {cpus} CPU cores (mean over seeds, range in brackets):"
+    )
+    return "\n".join([head, "", ablation_markdown(results), "", *[f"- {line}" for line in contrasts(results)]])
+
+
+BLOCKS = {"oracle": oracle_block, "grid": grid_block}
+
+
 def render(text: str) -> str:
-    head, rest = text.split(START, 1)
-    _, tail = rest.split(END, 1)
-    return f"{head}{START}\n{oracle_block()}\n{END}{tail}"
+    for name, make in BLOCKS.items():
+        start, end = f"<!-- generated:{name} -->", f"<!-- /generated:{name} -->"
+        if start not in text:
+            continue
+        head, rest = text.split(start, 1)
+        _, tail = rest.split(end, 1)
+        text = f"{head}{start}\n{make()}\n{end}{tail}"
+    return text
 
 
 if __name__ == "__main__":

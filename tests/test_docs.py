@@ -18,7 +18,7 @@ def _setup_commands():
 def test_readme_opens_with_exactly_two_setup_commands():
     commands = _setup_commands()
     assert len(commands) == 2 and all("\n" not in c for c in commands)
-    assert "pip install -q torch==2.13.0" in commands[0] and "steerable " in commands[0]
+    assert "pip install -q torch==2.13.0" in commands[0] and "steerable reproduce grid" in commands[0]
     assert "'.[test]'" in commands[1] and "pytest" in commands[1]
 
 
@@ -31,6 +31,19 @@ def test_ci_runs_exactly_the_readme_test_command():
     assert ci_lines == [_setup_commands()[1]]
 
 
-def test_generated_readme_block_is_current():
+def test_generated_readme_blocks_are_current():
     text = ROOT.joinpath("README.md").read_text()
+    assert "<!-- generated:grid -->" in text and "<!-- generated:oracle -->" in text
     assert update_readme.render(text) == text, "run `make readme`"
+
+
+def test_committed_grid_results_match_their_report():
+    import json
+
+    results = json.loads((ROOT / "results" / "grid" / "results.json").read_text())
+    report = (ROOT / "results" / "grid" / "report.md").read_text()
+    from steerable.grid_report import ablation_markdown
+
+    assert ablation_markdown(results) in report
+    for name in ("fig4_heatmaps", "fig7_grid-20_shaped"):
+        assert (ROOT / "results" / "grid" / "figures" / f"{name}.png").is_file()

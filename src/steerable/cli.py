@@ -148,12 +148,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from steerable.experiments import GridBudget, reproduce_grid
     from steerable.grid_report import write_grid_report
 
-    if (args.out / "results.json").exists():
-        raise InputError(f"{args.out}: already holds a reproduction; choose another --out or remove it first")
+    if (args.out / "results.json").exists() and not args.force:
+        raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
     budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
     print(f"reproducing the grid experiment: {budget.seeds} seed(s) x {budget.episodes} episodes", file=sys.stderr)
     results = reproduce_grid(budget=budget, log=lambda line: print(line, file=sys.stderr))
-    command = "steerable reproduce grid --out DIR" + (" --quick" if args.quick else "")
+    command = f"steerable reproduce grid --out {args.out}" + (" --quick" if args.quick else "")
     command += f" --seeds {args.seeds}" if args.seeds else ""
     report = write_grid_report(results, args.out, command=command)
     from steerable.grid_report import ablation_markdown
@@ -225,6 +225,20 @@ def _cmd_steer(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from steerable.bench import run_bench, write_bench
+
+    print(
+        f"benchmarking ({'quick' if args.quick else 'full'}): training, env and forward limits, memory", file=sys.stderr
+    )
+    results = run_bench(quick=args.quick)
+    command = "steerable bench --out DIR" + (" --quick" if args.quick else "")
+    path = write_bench(results, args.out, command=command)
+    print(path.read_text())
+    print(f"wrote {args.out / 'bench.json'} and {path}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="steerable", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -258,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (about 2 minutes)")
     rp.add_argument("--seeds", type=_int_at_least(1), metavar="N", help="seeds (default 3; 1 with --quick)")
+    rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
     rp.set_defaults(handler=_cmd_reproduce)
 
     st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
@@ -270,6 +285,11 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--budget", type=_int_at_least(1), metavar="N", help="steps per given goal (default 100)")
     st.add_argument("--png", metavar="FILE", help="also save the picture")
     st.set_defaults(handler=_cmd_steer)
+
+    bn = sub.add_parser("bench", help="measure training throughput and the limits beside it")
+    bn.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write bench.json and bench.md")
+    bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
+    bn.set_defaults(handler=_cmd_bench)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenario sets, or draw one")
     sc.add_argument("action", choices=["list", "draw"])

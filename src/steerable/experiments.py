@@ -217,8 +217,12 @@ def reproduce_grid(
                 f"seed {k}: {s['episodes']} episodes, policy reaches the target: "
                 f"{'yes' if s['policy_reaches_target'] else 'no'}, {seed_results[k]['seconds']:.0f} s"
             )
+    import os
+    import platform
+
     return {
         "experiment": "grid",
+        "machine": {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()},
         "budget": {"episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates, "seeds": budget.seeds},
         "config": base.to_json(),
         "wall_seconds": time.perf_counter() - started,

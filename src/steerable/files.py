@@ -32,6 +32,6 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     return path
 
 
-def write_json_atomic(path: str | Path, data: Any) -> Path:
-    """`write_text_atomic` of ``data`` as indented JSON."""
-    return write_text_atomic(path, json.dumps(data, indent=2) + "\n")
+def write_json_atomic(path: str | Path, data: Any, *, indent: int | None = 2) -> Path:
+    """`write_text_atomic` of ``data`` as JSON (indented unless ``indent=None``: large results stay small)."""
+    return write_text_atomic(path, json.dumps(data, indent=indent) + "\n")

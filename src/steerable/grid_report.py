@@ -146,6 +146,20 @@ def unvisited_details(seed: dict[str, Any], name: str) -> list[str]:
     return lines
 
 
+def _without_later_paths(results: dict[str, Any]) -> dict[str, Any]:
+    """results.json keeps every number, but paths only for seed 0 (the figures' seed): megabytes otherwise."""
+    import copy
+
+    trimmed = copy.deepcopy(results)
+    for seed in trimmed["seeds"][1:]:
+        for variant in seed["variants"].values():
+            for key in SET_KEYS:
+                for scenario in variant.get(key, {}).get("scenarios", []):
+                    scenario.pop("path", None)
+                    scenario.pop("goals_given", None)
+    return trimmed
+
+
 def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
     out_dir = Path(out_dir)
@@ -197,7 +211,7 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
             )
     draw_training_curves([seed["metrics"] for seed in results["seeds"]], figures / "training_curves.png")
 
-    write_json_atomic(out_dir / "results.json", results)
+    write_json_atomic(out_dir / "results.json", _without_later_paths(results), indent=None)
     budget = results["budget"]
     lines = [
         "# Reproduction: the 2D grid experiment",
@@ -225,7 +239,8 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
         "",
         f"The sub-goal networks above (`forward`, `bidirectional`, `bidirectional_shaped`) learn only from the last "
         f"{results['late']['bidirectional_shaped']['episodes']} training episodes, after the policy has converged "
-        "and walks near-identical routes up and left (D_s from the policy's trajectories, as in the paper). "
+        "and its trajectories run up and left from the start to the target (D_s from the policy's trajectories, as "
+        "in the paper). "
         f"`bidirectional_shaped`: {late_markdown(results, 'bidirectional_shaped')} The `*_all` rows learn from "
         f"every episode, RND's early exploration included: {late_markdown(results, 'bidirectional_shaped_all')}",
         "",
