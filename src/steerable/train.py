@@ -355,13 +355,15 @@ def train(
         next_obs = obs_of[buf_next.reshape(-1)]
         with torch.no_grad():
             _, last_ext, last_int = policy(policy_in[venv.cells])
-            _, old_ext, old_int = policy(obs)
+        # One forward pass serves both: its values, detached, are the baseline of the advantages.
+        logits, v_ext, v_int = policy(obs)
+        old_ext, old_int = v_ext.detach(), v_int.detach()
         ext_returns = nstep_returns(
             buf_rewards, buf_dones, old_ext.numpy().reshape(num_steps, num_envs), last_ext.numpy(), config.gamma
         )
         if config.use_rnd:
-            with torch.no_grad():
-                int_rewards = rnd(next_obs).numpy().reshape(num_steps, num_envs)
+            novelty = rnd(next_obs)  # the predictor's error: the bonus (detached) and its loss (below)
+            int_rewards = novelty.detach().numpy().reshape(num_steps, num_envs)
             filtered = np.empty_like(int_rewards, dtype=np.float64)
             for t in range(num_steps):  # RND's reward forward filter: normalise by the std of intrinsic returns
                 reward_filter = reward_filter * config.int_gamma + int_rewards[t]
@@ -376,7 +378,6 @@ def train(
                 last_int.numpy(),
                 config.int_gamma,
             )
-        logits, v_ext, v_int = policy(obs)
         ext_ret_t = torch.from_numpy(ext_returns.reshape(-1))
         advantages = config.ext_coef * (ext_ret_t - old_ext)
         value_loss = 0.5 * (ext_ret_t - v_ext).pow(2).mean()
@@ -385,7 +386,7 @@ def train(
             int_ret_t = torch.from_numpy(int_returns.reshape(-1))
             advantages = advantages + config.int_coef * (int_ret_t - old_int)
             value_loss = value_loss + 0.5 * (int_ret_t - v_int).pow(2).mean()
-            rnd_loss = rnd(next_obs).mean()
+            rnd_loss = novelty.mean()
         log_probs = F.log_softmax(logits, dim=-1)
         chosen = log_probs.gather(-1, torch.from_numpy(buf_actions.reshape(-1, 1))).squeeze(-1)
         entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
@@ -409,17 +410,20 @@ def train(
         sil_value = 0.0
         if config.use_sil and len(sil) >= config.sil_batch // 4:
             batches = sil.sample(config.sil_batch * config.sil_updates, rng)
+            sil_in = policy_in[batches.keys[:, 0]]
+            sil_actions, sil_returns = torch.from_numpy(batches.actions), torch.from_numpy(batches.returns)
+            sil_weights = torch.from_numpy(batches.weights)
             new_priorities = []
             for k in range(config.sil_updates):
                 part = slice(k * config.sil_batch, (k + 1) * config.sil_batch)
-                logits_b, values_b, _ = policy(policy_in[batches.keys[part, 0]])
+                logits_b, values_b, _ = policy(sil_in[part])
                 out_loss = sil_loss(
                     logits_b,
                     values_b,
-                    torch.from_numpy(batches.actions[part]),
-                    torch.from_numpy(batches.returns[part]),
+                    sil_actions[part],
+                    sil_returns[part],
                     value_coef=config.sil_value_coef,
-                    weights=torch.from_numpy(batches.weights[part]),
+                    weights=sil_weights[part],
                     max_advantage=1.0,
                 )
                 # The A2C optimizer: its second-moment estimates keep SIL's small value coefficient small (a
