@@ -14,13 +14,44 @@ def test_bench_files_have_the_contract_keys(tmp_path):
     results = {
         "quick": True,
         "machine": machine(),
-        "throughput": {"steerable": 1.0, "steerable_end_to_end": 1.0, "env_limit": 2.0, "forward_limit": 3.0},
+        "throughput": {
+            "steerable": 1.0,
+            "steerable_end_to_end": 1.0,
+            "sb3_a2c": 2.0,
+            "sb3_ppo": 0.5,
+            "env_limit": 2.0,
+            "forward_limit": 3.0,
+        },
+        "ratios": {"steerable_over_sb3_a2c": 0.5, "steerable_over_sb3_ppo": 2.0},
         "training": {"episodes": 1.0, "env_steps": 2.0, "train_seconds": 0.5},
+        "time_to_steer": {
+            "threshold": 0.95,
+            "cap_seconds": 45.0,
+            "steerable": {
+                "reached": True,
+                "env_steps": 100,
+                "seconds": 1.0,
+                "success_rate": 1.0,
+                "mean_optimal_ratio": 1.0,
+                "checks": [],
+            },
+            "sb3_dqn_her": {
+                "reached": False,
+                "env_steps": 60,
+                "seconds": 45.0,
+                "success_rate": 0.0,
+                "mean_optimal_ratio": None,
+                "checks": [],
+            },
+        },
         "memory": {"peak_rss_mib_train_grid": 100.0},
         "seconds": 1.0,
     }
     md = write_bench(results, tmp_path, command="steerable bench --out X --quick")
     data = json.loads((tmp_path / "bench.json").read_text())
-    assert {"steerable", "env_limit", "forward_limit"} <= set(data["throughput"])
-    assert md.read_text() == bench_markdown(results, command="steerable bench --out X --quick")
-    assert "`steerable bench --out X --quick`" in md.read_text()
+    assert {"steerable", "sb3_a2c", "sb3_ppo", "env_limit", "forward_limit"} <= set(data["throughput"])
+    assert {"steerable", "sb3_dqn_her"} <= set(data["time_to_steer"])
+    text = md.read_text()
+    assert text == bench_markdown(results, command="steerable bench --out X --quick")
+    assert "`steerable bench --out X --quick`" in text and "(ours / A2C: 0.50)" in text
+    assert "not reached within 45 s" in text and "1.0 s, 100 env steps, steps/optimal 1.000" in text

@@ -47,3 +47,9 @@ def test_committed_grid_results_match_their_report():
     assert ablation_markdown(results) in report
     for name in ("fig4_heatmaps", "fig7_grid-20_shaped"):
         assert (ROOT / "results" / "grid" / "figures" / f"{name}.png").is_file()
+
+
+def test_benchmarks_md_is_generated_from_the_committed_bench_json():
+    import update_benchmarks
+
+    assert update_benchmarks.render() == (ROOT / "BENCHMARKS.md").read_text(), "run `make benchmarks`"

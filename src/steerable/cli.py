@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -191,7 +192,16 @@ def _cmd_steer(args: argparse.Namespace) -> int:
             }
         ]
     }
-    scenario_set = parse_scenarios(data, source="steer", grid_map=run.grid_map)
+    try:
+        scenario_set = parse_scenarios(data, source="steer", grid_map=run.grid_map)
+    except InputError as err:  # name the flag, not the scenario-file field it became
+        message = re.sub(
+            r"steer: scenario 'steer' \(#0\): field 'subgoals\[(\d+)\]'",
+            lambda m: f"--via #{int(m.group(1)) + 1}",
+            str(err),
+        )
+        message = re.sub(r"steer: scenario 'steer' \(#0\): field '(start|target)'", r"--\1", message)
+        raise InputError(f"steer: {message}") from None
     controller: Controller = (
         PolicyController(run.nets.policy, run.grid_map)
         if args.controller == "policy"

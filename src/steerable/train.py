@@ -244,10 +244,14 @@ def train(
     *,
     progress: ProgressFn | None = None,
     nets: Networks | None = None,
+    callback: Callable[[int, Networks], bool] | None = None,
+    callback_every: int = 100,
 ) -> TrainResult:
     """Train the policy network for ``config.episodes`` episodes and the sub-goal network from D_s.
 
-    ``progress`` is called after every update with episodes done, success rate and steps/s.
+    ``progress`` is called after every update with episodes done, success rate and steps/s. ``callback`` is
+    called every ``callback_every`` updates with the env steps so far and the networks; returning True stops
+    training there (benchmarks use it to stop at a success threshold).
     """
     config.validate()
     rng = seed_everything(config.seed, torch_threads=config.torch_threads)
@@ -317,7 +321,8 @@ def train(
     buf_rewards = np.zeros((num_steps, num_envs), dtype=np.float32)
     buf_dones = np.zeros((num_steps, num_envs), dtype=np.float32)
 
-    while num_episodes < config.episodes:
+    stopped = False
+    while num_episodes < config.episodes and not stopped:
         # --- simulation stage
         for step in range(num_steps):
             cells = venv.cells.copy()
@@ -480,6 +485,8 @@ def train(
                 "inverse/accuracy": inverse_accuracy,
             }
             metrics.append(row)
+        if callback is not None and update % callback_every == 0:
+            stopped = bool(callback(global_step, nets))
         if progress is not None:
             progress(
                 {
