@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -148,3 +149,22 @@ def _save(fig: Figure, out: str | Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     return out
+
+
+def draw_keydoor_stages(stages: Sequence[Any], out: str | Path) -> Path:
+    """The key-door stages side by side: start (blue square), key (gold), penalty (purple), door (brown)."""
+    fig = Figure(figsize=(3.0 * len(stages), 3.3))
+    axes = fig.subplots(1, len(stages), squeeze=False)[0]
+    for k, (ax, stage) in enumerate(zip(axes, stages, strict=True)):
+        draw_map(ax, stage.grid_map)
+        for pos, marker, colour, label in (
+            (stage.start, "s", "royalblue", "S"),
+            (stage.key, "o", "goldenrod", "K"),
+            (stage.penalty, "X", "purple", "P"),
+            (stage.door, "D", "saddlebrown", "D"),
+        ):
+            ax.scatter([pos[0]], [pos[1]], marker=marker, s=90, color=colour, zorder=3)
+            ax.text(pos[0], pos[1], label, ha="center", va="center", fontsize=6, color="white", zorder=4)
+        ax.set_title(f"stage {k + 1}", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, out)

@@ -49,6 +49,11 @@ ENVS: tuple[EnvEntry, ...] = (
         "steerable.envs.goal_grid:GoalGridEnv",
         "the same grid, goal-conditioned (Dict observations, random goal per episode)",
     ),
+    EnvEntry(
+        "steerable/KeyDoor-v0",
+        "steerable.envs.keydoor:KeyDoorEnv",
+        "the key-door domain: four walled stages, each cleared through its door with its key",
+    ),
 )
 
 
