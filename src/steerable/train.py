@@ -273,6 +273,18 @@ def train(
     # into the A2C loss is the same as stepping them apart (Adam is per parameter), at one backward pass.
     params = [*policy.parameters(), *rnd.predictor.parameters(), *inverse.parameters()]
     optimizer = torch.optim.Adam(params, lr=config.learning_rate, eps=1e-5, fused=True)
+
+    def step_on(loss: torch.Tensor) -> None:
+        """One optimizer step on ``loss``, the policy network's gradient clipped.
+
+        SIL steps use this A2C optimizer too: its second-moment estimates keep SIL's small value coefficient
+        small (a separate Adam rescaled SIL's steps to full size, and the value overshot every return).
+        """
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), config.max_grad_norm)
+        optimizer.step()
+
     sil = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
     during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
     learner = SubgoalLearner(nets.subgoal, config, grid_map, inverse, rng) if during else None
@@ -402,11 +414,7 @@ def train(
             inv_rows = inverse_train.sample(config.inverse_batch, rng)
             inv_logits = inverse(obs_of[inv_rows[:, 0]], obs_of[inv_rows[:, 1]])
             inv_loss = F.cross_entropy(inv_logits, torch.from_numpy(inv_rows[:, 2]))
-        loss = pg_loss + config.vf_coef * value_loss - config.ent_coef * entropy + rnd_loss + inv_loss
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), config.max_grad_norm)  # the A2C gradient alone
-        optimizer.step()
+        step_on(pg_loss + config.vf_coef * value_loss - config.ent_coef * entropy + rnd_loss + inv_loss)
         if config.use_rnd:
             rnd.obs_rms.update(next_obs)
 
@@ -431,12 +439,7 @@ def train(
                     weights=sil_weights[part],
                     max_advantage=1.0,
                 )
-                # The A2C optimizer: its second-moment estimates keep SIL's small value coefficient small (a
-                # separate Adam would rescale SIL's steps to full size, and the value overshot every return).
-                optimizer.zero_grad()
-                out_loss.total.backward()
-                torch.nn.utils.clip_grad_norm_(policy.parameters(), config.max_grad_norm)
-                optimizer.step()
+                step_on(out_loss.total)
                 new_priorities.append(out_loss.clipped_advantages.numpy())
             sil.update_priorities(batches.indices, np.concatenate(new_priorities))
             sil_value = float(out_loss.value.detach())
@@ -453,10 +456,7 @@ def train(
                     value_coef=config.sil_value_coef,
                     weights=torch.from_numpy(batch.weights),
                 )
-                optimizer.zero_grad()
-                shared_loss.total.backward()
-                torch.nn.utils.clip_grad_norm_(policy.parameters(), config.max_grad_norm)
-                optimizer.step()
+                step_on(shared_loss.total)
 
         # --- sub-goal network during policy training
         if learner is not None and not config.shared and len(learner.replay) >= config.subgoal_batch:
