@@ -146,3 +146,17 @@ def test_training_into_an_existing_run_is_refused_and_keeps_it(trained, capsys):
     before = (trained / "run" / "config.json").read_text()
     _one_line_exit_2(capsys, ["train", "grid", "--out", trained / "run", "--episodes", "5"], "already holds a run")
     assert (trained / "run" / "config.json").read_text() == before
+
+
+def test_train_help_lists_every_setting(capsys):
+    from dataclasses import fields
+
+    from steerable.config import TrainConfig
+
+    with pytest.raises(SystemExit) as stop:
+        main(["train", "--help"])
+    assert stop.value.code == 0
+    out = capsys.readouterr().out
+    for f in fields(TrainConfig):
+        assert f"  {f.name} = " in out, f.name
+    assert "near_fraction = 0.75: Share of the K goals drawn from the near future" in out

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from steerable.config import TrainConfig, load_config
+from steerable.config import TrainConfig, load_config, settings_help
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
@@ -250,10 +250,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="steerable", description=__doc__.splitlines()[0] if __doc__ else None)
+    parser = _Parser(
+        prog="steerable",
+        description="Train a path-planning agent once, then steer it through any waypoints you choose.",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    tr = sub.add_parser("train", help="train the policy network and the sub-goal network into a run directory")
+    tr = sub.add_parser(
+        "train",
+        help="train the policy network and the sub-goal network into a run directory",
+        epilog=settings_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     tr.add_argument("task", choices=["grid"], help="the paper's 2D grid")
     tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
     tr.add_argument("--map", metavar="FILE", help="ASCII training map with S and G (default: the 20 x 20 grid)")

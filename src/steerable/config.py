@@ -228,3 +228,22 @@ def load_config(path: str | Path) -> TrainConfig:
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
         raise InputError(f"{path}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {err}") from None
     return config_from_dict(data, source=str(path))
+
+
+def settings_help() -> str:
+    """Every `TrainConfig` field with its default and docstring, for ``steerable train --help``."""
+    import ast
+    import inspect
+    import itertools
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    defaults = TrainConfig().to_json()
+    lines = ["settings for --config (JSON or TOML, any subset):"]
+    for node, after in itertools.pairwise(body):
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            doc = after.value.value if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) else ""
+            name = node.target.id
+            lines.append(f"  {name} = {defaults[name]!r}: {' '.join(str(doc).split())}")
+    return "\n".join(lines)
