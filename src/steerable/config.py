@@ -29,7 +29,7 @@ class TrainConfig:
     seed: int = 0
     """Seeds torch and the numpy generator (`steerable.seeding`)."""
     torch_threads: int = 1
-    """torch threads; one is the fastest for networks this small."""
+    """Threads of torch and of numpy's BLAS; one is the fastest for networks this small."""
     num_envs: int = 16
     """Parallel copies of the env in the batched rollout."""
     num_steps: int = 8

@@ -6,16 +6,19 @@ import zlib
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 
 def seed_everything(seed: int, *, torch_threads: int = 1) -> np.random.Generator:
     """Seed torch (network initialisation) and return the numpy generator for everything else.
 
-    Also fixes torch's thread count: results are reproducible for a given count, and for networks this small
-    one thread is the fastest on CPU.
+    Also fixes the thread count of torch and of numpy's BLAS: results are reproducible for a given count, and
+    for networks this small one thread is the fastest on CPU (two BLAS threads measured 6% slower here, on
+    twice the CPU time).
     """
     torch.manual_seed(seed)
     torch.set_num_threads(torch_threads)
+    threadpool_limits(limits=torch_threads, user_api="blas")
     return np.random.default_rng(seed)
 
 

@@ -162,3 +162,36 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
         running = float(rewards[t]) + gamma * running
         out[t] = running
     return out
+
+
+def sil_grads(
+    logits: np.ndarray,
+    values: np.ndarray,
+    actions: np.ndarray,
+    returns: np.ndarray,
+    *,
+    value_coef: float,
+    weights: np.ndarray | None = None,
+    max_advantage: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """`sil_loss` by hand: d total / d logits (B, 4), d total / d values (B,), ``(R - V)+``, policy and value loss.
+
+    The numpy training loops use it; a test checks it against `sil_loss` under torch's autograd.
+    """
+    n = len(actions)
+    diff = returns - values
+    hi = np.inf if max_advantage is None else max_advantage
+    advantages = np.clip(diff, 0.0, hi)
+    passes = (diff >= 0.0) & (diff <= hi)  # where clamp lets the gradient through, as torch's clamp does
+    w = np.ones(n, dtype=np.float32) if weights is None else weights
+    shifted = logits - logits.max(axis=-1, keepdims=True)
+    exp = np.exp(shifted)
+    probs = exp / exp.sum(axis=-1, keepdims=True)
+    log_probs = shifted - np.log(exp.sum(axis=-1, keepdims=True))
+    chosen = log_probs[np.arange(n), actions]
+    policy = float(-(chosen * advantages * w).mean())
+    value = float(0.5 * (advantages**2 * w).mean())
+    g_logits = probs * (advantages * w / n)[:, None]
+    g_logits[np.arange(n), actions] -= advantages * w / n
+    g_values = -value_coef * advantages * w * passes / n
+    return g_logits.astype(np.float32), g_values.astype(np.float32), advantages.astype(np.float32), policy, value

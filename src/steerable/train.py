@@ -15,7 +15,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch
-import torch.nn.functional as F  # noqa: N812
 
 from steerable.config import TrainConfig
 from steerable.controllers import PolicyController, SubgoalController
@@ -25,8 +24,18 @@ from steerable.envs.registry import GRID
 from steerable.envs.vector import VectorGrid, tabulate
 from steerable.evaluate import Controller
 from steerable.nets import GOAL_FEATURE_DIM, RND, ActorCritic, InverseModule, RunningMeanStd, SubgoalNet, goal_features
+from steerable.numpy_nets import (
+    Adam,
+    NumpyActorCritic,
+    NumpyMLP,
+    clip_by_global_norm,
+    flat,
+    flatten_parameters,
+    log_softmax,
+    one_hot,
+)
 from steerable.seeding import derive_seed, seed_everything
-from steerable.sil import SILBatch, SILReplay, discounted_returns, sil_loss
+from steerable.sil import SILBatch, SILReplay, discounted_returns, sil_grads
 
 ProgressFn = Callable[[dict[str, float]], None]
 
@@ -96,12 +105,28 @@ class TransitionBuffer:
         return self.data[rng.integers(self.size, size=n)]
 
 
-def sample_actions(logits: torch.Tensor, rng: np.random.Generator) -> np.ndarray:
+def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One action per row from softmax(logits), drawn with the numpy generator (so seeding stays in one place)."""
-    probs = torch.softmax(logits, dim=-1).numpy().astype(np.float64)
+    shifted = logits.astype(np.float64) - logits.max(axis=1, keepdims=True)
+    probs = np.exp(shifted)
     cdf = np.cumsum(probs, axis=1)
     draws = rng.random((len(probs), 1)) * cdf[:, -1:]
     return np.minimum((cdf < draws).sum(axis=1), probs.shape[1] - 1)
+
+
+def policy_gradient_grads(
+    logits: np.ndarray, actions: np.ndarray, advantages: np.ndarray, *, ent_coef: float
+) -> tuple[np.ndarray, float, float]:
+    """d/d logits of ``-mean(log pi(a) A) - ent_coef * mean(H)``, with the policy loss and mean entropy H."""
+    n = len(actions)
+    log_probs = log_softmax(logits)
+    probs = np.exp(log_probs)
+    entropy = -(probs * log_probs).sum(-1)
+    pg_loss = float(-(log_probs[np.arange(n), actions] * advantages).mean())
+    grads = probs * (advantages / n)[:, None]
+    grads[np.arange(n), actions] -= advantages / n
+    grads += ent_coef * probs * (log_probs + entropy[:, None]) / n  # dH/dz_k = -p_k (log p_k + H)
+    return grads.astype(np.float32), pg_loss, float(entropy.mean())
 
 
 def nstep_returns(
@@ -143,7 +168,9 @@ class SubgoalLearner:
         self.width, self.height = grid_map.width, grid_map.height
         self.obs_of = torch.from_numpy(tabulate(grid_map).obs.copy())
         self.replay = SILReplay(config.subgoal_capacity, 2, alpha=config.subgoal_alpha, beta=config.sil_beta)
-        self.optimizer = torch.optim.Adam(net.parameters(), lr=config.subgoal_learning_rate, fused=True)
+        self.params = flatten_parameters([*net.pi.parameters(), *net.v.parameters()])
+        self.pi, self.v = NumpyMLP(net.pi), NumpyMLP(net.v)
+        self.adam = Adam([self.params], lr=config.subgoal_learning_rate)
         self.settings = EditSettings(
             goals_per_step=config.goals_per_step,
             near_fraction=config.near_fraction,
@@ -181,35 +208,31 @@ class SubgoalLearner:
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
 
-    def sample(self) -> tuple[torch.Tensor, SILBatch]:
+    def sample(self) -> tuple[np.ndarray, SILBatch]:
         """A batch of D_s and its goal features (B, 6)."""
         batch = self.replay.sample(self.config.subgoal_batch, self.rng)
         pos = np.stack([batch.keys[:, 0] % self.width, batch.keys[:, 0] // self.width], 1)
         goal = np.stack([batch.keys[:, 1] % self.width, batch.keys[:, 1] // self.width], 1)
-        return torch.from_numpy(goal_features(pos, goal, self.width, self.height)), batch
+        return goal_features(pos, goal, self.width, self.height), batch
 
     def update(self) -> dict[str, float]:
-        """One SIL update of the sub-goal network on a batch of D_s."""
+        """One SIL update of the sub-goal network on a batch of D_s (numpy, on the network's own tensors)."""
         features, batch = self.sample()
-        logits, values = self.net(features)
-        loss = sil_loss(
+        logits, pi_cache = self.pi.forward(features)
+        values, v_cache = self.v.forward(features)
+        g_logits, g_values, clipped, policy_loss, value_loss = sil_grads(
             logits,
-            values,
-            torch.from_numpy(batch.actions),
-            torch.from_numpy(batch.returns),
+            values[:, 0],
+            batch.actions,
+            batch.returns,
             value_coef=self.config.subgoal_value_coef,
-            weights=torch.from_numpy(batch.weights),
+            weights=batch.weights,
         )
-        self.optimizer.zero_grad()
-        loss.total.backward()
-        torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.config.max_grad_norm * 10)
-        self.optimizer.step()
-        self.replay.update_priorities(batch.indices, loss.clipped_advantages.numpy())
+        grads = self.pi.backward(pi_cache, g_logits)[0] + self.v.backward(v_cache, g_values[:, None])[0]
+        self.adam.step([flat(clip_by_global_norm(grads, self.config.max_grad_norm * 10))])
+        self.replay.update_priorities(batch.indices, clipped)
         self.stats["subgoal_updates"] += 1
-        return {
-            "losses/subgoal_policy": float(loss.policy.detach()),
-            "losses/subgoal_value": float(loss.value.detach()),
-        }
+        return {"losses/subgoal_policy": policy_loss, "losses/subgoal_value": value_loss}
 
 
 def _cells(positions: np.ndarray, width: int) -> np.ndarray:
@@ -258,32 +281,52 @@ def train(
     nets = nets or build_networks(config, grid_map)
     venv = VectorGrid(grid_map, num_envs=config.num_envs, max_steps=config.max_steps, goal_reward=GRID.goal_reward)
     table = tabulate(grid_map)
+    obs_np = np.asarray(table.obs)
     obs_of = torch.from_numpy(table.obs.copy())
     width, height = grid_map.width, grid_map.height
     # What the policy network sees of a cell: the observation, or (shared) s || target as goal features.
-    policy_in = obs_of
+    policy_in = obs_np
     if config.shared:
         cells_xy = np.stack([np.arange(width * height) % width, np.arange(width * height) // width], 1)
         target_xy = np.broadcast_to(np.asarray(grid_map.target), cells_xy.shape)
-        policy_in = torch.from_numpy(goal_features(cells_xy, target_xy, width, height))
+        policy_in = goal_features(cells_xy, target_xy, width, height)
     num_envs, num_steps = config.num_envs, config.num_steps
 
     policy, rnd, inverse = nets.policy, nets.rnd, nets.inverse
+    # The updates run in numpy on views of the modules' tensors (`steerable.numpy_nets`): for networks this
+    # small torch's per-operation overhead, not arithmetic, was the cost.
+    # Parameter groups, each one flat array (Adam is per element, so grouping changes no arithmetic); the
+    # intrinsic value head is a group of its own because SIL steps leave it alone.
+    main_params = [*policy.trunk.parameters(), *policy.pi.parameters(), *policy.v_ext.parameters()]
+    groups = [
+        flatten_parameters(g)
+        for g in (
+            main_params,
+            list(policy.v_int.parameters()),
+            list(rnd.predictor.parameters()),
+            list(inverse.net.parameters()),
+        )
+    ]
+    actor = NumpyActorCritic(policy)
+    predictor, rnd_target, inverse_mlp = NumpyMLP(rnd.predictor), NumpyMLP(rnd.target), NumpyMLP(inverse.net)
+    inverse_scale = np.float32(inverse.diff_scale.item())
+    num_main = len(main_params)
     # One optimizer: the inverse module and RND's predictor have their own parameters, so summing their losses
-    # into the A2C loss is the same as stepping them apart (Adam is per parameter), at one backward pass.
-    params = [*policy.parameters(), *rnd.predictor.parameters(), *inverse.parameters()]
-    optimizer = torch.optim.Adam(params, lr=config.learning_rate, eps=1e-5, fused=True)
+    # into the A2C loss is the same as stepping them apart (Adam is per parameter).
+    optimizer = Adam(groups, lr=config.learning_rate, eps=1e-5)
 
-    def step_on(loss: torch.Tensor) -> None:
-        """One optimizer step on ``loss``, the policy network's gradient clipped.
+    def step_on(
+        policy_grads: list[np.ndarray], int_head: bool, others: tuple[list[np.ndarray] | None, ...] = (None, None)
+    ) -> None:
+        """One optimizer step, the policy network's gradient clipped (the intrinsic head's only if it has one).
 
         SIL steps use this A2C optimizer too: its second-moment estimates keep SIL's small value coefficient
         small (a separate Adam rescaled SIL's steps to full size, and the value overshot every return).
         """
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), config.max_grad_norm)
-        optimizer.step()
+        clipped = clip_by_global_norm(policy_grads if int_head else policy_grads[:num_main], config.max_grad_norm)
+        main = flat(clipped[:num_main])
+        intrinsic = flat(clipped[num_main:]) if int_head else None
+        optimizer.step([main, intrinsic, *(None if g is None else flat(g) for g in others)])
 
     sil = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
     during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
@@ -312,7 +355,7 @@ def train(
     # RND's observation normaliser starts from random-policy observations.
     if config.use_rnd:
         warm_cells = rng.integers(width * height, size=config.obs_norm_warmup * num_steps * num_envs)
-        rnd.obs_rms.update(obs_of[warm_cells])
+        rnd.obs_rms.update(torch.from_numpy(obs_np[warm_cells]))
 
     # Per-copy histories of the running episodes: cells[0 .. length], actions and rewards[0 .. length - 1].
     hist_cells = np.zeros((num_envs, config.max_steps + 1), dtype=np.int64)
@@ -338,9 +381,7 @@ def train(
         # --- simulation stage
         for step in range(num_steps):
             cells = venv.cells.copy()
-            with torch.inference_mode():
-                logits, _, _ = policy(policy_in[cells])
-            actions = sample_actions(logits, rng)
+            actions = sample_actions(actor.forward(policy_in[cells])[0], rng)
             out = venv.step(actions)
             buf_cells[step], buf_next[step], buf_actions[step] = cells, out.cells, actions
             rewards = out.rewards * config.reward_scale
@@ -369,18 +410,27 @@ def train(
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages
         obs = policy_in[buf_cells.reshape(-1)]
-        next_obs = obs_of[buf_next.reshape(-1)]
-        with torch.no_grad():
-            _, last_ext, last_int = policy(policy_in[venv.cells])
-        # One forward pass serves both: its values, detached, are the baseline of the advantages.
-        logits, v_ext, v_int = policy(obs)
-        old_ext, old_int = v_ext.detach(), v_int.detach()
+        next_obs = obs_np[buf_next.reshape(-1)]
+        _, last_ext, last_int, _ = actor.forward(policy_in[venv.cells])
+        logits, v_ext, v_int, caches = actor.forward(obs)
+        n = len(obs)
         ext_returns = nstep_returns(
-            buf_rewards, buf_dones, old_ext.numpy().reshape(num_steps, num_envs), last_ext.numpy(), config.gamma
-        )
+            buf_rewards, buf_dones, v_ext.reshape(num_steps, num_envs), last_ext, config.gamma
+        ).reshape(-1)
+        advantages = config.ext_coef * (ext_returns - v_ext)
+        value_loss = 0.5 * float(((ext_returns - v_ext) ** 2).mean())
+        g_ext = -config.vf_coef * (ext_returns - v_ext) / n
+        g_int = None
+        rnd_grads: list[np.ndarray] | None = None
+        rnd_loss = 0.0
         if config.use_rnd:
-            novelty = rnd(next_obs)  # the predictor's error: the bonus (detached) and its loss (below)
-            int_rewards = novelty.detach().numpy().reshape(num_steps, num_envs)
+            mean = rnd.obs_rms.mean.numpy().astype(np.float32)
+            std = np.sqrt(rnd.obs_rms.var.numpy() + 1e-8).astype(np.float32)
+            x = np.clip((next_obs - mean) / std, -5.0, 5.0).astype(np.float32)
+            prediction, prediction_cache = predictor.forward(x)
+            error = prediction - rnd_target.forward(x)[0]
+            novelty = (error**2).mean(-1)  # the predictor's error: the bonus, and its loss
+            int_rewards = novelty.reshape(num_steps, num_envs)
             filtered = np.empty_like(int_rewards, dtype=np.float64)
             for t in range(num_steps):  # RND's reward forward filter: normalise by the std of intrinsic returns
                 reward_filter = reward_filter * config.int_gamma + int_rewards[t]
@@ -389,34 +439,36 @@ def train(
             int_rewards = (int_rewards / np.sqrt(nets.int_return_rms.var.item() + 1e-8)).astype(np.float32)
             int_dones = buf_dones if config.int_episodic else np.zeros_like(buf_dones)
             int_returns = nstep_returns(
-                int_rewards,
-                int_dones,
-                old_int.numpy().reshape(num_steps, num_envs),
-                last_int.numpy(),
-                config.int_gamma,
-            )
-        ext_ret_t = torch.from_numpy(ext_returns.reshape(-1))
-        advantages = config.ext_coef * (ext_ret_t - old_ext)
-        value_loss = 0.5 * (ext_ret_t - v_ext).pow(2).mean()
-        rnd_loss = torch.zeros(())
-        if config.use_rnd:
-            int_ret_t = torch.from_numpy(int_returns.reshape(-1))
-            advantages = advantages + config.int_coef * (int_ret_t - old_int)
-            value_loss = value_loss + 0.5 * (int_ret_t - v_int).pow(2).mean()
-            rnd_loss = novelty.mean()
-        log_probs = F.log_softmax(logits, dim=-1)
-        chosen = log_probs.gather(-1, torch.from_numpy(buf_actions.reshape(-1, 1))).squeeze(-1)
-        entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
-        pg_loss = -(chosen * advantages).mean()
+                int_rewards, int_dones, v_int.reshape(num_steps, num_envs), last_int, config.int_gamma
+            ).reshape(-1)
+            advantages = advantages + config.int_coef * (int_returns - v_int)
+            value_loss += 0.5 * float(((int_returns - v_int) ** 2).mean())
+            g_int = -config.vf_coef * (int_returns - v_int) / n
+            rnd_loss = float(novelty.mean())
+            rnd_grads = list(predictor.backward(prediction_cache, 2 * error / error.size)[0])
+        g_logits, pg_loss, entropy = policy_gradient_grads(
+            logits, buf_actions.reshape(-1), advantages.astype(np.float32), ent_coef=config.ent_coef
+        )
         # --- the inverse module, online on real moving transitions
-        inv_loss = torch.zeros(())
+        inv_loss = 0.0
+        inv_grads: list[np.ndarray] | None = None
         if inverse_train.size:
             inv_rows = inverse_train.sample(config.inverse_batch, rng)
-            inv_logits = inverse(obs_of[inv_rows[:, 0]], obs_of[inv_rows[:, 1]])
-            inv_loss = F.cross_entropy(inv_logits, torch.from_numpy(inv_rows[:, 2]))
-        step_on(pg_loss + config.vf_coef * value_loss - config.ent_coef * entropy + rnd_loss + inv_loss)
+            here, there = obs_np[inv_rows[:, 0]], obs_np[inv_rows[:, 1]]
+            inv_logits, inv_cache = inverse_mlp.forward(np.concatenate([here, (there - here) * inverse_scale], 1))
+            inv_log_probs = log_softmax(inv_logits)
+            inv_loss = float(-inv_log_probs[np.arange(len(inv_rows)), inv_rows[:, 2]].mean())
+            g_inv = (np.exp(inv_log_probs) - one_hot(inv_rows[:, 2], inv_logits.shape[1])) / len(inv_rows)
+            inv_grads = list(inverse_mlp.backward(inv_cache, g_inv.astype(np.float32))[0])
+        step_on(
+            actor.backward(
+                caches, g_logits, g_ext.astype(np.float32), None if g_int is None else g_int.astype(np.float32)
+            ),
+            g_int is not None,
+            (rnd_grads, inv_grads),
+        )
         if config.use_rnd:
-            rnd.obs_rms.update(next_obs)
+            rnd.obs_rms.update(torch.from_numpy(next_obs))
 
         # --- SIL on D: several updates per A2C update; their batches are drawn together and their new
         # priorities written together (one pass over the sum tree each).
@@ -424,39 +476,36 @@ def train(
         if config.use_sil and len(sil) >= config.sil_batch // 4:
             batches = sil.sample(config.sil_batch * config.sil_updates, rng)
             sil_in = policy_in[batches.keys[:, 0]]
-            sil_actions, sil_returns = torch.from_numpy(batches.actions), torch.from_numpy(batches.returns)
-            sil_weights = torch.from_numpy(batches.weights)
             new_priorities = []
             for k in range(config.sil_updates):
                 part = slice(k * config.sil_batch, (k + 1) * config.sil_batch)
-                logits_b, values_b, _ = policy(sil_in[part])
-                out_loss = sil_loss(
+                logits_b, values_b, _, cache_b = actor.forward(sil_in[part])
+                g_lo, g_v, clipped_adv, _, sil_value = sil_grads(
                     logits_b,
                     values_b,
-                    sil_actions[part],
-                    sil_returns[part],
+                    batches.actions[part],
+                    batches.returns[part],
                     value_coef=config.sil_value_coef,
-                    weights=sil_weights[part],
+                    weights=batches.weights[part],
                     max_advantage=1.0,
                 )
-                step_on(out_loss.total)
-                new_priorities.append(out_loss.clipped_advantages.numpy())
+                step_on(actor.backward(cache_b, g_lo, g_v, None), False)
+                new_priorities.append(clipped_adv)
             sil.update_priorities(batches.indices, np.concatenate(new_priorities))
-            sil_value = float(out_loss.value.detach())
         if config.shared and learner is not None and len(learner.replay) >= config.sil_batch:
             # The ablation the paper finds "confused": the same network also imitates the edited sub-goal samples.
             for _ in range(config.sil_updates):
                 features, batch = learner.sample()
-                logits_b, values_b, _ = policy(features)
-                shared_loss = sil_loss(
+                logits_b, values_b, _, cache_b = actor.forward(features)
+                g_lo, g_v, _, _, _ = sil_grads(
                     logits_b,
                     values_b,
-                    torch.from_numpy(batch.actions),
-                    torch.from_numpy(batch.returns),
+                    batch.actions,
+                    batch.returns,
                     value_coef=config.sil_value_coef,
-                    weights=torch.from_numpy(batch.weights),
+                    weights=batch.weights,
                 )
-                step_on(shared_loss.total)
+                step_on(actor.backward(cache_b, g_lo, g_v, None), False)
 
         # --- sub-goal network during policy training
         if learner is not None and not config.shared and len(learner.replay) >= config.subgoal_batch:
@@ -473,15 +522,15 @@ def train(
                 "charts/success_rate": float(np.mean(recent_success)) if recent_success else 0.0,
                 "charts/episodic_length": float(np.mean(recent_length)) if recent_length else 0.0,
                 "charts/sps": global_step / max(elapsed, 1e-9),
-                "losses/policy": float(pg_loss.detach()),
-                "losses/value": float(value_loss.detach()),
-                "losses/entropy": float(entropy.detach()),
-                "losses/rnd": float(rnd_loss.detach()),
-                "losses/inverse": float(inv_loss.detach()),
+                "losses/policy": pg_loss,
+                "losses/value": value_loss,
+                "losses/entropy": entropy,
+                "losses/rnd": rnd_loss,
+                "losses/inverse": inv_loss,
                 "losses/sil_value": sil_value,
                 "charts/int_reward": float(int_rewards.mean()) if config.use_rnd else 0.0,
-                "values/ext": float(old_ext.mean()),
-                "values/int": float(old_int.mean()),
+                "values/ext": float(v_ext.mean()),
+                "values/int": float(v_int.mean()),
                 "inverse/accuracy": inverse_accuracy,
             }
             metrics.append(row)

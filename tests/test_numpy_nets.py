@@ -1,0 +1,136 @@
+"""The numpy updates against torch: every gradient against autograd, Adam and clipping against torch's."""
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F  # noqa: N812
+
+from steerable.nets import RND, ActorCritic, InverseModule, SubgoalNet, mlp
+from steerable.numpy_nets import Adam, NumpyActorCritic, NumpyMLP, clip_by_global_norm, log_softmax
+from steerable.sil import sil_grads, sil_loss
+from steerable.train import policy_gradient_grads
+
+RNG = np.random.default_rng(0)
+
+
+def _grads(params):
+    return [p.grad.numpy().copy() if p.grad is not None else np.zeros(tuple(p.shape), np.float32) for p in params]
+
+
+def _close(a, b, tol=1e-5):
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_allclose(x, y, atol=tol, rtol=1e-4)
+
+
+@pytest.mark.parametrize("activation", [torch.nn.Tanh, torch.nn.ReLU, torch.nn.LeakyReLU])
+def test_mlp_forward_and_backward_match_autograd(activation):
+    torch.manual_seed(1)
+    net = mlp([3, 8, 8, 2], activation=activation)
+    x = RNG.standard_normal((5, 3)).astype(np.float32)
+    g_out = RNG.standard_normal((5, 2)).astype(np.float32)
+    xt = torch.from_numpy(x).requires_grad_(True)
+    out = net(xt)
+    (out * torch.from_numpy(g_out)).sum().backward()
+    view = NumpyMLP(net)
+    y, cache = view.forward(x)
+    np.testing.assert_allclose(y, out.detach().numpy(), atol=1e-6)
+    grads, g_in = view.backward(cache, g_out, need_input=True)
+    _close(grads, _grads(net.parameters()))
+    np.testing.assert_allclose(g_in, xt.grad.numpy(), atol=1e-5)
+
+
+def test_a2c_gradients_match_autograd():
+    torch.manual_seed(2)
+    net = ActorCritic(2, 16)
+    x = RNG.random((9, 2)).astype(np.float32)
+    actions = RNG.integers(4, size=9)
+    adv = RNG.standard_normal(9).astype(np.float32)
+    ret_e, ret_i = RNG.random(9).astype(np.float32), RNG.random(9).astype(np.float32)
+    logits, v_e, v_i = net(torch.from_numpy(x))
+    log_probs = F.log_softmax(logits, -1)
+    entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
+    pg = -(log_probs.gather(-1, torch.from_numpy(actions)[:, None]).squeeze(-1) * torch.from_numpy(adv)).mean()
+    value = 0.5 * (torch.from_numpy(ret_e) - v_e).pow(2).mean() + 0.5 * (torch.from_numpy(ret_i) - v_i).pow(2).mean()
+    (pg + 0.5 * value - 0.01 * entropy).backward()
+    actor = NumpyActorCritic(net)
+    lo, ve, vi, caches = actor.forward(x)
+    g_lo, pg_np, ent_np = policy_gradient_grads(lo, actions, adv, ent_coef=0.01)
+    assert abs(pg_np - float(pg.detach())) < 1e-6 and abs(ent_np - float(entropy.detach())) < 1e-6
+    grads = actor.backward(caches, g_lo, -0.5 * (ret_e - ve) / 9, -0.5 * (ret_i - vi) / 9)
+    params = [*net.trunk.parameters(), *net.pi.parameters(), *net.v_ext.parameters(), *net.v_int.parameters()]
+    _close(grads, _grads(params))
+
+
+@pytest.mark.parametrize("max_advantage", [None, 0.3])
+def test_sil_gradients_match_autograd(max_advantage):
+    torch.manual_seed(3)
+    net = SubgoalNet(6, 16)
+    x = RNG.standard_normal((11, 6)).astype(np.float32)
+    actions, returns = RNG.integers(4, size=11), RNG.random(11).astype(np.float32)
+    weights = RNG.random(11).astype(np.float32)
+    logits, values = net(torch.from_numpy(x))
+    loss = sil_loss(
+        logits,
+        values,
+        torch.from_numpy(actions),
+        torch.from_numpy(returns),
+        value_coef=0.5,
+        weights=torch.from_numpy(weights),
+        max_advantage=max_advantage,
+    )
+    loss.total.backward()
+    pi, v = NumpyMLP(net.pi), NumpyMLP(net.v)
+    lo, pi_cache = pi.forward(x)
+    va, v_cache = v.forward(x)
+    g_lo, g_v, clipped, policy, value = sil_grads(
+        lo, va[:, 0], actions, returns, value_coef=0.5, weights=weights, max_advantage=max_advantage
+    )
+    assert abs(policy - float(loss.policy.detach())) < 1e-6 and abs(value - float(loss.value.detach())) < 1e-6
+    np.testing.assert_allclose(clipped, loss.clipped_advantages.numpy(), atol=1e-6)
+    grads = pi.backward(pi_cache, g_lo)[0] + v.backward(v_cache, g_v[:, None])[0]
+    _close(grads, _grads([*net.pi.parameters(), *net.v.parameters()]))
+
+
+def test_inverse_and_rnd_gradients_match_autograd():
+    torch.manual_seed(4)
+    inverse = InverseModule(2, 16, diff_scale=7.0)
+    s, s2 = RNG.random((6, 2)).astype(np.float32), RNG.random((6, 2)).astype(np.float32)
+    actions = RNG.integers(4, size=6)
+    F.cross_entropy(inverse(torch.from_numpy(s), torch.from_numpy(s2)), torch.from_numpy(actions)).backward()
+    view = NumpyMLP(inverse.net)
+    logits, cache = view.forward(np.concatenate([s, (s2 - s) * 7.0], 1))
+    probs = np.exp(log_softmax(logits))
+    probs[np.arange(6), actions] -= 1
+    _close(view.backward(cache, probs / 6)[0], _grads(inverse.parameters()))
+    rnd = RND(2, 16, 8)
+    x = RNG.standard_normal((5, 2)).astype(np.float32)
+    rnd(torch.from_numpy(x)).mean().backward()
+    predictor, target = NumpyMLP(rnd.predictor), NumpyMLP(rnd.target)
+    xn = np.clip((x - rnd.obs_rms.mean.numpy()) / np.sqrt(rnd.obs_rms.var.numpy() + 1e-8), -5, 5).astype(np.float32)
+    pred, cache = predictor.forward(xn)
+    error = pred - target.forward(xn)[0]
+    _close(predictor.backward(cache, 2 * error / error.size)[0], _grads(rnd.predictor.parameters()))
+
+
+def test_adam_and_clipping_match_torch():
+    torch.manual_seed(5)
+    net, twin = mlp([3, 4, 2]), mlp([3, 4, 2])
+    twin.load_state_dict(net.state_dict())
+    torch_adam = torch.optim.Adam(net.parameters(), lr=0.01, eps=1e-5)
+    ours = Adam([p.data.numpy() for p in twin.parameters()], lr=0.01, eps=1e-5)
+    for _ in range(3):
+        x = torch.randn(4, 3)
+        for model in (net, twin):
+            model.zero_grad()
+            (model(x) ** 2).sum().backward()
+        torch.nn.utils.clip_grad_norm_(net.parameters(), 0.5)
+        torch_adam.step()
+        clipped = clip_by_global_norm([p.grad.numpy().copy() for p in twin.parameters()], 0.5)
+        _close(clipped, [p.grad.numpy() for p in net.parameters()], tol=1e-6)
+        ours.step(clipped)
+    for a, b in zip(net.parameters(), twin.parameters(), strict=True):
+        np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), atol=1e-6)
+    before = [p.detach().numpy().copy() for p in twin.parameters()]
+    ours.step([None] * len(before))  # no gradient: untouched, as torch skips grad-less parameters
+    _close([p.detach().numpy() for p in twin.parameters()], before, tol=0)
