@@ -1,7 +1,7 @@
 # The few commands people type. The README's two set-up commands create .venv.
 PY := .venv/bin/python
 
-.PHONY: test lint typecheck format readme benchmarks figures check
+.PHONY: test lint typecheck format readme report benchmarks figures check
 
 test:
 	$(PY) -m pytest -q
@@ -20,6 +20,10 @@ typecheck:
 # Regenerate the results block of README.md and the scenario pictures from the code.
 readme:
 	$(PY) scripts/update_readme.py
+
+# Re-render results/grid/report.md and its figures from results/grid/results.json (no training).
+report:
+	$(PY) scripts/render_grid_report.py
 
 # Rewrite BENCHMARKS.md from results/bench/bench.json (the output of `steerable bench --out DIR`).
 benchmarks:

@@ -76,7 +76,15 @@ def contrasts(results: dict[str, Any]) -> list[str]:
     verdict = "holds" if bi > fw else "does NOT hold"
     out.append(
         f"Bi-directional beats forward-only editing: {verdict} (grid-26 success {bi:.2f} against {fw:.2f}; "
-        f"grid-20 {success('bidirectional_shaped', 'grid20'):.2f} against {success('forward', 'grid20'):.2f})."
+        f"grid-20 {success('bidirectional_shaped', 'grid20'):.2f} against {success('forward', 'grid20'):.2f}), "
+        "both learning from the converged policy's last episodes."
+        + (
+            f" With D_s from every episode forward-only editing reaches {success('forward_all', 'grid26'):.2f} on "
+            "grid-26: RND's exploration early in training walks every direction, which is what the reverse "
+            "trajectories supply later."
+            if "forward_all" in table
+            else ""
+        )
     )
     if "shared" in table:
         sh = success("shared", "grid26")
