@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from steerable.envs.maps import Actions, GridMap, Pos, as_pos
-from steerable.envs.registry import GRID, default_map
+from steerable.envs.registry import GRID, check_env_args, default_map
 from steerable.envs.render import render_ansi, render_rgb
 from steerable.errors import InputError
 
@@ -64,10 +64,7 @@ class GridEnv(gym.Env[np.ndarray, np.int64]):
         goal_reward: float = GRID.goal_reward,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        if max_steps < 1:
-            raise InputError(f"max_steps must be at least 1, got {max_steps}")
+        check_env_args(render_mode, max_steps, self.metadata["render_modes"])
         self.grid_map = resolve_map(grid_map, start, target)
         self.max_steps = max_steps
         self.goal_reward = float(goal_reward)

@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from steerable.envs.maps import Actions, GridMap, Pos, parse_rows
+from steerable.envs.registry import check_env_args
 from steerable.envs.render import render_ansi, render_rgb
 from steerable.errors import InputError
 
@@ -100,10 +101,7 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
         max_steps: int = 500,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        if max_steps < 1:
-            raise InputError(f"max_steps must be at least 1, got {max_steps}")
+        check_env_args(render_mode, max_steps, self.metadata["render_modes"])
         if stages is None:
             stages = default_stages()
         elif isinstance(stages, str):

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 
 from steerable.envs.maps import GridMap, Pos
+from steerable.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,14 @@ ENVS: tuple[EnvEntry, ...] = (
         "the key-door domain: four walled stages, each cleared through its door with its key",
     ),
 )
+
+
+def check_env_args(render_mode: str | None, max_steps: int, render_modes: list[str]) -> None:
+    """The constructor checks every env shares: a known render mode and a positive episode length."""
+    if render_mode is not None and render_mode not in render_modes:
+        raise InputError(f"render_mode must be one of {render_modes}, got {render_mode!r}")
+    if max_steps < 1:
+        raise InputError(f"max_steps must be at least 1, got {max_steps}")
 
 
 def register_envs() -> None:
