@@ -96,7 +96,7 @@ def edit_pairs(
     positions = np.asarray(positions, dtype=np.int64)
     if len(t) == 0:
         return EditedSamples.empty()
-    cells = positions[:, 1] * grid_map.width + positions[:, 0]
+    cells = grid_map.cells_of(positions)
     index = np.arange(len(cells))
     same = cells[u][:, None] == cells[None, :]
     first = same & (index[None, :] > t[:, None]) & (index[None, :] <= u[:, None])
@@ -139,7 +139,7 @@ def reverse_trajectory(positions: np.ndarray, inverse_actions: np.ndarray) -> tu
 def wrong_moves(positions: np.ndarray, actions: np.ndarray, grid_map: GridMap) -> np.ndarray:
     """(T,) bool: the action does not take ``p_t`` to ``p_{t+1}`` under the map's own dynamics."""
     table = tabulate(grid_map)
-    cells = positions[:, 1] * grid_map.width + positions[:, 0]
+    cells = grid_map.cells_of(positions)
     return table.next_cell[cells[:-1], actions] != cells[1:]
 
 

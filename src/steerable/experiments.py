@@ -62,10 +62,6 @@ def unvisited_subgoals(report: EvalReport) -> tuple[int, int]:
     return total, reached
 
 
-def late_subset(trajectories: Sequence[Trajectory], count: int) -> list[Trajectory]:
-    return list(trajectories[-count:])
-
-
 def _subgoal_variant(
     name: str,
     trajectories: Sequence[Trajectory],
@@ -116,7 +112,7 @@ def grid_seed(
     out: dict[str, Any] = {"seed": config.seed, "train": result.summary, "variants": {}}
     policy = PolicyController(result.nets.policy, grid_map)
     out["variants"]["policy"] = evaluate_sets(policy, scenario_sets, None, "policy").to_json()
-    late = late_subset(result.trajectories, late_episodes)
+    late = result.trajectories[-late_episodes:]
     for name in SUBGOAL_VARIANTS:
         out["variants"][name] = _subgoal_variant(name, late, result, config, scenario_sets)
     for name in ("forward_all", "bidirectional_shaped_all"):

@@ -187,7 +187,7 @@ class SubgoalLearner:
         positions, actions = trajectory.positions, trajectory.actions
         inverse_actions = None
         if self.config.editing == "bidirectional" and len(actions):
-            obs = self.obs_of[positions[:, 1] * self.width + positions[:, 0]]
+            obs = self.obs_of[self.grid_map.cells_of(positions)]
             with torch.inference_mode():
                 inverse_actions = self.inverse(obs[1:], obs[:-1]).argmax(-1).numpy()  # f(s_t+1, s_t)
         edit = edit_episode(
@@ -201,9 +201,9 @@ class SubgoalLearner:
             drop_wrong_reverse=self.config.drop_wrong_reverse,
         )
         samples = edit.samples
-        keys = np.stack([_cells(samples.positions, self.width), _cells(samples.goals, self.width)], 1)
+        keys = np.stack([self.grid_map.cells_of(samples.positions), self.grid_map.cells_of(samples.goals)], 1)
         self.replay.add(keys, samples.actions, samples.returns)
-        self.visits.reshape(-1)[np.unique(_cells(positions, self.width))] += 1
+        self.visits.reshape(-1)[np.unique(self.grid_map.cells_of(positions))] += 1
         self.stats["edited_episodes"] += 1
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
@@ -211,8 +211,7 @@ class SubgoalLearner:
     def sample(self) -> tuple[np.ndarray, SILBatch]:
         """A batch of D_s and its goal features (B, 6)."""
         batch = self.replay.sample(self.config.subgoal_batch, self.rng)
-        pos = np.stack([batch.keys[:, 0] % self.width, batch.keys[:, 0] // self.width], 1)
-        goal = np.stack([batch.keys[:, 1] % self.width, batch.keys[:, 1] // self.width], 1)
+        pos, goal = self.grid_map.positions_of(batch.keys[:, 0]), self.grid_map.positions_of(batch.keys[:, 1])
         return goal_features(pos, goal, self.width, self.height), batch
 
     def update(self) -> dict[str, float]:
@@ -233,10 +232,6 @@ class SubgoalLearner:
         self.replay.update_priorities(batch.indices, clipped)
         self.stats["subgoal_updates"] += 1
         return {"losses/subgoal_policy": policy_loss, "losses/subgoal_value": value_loss}
-
-
-def _cells(positions: np.ndarray, width: int) -> np.ndarray:
-    return positions[:, 1] * width + positions[:, 0]
 
 
 def learn_subgoals(
@@ -287,7 +282,7 @@ def train(
     # What the policy network sees of a cell: the observation, or (shared) s || target as goal features.
     policy_in = obs_np
     if config.shared:
-        cells_xy = np.stack([np.arange(width * height) % width, np.arange(width * height) // width], 1)
+        cells_xy = grid_map.positions_of(np.arange(width * height))
         target_xy = np.broadcast_to(np.asarray(grid_map.target), cells_xy.shape)
         policy_in = goal_features(cells_xy, target_xy, width, height)
     num_envs, num_steps = config.num_envs, config.num_steps
@@ -347,7 +342,7 @@ def train(
         holdout = rng.random(len(rows)) < config.inverse_holdout
         inverse_holdout.add(rows[holdout])
         inverse_train.add(rows[~holdout])
-        trajectory = Trajectory(np.stack([cells % width, cells // width], 1), actions, left)
+        trajectory = Trajectory(grid_map.positions_of(cells), actions, left)
         kept.append(trajectory)
         if learner is not None:
             learner.add_episode(trajectory)

@@ -157,6 +157,16 @@ class GridMap:
             return pos, False
         return nxt, False
 
+    def cells_of(self, positions: np.ndarray) -> np.ndarray:
+        """Cell numbers ``y * width + x`` of positions (N, 2): the index of the tabulated dynamics and of D_s."""
+        positions = np.asarray(positions)
+        return positions[..., 1] * self.width + positions[..., 0]
+
+    def positions_of(self, cells: np.ndarray) -> np.ndarray:
+        """Positions ``[x, y]`` (N, 2) of cell numbers, the inverse of `cells_of`."""
+        cells = np.asarray(cells)
+        return np.stack([cells % self.width, cells // self.width], axis=-1)
+
     def normalise(self, pos: Pos) -> np.ndarray:
         """The observation of a position: float32 ``[x / (W - 1), y / (H - 1)]`` (0 on a 1-cell axis)."""
         return np.array(

@@ -78,10 +78,6 @@ class VectorGrid:
     def cell_of(self, pos: tuple[int, int]) -> int:
         return pos[1] * self.grid_map.width + pos[0]
 
-    def positions(self, cells: np.ndarray) -> np.ndarray:
-        """(N, 2) int64 ``[x, y]`` of cells."""
-        return np.stack([cells % self.grid_map.width, cells // self.grid_map.width], axis=-1)
-
     def reset(self) -> np.ndarray:
         """Put every copy at the start; returns the cells."""
         self.cells[:] = self.start_cell
