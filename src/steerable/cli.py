@@ -12,7 +12,7 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from steerable.config import TrainConfig, load_config, settings_help
 from steerable.envs.maps import GridMap
@@ -23,6 +23,9 @@ from steerable.files import write_json_atomic
 from steerable.planning import Order
 from steerable.report import draw_scenario_set, format_eval_table
 from steerable.scenarios import load_scenarios, shipped_sets
+
+if TYPE_CHECKING:
+    from steerable.runs import Run
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
@@ -93,31 +96,34 @@ class _Progress:
         self.bar.set_postfix(success=f"{info['success_rate']:.2f}", sps=f"{info['sps']:.0f}", refresh=False)
 
 
-def _controller(args: argparse.Namespace) -> tuple[Controller, GridMap | None, str, object]:
-    """The controller to evaluate, the map it lives on, its name, and the visit counts behind it."""
+def _run_controller(run: Run, which: str) -> Controller:
+    """A trained run's network as a controller: ``subgoal`` (steerable) or ``policy`` (goal-blind)."""
     from steerable.controllers import PolicyController, SubgoalController
+
+    if which == "policy":
+        return PolicyController(run.nets.policy, run.grid_map)
+    return SubgoalController(run.nets.subgoal, run.grid_map)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
     from steerable.runs import load_run
 
     if args.oracle == bool(args.run):
         raise InputError("evaluate: give either a run directory or --oracle")
+    visits = None
     if args.oracle:
-        grid_map = GridMap.from_file(args.map) if args.map else None
-        return OracleController(grid_map or default_map()), grid_map, "oracle", None
-    run = load_run(args.run)
-    if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):
-        raise InputError(f"{args.map}: not the map {args.run} was trained on ({run.grid_map.describe()})")
-    if args.controller == "policy":
-        return PolicyController(run.nets.policy, run.grid_map), run.grid_map, "policy", None
-    return SubgoalController(run.nets.subgoal, run.grid_map), run.grid_map, "subgoal", run.visits_subgoal
-
-
-def _cmd_evaluate(args: argparse.Namespace) -> int:
-    controller, grid_map, name, visits = _controller(args)
-    scenario_set = load_scenarios(args.scenarios, grid_map=grid_map)
-    if isinstance(controller, OracleController):
-        controller = OracleController(scenario_set.grid_map)
+        scenario_set = load_scenarios(args.scenarios, grid_map=GridMap.from_file(args.map) if args.map else None)
+        controller: Controller = OracleController(scenario_set.grid_map)
+        name = "oracle"
+    else:
+        run = load_run(args.run)
+        if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):
+            raise InputError(f"{args.map}: not the map {args.run} was trained on ({run.grid_map.describe()})")
+        scenario_set = load_scenarios(args.scenarios, grid_map=run.grid_map)
+        controller, name = _run_controller(run, args.controller), args.controller
+        visits = run.visits_subgoal if name == "subgoal" else None
     order = Order(args.order) if args.order else None
-    report = evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)  # type: ignore[arg-type]
+    report = evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)
     if args.json:
         write_json_atomic(args.json, report.to_json())
     print(format_eval_table(report))
@@ -175,7 +181,6 @@ def _position(text: str) -> tuple[int, int]:
 
 
 def _cmd_steer(args: argparse.Namespace) -> int:
-    from steerable.controllers import PolicyController, SubgoalController
     from steerable.evaluate import run_scenario
     from steerable.report import draw_scenario, path_ascii
     from steerable.runs import load_run
@@ -202,13 +207,8 @@ def _cmd_steer(args: argparse.Namespace) -> int:
         )
         message = re.sub(r"steer: scenario 'steer' \(#0\): field '(start|target)'", r"--\1", message)
         raise InputError(f"steer: {message}") from None
-    controller: Controller = (
-        PolicyController(run.nets.policy, run.grid_map)
-        if args.controller == "policy"
-        else SubgoalController(run.nets.subgoal, run.grid_map)
-    )
     result = run_scenario(
-        controller,
+        _run_controller(run, args.controller),
         scenario_set.scenarios[0],
         grid_map=run.grid_map,
         order=Order(args.order),
