@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors import SafetensorError, safe_open
+from safetensors.torch import save_file
 
 from steerable import __version__
 from steerable.config import TrainConfig, config_from_dict
@@ -148,11 +148,10 @@ def _load_module(file: Path, name: str, module: torch.nn.Module) -> None:
     if not file.exists():
         raise InputError(f"{file}: missing checkpoint")
     try:
-        tensors = load_file(str(file))
-        with open(file, "rb") as handle:
-            size = int.from_bytes(handle.read(8), "little")
-            meta = json.loads(handle.read(size)).get("__metadata__", {})
-    except (SafetensorError, OSError, ValueError, json.JSONDecodeError) as err:
+        with safe_open(str(file), framework="pt") as handle:
+            meta = handle.metadata() or {}
+            tensors = {key: handle.get_tensor(key) for key in handle.keys()}  # noqa: SIM118  (not a dict)
+    except (SafetensorError, OSError, ValueError) as err:
         raise InputError(f"{file}: corrupt checkpoint ({str(err).splitlines()[0][:80]})") from None
     if meta.get("format") != RUN_FORMAT or meta.get("network") != name:
         raise InputError(f"{file}: not a steerable {name} checkpoint")
