@@ -12,7 +12,7 @@ import numpy as np
 from steerable.envs.registry import default_map
 from steerable.experiments import ABLATIONS, SET_KEYS
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.report import draw_heatmaps, draw_scenario_set, draw_training_curves
+from steerable.report import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
 from steerable.scenarios import load_scenarios
 
 LABELS = {
@@ -28,18 +28,14 @@ LABELS = {
 FIG6_SCENARIOS = ("swap-direct", "round-trip-top-right", "unvisited-bottom-left", "border-walk-right")
 
 
-def _num(value: float | None, spec: str) -> str:
-    return "-" if value is None else format(value, spec)
-
-
 def _cell(entry: dict[str, Any], metric: str, spec: str, seeds: int) -> str:
     mean = entry.get(metric)
     if seeds <= 1:
-        return _num(mean, spec)
+        return format_value(mean, spec)
     values = [v for v in entry.get(f"{metric}_seeds", []) if v is not None]
     if not values:
         return "-"
-    return f"{_num(mean, spec)} ({_num(min(values), spec)}-{_num(max(values), spec)})"
+    return f"{format_value(mean, spec)} ({format_value(min(values), spec)}-{format_value(max(values), spec)})"
 
 
 def ablation_markdown(results: dict[str, Any]) -> str:

@@ -15,7 +15,8 @@ from steerable.evaluate import EvalReport
 from steerable.scenarios import Scenario, ScenarioSet
 
 
-def _fmt(value: float | None, spec: str) -> str:
+def format_value(value: float | None, spec: str) -> str:
+    """``value`` formatted by ``spec``, or ``-`` when there is none (a mean over no successes)."""
     return "-" if value is None else format(value, spec)
 
 
@@ -34,7 +35,8 @@ def format_eval_table(report: EvalReport) -> str:
     lines.append(
         f"{report.source} ({report.controller or 'controller'}, order {report.order}): {s.n} scenarios, "
         f"success {s.success_rate:.0%}, sub-goals hit {s.subgoal_hit_rate:.0%}, "
-        f"mean steps {_fmt(s.mean_steps, '.2f')}, mean steps/optimal {_fmt(s.mean_optimal_ratio, '.3f')}"
+        f"mean steps {format_value(s.mean_steps, '.2f')}, "
+        f"mean steps/optimal {format_value(s.mean_optimal_ratio, '.3f')}"
     )
     return "\n".join(lines)
 
