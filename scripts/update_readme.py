@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from steerable.evaluate import OracleController, evaluate
 from steerable.grid_report import ablation_markdown, contrasts
@@ -29,14 +30,15 @@ def oracle_block() -> str:
     return "```\n" + "\n".join(lines) + "\n```"
 
 
-def grid_block() -> str:
-    """The ablation table and contrasts of the committed grid reproduction."""
-    results = json.loads(GRID_RESULTS.read_text())
+def grid_block(results: dict[str, Any] | None = None) -> str:
+    """The ablation table and contrasts of a grid reproduction (default: the committed one)."""
+    results = results if results is not None else json.loads(GRID_RESULTS.read_text())
     budget = results["budget"]
-    cpus = results.get("machine", {}).get("cpus", "?")
+    # Only what the seeds determine: the wall time differs from run to run and stays in report.md, so that
+    # rerunning the main job leaves this block current.
     head = (
-        f"{budget['seeds']} seeds x {budget['episodes']} episodes, {results['wall_seconds']:.0f} s wall time "
-        f"on {cpus} CPU cores (mean over seeds, range in brackets):"
+        f"{budget['seeds']} seeds x {budget['episodes']} episodes (mean over seeds, range in brackets; wall time "
+        "in `results/grid/report.md`):"
     )
     return "\n".join([head, "", ablation_markdown(results), "", *[f"- {line}" for line in contrasts(results)]])
 

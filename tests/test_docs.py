@@ -53,3 +53,16 @@ def test_benchmarks_md_is_generated_from_the_committed_bench_json():
     import update_benchmarks
 
     assert update_benchmarks.render() == (ROOT / "BENCHMARKS.md").read_text(), "run `make benchmarks`"
+
+
+def test_readme_block_does_not_depend_on_timings():
+    """Rerunning the main job rewrites results.json with new timings; the README must stay current."""
+    import json
+
+    results = json.loads(update_readme.GRID_RESULTS.read_text())
+    slower = json.loads(json.dumps(results))
+    slower["wall_seconds"] += 123.0
+    for seed in slower["seeds"]:
+        seed["seconds"] += 1.0
+        seed["train"]["policy_seconds"] += 1.0
+    assert update_readme.grid_block(slower) == update_readme.grid_block(results)
