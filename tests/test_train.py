@@ -9,6 +9,7 @@ from steerable.config import TrainConfig
 from steerable.controllers import PolicyController, SubgoalController
 from steerable.editing import edit_episode, wrong_moves
 from steerable.envs import GridMap
+from steerable.envs.vector import tabulate
 from steerable.evaluate import evaluate
 from steerable.runs import load_run, save_run
 from steerable.scenarios import parse_scenarios
@@ -99,7 +100,7 @@ def test_save_and_load_give_identical_actions(small_run, tmp_path):
 def test_inverse_module_reverse_actions_agree_with_the_env(small_run):
     inverse = small_run.nets.inverse
     width = SMALL_MAP.width
-    table = train_module.tabulate(SMALL_MAP)
+    table = tabulate(SMALL_MAP)
     obs = torch.from_numpy(table.obs.copy())
     pairs = [
         (c, int(table.next_cell[c, a]))

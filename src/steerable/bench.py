@@ -21,8 +21,8 @@ import torch
 
 from steerable import __version__
 from steerable.config import TrainConfig
-from steerable.envs.registry import default_map
-from steerable.envs.vector import VectorGrid
+from steerable.envs.registry import GRID, default_map
+from steerable.envs.vector import VectorTask, grid_task
 from steerable.nets import ActorCritic
 from steerable.seeding import seed_everything
 from steerable.train import train
@@ -33,7 +33,7 @@ STEER_THRESHOLD = 0.95
 
 def env_limit(*, num_envs: int, seconds: float) -> float:
     """Env steps/s of the batched grid alone, random actions drawn in advance."""
-    venv = VectorGrid(default_map(), num_envs=num_envs, max_steps=200, goal_reward=30.0)
+    venv = VectorTask(grid_task(default_map(), GRID.goal_reward), num_envs=num_envs, max_steps=GRID.max_steps)
     actions = np.random.default_rng(0).integers(4, size=(1000, num_envs))
     steps, started = 0, time.perf_counter()
     while time.perf_counter() - started < seconds:

@@ -72,7 +72,7 @@ def _subgoal_variant(
     editing, shaping = SUBGOAL_VARIANTS[name.removesuffix("_all")]
     variant_config = config.replace(editing=editing, shaping=shaping, subgoal_schedule="after")
     grid_map = result.grid_map
-    learner = learn_subgoals(trajectories, inverse=result.nets.inverse, config=variant_config, grid_map=grid_map)
+    learner = learn_subgoals(trajectories, inverse=result.nets.inverse, config=variant_config, task=result.task)
     controller = SubgoalController(learner.net, grid_map)
     evaluation = evaluate_sets(controller, scenario_sets, learner.visits, name)
     out: dict[str, Any] = evaluation.to_json()

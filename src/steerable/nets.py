@@ -125,16 +125,34 @@ class RND(nn.Module):
         return (self.predictor(x) - self.target(x)).pow(2).mean(-1)
 
 
-def goal_features(positions: np.ndarray, goals: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Sub-goal network input for positions and goals ``[x, y]`` (N, 2): ``[s, g, g - s]`` as float32 (N, 6).
+def goal_features(
+    positions: np.ndarray,
+    goals: np.ndarray,
+    width: int,
+    height: int,
+    *,
+    stages: np.ndarray | None = None,
+    num_stages: int = 1,
+) -> np.ndarray:
+    """Sub-goal network input for positions and goals ``[x, y]`` (N, 2): ``[s, g, g - s]`` as float32 (N, 6),
+    and on a task of several stages the stage ``stage / (num_stages - 1)`` as a seventh column.
 
     ``s`` and ``g`` are normalised like observations; the offset ``g - s`` is in cell units, which the greedy
-    agent needs to stop dithering next to the goal.
+    agent needs to stop dithering next to the goal. The stage tells the network which room's walls it is in.
     """
     scale = np.array([max(width - 1, 1), max(height - 1, 1)], dtype=np.float32)
     positions = positions.astype(np.float32)
     goals = goals.astype(np.float32)
-    return np.concatenate([positions / scale, goals / scale, goals - positions], axis=-1)
+    parts = [positions / scale, goals / scale, goals - positions]
+    if num_stages > 1:
+        assert stages is not None, "a task of several stages needs the stage of every sample"
+        parts.append((np.asarray(stages, dtype=np.float32) / (num_stages - 1)).reshape(-1, 1))
+    return np.concatenate(parts, axis=-1)
 
 
 GOAL_FEATURE_DIM = 6
+
+
+def goal_feature_dim(num_stages: int) -> int:
+    """Width of `goal_features` on a task of ``num_stages`` stages."""
+    return GOAL_FEATURE_DIM + (num_stages > 1)

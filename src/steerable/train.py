@@ -17,13 +17,20 @@ import numpy as np
 import torch
 
 from steerable.config import TrainConfig
-from steerable.controllers import PolicyController, SubgoalController
 from steerable.editing import EditSettings, edit_episode
 from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID
-from steerable.envs.vector import VectorGrid, tabulate
+from steerable.envs.vector import Task, VectorTask, grid_task
 from steerable.evaluate import Controller
-from steerable.nets import GOAL_FEATURE_DIM, RND, ActorCritic, InverseModule, RunningMeanStd, SubgoalNet, goal_features
+from steerable.nets import (
+    RND,
+    ActorCritic,
+    InverseModule,
+    RunningMeanStd,
+    SubgoalNet,
+    goal_feature_dim,
+    goal_features,
+)
 from steerable.numpy_nets import (
     Adam,
     NumpyActorCritic,
@@ -60,13 +67,25 @@ class Networks:
         }
 
 
-def build_networks(config: TrainConfig, grid_map: GridMap) -> Networks:
-    """Fresh networks for ``config`` (initialised from torch's global generator: seed first)."""
+def as_task(task: Task | GridMap) -> Task:
+    """A grid map means the grid task on it (`steerable/Grid-v0`'s rewards)."""
+    return task if isinstance(task, Task) else grid_task(task, GRID.goal_reward)
+
+
+def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
+    """Fresh networks for ``config`` (initialised from torch's global generator: seed first).
+
+    The inverse module sees positions only (``[x, y]``, and the move in cell units): actions move the agent,
+    nothing else, so that is all it needs on key-door too.
+    """
+    task = as_task(task)
+    grid_map = task.grid_map
+    feature_dim = goal_feature_dim(task.num_stages)
     return Networks(
-        policy=ActorCritic(GOAL_FEATURE_DIM if config.shared else 2, config.hidden),
-        rnd=RND(2, config.rnd_hidden, config.rnd_out),
+        policy=ActorCritic(feature_dim if config.shared else task.obs_dim, config.hidden),
+        rnd=RND(task.obs_dim, config.rnd_hidden, config.rnd_out),
         inverse=InverseModule(2, config.inverse_hidden, diff_scale=max(grid_map.width, grid_map.height) - 1),
-        subgoal=SubgoalNet(GOAL_FEATURE_DIM, config.subgoal_hidden),
+        subgoal=SubgoalNet(feature_dim, config.subgoal_hidden),
     )
 
 
@@ -75,16 +94,21 @@ class TrainResult:
     """What a training run produced: the networks, its metrics rows and a summary."""
 
     config: TrainConfig
-    grid_map: GridMap
+    task: Task
     nets: Networks
     metrics: list[dict[str, float]]
     summary: dict[str, Any]
     visits_all: np.ndarray
-    """(H, W) visit counts of every training episode."""
+    """(H, W) visit counts of every training episode; (stages, H, W) on a task of several stages."""
     visits_subgoal: np.ndarray
-    """(H, W) visit counts of the trajectories behind D_s."""
+    """Visit counts of the trajectories behind D_s, shaped as ``visits_all``."""
     trajectories: list[Trajectory]
-    """The trajectories behind D_s (for learning other sub-goal variants from the same policy run)."""
+    """The trajectories behind D_s, one per stage an episode played (for learning other sub-goal variants
+    from the same policy run)."""
+
+    @property
+    def grid_map(self) -> GridMap:
+        return self.task.grid_map
 
 
 class TransitionBuffer:
@@ -142,32 +166,55 @@ def nstep_returns(
 
 
 class Trajectory(NamedTuple):
-    """A finished episode as positions ``p_0 .. p_T`` (T + 1, 2), actions (T,), and whether it left the grid."""
+    """A finished episode's walk on one stage: positions ``p_0 .. p_T`` (T + 1, 2), actions (T,), whether it
+    left the grid, and the stage (key-door episodes are cut at every door, so editing never crosses one)."""
 
     positions: np.ndarray
     actions: np.ndarray
     left_grid: bool
+    stage: int = 0
+
+
+def split_stages(
+    task: Task, states: np.ndarray, entered: np.ndarray, actions: np.ndarray, left: bool
+) -> list[Trajectory]:
+    """One finished episode as a `Trajectory` per stage: states ``s_0 .. s_{T-1}`` at each step's start, the cell
+    each step entered and the actions. A stage's walk ends on its door (the cell entered), not on the next
+    stage's start."""
+    stages = task.stage_of(states)
+    cuts = (np.flatnonzero(stages[1:] != stages[:-1]) + 1).tolist()
+    bounds = list(zip([0, *cuts], [*cuts, len(states)], strict=True))
+    width = task.grid_map.width
+    out = []
+    for k, (begin, end) in enumerate(bounds):
+        cells = np.concatenate([task.cell_of(states[begin : begin + 1]), entered[begin:end]])
+        positions = np.stack([cells % width, cells // width], axis=-1)
+        out.append(Trajectory(positions, actions[begin:end], left and k == len(bounds) - 1, int(stages[begin])))
+    return out
 
 
 class SubgoalLearner:
-    """D_s, the memory editing that fills it, and the sub-goal network's SIL updates."""
+    """D_s, the memory editing that fills it, and the sub-goal network's SIL updates.
+
+    D_s holds ``(stage, cell, goal cell)`` keys: a sub-goal is a position on the stage the agent was on.
+    """
 
     def __init__(
         self,
         net: SubgoalNet,
         config: TrainConfig,
-        grid_map: GridMap,
+        task: Task | GridMap,
         inverse: InverseModule,
         rng: np.random.Generator,
     ) -> None:
         self.net = net
         self.config = config
-        self.grid_map = grid_map
+        self.task = task = as_task(task)
         self.inverse = inverse
         self.rng = rng
-        self.width, self.height = grid_map.width, grid_map.height
-        self.obs_of = torch.from_numpy(tabulate(grid_map).obs.copy())
-        self.replay = SILReplay(config.subgoal_capacity, 2, alpha=config.subgoal_alpha, beta=config.sil_beta)
+        self.width, self.height = task.grid_map.width, task.grid_map.height
+        self.obs_of = torch.from_numpy(task.cell_xy.copy())
+        self.replay = SILReplay(config.subgoal_capacity, 3, alpha=config.subgoal_alpha, beta=config.sil_beta)
         self.params = flatten_parameters([*net.pi.parameters(), *net.v.parameters()])
         self.pi, self.v = NumpyMLP(net.pi), NumpyMLP(net.v)
         self.adam = Adam([self.params], lr=config.subgoal_learning_rate)
@@ -179,15 +226,21 @@ class SubgoalLearner:
             subgoal_reward=config.subgoal_reward,
             shaping=config.shaping,
         )
-        self.visits = np.zeros((self.height, self.width), dtype=np.int64)
+        self.visit_counts = np.zeros((task.num_stages, self.height, self.width), dtype=np.int64)
         self.stats = {"edited_episodes": 0, "reverse_steps": 0, "wrong_reverse": 0, "subgoal_updates": 0}
 
+    @property
+    def visits(self) -> np.ndarray:
+        """Visit counts of the edited trajectories: (H, W), or (stages, H, W) on a task of several stages."""
+        return stage_visits(self.task, self.visit_counts)
+
     def add_episode(self, trajectory: Trajectory) -> None:
-        """Edit one finished episode (forward, and backward with the inverse module's actions) into D_s."""
+        """Edit one finished walk (forward, and backward with the inverse module's actions) into D_s."""
         positions, actions = trajectory.positions, trajectory.actions
+        grid_map = self.task.maps[trajectory.stage]
         inverse_actions = None
         if self.config.editing == "bidirectional" and len(actions):
-            obs = self.obs_of[self.grid_map.cells_of(positions)]
+            obs = self.obs_of[grid_map.cells_of(positions)]
             with torch.inference_mode():
                 inverse_actions = self.inverse(obs[1:], obs[:-1]).argmax(-1).numpy()  # f(s_t+1, s_t)
         edit = edit_episode(
@@ -195,24 +248,35 @@ class SubgoalLearner:
             actions,
             left_grid=trajectory.left_grid,
             inverse_actions=inverse_actions,
-            grid_map=self.grid_map,
+            grid_map=grid_map,
             settings=self.settings,
             rng=self.rng,
             drop_wrong_reverse=self.config.drop_wrong_reverse,
         )
         samples = edit.samples
-        keys = np.stack([self.grid_map.cells_of(samples.positions), self.grid_map.cells_of(samples.goals)], 1)
+        keys = np.stack(
+            [
+                np.full(len(samples.actions), trajectory.stage),
+                grid_map.cells_of(samples.positions),
+                grid_map.cells_of(samples.goals),
+            ],
+            1,
+        )
         self.replay.add(keys, samples.actions, samples.returns)
-        self.visits.reshape(-1)[np.unique(self.grid_map.cells_of(positions))] += 1
+        self.visit_counts[trajectory.stage].reshape(-1)[np.unique(grid_map.cells_of(positions))] += 1
         self.stats["edited_episodes"] += 1
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
 
     def sample(self) -> tuple[np.ndarray, SILBatch]:
-        """A batch of D_s and its goal features (B, 6)."""
+        """A batch of D_s and its goal features."""
         batch = self.replay.sample(self.config.subgoal_batch, self.rng)
-        pos, goal = self.grid_map.positions_of(batch.keys[:, 0]), self.grid_map.positions_of(batch.keys[:, 1])
-        return goal_features(pos, goal, self.width, self.height), batch
+        grid_map = self.task.grid_map
+        pos, goal = grid_map.positions_of(batch.keys[:, 1]), grid_map.positions_of(batch.keys[:, 2])
+        features = goal_features(
+            pos, goal, self.width, self.height, stages=batch.keys[:, 0], num_stages=self.task.num_stages
+        )
+        return features, batch
 
     def update(self) -> dict[str, float]:
         """One SIL update of the sub-goal network on a batch of D_s (numpy, on the network's own tensors)."""
@@ -234,20 +298,27 @@ class SubgoalLearner:
         return {"losses/subgoal_policy": policy_loss, "losses/subgoal_value": value_loss}
 
 
+def stage_visits(task: Task, counts: np.ndarray) -> np.ndarray:
+    """(stages, H, W) counts as (H, W) on a one-stage task (the grid), else unchanged."""
+    return counts[0] if task.num_stages == 1 else counts
+
+
 def learn_subgoals(
     trajectories: Iterable[Trajectory],
     *,
     inverse: InverseModule,
     config: TrainConfig,
-    grid_map: GridMap,
+    task: Task | GridMap,
 ) -> SubgoalLearner:
     """A fresh sub-goal network trained from ``trajectories`` alone (the 'after' schedule).
 
     Seeded from ``config.seed`` on a stream of its own, so variants (forward only, no shaping, other episodes)
     can be learned from one policy run and compared on equal terms.
     """
+    task = as_task(task)
     rng = seed_everything(derive_seed(config.seed, "subgoal"), torch_threads=config.torch_threads)
-    learner = SubgoalLearner(SubgoalNet(GOAL_FEATURE_DIM, config.subgoal_hidden), config, grid_map, inverse, rng)
+    net = SubgoalNet(goal_feature_dim(task.num_stages), config.subgoal_hidden)
+    learner = SubgoalLearner(net, config, task, inverse, rng)
     for trajectory in trajectories:
         learner.add_episode(trajectory)
     if len(learner.replay):
@@ -258,7 +329,7 @@ def learn_subgoals(
 
 def train(
     config: TrainConfig,
-    grid_map: GridMap,
+    task: Task | GridMap,
     *,
     progress: ProgressFn | None = None,
     nets: Networks | None = None,
@@ -272,14 +343,18 @@ def train(
     training there (benchmarks use it to stop at a success threshold).
     """
     config.validate()
+    task = as_task(task)
+    if config.shared and task.num_stages > 1:
+        raise ValueError("the shared ablation is defined on the grid only")
     rng = seed_everything(config.seed, torch_threads=config.torch_threads)
-    nets = nets or build_networks(config, grid_map)
-    venv = VectorGrid(grid_map, num_envs=config.num_envs, max_steps=config.max_steps, goal_reward=GRID.goal_reward)
-    table = tabulate(grid_map)
-    obs_np = np.asarray(table.obs)
-    obs_of = torch.from_numpy(table.obs.copy())
+    nets = nets or build_networks(config, task)
+    venv = VectorTask(task, num_envs=config.num_envs, max_steps=config.max_steps)
+    grid_map = task.grid_map
+    obs_np = np.asarray(task.obs)
+    xy_np = np.asarray(task.cell_xy)  # the inverse module's input: positions
+    obs_of = torch.from_numpy(xy_np.copy())
     width, height = grid_map.width, grid_map.height
-    # What the policy network sees of a cell: the observation, or (shared) s || target as goal features.
+    # What the policy network sees of a state: the observation, or (shared) s || target as goal features.
     policy_in = obs_np
     if config.shared:
         cells_xy = grid_map.positions_of(np.arange(width * height))
@@ -325,47 +400,57 @@ def train(
 
     sil = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
     during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
-    learner = SubgoalLearner(nets.subgoal, config, grid_map, inverse, rng) if during else None
+    learner = SubgoalLearner(nets.subgoal, config, task, inverse, rng) if during else None
     inverse_train, inverse_holdout = TransitionBuffer(config.inverse_capacity), TransitionBuffer(10_000)
     # The trajectories behind D_s: every episode, or the last N (edited after policy training). Kept with
     # editing "none" too, so that sub-goal variants can be learned from them later (`learn_subgoals`).
-    kept: deque[Trajectory] = deque(maxlen=config.subgoal_last_episodes or None)
-    visits_all = np.zeros(width * height, dtype=np.int64)
+    kept: deque[list[Trajectory]] = deque(maxlen=config.subgoal_last_episodes or None)
+    visits_all = np.zeros((task.num_stages, width * height), dtype=np.int64)
     reward_filter = np.zeros(num_envs)
+    max_stage = 0
+    cleared_episodes = 0
+    first_cleared: int | None = None
 
-    def finish(cells: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool) -> None:
-        visits_all[np.unique(cells)] += 1
+    def finish(states: np.ndarray, entered: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool) -> int:
+        """Store one finished episode (D, the inverse module's data, D_s); returns the last stage it reached."""
         if config.use_sil and rewards.any():  # zero-return episodes teach SIL nothing once V >= 0
-            sil.add(cells[:-1, None], actions, discounted_returns(rewards, config.gamma))
-        moved = (cells[1:] != cells[:-1]).nonzero()[0]
-        rows = np.stack([cells[moved], cells[moved + 1], actions[moved]], 1)
-        holdout = rng.random(len(rows)) < config.inverse_holdout
-        inverse_holdout.add(rows[holdout])
-        inverse_train.add(rows[~holdout])
-        trajectory = Trajectory(grid_map.positions_of(cells), actions, left)
-        kept.append(trajectory)
-        if learner is not None:
-            learner.add_episode(trajectory)
+            sil.add(states[:, None], actions, discounted_returns(rewards, config.gamma))
+        walks = split_stages(task, states, entered, actions, left)
+        for walk in walks:
+            cells = grid_map.cells_of(walk.positions)
+            visits_all[walk.stage, np.unique(cells)] += 1
+            moved = (cells[1:] != cells[:-1]).nonzero()[0]
+            rows = np.stack([cells[moved], cells[moved + 1], walk.actions[moved]], 1)
+            holdout = rng.random(len(rows)) < config.inverse_holdout
+            inverse_holdout.add(rows[holdout])
+            inverse_train.add(rows[~holdout])
+            if learner is not None:
+                learner.add_episode(walk)
+        kept.append(walks)
+        return walks[-1].stage
 
     # RND's observation normaliser starts from random-policy observations.
     if config.use_rnd:
-        warm_cells = rng.integers(width * height, size=config.obs_norm_warmup * num_steps * num_envs)
-        rnd.obs_rms.update(torch.from_numpy(obs_np[warm_cells]))
+        warm_states = rng.integers(task.num_states, size=config.obs_norm_warmup * num_steps * num_envs)
+        rnd.obs_rms.update(torch.from_numpy(obs_np[warm_states]))
 
-    # Per-copy histories of the running episodes: cells[0 .. length], actions and rewards[0 .. length - 1].
-    hist_cells = np.zeros((num_envs, config.max_steps + 1), dtype=np.int64)
+    # Per-copy histories of the running episodes: states at each step's start, the cells entered, actions and
+    # rewards, [0 .. length - 1].
+    hist_states = np.zeros((num_envs, config.max_steps), dtype=np.int64)
+    hist_entered = np.zeros((num_envs, config.max_steps), dtype=np.int64)
     hist_actions = np.zeros((num_envs, config.max_steps), dtype=np.int64)
     hist_rewards = np.zeros((num_envs, config.max_steps), dtype=np.float32)
     lengths = np.zeros(num_envs, dtype=np.int64)
-    hist_cells[:, 0] = venv.reset()
+    venv.reset()
     env_index = np.arange(num_envs)
     recent_success: deque[float] = deque(maxlen=100)
     recent_length: deque[float] = deque(maxlen=100)
+    recent_stage: deque[float] = deque(maxlen=100)
     metrics: list[dict[str, float]] = []
     num_episodes = global_step = update = 0
     inverse_accuracy = float("nan")
     started = time.perf_counter()
-    buf_cells = np.zeros((num_steps, num_envs), dtype=np.int64)
+    buf_states = np.zeros((num_steps, num_envs), dtype=np.int64)
     buf_next = np.zeros((num_steps, num_envs), dtype=np.int64)
     buf_actions = np.zeros((num_steps, num_envs), dtype=np.int64)
     buf_rewards = np.zeros((num_steps, num_envs), dtype=np.float32)
@@ -375,38 +460,44 @@ def train(
     while num_episodes < config.episodes and not stopped:
         # --- simulation stage
         for step in range(num_steps):
-            cells = venv.cells.copy()
-            actions = sample_actions(actor.forward(policy_in[cells])[0], rng)
+            states = venv.states.copy()
+            actions = sample_actions(actor.forward(policy_in[states])[0], rng)
             out = venv.step(actions)
-            buf_cells[step], buf_next[step], buf_actions[step] = cells, out.cells, actions
+            buf_states[step], buf_next[step], buf_actions[step] = states, out.states, actions
             rewards = out.rewards * config.reward_scale
             buf_rewards[step] = rewards
             done = out.terminated | out.truncated
             buf_dones[step] = done
+            hist_states[env_index, lengths] = states
+            hist_entered[env_index, lengths] = out.entered
             hist_actions[env_index, lengths] = actions
             hist_rewards[env_index, lengths] = rewards
             lengths += 1
-            hist_cells[env_index, lengths] = out.cells
             for i in done.nonzero()[0]:
                 if num_episodes < config.episodes:
                     n = lengths[i]
-                    finish(
-                        hist_cells[i, : n + 1].copy(),
+                    last_stage = finish(
+                        hist_states[i, :n].copy(),
+                        hist_entered[i, :n].copy(),
                         hist_actions[i, :n].copy(),
                         hist_rewards[i, :n].copy(),
                         bool(out.left_grid[i]),
                     )
-                    recent_success.append(float(out.rewards[i] > 0))
+                    recent_success.append(float(out.success[i]))
                     recent_length.append(float(n))
+                    recent_stage.append(float(last_stage))
+                    max_stage = max(max_stage, last_stage)
+                    if out.success[i]:
+                        cleared_episodes += 1
+                        first_cleared = num_episodes if first_cleared is None else first_cleared
                     num_episodes += 1
                 lengths[i] = 0
-                hist_cells[i, 0] = venv.start_cell
         global_step += num_steps * num_envs
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages
-        obs = policy_in[buf_cells.reshape(-1)]
+        obs = policy_in[buf_states.reshape(-1)]
         next_obs = obs_np[buf_next.reshape(-1)]
-        _, last_ext, last_int, _ = actor.forward(policy_in[venv.cells])
+        _, last_ext, last_int, _ = actor.forward(policy_in[venv.states])
         logits, v_ext, v_int, caches = actor.forward(obs)
         n = len(obs)
         ext_returns = nstep_returns(
@@ -449,7 +540,7 @@ def train(
         inv_grads: list[np.ndarray] | None = None
         if inverse_train.size:
             inv_rows = inverse_train.sample(config.inverse_batch, rng)
-            here, there = obs_np[inv_rows[:, 0]], obs_np[inv_rows[:, 1]]
+            here, there = xy_np[inv_rows[:, 0]], xy_np[inv_rows[:, 1]]
             inv_logits, inv_cache = inverse_mlp.forward(np.concatenate([here, (there - here) * inverse_scale], 1))
             inv_log_probs = log_softmax(inv_logits)
             inv_loss = float(-inv_log_probs[np.arange(len(inv_rows)), inv_rows[:, 2]].mean())
@@ -516,6 +607,7 @@ def train(
                 "episodes": float(num_episodes),
                 "charts/success_rate": float(np.mean(recent_success)) if recent_success else 0.0,
                 "charts/episodic_length": float(np.mean(recent_length)) if recent_length else 0.0,
+                "charts/last_stage": float(np.mean(recent_stage)) if recent_stage else 0.0,
                 "charts/sps": global_step / max(elapsed, 1e-9),
                 "losses/policy": pg_loss,
                 "losses/value": value_loss,
@@ -543,21 +635,20 @@ def train(
     policy_seconds = time.perf_counter() - started
     # --- the sub-goal network after policy training, from the trajectories kept for D_s (or finishing 'during')
     subgoal_started = time.perf_counter()
+    walks = [walk for episode in kept for walk in episode]
     if config.editing != "none":
         if learner is None:
-            learner = learn_subgoals(kept, inverse=inverse, config=config, grid_map=grid_map)
+            learner = learn_subgoals(walks, inverse=inverse, config=config, task=task)
             nets.subgoal = learner.net
         elif len(learner.replay) and not config.shared:
             for _ in range(config.subgoal_updates_after):
                 learner.update()
-    visits_subgoal = learner.visits if learner is not None else np.zeros((height, width), dtype=np.int64)
+    visits_subgoal = learner.visits if learner is not None else stage_visits(task, np.zeros_like(visits_all))
     edit_stats = learner.stats if learner is not None else {}
-    greedy_path, reaches = greedy_rollout(
-        policy_controller(nets, config, grid_map), grid_map, max_steps=config.max_steps
-    )
+    greedy = greedy_task_rollout(nets.policy, policy_in, task, max_steps=config.max_steps)
     summary = {
-        "policy_reaches_target": reaches,
-        "policy_greedy_steps": len(greedy_path) - 1,
+        "policy_reaches_target": greedy.success,
+        "policy_greedy_steps": greedy.steps,
         "episodes": num_episodes,
         "env_steps": global_step,
         "updates": update,
@@ -571,23 +662,49 @@ def train(
         "subgoal_samples": len(learner.replay) if learner is not None else 0,
         **edit_stats,
     }
+    if task.num_stages > 1:
+        summary.update(
+            {
+                "policy_greedy_stages_cleared": greedy.stages_cleared,
+                "max_stage_reached": max_stage,
+                "episodes_cleared": cleared_episodes,
+                "first_cleared_episode": first_cleared,
+            }
+        )
     return TrainResult(
         config,
-        grid_map,
+        task,
         nets,
         metrics,
         summary,
-        visits_all.reshape(height, width),
+        stage_visits(task, visits_all.reshape(task.num_stages, height, width)),
         visits_subgoal,
-        list(kept),
+        walks,
     )
 
 
-def policy_controller(nets: Networks, config: TrainConfig, grid_map: GridMap) -> Controller:
-    """The policy network as a controller: steered by goal features when shared, else goal-blind."""
-    if config.shared:
-        return SubgoalController(nets.policy, grid_map)
-    return PolicyController(nets.policy, grid_map)
+class TaskRollout(NamedTuple):
+    states: list[int]
+    """The states visited, from the start (before any move off the grid)."""
+    steps: int
+    success: bool
+    stages_cleared: int
+
+
+def greedy_task_rollout(policy: ActorCritic, policy_in: np.ndarray, task: Task, *, max_steps: int) -> TaskRollout:
+    """The policy network's greedy walk on the training task, as the env plays it, from the start."""
+    state, states = task.start_state, [task.start_state]
+    for _ in range(max_steps):
+        with torch.inference_mode():
+            action = int(policy(torch.tensor(policy_in[state][None]))[0][0].argmax())
+        if task.leaves[state, action]:
+            break
+        success = bool(task.success[state, action])
+        state = int(task.next_state[state, action])
+        states.append(state)
+        if success:
+            return TaskRollout(states, len(states) - 1, True, task.num_stages)
+    return TaskRollout(states, len(states) - 1, False, int(task.stage_of(np.asarray(states)).max()))
 
 
 def holdout_accuracy(inverse: InverseModule, obs_of: torch.Tensor, holdout: TransitionBuffer) -> float:

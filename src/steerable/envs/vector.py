@@ -1,12 +1,16 @@
-"""A batched grid for training: many copies of `GridEnv` stepped at once with numpy.
+"""Tabulated tasks and the batched env the training loop steps.
 
-The dynamics are `GridMap.step`, tabulated once per map: ``next_cell[cell, action]`` and
-``leaves[cell, action]``; a test checks them against `GridEnv` move for move. Finished copies restart at the
-start on the next step (auto-reset), and the step reports what ended.
+Every task steerable trains on is small and discrete, so its dynamics are tabulated once: a `Task` numbers its
+states (``group * cells + cell``; the grid has one group, key-door one per stage and key held) and holds, per
+state and action, the next state, the cell entered, the reward and how the step ends. The tables are built
+by stepping the Gymnasium envs themselves (`grid_task`, `keydoor_task`), so the two cannot disagree; tests
+check `VectorTask` against the envs move for move. Finished copies restart at the start (auto-reset).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -41,59 +45,187 @@ def tabulate(grid_map: GridMap) -> Transitions:
                 (nx, ny), left = grid_map.step((x, y), action)
                 next_cell[cell, action] = ny * grid_map.width + nx
                 leaves[cell, action] = left
-    for array in (next_cell, leaves, obs):
-        array.setflags(write=False)
+    _freeze(next_cell, leaves, obs)
     return Transitions(next_cell, leaves, obs)
 
 
+def _freeze(*arrays: np.ndarray) -> None:
+    for array in arrays:
+        array.setflags(write=False)
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """A tabulated task: states ``group * num_cells + cell``, each group on one stage's map."""
+
+    maps: tuple[GridMap, ...]
+    """The map of every stage (walls; the grid has one stage), all the same size."""
+    group_stage: np.ndarray
+    """(groups,) int64: the stage of each state group."""
+    next_state: np.ndarray
+    """(S, 4) int64: the state after each action (after a stage change: the next stage's start)."""
+    entered: np.ndarray
+    """(S, 4) int64: the cell the action leads to on the current stage's map (the door, on a stage change)."""
+    reward: np.ndarray
+    """(S, 4) float32."""
+    success: np.ndarray
+    """(S, 4) bool: the action completes the task (ends the episode)."""
+    leaves: np.ndarray
+    """(S, 4) bool: the action leaves the grid (ends the episode)."""
+    obs: np.ndarray
+    """(S, obs_dim) float32: the env's observation of each state."""
+    start_state: int
+    name: str = "grid"
+
+    @property
+    def grid_map(self) -> GridMap:
+        """The first stage's map (the grid's only one)."""
+        return self.maps[0]
+
+    @property
+    def num_cells(self) -> int:
+        return self.grid_map.width * self.grid_map.height
+
+    @property
+    def num_states(self) -> int:
+        return len(self.next_state)
+
+    @property
+    def num_stages(self) -> int:
+        return len(self.maps)
+
+    @property
+    def obs_dim(self) -> int:
+        return self.obs.shape[1]
+
+    def cell_of(self, states: np.ndarray) -> np.ndarray:
+        return np.asarray(states) % self.num_cells
+
+    def stage_of(self, states: np.ndarray) -> np.ndarray:
+        return self.group_stage[np.asarray(states) // self.num_cells]
+
+    @property
+    def cell_xy(self) -> np.ndarray:
+        """(num_cells, 2) float32: ``[x / (W - 1), y / (H - 1)]`` of each cell (the inverse module's input)."""
+        return tabulate(self.grid_map).obs
+
+
+def grid_task(grid_map: GridMap, goal_reward: float) -> Task:
+    """The grid task (`steerable/Grid-v0`): reaching the target ends the episode with ``goal_reward``."""
+    if grid_map.start is None or grid_map.target is None:
+        raise ValueError("the map needs a start and a target")
+    table = tabulate(grid_map)
+    target = grid_map.cells_of(np.asarray(grid_map.target))
+    success = (table.next_cell == target) & ~table.leaves
+    reward = np.where(success, np.float32(goal_reward), np.float32(0.0)).astype(np.float32)
+    _freeze(success, reward)
+    return Task(
+        maps=(grid_map,),
+        group_stage=np.zeros(1, dtype=np.int64),
+        next_state=table.next_cell,
+        entered=table.next_cell,
+        reward=reward,
+        success=success,
+        leaves=table.leaves,
+        obs=table.obs,
+        start_state=int(grid_map.cells_of(np.asarray(grid_map.start))),
+    )
+
+
+def keydoor_task(stages: Sequence[object] | None = None) -> Task:
+    """The key-door task (`steerable/KeyDoor-v0`), tabulated by stepping the env from every state.
+
+    State groups are ``stage * 2 + has_key``.
+    """
+    from steerable.envs.keydoor import KeyDoorEnv  # the env imports this module's neighbours
+
+    env = KeyDoorEnv(stages=stages)  # type: ignore[arg-type]
+    maps = tuple(s.grid_map for s in env.stages)
+    width, num_cells = maps[0].width, maps[0].width * maps[0].height
+    groups = 2 * len(maps)
+    shape = (groups * num_cells, len(Actions))
+    next_state, entered = np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=np.int64)
+    reward, success, leaves = np.zeros(shape, dtype=np.float32), np.zeros(shape, bool), np.zeros(shape, bool)
+    obs = np.zeros((groups * num_cells, env.observation_space.shape[0]), dtype=np.float32)
+    env.reset()
+    for group in range(groups):
+        for cell in range(num_cells):
+            state = group * num_cells + cell
+            stage, has_key, pos = group // 2, bool(group % 2), (cell % width, cell // width)
+            for action in Actions:
+                env.stage, env.has_key, env.position, env.num_steps = stage, has_key, pos, 0
+                obs[state] = env._obs()
+                entered_pos, _ = maps[stage].step(pos, action)
+                _, r, _, _, info = env.step(action)
+                x, y = info["position"]
+                next_state[state, action] = (2 * info["stage"] + int(info["has_key"])) * num_cells + y * width + x
+                entered[state, action] = entered_pos[1] * width + entered_pos[0]
+                reward[state, action] = r
+                success[state, action] = info["is_success"]
+                leaves[state, action] = info["left_grid"]
+    _freeze(next_state, entered, reward, success, leaves, obs)
+    start = env.stages[0].start
+    return Task(
+        maps=maps,
+        group_stage=np.arange(groups, dtype=np.int64) // 2,
+        next_state=next_state,
+        entered=entered,
+        reward=reward,
+        success=success,
+        leaves=leaves,
+        obs=obs,
+        start_state=start[1] * width + start[0],
+        name="keydoor",
+    )
+
+
 class VectorStep(NamedTuple):
-    cells: np.ndarray
-    """(N,) int64: the cell each copy reached (before any reset)."""
+    states: np.ndarray
+    """(N,) int64: the state each copy reached (before any reset)."""
+    entered: np.ndarray
+    """(N,) int64: the cell each copy moved to on its stage's map (see `Task.entered`)."""
     rewards: np.ndarray
     """(N,) float32."""
     terminated: np.ndarray
-    """(N,) bool: reached the target or left the grid."""
+    """(N,) bool: completed the task or left the grid."""
     truncated: np.ndarray
     """(N,) bool: ran out of steps."""
     left_grid: np.ndarray
     """(N,) bool."""
+    success: np.ndarray
+    """(N,) bool: completed the task."""
 
 
-class VectorGrid:
-    """``num_envs`` copies of the grid task, stepped together; copies that end restart at the start."""
+class VectorTask:
+    """``num_envs`` copies of a `Task`, stepped together; copies that end restart at the start."""
 
-    def __init__(self, grid_map: GridMap, *, num_envs: int, max_steps: int, goal_reward: float) -> None:
-        if grid_map.start is None or grid_map.target is None:
-            raise ValueError("the map needs a start and a target")
-        self.grid_map = grid_map
-        self.table = tabulate(grid_map)
+    def __init__(self, task: Task, *, num_envs: int, max_steps: int) -> None:
+        self.task = task
         self.num_envs = num_envs
         self.max_steps = max_steps
-        self.goal_reward = np.float32(goal_reward)
-        self.start_cell = self.cell_of(grid_map.start)
-        self.target_cell = self.cell_of(grid_map.target)
-        self.cells = np.full(num_envs, self.start_cell, dtype=np.int64)
+        self.start_state = task.start_state
+        self.states = np.full(num_envs, self.start_state, dtype=np.int64)
         self.num_steps = np.zeros(num_envs, dtype=np.int64)
 
-    def cell_of(self, pos: tuple[int, int]) -> int:
-        return pos[1] * self.grid_map.width + pos[0]
-
     def reset(self) -> np.ndarray:
-        """Put every copy at the start; returns the cells."""
-        self.cells[:] = self.start_cell
+        """Put every copy at the start; returns the states."""
+        self.states[:] = self.start_state
         self.num_steps[:] = 0
-        return self.cells.copy()
+        return self.states.copy()
 
     def step(self, actions: np.ndarray) -> VectorStep:
-        """Move every copy; ended copies are back at the start in ``self.cells`` afterwards."""
-        left = self.table.leaves[self.cells, actions]
-        cells = self.table.next_cell[self.cells, actions]
-        reached = (cells == self.target_cell) & ~left
+        """Move every copy; ended copies are back at the start in ``self.states`` afterwards."""
+        task, here = self.task, self.states
+        left = task.leaves[here, actions]
+        success = task.success[here, actions]
+        states = task.next_state[here, actions]
         self.num_steps += 1
-        terminated = reached | left
+        terminated = success | left
         truncated = ~terminated & (self.num_steps >= self.max_steps)
-        rewards = np.where(reached, self.goal_reward, np.float32(0.0)).astype(np.float32)
         done = terminated | truncated
-        self.cells = np.where(done, self.start_cell, cells)
+        out = VectorStep(
+            states, task.entered[here, actions], task.reward[here, actions], terminated, truncated, left, success
+        )
+        self.states = np.where(done, self.start_state, states)
         self.num_steps[done] = 0
-        return VectorStep(cells, rewards, terminated, truncated, left)
+        return out
