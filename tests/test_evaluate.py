@@ -21,7 +21,7 @@ class Scripted:
         return self.actions.pop(0)
 
 
-@pytest.mark.parametrize("name", shipped_sets())
+@pytest.mark.parametrize("name", shipped_sets("grid"))
 @pytest.mark.parametrize("order", list(Order))
 def test_oracle_walks_every_shipped_scenario_in_optimal_steps(name, order):
     scenario_set = load_scenarios(name)

@@ -120,6 +120,10 @@ def test_files_malformed_binary_missing(tmp_path):
 
 
 def test_shipped_sets_are_listed_and_loaded_by_name():
-    assert {"grid-26", "grid-20", "four-rooms"} <= set(shipped_sets())
-    for name in shipped_sets():
+    assert {"grid-26", "grid-20", "four-rooms"} <= set(shipped_sets("grid"))
+    assert shipped_sets("keydoor") == ["keydoor"]
+    assert set(shipped_sets()) == set(shipped_sets("grid")) | {"keydoor"}
+    for name in shipped_sets("grid"):
         assert len(load_scenarios(name)) > 0
+    with pytest.raises(InputError, match="key-door scenario file"):
+        load_scenarios("keydoor")

@@ -14,15 +14,16 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
-from steerable.config import TrainConfig, load_config, settings_help
+from steerable.config import default_config, load_config, settings_help
+from steerable.envs.keydoor import Stage, default_stages, parse_stages
 from steerable.envs.maps import GridMap
-from steerable.envs.registry import default_map
+from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError
-from steerable.evaluate import Controller, OracleController, evaluate
+from steerable.evaluate import Controller, EvalReport, OracleController, evaluate
 from steerable.files import write_json_atomic
 from steerable.planning import Order
 from steerable.report import draw_scenario_set, format_eval_table
-from steerable.scenarios import load_scenarios, shipped_sets
+from steerable.scenarios import load_keydoor_scenarios, load_scenarios, scenario_env, shipped_sets
 
 if TYPE_CHECKING:
     from steerable.runs import Run
@@ -52,26 +53,50 @@ def _int_at_least(minimum: int) -> Callable[[str], int]:
     return parse
 
 
+def _load_stages(path: str | None) -> tuple[Stage, ...]:
+    """Key-door stages from an ASCII file (blocks separated by blank lines), or the shipped four."""
+    if not path:
+        return default_stages()
+    try:
+        text = Path(path).read_text("utf-8")
+    except (OSError, UnicodeDecodeError):
+        raise InputError(f"{path}: cannot read the key-door stages file") from None
+    return parse_stages(text, source=path)
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
+    from steerable.envs.vector import grid_task, keydoor_task
     from steerable.runs import CONFIG_FILE, save_run
     from steerable.train import train
 
-    config = load_config(args.config) if args.config else TrainConfig()
+    config = load_config(args.config, task=args.task) if args.config else default_config(args.task)
     overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
     config = config.replace(**overrides) if overrides else config
-    grid_map = GridMap.from_file(args.map) if args.map else default_map()
-    if grid_map.start is None or grid_map.target is None:
-        raise InputError(f"{args.map}: the training map needs a start S and a target G")
+    stages = None
+    if args.task == "keydoor":
+        stages = _load_stages(args.map)
+        task = keydoor_task(stages)
+    else:
+        grid_map = GridMap.from_file(args.map) if args.map else default_map()
+        if grid_map.start is None or grid_map.target is None:
+            raise InputError(f"{args.map}: the training map needs a start S and a target G")
+        task = grid_task(grid_map, GRID.goal_reward)
     if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
         raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
     with _Progress(config.episodes, "train") as bar:
-        result = train(config, grid_map, progress=bar)
-    save_run(result, args.out)
+        result = train(config, task, progress=bar)
+    save_run(result, args.out, stages=stages)
     s = result.summary
+    if stages is None:
+        outcome = f"policy reaches the target greedily: {'yes' if s['policy_reaches_target'] else 'no'}"
+    else:
+        outcome = (
+            f"greedy policy clears {s['policy_greedy_stages_cleared']} of {len(stages)} stages; "
+            f"{s['episodes_cleared']} training episodes cleared all"
+        )
     print(
         f"trained {s['episodes']} episodes ({s['env_steps']} env steps) in {s['train_seconds']:.1f} s, "
-        f"{s['env_steps_per_second']:.0f} env steps/s; policy reaches the target greedily: "
-        f"{'yes' if s['policy_reaches_target'] else 'no'}; inverse module accuracy {s['inverse_accuracy']:.3f}"
+        f"{s['env_steps_per_second']:.0f} env steps/s; {outcome}; inverse module accuracy {s['inverse_accuracy']:.3f}"
     )
     print(f"wrote {args.out}")
     return EXIT_OK
@@ -106,10 +131,42 @@ def _run_controller(run: Run, which: str) -> Controller:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from steerable.runs import load_run
-
     if args.oracle == bool(args.run):
         raise InputError("evaluate: give either a run directory or --oracle")
+    report = _evaluate_keydoor(args) if scenario_env(args.scenarios) == "keydoor" else _evaluate_grid(args)
+    if args.json:
+        write_json_atomic(args.json, report.to_json())
+    print(format_eval_table(report))
+    if args.json:
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
+def _evaluate_keydoor(args: argparse.Namespace) -> EvalReport:
+    from steerable.controllers import subgoal_stages
+    from steerable.evaluate import evaluate_keydoor, oracle_stages
+    from steerable.runs import load_run
+
+    if args.order and args.order != Order.GIVEN.value:
+        raise InputError("evaluate: key-door scenarios are steered in the given order only")
+    if args.oracle:
+        scenario_set = load_keydoor_scenarios(args.scenarios, stages=_load_stages(args.map))
+        return evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set, controller_name="oracle")
+    run = load_run(args.run)
+    if args.controller != "subgoal":
+        raise InputError("evaluate: key-door scenarios steer the sub-goal network (--controller subgoal)")
+    scenario_set = load_keydoor_scenarios(args.scenarios, stages=run.stages)
+    return evaluate_keydoor(
+        subgoal_stages(run.nets.subgoal, scenario_set.stages),
+        scenario_set,
+        visit_counts=run.visits_subgoal,
+        controller_name="subgoal",
+    )
+
+
+def _evaluate_grid(args: argparse.Namespace) -> EvalReport:
+    from steerable.runs import load_run
+
     visits = None
     if args.oracle:
         scenario_set = load_scenarios(args.scenarios, grid_map=GridMap.from_file(args.map) if args.map else None)
@@ -123,23 +180,23 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         controller, name = _run_controller(run, args.controller), args.controller
         visits = run.visits_subgoal if name == "subgoal" else None
     order = Order(args.order) if args.order else None
-    report = evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)
-    if args.json:
-        write_json_atomic(args.json, report.to_json())
-    print(format_eval_table(report))
-    if args.json:
-        print(f"wrote {args.json}")
-    return EXIT_OK
+    return evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     if args.action == "list":
         for name in shipped_sets():
+            if scenario_env(name) == "keydoor":
+                stages = load_keydoor_scenarios(name)
+                print(f"{name:<12} {len(stages):>3} scenarios through the {len(stages.stages)} key-door stages")
+                continue
             scenario_set = load_scenarios(name)
             print(f"{name:<12} {len(scenario_set):>3} scenarios on a {scenario_set.grid_map.describe()}")
         return EXIT_OK
     if not args.source or not args.png:
         raise InputError("scenarios draw: give a scenario file or set name and --png FILE")
+    if scenario_env(args.source) == "keydoor":
+        return _draw_keydoor_scenarios(args)
     scenario_set = load_scenarios(args.source)
     paths = labels = None
     if args.oracle:
@@ -151,10 +208,29 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
+    from steerable.evaluate import evaluate_keydoor, oracle_stages
+    from steerable.report import draw_keydoor_stages
+
+    scenario_set = load_keydoor_scenarios(args.source)
+    report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set) if args.oracle else None
+    rows = []
+    for k, scenario in enumerate(scenario_set.scenarios):
+        paths = [stage.path for stage in report.scenarios[k].stages] if report else []  # type: ignore[attr-defined]
+        rows.append((scenario.name, paths, [stage.subgoals[:-1] for stage in scenario.stages]))
+    draw_keydoor_stages(scenario_set.stages, args.png, rows=rows)
+    print(f"wrote {args.png}")
+    return EXIT_OK
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from steerable.experiments import GridBudget, reproduce_grid
     from steerable.grid_report import write_grid_report
 
+    if args.task == "keydoor":
+        return _reproduce_keydoor(args)
+    if args.trials or args.resume:
+        raise InputError("reproduce grid: --trials and --resume are for keydoor (the grid takes --seeds)")
     if (args.out / "results.json").exists() and not args.force:
         raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
     budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
@@ -166,6 +242,34 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from steerable.grid_report import ablation_markdown
 
     print(ablation_markdown(results))
+    print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
+    return EXIT_OK
+
+
+def _reproduce_keydoor(args: argparse.Namespace) -> int:
+    from steerable.keydoor_experiment import KeyDoorBudget, reproduce_keydoor
+    from steerable.keydoor_report import keydoor_markdown, write_keydoor_report
+
+    if args.seeds:
+        raise InputError("reproduce keydoor: the number of trials is --trials N")
+    started_before = (args.out / "trials").exists() or (args.out / "results.json").exists()
+    if started_before and not (args.resume or args.force):
+        raise InputError(
+            f"{args.out}: already holds a key-door reproduction; --resume to finish it, --force to start over"
+        )
+    budget = KeyDoorBudget.of(quick=args.quick, trials=args.trials)
+    print(
+        f"reproducing the key-door experiment: {budget.trials} trial(s) x {budget.episodes:,} episodes"
+        + (" (resuming)" if args.resume else ""),
+        file=sys.stderr,
+    )
+    results = reproduce_keydoor(
+        args.out, budget=budget, resume=args.resume, log=lambda line: print(line, file=sys.stderr, flush=True)
+    )
+    command = f"steerable reproduce keydoor --out {args.out}" + (" --quick" if args.quick else "")
+    command += f" --trials {args.trials}" if args.trials else ""
+    report = write_keydoor_report(results, args.out, command=command)
+    print(keydoor_markdown(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
     return EXIT_OK
 
@@ -262,10 +366,17 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=settings_help(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    tr.add_argument("task", choices=["grid"], help="the paper's 2D grid")
+    tr.add_argument("task", choices=["grid", "keydoor"], help="the paper's 2D grid, or the key-door domain")
     tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
-    tr.add_argument("--map", metavar="FILE", help="ASCII training map with S and G (default: the 20 x 20 grid)")
-    tr.add_argument("--episodes", type=_int_at_least(1), metavar="N", help="training episodes (default 10,000)")
+    tr.add_argument(
+        "--map",
+        metavar="FILE",
+        help="grid: ASCII map with S and G (default: the 20 x 20 grid); keydoor: stages with S K P D, separated "
+        "by blank lines (default: the shipped four)",
+    )
+    tr.add_argument(
+        "--episodes", type=_int_at_least(1), metavar="N", help="training episodes (default 10,000; keydoor 50,000)"
+    )
     tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
     tr.add_argument("--config", metavar="FILE", help="JSON or TOML file with any TrainConfig settings")
     tr.set_defaults(handler=_cmd_train)
@@ -286,10 +397,14 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(handler=_cmd_evaluate)
 
     rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
-    rp.add_argument("task", choices=["grid"], help="the 2D grid experiment")
+    rp.add_argument("task", choices=["grid", "keydoor"], help="the 2D grid or the key-door experiment")
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
-    rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (about 2 minutes)")
-    rp.add_argument("--seeds", type=_int_at_least(1), metavar="N", help="seeds (default 3; 1 with --quick)")
+    rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
+    rp.add_argument("--seeds", type=_int_at_least(1), metavar="N", help="grid: seeds (default 3; 1 with --quick)")
+    rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
+    rp.add_argument(
+        "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
+    )
     rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
     rp.set_defaults(handler=_cmd_reproduce)
 

@@ -15,6 +15,8 @@ from typing import Any
 
 from steerable.errors import InputError
 
+TASKS = ("grid", "keydoor")
+RND_INPUTS = ("obs", "one_hot")
 EDITING_MODES = ("bidirectional", "forward", "none")
 SCHEDULES = ("during", "after")
 
@@ -24,6 +26,8 @@ class TrainConfig:
     """Everything `steerable.train.train` needs besides the map."""
 
     # --- the run
+    task: str = "grid"
+    """What is trained: grid (`steerable/Grid-v0`) or keydoor (`steerable/KeyDoor-v0`; see `KEYDOOR_DEFAULTS`)."""
     episodes: int = 10_000
     """Training episodes of the policy network (the paper: 10,000 on the grid)."""
     seed: int = 0
@@ -67,6 +71,9 @@ class TrainConfig:
     int_episodic: bool = True
     """Cut intrinsic returns at episode ends: leaving the grid then costs the bonus still to come (on this task
     the non-episodic returns of RND's Atari setting taught the agent nothing before the episode budget ran out)."""
+    rnd_input: str = "obs"
+    """What RND sees: obs (the observation) or one_hot (column, row, stage and key one-hot: on the 4-number
+    key-door observation RND's predictor generalised to unvisited cells and its bonus vanished)."""
     rnd_hidden: int = 64
     """Width of RND's target and predictor."""
     rnd_out: int = 32
@@ -165,6 +172,12 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise InputError(f"config: {name} must be at least 1, got {getattr(self, name)}")
+        if self.task not in TASKS:
+            raise InputError(f"config: task must be one of {', '.join(TASKS)}, got {self.task!r}")
+        if self.task == "keydoor" and self.shared:
+            raise InputError("config: the shared ablation is defined on the grid only")
+        if self.rnd_input not in RND_INPUTS:
+            raise InputError(f"config: rnd_input must be one of {', '.join(RND_INPUTS)}, got {self.rnd_input!r}")
         if self.editing not in EDITING_MODES:
             raise InputError(f"config: editing must be one of {', '.join(EDITING_MODES)}, got {self.editing!r}")
         if self.subgoal_schedule not in SCHEDULES:
@@ -182,6 +195,21 @@ class TrainConfig:
 
     def replace(self, **changes: Any) -> TrainConfig:
         return config_from_dict({**self.to_json(), **changes}, source="overrides")
+
+
+KEYDOOR_DEFAULTS: dict[str, Any] = {
+    "task": "keydoor",
+    "episodes": 50_000,  # the paper's budget
+    "max_steps": 200,  # twice the 101 steps of the shortest clear of the four shipped stages
+    "reward_scale": 0.01,  # the door's +100 becomes 1, the key's +10 0.1
+    "subgoal_last_episodes": 300,  # the paper: the last 300 episodes were enough
+}
+"""How `steerable train keydoor` differs from the grid's defaults (a config file overrides these too)."""
+
+
+def default_config(task: str = "grid") -> TrainConfig:
+    """The defaults of ``task``: `TrainConfig()` for the grid, with `KEYDOOR_DEFAULTS` for key-door."""
+    return TrainConfig(**KEYDOOR_DEFAULTS) if task == "keydoor" else TrainConfig()
 
 
 def _coerce(name: str, kind: str, value: Any, source: str) -> Any:
@@ -214,8 +242,8 @@ def config_from_dict(data: dict[str, Any], *, source: str = "config") -> TrainCo
         raise InputError(f"{source}: {err}") from None
 
 
-def load_config(path: str | Path) -> TrainConfig:
-    """Read a JSON or TOML config file (any subset of `TrainConfig`'s fields)."""
+def load_config(path: str | Path, *, task: str = "grid") -> TrainConfig:
+    """Read a JSON or TOML config file (any subset of `TrainConfig`'s fields, over ``task``'s defaults)."""
     path = Path(path)
     try:
         raw = path.read_bytes().decode("utf-8")
@@ -227,7 +255,11 @@ def load_config(path: str | Path) -> TrainConfig:
         data = tomllib.loads(raw) if path.suffix == ".toml" else json.loads(raw)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
         raise InputError(f"{path}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {err}") from None
-    return config_from_dict(data, source=str(path))
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: a config is an object of settings")
+    if data.get("task", task) != task:
+        raise InputError(f"{path}: a config for task {data['task']!r}, but training {task!r}")
+    return config_from_dict({**default_config(task).to_json(), **data}, source=str(path))
 
 
 def settings_help() -> str:

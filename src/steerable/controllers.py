@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
 from steerable.nets import ActorCritic, SubgoalNet, goal_features
 
@@ -23,9 +25,19 @@ class SubgoalController:
     grid_map: GridMap
     greedy: bool = True
     rng: np.random.Generator | None = None
+    stage: int = 0
+    """On a task of several stages (key-door): the stage the agent is on, and how many there are."""
+    num_stages: int = 1
 
     def act(self, position: Pos, goal: Pos) -> int:
-        features = goal_features(np.array([position]), np.array([goal]), self.grid_map.width, self.grid_map.height)
+        features = goal_features(
+            np.array([position]),
+            np.array([goal]),
+            self.grid_map.width,
+            self.grid_map.height,
+            stages=np.array([self.stage]),
+            num_stages=self.num_stages,
+        )
         with torch.inference_mode():
             logits = self.net(torch.from_numpy(features))[0]
         return _choose(logits[0], self.greedy, self.rng)
@@ -51,3 +63,8 @@ def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None)
         return int(logits.argmax())
     probs = torch.softmax(logits.double(), -1).numpy()
     return int((rng or np.random.default_rng()).choice(len(probs), p=probs / probs.sum()))
+
+
+def subgoal_stages(net: SubgoalNet, stages: Sequence[Stage]) -> Callable[[int], SubgoalController]:
+    """The sub-goal network of a key-door run as a controller per stage (`steerable.evaluate.StageControllers`)."""
+    return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages))

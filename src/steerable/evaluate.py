@@ -15,9 +15,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
 from steerable.planning import Order, distance, next_action, optimal_order, tour_steps
-from steerable.scenarios import Scenario, ScenarioSet
+from steerable.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
 
 
 class Controller(Protocol):
@@ -129,8 +130,21 @@ class _Walk:
     target_reached: bool = False
 
 
-def _steer(controller: Controller, scenario: Scenario, grid_map: GridMap, order: Order, budget: int) -> _Walk:
-    """The protocol itself: give one goal at a time until the target is reached or the run ends."""
+def _steer(
+    controller: Controller,
+    scenario: Scenario,
+    grid_map: GridMap,
+    order: Order,
+    budget: int,
+    *,
+    door_needs: int | None = None,
+) -> _Walk:
+    """The protocol itself: give one goal at a time until the target is reached or the run ends.
+
+    ``door_needs`` makes the target a key-door door: floor until sub-goal ``door_needs`` (the key) has been
+    stood on, then entering it ends the walk whether or not it is the given goal (the env moves on to the next
+    stage).
+    """
     subgoals = scenario.subgoals
     pos = scenario.start
     walk = _Walk(path=[pos], reached=[g == pos for g in subgoals], goals_given=[])
@@ -150,7 +164,7 @@ def _steer(controller: Controller, scenario: Scenario, grid_map: GridMap, order:
         index = next_goal()
         goal = scenario.target if index is None else subgoals[index]
         walk.goals_given.append(goal)
-        if index is None and pos == scenario.target:
+        if index is None and pos == scenario.target and door_needs is None:
             walk.target_reached = True  # given while already standing on it
             break
         for _ in range(budget):
@@ -163,7 +177,10 @@ def _steer(controller: Controller, scenario: Scenario, grid_map: GridMap, order:
                     walk.reached[i] = True
                     if i in pending:
                         pending.remove(i)
-            walk.target_reached = index is None and pos == scenario.target
+            if door_needs is None:
+                walk.target_reached = index is None and pos == scenario.target
+            else:
+                walk.target_reached = pos == scenario.target and walk.reached[door_needs]
             if walk.target_reached or (index is not None and walk.reached[index]):
                 break
         else:
@@ -236,3 +253,133 @@ def evaluate(
         for s in scenario_set.scenarios
     ]
     return EvalReport(results, EvalSummary.of(results), controller_name, order.value, scenario_set.source)
+
+
+@dataclass(frozen=True)
+class KeyDoorResult:
+    """One key-door scenario: every stage steered by the protocol, one after the other."""
+
+    name: str
+    success: bool
+    """Every stage cleared and every sub-goal (the user's and the keys) reached."""
+    stages_cleared: int
+    subgoals_reached: int
+    subgoals_total: int
+    """The user's sub-goals and the keys of all stages."""
+    steps: int
+    optimal_steps: int
+    """Steps of the BFS oracle under the same protocol, all stages."""
+    optimal_ratio: float
+    stages: list[ScenarioResult]
+    """The stages played (a stage not cleared is the last)."""
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["stages"] = [r.to_json() for r in self.stages]
+        data["path"] = [[*p, k] for k, r in enumerate(self.stages) for p in r.path]  # [x, y, stage]
+        return data
+
+
+class StageControllers(Protocol):
+    """A controller per stage of a key-door task."""
+
+    def __call__(self, stage: int) -> Controller: ...
+
+
+def run_keydoor_scenario(
+    controllers: StageControllers,
+    scenario: KeyDoorScenario,
+    stages: Sequence[Stage],
+    *,
+    budget_per_subgoal: int = 100,
+    visit_counts: np.ndarray | None = None,
+) -> KeyDoorResult:
+    """Steer through every stage in the given order (user sub-goals, key, door) until a stage is not cleared.
+
+    ``optimal_steps`` is the BFS oracle's walk through every stage under the same protocol.
+    """
+
+    def walk_stage(controller: Controller, k: int, budget: int) -> _Walk:
+        stage_scenario, grid_map = scenario.stages[k], stages[k].grid_map
+        key = len(stage_scenario.subgoals) - 1  # the key is the last sub-goal of a stage
+        return _steer(controller, stage_scenario, grid_map, Order.GIVEN, budget, door_needs=key)
+
+    played: list[ScenarioResult] = []
+    cleared = 0
+    for k, stage_scenario in enumerate(scenario.stages):
+        walk = walk_stage(controllers(k), k, budget_per_subgoal)
+        limit = walk_stage(
+            OracleController(stages[k].grid_map), k, stages[k].grid_map.width * stages[k].grid_map.height
+        )
+        steps, optimal_steps = len(walk.path) - 1, len(limit.path) - 1
+        visited = None
+        if visit_counts is not None:
+            visited = [bool(visit_counts[k, g[1], g[0]] > 0) for g in stage_scenario.subgoals]
+        played.append(
+            ScenarioResult(
+                name=stage_scenario.name,
+                success=walk.target_reached and all(walk.reached),
+                subgoals_reached=sum(walk.reached),
+                subgoals_total=len(stage_scenario.subgoals),
+                steps=steps,
+                optimal_steps=optimal_steps,
+                optimal_ratio=_ratio(steps, optimal_steps),
+                optimal_tour_steps=optimal_steps,  # the order is given: no better order to compare with
+                path=walk.path,
+                left_grid=walk.left_grid,
+                reached=walk.reached,
+                goals_given=walk.goals_given,
+                subgoals_visited_in_training=visited,
+            )
+        )
+        if not walk.target_reached:
+            break
+        cleared += 1
+    oracle = sum(
+        len(walk_stage(OracleController(st.grid_map), k, st.grid_map.width * st.grid_map.height).path) - 1
+        for k, st in enumerate(stages)
+    )
+    steps = sum(r.steps for r in played)
+    return KeyDoorResult(
+        name=scenario.name,
+        success=cleared == len(stages) and all(r.success for r in played),
+        stages_cleared=cleared,
+        subgoals_reached=sum(r.subgoals_reached for r in played),
+        subgoals_total=sum(len(s.subgoals) for s in scenario.stages),
+        steps=steps,
+        optimal_steps=oracle,
+        optimal_ratio=_ratio(steps, oracle),
+        stages=played,
+    )
+
+
+def evaluate_keydoor(
+    controllers: StageControllers,
+    scenario_set: KeyDoorScenarioSet,
+    *,
+    visit_counts: np.ndarray | None = None,
+    controller_name: str = "",
+) -> EvalReport:
+    """Run every key-door scenario; the report's summary counts the user's sub-goals and the keys."""
+    results = [
+        run_keydoor_scenario(
+            controllers,
+            s,
+            scenario_set.stages,
+            budget_per_subgoal=scenario_set.budget_per_subgoal,
+            visit_counts=visit_counts,
+        )
+        for s in scenario_set.scenarios
+    ]
+    return EvalReport(
+        results,  # type: ignore[arg-type]
+        EvalSummary.of(results),  # type: ignore[arg-type]
+        controller_name,
+        Order.GIVEN.value,
+        scenario_set.source,
+    )
+
+
+def oracle_stages(stages: Sequence[Stage]) -> StageControllers:
+    """The BFS oracle on each stage's map."""
+    return lambda k: OracleController(stages[k].grid_map)

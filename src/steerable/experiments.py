@@ -18,6 +18,7 @@ from steerable.config import TrainConfig
 from steerable.controllers import PolicyController, SubgoalController
 from steerable.envs.maps import GridMap
 from steerable.evaluate import Controller, EvalReport, evaluate
+from steerable.parallel import run_jobs
 from steerable.scenarios import ScenarioSet
 from steerable.train import TrainResult, Trajectory, greedy_rollout, learn_subgoals, train
 
@@ -193,26 +194,20 @@ def reproduce_grid(
     grid-26 and grid-20 (mean over seeds, with each seed's value), the late-episodes experiment, and per seed
     everything the figures need.
     """
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
     started = time.perf_counter()
     base = (base or TrainConfig()).replace(episodes=budget.episodes, subgoal_updates_after=budget.subgoal_updates)
     payloads = [(base.replace(seed=seed).to_json(), list(SET_KEYS), LATE_EPISODES) for seed in range(budget.seeds)]
     seed_results: list[dict[str, Any]] = [{} for _ in payloads]
-    context = multiprocessing.get_context("spawn")  # fresh interpreters: no torch state shared through fork
-    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(payloads))), mp_context=context) as pool:
-        futures = {pool.submit(_seed_job, payload): k for k, payload in enumerate(payloads)}
-        from concurrent.futures import as_completed
 
-        for future in as_completed(futures):
-            k = futures[future]
-            seed_results[k] = future.result()
-            s = seed_results[k]["train"]
-            log(
-                f"seed {k}: {s['episodes']} episodes, policy reaches the target: "
-                f"{'yes' if s['policy_reaches_target'] else 'no'}, {seed_results[k]['seconds']:.0f} s"
-            )
+    def finished(k: int, result: dict[str, Any]) -> None:
+        seed_results[k] = result
+        s = result["train"]
+        log(
+            f"seed {k}: {s['episodes']} episodes, policy reaches the target: "
+            f"{'yes' if s['policy_reaches_target'] else 'no'}, {result['seconds']:.0f} s"
+        )
+
+    run_jobs(_seed_job, list(enumerate(payloads)), workers=workers, on_done=finished)
     import os
     import platform
 

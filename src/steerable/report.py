@@ -153,20 +153,38 @@ def _save(fig: Figure, out: str | Path) -> Path:
     return out
 
 
-def draw_keydoor_stages(stages: Sequence[Any], out: str | Path) -> Path:
-    """The key-door stages side by side: start (blue square), key (gold), penalty (purple), door (brown)."""
-    fig = Figure(figsize=(3.0 * len(stages), 3.3))
-    axes = fig.subplots(1, len(stages), squeeze=False)[0]
-    for k, (ax, stage) in enumerate(zip(axes, stages, strict=True)):
-        draw_map(ax, stage.grid_map)
-        for pos, marker, colour, label in (
-            (stage.start, "s", "royalblue", "S"),
-            (stage.key, "o", "goldenrod", "K"),
-            (stage.penalty, "X", "purple", "P"),
-            (stage.door, "D", "saddlebrown", "D"),
-        ):
-            ax.scatter([pos[0]], [pos[1]], marker=marker, s=90, color=colour, zorder=3)
-            ax.text(pos[0], pos[1], label, ha="center", va="center", fontsize=6, color="white", zorder=4)
-        ax.set_title(f"stage {k + 1}", fontsize=9)
+def draw_keydoor_stages(
+    stages: Sequence[Any],
+    out: str | Path,
+    *,
+    rows: Sequence[tuple[str, Sequence[Sequence[Pos] | None], Sequence[Sequence[Pos]]]] = (("", (), ()),),
+) -> Path:
+    """The key-door stages side by side: start (blue square), key (gold), penalty (purple), door (brown).
+
+    Each of ``rows`` is a row of panels: a label, a path per stage (None or missing: not played) and the user's
+    sub-goals per stage (numbered, orange), as in the paper's Fig. 8.
+    """
+    fig = Figure(figsize=(2.6 * len(stages), 2.8 * len(rows) + 0.2))
+    grid = fig.subplots(len(rows), len(stages), squeeze=False)
+    for r, (label, paths, subgoals) in enumerate(rows):
+        for k, (ax, stage) in enumerate(zip(grid[r], stages, strict=True)):
+            draw_map(ax, stage.grid_map)
+            path = paths[k] if k < len(paths) else None
+            if path is not None and len(path) > 1:
+                xs, ys = zip(*path, strict=True)
+                ax.plot(xs, ys, color="crimson", linewidth=1.4, alpha=0.8)
+            for n, (gx, gy) in enumerate(subgoals[k] if k < len(subgoals) else (), start=1):
+                ax.scatter([gx], [gy], marker="o", s=70, color="darkorange", zorder=3)
+                ax.text(gx, gy, str(n), ha="center", va="center", fontsize=6, color="white", zorder=4)
+            for pos, marker, colour, mark in (
+                (stage.start, "s", "royalblue", "S"),
+                (stage.key, "o", "goldenrod", "K"),
+                (stage.penalty, "X", "purple", "P"),
+                (stage.door, "D", "saddlebrown", "D"),
+            ):
+                ax.scatter([pos[0]], [pos[1]], marker=marker, s=90, color=colour, zorder=3)
+                ax.text(pos[0], pos[1], mark, ha="center", va="center", fontsize=6, color="white", zorder=4)
+            title = f"stage {k + 1}" + ("" if path is not None or not label else " (not reached)")
+            ax.set_title(f"{label}\n{title}" if label and k == 0 else title, fontsize=8, loc="left")
     fig.tight_layout()
     return _save(fig, out)

@@ -17,6 +17,7 @@ A run directory holds::
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,10 +29,12 @@ from safetensors.torch import save_file
 
 from steerable import __version__
 from steerable.config import TrainConfig, config_from_dict
+from steerable.envs.keydoor import Stage, parse_stages, stage_rows
 from steerable.envs.maps import GridMap
+from steerable.envs.vector import Task, keydoor_task
 from steerable.errors import InputError
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.train import Networks, TrainResult, build_networks
+from steerable.train import Networks, TrainResult, as_task, build_networks
 
 RUN_FORMAT = "steerable-run"
 RUN_VERSION = 1
@@ -44,15 +47,43 @@ class Run:
 
     path: Path
     config: TrainConfig
-    grid_map: GridMap
+    task: Task
     nets: Networks
     visits_all: np.ndarray
     visits_subgoal: np.ndarray
     summary: dict[str, Any]
 
+    @property
+    def grid_map(self) -> GridMap:
+        return self.task.grid_map
 
-def save_run(result: TrainResult, out: str | Path, *, extra_summary: dict[str, Any] | None = None) -> Path:
-    """Write ``result`` to a new run directory ``out`` (refused if ``out`` already holds a run)."""
+    @property
+    def stages(self) -> tuple[Stage, ...]:
+        """The key-door stages the run was trained on (refused for a grid run)."""
+        if self.config.task != "keydoor":
+            raise InputError(f"{self.path}: a {self.config.task} run, not a key-door run")
+        return parse_stages("\n\n".join("\n".join(rows) for rows in self.layout), source=str(self.path))
+
+    layout: list[list[str]] | None = None
+    """Key-door runs: the rows of every stage."""
+
+
+def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
+    """The ``map`` (grid) or ``stages`` (key-door, ASCII rows per stage) entry of config.json."""
+    if stages is None:
+        return {"map": task.grid_map.to_rows()}
+    return {"stages": [stage_rows(stage) for stage in stages]}
+
+
+def save_run(
+    result: TrainResult,
+    out: str | Path,
+    *,
+    extra_summary: dict[str, Any] | None = None,
+    stages: Sequence[Stage] | None = None,
+) -> Path:
+    """Write ``result`` to a new run directory ``out`` (refused if ``out`` already holds a run); a key-door
+    run needs the ``stages`` it was trained on."""
     out = Path(out)
     if (out / CONFIG_FILE).exists():
         raise InputError(f"{out}: already holds a run; choose another --out or remove it first")
@@ -81,7 +112,7 @@ def save_run(result: TrainResult, out: str | Path, *, extra_summary: dict[str, A
             "version": RUN_VERSION,
             "steerable": __version__,
             "config": result.config.to_json(),
-            "map": result.grid_map.to_rows(),
+            **task_layout(result.task, stages),
         },
     )
     return out
@@ -121,12 +152,18 @@ def load_run(path: str | Path) -> Run:
         )
     try:
         config = config_from_dict(header["config"], source=str(config_path))
-        grid_map = GridMap.from_rows(header["map"])
+        layout = None
+        if config.task == "keydoor":
+            layout = [list(rows) for rows in header["stages"]]
+            task = keydoor_task(parse_stages("\n\n".join("\n".join(rows) for rows in layout)))
+        else:
+            task = as_task(GridMap.from_rows(header["map"]))
     except (KeyError, TypeError):
         raise InputError(f"{config_path}: corrupt (missing config or map)") from None
     except InputError as err:
         raise InputError(f"{config_path}: {err}") from None
-    nets = build_networks(config, grid_map)
+    grid_map = task.grid_map
+    nets = build_networks(config, task)
     for name, module in nets.modules().items():
         _load_module(path / f"{name}.safetensors", name, module)
     try:
@@ -135,13 +172,18 @@ def load_run(path: str | Path) -> Run:
         visits_subgoal = np.asarray(visits["subgoal"], dtype=np.int64)
     except (FileNotFoundError, json.JSONDecodeError, KeyError, TypeError, ValueError):
         raise InputError(f"{path / 'visits.json'}: missing or corrupt") from None
-    if visits_all.shape != (grid_map.height, grid_map.width) or visits_subgoal.shape != visits_all.shape:
+    shape = (
+        (grid_map.height, grid_map.width)
+        if task.num_stages == 1
+        else (task.num_stages, grid_map.height, grid_map.width)
+    )
+    if visits_all.shape != shape or visits_subgoal.shape != visits_all.shape:
         raise InputError(f"{path / 'visits.json'}: visit counts do not fit the {grid_map.describe()}")
     try:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
         summary = {}
-    return Run(path, config, grid_map, nets, visits_all, visits_subgoal, summary)
+    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, layout)
 
 
 def _load_module(file: Path, name: str, module: torch.nn.Module) -> None:

@@ -6,16 +6,24 @@ A scenario file is JSON::
      "order": "nearest",              # optional: nearest | given | optimal
      "budget_per_subgoal": 100,       # optional: steps allowed for each given goal
      "scenarios": [{"name": "...", "start": [x, y], "subgoals": [[x, y], ...], "target": [x, y]}]}
+
+A key-door scenario file (``"env": "keydoor"``) lists, per scenario, the user's sub-goals of every stage; each
+stage is then played from its start through those sub-goals, the key and the door, in that order::
+
+    {"env": "keydoor", "budget_per_subgoal": 100,
+     "scenarios": [{"name": "...", "stages": [{"subgoals": [[x, y], ...]}, ...]}]}   # one entry per stage
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
@@ -23,7 +31,8 @@ from steerable.planning import UNREACHABLE, Order, distance_field
 
 DEFAULT_ORDER = Order.NEAREST
 DEFAULT_BUDGET = 100
-_FILE_KEYS = {"map", "order", "budget_per_subgoal", "scenarios"}
+_FILE_KEYS = {"env", "map", "order", "budget_per_subgoal", "scenarios"}
+_KEYDOOR_FILE_KEYS = {"env", "budget_per_subgoal", "scenarios"}
 _SCENARIO_KEYS = {"name", "start", "subgoals", "target"}
 _REQUIRED_SCENARIO_KEYS = ("name", "start", "target")
 
@@ -56,10 +65,12 @@ class ScenarioSet:
         return len(self.scenarios)
 
 
-def shipped_sets() -> list[str]:
-    """Names of the scenario sets that ship with steerable (``grid-26``, ``grid-20``, ...)."""
+def shipped_sets(env: str | None = None) -> list[str]:
+    """Names of the scenario sets that ship with steerable (``grid-26``, ``grid-20``, ``keydoor``, ...); with
+    ``env``, only those for that env (``grid`` or ``keydoor``)."""
     folder = resources.files("steerable") / "data" / "scenarios"
-    return sorted(p.name.removesuffix(".json") for p in folder.iterdir() if p.name.endswith(".json"))
+    names = sorted(p.name.removesuffix(".json") for p in folder.iterdir() if p.name.endswith(".json"))
+    return [n for n in names if env is None or scenario_env(n) == env]
 
 
 def _read_source(source: str | Path) -> tuple[str, str]:
@@ -81,6 +92,23 @@ def _read_source(source: str | Path) -> tuple[str, str]:
         raise InputError(f"{source}: not a UTF-8 text file (is it binary?)") from None
 
 
+def _read_json(source: str | Path) -> tuple[str, Any]:
+    label, text = _read_source(source)
+    try:
+        return label, json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InputError(f"{label}: not valid JSON: {err.msg} at line {err.lineno} column {err.colno}") from None
+
+
+def _env_of(data: Any) -> str:
+    return data.get("env", "grid") if isinstance(data, dict) else "grid"
+
+
+def scenario_env(source: str | Path) -> str:
+    """Which env a scenario file is for: ``grid`` or ``keydoor`` (its ``env`` key)."""
+    return _env_of(_read_json(source)[1])
+
+
 def load_scenarios(source: str | Path, *, grid_map: GridMap | None = None) -> ScenarioSet:
     """Load and validate a scenario file (a path, or the name of a shipped set).
 
@@ -88,19 +116,24 @@ def load_scenarios(source: str | Path, *, grid_map: GridMap | None = None) -> Sc
     same size and walls. Without either, the default grid. Raises `InputError` naming the file, the scenario
     and the field.
     """
-    label, text = _read_source(source)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise InputError(f"{label}: not valid JSON: {err.msg} at line {err.lineno} column {err.colno}") from None
+    label, data = _read_json(source)
+    if _env_of(data) == "keydoor":
+        raise InputError(f"{label}: a key-door scenario file; steer a key-door run with it")
     return parse_scenarios(data, source=label, grid_map=grid_map)
+
+
+def load_keydoor_scenarios(source: str | Path, *, stages: Sequence[Stage] | None = None) -> KeyDoorScenarioSet:
+    """Load and validate a key-door scenario file (a path, or a shipped set's name) for ``stages`` (default:
+    the shipped four)."""
+    label, data = _read_json(source)
+    if _env_of(data) != "keydoor":
+        raise InputError(f'{label}: not a key-door scenario file (it needs "env": "keydoor")')
+    return parse_keydoor_scenarios(data, source=label, stages=stages)
 
 
 def parse_scenarios(data: Any, *, source: str = "<memory>", grid_map: GridMap | None = None) -> ScenarioSet:
     """Validate already-parsed JSON; see `load_scenarios`."""
-
-    def fail(field: str, problem: str, where: str = "") -> InputError:
-        return InputError(f"{source}: {where}field {field!r}: {problem}")
+    fail = _fail_in(source)
 
     if not isinstance(data, dict):
         raise InputError(f"{source}: the top level must be a JSON object with a 'scenarios' list")
@@ -118,12 +151,12 @@ def parse_scenarios(data: Any, *, source: str = "<memory>", grid_map: GridMap | 
         raise fail("map", f"a {file_map.describe()}, but the run uses a {grid_map.describe()}")
     the_map = grid_map or file_map or default_map()
 
+    if data.get("env", "grid") != "grid":
+        raise fail("env", f"must be 'grid' or 'keydoor', got {data['env']!r}")
     order_value = data.get("order", DEFAULT_ORDER.value)
     if order_value not in {o.value for o in Order}:
         raise fail("order", f"{order_value!r} is not one of {', '.join(o.value for o in Order)}")
-    budget = data.get("budget_per_subgoal", DEFAULT_BUDGET)
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
-        raise fail("budget_per_subgoal", f"must be a whole number of steps >= 1, got {budget!r}")
+    budget = _parse_budget(data, fail)
 
     items = data.get("scenarios")
     if not isinstance(items, list):
@@ -141,6 +174,94 @@ def parse_scenarios(data: Any, *, source: str = "<memory>", grid_map: GridMap | 
         seen.add(scenario.name)
         scenarios.append(scenario)
     return ScenarioSet(tuple(scenarios), the_map, Order(order_value), budget, source)
+
+
+def _fail_in(source: str) -> Any:
+    def fail(field: str, problem: str, where: str = "") -> InputError:
+        return InputError(f"{source}: {where}field {field!r}: {problem}")
+
+    return fail
+
+
+def _parse_budget(data: dict[str, Any], fail: Any) -> int:
+    budget = data.get("budget_per_subgoal", DEFAULT_BUDGET)
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise fail("budget_per_subgoal", f"must be a whole number of steps >= 1, got {budget!r}")
+    return budget
+
+
+@dataclass(frozen=True)
+class KeyDoorScenario:
+    """Per stage, a grid `Scenario` from the stage's start through the user's sub-goals and the key (in that
+    order) to the door."""
+
+    name: str
+    stages: tuple[Scenario, ...]
+
+    @property
+    def user_subgoals(self) -> list[tuple[int, Pos]]:
+        """(stage, position) of every sub-goal the user chose (the keys excluded)."""
+        return [(k, g) for k, s in enumerate(self.stages) for g in s.subgoals[:-1]]
+
+
+@dataclass(frozen=True)
+class KeyDoorScenarioSet:
+    """Validated key-door scenarios; the protocol's order is `Order.GIVEN` (SPEC, Test protocol)."""
+
+    scenarios: tuple[KeyDoorScenario, ...]
+    stages: tuple[Stage, ...]
+    budget_per_subgoal: int = DEFAULT_BUDGET
+    source: str = "<memory>"
+    order: Order = Order.GIVEN
+
+    def __len__(self) -> int:
+        return len(self.scenarios)
+
+
+def parse_keydoor_scenarios(
+    data: Any, *, source: str = "<memory>", stages: Sequence[Stage] | None = None
+) -> KeyDoorScenarioSet:
+    """Validate an already-parsed key-door scenario file; see `load_keydoor_scenarios`."""
+    fail = _fail_in(source)
+    stage_list = tuple(stages) if stages is not None else default_stages()
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: the top level must be a JSON object with a 'scenarios' list")
+    unknown = sorted(set(data) - _KEYDOOR_FILE_KEYS)
+    if unknown:
+        raise fail(unknown[0], f"unknown key in a key-door file (allowed: {', '.join(sorted(_KEYDOOR_FILE_KEYS))})")
+    budget = _parse_budget(data, fail)
+    items = data.get("scenarios")
+    if not isinstance(items, list) or not items:
+        raise fail("scenarios", "missing, empty or not a list")
+    scenarios: list[KeyDoorScenario] = []
+    for i, item in enumerate(items):
+        if not isinstance(item, dict) or not isinstance(item.get("name"), str) or not item["name"]:
+            raise fail(f"scenarios[{i}]", "must be an object with a non-empty 'name' and 'stages'")
+        name = item["name"]
+        where = f"scenario {name!r} (#{i}): "
+        unknown = sorted(set(item) - {"name", "stages"})
+        if unknown:
+            raise fail(unknown[0], "unknown key (allowed: name, stages)", where)
+        if any(s.name == name for s in scenarios):
+            raise fail("name", f"{name!r} is used twice", where)
+        raw = item.get("stages")
+        if not isinstance(raw, list) or len(raw) != len(stage_list):
+            raise fail("stages", f"must list all {len(stage_list)} stages, got {raw!r:.60}", where)
+        per_stage = []
+        for k, (entry, stage) in enumerate(zip(raw, stage_list, strict=True)):
+            if not isinstance(entry, dict) or set(entry) - {"subgoals"}:
+                raise fail(f"stages[{k}]", "must be an object with only 'subgoals'", where)
+            grid = {
+                "name": f"{name}/stage {k + 1}",
+                "start": list(stage.start),
+                "subgoals": [*entry.get("subgoals", []), list(stage.key)]
+                if isinstance(entry.get("subgoals", []), list)
+                else entry["subgoals"],
+                "target": list(stage.door),
+            }
+            per_stage.append(_parse_scenario(grid, i, stage.grid_map, _fail_in(f"{source}: stage {k + 1}")))
+        scenarios.append(KeyDoorScenario(name, tuple(per_stage)))
+    return KeyDoorScenarioSet(tuple(scenarios), stage_list, budget, source)
 
 
 def _parse_scenario(item: Any, i: int, grid_map: GridMap, fail: Any) -> Scenario:

@@ -72,6 +72,11 @@ def as_task(task: Task | GridMap) -> Task:
     return task if isinstance(task, Task) else grid_task(task, GRID.goal_reward)
 
 
+def rnd_input(config: TrainConfig, task: Task) -> np.ndarray:
+    """What RND sees of each state (S, D): the observation, or its one-hot encoding (`Task.one_hot`)."""
+    return task.one_hot() if config.rnd_input == "one_hot" else np.asarray(task.obs)
+
+
 def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
     """Fresh networks for ``config`` (initialised from torch's global generator: seed first).
 
@@ -83,7 +88,7 @@ def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
     feature_dim = goal_feature_dim(task.num_stages)
     return Networks(
         policy=ActorCritic(feature_dim if config.shared else task.obs_dim, config.hidden),
-        rnd=RND(task.obs_dim, config.rnd_hidden, config.rnd_out),
+        rnd=RND(rnd_input(config, task).shape[1], config.rnd_hidden, config.rnd_out),
         inverse=InverseModule(2, config.inverse_hidden, diff_scale=max(grid_map.width, grid_map.height) - 1),
         subgoal=SubgoalNet(feature_dim, config.subgoal_hidden),
     )
@@ -351,6 +356,7 @@ def train(
     venv = VectorTask(task, num_envs=config.num_envs, max_steps=config.max_steps)
     grid_map = task.grid_map
     obs_np = np.asarray(task.obs)
+    rnd_in = rnd_input(config, task)
     xy_np = np.asarray(task.cell_xy)  # the inverse module's input: positions
     obs_of = torch.from_numpy(xy_np.copy())
     width, height = grid_map.width, grid_map.height
@@ -432,7 +438,7 @@ def train(
     # RND's observation normaliser starts from random-policy observations.
     if config.use_rnd:
         warm_states = rng.integers(task.num_states, size=config.obs_norm_warmup * num_steps * num_envs)
-        rnd.obs_rms.update(torch.from_numpy(obs_np[warm_states]))
+        rnd.obs_rms.update(torch.from_numpy(rnd_in[warm_states]))
 
     # Per-copy histories of the running episodes: states at each step's start, the cells entered, actions and
     # rewards, [0 .. length - 1].
@@ -496,7 +502,7 @@ def train(
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages
         obs = policy_in[buf_states.reshape(-1)]
-        next_obs = obs_np[buf_next.reshape(-1)]
+        next_obs = rnd_in[buf_next.reshape(-1)]
         _, last_ext, last_int, _ = actor.forward(policy_in[venv.states])
         logits, v_ext, v_int, caches = actor.forward(obs)
         n = len(obs)
@@ -629,6 +635,7 @@ def train(
                     "episodes": float(num_episodes),
                     "success_rate": float(np.mean(recent_success)) if recent_success else 0.0,
                     "sps": global_step / max(time.perf_counter() - started, 1e-9),
+                    "max_stage": float(max_stage),
                 }
             )
 

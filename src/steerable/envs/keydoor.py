@@ -63,6 +63,14 @@ def parse_stages(text: str, *, source: str = "key-door map") -> tuple[Stage, ...
     return tuple(stages)
 
 
+def stage_rows(stage: Stage) -> list[str]:
+    """The ASCII rows of a stage, as `parse_stages` reads them."""
+    rows = [list(row) for row in stage.grid_map.to_rows(marks=False)]
+    for char, (x, y) in (("S", stage.start), ("K", stage.key), ("P", stage.penalty), ("D", stage.door)):
+        rows[y][x] = char
+    return ["".join(row) for row in rows]
+
+
 def default_stages() -> tuple[Stage, ...]:
     """The four shipped stages (``steerable/data/maps/keydoor.txt``, pictured in docs/keydoor.png)."""
     text = (resources.files("steerable") / "data" / "maps" / "keydoor.txt").read_text("utf-8")

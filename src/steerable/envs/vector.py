@@ -104,6 +104,19 @@ class Task:
     def stage_of(self, states: np.ndarray) -> np.ndarray:
         return self.group_stage[np.asarray(states) // self.num_cells]
 
+    def one_hot(self) -> np.ndarray:
+        """(S, W + H + groups) float32: one-hot column, row and state group (stage and key) of each state, an
+        encoding in which no state resembles another (RND's input on key-door)."""
+        states = np.arange(self.num_states)
+        cells = self.cell_of(states)
+        width, height = self.grid_map.width, self.grid_map.height
+        groups = len(self.group_stage)
+        out = np.zeros((self.num_states, width + height + groups), dtype=np.float32)
+        out[states, cells % width] = 1.0
+        out[states, width + cells // width] = 1.0
+        out[states, width + height + states // self.num_cells] = 1.0
+        return out
+
     @property
     def cell_xy(self) -> np.ndarray:
         """(num_cells, 2) float32: ``[x / (W - 1), y / (H - 1)]`` of each cell (the inverse module's input)."""

@@ -1,0 +1,267 @@
+"""The key-door experiment as library functions: trials of ASIL + RND, a sub-goal network per trial, steering.
+
+Each trial trains the policy network (A2C + SIL + RND) on the four stages, learns a sub-goal network from its
+last 300 episodes (the paper's setting), and steers it through the shipped scenarios (per stage two user
+sub-goals, the key, the door, in that order). Trials run in worker processes; each writes its folder
+``trials/trial-K/`` as it goes (the policy run, the trajectories behind D_s, then ``result.json``), so a killed
+reproduction resumes without redoing what is on disk. Everything returned is plain data.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from safetensors.numpy import load_file, save_file
+
+from steerable.config import TrainConfig, default_config
+from steerable.controllers import subgoal_stages
+from steerable.envs.keydoor import Stage, default_stages
+from steerable.envs.vector import keydoor_task
+from steerable.errors import InputError
+from steerable.evaluate import evaluate_keydoor
+from steerable.files import write_json_atomic
+from steerable.parallel import run_jobs
+from steerable.scenarios import load_keydoor_scenarios
+from steerable.train import Trajectory, greedy_task_rollout, learn_subgoals, train
+
+SCENARIOS = "keydoor"
+"""The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""
+LATE_EPISODES = 300
+PAPER_KEYDOOR = {
+    "trials_cleared": "1 of 10 trials cleared all four stages within 50,000 episodes",
+    "subgoal": "the sub-goal network from the last 300 episodes reached the final goal in both scenarios, "
+    "not by the shortest path",
+}
+
+
+@dataclass(frozen=True)
+class KeyDoorBudget:
+    """How big a reproduction is: the paper's (10 trials x 50,000 episodes) or a quick run of the same shape."""
+
+    trials: int
+    episodes: int
+    subgoal_updates: int
+
+    @classmethod
+    def of(cls, *, quick: bool, trials: int | None) -> KeyDoorBudget:
+        if quick:
+            return cls(trials=trials or 2, episodes=3000, subgoal_updates=1500)
+        return cls(trials=trials or 10, episodes=50_000, subgoal_updates=3000)
+
+
+def save_trajectories(path: Path, walks: Sequence[Trajectory]) -> None:
+    """The walks behind D_s as one safetensors file (positions concatenated, with offsets)."""
+    lengths = np.array([len(w.actions) for w in walks], dtype=np.int64)
+    empty = np.zeros((0, 2), dtype=np.int64)
+    tensors = {
+        "positions": np.concatenate([w.positions for w in walks]).astype(np.int64) if walks else empty,
+        "actions": np.concatenate([w.actions for w in walks]).astype(np.int64) if walks else np.zeros(0, np.int64),
+        "lengths": lengths,
+        "stages": np.array([w.stage for w in walks], dtype=np.int64),
+        "left_grid": np.array([w.left_grid for w in walks], dtype=np.int64),
+    }
+    tmp = path.with_suffix(".tmp")
+    save_file(tensors, str(tmp), metadata={"format": "steerable-trajectories"})
+    tmp.replace(path)
+
+
+def load_trajectories(path: Path) -> list[Trajectory]:
+    try:
+        t = load_file(str(path))
+    except Exception as err:  # safetensors raises several types for damaged files
+        raise InputError(f"{path}: corrupt trajectories file ({str(err).splitlines()[0][:60]})") from None
+    walks, p, a = [], 0, 0
+    for n, stage, left in zip(t["lengths"], t["stages"], t["left_grid"], strict=True):
+        walks.append(Trajectory(t["positions"][p : p + n + 1], t["actions"][a : a + n], bool(left), int(stage)))
+        p, a = p + n + 1, a + n
+    return walks
+
+
+def keydoor_trial(
+    config: TrainConfig,
+    folder: Path,
+    *,
+    stages: Sequence[Stage] | None = None,
+    late_episodes: int = LATE_EPISODES,
+    log: Callable[[str], None] = lambda line: None,
+) -> dict[str, Any]:
+    """One trial (``config.seed``): train, or reuse the policy run already in ``folder``; then the sub-goal
+    network from the last ``late_episodes`` episodes, steered through the shipped scenarios."""
+    from steerable.runs import CONFIG_FILE, load_run, save_run
+
+    stages = tuple(stages or default_stages())
+    task = keydoor_task(stages)
+    run_dir, walks_file = folder / "policy", folder / "trajectories.safetensors"
+    if (run_dir / CONFIG_FILE).exists() and walks_file.exists():
+        run = load_run(run_dir)
+        nets, summary, walks = run.nets, run.summary, load_trajectories(walks_file)
+        log(f"trial {config.seed}: policy run found on disk, reused")
+    else:
+        started = time.perf_counter()
+        next_mark = [config.episodes // 10]
+
+        def progress(info: dict[str, float]) -> None:  # a line every tenth of the episodes
+            done = int(info["episodes"])
+            if done >= next_mark[0]:
+                while next_mark[0] <= done:
+                    next_mark[0] += max(config.episodes // 10, 1)
+                log(
+                    f"trial {config.seed}: {done:,}/{config.episodes:,} episodes, stage reached "
+                    f"{info.get('max_stage', 0) + 1:.0f}, {info['sps']:,.0f} steps/s, "
+                    f"{time.perf_counter() - started:.0f} s"
+                )
+
+        result = train(config.replace(editing="none", subgoal_last_episodes=late_episodes), task, progress=progress)
+        if run_dir.exists():  # a run directory left half-written by a killed trial
+            import shutil
+
+            shutil.rmtree(run_dir)
+        save_run(result, run_dir, stages=stages)
+        save_trajectories(walks_file, result.trajectories)
+        nets, summary, walks = result.nets, result.summary, result.trajectories
+    learner = learn_subgoals(walks, inverse=nets.inverse, config=config, task=task)
+    scenario_set = load_keydoor_scenarios(SCENARIOS, stages=stages)
+    report = evaluate_keydoor(
+        subgoal_stages(learner.net, stages), scenario_set, visit_counts=learner.visits, controller_name="subgoal"
+    )
+    greedy = greedy_task_rollout(nets.policy, np.asarray(task.obs), task, max_steps=config.max_steps)
+    cells = task.cell_of(np.asarray(greedy.states))
+    out = {
+        "trial": config.seed,
+        "train": summary,
+        "cleared_all": bool(summary["policy_reaches_target"]),
+        "greedy_policy": {
+            "stages_cleared": greedy.stages_cleared,
+            "steps": greedy.steps,
+            "path": [
+                [int(c % task.grid_map.width), int(c // task.grid_map.width), int(s)]
+                for c, s in zip(cells, task.stage_of(np.asarray(greedy.states)), strict=True)
+            ],
+        },
+        "subgoal": {
+            "episodes": min(late_episodes, int(summary["episodes"])),
+            "walks": len(walks),
+            "stages_in_data": sorted({w.stage for w in walks}),
+            "edit_stats": learner.stats,
+            "evaluation": report.to_json(),
+        },
+    }
+    write_json_atomic(folder / "result.json", out)
+    return out
+
+
+def _trial_job(payload: tuple[dict[str, Any], str]) -> dict[str, Any]:
+    """One trial in a worker process (plain data in and out; progress lines on stderr)."""
+    import sys
+
+    from steerable.config import config_from_dict
+
+    config_data, folder = payload
+    return keydoor_trial(
+        config_from_dict(config_data), Path(folder), log=lambda line: print(line, file=sys.stderr, flush=True)
+    )
+
+
+def reproduce_keydoor(
+    out: Path,
+    *,
+    budget: KeyDoorBudget,
+    base: TrainConfig | None = None,
+    workers: int = 2,
+    resume: bool = False,
+    log: Callable[[str], None] = lambda line: None,
+) -> dict[str, Any]:
+    """The paper's key-door experiment: ``budget.trials`` trials in parallel worker processes.
+
+    Trial folders already finished (``result.json``) are read back with ``resume``; returns the
+    ``results.json`` data.
+    """
+    started = time.perf_counter()
+    base = (base or default_config("keydoor")).replace(
+        episodes=budget.episodes, subgoal_updates_after=budget.subgoal_updates
+    )
+    load_keydoor_scenarios(SCENARIOS)  # a broken scenario file fails now, not after hours of training
+    trials_dir = out / "trials"
+    results: list[dict[str, Any] | None] = [None] * budget.trials
+    jobs = []
+    for k in range(budget.trials):
+        folder = trials_dir / f"trial-{k}"
+        done = folder / "result.json"
+        if resume and done.exists():
+            try:
+                results[k] = json.loads(done.read_text("utf-8"))
+            except json.JSONDecodeError:
+                results[k] = None
+            else:
+                log(f"trial {k}: finished earlier, read from {done}")
+                continue
+        folder.mkdir(parents=True, exist_ok=True)
+        if not resume:
+            _clear_trial(folder)
+        jobs.append((k, (base.replace(seed=k).to_json(), str(folder))))
+
+    def finished(k: int, result: dict[str, Any]) -> None:
+        results[k] = result
+        log(
+            f"trial {k}: done, policy cleared {result['greedy_policy']['stages_cleared']} of 4 stages; sub-goal "
+            f"network: {result['subgoal']['evaluation']['summary']['success_rate']:.0%} of the scenarios"
+        )
+
+    run_jobs(_trial_job, jobs, workers=workers, on_done=finished)
+    trials = [r for r in results if r is not None]
+    return {
+        "experiment": "keydoor",
+        "machine": {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()},
+        "budget": {"trials": budget.trials, "episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates},
+        "config": base.to_json(),
+        "wall_seconds": time.perf_counter() - started,
+        "resumed_trials": budget.trials - len(jobs),
+        "summary": keydoor_summary(trials),
+        "paper": PAPER_KEYDOOR,
+        "trials": trials,
+    }
+
+
+def _clear_trial(folder: Path) -> None:
+    import shutil
+
+    for name in ("policy", "trajectories.safetensors", "result.json"):
+        target = folder / name
+        if target.is_dir():
+            shutil.rmtree(target)
+        elif target.exists():
+            target.unlink()
+
+
+def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The numbers the paper reports, over trials: how many cleared all four stages, and the sub-goal network."""
+    evaluations = [t["subgoal"]["evaluation"] for t in trials]
+    scenario_names = [s["name"] for s in evaluations[0]["scenarios"]] if evaluations else []
+    per_scenario = {
+        name: {
+            "success_trials": sum(1 for e in evaluations for s in e["scenarios"] if s["name"] == name and s["success"]),
+            "stages_cleared": [
+                next(s for s in e["scenarios"] if s["name"] == name)["stages_cleared"] for e in evaluations
+            ],
+        }
+        for name in scenario_names
+    }
+    return {
+        "trials": len(trials),
+        "policy_cleared_all": sum(1 for t in trials if t["cleared_all"]),
+        "policy_stages_cleared": [t["greedy_policy"]["stages_cleared"] for t in trials],
+        "max_stage_reached": [int(t["train"]["max_stage_reached"]) + 1 for t in trials],
+        "episodes_cleared": [int(t["train"]["episodes_cleared"]) for t in trials],
+        "subgoal_success_rate": [e["summary"]["success_rate"] for e in evaluations],
+        "subgoal_hit_rate": [e["summary"]["subgoal_hit_rate"] for e in evaluations],
+        "subgoal_optimal_ratio": [e["summary"]["mean_optimal_ratio"] for e in evaluations],
+        "scenarios": per_scenario,
+    }

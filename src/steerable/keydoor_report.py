@@ -1,0 +1,128 @@
+"""The key-door reproduction's report: results.json, the paper's Fig. 8 per stage, and report.md.
+
+Everything here is computed from the data `steerable.keydoor_experiment.reproduce_keydoor` returns.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from steerable.envs.keydoor import default_stages
+from steerable.files import write_json_atomic, write_text_atomic
+from steerable.report import draw_keydoor_stages, format_value
+from steerable.scenarios import load_keydoor_scenarios
+
+
+def _policy_paths(trial: dict[str, Any], num_stages: int) -> list[list[tuple[int, int]] | None]:
+    """The greedy policy's walk, split per stage (a stage it never reached: None)."""
+    paths: list[list[tuple[int, int]] | None] = [None] * num_stages
+    for x, y, stage in trial["greedy_policy"]["path"]:
+        paths[stage] = [*(paths[stage] or []), (x, y)]
+    return paths
+
+
+def _pick_trials(trials: list[dict[str, Any]]) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """(a trial whose policy cleared all four stages, the failed trial that got furthest), either may be None."""
+    cleared = [t for t in trials if t["cleared_all"]]
+    failed = [t for t in trials if not t["cleared_all"]]
+    best_failed = max(failed, key=lambda t: (t["greedy_policy"]["stages_cleared"], -t["trial"]), default=None)
+    return (cleared[0] if cleared else None), best_failed
+
+
+def keydoor_markdown(results: dict[str, Any]) -> str:
+    """The table against the paper, and one row per trial."""
+    s = results["summary"]
+    n = s["trials"]
+    scenario_rows = [
+        f"| sub-goal network (last 300 episodes), scenario `{name}`: every sub-goal, key and door in order | "
+        f"{entry['success_trials']} of {n} trials | {results['paper']['subgoal']} |"
+        for name, entry in s["scenarios"].items()
+    ]
+    any_cleared = sum(1 for e in s["episodes_cleared"] if e)
+    lines = [
+        "| claim | ours | paper |",
+        "|---|---|---|",
+        f"| ASIL + RND clears all four stages (greedy policy after training) | {s['policy_cleared_all']} of {n} "
+        f"trials | {results['paper']['trials_cleared']} |",
+        f"| ... any training episode cleared all four | {any_cleared} of {n} trials | - |",
+        *scenario_rows,
+        "",
+        "| trial | furthest stage in training | episodes that cleared all | greedy policy: stages cleared | "
+        "sub-goal network: stages in its data | scenarios steered | sub-goals hit | steps / optimal |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for t in results["trials"]:
+        summary = t["subgoal"]["evaluation"]["summary"]
+        in_data = ", ".join(str(k + 1) for k in t["subgoal"]["stages_in_data"])
+        lines.append(
+            f"| {t['trial']} | {int(t['train']['max_stage_reached']) + 1} | {t['train']['episodes_cleared']} | "
+            f"{t['greedy_policy']['stages_cleared']} | {in_data} | "
+            f"{summary['success_rate']:.0%} | {summary['subgoal_hit_rate']:.0%} | "
+            f"{format_value(summary['mean_optimal_ratio'], '.3f')} |"
+        )
+    return "\n".join(lines)
+
+
+def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
+    """Write results.json, figures/ and report.md into ``out_dir``; returns the report's path."""
+    out_dir = Path(out_dir)
+    figures = out_dir / "figures"
+    stages = default_stages()
+    trials = results["trials"]
+    cleared, failed = _pick_trials(trials)
+    rows = []
+    if cleared is not None:
+        rows.append((f"(a) policy network, trial {cleared['trial']} (cleared)", _policy_paths(cleared, 4), ()))
+    if failed is not None:
+        rows.append((f"(b) policy network, trial {failed['trial']} (failed)", _policy_paths(failed, 4), ()))
+    draw_keydoor_stages(stages, figures / "fig8ab_policy.png", rows=rows)
+    steered = failed or cleared
+    scenario_set = load_keydoor_scenarios("keydoor", stages=stages)
+    sub_rows = []
+    if steered is not None:
+        for letter, (scenario, result) in zip(
+            "cd", zip(scenario_set.scenarios, steered["subgoal"]["evaluation"]["scenarios"], strict=True), strict=False
+        ):
+            paths = [[tuple(p) for p in stage["path"]] for stage in result["stages"]]
+            user = [stage.subgoals[:-1] for stage in scenario.stages]
+            outcome = "steered" if result["success"] else f"failed, {result['stages_cleared']} stages cleared"
+            label = (
+                f"({letter}) sub-goal network, trial {steered['trial']}, scenario {scenario.name}: "
+                f"{outcome}, {result['steps']} steps (optimal {result['optimal_steps']})"
+            )
+            sub_rows.append((label, paths, user))
+        draw_keydoor_stages(stages, figures / "fig8cd_subgoal.png", rows=sub_rows)
+    write_json_atomic(out_dir / "results.json", results, indent=None)
+    budget = results["budget"]
+    lines = [
+        "# Reproduction: the key-door domain",
+        "",
+        f"Command: `{command}`. Budget: {budget['trials']} trial(s) x {budget['episodes']:,} episodes of at most "
+        f"{results['config']['max_steps']} steps; sub-goal network from each trial's last 300 episodes "
+        f"({budget['subgoal_updates']} updates). Wall time {results['wall_seconds']:.0f} s on "
+        f"{results['machine']['cpus']} CPU cores ({results['machine']['machine']}, Python "
+        f"{results['machine']['python']})"
+        + (
+            f"; {results['resumed_trials']} trial(s) read back from an earlier run."
+            if results["resumed_trials"]
+            else "."
+        )
+        + " The four stages are pictured in docs/keydoor.png.",
+        "",
+        keydoor_markdown(results),
+        "",
+        "Steps / optimal: the sub-goal network's steps over the BFS oracle's through the same order (user "
+        "sub-goals, key, door in every stage), over the scenarios it steered.",
+        "",
+        "## Figures",
+        "",
+        "- `figures/fig8ab_policy.png`: the greedy policy network per stage (a: a trial that cleared all "
+        "four, if any; b: the failed trial that got furthest).",
+        "- `figures/fig8cd_subgoal.png`: the sub-goal network of that failed trial steered through both "
+        "scenarios (numbered: the user's sub-goals).",
+        "",
+    ]
+    report = out_dir / "report.md"
+    write_text_atomic(report, "\n".join(lines))
+    return report
