@@ -131,6 +131,9 @@ class TrainConfig:
     # --- sub-goal network
     subgoal_last_episodes: int = 0
     """Feed D_s from the last N episodes only (the paper used 300 on key-door); 0: every episode."""
+    subgoal_episode_stride: int = 1
+    """Feed D_s from every k-th episode only (1: each one): a sample across all of training that fits D_s's
+    capacity on long runs (key-door: 50,000 episodes)."""
     subgoal_schedule: str = "after"
     """Train the sub-goal network during policy training (interleaved) or after it."""
     subgoal_hidden: int = 128
@@ -168,6 +171,7 @@ class TrainConfig:
             "torch_threads",
             "log_every",
             "near_window",
+            "subgoal_episode_stride",
         )
         for name in positive:
             if getattr(self, name) < 1:

@@ -28,6 +28,9 @@ class SubgoalController:
     stage: int = 0
     """On a task of several stages (key-door): the stage the agent is on, and how many there are."""
     num_stages: int = 1
+    mask_walls: bool = False
+    """Never choose a move into a wall or off the map (the map is known when a user steers on it). Without
+    it a greedy agent that mistakes a wall for a passage pushes against it until the budget runs out."""
 
     def act(self, position: Pos, goal: Pos) -> int:
         features = goal_features(
@@ -39,8 +42,12 @@ class SubgoalController:
             num_stages=self.num_stages,
         )
         with torch.inference_mode():
-            logits = self.net(torch.from_numpy(features))[0]
-        return _choose(logits[0], self.greedy, self.rng)
+            logits = self.net(torch.from_numpy(features))[0][0]
+        if self.mask_walls:
+            blocked = [self.grid_map.step(position, a)[0] == position for a in range(len(logits))]
+            if not all(blocked):
+                logits = logits.masked_fill(torch.tensor(blocked), float("-inf"))
+        return _choose(logits, self.greedy, self.rng)
 
 
 @dataclass
@@ -65,6 +72,8 @@ def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None)
     return int((rng or np.random.default_rng()).choice(len(probs), p=probs / probs.sum()))
 
 
-def subgoal_stages(net: SubgoalNet, stages: Sequence[Stage]) -> Callable[[int], SubgoalController]:
+def subgoal_stages(
+    net: SubgoalNet, stages: Sequence[Stage], *, mask_walls: bool = False
+) -> Callable[[int], SubgoalController]:
     """The sub-goal network of a key-door run as a controller per stage (`steerable.evaluate.StageControllers`)."""
-    return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages))
+    return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages), mask_walls=mask_walls)

@@ -35,6 +35,19 @@ from steerable.train import Trajectory, greedy_task_rollout, learn_subgoals, tra
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""
 LATE_EPISODES = 300
+SAMPLE_STRIDE = 10
+"""Our variant's D_s: every 10th episode of the whole run (exploration included), 5,000 of 50,000."""
+VARIANTS = {
+    # name -> (trajectories, wall mask at test time)
+    "last300": ("late", False),
+    "last300_masked": ("late", True),
+    "sampled_masked": ("sampled", True),
+}
+VARIANT_LABELS = {
+    "last300": "sub-goal network from the last 300 episodes (the paper's setting)",
+    "last300_masked": "the same network, never choosing a move into a wall",
+    "sampled_masked": "sub-goal network from every 10th episode of the run, never choosing a move into a wall",
+}
 PAPER_KEYDOOR = {
     "trials_cleared": "1 of 10 trials cleared all four stages within 50,000 episodes",
     "subgoal": "the sub-goal network from the last 300 episodes reached the final goal in both scenarios, "
@@ -99,10 +112,12 @@ def keydoor_trial(
 
     stages = tuple(stages or default_stages())
     task = keydoor_task(stages)
-    run_dir, walks_file = folder / "policy", folder / "trajectories.safetensors"
-    if (run_dir / CONFIG_FILE).exists() and walks_file.exists():
+    run_dir = folder / "policy"
+    files = {"late": folder / "trajectories-late.safetensors", "sampled": folder / "trajectories-sampled.safetensors"}
+    if (run_dir / CONFIG_FILE).exists() and all(f.exists() for f in files.values()):
         run = load_run(run_dir)
-        nets, summary, walks = run.nets, run.summary, load_trajectories(walks_file)
+        nets, summary = run.nets, run.summary
+        walks = {name: load_trajectories(f) for name, f in files.items()}
         log(f"trial {config.seed}: policy run found on disk, reused")
     else:
         started = time.perf_counter()
@@ -119,19 +134,34 @@ def keydoor_trial(
                     f"{time.perf_counter() - started:.0f} s"
                 )
 
-        result = train(config.replace(editing="none", subgoal_last_episodes=late_episodes), task, progress=progress)
+        policy_config = config.replace(editing="none", subgoal_last_episodes=0, subgoal_episode_stride=SAMPLE_STRIDE)
+        result = train(policy_config, task, progress=progress, keep_last=late_episodes)
         if run_dir.exists():  # a run directory left half-written by a killed trial
             import shutil
 
             shutil.rmtree(run_dir)
-        save_run(result, run_dir, stages=stages)
-        save_trajectories(walks_file, result.trajectories)
-        nets, summary, walks = result.nets, result.summary, result.trajectories
-    learner = learn_subgoals(walks, inverse=nets.inverse, config=config, task=task)
+        walks = {"late": result.last_trajectories, "sampled": result.trajectories}
+        for name, f in files.items():
+            save_trajectories(f, walks[name])
+        save_run(result, run_dir, stages=stages)  # last: its config.json marks the trial's policy as done
+        nets, summary = result.nets, result.summary
     scenario_set = load_keydoor_scenarios(SCENARIOS, stages=stages)
-    report = evaluate_keydoor(
-        subgoal_stages(learner.net, stages), scenario_set, visit_counts=learner.visits, controller_name="subgoal"
-    )
+    learners = {name: learn_subgoals(w, inverse=nets.inverse, config=config, task=task) for name, w in walks.items()}
+    variants = {}
+    for name, (data, mask) in VARIANTS.items():
+        learner = learners[data]
+        report = evaluate_keydoor(
+            subgoal_stages(learner.net, stages, mask_walls=mask),
+            scenario_set,
+            visit_counts=learner.visits,
+            controller_name=name,
+        )
+        variants[name] = {
+            "walks": len(walks[data]),
+            "stages_in_data": sorted({w.stage for w in walks[data]}),
+            "edit_stats": learner.stats,
+            "evaluation": report.to_json(),
+        }
     greedy = greedy_task_rollout(nets.policy, np.asarray(task.obs), task, max_steps=config.max_steps)
     cells = task.cell_of(np.asarray(greedy.states))
     out = {
@@ -146,13 +176,7 @@ def keydoor_trial(
                 for c, s in zip(cells, task.stage_of(np.asarray(greedy.states)), strict=True)
             ],
         },
-        "subgoal": {
-            "episodes": min(late_episodes, int(summary["episodes"])),
-            "walks": len(walks),
-            "stages_in_data": sorted({w.stage for w in walks}),
-            "edit_stats": learner.stats,
-            "evaluation": report.to_json(),
-        },
+        "variants": variants,
     }
     write_json_atomic(folder / "result.json", out)
     return out
@@ -212,7 +236,11 @@ def reproduce_keydoor(
         results[k] = result
         log(
             f"trial {k}: done, policy cleared {result['greedy_policy']['stages_cleared']} of 4 stages; sub-goal "
-            f"network: {result['subgoal']['evaluation']['summary']['success_rate']:.0%} of the scenarios"
+            "networks steered "
+            + ", ".join(
+                f"{name} {v['evaluation']['summary']['success_rate']:.0%}" for name, v in result["variants"].items()
+            )
+            + " of the scenarios"
         )
 
     run_jobs(_trial_job, jobs, workers=workers, on_done=finished)
@@ -233,7 +261,7 @@ def reproduce_keydoor(
 def _clear_trial(folder: Path) -> None:
     import shutil
 
-    for name in ("policy", "trajectories.safetensors", "result.json"):
+    for name in ("policy", "trajectories-late.safetensors", "trajectories-sampled.safetensors", "result.json"):
         target = folder / name
         if target.is_dir():
             shutil.rmtree(target)
@@ -242,26 +270,35 @@ def _clear_trial(folder: Path) -> None:
 
 
 def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The numbers the paper reports, over trials: how many cleared all four stages, and the sub-goal network."""
-    evaluations = [t["subgoal"]["evaluation"] for t in trials]
-    scenario_names = [s["name"] for s in evaluations[0]["scenarios"]] if evaluations else []
-    per_scenario = {
-        name: {
-            "success_trials": sum(1 for e in evaluations for s in e["scenarios"] if s["name"] == name and s["success"]),
-            "stages_cleared": [
-                next(s for s in e["scenarios"] if s["name"] == name)["stages_cleared"] for e in evaluations
-            ],
+    """The numbers the paper reports, over trials: how many cleared all four stages, and each sub-goal variant."""
+    variants: dict[str, Any] = {}
+    for name in VARIANTS:
+        evaluations = [t["variants"][name]["evaluation"] for t in trials]
+        names = [s["name"] for s in evaluations[0]["scenarios"]] if evaluations else []
+        variants[name] = {
+            "success_rate": [e["summary"]["success_rate"] for e in evaluations],
+            "subgoal_hit_rate": [e["summary"]["subgoal_hit_rate"] for e in evaluations],
+            "mean_optimal_ratio": [e["summary"]["mean_optimal_ratio"] for e in evaluations],
+            "scenarios": {
+                n: {
+                    "success_trials": sum(
+                        1 for e in evaluations for s in e["scenarios"] if s["name"] == n and s["success"]
+                    ),
+                    "final_door_trials": sum(
+                        1 for e in evaluations for s in e["scenarios"] if s["name"] == n and s["stages_cleared"] == 4
+                    ),
+                    "stages_cleared": [
+                        next(s for s in e["scenarios"] if s["name"] == n)["stages_cleared"] for e in evaluations
+                    ],
+                }
+                for n in names
+            },
         }
-        for name in scenario_names
-    }
     return {
         "trials": len(trials),
         "policy_cleared_all": sum(1 for t in trials if t["cleared_all"]),
         "policy_stages_cleared": [t["greedy_policy"]["stages_cleared"] for t in trials],
         "max_stage_reached": [int(t["train"]["max_stage_reached"]) + 1 for t in trials],
         "episodes_cleared": [int(t["train"]["episodes_cleared"]) for t in trials],
-        "subgoal_success_rate": [e["summary"]["success_rate"] for e in evaluations],
-        "subgoal_hit_rate": [e["summary"]["subgoal_hit_rate"] for e in evaluations],
-        "subgoal_optimal_ratio": [e["summary"]["mean_optimal_ratio"] for e in evaluations],
-        "scenarios": per_scenario,
+        "variants": variants,
     }

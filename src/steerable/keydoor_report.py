@@ -10,7 +10,8 @@ from typing import Any
 
 from steerable.envs.keydoor import default_stages
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.report import draw_keydoor_stages, format_value
+from steerable.keydoor_experiment import VARIANT_LABELS
+from steerable.report import draw_keydoor_stages
 from steerable.scenarios import load_keydoor_scenarios
 
 
@@ -34,11 +35,6 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
     """The table against the paper, and one row per trial."""
     s = results["summary"]
     n = s["trials"]
-    scenario_rows = [
-        f"| sub-goal network (last 300 episodes), scenario `{name}`: every sub-goal, key and door in order | "
-        f"{entry['success_trials']} of {n} trials | {results['paper']['subgoal']} |"
-        for name, entry in s["scenarios"].items()
-    ]
     any_cleared = sum(1 for e in s["episodes_cleared"] if e)
     lines = [
         "| claim | ours | paper |",
@@ -46,20 +42,29 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
         f"| ASIL + RND clears all four stages (greedy policy after training) | {s['policy_cleared_all']} of {n} "
         f"trials | {results['paper']['trials_cleared']} |",
         f"| ... any training episode cleared all four | {any_cleared} of {n} trials | - |",
-        *scenario_rows,
+    ]
+    for name, entry in s["variants"].items():
+        for scenario, counts in entry["scenarios"].items():
+            paper = results["paper"]["subgoal"] if name == "last300" else "-"
+            lines.append(
+                f"| {VARIANT_LABELS[name]}, scenario `{scenario}`: through the last door / every sub-goal, key and "
+                f"door in order | {counts['final_door_trials']} / {counts['success_trials']} of {n} trials | {paper} |"
+            )
+    header = " | ".join(f"`{name}`: scenarios, sub-goals hit" for name in s["variants"])
+    lines += [
         "",
         "| trial | furthest stage in training | episodes that cleared all | greedy policy: stages cleared | "
-        "sub-goal network: stages in its data | scenarios steered | sub-goals hit | steps / optimal |",
-        "|---|---|---|---|---|---|---|---|",
+        f"{header} |",
+        "|---|---|---|---|" + "---|" * len(s["variants"]),
     ]
     for t in results["trials"]:
-        summary = t["subgoal"]["evaluation"]["summary"]
-        in_data = ", ".join(str(k + 1) for k in t["subgoal"]["stages_in_data"])
+        cells = []
+        for name in s["variants"]:
+            summary = t["variants"][name]["evaluation"]["summary"]
+            cells.append(f"{summary['success_rate']:.0%}, {summary['subgoal_hit_rate']:.0%}")
         lines.append(
             f"| {t['trial']} | {int(t['train']['max_stage_reached']) + 1} | {t['train']['episodes_cleared']} | "
-            f"{t['greedy_policy']['stages_cleared']} | {in_data} | "
-            f"{summary['success_rate']:.0%} | {summary['subgoal_hit_rate']:.0%} | "
-            f"{format_value(summary['mean_optimal_ratio'], '.3f')} |"
+            f"{t['greedy_policy']['stages_cleared']} | {' | '.join(cells)} |"
         )
     return "\n".join(lines)
 
@@ -80,27 +85,31 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
     steered = failed or cleared
     scenario_set = load_keydoor_scenarios("keydoor", stages=stages)
     sub_rows = []
-    if steered is not None:
-        for letter, (scenario, result) in zip(
-            "cd", zip(scenario_set.scenarios, steered["subgoal"]["evaluation"]["scenarios"], strict=True), strict=False
-        ):
+    letters = iter("cdefgh")
+    for name in ("last300", "sampled_masked"):
+        if steered is None:
+            break
+        evaluation = steered["variants"][name]["evaluation"]
+        for scenario, result in zip(scenario_set.scenarios, evaluation["scenarios"], strict=True):
             paths = [[tuple(p) for p in stage["path"]] for stage in result["stages"]]
             user = [stage.subgoals[:-1] for stage in scenario.stages]
             outcome = "steered" if result["success"] else f"failed, {result['stages_cleared']} stages cleared"
             label = (
-                f"({letter}) sub-goal network, trial {steered['trial']}, scenario {scenario.name}: "
+                f"({next(letters)}) {name}, trial {steered['trial']}, scenario {scenario.name}: "
                 f"{outcome}, {result['steps']} steps (optimal {result['optimal_steps']})"
             )
             sub_rows.append((label, paths, user))
-        draw_keydoor_stages(stages, figures / "fig8cd_subgoal.png", rows=sub_rows)
+    if sub_rows:
+        draw_keydoor_stages(stages, figures / "fig8_subgoal.png", rows=sub_rows)
     write_json_atomic(out_dir / "results.json", results, indent=None)
     budget = results["budget"]
     lines = [
         "# Reproduction: the key-door domain",
         "",
         f"Command: `{command}`. Budget: {budget['trials']} trial(s) x {budget['episodes']:,} episodes of at most "
-        f"{results['config']['max_steps']} steps; sub-goal network from each trial's last 300 episodes "
-        f"({budget['subgoal_updates']} updates). Wall time {results['wall_seconds']:.0f} s on "
+        f"{results['config']['max_steps']} steps; sub-goal networks ({budget['subgoal_updates']} updates each) "
+        "from each trial's last 300 episodes and from every 10th episode of the run. "
+        f"Wall time {results['wall_seconds']:.0f} s on "
         f"{results['machine']['cpus']} CPU cores ({results['machine']['machine']}, Python "
         f"{results['machine']['python']})"
         + (
@@ -119,8 +128,9 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
         "",
         "- `figures/fig8ab_policy.png`: the greedy policy network per stage (a: a trial that cleared all "
         "four, if any; b: the failed trial that got furthest).",
-        "- `figures/fig8cd_subgoal.png`: the sub-goal network of that failed trial steered through both "
-        "scenarios (numbered: the user's sub-goals).",
+        "- `figures/fig8_subgoal.png`: the sub-goal networks of that failed trial (c, d: the paper's last 300 "
+        "episodes; e, f: every 10th episode, wall mask) steered through both scenarios (numbered: the user's "
+        "sub-goals).",
         "",
     ]
     report = out_dir / "report.md"

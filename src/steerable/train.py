@@ -110,6 +110,8 @@ class TrainResult:
     trajectories: list[Trajectory]
     """The trajectories behind D_s, one per stage an episode played (for learning other sub-goal variants
     from the same policy run)."""
+    last_trajectories: list[Trajectory] = field(default_factory=list)
+    """With ``train(keep_last=N)``: the walks of the last N episodes."""
 
     @property
     def grid_map(self) -> GridMap:
@@ -340,12 +342,14 @@ def train(
     nets: Networks | None = None,
     callback: Callable[[int, Networks], bool] | None = None,
     callback_every: int = 100,
+    keep_last: int = 0,
 ) -> TrainResult:
     """Train the policy network for ``config.episodes`` episodes and the sub-goal network from D_s.
 
     ``progress`` is called after every update with episodes done, success rate and steps/s. ``callback`` is
     called every ``callback_every`` updates with the env steps so far and the networks; returning True stops
-    training there (benchmarks use it to stop at a success threshold).
+    training there (benchmarks use it to stop at a success threshold). ``keep_last`` keeps the walks of the
+    last N episodes apart from D_s's (`TrainResult.last_trajectories`), for experiments that compare both.
     """
     config.validate()
     task = as_task(task)
@@ -411,14 +415,18 @@ def train(
     # The trajectories behind D_s: every episode, or the last N (edited after policy training). Kept with
     # editing "none" too, so that sub-goal variants can be learned from them later (`learn_subgoals`).
     kept: deque[list[Trajectory]] = deque(maxlen=config.subgoal_last_episodes or None)
+    last: deque[list[Trajectory]] = deque(maxlen=keep_last or 1)
     visits_all = np.zeros((task.num_stages, width * height), dtype=np.int64)
     reward_filter = np.zeros(num_envs)
     max_stage = 0
     cleared_episodes = 0
     first_cleared: int | None = None
 
-    def finish(states: np.ndarray, entered: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool) -> int:
-        """Store one finished episode (D, the inverse module's data, D_s); returns the last stage it reached."""
+    def finish(
+        index: int, states: np.ndarray, entered: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool
+    ) -> int:
+        """Store finished episode ``index`` (D, the inverse module's data, D_s); returns the last stage it reached."""
+        for_subgoals = index % config.subgoal_episode_stride == 0
         if config.use_sil and rewards.any():  # zero-return episodes teach SIL nothing once V >= 0
             sil.add(states[:, None], actions, discounted_returns(rewards, config.gamma))
         walks = split_stages(task, states, entered, actions, left)
@@ -430,9 +438,12 @@ def train(
             holdout = rng.random(len(rows)) < config.inverse_holdout
             inverse_holdout.add(rows[holdout])
             inverse_train.add(rows[~holdout])
-            if learner is not None:
+            if learner is not None and for_subgoals:
                 learner.add_episode(walk)
-        kept.append(walks)
+        if for_subgoals:
+            kept.append(walks)
+        if keep_last:
+            last.append(walks)
         return walks[-1].stage
 
     # RND's observation normaliser starts from random-policy observations.
@@ -483,6 +494,7 @@ def train(
                 if num_episodes < config.episodes:
                     n = lengths[i]
                     last_stage = finish(
+                        num_episodes,
                         hist_states[i, :n].copy(),
                         hist_entered[i, :n].copy(),
                         hist_actions[i, :n].copy(),
@@ -650,6 +662,7 @@ def train(
         elif len(learner.replay) and not config.shared:
             for _ in range(config.subgoal_updates_after):
                 learner.update()
+    visits_all = visits_all.reshape(task.num_stages, height, width)
     visits_subgoal = learner.visits if learner is not None else stage_visits(task, np.zeros_like(visits_all))
     edit_stats = learner.stats if learner is not None else {}
     greedy = greedy_task_rollout(nets.policy, policy_in, task, max_steps=config.max_steps)
@@ -684,9 +697,10 @@ def train(
         nets,
         metrics,
         summary,
-        stage_visits(task, visits_all.reshape(task.num_stages, height, width)),
+        stage_visits(task, visits_all),
         visits_subgoal,
         walks,
+        [walk for episode in last for walk in episode] if keep_last else [],
     )
 
 

@@ -1,0 +1,263 @@
+"""Key-door beyond the env's rules: episodes split per stage, editing within a stage, the given-order evaluator,
+training and its run directory, and resuming an interrupted reproduction."""
+
+import json
+
+import numpy as np
+import pytest
+
+from steerable.cli import main
+from steerable.config import default_config
+from steerable.envs.keydoor import default_stages
+from steerable.envs.vector import keydoor_task
+from steerable.errors import InputError
+from steerable.evaluate import OracleController, evaluate_keydoor, oracle_stages
+from steerable.keydoor_experiment import KeyDoorBudget, load_trajectories, reproduce_keydoor, save_trajectories
+from steerable.planning import next_action
+from steerable.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
+from steerable.train import learn_subgoals, split_stages, train
+
+TASK = keydoor_task()
+STAGES = default_stages()
+
+
+def _play(task, moves_to):
+    """Walk the task from its start through ``moves_to`` (a list of (stage, goal) BFS legs); returns what
+    `split_stages` needs: states at each step's start, the cells entered, the actions."""
+    state = task.start_state
+    states, entered, actions = [], [], []
+    for stage, goal in moves_to:
+        grid_map = STAGES[stage].grid_map
+        while True:
+            cell = int(task.cell_of(state))
+            pos = (cell % 10, cell // 10)
+            if int(task.stage_of(state)) != stage or pos == goal:
+                break
+            action = next_action(grid_map, pos, goal)
+            states.append(state)
+            entered.append(int(task.entered[state, action]))
+            actions.append(action)
+            state = int(task.next_state[state, action])
+    return np.array(states), np.array(entered), np.array(actions)
+
+
+def _through_door_one_and_on():
+    s1 = STAGES[0]
+    away = (8, 1)  # a cell of stage 2 the stage-1 walk never touches
+    return _play(TASK, [(0, s1.key), (0, s1.door), (1, away)]), away
+
+
+def test_an_episode_is_split_at_the_door_into_walks_that_end_on_it():
+    (states, entered, actions), away = _through_door_one_and_on()
+    walks = split_stages(TASK, states, entered, actions, False)
+    assert [w.stage for w in walks] == [0, 1]
+    assert tuple(walks[0].positions[0]) == STAGES[0].start
+    assert tuple(walks[0].positions[-1]) == STAGES[0].door, "stage 1's walk ends on its door"
+    assert tuple(walks[1].positions[0]) == STAGES[1].start, "stage 2's walk starts at its start"
+    assert tuple(walks[1].positions[-1]) == away
+    assert sum(len(w.actions) for w in walks) == len(actions)
+    for walk in walks:  # every step of a walk is one move on its own stage's map
+        grid_map = STAGES[walk.stage].grid_map
+        for t, action in enumerate(walk.actions):
+            assert grid_map.step(tuple(walk.positions[t]), int(action))[0] == tuple(walk.positions[t + 1])
+
+
+def test_editing_never_produces_a_goal_from_another_stage():
+    (states, entered, actions), away = _through_door_one_and_on()
+    walks = split_stages(TASK, states, entered, actions, False)
+    config = default_config("keydoor").replace(goals_per_step=8)
+    learner = learn_subgoals(
+        walks, inverse=_perfect_inverse(), config=config.replace(subgoal_updates_after=1), task=TASK
+    )
+    keys = learner.replay.keys[: len(learner.replay)]
+    assert set(np.unique(keys[:, 0])) == {0, 1}
+    for walk in walks:
+        cells = set(STAGES[walk.stage].grid_map.cells_of(walk.positions).tolist())
+        rows = keys[keys[:, 0] == walk.stage]
+        assert set(rows[:, 1].tolist()) <= cells and set(rows[:, 2].tolist()) <= cells, walk.stage
+    away_cell = away[1] * 10 + away[0]
+    assert away_cell not in set(keys[keys[:, 0] == 0, 2].tolist()), "a stage-2 cell became a stage-1 goal"
+    door_cell = STAGES[0].door[1] * 10 + STAGES[0].door[0]
+    assert door_cell in set(keys[keys[:, 0] == 0, 2].tolist()), "stage 1's door is a goal of stage 1"
+    assert learner.stats["wrong_reverse"] == 0
+
+
+def _perfect_inverse():
+    """An inverse module trained briefly on real moves (its reverse actions are checked in the editing test)."""
+    config = default_config("keydoor").replace(episodes=60, editing="none", subgoal_last_episodes=0)
+    return train(config, TASK).nets.inverse
+
+
+def test_oracle_steers_both_shipped_scenarios_in_optimal_steps():
+    scenario_set = load_keydoor_scenarios("keydoor")
+    assert len(scenario_set) == 2
+    report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set)
+    for result in report.scenarios:
+        assert result.success and result.stages_cleared == 4
+        assert result.subgoals_reached == result.subgoals_total == 12
+        assert result.steps == result.optimal_steps
+        assert [stage.goals_given[-2:] for stage in result.stages] == [[s.key, s.door] for s in STAGES]
+
+
+class _Scripted:
+    def __init__(self, grid_map, legs):
+        self.grid_map, self.legs = grid_map, list(legs)
+
+    def act(self, position, goal):
+        while self.legs and position == self.legs[0]:
+            self.legs.pop(0)
+        return next_action(self.grid_map, position, self.legs[0] if self.legs else goal)
+
+
+def test_the_door_with_the_key_ends_the_stage_even_when_a_sub_goal_is_pending():
+    stage = STAGES[0]
+    scenario_set = parse_keydoor_scenarios(
+        {"env": "keydoor", "scenarios": [{"name": "x", "stages": [{"subgoals": [[8, 1], [1, 8]]}] + [{}] * 3}]}
+    )
+
+    def controllers(k):
+        if k == 0:  # key first, then the door: sub-goals 1 and 2 are never stood on
+            return _Scripted(stage.grid_map, [stage.key, stage.door])
+        return OracleController(STAGES[k].grid_map)
+
+    result = evaluate_keydoor(controllers, scenario_set).scenarios[0]
+    first = result.stages[0]
+    assert first.reached == [False, False, True] and tuple(first.path[-1]) == stage.door
+    assert result.stages_cleared == 4, "the env moved on, so the run goes on in stage 2"
+    assert not result.success and result.subgoals_reached == result.subgoals_total - 2
+
+
+def test_without_the_key_the_door_is_floor_and_the_run_stops_at_that_stage():
+    stage = STAGES[0]
+    scenario_set = parse_keydoor_scenarios({"env": "keydoor", "scenarios": [{"name": "x", "stages": [{}] * 4}]})
+
+    class DoorOnly:  # straight to the door, never the key, then pushes against the wall beside it
+        def act(self, position, goal):
+            return 3 if position == stage.door else next_action(stage.grid_map, position, stage.door)
+
+    def controllers(k):
+        return DoorOnly() if k == 0 else OracleController(STAGES[k].grid_map)
+
+    result = evaluate_keydoor(controllers, scenario_set).scenarios[0]
+    assert result.stages_cleared == 0 and len(result.stages) == 1 and not result.success
+
+
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        ({"env": "keydoor", "scenarios": [{"name": "a", "stages": [{}] * 3}]}, "must list all 4 stages"),
+        (
+            {"env": "keydoor", "scenarios": [{"name": "a", "stages": [{"subgoals": [[3, 3]]}, {}, {}, {}]}]},
+            r"stage 1: scenario 'a/stage 1' \(#0\): field 'subgoals\[0\]': \[3, 3\] is on a wall",
+        ),
+        (
+            {"env": "keydoor", "scenarios": [{"name": "a", "stages": [{"subgoals": [[30, 3]]}, {}, {}, {}]}]},
+            "off the 10x10 map",
+        ),
+        ({"env": "keydoor", "order": "nearest", "scenarios": []}, "unknown key in a key-door file"),
+        ({"env": "keydoor", "scenarios": [{"name": "a", "stages": [{"goals": []}, {}, {}, {}]}]}, "only 'subgoals'"),
+    ],
+)
+def test_bad_keydoor_scenario_files_name_the_place(data, match):
+    with pytest.raises(InputError, match=match):
+        parse_keydoor_scenarios(data, source="f.json")
+
+
+def test_bad_keydoor_scenario_file_on_the_command_line_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"env": "keydoor", "scenarios": [{"name": "a", "stages": [{}] * 2}]}))
+    assert main(["evaluate", "--oracle", "--scenarios", str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "must list all 4 stages" in err[0]
+
+
+def test_train_keydoor_writes_a_run_that_evaluate_steers(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "keydoor", "--out", str(run), "--episodes", "120", "--seed", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "stages" in out and "wrote" in out
+    header = json.loads((run / "config.json").read_text())
+    assert header["config"]["task"] == "keydoor" and header["config"]["max_steps"] == 200
+    assert len(header["stages"]) == 4
+    visits = json.loads((run / "visits.json").read_text())
+    assert np.asarray(visits["all"]).shape == (4, 10, 10)
+    report = tmp_path / "r.json"
+    assert main(["evaluate", str(run), "--scenarios", "keydoor", "--json", str(report)]) == 0
+    data = json.loads(report.read_text())
+    assert data["order"] == "given" and data["summary"]["n"] == 2
+    assert all(len(s["path"][0]) == 3 for s in data["scenarios"]), "key-door paths are [x, y, stage]"
+    assert main(["evaluate", str(run), "--scenarios", "grid-26"]) == 2  # a grid file on a key-door run
+    assert main(["evaluate", str(run), "--scenarios", "keydoor", "--order", "nearest"]) == 2
+
+
+def test_keydoor_learning_clears_the_first_stage():
+    """Fixed seed, small budget: the policy learns to fetch stage 1's key and pass its door (greedily, and in
+    most late training episodes), and the sub-goal network from the last 300 episodes reaches the first user
+    sub-goal of stage 1 in both scenarios (an untrained network stands still or wanders off)."""
+    config = default_config("keydoor").replace(episodes=3000, seed=1, subgoal_updates_after=1000)
+    result = train(config, TASK)
+    assert result.summary["policy_greedy_stages_cleared"] >= 1
+    assert result.metrics[-1]["charts/last_stage"] >= 0.9, "late episodes end in stage 2 or later"
+    from steerable.controllers import subgoal_stages
+
+    scenario_set = load_keydoor_scenarios("keydoor")
+    report = evaluate_keydoor(subgoal_stages(result.nets.subgoal, STAGES), scenario_set)
+    for scenario in report.scenarios:
+        assert scenario.stages[0].reached[0], scenario.name
+
+
+def test_trajectories_round_trip_and_damage_is_refused(tmp_path):
+    (states, entered, actions), _ = _through_door_one_and_on()
+    walks = split_stages(TASK, states, entered, actions, False)
+    path = tmp_path / "t.safetensors"
+    save_trajectories(path, walks)
+    back = load_trajectories(path)
+    assert [w.stage for w in back] == [w.stage for w in walks]
+    for a, b in zip(back, walks, strict=True):
+        np.testing.assert_array_equal(a.positions, b.positions)
+        np.testing.assert_array_equal(a.actions, b.actions)
+    path.write_bytes(b"garbage")
+    with pytest.raises(InputError, match="corrupt"):
+        load_trajectories(path)
+
+
+def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp_path):
+    budget = KeyDoorBudget(trials=2, episodes=80, subgoal_updates=20)
+    first = reproduce_keydoor(tmp_path / "a", budget=budget, workers=1)
+    # Interrupted: trial 0 finished (its result marked, to see that it is read back, not recomputed); trial 1
+    # killed after its policy run was saved; in a second folder, killed before anything of trial 1 was saved.
+    out = tmp_path / "a"
+    done0 = out / "trials" / "trial-0" / "result.json"
+    marked = json.loads(done0.read_text())
+    marked["marker"] = "finished earlier"
+    done0.write_text(json.dumps(marked))
+    (out / "trials" / "trial-1" / "result.json").unlink()
+    lines: list[str] = []
+    resumed = reproduce_keydoor(out, budget=budget, workers=1, resume=True, log=lines.append)
+    assert resumed["resumed_trials"] == 1
+    assert resumed["trials"][0].get("marker") == "finished earlier"
+    assert any("trial 0: finished earlier" in line for line in lines)
+    assert _numbers(resumed["trials"][1]) == _numbers(first["trials"][1]), "reusing the saved policy run"
+
+    import shutil
+
+    shutil.rmtree(out / "trials" / "trial-1")
+    again = reproduce_keydoor(out, budget=budget, workers=1, resume=True)
+    assert _numbers(again["trials"][1]) == _numbers(first["trials"][1]), "retrained from its seed: same numbers"
+
+
+def _numbers(trial):
+    return (
+        trial["train"]["env_steps"],
+        trial["train"]["max_stage_reached"],
+        trial["greedy_policy"],
+        {name: v["evaluation"]["summary"] for name, v in trial["variants"].items()},
+    )
+
+
+def test_reproduce_keydoor_refuses_an_existing_folder_without_resume_or_force(tmp_path, capsys):
+    (tmp_path / "trials").mkdir()
+    assert main(["reproduce", "keydoor", "--out", str(tmp_path)]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["reproduce", "grid", "--out", str(tmp_path / "g"), "--trials", "2"]) == 2
+    assert main(["reproduce", "keydoor", "--out", str(tmp_path / "k"), "--seeds", "2"]) == 2
