@@ -21,16 +21,17 @@ typecheck:
 readme:
 	$(PY) scripts/update_readme.py
 
-# Re-render results/grid/report.md and its figures from results/grid/results.json (no training).
+# Re-render results/{grid,keydoor}/report.md and their figures from their results.json (no training).
 report:
-	$(PY) scripts/render_grid_report.py
+	$(PY) scripts/render_report.py grid
+	$(PY) scripts/render_report.py keydoor
 
 # Rewrite BENCHMARKS.md from results/bench/bench.json (the output of `steerable bench --out DIR`).
 benchmarks:
 	$(PY) scripts/update_benchmarks.py
 
 figures:
-	for s in grid-26 grid-20 four-rooms; do .venv/bin/steerable scenarios draw $$s --png docs/scenarios/$$s.png --oracle; done
+	for s in grid-26 grid-20 four-rooms keydoor; do .venv/bin/steerable scenarios draw $$s --png docs/scenarios/$$s.png --oracle; done
 	$(PY) -c "from steerable.envs.keydoor import default_stages; from steerable.report import draw_keydoor_stages; draw_keydoor_stages(default_stages(), 'docs/keydoor.png')"
 
 check: lint typecheck test

@@ -18,6 +18,7 @@ from steerable.scenarios import load_scenarios
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 GRID_RESULTS = ROOT / "results" / "grid" / "results.json"
+KEYDOOR_RESULTS = ROOT / "results" / "keydoor" / "results.json"
 
 
 def oracle_block() -> str:
@@ -43,7 +44,20 @@ def grid_block(results: dict[str, Any] | None = None) -> str:
     return "\n".join([head, "", ablation_markdown(results), "", *[f"- {line}" for line in contrasts(results)]])
 
 
-BLOCKS = {"oracle": oracle_block, "grid": grid_block}
+def keydoor_block(results: dict[str, Any] | None = None) -> str:
+    """The key-door reproduction's table against the paper and its trials (default: the committed one)."""
+    from steerable.keydoor_report import keydoor_markdown
+
+    results = results if results is not None else json.loads(KEYDOOR_RESULTS.read_text())
+    budget = results["budget"]
+    head = (
+        f"{budget['trials']} trials x {budget['episodes']:,} episodes of at most {results['config']['max_steps']} "
+        "steps (wall time in `results/keydoor/report.md`):"
+    )
+    return "\n".join([head, "", keydoor_markdown(results)])
+
+
+BLOCKS = {"oracle": oracle_block, "grid": grid_block, "keydoor": keydoor_block}
 
 
 def render(text: str) -> str:

@@ -66,3 +66,17 @@ def test_readme_block_does_not_depend_on_timings():
         seed["seconds"] += 1.0
         seed["train"]["policy_seconds"] += 1.0
     assert update_readme.grid_block(slower) == update_readme.grid_block(results)
+
+
+def test_committed_keydoor_results_match_their_report():
+    import json
+
+    from steerable.keydoor_report import keydoor_markdown
+
+    folder = ROOT / "results" / "keydoor"
+    results = json.loads((folder / "results.json").read_text())
+    assert results["budget"] == {"trials": 10, "episodes": 50_000, "subgoal_updates": 3000}, "the full run"
+    assert len(results["trials"]) == 10
+    assert keydoor_markdown(results) in (folder / "report.md").read_text()
+    for name in ("fig8ab_policy", "fig8_subgoal"):
+        assert (folder / "figures" / f"{name}.png").is_file()

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from steerable.cli import main
 from steerable.config import default_config
@@ -12,7 +13,13 @@ from steerable.envs.keydoor import default_stages
 from steerable.envs.vector import keydoor_task
 from steerable.errors import InputError
 from steerable.evaluate import OracleController, evaluate_keydoor, oracle_stages
-from steerable.keydoor_experiment import KeyDoorBudget, load_trajectories, reproduce_keydoor, save_trajectories
+from steerable.keydoor_experiment import (
+    KeyDoorBudget,
+    load_trajectories,
+    reproduce_keydoor,
+    save_trajectories,
+    trial_training,
+)
 from steerable.planning import next_action
 from steerable.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
 from steerable.train import learn_subgoals, split_stages, train
@@ -239,11 +246,53 @@ def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp
     assert any("trial 0: finished earlier" in line for line in lines)
     assert _numbers(resumed["trials"][1]) == _numbers(first["trials"][1]), "reusing the saved policy run"
 
+    # Killed while training, after a checkpoint: resumes from it and ends with the same numbers.
     import shutil
 
-    shutil.rmtree(out / "trials" / "trial-1")
-    again = reproduce_keydoor(out, budget=budget, workers=1, resume=True)
-    assert _numbers(again["trials"][1]) == _numbers(first["trials"][1]), "retrained from its seed: same numbers"
+    folder = out / "trials" / "trial-1"
+    shutil.rmtree(folder)
+    config = default_config("keydoor").replace(episodes=budget.episodes, subgoal_updates_after=20, seed=1)
+    policy_config, saved = trial_training(config, folder)
+    train(policy_config, TASK, checkpoint=saved, callback=lambda steps, nets: saved.path.exists(), callback_every=1)
+    assert saved.path.exists() and not (folder / "result.json").exists()
+    lines.clear()
+    again = reproduce_keydoor(out, budget=budget, workers=1, resume=True, log=lines.append)
+    assert _numbers(again["trials"][1]) == _numbers(first["trials"][1]), "resumed mid-training: same numbers"
+    assert not saved.path.exists(), "the checkpoint is removed once the trial's policy run is saved"
+
+
+def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterrupted_run(tmp_path):
+    from steerable.train import Checkpointing
+
+    config = default_config("keydoor").replace(
+        episodes=300, seed=2, editing="none", subgoal_last_episodes=0, subgoal_episode_stride=3, log_every=5
+    )
+    straight = train(config, TASK, keep_last=40)
+    saved = Checkpointing(tmp_path / "state.safetensors", every=120)
+    cut = train(
+        config, TASK, keep_last=40, checkpoint=saved, callback=lambda s, n: saved.path.exists(), callback_every=1
+    )
+    assert cut.summary["episodes"] < config.episodes, "stopped right after the first checkpoint, as if killed"
+    resumed = train(config, TASK, keep_last=40, checkpoint=saved)
+    for name, module in straight.nets.modules().items():
+        for key, value in module.state_dict().items():
+            assert torch.equal(value, resumed.nets.modules()[name].state_dict()[key]), (name, key)
+    untimed = [{k: v for k, v in row.items() if k != "charts/sps"} for row in straight.metrics]
+    np.testing.assert_equal(untimed, [{k: v for k, v in row.items() if k != "charts/sps"} for row in resumed.metrics])
+    for a, b in (
+        (straight.trajectories, resumed.trajectories),
+        (straight.last_trajectories, resumed.last_trajectories),
+    ):
+        assert len(a) == len(b) and all(np.array_equal(x.positions, y.positions) for x, y in zip(a, b, strict=True))
+    untimed_summary = {k: v for k, v in straight.summary.items() if "second" not in k}
+    assert untimed_summary == {k: v for k, v in resumed.summary.items() if "second" not in k}
+    saved.path.write_bytes(b"damaged")
+    with pytest.raises(InputError, match="corrupt"):
+        train(config, TASK, checkpoint=saved)
+    with pytest.raises(InputError, match="another config"):
+        saved.path.unlink()
+        train(config, TASK, checkpoint=saved, callback=lambda s, n: saved.path.exists(), callback_every=1)
+        train(config.replace(seed=3), TASK, checkpoint=saved)
 
 
 def _numbers(trial):

@@ -204,7 +204,7 @@ class TrainConfig:
 KEYDOOR_DEFAULTS: dict[str, Any] = {
     "task": "keydoor",
     "episodes": 50_000,  # the paper's budget
-    "max_steps": 200,  # twice the 101 steps of the shortest clear of the four shipped stages
+    "max_steps": 200,  # the env's episode length: nearly three times the 72 steps of the shortest clear
     "reward_scale": 0.01,  # the door's +100 becomes 1, the key's +10 0.1
     "subgoal_last_episodes": 300,  # the paper: the last 300 episodes were enough
 }

@@ -3,8 +3,9 @@
 Each trial trains the policy network (A2C + SIL + RND) on the four stages, learns a sub-goal network from its
 last 300 episodes (the paper's setting), and steers it through the shipped scenarios (per stage two user
 sub-goals, the key, the door, in that order). Trials run in worker processes; each writes its folder
-``trials/trial-K/`` as it goes (the policy run, the trajectories behind D_s, then ``result.json``), so a killed
-reproduction resumes without redoing what is on disk. Everything returned is plain data.
+``trials/trial-K/`` as it goes (a checkpoint of its training every tenth of the episodes, then the policy run
+and the trajectories behind D_s, then ``result.json``), so a killed reproduction resumes from what is on disk
+with the numbers an uninterrupted run gives. Everything returned is plain data.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from safetensors.numpy import load_file, save_file
 
 from steerable.config import TrainConfig, default_config
 from steerable.controllers import subgoal_stages
@@ -30,11 +30,14 @@ from steerable.evaluate import evaluate_keydoor
 from steerable.files import write_json_atomic
 from steerable.parallel import run_jobs
 from steerable.scenarios import load_keydoor_scenarios
-from steerable.train import Trajectory, greedy_task_rollout, learn_subgoals, train
+from steerable.storage import Trajectory, pack_walks, read_state, unpack_walks, write_state
+from steerable.train import Checkpointing, greedy_task_rollout, learn_subgoals, train
 
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""
 LATE_EPISODES = 300
+CHECKPOINT = "checkpoint.safetensors"
+"""A trial's training state, saved every tenth of its episodes while it trains (removed when it is done)."""
 SAMPLE_STRIDE = 10
 """Our variant's D_s: every 10th episode of the whole run (exploration included), 5,000 of 50,000."""
 VARIANTS = {
@@ -71,31 +74,23 @@ class KeyDoorBudget:
 
 
 def save_trajectories(path: Path, walks: Sequence[Trajectory]) -> None:
-    """The walks behind D_s as one safetensors file (positions concatenated, with offsets)."""
-    lengths = np.array([len(w.actions) for w in walks], dtype=np.int64)
-    empty = np.zeros((0, 2), dtype=np.int64)
-    tensors = {
-        "positions": np.concatenate([w.positions for w in walks]).astype(np.int64) if walks else empty,
-        "actions": np.concatenate([w.actions for w in walks]).astype(np.int64) if walks else np.zeros(0, np.int64),
-        "lengths": lengths,
-        "stages": np.array([w.stage for w in walks], dtype=np.int64),
-        "left_grid": np.array([w.left_grid for w in walks], dtype=np.int64),
-    }
-    tmp = path.with_suffix(".tmp")
-    save_file(tensors, str(tmp), metadata={"format": "steerable-trajectories"})
-    tmp.replace(path)
+    """The walks behind a D_s as one safetensors file."""
+    write_state(path, pack_walks(walks), {"walks": len(walks)})
 
 
 def load_trajectories(path: Path) -> list[Trajectory]:
+    arrays, _ = read_state(path)
     try:
-        t = load_file(str(path))
-    except Exception as err:  # safetensors raises several types for damaged files
-        raise InputError(f"{path}: corrupt trajectories file ({str(err).splitlines()[0][:60]})") from None
-    walks, p, a = [], 0, 0
-    for n, stage, left in zip(t["lengths"], t["stages"], t["left_grid"], strict=True):
-        walks.append(Trajectory(t["positions"][p : p + n + 1], t["actions"][a : a + n], bool(left), int(stage)))
-        p, a = p + n + 1, a + n
-    return walks
+        return unpack_walks(arrays)
+    except (KeyError, ValueError):
+        raise InputError(f"{path}: corrupt trajectories file") from None
+
+
+def trial_training(config: TrainConfig, folder: Path) -> tuple[TrainConfig, Checkpointing]:
+    """How a trial trains its policy network: D_s's walks from every 10th episode kept, checkpoints in
+    ``folder`` every tenth of the episodes."""
+    policy_config = config.replace(editing="none", subgoal_last_episodes=0, subgoal_episode_stride=SAMPLE_STRIDE)
+    return policy_config, Checkpointing(folder / CHECKPOINT, every=max(config.episodes // 10, 1))
 
 
 def keydoor_trial(
@@ -134,8 +129,10 @@ def keydoor_trial(
                     f"{time.perf_counter() - started:.0f} s"
                 )
 
-        policy_config = config.replace(editing="none", subgoal_last_episodes=0, subgoal_episode_stride=SAMPLE_STRIDE)
-        result = train(policy_config, task, progress=progress, keep_last=late_episodes)
+        policy_config, saved = trial_training(config, folder)
+        if saved.path.exists():
+            log(f"trial {config.seed}: resuming its training from {saved.path}")
+        result = train(policy_config, task, progress=progress, keep_last=late_episodes, checkpoint=saved)
         if run_dir.exists():  # a run directory left half-written by a killed trial
             import shutil
 
@@ -144,6 +141,7 @@ def keydoor_trial(
         for name, f in files.items():
             save_trajectories(f, walks[name])
         save_run(result, run_dir, stages=stages)  # last: its config.json marks the trial's policy as done
+        saved.path.unlink(missing_ok=True)
         nets, summary = result.nets, result.summary
     scenario_set = load_keydoor_scenarios(SCENARIOS, stages=stages)
     learners = {name: learn_subgoals(w, inverse=nets.inverse, config=config, task=task) for name, w in walks.items()}
@@ -261,7 +259,13 @@ def reproduce_keydoor(
 def _clear_trial(folder: Path) -> None:
     import shutil
 
-    for name in ("policy", "trajectories-late.safetensors", "trajectories-sampled.safetensors", "result.json"):
+    for name in (
+        "policy",
+        "trajectories-late.safetensors",
+        "trajectories-sampled.safetensors",
+        CHECKPOINT,
+        "result.json",
+    ):
         target = folder / name
         if target.is_dir():
             shutil.rmtree(target)

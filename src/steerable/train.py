@@ -11,6 +11,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -21,6 +22,7 @@ from steerable.editing import EditSettings, edit_episode
 from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID
 from steerable.envs.vector import Task, VectorTask, grid_task
+from steerable.errors import InputError
 from steerable.evaluate import Controller
 from steerable.nets import (
     RND,
@@ -43,8 +45,18 @@ from steerable.numpy_nets import (
 )
 from steerable.seeding import derive_seed, seed_everything
 from steerable.sil import SILBatch, SILReplay, discounted_returns, sil_grads
+from steerable.storage import Trajectory, pack_walks, read_state, unpack_walks, write_state
 
 ProgressFn = Callable[[dict[str, float]], None]
+
+
+@dataclass(frozen=True)
+class Checkpointing:
+    """Save the whole training state to ``path`` every ``every`` episodes; `train` resumes from the file when
+    it exists, and the resumed run ends with the same numbers as one never interrupted."""
+
+    path: Path
+    every: int = 5000
 
 
 @dataclass
@@ -170,16 +182,6 @@ def nstep_returns(
         running = rewards[t] + gamma * running * (1.0 - dones[t])
         returns[t] = running
     return returns
-
-
-class Trajectory(NamedTuple):
-    """A finished episode's walk on one stage: positions ``p_0 .. p_T`` (T + 1, 2), actions (T,), whether it
-    left the grid, and the stage (key-door episodes are cut at every door, so editing never crosses one)."""
-
-    positions: np.ndarray
-    actions: np.ndarray
-    left_grid: bool
-    stage: int = 0
 
 
 def split_stages(
@@ -343,6 +345,7 @@ def train(
     callback: Callable[[int, Networks], bool] | None = None,
     callback_every: int = 100,
     keep_last: int = 0,
+    checkpoint: Checkpointing | None = None,
 ) -> TrainResult:
     """Train the policy network for ``config.episodes`` episodes and the sub-goal network from D_s.
 
@@ -350,6 +353,7 @@ def train(
     called every ``callback_every`` updates with the env steps so far and the networks; returning True stops
     training there (benchmarks use it to stop at a success threshold). ``keep_last`` keeps the walks of the
     last N episodes apart from D_s's (`TrainResult.last_trajectories`), for experiments that compare both.
+    ``checkpoint`` saves the training state every so many episodes and resumes from it (`Checkpointing`).
     """
     config.validate()
     task = as_task(task)
@@ -472,6 +476,94 @@ def train(
     buf_actions = np.zeros((num_steps, num_envs), dtype=np.int64)
     buf_rewards = np.zeros((num_steps, num_envs), dtype=np.float32)
     buf_dones = np.zeros((num_steps, num_envs), dtype=np.float32)
+
+    if checkpoint is not None and learner is not None:
+        raise ValueError("checkpoints need the 'after' sub-goal schedule")
+    modules = nets.modules()
+    buffers = {"inverse_train": inverse_train, "inverse_holdout": inverse_holdout}
+    recents = {"success": recent_success, "length": recent_length, "stage": recent_stage}
+    in_place = {
+        "visits_all": visits_all,
+        "hist_states": hist_states,
+        "hist_entered": hist_entered,
+        "hist_actions": hist_actions,
+        "hist_rewards": hist_rewards,
+        "lengths": lengths,
+        "venv_num_steps": venv.num_steps,
+        "sil_keys": sil.keys,
+        "sil_actions": sil.actions,
+        "sil_returns": sil.returns,
+        **({"sil_tree": sil.tree.tree} if sil.tree is not None else {}),
+    }
+
+    def training_state() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Everything the loop carries from one update to the next, as arrays and a JSON-able header."""
+        arrays = {
+            f"net/{name}/{k}": v.detach().numpy().copy()
+            for name, m in modules.items()
+            for k, v in m.state_dict().items()
+        }
+        arrays.update({f"adam/m{k}": m for k, m in enumerate(optimizer.m)})
+        arrays.update({f"adam/v{k}": v for k, v in enumerate(optimizer.v)})
+        arrays.update({f"buffer/{name}": b.data for name, b in buffers.items()})
+        arrays.update({f"recent/{name}": np.array(d, dtype=np.float64) for name, d in recents.items()})
+        arrays.update(in_place)
+        arrays["reward_filter"] = np.asarray(reward_filter, dtype=np.float64)
+        arrays["venv_states"] = venv.states  # rebound by every step, so read here
+        for name, episodes in (("kept", kept), ("last", last)):
+            arrays.update(pack_walks([w for e in episodes for w in e], f"{name}/"))
+            arrays[f"{name}/episode_walks"] = np.array([len(e) for e in episodes], dtype=np.int64)
+        meta = {
+            "config": config.to_json(),
+            "rng": rng.bit_generator.state,
+            "adam_steps": optimizer.steps,
+            "buffers": {name: [b.size, b.cursor] for name, b in buffers.items()},
+            "sil": [sil.size, sil.cursor, sil.max_priority],
+            "counters": [num_episodes, global_step, update, max_stage, cleared_episodes, first_cleared],
+            "inverse_accuracy": inverse_accuracy,
+            "metrics": metrics,
+            "elapsed": time.perf_counter() - started,
+        }
+        return arrays, meta
+
+    next_checkpoint = checkpoint.every if checkpoint is not None else 0
+    if checkpoint is not None and checkpoint.path.exists():
+        arrays, meta = read_state(checkpoint.path)
+        if meta["config"] != config.to_json():
+            raise InputError(f"{checkpoint.path}: a checkpoint of another config; remove it to start afresh")
+        for name, module in modules.items():
+            prefix = f"net/{name}/"
+            module.load_state_dict(
+                {k[len(prefix) :]: torch.from_numpy(v) for k, v in arrays.items() if k.startswith(prefix)}
+            )
+        for k in range(len(optimizer.m)):
+            optimizer.m[k][...] = arrays[f"adam/m{k}"]
+            optimizer.v[k][...] = arrays[f"adam/v{k}"]
+        optimizer.steps = list(meta["adam_steps"])
+        for name, b in buffers.items():
+            b.data[...] = arrays[f"buffer/{name}"]
+            b.size, b.cursor = meta["buffers"][name]
+        for name, d in recents.items():
+            d.clear()
+            d.extend(arrays[f"recent/{name}"].tolist())
+        for name, target in in_place.items():
+            target[...] = arrays[name]
+        reward_filter = arrays["reward_filter"].copy()
+        venv.states = arrays["venv_states"].copy()
+        for name, episodes in (("kept", kept), ("last", last)):
+            flat_walks = unpack_walks(arrays, f"{name}/")
+            episodes.clear()
+            at = 0
+            for n in arrays[f"{name}/episode_walks"].tolist():
+                episodes.append(flat_walks[at : at + n])
+                at += n
+        sil.size, sil.cursor, sil.max_priority = meta["sil"]
+        num_episodes, global_step, update, max_stage, cleared_episodes, first_cleared = meta["counters"]
+        inverse_accuracy = meta["inverse_accuracy"]
+        metrics[:] = meta["metrics"]
+        rng.bit_generator.state = meta["rng"]
+        started = time.perf_counter() - meta["elapsed"]
+        next_checkpoint = (num_episodes // checkpoint.every + 1) * checkpoint.every
 
     stopped = False
     while num_episodes < config.episodes and not stopped:
@@ -639,6 +731,9 @@ def train(
                 "inverse/accuracy": inverse_accuracy,
             }
             metrics.append(row)
+        if checkpoint is not None and next_checkpoint <= num_episodes < config.episodes:
+            write_state(checkpoint.path, *training_state())
+            next_checkpoint = (num_episodes // checkpoint.every + 1) * checkpoint.every
         if callback is not None and update % callback_every == 0:
             stopped = bool(callback(global_step, nets))
         if progress is not None:

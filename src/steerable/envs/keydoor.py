@@ -106,7 +106,7 @@ class KeyDoorEnv(gym.Env[np.ndarray, np.int64]):
         self,
         *,
         stages: Sequence[Stage] | str | None = None,
-        max_steps: int = 500,
+        max_steps: int = 200,
         render_mode: str | None = None,
     ) -> None:
         check_env_args(render_mode, max_steps, self.metadata["render_modes"])

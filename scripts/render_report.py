@@ -1,0 +1,29 @@
+"""Re-render report.md and figures/ of a reproduction from its results.json (no training).
+
+Usage: python scripts/render_report.py {grid,keydoor} [DIR]   (default results/grid or results/keydoor)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+from steerable.grid_report import write_grid_report
+from steerable.keydoor_report import write_keydoor_report
+
+ROOT = Path(__file__).resolve().parent.parent
+WRITERS = {"grid": write_grid_report, "keydoor": write_keydoor_report}
+
+if __name__ == "__main__":
+    experiment = sys.argv[1] if len(sys.argv) > 1 else "grid"
+    if experiment not in WRITERS:
+        sys.exit(f"usage: {sys.argv[0]} {{grid,keydoor}} [DIR]")
+    folder = Path(sys.argv[2]) if len(sys.argv) > 2 else ROOT / "results" / experiment
+    results = json.loads((folder / "results.json").read_text())
+    shown = os.path.relpath(folder, ROOT) if folder.resolve().is_relative_to(ROOT) else str(folder)
+    quick = " --quick" if results["budget"]["episodes"] < (50_000 if experiment == "keydoor" else 10_000) else ""
+    command = f"steerable reproduce {experiment} --out {shown}{quick}"
+    report = WRITERS[experiment](results, folder, command=command)
+    sys.stdout.write(f"wrote {report}\n")
