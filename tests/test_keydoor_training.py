@@ -15,13 +15,12 @@ from steerable.errors import InputError
 from steerable.evaluate import OracleController, evaluate_keydoor, oracle_stages
 from steerable.keydoor_experiment import (
     KeyDoorBudget,
-    load_trajectories,
     reproduce_keydoor,
-    save_trajectories,
     trial_training,
 )
 from steerable.planning import next_action
 from steerable.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
+from steerable.storage import read_walks, write_walks
 from steerable.train import learn_subgoals, split_stages, train
 
 TASK = keydoor_task()
@@ -217,15 +216,15 @@ def test_trajectories_round_trip_and_damage_is_refused(tmp_path):
     (states, entered, actions), _ = _through_door_one_and_on()
     walks = split_stages(TASK, states, entered, actions, False)
     path = tmp_path / "t.safetensors"
-    save_trajectories(path, walks)
-    back = load_trajectories(path)
+    write_walks(path, walks)
+    back = read_walks(path)
     assert [w.stage for w in back] == [w.stage for w in walks]
     for a, b in zip(back, walks, strict=True):
         np.testing.assert_array_equal(a.positions, b.positions)
         np.testing.assert_array_equal(a.actions, b.actions)
     path.write_bytes(b"garbage")
     with pytest.raises(InputError, match="corrupt"):
-        load_trajectories(path)
+        read_walks(path)
 
 
 def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp_path):
@@ -310,3 +309,20 @@ def test_reproduce_keydoor_refuses_an_existing_folder_without_resume_or_force(tm
     assert "--resume" in capsys.readouterr().err
     assert main(["reproduce", "grid", "--out", str(tmp_path / "g"), "--trials", "2"]) == 2
     assert main(["reproduce", "keydoor", "--out", str(tmp_path / "k"), "--seeds", "2"]) == 2
+
+
+def test_the_wall_mask_never_chooses_a_move_into_a_wall():
+    from steerable.controllers import SubgoalController
+
+    class PrefersUp(torch.nn.Module):  # logits: up strongly, then down, left, right
+        def forward(self, features):
+            return torch.tensor([[5.0, 1.0, 0.5, 0.0]]).expand(len(features), 4), torch.zeros(len(features))
+
+    grid_map = STAGES[0].grid_map
+    below_wall = (4, 4)  # (4, 3) is wall
+    assert grid_map.step(below_wall, 0)[0] == below_wall
+    plain = SubgoalController(PrefersUp(), grid_map, stage=0, num_stages=4)
+    masked = SubgoalController(PrefersUp(), grid_map, stage=0, num_stages=4, mask_walls=True)
+    assert plain.act(below_wall, (1, 1)) == 0, "unmasked: pushes into the wall"
+    assert masked.act(below_wall, (1, 1)) == 1, "masked: the best move that moves"
+    assert masked.act((1, 2), (1, 1)) == 0, "where up is free the mask changes nothing"

@@ -25,12 +25,11 @@ from steerable.config import TrainConfig, default_config
 from steerable.controllers import subgoal_stages
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.vector import keydoor_task
-from steerable.errors import InputError
 from steerable.evaluate import evaluate_keydoor
 from steerable.files import write_json_atomic
 from steerable.parallel import run_jobs
 from steerable.scenarios import load_keydoor_scenarios
-from steerable.storage import Trajectory, pack_walks, read_state, unpack_walks, write_state
+from steerable.storage import read_walks, write_walks
 from steerable.train import Checkpointing, greedy_task_rollout, learn_subgoals, train
 
 SCENARIOS = "keydoor"
@@ -73,19 +72,6 @@ class KeyDoorBudget:
         return cls(trials=trials or 10, episodes=50_000, subgoal_updates=3000)
 
 
-def save_trajectories(path: Path, walks: Sequence[Trajectory]) -> None:
-    """The walks behind a D_s as one safetensors file."""
-    write_state(path, pack_walks(walks), {"walks": len(walks)})
-
-
-def load_trajectories(path: Path) -> list[Trajectory]:
-    arrays, _ = read_state(path)
-    try:
-        return unpack_walks(arrays)
-    except (KeyError, ValueError):
-        raise InputError(f"{path}: corrupt trajectories file") from None
-
-
 def trial_training(config: TrainConfig, folder: Path) -> tuple[TrainConfig, Checkpointing]:
     """How a trial trains its policy network: D_s's walks from every 10th episode kept, checkpoints in
     ``folder`` every tenth of the episodes."""
@@ -112,7 +98,7 @@ def keydoor_trial(
     if (run_dir / CONFIG_FILE).exists() and all(f.exists() for f in files.values()):
         run = load_run(run_dir)
         nets, summary = run.nets, run.summary
-        walks = {name: load_trajectories(f) for name, f in files.items()}
+        walks = {name: read_walks(f) for name, f in files.items()}
         log(f"trial {config.seed}: policy run found on disk, reused")
     else:
         started = time.perf_counter()
@@ -139,7 +125,7 @@ def keydoor_trial(
             shutil.rmtree(run_dir)
         walks = {"late": result.last_trajectories, "sampled": result.trajectories}
         for name, f in files.items():
-            save_trajectories(f, walks[name])
+            write_walks(f, walks[name])
         save_run(result, run_dir, stages=stages)  # last: its config.json marks the trial's policy as done
         saved.path.unlink(missing_ok=True)
         nets, summary = result.nets, result.summary

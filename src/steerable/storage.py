@@ -17,6 +17,7 @@ from safetensors.numpy import load_file, save_file
 from steerable.errors import InputError
 
 STATE_FORMAT = "steerable-state"
+WALKS_FORMAT = "steerable-trajectories"
 
 
 class Trajectory(NamedTuple):
@@ -56,16 +57,29 @@ def unpack_walks(arrays: dict[str, np.ndarray], prefix: str = "") -> list[Trajec
     return walks
 
 
-def write_state(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+def write_walks(path: Path, walks: Sequence[Trajectory]) -> None:
+    """Walks (the trajectories behind a D_s) as one safetensors file, written atomically."""
+    write_state(path, pack_walks(walks), {"walks": len(walks)}, kind=WALKS_FORMAT)
+
+
+def read_walks(path: Path) -> list[Trajectory]:
+    arrays, _ = read_state(path, kind=WALKS_FORMAT)
+    try:
+        return unpack_walks(arrays)
+    except (KeyError, ValueError):
+        raise InputError(f"{path}: corrupt trajectories file") from None
+
+
+def write_state(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any], *, kind: str = STATE_FORMAT) -> None:
     """Write arrays and a JSON-able header atomically."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     contiguous = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
-    save_file(contiguous, str(tmp), metadata={"format": STATE_FORMAT, "meta": json.dumps(meta)})
+    save_file(contiguous, str(tmp), metadata={"format": kind, "meta": json.dumps(meta)})
     tmp.replace(path)
 
 
-def read_state(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+def read_state(path: Path, *, kind: str = STATE_FORMAT) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Arrays and header of a state file; a damaged or foreign file is an `InputError` naming it."""
     from safetensors import safe_open
 
@@ -73,9 +87,9 @@ def read_state(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         with safe_open(str(path), framework="np") as handle:
             header = handle.metadata() or {}
         arrays = load_file(str(path))
-        if header.get("format") != STATE_FORMAT:
-            raise ValueError("not a steerable state file")
-        meta = json.loads(header["meta"])
+        if header.get("format") != kind:
+            raise ValueError(f"not a {kind} file")
+        meta = json.loads(header.get("meta", "{}"))
     except FileNotFoundError:
         raise InputError(f"{path}: missing") from None
     except Exception as err:  # safetensors raises several types for damaged files
