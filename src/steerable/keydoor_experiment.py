@@ -99,8 +99,10 @@ def keydoor_trial(
         run = load_run(run_dir)
         nets, summary = run.nets, run.summary
         walks = {name: read_walks(f) for name, f in files.items()}
+        reused = True
         log(f"trial {config.seed}: policy run found on disk, reused")
     else:
+        reused = False
         started = time.perf_counter()
         next_mark = [config.episodes // 10]
 
@@ -152,6 +154,7 @@ def keydoor_trial(
         "trial": config.seed,
         "train": summary,
         "cleared_all": bool(summary["policy_reaches_target"]),
+        "policy_reused": reused,
         "greedy_policy": {
             "stages_cleared": greedy.stages_cleared,
             "steps": greedy.steps,
@@ -236,6 +239,7 @@ def reproduce_keydoor(
         "config": base.to_json(),
         "wall_seconds": time.perf_counter() - started,
         "resumed_trials": budget.trials - len(jobs),
+        "reused_policy_runs": sum(1 for t in trials if t.get("policy_reused")),
         "summary": keydoor_summary(trials),
         "paper": PAPER_KEYDOOR,
         "trials": trials,

@@ -5,21 +5,27 @@ Everything here is computed from the data `steerable.keydoor_experiment.reproduc
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.keydoor import default_stages
+from steerable.envs.keydoor import Stage, default_stages
 from steerable.files import write_json_atomic, write_text_atomic
 from steerable.keydoor_experiment import VARIANT_LABELS
 from steerable.report import draw_keydoor_stages
 from steerable.scenarios import load_keydoor_scenarios
 
 
-def _policy_paths(trial: dict[str, Any], num_stages: int) -> list[list[tuple[int, int]] | None]:
-    """The greedy policy's walk, split per stage (a stage it never reached: None)."""
-    paths: list[list[tuple[int, int]] | None] = [None] * num_stages
+def _policy_paths(trial: dict[str, Any], stages: Sequence[Stage]) -> list[list[tuple[int, int]] | None]:
+    """The greedy policy's walk, split per stage (a stage it never reached: None). The walk lists states, so a
+    stage the policy left ends on the cell before its door; the door is drawn as the last cell."""
+    paths: list[list[tuple[int, int]] | None] = [None] * len(stages)
     for x, y, stage in trial["greedy_policy"]["path"]:
         paths[stage] = [*(paths[stage] or []), (x, y)]
+    for k in range(len(stages) - 1):
+        walked = paths[k]
+        if walked is not None and paths[k + 1] is not None:
+            walked.append(stages[k].door)
     return paths
 
 
@@ -78,9 +84,9 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
     cleared, failed = _pick_trials(trials)
     rows = []
     if cleared is not None:
-        rows.append((f"(a) policy network, trial {cleared['trial']} (cleared)", _policy_paths(cleared, 4), ()))
+        rows.append((f"(a) policy network, trial {cleared['trial']} (cleared)", _policy_paths(cleared, stages), ()))
     if failed is not None:
-        rows.append((f"(b) policy network, trial {failed['trial']} (failed)", _policy_paths(failed, 4), ()))
+        rows.append((f"(b) policy network, trial {failed['trial']} (failed)", _policy_paths(failed, stages), ()))
     draw_keydoor_stages(stages, figures / "fig8ab_policy.png", rows=rows)
     steered = failed or cleared
     scenario_set = load_keydoor_scenarios("keydoor", stages=stages)
@@ -112,17 +118,24 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
         f"Wall time {results['wall_seconds']:.0f} s on "
         f"{results['machine']['cpus']} CPU cores ({results['machine']['machine']}, Python "
         f"{results['machine']['python']})"
+        + (f"; {results['resumed_trials']} trial(s) read back from an earlier run" if results["resumed_trials"] else "")
         + (
-            f"; {results['resumed_trials']} trial(s) read back from an earlier run."
-            if results["resumed_trials"]
-            else "."
+            f"; {results['reused_policy_runs']} policy run(s) reused from an earlier run"
+            if results.get("reused_policy_runs")
+            else ""
         )
-        + " The four stages are pictured in docs/keydoor.png.",
+        + ". The four stages are pictured in docs/keydoor.png.",
         "",
         keydoor_markdown(results),
         "",
         "Steps / optimal: the sub-goal network's steps over the BFS oracle's through the same order (user "
         "sub-goals, key, door in every stage), over the scenarios it steered.",
+        "",
+        "Reading the table: the policy network's numbers are the paper's experiment on our stages. The sub-goal "
+        "networks are steered greedily by the paper's protocol: one goal at a time, 100 steps each, and a stage "
+        "whose door is not passed ends the run. In these walled rooms they walk towards the given goal and stop "
+        "against a wall or step back and forth beside it until the budget runs out (figures/fig8_subgoal.png), "
+        "with the wall mask too; this is where they fall short of the paper's claim.",
         "",
         "## Figures",
         "",
