@@ -9,7 +9,7 @@ it is the given goal. Leaving the grid ends the run.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
@@ -280,10 +280,8 @@ class KeyDoorResult:
         return data
 
 
-class StageControllers(Protocol):
-    """A controller per stage of a key-door task."""
-
-    def __call__(self, stage: int) -> Controller: ...
+StageControllers = Callable[[int], Controller]
+"""A controller per stage of a key-door task: ``controllers(stage)``."""
 
 
 def run_keydoor_scenario(

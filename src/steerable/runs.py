@@ -62,6 +62,7 @@ class Run:
         """The key-door stages the run was trained on (refused for a grid run)."""
         if self.config.task != "keydoor":
             raise InputError(f"{self.path}: a {self.config.task} run, not a key-door run")
+        assert self.layout is not None, "a key-door run is loaded with its stages"
         return parse_stages("\n\n".join("\n".join(rows) for rows in self.layout), source=str(self.path))
 
     layout: list[list[str]] | None = None

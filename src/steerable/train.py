@@ -482,7 +482,7 @@ def train(
     modules = nets.modules()
     buffers = {"inverse_train": inverse_train, "inverse_holdout": inverse_holdout}
     recents = {"success": recent_success, "length": recent_length, "stage": recent_stage}
-    in_place = {
+    in_place: dict[str, np.ndarray] = {
         "visits_all": visits_all,
         "hist_states": hist_states,
         "hist_entered": hist_entered,
@@ -757,11 +757,11 @@ def train(
         elif len(learner.replay) and not config.shared:
             for _ in range(config.subgoal_updates_after):
                 learner.update()
-    visits_all = visits_all.reshape(task.num_stages, height, width)
-    visits_subgoal = learner.visits if learner is not None else stage_visits(task, np.zeros_like(visits_all))
+    visit_counts = visits_all.reshape(task.num_stages, height, width)
+    visits_subgoal = learner.visits if learner is not None else stage_visits(task, np.zeros_like(visit_counts))
     edit_stats = learner.stats if learner is not None else {}
     greedy = greedy_task_rollout(nets.policy, policy_in, task, max_steps=config.max_steps)
-    summary = {
+    summary: dict[str, Any] = {
         "policy_reaches_target": greedy.success,
         "policy_greedy_steps": greedy.steps,
         "episodes": num_episodes,
@@ -792,7 +792,7 @@ def train(
         nets,
         metrics,
         summary,
-        stage_visits(task, visits_all),
+        stage_visits(task, visit_counts),
         visits_subgoal,
         walks,
         [walk for episode in last for walk in episode] if keep_last else [],

@@ -159,7 +159,7 @@ def keydoor_task(stages: Sequence[object] | None = None) -> Task:
     shape = (groups * num_cells, len(Actions))
     next_state, entered = np.zeros(shape, dtype=np.int64), np.zeros(shape, dtype=np.int64)
     reward, success, leaves = np.zeros(shape, dtype=np.float32), np.zeros(shape, bool), np.zeros(shape, bool)
-    obs = np.zeros((groups * num_cells, env.observation_space.shape[0]), dtype=np.float32)
+    obs = np.zeros((groups * num_cells, len(env._obs())), dtype=np.float32)
     env.reset()
     for group in range(groups):
         for cell in range(num_cells):
