@@ -308,7 +308,7 @@ def test_reproduce_keydoor_refuses_an_existing_folder_without_resume_or_force(tm
     assert main(["reproduce", "keydoor", "--out", str(tmp_path)]) == 2
     assert "--resume" in capsys.readouterr().err
     assert main(["reproduce", "grid", "--out", str(tmp_path / "g"), "--trials", "2"]) == 2
-    assert main(["reproduce", "keydoor", "--out", str(tmp_path / "k"), "--seeds", "2"]) == 2
+    assert main(["reproduce", "keydoor", "--out", str(tmp_path / "k"), "--seeds", "2", "--trials", "3"]) == 2
 
 
 def test_the_wall_mask_never_chooses_a_move_into_a_wall():

@@ -250,14 +250,15 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
     from steerable.keydoor_experiment import KeyDoorBudget, reproduce_keydoor
     from steerable.keydoor_report import keydoor_markdown, write_keydoor_report
 
-    if args.seeds:
-        raise InputError("reproduce keydoor: the number of trials is --trials N")
+    if args.seeds and args.trials and args.seeds != args.trials:
+        raise InputError("reproduce keydoor: --seeds and --trials are the same setting here; give one")
+    trials = args.trials or args.seeds  # SPEC's --seeds N; each trial is one seed
     started_before = (args.out / "trials").exists() or (args.out / "results.json").exists()
     if started_before and not (args.resume or args.force):
         raise InputError(
             f"{args.out}: already holds a key-door reproduction; --resume to finish it, --force to start over"
         )
-    budget = KeyDoorBudget.of(quick=args.quick, trials=args.trials)
+    budget = KeyDoorBudget.of(quick=args.quick, trials=trials)
     print(
         f"reproducing the key-door experiment: {budget.trials} trial(s) x {budget.episodes:,} episodes"
         + (" (resuming)" if args.resume else ""),
@@ -267,7 +268,7 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
         args.out, budget=budget, resume=args.resume, log=lambda line: print(line, file=sys.stderr, flush=True)
     )
     command = f"steerable reproduce keydoor --out {args.out}" + (" --quick" if args.quick else "")
-    command += f" --trials {args.trials}" if args.trials else ""
+    command += f" --trials {trials}" if trials else ""
     report = write_keydoor_report(results, args.out, command=command)
     print(keydoor_markdown(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
@@ -400,7 +401,12 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("task", choices=["grid", "keydoor"], help="the 2D grid or the key-door experiment")
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
-    rp.add_argument("--seeds", type=_int_at_least(1), metavar="N", help="grid: seeds (default 3; 1 with --quick)")
+    rp.add_argument(
+        "--seeds",
+        type=_int_at_least(1),
+        metavar="N",
+        help="seeds (grid: default 3, 1 with --quick; keydoor: = --trials)",
+    )
     rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
     rp.add_argument(
         "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
