@@ -5,7 +5,6 @@
 
 from __future__ import annotations
 
-import os
 import platform
 import resource
 import subprocess
@@ -24,6 +23,7 @@ from steerable.config import TrainConfig
 from steerable.envs.registry import GRID, default_map
 from steerable.envs.vector import VectorTask, grid_task
 from steerable.nets import ActorCritic
+from steerable.parallel import machine_info
 from steerable.seeding import seed_everything
 from steerable.train import train
 
@@ -226,10 +226,8 @@ def peak_memory_of_train(episodes: int) -> float:
 
 def machine() -> dict[str, Any]:
     return {
-        "cpus": os.cpu_count(),
-        "machine": platform.machine(),
+        **machine_info(),
         "processor": platform.processor() or platform.machine(),
-        "python": platform.python_version(),
         "torch": torch.__version__,
         "numpy": np.__version__,
         "steerable": __version__,

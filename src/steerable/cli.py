@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from steerable.config import default_config, load_config, settings_help
-from steerable.envs.keydoor import Stage, default_stages, parse_stages
+from steerable.envs.keydoor import Stage, default_stages, stages_from_file
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError
@@ -54,14 +54,8 @@ def _int_at_least(minimum: int) -> Callable[[str], int]:
 
 
 def _load_stages(path: str | None) -> tuple[Stage, ...]:
-    """Key-door stages from an ASCII file (blocks separated by blank lines), or the shipped four."""
-    if not path:
-        return default_stages()
-    try:
-        text = Path(path).read_text("utf-8")
-    except (OSError, UnicodeDecodeError):
-        raise InputError(f"{path}: cannot read the key-door stages file") from None
-    return parse_stages(text, source=path)
+    """Key-door stages from ``--map``, or the shipped four."""
+    return stages_from_file(path) if path else default_stages()
 
 
 def _cmd_train(args: argparse.Namespace) -> int:

@@ -205,6 +205,14 @@ def run_scenario(
     # shortest path can exhaust (so it also counts pending sub-goals it happens to pass).
     limit = _steer(OracleController(grid_map), scenario, grid_map, order, grid_map.width * grid_map.height)
     best = [scenario.subgoals[i] for i in optimal_order(grid_map, scenario.start, scenario.subgoals, scenario.target)]
+    return _result(scenario, walk, limit, tour_steps(grid_map, scenario.start, best, scenario.target), visit_counts)
+
+
+def _result(
+    scenario: Scenario, walk: _Walk, limit: _Walk, optimal_tour_steps: int, visit_counts: np.ndarray | None
+) -> ScenarioResult:
+    """A scenario's walk measured against the oracle's walk ``limit`` under the same protocol; ``visit_counts``
+    (H, W) of the trajectories the controller learned from, if known."""
     steps, optimal_steps = len(walk.path) - 1, len(limit.path) - 1
     visited = None
     if visit_counts is not None:
@@ -217,7 +225,7 @@ def run_scenario(
         steps=steps,
         optimal_steps=optimal_steps,
         optimal_ratio=_ratio(steps, optimal_steps),
-        optimal_tour_steps=tour_steps(grid_map, scenario.start, best, scenario.target),
+        optimal_tour_steps=optimal_tour_steps,
         path=walk.path,
         left_grid=walk.left_grid,
         reached=walk.reached,
@@ -302,41 +310,21 @@ def run_keydoor_scenario(
         key = len(stage_scenario.subgoals) - 1  # the key is the last sub-goal of a stage
         return _steer(controller, stage_scenario, grid_map, Order.GIVEN, budget, door_needs=key)
 
+    limits = [
+        walk_stage(OracleController(st.grid_map), k, st.grid_map.width * st.grid_map.height)
+        for k, st in enumerate(stages)
+    ]
     played: list[ScenarioResult] = []
     cleared = 0
     for k, stage_scenario in enumerate(scenario.stages):
         walk = walk_stage(controllers(k), k, budget_per_subgoal)
-        limit = walk_stage(
-            OracleController(stages[k].grid_map), k, stages[k].grid_map.width * stages[k].grid_map.height
-        )
-        steps, optimal_steps = len(walk.path) - 1, len(limit.path) - 1
-        visited = None
-        if visit_counts is not None:
-            visited = [bool(visit_counts[k, g[1], g[0]] > 0) for g in stage_scenario.subgoals]
-        played.append(
-            ScenarioResult(
-                name=stage_scenario.name,
-                success=walk.target_reached and all(walk.reached),
-                subgoals_reached=sum(walk.reached),
-                subgoals_total=len(stage_scenario.subgoals),
-                steps=steps,
-                optimal_steps=optimal_steps,
-                optimal_ratio=_ratio(steps, optimal_steps),
-                optimal_tour_steps=optimal_steps,  # the order is given: no better order to compare with
-                path=walk.path,
-                left_grid=walk.left_grid,
-                reached=walk.reached,
-                goals_given=walk.goals_given,
-                subgoals_visited_in_training=visited,
-            )
-        )
+        optimal = len(limits[k].path) - 1  # the order is given: no better order to compare with
+        counts = None if visit_counts is None else visit_counts[k]
+        played.append(_result(stage_scenario, walk, limits[k], optimal, counts))
         if not walk.target_reached:
             break
         cleared += 1
-    oracle = sum(
-        len(walk_stage(OracleController(st.grid_map), k, st.grid_map.width * st.grid_map.height).path) - 1
-        for k, st in enumerate(stages)
-    )
+    oracle = sum(len(limit.path) - 1 for limit in limits)
     steps = sum(r.steps for r in played)
     return KeyDoorResult(
         name=scenario.name,

@@ -18,7 +18,7 @@ from steerable.config import TrainConfig
 from steerable.controllers import PolicyController, SubgoalController
 from steerable.envs.maps import GridMap
 from steerable.evaluate import Controller, EvalReport, evaluate
-from steerable.parallel import run_jobs
+from steerable.parallel import machine_info, run_jobs
 from steerable.scenarios import ScenarioSet
 from steerable.train import TrainResult, Trajectory, greedy_rollout, learn_subgoals, train
 
@@ -208,12 +208,10 @@ def reproduce_grid(
         )
 
     run_jobs(_seed_job, list(enumerate(payloads)), workers=workers, on_done=finished)
-    import os
-    import platform
 
     return {
         "experiment": "grid",
-        "machine": {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()},
+        "machine": machine_info(),
         "budget": {"episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates, "seeds": budget.seeds},
         "config": base.to_json(),
         "wall_seconds": time.perf_counter() - started,

@@ -11,8 +11,7 @@ with the numbers an uninterrupted run gives. Everything returned is plain data.
 from __future__ import annotations
 
 import json
-import os
-import platform
+import shutil
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -27,7 +26,7 @@ from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.vector import keydoor_task
 from steerable.evaluate import evaluate_keydoor
 from steerable.files import write_json_atomic
-from steerable.parallel import run_jobs
+from steerable.parallel import machine_info, run_jobs
 from steerable.scenarios import load_keydoor_scenarios
 from steerable.storage import read_walks, write_walks
 from steerable.train import Checkpointing, greedy_task_rollout, learn_subgoals, train
@@ -37,6 +36,9 @@ SCENARIOS = "keydoor"
 LATE_EPISODES = 300
 CHECKPOINT = "checkpoint.safetensors"
 """A trial's training state, saved every tenth of its episodes while it trains (removed when it is done)."""
+POLICY_RUN, RESULT = "policy", "result.json"
+WALK_FILES = {"late": "trajectories-late.safetensors", "sampled": "trajectories-sampled.safetensors"}
+"""The walks behind each D_s of a trial, by which episodes they come from."""
 SAMPLE_STRIDE = 10
 """Our variant's D_s: every 10th episode of the whole run (exploration included), 5,000 of 50,000."""
 VARIANTS = {
@@ -87,14 +89,15 @@ def keydoor_trial(
     late_episodes: int = LATE_EPISODES,
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, Any]:
-    """One trial (``config.seed``): train, or reuse the policy run already in ``folder``; then the sub-goal
-    network from the last ``late_episodes`` episodes, steered through the shipped scenarios."""
+    """One trial (``config.seed``): train (resuming from a checkpoint in ``folder``), or reuse the policy run
+    already there; then sub-goal networks from the last ``late_episodes`` episodes and from every 10th
+    episode (`VARIANTS`), steered through the shipped scenarios."""
     from steerable.runs import CONFIG_FILE, load_run, save_run
 
     stages = tuple(stages or default_stages())
     task = keydoor_task(stages)
-    run_dir = folder / "policy"
-    files = {"late": folder / "trajectories-late.safetensors", "sampled": folder / "trajectories-sampled.safetensors"}
+    run_dir = folder / POLICY_RUN
+    files = {name: folder / file for name, file in WALK_FILES.items()}
     if (run_dir / CONFIG_FILE).exists() and all(f.exists() for f in files.values()):
         run = load_run(run_dir)
         nets, summary = run.nets, run.summary
@@ -104,26 +107,23 @@ def keydoor_trial(
     else:
         reused = False
         started = time.perf_counter()
-        next_mark = [config.episodes // 10]
+        policy_config, saved = trial_training(config, folder)
+        next_mark = [saved.every]
 
         def progress(info: dict[str, float]) -> None:  # a line every tenth of the episodes
             done = int(info["episodes"])
             if done >= next_mark[0]:
-                while next_mark[0] <= done:
-                    next_mark[0] += max(config.episodes // 10, 1)
+                next_mark[0] = (done // saved.every + 1) * saved.every
                 log(
                     f"trial {config.seed}: {done:,}/{config.episodes:,} episodes, stage reached "
                     f"{info.get('max_stage', 0) + 1:.0f}, {info['sps']:,.0f} steps/s, "
                     f"{time.perf_counter() - started:.0f} s"
                 )
 
-        policy_config, saved = trial_training(config, folder)
         if saved.path.exists():
             log(f"trial {config.seed}: resuming its training from {saved.path}")
         result = train(policy_config, task, progress=progress, keep_last=late_episodes, checkpoint=saved)
         if run_dir.exists():  # a run directory left half-written by a killed trial
-            import shutil
-
             shutil.rmtree(run_dir)
         walks = {"late": result.last_trajectories, "sampled": result.trajectories}
         for name, f in files.items():
@@ -149,7 +149,8 @@ def keydoor_trial(
             "evaluation": report.to_json(),
         }
     greedy = greedy_task_rollout(nets.policy, np.asarray(task.obs), task, max_steps=config.max_steps)
-    cells = task.cell_of(np.asarray(greedy.states))
+    states = np.asarray(greedy.states)
+    positions = task.grid_map.positions_of(task.cell_of(states))
     out = {
         "trial": config.seed,
         "train": summary,
@@ -158,14 +159,11 @@ def keydoor_trial(
         "greedy_policy": {
             "stages_cleared": greedy.stages_cleared,
             "steps": greedy.steps,
-            "path": [
-                [int(c % task.grid_map.width), int(c // task.grid_map.width), int(s)]
-                for c, s in zip(cells, task.stage_of(np.asarray(greedy.states)), strict=True)
-            ],
+            "path": [[int(x), int(y), int(k)] for (x, y), k in zip(positions, task.stage_of(states), strict=True)],
         },
         "variants": variants,
     }
-    write_json_atomic(folder / "result.json", out)
+    write_json_atomic(folder / RESULT, out)
     return out
 
 
@@ -205,7 +203,7 @@ def reproduce_keydoor(
     jobs = []
     for k in range(budget.trials):
         folder = trials_dir / f"trial-{k}"
-        done = folder / "result.json"
+        done = folder / RESULT
         if resume and done.exists():
             try:
                 results[k] = json.loads(done.read_text("utf-8"))
@@ -234,7 +232,7 @@ def reproduce_keydoor(
     trials = [r for r in results if r is not None]
     return {
         "experiment": "keydoor",
-        "machine": {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()},
+        "machine": machine_info(),
         "budget": {"trials": budget.trials, "episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates},
         "config": base.to_json(),
         "wall_seconds": time.perf_counter() - started,
@@ -247,15 +245,7 @@ def reproduce_keydoor(
 
 
 def _clear_trial(folder: Path) -> None:
-    import shutil
-
-    for name in (
-        "policy",
-        "trajectories-late.safetensors",
-        "trajectories-sampled.safetensors",
-        CHECKPOINT,
-        "result.json",
-    ):
+    for name in (POLICY_RUN, *WALK_FILES.values(), CHECKPOINT, RESULT):
         target = folder / name
         if target.is_dir():
             shutil.rmtree(target)

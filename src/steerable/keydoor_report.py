@@ -19,14 +19,13 @@ from steerable.scenarios import load_keydoor_scenarios
 def _policy_paths(trial: dict[str, Any], stages: Sequence[Stage]) -> list[list[tuple[int, int]] | None]:
     """The greedy policy's walk, split per stage (a stage it never reached: None). The walk lists states, so a
     stage the policy left ends on the cell before its door; the door is drawn as the last cell."""
-    paths: list[list[tuple[int, int]] | None] = [None] * len(stages)
+    walked: dict[int, list[tuple[int, int]]] = {}
     for x, y, stage in trial["greedy_policy"]["path"]:
-        paths[stage] = [*(paths[stage] or []), (x, y)]
+        walked.setdefault(stage, []).append((x, y))
     for k in range(len(stages) - 1):
-        walked = paths[k]
-        if walked is not None and paths[k + 1] is not None:
-            walked.append(stages[k].door)
-    return paths
+        if k in walked and k + 1 in walked:
+            walked[k].append(stages[k].door)
+    return [walked.get(k) for k in range(len(stages))]
 
 
 def _pick_trials(trials: list[dict[str, Any]]) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
@@ -127,9 +126,6 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
         + ". The four stages are pictured in docs/keydoor.png.",
         "",
         keydoor_markdown(results),
-        "",
-        "Steps / optimal: the sub-goal network's steps over the BFS oracle's through the same order (user "
-        "sub-goals, key, door in every stage), over the scenarios it steered.",
         "",
         "Reading the table: the policy network's numbers are the paper's experiment on our stages. The sub-goal "
         "networks are steered greedily by the paper's protocol: one goal at a time, 100 steps each, and a stage "

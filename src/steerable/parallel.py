@@ -8,6 +8,14 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 
 
+def machine_info() -> dict[str, Any]:
+    """Where an experiment ran: CPU count, architecture, Python version (stored with its results)."""
+    import os
+    import platform
+
+    return {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()}
+
+
 def run_jobs(
     fn: Callable[[Any], T],
     jobs: Sequence[tuple[int, Any]],

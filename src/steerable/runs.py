@@ -57,16 +57,15 @@ class Run:
     def grid_map(self) -> GridMap:
         return self.task.grid_map
 
+    keydoor_stages: tuple[Stage, ...] | None = None
+    """Key-door runs: the stages trained on."""
+
     @property
     def stages(self) -> tuple[Stage, ...]:
         """The key-door stages the run was trained on (refused for a grid run)."""
-        if self.config.task != "keydoor":
+        if self.keydoor_stages is None:
             raise InputError(f"{self.path}: a {self.config.task} run, not a key-door run")
-        assert self.layout is not None, "a key-door run is loaded with its stages"
-        return parse_stages("\n\n".join("\n".join(rows) for rows in self.layout), source=str(self.path))
-
-    layout: list[list[str]] | None = None
-    """Key-door runs: the rows of every stage."""
+        return self.keydoor_stages
 
 
 def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
@@ -153,10 +152,10 @@ def load_run(path: str | Path) -> Run:
         )
     try:
         config = config_from_dict(header["config"], source=str(config_path))
-        layout = None
+        stages = None
         if config.task == "keydoor":
-            layout = [list(rows) for rows in header["stages"]]
-            task = keydoor_task(parse_stages("\n\n".join("\n".join(rows) for rows in layout)))
+            stages = parse_stages("\n\n".join("\n".join(rows) for rows in header["stages"]))
+            task = keydoor_task(stages)
         else:
             task = as_task(GridMap.from_rows(header["map"]))
     except (KeyError, TypeError):
@@ -184,7 +183,7 @@ def load_run(path: str | Path) -> Run:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
         summary = {}
-    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, layout)
+    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages)
 
 
 def _load_module(file: Path, name: str, module: torch.nn.Module) -> None:

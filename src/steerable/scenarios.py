@@ -251,15 +251,17 @@ def parse_keydoor_scenarios(
         for k, (entry, stage) in enumerate(zip(raw, stage_list, strict=True)):
             if not isinstance(entry, dict) or set(entry) - {"subgoals"}:
                 raise fail(f"stages[{k}]", "must be an object with only 'subgoals'", where)
+            stage_fail = _fail_in(f"{source}: stage {k + 1}")
+            user = entry.get("subgoals", [])
+            if not isinstance(user, list):
+                raise stage_fail("subgoals", f"must be a list of [x, y], got {type(user).__name__}", where)
             grid = {
                 "name": f"{name}/stage {k + 1}",
                 "start": list(stage.start),
-                "subgoals": [*entry.get("subgoals", []), list(stage.key)]
-                if isinstance(entry.get("subgoals", []), list)
-                else entry["subgoals"],
+                "subgoals": [*user, list(stage.key)],  # the key comes after the user's sub-goals
                 "target": list(stage.door),
             }
-            per_stage.append(_parse_scenario(grid, i, stage.grid_map, _fail_in(f"{source}: stage {k + 1}")))
+            per_stage.append(_parse_scenario(grid, i, stage.grid_map, stage_fail))
         scenarios.append(KeyDoorScenario(name, tuple(per_stage)))
     return KeyDoorScenarioSet(tuple(scenarios), stage_list, budget, source)
 

@@ -193,11 +193,10 @@ def split_stages(
     stages = task.stage_of(states)
     cuts = (np.flatnonzero(stages[1:] != stages[:-1]) + 1).tolist()
     bounds = list(zip([0, *cuts], [*cuts, len(states)], strict=True))
-    width = task.grid_map.width
     out = []
     for k, (begin, end) in enumerate(bounds):
         cells = np.concatenate([task.cell_of(states[begin : begin + 1]), entered[begin:end]])
-        positions = np.stack([cells % width, cells // width], axis=-1)
+        positions = task.grid_map.positions_of(cells)
         out.append(Trajectory(positions, actions[begin:end], left and k == len(bounds) - 1, int(stages[begin])))
     return out
 
@@ -247,9 +246,10 @@ class SubgoalLearner:
         """Edit one finished walk (forward, and backward with the inverse module's actions) into D_s."""
         positions, actions = trajectory.positions, trajectory.actions
         grid_map = self.task.maps[trajectory.stage]
+        cells = grid_map.cells_of(positions)
         inverse_actions = None
         if self.config.editing == "bidirectional" and len(actions):
-            obs = self.obs_of[grid_map.cells_of(positions)]
+            obs = self.obs_of[cells]
             with torch.inference_mode():
                 inverse_actions = self.inverse(obs[1:], obs[:-1]).argmax(-1).numpy()  # f(s_t+1, s_t)
         edit = edit_episode(
@@ -272,7 +272,7 @@ class SubgoalLearner:
             1,
         )
         self.replay.add(keys, samples.actions, samples.returns)
-        self.visit_counts[trajectory.stage].reshape(-1)[np.unique(grid_map.cells_of(positions))] += 1
+        self.visit_counts[trajectory.stage].reshape(-1)[np.unique(cells)] += 1
         self.stats["edited_episodes"] += 1
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
@@ -494,6 +494,7 @@ def train(
         "sil_actions": sil.actions,
         "sil_returns": sil.returns,
         **({"sil_tree": sil.tree.tree} if sil.tree is not None else {}),
+        **{f"buffer/{name}": b.data for name, b in buffers.items()},
     }
 
     def training_state() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -505,7 +506,6 @@ def train(
         }
         arrays.update({f"adam/m{k}": m for k, m in enumerate(optimizer.m)})
         arrays.update({f"adam/v{k}": v for k, v in enumerate(optimizer.v)})
-        arrays.update({f"buffer/{name}": b.data for name, b in buffers.items()})
         arrays.update({f"recent/{name}": np.array(d, dtype=np.float64) for name, d in recents.items()})
         arrays.update(in_place)
         arrays["reward_filter"] = np.asarray(reward_filter, dtype=np.float64)
@@ -526,7 +526,11 @@ def train(
         }
         return arrays, meta
 
-    next_checkpoint = checkpoint.every if checkpoint is not None else 0
+    def next_checkpoint_after(episodes: int) -> int:
+        assert checkpoint is not None
+        return (episodes // checkpoint.every + 1) * checkpoint.every
+
+    next_checkpoint = next_checkpoint_after(0) if checkpoint is not None else 0
     if checkpoint is not None and checkpoint.path.exists():
         arrays, meta = read_state(checkpoint.path)
         if meta["config"] != config.to_json():
@@ -541,7 +545,6 @@ def train(
             optimizer.v[k][...] = arrays[f"adam/v{k}"]
         optimizer.steps = list(meta["adam_steps"])
         for name, b in buffers.items():
-            b.data[...] = arrays[f"buffer/{name}"]
             b.size, b.cursor = meta["buffers"][name]
         for name, d in recents.items():
             d.clear()
@@ -563,7 +566,7 @@ def train(
         metrics[:] = meta["metrics"]
         rng.bit_generator.state = meta["rng"]
         started = time.perf_counter() - meta["elapsed"]
-        next_checkpoint = (num_episodes // checkpoint.every + 1) * checkpoint.every
+        next_checkpoint = next_checkpoint_after(num_episodes)
 
     stopped = False
     while num_episodes < config.episodes and not stopped:
@@ -733,7 +736,7 @@ def train(
             metrics.append(row)
         if checkpoint is not None and next_checkpoint <= num_episodes < config.episodes:
             write_state(checkpoint.path, *training_state())
-            next_checkpoint = (num_episodes // checkpoint.every + 1) * checkpoint.every
+            next_checkpoint = next_checkpoint_after(num_episodes)
         if callback is not None and update % callback_every == 0:
             stopped = bool(callback(global_step, nets))
         if progress is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -69,6 +70,20 @@ def stage_rows(stage: Stage) -> list[str]:
     for char, (x, y) in (("S", stage.start), ("K", stage.key), ("P", stage.penalty), ("D", stage.door)):
         rows[y][x] = char
     return ["".join(row) for row in rows]
+
+
+def stages_from_file(path: str | Path) -> tuple[Stage, ...]:
+    """Stages from a text file of ASCII blocks separated by blank lines (see `parse_stages`)."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such key-door stages file") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a key-door stages file") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    return parse_stages(text, source=str(path))
 
 
 def default_stages() -> tuple[Stage, ...]:

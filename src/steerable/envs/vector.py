@@ -75,7 +75,6 @@ class Task:
     obs: np.ndarray
     """(S, obs_dim) float32: the env's observation of each state."""
     start_state: int
-    name: str = "grid"
 
     @property
     def grid_map(self) -> GridMap:
@@ -165,19 +164,18 @@ def keydoor_task(stages: Sequence[object] | None = None) -> Task:
         for cell in range(num_cells):
             state = group * num_cells + cell
             stage, has_key, pos = group // 2, bool(group % 2), (cell % width, cell // width)
+            env.stage, env.has_key, env.position = stage, has_key, pos
+            obs[state] = env._obs()
             for action in Actions:
                 env.stage, env.has_key, env.position, env.num_steps = stage, has_key, pos, 0
-                obs[state] = env._obs()
-                entered_pos, _ = maps[stage].step(pos, action)
                 _, r, _, _, info = env.step(action)
-                x, y = info["position"]
-                next_state[state, action] = (2 * info["stage"] + int(info["has_key"])) * num_cells + y * width + x
-                entered[state, action] = entered_pos[1] * width + entered_pos[0]
+                next_group = 2 * info["stage"] + int(info["has_key"])
+                next_state[state, action] = next_group * num_cells + maps[0].cells_of(np.asarray(info["position"]))
+                entered[state, action] = maps[stage].cells_of(np.asarray(maps[stage].step(pos, action)[0]))
                 reward[state, action] = r
                 success[state, action] = info["is_success"]
                 leaves[state, action] = info["left_grid"]
     _freeze(next_state, entered, reward, success, leaves, obs)
-    start = env.stages[0].start
     return Task(
         maps=maps,
         group_stage=np.arange(groups, dtype=np.int64) // 2,
@@ -187,8 +185,7 @@ def keydoor_task(stages: Sequence[object] | None = None) -> Task:
         success=success,
         leaves=leaves,
         obs=obs,
-        start_state=start[1] * width + start[0],
-        name="keydoor",
+        start_state=int(maps[0].cells_of(np.asarray(env.stages[0].start))),
     )
 
 
