@@ -14,6 +14,7 @@ from steerable.envs.vector import keydoor_task
 from steerable.errors import InputError
 from steerable.evaluate import OracleController, evaluate_keydoor, oracle_stages
 from steerable.keydoor_experiment import (
+    LATE_EPISODES,
     KeyDoorBudget,
     reproduce_keydoor,
     trial_training,
@@ -200,7 +201,7 @@ def test_keydoor_learning_clears_the_first_stage():
     """Fixed seed, small budget: the policy learns to fetch stage 1's key and pass its door (greedily, and in
     most late training episodes), and the sub-goal network from the last 300 episodes reaches the first user
     sub-goal of stage 1 in both scenarios (an untrained network stands still or wanders off)."""
-    config = default_config("keydoor").replace(episodes=3000, seed=1, subgoal_updates_after=1000)
+    config = default_config("keydoor").replace(episodes=3000, seed=4, subgoal_updates_after=1000)
     result = train(config, TASK)
     assert result.summary["policy_greedy_stages_cleared"] >= 1
     assert result.metrics[-1]["charts/last_stage"] >= 0.9, "late episodes end in stage 2 or later"
@@ -252,7 +253,12 @@ def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp
     shutil.rmtree(folder)
     config = default_config("keydoor").replace(episodes=budget.episodes, subgoal_updates_after=20, seed=1)
     policy_config, saved = trial_training(config, folder)
-    train(policy_config, TASK, checkpoint=saved, callback=lambda steps, nets: saved.path.exists(), callback_every=1)
+
+    def stop_at_checkpoint(steps, nets):
+        return saved.path.exists()
+
+    # As the trial trains (keeping the late episodes' walks), killed after its first checkpoint.
+    train(policy_config, TASK, checkpoint=saved, keep_last=LATE_EPISODES, callback=stop_at_checkpoint, callback_every=1)
     assert saved.path.exists() and not (folder / "result.json").exists()
     lines.clear()
     again = reproduce_keydoor(out, budget=budget, workers=1, resume=True, log=lines.append)

@@ -6,7 +6,15 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 
 from steerable.nets import RND, ActorCritic, InverseModule, SubgoalNet, mlp
-from steerable.numpy_nets import Adam, NumpyActorCritic, NumpyMLP, clip_by_global_norm, log_softmax
+from steerable.numpy_nets import (
+    Adam,
+    NumpyActorCritic,
+    NumpyMLP,
+    clip_by_global_norm,
+    distinct_rows,
+    log_softmax,
+    sum_rows,
+)
 from steerable.sil import sil_grads, sil_loss
 from steerable.train import policy_gradient_grads
 
@@ -134,3 +142,36 @@ def test_adam_and_clipping_match_torch():
     before = [p.detach().numpy().copy() for p in twin.parameters()]
     ours.step([None] * len(before))  # no gradient: untouched, as torch skips grad-less parameters
     _close([p.detach().numpy() for p in twin.parameters()], before, tol=0)
+
+
+def test_gradients_per_distinct_state_equal_the_per_sample_ones():
+    """A batch that repeats states, run once per distinct state with gradients summed by state
+    (`distinct_rows`, `sum_rows`), gives the per-sample gradients, losses and priorities."""
+    torch.manual_seed(6)
+    actor = NumpyActorCritic(ActorCritic(4, 16))
+    table = RNG.random((30, 4)).astype(np.float32)
+    states = RNG.integers(30, size=200)
+    actions, advantages = RNG.integers(4, size=200), RNG.standard_normal(200).astype(np.float32)
+    returns, weights = RNG.random(200).astype(np.float32), RNG.random(200).astype(np.float32)
+    rows = distinct_rows(states, 30)
+    assert rows.states.tolist() == sorted(set(states.tolist()))
+    assert (rows.states[rows.index] == states).all()
+    lo, ve, _, cache = actor.forward(table[states])
+    lo_rows, ve_rows, _, cache_rows = actor.forward(table[rows.states])
+    g_lo, pg, ent = policy_gradient_grads(lo, actions, advantages, ent_coef=0.01)
+    g_rows, pg_rows, ent_rows = policy_gradient_grads(lo_rows, actions, advantages, ent_coef=0.01, index=rows.index)
+    assert abs(pg - pg_rows) < 1e-6 and abs(ent - ent_rows) < 1e-6
+    g_v = -0.5 * (returns - ve) / 200
+    g_v_rows = sum_rows(rows.index, -0.5 * (returns - ve_rows[rows.index]) / 200, len(rows.states))
+    _close(actor.backward(cache, g_lo, g_v, None), actor.backward(cache_rows, g_rows, g_v_rows, None), tol=1e-6)
+    sil = sil_grads(lo, ve, actions, returns, value_coef=0.1, weights=weights, max_advantage=0.5)
+    sil_rows = sil_grads(
+        lo_rows, ve_rows, actions, returns, value_coef=0.1, weights=weights, max_advantage=0.5, index=rows.index
+    )
+    np.testing.assert_allclose(sil[2], sil_rows[2], atol=1e-6)  # the new priorities, per sample
+    assert abs(sil[3] - sil_rows[3]) < 1e-6 and abs(sil[4] - sil_rows[4]) < 1e-6
+    _close(
+        actor.backward(cache, sil[0], sil[1], None),
+        actor.backward(cache_rows, sil_rows[0], sil_rows[1], None),
+        tol=1e-6,
+    )

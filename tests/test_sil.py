@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 import torch
 
 from steerable.nets import RunningMeanStd
@@ -63,6 +64,28 @@ def test_sum_tree_samples_in_proportion():
     assert tree.find(np.array([0.0, 0.99, 1.0, 2.99, 3.0, 5.99, 6.0, 9.99])).tolist() == [0, 0, 1, 1, 2, 2, 3, 3]
     tree.set(np.array([4, 4]), np.array([10.0, 10.0]))
     assert tree.total == 20.0 and tree.find(np.array([10.5])).tolist() == [4]
+
+
+@pytest.mark.parametrize("batch", [1, 7, 300, 5000])
+def test_sum_tree_sums_and_finds_like_a_cumulative_sum(batch):
+    """Every inner node is the sum of its leaves however many leaves one call sets (small calls walk the changed
+    paths, large ones recompute whole levels), and `find` agrees with a search of the cumulative sum."""
+    rng = np.random.default_rng(batch)
+    tree = SumTree(3000)
+    leaves = np.zeros(tree.leaves)
+    for _ in range(5):
+        indices = rng.integers(3000, size=batch)
+        weights = rng.random(batch)
+        tree.set(indices, weights)
+        for i, w in zip(indices, weights, strict=True):  # the last write of a repeated index wins
+            leaves[i] = w
+        level = leaves
+        for depth in range(tree.depth - 1, -1, -1):
+            level = level[0::2] + level[1::2]
+            np.testing.assert_allclose(tree.tree[1 << depth : 2 << depth], level, rtol=1e-12)
+    values = rng.random(1000) * tree.total
+    expected = np.searchsorted(np.cumsum(leaves), values, side="right")
+    assert (tree.find(values) == expected).mean() > 0.999  # only float ties at interval edges may differ
 
 
 def test_replay_prioritises_and_wraps():

@@ -89,16 +89,18 @@ class RunningMeanStd(nn.Module):
         self.register_buffer("var", torch.ones(shape, dtype=torch.float64))
         self.register_buffer("count", torch.tensor(1e-4, dtype=torch.float64))
 
-    def update(self, batch: torch.Tensor) -> None:
-        batch = batch.to(torch.float64)
-        batch_mean, batch_var, n = batch.mean(0), batch.var(0, unbiased=False), batch.shape[0]
-        delta = batch_mean - self.mean
-        total = self.count + n
-        new_mean = self.mean + delta * n / total
-        m2 = self.var * self.count + batch_var * n + delta.pow(2) * self.count * n / total
-        self.mean.copy_(new_mean)
-        self.var.copy_(m2 / total)
-        self.count.copy_(total)
+    def update(self, batch: np.ndarray | torch.Tensor) -> None:
+        """Fold in a batch (B, *shape). In numpy on views of the buffers: torch's per-call overhead was most of
+        the cost of a 128-sample update."""
+        batch = np.asarray(batch, dtype=np.float64)
+        mean, var, count = self.mean.numpy(), self.var.numpy(), self.count.numpy()
+        batch_mean, batch_var, n = batch.mean(0), batch.var(0), batch.shape[0]
+        delta = batch_mean - mean
+        total = count + n
+        m2 = var * count + batch_var * n + delta**2 * count * n / total
+        mean += delta * n / total
+        var[...] = m2 / total
+        count[...] = total
 
 
 class RND(nn.Module):

@@ -4,18 +4,24 @@ For 2-64-64 networks the cost of a torch update is per-operation and autograd ov
 same update in numpy is several times faster. The torch modules stay the home of the parameters (checkpoints,
 controllers): `NumpyMLP` works on numpy views of their tensors, so every update lands in the modules.
 Tests check every gradient here against torch's autograd.
+
+On a tabulated task a batch repeats states (a SIL batch of 512 holds about 120 of the grid's 400), and a
+network's output and its gradient depend on the state alone. So the loops run each network once per distinct
+state (`distinct_rows`) and sum the per-sample gradients by state (`sum_rows`) before the backward pass: the
+same gradient, for a quarter of the arithmetic.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import torch
 from torch import nn
 
-from steerable.nets import ActorCritic
+from steerable.nets import ActorCritic, InverseModule
 
 Array = np.ndarray
 
@@ -127,6 +133,26 @@ def clip_by_global_norm(grads: list[Array], max_norm: float) -> list[Array]:
     return grads
 
 
+class Rows(NamedTuple):
+    """A batch of states as the distinct states it holds and each sample's row among them."""
+
+    states: Array
+    """(U,) int64: the distinct states, ascending."""
+    index: Array
+    """(B,) int64: each sample's row in ``states``."""
+
+
+def distinct_rows(states: Array, num_states: int) -> Rows:
+    """The distinct states of ``states`` (B,), each in [0, num_states), and each sample's row among them."""
+    present = np.bincount(states, minlength=num_states) > 0
+    return Rows(np.flatnonzero(present), (np.cumsum(present) - 1)[states])
+
+
+def sum_rows(index: Array, values: Array, num_rows: int) -> Array:
+    """Per-sample ``values`` (B,) summed into the rows ``index`` (B,) names: (num_rows,) float32."""
+    return np.bincount(index, weights=values, minlength=num_rows).astype(np.float32)
+
+
 def log_softmax(logits: Array) -> Array:
     shifted = logits - logits.max(axis=-1, keepdims=True)
     return shifted - np.log(np.exp(shifted).sum(axis=-1, keepdims=True))
@@ -176,6 +202,27 @@ class NumpyActorCritic:
         assert g_h is not None
         grads_trunk, _ = self.trunk.backward(caches[0], g_h)
         return grads_trunk + grads_heads
+
+
+class NumpyInverse:
+    """`InverseModule` as a numpy view, on cell numbers: positions come from ``cell_xy`` (num_cells, 2)."""
+
+    def __init__(self, inverse: InverseModule, cell_xy: Array) -> None:
+        self.mlp = NumpyMLP(inverse.net)
+        self.cell_xy = np.asarray(cell_xy, dtype=np.float32)
+        self.scale = np.float32(inverse.diff_scale.item())
+
+    def forward(self, here: Array, there: Array) -> tuple[Array, list[Array]]:
+        """Logits (B, 4) of the action that took each cell ``here`` to ``there``, and the cache `backward` needs."""
+        start, end = self.cell_xy[here], self.cell_xy[there]
+        return self.mlp.forward(np.concatenate([start, (end - start) * self.scale], 1))
+
+    def predict(self, here: Array, there: Array) -> Array:
+        """The action the module names for each pair of cells (B,), each distinct pair run once."""
+        num_cells = len(self.cell_xy)
+        pairs, index = np.unique(np.asarray(here) * num_cells + there, return_inverse=True)
+        logits, _ = self.forward(pairs // num_cells, pairs % num_cells)
+        return logits.argmax(-1)[index]
 
 
 def flatten_parameters(parameters: Sequence[nn.Parameter]) -> Array:

@@ -12,6 +12,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
 
+from steerable.numpy_nets import sum_rows
+
 _EPS = 1e-8
 
 
@@ -42,10 +44,16 @@ class SumTree:
 
     def set(self, indices: np.ndarray, weights: np.ndarray) -> None:
         node = np.asarray(indices, dtype=np.int64) + self.leaves
-        self.tree[node] = weights
-        for _ in range(self.depth):  # repeated parents get the same sum, so duplicates do no harm
-            node //= 2
-            self.tree[node] = self.tree[2 * node] + self.tree[2 * node + 1]
+        tree = self.tree
+        tree[node] = weights
+        for level in range(self.depth - 1, -1, -1):  # the nodes of a level are [2^level, 2^(level + 1))
+            first = 1 << level
+            if first <= len(node):  # no more nodes on this level than changed leaves: recompute all of it
+                tree[first : 2 * first] = tree[2 * first : 4 * first : 2] + tree[2 * first + 1 : 4 * first : 2]
+            else:  # the changed leaves' parents (repeats get the same sum, so duplicates do no harm)
+                node >>= 1
+                left = node << 1
+                tree[node] = tree[left] + tree[left + 1]
 
     def get(self, indices: np.ndarray) -> np.ndarray:
         return self.tree[np.asarray(indices) + self.leaves]
@@ -55,10 +63,11 @@ class SumTree:
         node = np.ones(len(values), dtype=np.int64)
         values = values.copy()
         for _ in range(self.depth):
-            left = 2 * node
-            go_right = values >= self.tree[left]
-            values = np.where(go_right, values - self.tree[left], values)
-            node = np.where(go_right, left + 1, left)
+            node <<= 1  # the left child
+            left = self.tree[node]
+            go_right = values >= left
+            np.subtract(values, left, out=values, where=go_right)
+            node += go_right
         return node - self.leaves
 
 
@@ -173,13 +182,19 @@ def sil_grads(
     value_coef: float,
     weights: np.ndarray | None = None,
     max_advantage: float | None = None,
+    index: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
-    """`sil_loss` by hand: d total / d logits (B, 4), d total / d values (B,), ``(R - V)+``, policy and value loss.
+    """`sil_loss` by hand: d total / d logits (U, 4), d total / d values (U,), ``(R - V)+`` (B,), policy and value
+    loss.
 
-    The numpy training loops use it; a test checks it against `sil_loss` under torch's autograd.
+    ``logits`` and ``values`` hold one row per sample, or with ``index`` (B,) one row per distinct state, each
+    sample reading row ``index[i]`` (`steerable.numpy_nets.distinct_rows`); the gradients are then per row,
+    summed over its samples. The numpy training loops use it; a test checks it against `sil_loss` under torch's
+    autograd.
     """
-    n = len(actions)
-    diff = returns - values
+    n, num_rows, num_actions = len(actions), len(logits), logits.shape[1]
+    index = np.arange(n) if index is None else index
+    diff = returns - values[index]
     hi = np.inf if max_advantage is None else max_advantage
     advantages = np.clip(diff, 0.0, hi)
     passes = (diff >= 0.0) & (diff <= hi)  # where clamp lets the gradient through, as torch's clamp does
@@ -188,10 +203,12 @@ def sil_grads(
     exp = np.exp(shifted)
     probs = exp / exp.sum(axis=-1, keepdims=True)
     log_probs = shifted - np.log(exp.sum(axis=-1, keepdims=True))
-    chosen = log_probs[np.arange(n), actions]
+    chosen = log_probs[index, actions]
     policy = float(-(chosen * advantages * w).mean())
     value = float(0.5 * (advantages**2 * w).mean())
-    g_logits = probs * (advantages * w / n)[:, None]
-    g_logits[np.arange(n), actions] -= advantages * w / n
-    g_values = -value_coef * advantages * w * passes / n
-    return g_logits.astype(np.float32), g_values.astype(np.float32), advantages.astype(np.float32), policy, value
+    # d/d logit_k of -log softmax_a, weighted: p_k - [k == a], summed per row.
+    scale = advantages * w / n
+    g_logits = probs * sum_rows(index, scale, num_rows)[:, None]
+    g_logits -= sum_rows(index * num_actions + actions, scale, num_rows * num_actions).reshape(num_rows, -1)
+    g_values = sum_rows(index, -value_coef * advantages * w * passes / n, num_rows)
+    return g_logits.astype(np.float32), g_values, advantages.astype(np.float32), policy, value

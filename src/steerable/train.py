@@ -36,12 +36,15 @@ from steerable.nets import (
 from steerable.numpy_nets import (
     Adam,
     NumpyActorCritic,
+    NumpyInverse,
     NumpyMLP,
     clip_by_global_norm,
+    distinct_rows,
     flat,
     flatten_parameters,
     log_softmax,
     one_hot,
+    sum_rows,
 )
 from steerable.seeding import derive_seed, seed_everything
 from steerable.sil import SILBatch, SILReplay, discounted_returns, sil_grads
@@ -158,18 +161,30 @@ def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 
 
 def policy_gradient_grads(
-    logits: np.ndarray, actions: np.ndarray, advantages: np.ndarray, *, ent_coef: float
+    logits: np.ndarray,
+    actions: np.ndarray,
+    advantages: np.ndarray,
+    *,
+    ent_coef: float,
+    index: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float, float]:
-    """d/d logits of ``-mean(log pi(a) A) - ent_coef * mean(H)``, with the policy loss and mean entropy H."""
-    n = len(actions)
+    """d/d logits of ``-mean(log pi(a) A) - ent_coef * mean(H)``, with the policy loss and mean entropy H.
+
+    ``logits`` holds one row per sample, or with ``index`` (B,) one row per distinct state (as `sil_grads`);
+    the gradient is then per row, summed over its samples.
+    """
+    n, num_rows, num_actions = len(actions), len(logits), logits.shape[1]
+    index = np.arange(n) if index is None else index
     log_probs = log_softmax(logits)
     probs = np.exp(log_probs)
     entropy = -(probs * log_probs).sum(-1)
-    pg_loss = float(-(log_probs[np.arange(n), actions] * advantages).mean())
-    grads = probs * (advantages / n)[:, None]
-    grads[np.arange(n), actions] -= advantages / n
-    grads += ent_coef * probs * (log_probs + entropy[:, None]) / n  # dH/dz_k = -p_k (log p_k + H)
-    return grads.astype(np.float32), pg_loss, float(entropy.mean())
+    share = sum_rows(index, np.ones(n), num_rows) / n  # each row's share of the samples
+    pg_loss = float(-(log_probs[index, actions] * advantages).mean())
+    scale = advantages / n
+    grads = probs * sum_rows(index, scale, num_rows)[:, None]
+    grads -= sum_rows(index * num_actions + actions, scale, num_rows * num_actions).reshape(num_rows, -1)
+    grads += ent_coef * probs * (log_probs + entropy[:, None]) * share[:, None]  # dH/dz_k = -p_k (log p_k + H)
+    return grads.astype(np.float32), pg_loss, float((entropy * share).sum())
 
 
 def nstep_returns(
@@ -218,10 +233,9 @@ class SubgoalLearner:
         self.net = net
         self.config = config
         self.task = task = as_task(task)
-        self.inverse = inverse
         self.rng = rng
         self.width, self.height = task.grid_map.width, task.grid_map.height
-        self.obs_of = torch.from_numpy(task.cell_xy.copy())
+        self.inverse_view = NumpyInverse(inverse, task.cell_xy)
         self.replay = SILReplay(config.subgoal_capacity, 3, alpha=config.subgoal_alpha, beta=config.sil_beta)
         self.params = flatten_parameters([*net.pi.parameters(), *net.v.parameters()])
         self.pi, self.v = NumpyMLP(net.pi), NumpyMLP(net.v)
@@ -249,9 +263,7 @@ class SubgoalLearner:
         cells = grid_map.cells_of(positions)
         inverse_actions = None
         if self.config.editing == "bidirectional" and len(actions):
-            obs = self.obs_of[cells]
-            with torch.inference_mode():
-                inverse_actions = self.inverse(obs[1:], obs[:-1]).argmax(-1).numpy()  # f(s_t+1, s_t)
+            inverse_actions = self.inverse_view.predict(cells[1:], cells[:-1])  # f(s_t+1, s_t)
         edit = edit_episode(
             positions,
             actions,
@@ -365,8 +377,6 @@ def train(
     grid_map = task.grid_map
     obs_np = np.asarray(task.obs)
     rnd_in = rnd_input(config, task)
-    xy_np = np.asarray(task.cell_xy)  # the inverse module's input: positions
-    obs_of = torch.from_numpy(xy_np.copy())
     width, height = grid_map.width, grid_map.height
     # What the policy network sees of a state: the observation, or (shared) s || target as goal features.
     policy_in = obs_np
@@ -392,8 +402,8 @@ def train(
         )
     ]
     actor = NumpyActorCritic(policy)
-    predictor, rnd_target, inverse_mlp = NumpyMLP(rnd.predictor), NumpyMLP(rnd.target), NumpyMLP(inverse.net)
-    inverse_scale = np.float32(inverse.diff_scale.item())
+    predictor, rnd_target = NumpyMLP(rnd.predictor), NumpyMLP(rnd.target)
+    inverse_view = NumpyInverse(inverse, task.cell_xy)
     num_main = len(main_params)
     # One optimizer: the inverse module and RND's predictor have their own parameters, so summing their losses
     # into the A2C loss is the same as stepping them apart (Adam is per parameter).
@@ -453,7 +463,7 @@ def train(
     # RND's observation normaliser starts from random-policy observations.
     if config.use_rnd:
         warm_states = rng.integers(task.num_states, size=config.obs_norm_warmup * num_steps * num_envs)
-        rnd.obs_rms.update(torch.from_numpy(rnd_in[warm_states]))
+        rnd.obs_rms.update(rnd_in[warm_states])
 
     # Per-copy histories of the running episodes: states at each step's start, the cells entered, actions and
     # rewards, [0 .. length - 1].
@@ -607,34 +617,40 @@ def train(
                 lengths[i] = 0
         global_step += num_steps * num_envs
 
-        # --- learning stage: A2C with extrinsic and intrinsic advantages
-        obs = policy_in[buf_states.reshape(-1)]
-        next_obs = rnd_in[buf_next.reshape(-1)]
-        _, last_ext, last_int, _ = actor.forward(policy_in[venv.states])
-        logits, v_ext, v_int, caches = actor.forward(obs)
-        n = len(obs)
+        # --- learning stage: A2C with extrinsic and intrinsic advantages. Each network runs once per distinct
+        # state of the batch, and per-sample gradients are summed by state (`steerable.numpy_nets`).
+        batch_states = buf_states.reshape(-1)
+        n = len(batch_states)
+        rows = distinct_rows(np.concatenate([batch_states, venv.states]), task.num_states)
+        logits, v_ext_rows, v_int_rows, caches = actor.forward(policy_in[rows.states])
+        index = rows.index[:n]  # the rollout's samples; the rest are the states the returns bootstrap from
+        v_ext, last_ext = v_ext_rows[index], v_ext_rows[rows.index[n:]]
+        v_int, last_int = v_int_rows[index], v_int_rows[rows.index[n:]]
+        num_rows = len(rows.states)
         ext_returns = nstep_returns(
             buf_rewards, buf_dones, v_ext.reshape(num_steps, num_envs), last_ext, config.gamma
         ).reshape(-1)
         advantages = config.ext_coef * (ext_returns - v_ext)
         value_loss = 0.5 * float(((ext_returns - v_ext) ** 2).mean())
-        g_ext = -config.vf_coef * (ext_returns - v_ext) / n
+        g_ext = sum_rows(index, -config.vf_coef * (ext_returns - v_ext) / n, num_rows)
         g_int = None
         rnd_grads: list[np.ndarray] | None = None
         rnd_loss = 0.0
+        next_obs = rnd_in[buf_next.reshape(-1)]
         if config.use_rnd:
+            next_rows = distinct_rows(buf_next.reshape(-1), task.num_states)
             mean = rnd.obs_rms.mean.numpy().astype(np.float32)
             std = np.sqrt(rnd.obs_rms.var.numpy() + 1e-8).astype(np.float32)
-            x = np.clip((next_obs - mean) / std, -5.0, 5.0).astype(np.float32)
+            x = np.clip((rnd_in[next_rows.states] - mean) / std, -5.0, 5.0).astype(np.float32)
             prediction, prediction_cache = predictor.forward(x)
             error = prediction - rnd_target.forward(x)[0]
-            novelty = (error**2).mean(-1)  # the predictor's error: the bonus, and its loss
+            novelty = (error**2).mean(-1)[next_rows.index]  # the predictor's error: the bonus, and its loss
             int_rewards = novelty.reshape(num_steps, num_envs)
             filtered = np.empty_like(int_rewards, dtype=np.float64)
             for t in range(num_steps):  # RND's reward forward filter: normalise by the std of intrinsic returns
                 reward_filter = reward_filter * config.int_gamma + int_rewards[t]
                 filtered[t] = reward_filter
-            nets.int_return_rms.update(torch.from_numpy(filtered.reshape(-1)))
+            nets.int_return_rms.update(filtered.reshape(-1))
             int_rewards = (int_rewards / np.sqrt(nets.int_return_rms.var.item() + 1e-8)).astype(np.float32)
             int_dones = buf_dones if config.int_episodic else np.zeros_like(buf_dones)
             int_returns = nstep_returns(
@@ -642,43 +658,42 @@ def train(
             ).reshape(-1)
             advantages = advantages + config.int_coef * (int_returns - v_int)
             value_loss += 0.5 * float(((int_returns - v_int) ** 2).mean())
-            g_int = -config.vf_coef * (int_returns - v_int) / n
+            g_int = sum_rows(index, -config.vf_coef * (int_returns - v_int) / n, num_rows)
             rnd_loss = float(novelty.mean())
-            rnd_grads = list(predictor.backward(prediction_cache, 2 * error / error.size)[0])
+            # d mean(error^2) / d prediction, summed over each state's samples
+            per_state = sum_rows(next_rows.index, np.full(n, 2 / (n * error.shape[1])), len(next_rows.states))
+            rnd_grads = list(predictor.backward(prediction_cache, error * per_state[:, None])[0])
         g_logits, pg_loss, entropy = policy_gradient_grads(
-            logits, buf_actions.reshape(-1), advantages.astype(np.float32), ent_coef=config.ent_coef
+            logits, buf_actions.reshape(-1), advantages.astype(np.float32), ent_coef=config.ent_coef, index=index
         )
         # --- the inverse module, online on real moving transitions
         inv_loss = 0.0
         inv_grads: list[np.ndarray] | None = None
         if inverse_train.size:
             inv_rows = inverse_train.sample(config.inverse_batch, rng)
-            here, there = xy_np[inv_rows[:, 0]], xy_np[inv_rows[:, 1]]
-            inv_logits, inv_cache = inverse_mlp.forward(np.concatenate([here, (there - here) * inverse_scale], 1))
+            inv_logits, inv_cache = inverse_view.forward(inv_rows[:, 0], inv_rows[:, 1])
             inv_log_probs = log_softmax(inv_logits)
             inv_loss = float(-inv_log_probs[np.arange(len(inv_rows)), inv_rows[:, 2]].mean())
             g_inv = (np.exp(inv_log_probs) - one_hot(inv_rows[:, 2], inv_logits.shape[1])) / len(inv_rows)
-            inv_grads = list(inverse_mlp.backward(inv_cache, g_inv.astype(np.float32))[0])
+            inv_grads = list(inverse_view.mlp.backward(inv_cache, g_inv.astype(np.float32))[0])
         step_on(
-            actor.backward(
-                caches, g_logits, g_ext.astype(np.float32), None if g_int is None else g_int.astype(np.float32)
-            ),
+            actor.backward(caches, g_logits, g_ext, g_int),
             g_int is not None,
             (rnd_grads, inv_grads),
         )
         if config.use_rnd:
-            rnd.obs_rms.update(torch.from_numpy(next_obs))
+            rnd.obs_rms.update(next_obs)
 
         # --- SIL on D: several updates per A2C update; their batches are drawn together and their new
         # priorities written together (one pass over the sum tree each).
         sil_value = 0.0
         if config.use_sil and len(sil) >= config.sil_batch // 4:
             batches = sil.sample(config.sil_batch * config.sil_updates, rng)
-            sil_in = policy_in[batches.keys[:, 0]]
             new_priorities = []
             for k in range(config.sil_updates):
                 part = slice(k * config.sil_batch, (k + 1) * config.sil_batch)
-                logits_b, values_b, _, cache_b = actor.forward(sil_in[part])
+                sil_rows = distinct_rows(batches.keys[part, 0], task.num_states)
+                logits_b, values_b, _, cache_b = actor.forward(policy_in[sil_rows.states])
                 g_lo, g_v, clipped_adv, _, sil_value = sil_grads(
                     logits_b,
                     values_b,
@@ -687,6 +702,7 @@ def train(
                     value_coef=config.sil_value_coef,
                     weights=batches.weights[part],
                     max_advantage=1.0,
+                    index=sil_rows.index,
                 )
                 step_on(actor.backward(cache_b, g_lo, g_v, None), False)
                 new_priorities.append(clipped_adv)
@@ -713,7 +729,7 @@ def train(
 
         update += 1
         if update % config.log_every == 0 or num_episodes >= config.episodes:
-            inverse_accuracy = holdout_accuracy(inverse, obs_of, inverse_holdout)
+            inverse_accuracy = holdout_accuracy(inverse_view, inverse_holdout)
             elapsed = time.perf_counter() - started
             row = {
                 "global_step": float(global_step),
@@ -775,7 +791,7 @@ def train(
         "train_seconds": time.perf_counter() - started,
         "env_steps_per_second": global_step / max(policy_seconds, 1e-9),
         "final_success_rate": float(np.mean(recent_success)) if recent_success else 0.0,
-        "inverse_accuracy": holdout_accuracy(inverse, obs_of, inverse_holdout),
+        "inverse_accuracy": holdout_accuracy(inverse_view, inverse_holdout),
         "inverse_holdout_size": inverse_holdout.size,
         "subgoal_samples": len(learner.replay) if learner is not None else 0,
         **edit_stats,
@@ -826,14 +842,12 @@ def greedy_task_rollout(policy: ActorCritic, policy_in: np.ndarray, task: Task, 
     return TaskRollout(states, len(states) - 1, False, int(task.stage_of(np.asarray(states)).max()))
 
 
-def holdout_accuracy(inverse: InverseModule, obs_of: torch.Tensor, holdout: TransitionBuffer) -> float:
+def holdout_accuracy(inverse: NumpyInverse, holdout: TransitionBuffer) -> float:
     """Share of held-out real transitions whose action the inverse module names correctly (NaN if none)."""
     if not holdout.size:
         return float("nan")
     rows = holdout.data[: holdout.size]
-    with torch.no_grad():
-        predicted = inverse(obs_of[rows[:, 0]], obs_of[rows[:, 1]]).argmax(-1).numpy()
-    return float((predicted == rows[:, 2]).mean())
+    return float((inverse.predict(rows[:, 0], rows[:, 1]) == rows[:, 2]).mean())
 
 
 def greedy_rollout(controller: Controller, grid_map: GridMap, *, max_steps: int) -> tuple[list[Pos], bool]:
