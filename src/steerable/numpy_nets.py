@@ -120,12 +120,20 @@ class Adam:
             m += (1 - b1) * g
             v *= b2
             v += (1 - b2) * (g * g)
-            denom = np.sqrt(v) / np.sqrt(1 - b2**t) + self.eps
-            p -= (self.lr / (1 - b1**t)) * m / denom
+            # In place, as torch's addcdiv: p -= lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
+            update = np.sqrt(v)
+            update /= np.sqrt(1 - b2**t)
+            update += self.eps
+            np.divide(m, update, out=update)
+            update *= self.lr / (1 - b1**t)
+            p -= update
 
 
 def clip_by_global_norm(grads: list[Array], max_norm: float) -> list[Array]:
-    """torch's ``clip_grad_norm_``: scale all gradients by ``max_norm / (norm + 1e-6)`` when that is below 1."""
+    """torch's ``clip_grad_norm_``: scale all gradients by ``max_norm / (norm + 1e-6)`` when that is below 1.
+
+    One dot product per array: pass flat gradients (`flat`) rather than one array per parameter.
+    """
     norm = float(np.sqrt(sum(float(np.dot(g.ravel(), g.ravel())) for g in grads)))
     coef = max_norm / (norm + 1e-6)
     if coef < 1.0:
@@ -165,42 +173,58 @@ def one_hot(actions: Array, n: int) -> Array:
 
 
 class NumpyActorCritic:
-    """`ActorCritic` (trunk, policy head, extrinsic and intrinsic value heads) as numpy views."""
+    """`ActorCritic` (trunk, policy head, extrinsic and intrinsic value heads) as numpy views.
+
+    The three heads are single Linear layers on the trunk's output; they run as one (6, hidden) matrix, one
+    matmul each way instead of three.
+    """
 
     def __init__(self, net: ActorCritic) -> None:
         self.trunk = NumpyMLP(net.trunk)
         self.heads = [NumpyMLP(net.pi), NumpyMLP(net.v_ext), NumpyMLP(net.v_int)]
+        assert all(len(h.layers) == 1 and h.layers[0].activation is None for h in self.heads)
+        self.num_actions = len(self.heads[0].layers[0].bias)
 
     @property
     def params(self) -> list[Array]:
         return self.trunk.params + [p for head in self.heads for p in head.params]
 
-    def forward(self, x: Array) -> tuple[Array, Array, Array, list[list[Array]]]:
-        """Logits (B, 4), extrinsic value (B,), intrinsic value (B,), and the caches for `backward`."""
+    def _heads(self) -> tuple[Array, Array]:
+        """The heads' weights (num_actions + 2, hidden) and biases, stacked: read afresh, as steps change them."""
+        layers = [head.layers[0] for head in self.heads]
+        return np.concatenate([layer.weight for layer in layers]), np.concatenate([layer.bias for layer in layers])
+
+    def logits(self, x: Array) -> Array:
+        """The policy head alone (B, 4), for acting."""
+        h, _ = self.trunk.forward(x)
+        layer = self.heads[0].layers[0]
+        return h @ layer.weight.T + layer.bias
+
+    def forward(self, x: Array) -> tuple[Array, Array, Array, tuple[list[Array], Array, Array]]:
+        """Logits (B, 4), extrinsic value (B,), intrinsic value (B,), and the cache for `backward`."""
         h, trunk_cache = self.trunk.forward(x)
-        outs, caches = [], [trunk_cache]
-        for head in self.heads:
-            out, cache = head.forward(h)
-            outs.append(out)
-            caches.append(cache)
-        return outs[0], outs[1][:, 0], outs[2][:, 0], caches
+        weight, bias = self._heads()
+        out = h @ weight.T + bias
+        a = self.num_actions
+        return out[:, :a], out[:, a], out[:, a + 1], (trunk_cache, h, weight)
 
     def backward(
-        self, caches: list[list[Array]], g_logits: Array, g_ext: Array | None, g_int: Array | None
+        self, cache: tuple[list[Array], Array, Array], g_logits: Array, g_ext: Array, g_int: Array | None
     ) -> list[Array]:
-        """Gradients in `params` order; a None value gradient means that head takes no part."""
-        grads_heads: list[Array] = []
-        g_h = None
-        for head, cache, g in zip(self.heads, caches[1:], (g_logits, g_ext, g_int), strict=True):
-            if g is None:
-                grads_heads += [np.zeros_like(p) for p in head.params]
-                continue
-            g = g if g.ndim == 2 else g[:, None]
-            grads, g_in = head.backward(cache, g, need_input=True)
-            grads_heads += grads
-            g_h = g_in if g_h is None else g_h + g_in
-        assert g_h is not None
-        grads_trunk, _ = self.trunk.backward(caches[0], g_h)
+        """Gradients in `params` order; without ``g_int`` the intrinsic head's are zeros (it takes no part)."""
+        trunk_cache, h, weight = cache
+        a = self.num_actions
+        g = np.empty((len(h), a + 1 + (g_int is not None)), dtype=np.float32)
+        g[:, :a], g[:, a] = g_logits, g_ext
+        if g_int is not None:
+            g[:, a + 1] = g_int
+        g_weight, g_bias = g.T @ h, g.sum(0)
+        grads_trunk, _ = self.trunk.backward(trunk_cache, g @ weight[: g.shape[1]])
+        grads_heads = [g_weight[:a], g_bias[:a], g_weight[a : a + 1], g_bias[a : a + 1]]
+        if g_int is not None:
+            grads_heads += [g_weight[a + 1 :], g_bias[a + 1 :]]
+        else:
+            grads_heads += [np.zeros_like(p) for p in self.heads[2].params]
         return grads_trunk + grads_heads
 
 

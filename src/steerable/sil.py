@@ -59,16 +59,30 @@ class SumTree:
         return self.tree[np.asarray(indices) + self.leaves]
 
     def find(self, values: np.ndarray) -> np.ndarray:
-        """For each value in [0, total), the leaf whose cumulative-weight interval holds it."""
-        node = np.ones(len(values), dtype=np.int64)
-        values = values.copy()
-        for _ in range(self.depth):
+        """For each value in [0, total), the leaf whose cumulative-weight interval holds it.
+
+        The values are looked up in ascending order (neighbouring lookups then touch neighbouring memory), the
+        top of the tree as one search of the running sum over a level of up to 4096 nodes, then one level per
+        step down; the answers come back in the order asked.
+        """
+        order = np.argsort(values)
+        ascending = values[order]
+        top = min(self.depth, 12)
+        first = 1 << top
+        level = self.tree[first : 2 * first]
+        bounds = np.cumsum(level)
+        node = np.minimum(np.searchsorted(bounds, ascending, side="right"), first - 1)
+        remaining = ascending - (bounds[node] - level[node])  # what is left within the node found
+        node += first
+        for _ in range(self.depth - top):
             node <<= 1  # the left child
             left = self.tree[node]
-            go_right = values >= left
-            np.subtract(values, left, out=values, where=go_right)
+            go_right = remaining >= left
+            np.subtract(remaining, left, out=remaining, where=go_right)
             node += go_right
-        return node - self.leaves
+        leaves = np.empty(len(values), dtype=np.int64)
+        leaves[order] = node - self.leaves
+        return leaves
 
 
 class SILReplay:
@@ -195,20 +209,22 @@ def sil_grads(
     n, num_rows, num_actions = len(actions), len(logits), logits.shape[1]
     index = np.arange(n) if index is None else index
     diff = returns - values[index]
-    hi = np.inf if max_advantage is None else max_advantage
-    advantages = np.clip(diff, 0.0, hi)
-    passes = (diff >= 0.0) & (diff <= hi)  # where clamp lets the gradient through, as torch's clamp does
-    w = np.ones(n, dtype=np.float32) if weights is None else weights
+    advantages = np.maximum(diff, 0.0)
+    passes = diff >= 0.0  # where clamp lets the gradient through, as torch's clamp does
+    if max_advantage is not None:
+        np.minimum(advantages, max_advantage, out=advantages)
+        passes &= diff <= max_advantage
+    weighted = advantages if weights is None else advantages * weights
     shifted = logits - logits.max(axis=-1, keepdims=True)
     exp = np.exp(shifted)
-    probs = exp / exp.sum(axis=-1, keepdims=True)
-    log_probs = shifted - np.log(exp.sum(axis=-1, keepdims=True))
-    chosen = log_probs[index, actions]
-    policy = float(-(chosen * advantages * w).mean())
-    value = float(0.5 * (advantages**2 * w).mean())
+    total = exp.sum(axis=-1, keepdims=True)
+    probs = exp / total
+    chosen = shifted[index, actions] - np.log(total[:, 0])[index]  # log pi(a|s)
+    policy = float(-(chosen * weighted).mean())
+    value = float(0.5 * (advantages * weighted).mean())
     # d/d logit_k of -log softmax_a, weighted: p_k - [k == a], summed per row.
-    scale = advantages * w / n
+    scale = weighted / n
     g_logits = probs * sum_rows(index, scale, num_rows)[:, None]
     g_logits -= sum_rows(index * num_actions + actions, scale, num_rows * num_actions).reshape(num_rows, -1)
-    g_values = sum_rows(index, -value_coef * advantages * w * passes / n, num_rows)
+    g_values = sum_rows(index, scale * passes, num_rows) * np.float32(-value_coef)
     return g_logits.astype(np.float32), g_values, advantages.astype(np.float32), policy, value

@@ -313,7 +313,7 @@ class SubgoalLearner:
             weights=batch.weights,
         )
         grads = self.pi.backward(pi_cache, g_logits)[0] + self.v.backward(v_cache, g_values[:, None])[0]
-        self.adam.step([flat(clip_by_global_norm(grads, self.config.max_grad_norm * 10))])
+        self.adam.step(clip_by_global_norm([flat(grads)], self.config.max_grad_norm * 10))
         self.replay.update_priorities(batch.indices, clipped)
         self.stats["subgoal_updates"] += 1
         return {"losses/subgoal_policy": policy_loss, "losses/subgoal_value": value_loss}
@@ -417,10 +417,9 @@ def train(
         SIL steps use this A2C optimizer too: its second-moment estimates keep SIL's small value coefficient
         small (a separate Adam rescaled SIL's steps to full size, and the value overshot every return).
         """
-        clipped = clip_by_global_norm(policy_grads if int_head else policy_grads[:num_main], config.max_grad_norm)
-        main = flat(clipped[:num_main])
-        intrinsic = flat(clipped[num_main:]) if int_head else None
-        optimizer.step([main, intrinsic, *(None if g is None else flat(g) for g in others)])
+        policy = [flat(policy_grads[:num_main]), *([flat(policy_grads[num_main:])] if int_head else [])]
+        main, *intrinsic = clip_by_global_norm(policy, config.max_grad_norm)
+        optimizer.step([main, intrinsic[0] if int_head else None, *(None if g is None else flat(g) for g in others)])
 
     sil = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
     during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
@@ -436,19 +435,21 @@ def train(
     cleared_episodes = 0
     first_cleared: int | None = None
 
+    sil_pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
     def finish(
         index: int, states: np.ndarray, entered: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool
     ) -> int:
         """Store finished episode ``index`` (D, the inverse module's data, D_s); returns the last stage it reached."""
         for_subgoals = index % config.subgoal_episode_stride == 0
         if config.use_sil and rewards.any():  # zero-return episodes teach SIL nothing once V >= 0
-            sil.add(states[:, None], actions, discounted_returns(rewards, config.gamma))
+            sil_pending.append((states, actions, discounted_returns(rewards, config.gamma)))
         walks = split_stages(task, states, entered, actions, left)
         for walk in walks:
             cells = grid_map.cells_of(walk.positions)
-            visits_all[walk.stage, np.unique(cells)] += 1
+            visits_all[walk.stage, cells] += 1  # a repeated index takes the += once: once per distinct cell
             moved = (cells[1:] != cells[:-1]).nonzero()[0]
-            rows = np.stack([cells[moved], cells[moved + 1], walk.actions[moved]], 1)
+            rows = np.column_stack([cells[moved], cells[moved + 1], walk.actions[moved]])
             holdout = rng.random(len(rows)) < config.inverse_holdout
             inverse_holdout.add(rows[holdout])
             inverse_train.add(rows[~holdout])
@@ -583,7 +584,7 @@ def train(
         # --- simulation stage
         for step in range(num_steps):
             states = venv.states.copy()
-            actions = sample_actions(actor.forward(policy_in[states])[0], rng)
+            actions = sample_actions(actor.logits(policy_in[states]), rng)
             out = venv.step(actions)
             buf_states[step], buf_next[step], buf_actions[step] = states, out.states, actions
             rewards = out.rewards * config.reward_scale
@@ -616,6 +617,10 @@ def train(
                     num_episodes += 1
                 lengths[i] = 0
         global_step += num_steps * num_envs
+        if sil_pending:  # the rollout's episodes into D at once: one pass over the sum tree
+            states_, actions_, returns_ = (np.concatenate(parts) for parts in zip(*sil_pending, strict=True))
+            sil.add(states_[:, None], actions_, returns_)
+            sil_pending.clear()
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages. Each network runs once per distinct
         # state of the batch, and per-sample gradients are summed by state (`steerable.numpy_nets`).
