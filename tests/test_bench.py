@@ -23,7 +23,14 @@ def test_bench_files_have_the_contract_keys(tmp_path):
             "forward_limit": 3.0,
         },
         "ratios": {"steerable_over_sb3_a2c": 0.5, "steerable_over_sb3_ppo": 2.0},
-        "training": {"episodes": 1.0, "env_steps": 2.0, "train_seconds": 0.5},
+        "throughput_rounds": {"steerable": [0.9, 1.0, 1.2], "sb3_a2c": [2.0, 2.1, 1.9]},
+        "training": {
+            "episodes": 1.0,
+            "env_steps": 2.0,
+            "policy_seconds": 0.3,
+            "edit_seconds": 0.1,
+            "train_seconds": 0.5,
+        },
         "time_to_steer": {
             "threshold": 0.95,
             "cap_seconds": 45.0,
@@ -54,4 +61,5 @@ def test_bench_files_have_the_contract_keys(tmp_path):
     text = md.read_text()
     assert text == bench_markdown(results, command="steerable bench --out X --quick")
     assert "`steerable bench --out X --quick`" in text and "(ours / A2C: 0.50)" in text
+    assert "the median of 3 rounds" in text and "policy network 0.3 s, editing 0.1 s, 0.5 s in all" in text
     assert "not reached within 45 s" in text and "1.0 s, 100 env steps, steps/optimal 1.000" in text

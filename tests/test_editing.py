@@ -5,14 +5,20 @@ import pytest
 
 from steerable.editing import (
     EditSettings,
+    Segments,
     edit_episode,
     edit_pairs,
+    edit_segment_pairs,
+    reverse_segments,
     reverse_trajectory,
+    sample_goal_pairs,
     sample_goal_steps,
     trim_off_grid,
     wrong_moves,
 )
 from steerable.envs import Actions, GridMap
+from steerable.envs.vector import tabulate
+from steerable.planning import all_pairs_distances
 
 U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT
 OPEN = GridMap.open(5, 5)
@@ -152,3 +158,66 @@ def test_editing_never_crosses_an_episode():
     assert {tuple(g) for g in edit.samples.goals} <= visited
     assert {tuple(p) for p in edit.samples.positions} <= visited
     assert (edit.samples.returns <= 10.0).all()
+
+
+def _random_walks(rng, count, grid_map):
+    """Random walks with wall bumps, revisits and one that leaves the grid, as cells and actions."""
+    table = tabulate(grid_map)
+    walks = []
+    for k in range(count):
+        cell, cells, actions = int(rng.integers(grid_map.width * grid_map.height)), [], []
+        cells.append(cell)
+        for _ in range(int(rng.integers(0, 25))):
+            action = int(rng.integers(4))
+            if table.leaves[cell, action]:
+                continue
+            cell = int(table.next_cell[cell, action])
+            cells.append(cell)
+            actions.append(action)
+        walks.append((np.array(cells), np.array(actions, dtype=np.int64), k % 3 == 0))
+    return walks
+
+
+def test_many_walks_at_once_edit_as_each_walk_alone():
+    """`edit_segment_pairs` and `reverse_segments` on concatenated walks give each walk's own samples and
+    reversal; u* is checked against its definition, the first return to p_u after t."""
+    rng = np.random.default_rng(7)
+    grid_map = GridMap.from_rows(["....#", "..#..", ".....", "#....", "....."])
+    distances = all_pairs_distances(grid_map)
+    walks = _random_walks(rng, 30, grid_map)
+    segments = Segments.of([w[0] for w in walks], [w[1] for w in walks], [0] * len(walks))
+    settings = _settings(True)
+    walk, t, u = sample_goal_pairs(segments.lengths, settings, rng)
+    batched = edit_segment_pairs(segments, walk, t, u, distances=distances[None], settings=settings)
+    rows = [
+        (int(a), int(b), int(c), float(d))
+        for a, b, c, d in zip(batched.cells, batched.goals, batched.actions, batched.returns, strict=True)
+    ]
+    by_definition, alone = [], []
+    for k, (cells, actions, _) in enumerate(walks):
+        for tk, uk in zip(t[walk == k], u[walk == k], strict=True):
+            u_star = next(i for i in range(tk + 1, uk + 1) if cells[i] == cells[uk])
+            if cells[u_star] != cells[tk]:
+                shaped = 10.0 + distances[cells[tk], cells[u_star]] - (u_star - tk)
+                by_definition.append(
+                    (cells[tk], cells[u_star], actions[tk], float(np.float32(0.9 ** (u_star - tk - 1) * shaped)))
+                )
+        own = edit_pairs(
+            grid_map.positions_of(cells), actions, t[walk == k], u[walk == k], grid_map=grid_map, settings=settings
+        )
+        own_cells = zip(
+            grid_map.cells_of(own.positions), grid_map.cells_of(own.goals), own.actions, own.returns, strict=True
+        )
+        alone += [(int(a), int(b), int(c), float(d)) for a, b, c, d in own_cells]
+    assert len(rows) > 100
+    assert rows == by_definition == alone
+    inverse = rng.integers(4, size=len(segments.actions))
+    reverse = reverse_segments(segments, inverse)
+    at = np.cumsum(reverse.lengths + 1) - (reverse.lengths + 1)
+    steps_at = np.cumsum(reverse.lengths) - reverse.lengths
+    for k, (cells, _, _) in enumerate(walks):
+        own = segments.action_start[k]
+        rev_pos, rev_act = reverse_trajectory(grid_map.positions_of(cells), inverse[own : own + len(cells) - 1])
+        n = reverse.lengths[k]
+        assert grid_map.cells_of(rev_pos).tolist() == reverse.cells[at[k] : at[k] + n + 1].tolist()
+        assert rev_act.tolist() == reverse.actions[steps_at[k] : steps_at[k] + n].tolist()

@@ -8,6 +8,7 @@ from steerable.errors import InputError
 from steerable.planning import (
     UNREACHABLE,
     Order,
+    all_pairs_distances,
     distance,
     distance_field,
     nearest_order,
@@ -133,3 +134,19 @@ def test_schedule_dispatches_every_order():
 def test_optimal_refuses_too_many_subgoals():
     with pytest.raises(InputError, match="at most"):
         optimal_order(default_map(), (0, 0), [(i, 1) for i in range(13)], (0, 0))
+
+
+@pytest.mark.parametrize("grid_map", [WALLED, GridMap.from_rows(["..#..", "..#..", "##.##", "..#..", "....."])])
+def test_all_pairs_distances_are_each_sources_bfs(grid_map):
+    """The all-sources BFS (one level per step for every source at once) against the one-source BFS, on maps
+    with walls and with cells no path reaches; wall cells are unreachable as sources and as targets."""
+    table = all_pairs_distances(grid_map)
+    width = grid_map.width
+    for y in range(grid_map.height):
+        for x in range(width):
+            row = table[y * width + x]
+            if (x, y) in grid_map.walls:
+                assert (row == UNREACHABLE).all()
+            else:
+                assert row.tolist() == distance_field(grid_map, (x, y)).ravel().tolist()
+    assert (table == UNREACHABLE).any() and table.max() > 4

@@ -7,7 +7,7 @@ import torch
 import steerable.train as train_module
 from steerable.config import TrainConfig
 from steerable.controllers import PolicyController, SubgoalController
-from steerable.editing import edit_episode, wrong_moves
+from steerable.editing import edit_walks, wrong_moves
 from steerable.envs import GridMap
 from steerable.envs.vector import tabulate
 from steerable.evaluate import evaluate
@@ -58,12 +58,12 @@ def test_broken_backward_editing_fails_the_threshold(monkeypatch):
     """The threshold above is one a broken editing step does not pass: here reversed steps keep the forward
     actions instead of the inverse module's (so 'undo a step left' is learned as 'go left')."""
 
-    def broken(positions, actions, **kwargs):
+    def broken(segments, **kwargs):
         if kwargs.get("inverse_actions") is not None:
-            kwargs["inverse_actions"] = np.asarray(actions)
-        return edit_episode(positions, actions, **kwargs)
+            kwargs["inverse_actions"] = segments.actions
+        return edit_walks(segments, **kwargs)
 
-    monkeypatch.setattr(train_module, "edit_episode", broken)
+    monkeypatch.setattr(train_module, "edit_walks", broken)
     report = _subgoal_report(train(SMALL, SMALL_MAP))
     assert report.summary.success_rate < 5 / 6
 

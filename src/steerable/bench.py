@@ -58,15 +58,19 @@ def forward_limit(*, num_envs: int, hidden: int, seconds: float) -> float:
 
 
 def training_throughput(config: TrainConfig) -> dict[str, float]:
-    """Our whole training loop on the default grid: env steps/s of the policy phase and end to end."""
+    """Our whole training loop on the default grid, in env steps/s: the policy network's (A2C + SIL + RND, the
+    inverse module) together with editing every episode into D_s; and end to end, with the sub-goal network's
+    updates too."""
     result = train(config, default_map())
     s = result.summary
+    loop_seconds = float(s["policy_seconds"]) + float(s["edit_seconds"])
     return {
         "episodes": float(s["episodes"]),
         "env_steps": float(s["env_steps"]),
         "policy_seconds": float(s["policy_seconds"]),
+        "edit_seconds": float(s["edit_seconds"]),
         "train_seconds": float(s["train_seconds"]),
-        "policy_env_steps_per_second": float(s["env_steps_per_second"]),
+        "env_steps_per_second": float(s["env_steps"]) / loop_seconds,
         "end_to_end_env_steps_per_second": float(s["env_steps"]) / float(s["train_seconds"]),
     }
 
@@ -235,27 +239,49 @@ def machine() -> dict[str, Any]:
     }
 
 
+ROUNDS = 3
+"""Throughput is measured in this many rounds, ours and each peer in turn, and the medians reported: this
+machine's speed drifts by 10% and more within minutes, and a drift between two single runs would show up
+in their ratio."""
+
+
+def throughput_rounds(
+    config: TrainConfig, *, sb3_steps: int, ppo_steps: int, rounds: int = ROUNDS
+) -> tuple[dict[str, list[float]], list[dict[str, float]]]:
+    """Each round: our training run, then SB3 A2C, then SB3 PPO (the same work every round); env steps/s."""
+    measured: dict[str, list[float]] = {"steerable": [], "steerable_end_to_end": [], "sb3_a2c": [], "sb3_ppo": []}
+    runs = []
+    for _ in range(rounds):
+        ours = training_throughput(config)
+        runs.append(ours)
+        measured["steerable"].append(ours["env_steps_per_second"])
+        measured["steerable_end_to_end"].append(ours["end_to_end_env_steps_per_second"])
+        measured["sb3_a2c"].append(sb3_throughput("a2c", num_envs=config.num_envs, timesteps=sb3_steps))
+        measured["sb3_ppo"].append(sb3_throughput("ppo", num_envs=config.num_envs, timesteps=ppo_steps))
+    return measured, runs
+
+
 def run_bench(*, quick: bool) -> dict[str, Any]:
     """Every measurement; ``quick`` shortens each (the same keys)."""
     config = TrainConfig()
     episodes = 3000 if quick else config.episodes
     seconds = 1.0 if quick else 3.0
     sb3_steps = 40_000 if quick else 200_000
+    ppo_steps = 20_000 if quick else 100_000
     cap = 45.0 if quick else 300.0
     started = time.perf_counter()
-    ours = training_throughput(config.replace(episodes=episodes))
+    rounds, runs = throughput_rounds(config.replace(episodes=episodes), sb3_steps=sb3_steps, ppo_steps=ppo_steps)
+    median = {name: float(np.median(values)) for name, values in rounds.items()}
     results: dict[str, Any] = {
         "quick": quick,
         "machine": machine(),
         "throughput": {
-            "steerable": ours["policy_env_steps_per_second"],
-            "steerable_end_to_end": ours["end_to_end_env_steps_per_second"],
-            "sb3_a2c": sb3_throughput("a2c", num_envs=config.num_envs, timesteps=sb3_steps),
-            "sb3_ppo": sb3_throughput("ppo", num_envs=config.num_envs, timesteps=sb3_steps),
+            **median,
             "env_limit": env_limit(num_envs=config.num_envs, seconds=seconds),
             "forward_limit": forward_limit(num_envs=config.num_envs, hidden=config.hidden, seconds=seconds),
         },
-        "training": ours,
+        "throughput_rounds": rounds,
+        "training": runs[int(np.argsort(rounds["steerable"])[len(runs) // 2])],  # the median round's run
         "time_to_steer": {
             "threshold": STEER_THRESHOLD,
             "cap_seconds": cap,
@@ -286,7 +312,7 @@ def bench_markdown(results: dict[str, Any], *, command: str) -> str:
             "",
             "| measurement | value |",
             "|---|---|",
-            f"| training throughput, policy phase (A2C + SIL + RND + inverse module + editing) | "
+            f"| training throughput: policy network (A2C + SIL + RND), inverse module, editing into D_s | "
             f"{t['steerable']:,.0f} env steps/s |",
             f"| training throughput, end to end (with the sub-goal network's updates) | "
             f"{t['steerable_end_to_end']:,.0f} env steps/s |",
@@ -297,20 +323,27 @@ def bench_markdown(results: dict[str, Any], *, command: str) -> str:
             f"| batched env alone (limit) | {t['env_limit']:,.0f} env steps/s |",
             f"| policy forward pass alone, batch of {TrainConfig().num_envs} (limit) | "
             f"{t['forward_limit']:,.0f} samples/s |",
-            f"| training run measured | {tr['episodes']:,.0f} episodes, {tr['env_steps']:,.0f} env steps, "
-            f"{tr['train_seconds']:.1f} s |",
+            f"| training run measured (the median round) | {tr['episodes']:,.0f} episodes, "
+            f"{tr['env_steps']:,.0f} env steps: policy network {tr['policy_seconds']:.1f} s, editing "
+            f"{tr['edit_seconds']:.1f} s, {tr['train_seconds']:.1f} s in all |",
             f"| peak resident memory of `steerable train grid` | "
             f"{results['memory']['peak_rss_mib_train_grid']:,.0f} MiB |",
             *_steer_rows(results["time_to_steer"]),
             "",
             "Throughput: env steps per second of training on `steerable/Grid-v0`, one torch thread each, the same "
-            "number of envs. Time to steer: training wall time (evaluations left out) and env steps until grid-26 "
-            "succeeds on the share above, checked through the same evaluator; SB3 DQN + HER trains on "
+            f"number of envs; the median of {_rounds(results)} rounds, ours and each peer in turn (PPO on half "
+            "A2C's steps), as this machine's speed drifts within minutes. Time to steer: training wall time "
+            "(evaluations left out) and env steps until grid-26 succeeds on the share above, checked through the "
+            "same evaluator; SB3 DQN + HER trains on "
             "`steerable/GoalGrid-v0` with random starts and goals, ours on the training task with the sub-goal "
             'network learning alongside (`subgoal_schedule = "during"`).',
             "",
         ]
     )
+
+
+def _rounds(results: dict[str, Any]) -> int:
+    return len(results.get("throughput_rounds", {}).get("steerable", [])) or 1
 
 
 def _steer_rows(tts: dict[str, Any]) -> list[str]:

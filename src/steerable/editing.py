@@ -15,6 +15,7 @@ All functions here are pure: positions in, arrays out.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -69,15 +70,236 @@ def trim_off_grid(positions: np.ndarray, actions: np.ndarray, left_grid: bool) -
     return positions, actions
 
 
+class Segments(NamedTuple):
+    """Walks concatenated, for editing many at once: walk ``i`` is ``lengths[i]`` steps on map ``stages[i]``."""
+
+    cells: np.ndarray
+    """(sum(lengths) + S,) int64: each walk's cells ``c_0 .. c_T`` in turn."""
+    actions: np.ndarray
+    """(sum(lengths),) int64: each walk's actions ``a_0 .. a_{T-1}`` in turn."""
+    lengths: np.ndarray
+    """(S,) int64: steps per walk."""
+    stages: np.ndarray
+    """(S,) int64: which map each walk is on."""
+
+    @classmethod
+    def of(cls, cells: Sequence[np.ndarray], actions: Sequence[np.ndarray], stages: Sequence[int]) -> Segments:
+        lengths = np.array([len(a) for a in actions], dtype=np.int64)
+        return cls(
+            np.concatenate(cells).astype(np.int64) if len(cells) else np.zeros(0, dtype=np.int64),
+            np.concatenate(actions).astype(np.int64) if len(actions) else np.zeros(0, dtype=np.int64),
+            lengths,
+            np.asarray(stages, dtype=np.int64).reshape(len(lengths)),
+        )
+
+    @property
+    def action_start(self) -> np.ndarray:
+        return np.cumsum(self.lengths) - self.lengths
+
+    @property
+    def cell_start(self) -> np.ndarray:
+        return self.action_start + np.arange(len(self.lengths))
+
+    def step_walk(self) -> np.ndarray:
+        """(sum(lengths),) the walk of every step."""
+        return np.repeat(np.arange(len(self.lengths)), self.lengths)
+
+    def step_cells(self) -> tuple[np.ndarray, np.ndarray]:
+        """Global indices into ``cells`` of every step's start and end."""
+        walk = self.step_walk()
+        here = np.arange(len(self.actions)) + walk  # a walk's k-th step starts at cell_start + k
+        return here, here + 1
+
+
+def sample_goal_pairs(
+    lengths: np.ndarray, settings: EditSettings, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(walk, t, u)``: K pairs per step t of ``0 .. T - 1`` of each walk, with ``t < u <= T``."""
+    lengths = np.asarray(lengths, dtype=np.int64)
+    walk = np.repeat(np.arange(len(lengths)), lengths * settings.goals_per_step)
+    steps = np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    t = np.repeat(steps, settings.goals_per_step)
+    end = lengths[walk]
+    near = rng.random(t.shape) < settings.near_fraction
+    hi = np.where(near, np.minimum(t + settings.near_window, end), end)
+    u = t + 1 + np.floor(rng.random(t.shape) * (hi - t)).astype(np.int64)
+    return walk, t, np.minimum(u, hi)
+
+
 def sample_goal_steps(
     num_steps: int, settings: EditSettings, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(t, u)`` pairs: K per step t of ``0 .. num_steps - 1``, with ``t < u <= num_steps``."""
-    t = np.repeat(np.arange(num_steps), settings.goals_per_step)
-    near = rng.random(t.shape) < settings.near_fraction
-    hi = np.where(near, np.minimum(t + settings.near_window, num_steps), num_steps)
-    u = t + 1 + np.floor(rng.random(t.shape) * (hi - t)).astype(np.int64)
-    return t, np.minimum(u, hi)
+    _, t, u = sample_goal_pairs(np.array([num_steps]), settings, rng)
+    return t, u
+
+
+def previous_visits(segments: Segments) -> np.ndarray:
+    """For every cell index, the index of the same walk's previous visit to that cell (-1 for a first visit)."""
+    walk = np.repeat(np.arange(len(segments.lengths)), segments.lengths + 1)
+    key = walk * (int(segments.cells.max(initial=0)) + 1) + segments.cells
+    order = np.argsort(key, kind="stable")  # visits of one cell in one walk, in the order they happened
+    again = key[order[1:]] == key[order[:-1]]
+    previous = np.full(len(key), -1, dtype=np.int64)
+    previous[order[1:][again]] = order[:-1][again]
+    return previous
+
+
+class EditedCells(NamedTuple):
+    """Hindsight samples on cell numbers: the walk's map, where the agent stood, the goal, action and R."""
+
+    stages: np.ndarray
+    cells: np.ndarray
+    goals: np.ndarray
+    actions: np.ndarray
+    returns: np.ndarray
+    """(M,) float32."""
+
+
+def edit_segment_pairs(
+    segments: Segments,
+    walk: np.ndarray,
+    t: np.ndarray,
+    u: np.ndarray,
+    *,
+    distances: np.ndarray | None,
+    settings: EditSettings,
+) -> EditedCells:
+    """The samples of the given ``(walk, t, u)`` pairs (deterministic; `sample_goal_pairs` draws them).
+
+    ``distances`` (maps, C, C) are the BFS distances on each map, for shaping. Pairs whose goal is where the
+    agent already stands (a loop back to ``p_t``) are dropped.
+    """
+    start = segments.cell_start[walk]
+    here = start + t
+    # u*: the first return to p_u after t. Walk back from u over earlier visits of that cell while they lie
+    # after t; most pairs stop at once, a pair stops for good when no earlier visit is left.
+    first = start + u
+    previous = previous_visits(segments)
+    active = np.arange(len(first))
+    while active.size:
+        back = previous[first[active]]
+        later = back > here[active]
+        active = active[later]
+        first[active] = back[later]
+    keep = segments.cells[first] != segments.cells[here]
+    walk, t, here, first = walk[keep], t[keep], here[keep], first[keep]
+    steps = (first - here).astype(np.float64)
+    reward = np.full(len(t), settings.subgoal_reward, dtype=np.float64)
+    stages = segments.stages[walk]
+    if settings.shaping and len(t):
+        assert distances is not None, "shaping needs the maps' distances"
+        reward += distances[stages, segments.cells[here], segments.cells[first]] - steps
+    returns = (settings.gamma ** (steps - 1) * reward).astype(np.float32)
+    actions = segments.actions[segments.action_start[walk] + t]
+    return EditedCells(stages, segments.cells[here], segments.cells[first], actions, returns)
+
+
+def reverse_segments(segments: Segments, inverse_actions: np.ndarray) -> Segments:
+    """Every walk backwards, ``p_T .. p_0``, with ``inverse_actions`` (one per step, predicted for
+    ``p_{t+1} -> p_t``). Steps that did not move are dropped, so every reversed step is a real move."""
+    here, there = segments.step_cells()
+    moved = segments.cells[here] != segments.cells[there]
+    walk = segments.step_walk()
+    cell_walk = np.repeat(np.arange(len(segments.lengths)), segments.lengths + 1)
+    kept_cells = np.ones(len(segments.cells), dtype=bool)
+    kept_cells[there] = moved  # a walk's first cell always stays
+    cells = np.flatnonzero(kept_cells)
+    steps = np.flatnonzero(moved)
+    # each walk's kept cells and moves, walk by walk, latest first
+    cells = cells[np.lexsort((-cells, cell_walk[cells]))]
+    steps = steps[np.lexsort((-steps, walk[steps]))]
+    lengths = np.bincount(walk[steps], minlength=len(segments.lengths)).astype(np.int64)
+    return Segments(segments.cells[cells], np.asarray(inverse_actions, dtype=np.int64)[steps], lengths, segments.stages)
+
+
+def wrong_segment_moves(segments: Segments, next_cells: np.ndarray) -> np.ndarray:
+    """(sum(lengths),) bool: the action does not take ``c_t`` to ``c_{t+1}`` under the map's own dynamics
+    (``next_cells`` (maps, C, 4))."""
+    here, there = segments.step_cells()
+    stages = segments.stages[segments.step_walk()]
+    return next_cells[stages, segments.cells[here], segments.actions] != segments.cells[there]
+
+
+def cut_at_first_wrong(segments: Segments, wrong: np.ndarray) -> Segments:
+    """Each walk up to its first wrong step (a wrong step breaks the chain of positions)."""
+    walk = segments.step_walk()
+    start = segments.action_start
+    wrong_so_far = np.cumsum(wrong) - np.concatenate([[0], np.cumsum(wrong)])[start][walk]
+    kept_steps = wrong_so_far == 0
+    there = segments.step_cells()[1]
+    kept_cells = np.ones(len(segments.cells), dtype=bool)
+    kept_cells[there] = kept_steps
+    lengths = np.bincount(walk[kept_steps], minlength=len(segments.lengths)).astype(np.int64)
+    return Segments(segments.cells[kept_cells], segments.actions[kept_steps], lengths, segments.stages)
+
+
+class WalkEdit(NamedTuple):
+    samples: EditedCells
+    reverse_steps: int
+    """Steps in the reversed walks."""
+    wrong_reverse: int
+    """Reversed steps whose predicted action the env says is wrong."""
+
+
+def edit_walks(
+    segments: Segments,
+    *,
+    left_grid: np.ndarray,
+    inverse_actions: np.ndarray | None,
+    maps: Sequence[GridMap],
+    settings: EditSettings,
+    rng: np.random.Generator,
+    drop_wrong_reverse: bool = False,
+) -> WalkEdit:
+    """Forward editing of many walks at once, and backward editing when ``inverse_actions`` (one per step) are
+    given; walk ``i`` is on ``maps[segments.stages[i]]``. The samples of every forward walk come first, then
+    those of every reversed one.
+
+    ``drop_wrong_reverse`` cuts each reversed walk at the first step the env's dynamics contradict.
+    """
+    # The off-grid last step of a walk that left the grid goes, before either direction.
+    last = segments.action_start + segments.lengths - 1
+    dropped = last[np.asarray(left_grid, dtype=bool) & (segments.lengths > 0)]
+    if len(dropped):
+        kept_steps = np.ones(len(segments.actions), dtype=bool)
+        kept_steps[dropped] = False
+        kept_cells = np.ones(len(segments.cells), dtype=bool)
+        kept_cells[segments.step_cells()[1][dropped]] = False
+        lengths = segments.lengths - np.bincount(segments.step_walk()[dropped], minlength=len(segments.lengths))
+        segments = Segments(segments.cells[kept_cells], segments.actions[kept_steps], lengths, segments.stages)
+        if inverse_actions is not None:
+            inverse_actions = np.asarray(inverse_actions)[kept_steps]
+    parts = [segments]
+    reverse_steps = wrong = 0
+    if inverse_actions is not None:
+        reverse = reverse_segments(segments, inverse_actions)
+        next_cells = np.stack([tabulate(m).next_cell for m in maps])
+        bad = wrong_segment_moves(reverse, next_cells)
+        reverse_steps, wrong = len(reverse.actions), int(bad.sum())
+        if drop_wrong_reverse and wrong:
+            reverse = cut_at_first_wrong(reverse, bad)
+        parts.append(reverse)
+    distances = np.stack([all_pairs_distances(m) for m in maps]) if settings.shaping else None
+    edited = []
+    for part in parts:
+        walk, t, u = sample_goal_pairs(part.lengths, settings, rng)
+        edited.append(edit_segment_pairs(part, walk, t, u, distances=distances, settings=settings))
+    samples = EditedCells(*(np.concatenate(cols) for cols in zip(*edited, strict=True)))
+    return WalkEdit(samples, reverse_steps, wrong)
+
+
+def _one_walk(positions: np.ndarray, actions: np.ndarray, grid_map: GridMap) -> Segments:
+    return Segments.of([grid_map.cells_of(np.asarray(positions, dtype=np.int64))], [np.asarray(actions)], [0])
+
+
+def _on_positions(samples: EditedCells, grid_map: GridMap) -> EditedSamples:
+    return EditedSamples(
+        grid_map.positions_of(samples.cells).reshape(-1, 2),
+        grid_map.positions_of(samples.goals).reshape(-1, 2),
+        samples.actions,
+        samples.returns,
+    )
 
 
 def edit_pairs(
@@ -89,27 +311,19 @@ def edit_pairs(
     grid_map: GridMap,
     settings: EditSettings,
 ) -> EditedSamples:
-    """The samples of the given ``(t, u)`` pairs (deterministic; `edit_forward` draws the pairs).
-
-    Pairs whose goal is where the agent already stands (a loop back to ``p_t``) are dropped.
-    """
-    positions = np.asarray(positions, dtype=np.int64)
+    """The samples of the given ``(t, u)`` pairs of one trajectory (`edit_segment_pairs` for one walk)."""
     if len(t) == 0:
         return EditedSamples.empty()
-    cells = grid_map.cells_of(positions)
-    index = np.arange(len(cells))
-    same = cells[u][:, None] == cells[None, :]
-    first = same & (index[None, :] > t[:, None]) & (index[None, :] <= u[:, None])
-    u_star = np.argmax(first, axis=1)
-    keep = cells[u_star] != cells[t]
-    t, u_star = t[keep], u_star[keep]
-    steps = (u_star - t).astype(np.float64)
-    reward = np.full(len(t), settings.subgoal_reward, dtype=np.float64)
-    if settings.shaping:
-        shortest = all_pairs_distances(grid_map)[cells[t], cells[u_star]]
-        reward += shortest - steps
-    returns = (settings.gamma ** (steps - 1) * reward).astype(np.float32)
-    return EditedSamples(positions[t], positions[u_star], np.asarray(actions, dtype=np.int64)[t], returns)
+    distances = all_pairs_distances(grid_map)[None] if settings.shaping else None
+    samples = edit_segment_pairs(
+        _one_walk(positions, actions, grid_map),
+        np.zeros(len(t), dtype=np.int64),
+        np.asarray(t),
+        np.asarray(u),
+        distances=distances,
+        settings=settings,
+    )
+    return _on_positions(samples, grid_map)
 
 
 def edit_forward(
@@ -131,16 +345,15 @@ def reverse_trajectory(positions: np.ndarray, inverse_actions: np.ndarray) -> tu
     Steps that did not move are dropped, so every reversed step is a real move.
     """
     positions = np.asarray(positions, dtype=np.int64)
-    moved = np.any(positions[1:] != positions[:-1], axis=1)
-    kept = positions[np.concatenate([[True], moved])]
-    return kept[::-1].copy(), np.asarray(inverse_actions, dtype=np.int64)[moved][::-1].copy()
+    width = int(positions[:, 0].max(initial=0)) + 1  # any width that numbers the positions apart
+    cells = positions[:, 1] * width + positions[:, 0]
+    reverse = reverse_segments(Segments.of([cells], [np.zeros(len(cells) - 1)], [0]), inverse_actions)
+    return np.stack([reverse.cells % width, reverse.cells // width], axis=1), reverse.actions
 
 
 def wrong_moves(positions: np.ndarray, actions: np.ndarray, grid_map: GridMap) -> np.ndarray:
     """(T,) bool: the action does not take ``p_t`` to ``p_{t+1}`` under the map's own dynamics."""
-    table = tabulate(grid_map)
-    cells = grid_map.cells_of(positions)
-    return table.next_cell[cells[:-1], actions] != cells[1:]
+    return wrong_segment_moves(_one_walk(positions, actions, grid_map), tabulate(grid_map).next_cell[None])
 
 
 class EpisodeEdit(NamedTuple):
@@ -162,22 +375,22 @@ def edit_episode(
     rng: np.random.Generator,
     drop_wrong_reverse: bool = False,
 ) -> EpisodeEdit:
-    """Forward editing, and backward editing when ``inverse_actions`` (one per step) are given.
+    """Forward editing, and backward editing when ``inverse_actions`` (one per step) are given (`edit_walks`
+    for one trajectory).
 
     ``drop_wrong_reverse`` removes reversed steps the env's dynamics contradict (then the reversed trajectory is
     cut there, since a wrong step breaks the chain of positions).
     """
-    positions, actions = trim_off_grid(np.asarray(positions), np.asarray(actions), left_grid)
-    parts = [edit_forward(positions, actions, grid_map=grid_map, settings=settings, rng=rng)]
-    reverse_steps = wrong = 0
+    actions = np.asarray(actions)
     if inverse_actions is not None:
         inverse_actions = np.asarray(inverse_actions)[: len(actions)]
-        rev_pos, rev_act = reverse_trajectory(positions, inverse_actions)
-        reverse_steps = len(rev_act)
-        bad = wrong_moves(rev_pos, rev_act, grid_map) if reverse_steps else np.zeros(0, dtype=bool)
-        wrong = int(bad.sum())
-        if drop_wrong_reverse and wrong:
-            first_bad = int(np.argmax(bad))
-            rev_pos, rev_act = rev_pos[: first_bad + 1], rev_act[:first_bad]
-        parts.append(edit_forward(rev_pos, rev_act, grid_map=grid_map, settings=settings, rng=rng))
-    return EpisodeEdit(EditedSamples.concat(parts), reverse_steps, wrong)
+    edit = edit_walks(
+        _one_walk(positions, actions, grid_map),
+        left_grid=np.array([left_grid]),
+        inverse_actions=inverse_actions,
+        maps=[grid_map],
+        settings=settings,
+        rng=rng,
+        drop_wrong_reverse=drop_wrong_reverse,
+    )
+    return EpisodeEdit(_on_positions(edit.samples, grid_map), edit.reverse_steps, edit.wrong_reverse)

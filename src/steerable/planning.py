@@ -68,11 +68,28 @@ def distance_field(grid_map: GridMap, source: Pos) -> np.ndarray:
 
 @lru_cache(maxsize=16)
 def all_pairs_distances(grid_map: GridMap) -> np.ndarray:
-    """(num_cells, num_cells) BFS distances between cells numbered ``y * width + x`` (read-only, cached)."""
-    num_cells = grid_map.width * grid_map.height
-    table = np.full((num_cells, num_cells), UNREACHABLE, dtype=np.int64)
+    """(num_cells, num_cells) BFS distances between cells numbered ``y * width + x`` (read-only, cached).
+
+    Every source's BFS at once, one level per step: moves are symmetric on a grid, so a cell is one step past
+    the frontier when one of its neighbours is on it.
+    """
+    width, num_cells = grid_map.width, grid_map.width * grid_map.height
+    free = np.zeros(num_cells, dtype=bool)
+    neighbours = np.repeat(np.arange(num_cells)[:, None], len(Actions), axis=1)  # blocked moves stay
     for x, y in grid_map.free_cells:
-        table[y * grid_map.width + x] = distance_field(grid_map, (x, y)).ravel()
+        free[y * width + x] = True
+        for action in Actions:
+            (nx, ny), left = grid_map.step((x, y), action)
+            if not left:
+                neighbours[y * width + x, action] = ny * width + nx
+    reached = np.diag(free)
+    table = np.where(reached, 0, UNREACHABLE).astype(np.int64)
+    frontier, steps = reached.copy(), 0
+    while frontier.any():
+        steps += 1
+        frontier = frontier[:, neighbours].any(axis=2) & ~reached & free
+        table[frontier] = steps
+        reached |= frontier
     table.setflags(write=False)
     return table
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from steerable.config import TrainConfig
-from steerable.editing import EditSettings, edit_episode
+from steerable.editing import EditSettings, Segments, edit_walks
 from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID
 from steerable.envs.vector import Task, VectorTask, grid_task
@@ -205,6 +205,9 @@ def split_stages(
     """One finished episode as a `Trajectory` per stage: states ``s_0 .. s_{T-1}`` at each step's start, the cell
     each step entered and the actions. A stage's walk ends on its door (the cell entered), not on the next
     stage's start."""
+    if task.num_stages == 1:  # the grid: one walk
+        cells = np.concatenate([task.cell_of(states[:1]), entered])
+        return [Trajectory(task.grid_map.positions_of(cells), actions, left, 0)]
     stages = task.stage_of(states)
     cuts = (np.flatnonzero(stages[1:] != stages[:-1]) + 1).tolist()
     bounds = list(zip([0, *cuts], [*cuts, len(states)], strict=True))
@@ -250,44 +253,51 @@ class SubgoalLearner:
         )
         self.visit_counts = np.zeros((task.num_stages, self.height, self.width), dtype=np.int64)
         self.stats = {"edited_episodes": 0, "reverse_steps": 0, "wrong_reverse": 0, "subgoal_updates": 0}
+        self.edit_seconds = 0.0
+        """Wall time spent editing walks into D_s."""
 
     @property
     def visits(self) -> np.ndarray:
         """Visit counts of the edited trajectories: (H, W), or (stages, H, W) on a task of several stages."""
         return stage_visits(self.task, self.visit_counts)
 
-    def add_episode(self, trajectory: Trajectory) -> None:
-        """Edit one finished walk (forward, and backward with the inverse module's actions) into D_s."""
-        positions, actions = trajectory.positions, trajectory.actions
-        grid_map = self.task.maps[trajectory.stage]
-        cells = grid_map.cells_of(positions)
+    def add_walks(self, walks: Sequence[Trajectory]) -> None:
+        """Edit finished walks (forward, and backward with the inverse module's actions) into D_s.
+
+        All at once (`edit_walks`): the inverse module runs once for all the walks and D_s takes their samples
+        in one pass over its sum tree, neither of which changes while the walks are edited.
+        """
+        if not walks:
+            return
+        started = time.perf_counter()
+        grid_map = self.task.grid_map  # every stage's map numbers its cells alike
+        segments = Segments.of(
+            [grid_map.cells_of(w.positions) for w in walks], [w.actions for w in walks], [w.stage for w in walks]
+        )
         inverse_actions = None
-        if self.config.editing == "bidirectional" and len(actions):
-            inverse_actions = self.inverse_view.predict(cells[1:], cells[:-1])  # f(s_t+1, s_t)
-        edit = edit_episode(
-            positions,
-            actions,
-            left_grid=trajectory.left_grid,
+        if self.config.editing == "bidirectional":
+            here, there = segments.step_cells()
+            inverse_actions = self.inverse_view.predict(segments.cells[there], segments.cells[here])  # f(s_t+1, s_t)
+        edit = edit_walks(
+            segments,
+            left_grid=np.array([w.left_grid for w in walks]),
             inverse_actions=inverse_actions,
-            grid_map=grid_map,
+            maps=self.task.maps,
             settings=self.settings,
             rng=self.rng,
             drop_wrong_reverse=self.config.drop_wrong_reverse,
         )
         samples = edit.samples
-        keys = np.stack(
-            [
-                np.full(len(samples.actions), trajectory.stage),
-                grid_map.cells_of(samples.positions),
-                grid_map.cells_of(samples.goals),
-            ],
-            1,
-        )
-        self.replay.add(keys, samples.actions, samples.returns)
-        self.visit_counts[trajectory.stage].reshape(-1)[np.unique(cells)] += 1
-        self.stats["edited_episodes"] += 1
+        self.replay.add(np.stack([samples.stages, samples.cells, samples.goals], 1), samples.actions, samples.returns)
+        num_cells = grid_map.width * grid_map.height
+        walk_of_cell = np.repeat(np.arange(len(walks)), segments.lengths + 1)
+        visited = np.unique(walk_of_cell * num_cells + segments.cells)  # each walk's distinct cells, once
+        on_stage = segments.stages[visited // num_cells] * num_cells + visited % num_cells
+        self.visit_counts += np.bincount(on_stage, minlength=self.visit_counts.size).reshape(self.visit_counts.shape)
+        self.stats["edited_episodes"] += len(walks)
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
+        self.edit_seconds += time.perf_counter() - started
 
     def sample(self) -> tuple[np.ndarray, SILBatch]:
         """A batch of D_s and its goal features."""
@@ -340,8 +350,9 @@ def learn_subgoals(
     rng = seed_everything(derive_seed(config.seed, "subgoal"), torch_threads=config.torch_threads)
     net = SubgoalNet(goal_feature_dim(task.num_stages), config.subgoal_hidden)
     learner = SubgoalLearner(net, config, task, inverse, rng)
-    for trajectory in trajectories:
-        learner.add_episode(trajectory)
+    walks = list(trajectories)
+    for begin in range(0, len(walks), 500):  # batches well below D_s's capacity: the FIFO's slots as walk by walk
+        learner.add_walks(walks[begin : begin + 500])
     if len(learner.replay):
         for _ in range(config.subgoal_updates_after):
             learner.update()
@@ -454,7 +465,7 @@ def train(
             inverse_holdout.add(rows[holdout])
             inverse_train.add(rows[~holdout])
             if learner is not None and for_subgoals:
-                learner.add_episode(walk)
+                learner.add_walks([walk])
         if for_subgoals:
             kept.append(walks)
         if keep_last:
@@ -793,6 +804,7 @@ def train(
         "updates": update,
         "policy_seconds": policy_seconds,
         "subgoal_seconds": time.perf_counter() - subgoal_started,
+        "edit_seconds": learner.edit_seconds if learner is not None else 0.0,
         "train_seconds": time.perf_counter() - started,
         "env_steps_per_second": global_step / max(policy_seconds, 1e-9),
         "final_success_rate": float(np.mean(recent_success)) if recent_success else 0.0,

@@ -165,7 +165,9 @@ class GridMap:
     def positions_of(self, cells: np.ndarray) -> np.ndarray:
         """Positions ``[x, y]`` (N, 2) of cell numbers, the inverse of `cells_of`."""
         cells = np.asarray(cells)
-        return np.stack([cells % self.width, cells // self.width], axis=-1)
+        positions = np.empty((*cells.shape, 2), dtype=cells.dtype)
+        np.divmod(cells, self.width, out=(positions[..., 1], positions[..., 0]))
+        return positions
 
     def normalise(self, pos: Pos) -> np.ndarray:
         """The observation of a position: float32 ``[x / (W - 1), y / (H - 1)]`` (0 on a 1-cell axis)."""
