@@ -447,6 +447,7 @@ def train(
     first_cleared: int | None = None
 
     sil_pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    moves_pending: list[tuple[np.ndarray, np.ndarray]] = []
 
     def finish(
         index: int, states: np.ndarray, entered: np.ndarray, actions: np.ndarray, rewards: np.ndarray, left: bool
@@ -462,8 +463,7 @@ def train(
             moved = (cells[1:] != cells[:-1]).nonzero()[0]
             rows = np.column_stack([cells[moved], cells[moved + 1], walk.actions[moved]])
             holdout = rng.random(len(rows)) < config.inverse_holdout
-            inverse_holdout.add(rows[holdout])
-            inverse_train.add(rows[~holdout])
+            moves_pending.append((rows, holdout))
             if learner is not None and for_subgoals:
                 learner.add_walks([walk])
         if for_subgoals:
@@ -632,6 +632,11 @@ def train(
             states_, actions_, returns_ = (np.concatenate(parts) for parts in zip(*sil_pending, strict=True))
             sil.add(states_[:, None], actions_, returns_)
             sil_pending.clear()
+        if moves_pending:  # and their moves into the inverse module's buffers, in the same order as one by one
+            rows, holdout = (np.concatenate(parts) for parts in zip(*moves_pending, strict=True))
+            inverse_holdout.add(rows[holdout])
+            inverse_train.add(rows[~holdout])
+            moves_pending.clear()
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages. Each network runs once per distinct
         # state of the batch, and per-sample gradients are summed by state (`steerable.numpy_nets`).
