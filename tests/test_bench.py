@@ -61,5 +61,6 @@ def test_bench_files_have_the_contract_keys(tmp_path):
     text = md.read_text()
     assert text == bench_markdown(results, command="steerable bench --out X --quick")
     assert "`steerable bench --out X --quick`" in text and "(ours / A2C: 0.50)" in text
+    assert "| ours / A2C, round by round | 0.45, 0.48, 0.63 |" in text
     assert "the median of 3 rounds" in text and "policy network 0.3 s, editing 0.1 s, 0.5 s in all" in text
     assert "not reached within 45 s" in text and "1.0 s, 100 env steps, steps/optimal 1.000" in text

@@ -320,6 +320,7 @@ def bench_markdown(results: dict[str, Any], *, command: str) -> str:
             f"(ours / A2C: {results['ratios']['steerable_over_sb3_a2c']:.2f}) |",
             f"| Stable-Baselines3 PPO, MlpPolicy, {TrainConfig().num_envs} envs | {t['sb3_ppo']:,.0f} env steps/s "
             f"(ours / PPO: {results['ratios']['steerable_over_sb3_ppo']:.2f}) |",
+            *_round_rows(results),
             f"| batched env alone (limit) | {t['env_limit']:,.0f} env steps/s |",
             f"| policy forward pass alone, batch of {TrainConfig().num_envs} (limit) | "
             f"{t['forward_limit']:,.0f} samples/s |",
@@ -340,6 +341,17 @@ def bench_markdown(results: dict[str, Any], *, command: str) -> str:
             "",
         ]
     )
+
+
+def _round_rows(results: dict[str, Any]) -> list[str]:
+    """Each round's ratios, so that the spread behind the medians shows."""
+    rounds = results.get("throughput_rounds", {})
+    rows = []
+    for peer, label in (("sb3_a2c", "A2C"), ("sb3_ppo", "PPO")):
+        if rounds.get("steerable") and rounds.get(peer):
+            ratios = ", ".join(f"{a / b:.2f}" for a, b in zip(rounds["steerable"], rounds[peer], strict=True))
+            rows.append(f"| ours / {label}, round by round | {ratios} |")
+    return rows
 
 
 def _rounds(results: dict[str, Any]) -> int:
