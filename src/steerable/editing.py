@@ -10,7 +10,9 @@ Backward: the trajectory reversed, ``p_T .. p_0``, with the actions the inverse 
 reversed step, ``a_hat = argmax f(p_{t+1}, p_t)``; steps that did not move are dropped (the off-grid last step
 is dropped before either direction). Then the same editing.
 
-All functions here are pure: positions in, arrays out.
+All functions here are pure: positions in, arrays out. The work is done on many walks at once
+(`edit_walks` on concatenated `Segments`, cell numbers in and out); the one-trajectory functions
+(`edit_episode`, `edit_pairs`, `reverse_trajectory`, `wrong_moves`) are the same code for one walk.
 """
 
 from __future__ import annotations
@@ -104,6 +106,10 @@ class Segments(NamedTuple):
         """(sum(lengths),) the walk of every step."""
         return np.repeat(np.arange(len(self.lengths)), self.lengths)
 
+    def cell_walk(self) -> np.ndarray:
+        """(len(cells),) the walk of every cell."""
+        return np.repeat(np.arange(len(self.lengths)), self.lengths + 1)
+
     def step_cells(self) -> tuple[np.ndarray, np.ndarray]:
         """Global indices into ``cells`` of every step's start and end."""
         walk = self.step_walk()
@@ -136,8 +142,7 @@ def sample_goal_steps(
 
 def previous_visits(segments: Segments) -> np.ndarray:
     """For every cell index, the index of the same walk's previous visit to that cell (-1 for a first visit)."""
-    walk = np.repeat(np.arange(len(segments.lengths)), segments.lengths + 1)
-    key = walk * (int(segments.cells.max(initial=0)) + 1) + segments.cells
+    key = segments.cell_walk() * (int(segments.cells.max(initial=0)) + 1) + segments.cells
     order = np.argsort(key, kind="stable")  # visits of one cell in one walk, in the order they happened
     again = key[order[1:]] == key[order[:-1]]
     previous = np.full(len(key), -1, dtype=np.int64)
@@ -201,7 +206,7 @@ def reverse_segments(segments: Segments, inverse_actions: np.ndarray) -> Segment
     here, there = segments.step_cells()
     moved = segments.cells[here] != segments.cells[there]
     walk = segments.step_walk()
-    cell_walk = np.repeat(np.arange(len(segments.lengths)), segments.lengths + 1)
+    cell_walk = segments.cell_walk()
     kept_cells = np.ones(len(segments.cells), dtype=bool)
     kept_cells[there] = moved  # a walk's first cell always stays
     cells = np.flatnonzero(kept_cells)

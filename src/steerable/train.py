@@ -253,8 +253,7 @@ class SubgoalLearner:
         )
         self.visit_counts = np.zeros((task.num_stages, self.height, self.width), dtype=np.int64)
         self.stats = {"edited_episodes": 0, "reverse_steps": 0, "wrong_reverse": 0, "subgoal_updates": 0}
-        self.edit_seconds = 0.0
-        """Wall time spent editing walks into D_s."""
+        self.edit_seconds = 0.0  # wall time spent editing walks into D_s
 
     @property
     def visits(self) -> np.ndarray:
@@ -290,8 +289,7 @@ class SubgoalLearner:
         samples = edit.samples
         self.replay.add(np.stack([samples.stages, samples.cells, samples.goals], 1), samples.actions, samples.returns)
         num_cells = grid_map.width * grid_map.height
-        walk_of_cell = np.repeat(np.arange(len(walks)), segments.lengths + 1)
-        visited = np.unique(walk_of_cell * num_cells + segments.cells)  # each walk's distinct cells, once
+        visited = np.unique(segments.cell_walk() * num_cells + segments.cells)  # each walk's distinct cells, once
         on_stage = segments.stages[visited // num_cells] * num_cells + visited % num_cells
         self.visit_counts += np.bincount(on_stage, minlength=self.visit_counts.size).reshape(self.visit_counts.shape)
         self.stats["edited_episodes"] += len(walks)
