@@ -1,4 +1,5 @@
-"""Writing results safely: a file is replaced whole or not at all, so nothing already written is lost."""
+"""Reading input files with one-line errors, and writing results safely: a file is replaced whole or not at all,
+so nothing already written is lost."""
 
 from __future__ import annotations
 
@@ -9,6 +10,20 @@ from pathlib import Path
 from typing import Any
 
 from steerable.errors import InputError
+
+
+def read_text_file(path: str | Path, kind: str) -> str:
+    """The UTF-8 text of ``path``; a missing file, a directory or undecodable bytes are one `InputError` line
+    naming ``kind`` (say "map file")."""
+    path = Path(path)
+    try:
+        return path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such {kind}") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a directory, not a {kind}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:

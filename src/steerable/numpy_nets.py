@@ -161,6 +161,15 @@ def sum_rows(index: Array, values: Array, num_rows: int) -> Array:
     return np.bincount(index, weights=values, minlength=num_rows).astype(np.float32)
 
 
+def log_prob_grads(probs: Array, index: Array, actions: Array, scale: Array) -> Array:
+    """d/d logits of ``-sum_i scale_i log pi(actions_i | row index_i)`` per row (U, A), given the rows' softmax
+    ``probs``: each row's probabilities times its samples' summed scale, less that scale per action taken."""
+    num_rows, num_actions = probs.shape
+    grads = probs * sum_rows(index, scale, num_rows)[:, None]
+    grads -= sum_rows(index * num_actions + actions, scale, num_rows * num_actions).reshape(num_rows, -1)
+    return grads
+
+
 def log_softmax(logits: Array) -> Array:
     shifted = logits - logits.max(axis=-1, keepdims=True)
     return shifted - np.log(np.exp(shifted).sum(axis=-1, keepdims=True))

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
 
-from steerable.numpy_nets import sum_rows
+from steerable.numpy_nets import log_prob_grads, sum_rows
 
 _EPS = 1e-8
 
@@ -206,7 +206,7 @@ def sil_grads(
     summed over its samples. The numpy training loops use it; a test checks it against `sil_loss` under torch's
     autograd.
     """
-    n, num_rows, num_actions = len(actions), len(logits), logits.shape[1]
+    n, num_rows = len(actions), len(logits)
     index = np.arange(n) if index is None else index
     diff = returns - values[index]
     advantages = np.maximum(diff, 0.0)
@@ -222,9 +222,7 @@ def sil_grads(
     chosen = shifted[index, actions] - np.log(total[:, 0])[index]  # log pi(a|s)
     policy = float(-(chosen * weighted).mean())
     value = float(0.5 * (advantages * weighted).mean())
-    # d/d logit_k of -log softmax_a, weighted: p_k - [k == a], summed per row.
     scale = weighted / n
-    g_logits = probs * sum_rows(index, scale, num_rows)[:, None]
-    g_logits -= sum_rows(index * num_actions + actions, scale, num_rows * num_actions).reshape(num_rows, -1)
+    g_logits = log_prob_grads(probs, index, actions, scale)
     g_values = sum_rows(index, scale * passes, num_rows) * np.float32(-value_coef)
     return g_logits.astype(np.float32), g_values, advantages.astype(np.float32), policy, value

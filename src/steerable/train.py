@@ -42,6 +42,7 @@ from steerable.numpy_nets import (
     distinct_rows,
     flat,
     flatten_parameters,
+    log_prob_grads,
     log_softmax,
     one_hot,
     sum_rows,
@@ -173,16 +174,14 @@ def policy_gradient_grads(
     ``logits`` holds one row per sample, or with ``index`` (B,) one row per distinct state (as `sil_grads`);
     the gradient is then per row, summed over its samples.
     """
-    n, num_rows, num_actions = len(actions), len(logits), logits.shape[1]
+    n, num_rows = len(actions), len(logits)
     index = np.arange(n) if index is None else index
     log_probs = log_softmax(logits)
     probs = np.exp(log_probs)
     entropy = -(probs * log_probs).sum(-1)
     share = sum_rows(index, np.ones(n), num_rows) / n  # each row's share of the samples
     pg_loss = float(-(log_probs[index, actions] * advantages).mean())
-    scale = advantages / n
-    grads = probs * sum_rows(index, scale, num_rows)[:, None]
-    grads -= sum_rows(index * num_actions + actions, scale, num_rows * num_actions).reshape(num_rows, -1)
+    grads = log_prob_grads(probs, index, actions, advantages / n)
     grads += ent_coef * probs * (log_probs + entropy[:, None]) * share[:, None]  # dH/dz_k = -p_k (log p_k + H)
     return grads.astype(np.float32), pg_loss, float((entropy * share).sum())
 

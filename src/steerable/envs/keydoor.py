@@ -16,6 +16,7 @@ from steerable.envs.maps import Actions, GridMap, Pos, parse_rows
 from steerable.envs.registry import check_env_args
 from steerable.envs.render import render_ansi, render_rgb
 from steerable.errors import InputError
+from steerable.files import read_text_file
 
 KEYDOOR_CHARS = frozenset(".#SKPD")
 KEY_REWARD = 10.0
@@ -74,16 +75,7 @@ def stage_rows(stage: Stage) -> list[str]:
 
 def stages_from_file(path: str | Path) -> tuple[Stage, ...]:
     """Stages from a text file of ASCII blocks separated by blank lines (see `parse_stages`)."""
-    path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such key-door stages file") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a key-door stages file") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    return parse_stages(text, source=str(path))
+    return parse_stages(read_text_file(path, "key-door stages file"), source=str(path))
 
 
 def default_stages() -> tuple[Stage, ...]:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from steerable.errors import InputError
+from steerable.files import read_text_file
 
 Pos = tuple[int, int]
 
@@ -97,14 +98,7 @@ class GridMap:
     def from_file(cls, path: str | Path) -> GridMap:
         """Read a map from a text file of ASCII rows (blank lines at the ends are ignored)."""
         path = Path(path)
-        try:
-            text = path.read_bytes().decode("utf-8")
-        except FileNotFoundError:
-            raise InputError(f"{path}: no such map file") from None
-        except IsADirectoryError:
-            raise InputError(f"{path}: is a directory, not a map file") from None
-        except UnicodeDecodeError:
-            raise InputError(f"{path}: not a UTF-8 text file") from None
+        text = read_text_file(path, "map file")
         rows = [line.rstrip("\r") for line in text.strip("\n").split("\n")]
         try:
             return cls.from_rows(rows)
