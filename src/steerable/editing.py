@@ -18,6 +18,7 @@ All functions here are pure: positions in, arrays out. The work is done on many 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -279,19 +280,35 @@ def edit_walks(
     reverse_steps = wrong = 0
     if inverse_actions is not None:
         reverse = reverse_segments(segments, inverse_actions)
-        next_cells = np.stack([tabulate(m).next_cell for m in maps])
+        next_cells = _stacked_next_cells(tuple(maps))
         bad = wrong_segment_moves(reverse, next_cells)
         reverse_steps, wrong = len(reverse.actions), int(bad.sum())
         if drop_wrong_reverse and wrong:
             reverse = cut_at_first_wrong(reverse, bad)
         parts.append(reverse)
-    distances = np.stack([all_pairs_distances(m) for m in maps]) if settings.shaping else None
+    distances = _stacked_distances(tuple(maps)) if settings.shaping else None
     edited = []
     for part in parts:
         walk, t, u = sample_goal_pairs(part.lengths, settings, rng)
         edited.append(edit_segment_pairs(part, walk, t, u, distances=distances, settings=settings))
     samples = EditedCells(*(np.concatenate(cols) for cols in zip(*edited, strict=True)))
     return WalkEdit(samples, reverse_steps, wrong)
+
+
+@lru_cache(maxsize=16)
+def _stacked_next_cells(maps: tuple[GridMap, ...]) -> np.ndarray:
+    """(maps, C, 4) `tabulate`'s next cells; cached, since walks edited one at a time would stack them anew."""
+    stacked = np.stack([tabulate(m).next_cell for m in maps])
+    stacked.setflags(write=False)
+    return stacked
+
+
+@lru_cache(maxsize=16)
+def _stacked_distances(maps: tuple[GridMap, ...]) -> np.ndarray:
+    """(maps, C, C) `all_pairs_distances`, cached like `_stacked_next_cells`."""
+    stacked = np.stack([all_pairs_distances(m) for m in maps])
+    stacked.setflags(write=False)
+    return stacked
 
 
 def _one_walk(positions: np.ndarray, actions: np.ndarray, grid_map: GridMap) -> Segments:
@@ -319,7 +336,7 @@ def edit_pairs(
     """The samples of the given ``(t, u)`` pairs of one trajectory (`edit_segment_pairs` for one walk)."""
     if len(t) == 0:
         return EditedSamples.empty()
-    distances = all_pairs_distances(grid_map)[None] if settings.shaping else None
+    distances = _stacked_distances((grid_map,)) if settings.shaping else None
     samples = edit_segment_pairs(
         _one_walk(positions, actions, grid_map),
         np.zeros(len(t), dtype=np.int64),
@@ -358,7 +375,7 @@ def reverse_trajectory(positions: np.ndarray, inverse_actions: np.ndarray) -> tu
 
 def wrong_moves(positions: np.ndarray, actions: np.ndarray, grid_map: GridMap) -> np.ndarray:
     """(T,) bool: the action does not take ``p_t`` to ``p_{t+1}`` under the map's own dynamics."""
-    return wrong_segment_moves(_one_walk(positions, actions, grid_map), tabulate(grid_map).next_cell[None])
+    return wrong_segment_moves(_one_walk(positions, actions, grid_map), _stacked_next_cells((grid_map,)))
 
 
 class EpisodeEdit(NamedTuple):

@@ -204,9 +204,6 @@ def split_stages(
     """One finished episode as a `Trajectory` per stage: states ``s_0 .. s_{T-1}`` at each step's start, the cell
     each step entered and the actions. A stage's walk ends on its door (the cell entered), not on the next
     stage's start."""
-    if task.num_stages == 1:  # the grid: one walk
-        cells = np.concatenate([task.cell_of(states[:1]), entered])
-        return [Trajectory(task.grid_map.positions_of(cells), actions, left, 0)]
     stages = task.stage_of(states)
     cuts = (np.flatnonzero(stages[1:] != stages[:-1]) + 1).tolist()
     bounds = list(zip([0, *cuts], [*cuts, len(states)], strict=True))
