@@ -175,3 +175,21 @@ def test_gradients_per_distinct_state_equal_the_per_sample_ones():
         actor.backward(cache_rows, sil_rows[0], sil_rows[1], None),
         tol=1e-6,
     )
+
+
+def test_gradients_without_losses_are_the_same():
+    """The loops skip the loss scalars on updates they do not log; the gradients must not change."""
+    logits, values = RNG.standard_normal((20, 4)).astype(np.float32), RNG.standard_normal(20).astype(np.float32)
+    index = RNG.integers(20, size=64)
+    actions, advantages = RNG.integers(4, size=64), RNG.standard_normal(64).astype(np.float32)
+    returns, weights = RNG.random(64).astype(np.float32), RNG.random(64).astype(np.float32)
+    with_pg = policy_gradient_grads(logits, actions, advantages, ent_coef=0.01, index=index)
+    without_pg = policy_gradient_grads(logits, actions, advantages, ent_coef=0.01, index=index, losses=False)
+    np.testing.assert_array_equal(with_pg[0], without_pg[0])
+    assert np.isfinite(with_pg[1:]).all() and np.isnan(without_pg[1:]).all()
+    kwargs = {"value_coef": 0.1, "weights": weights, "max_advantage": 0.5, "index": index}
+    with_sil = sil_grads(logits, values, actions, returns, **kwargs)
+    without_sil = sil_grads(logits, values, actions, returns, losses=False, **kwargs)
+    for a, b in zip(with_sil[:3], without_sil[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.isfinite(with_sil[3:]).all() and np.isnan(without_sil[3:]).all()

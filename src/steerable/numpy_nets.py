@@ -34,6 +34,19 @@ class _Layer:
     slope: float = 0.01
 
 
+def _layer_output(layer: _Layer, x: Array) -> Array:
+    """``activation(x W^T + b)``, in place on the new array."""
+    z = x @ layer.weight.T
+    z += layer.bias
+    if layer.activation == "tanh":
+        return np.tanh(z, out=z)
+    if layer.activation == "relu":
+        return np.maximum(z, 0, out=z)
+    if layer.activation == "leaky":
+        return np.where(z > 0, z, z * layer.slope)
+    return z
+
+
 class NumpyMLP:
     """A view of one or more ``nn.Sequential`` stacks of Linear layers and Tanh/ReLU/LeakyReLU activations."""
 
@@ -58,18 +71,16 @@ class NumpyMLP:
         """Output and the cache `backward` needs (each layer's input and output)."""
         cache = []
         for layer in self.layers:
-            z = x @ layer.weight.T + layer.bias
-            if layer.activation == "tanh":
-                y = np.tanh(z)
-            elif layer.activation == "relu":
-                y = np.maximum(z, 0)
-            elif layer.activation == "leaky":
-                y = np.where(z > 0, z, z * layer.slope)
-            else:
-                y = z
+            y = _layer_output(layer, x)
             cache += [x, y]
             x = y
         return x, cache
+
+    def apply(self, x: Array) -> Array:
+        """The output alone (no cache), for acting."""
+        for layer in self.layers:
+            x = _layer_output(layer, x)
+        return x
 
     def backward(self, cache: list[Array], grad_out: Array, *, need_input: bool = False) -> tuple[list[Array], Array]:
         """Gradients of every parameter (in `params` order) given d loss / d output, and d loss / d input."""
@@ -205,9 +216,7 @@ class NumpyActorCritic:
 
     def logits(self, x: Array) -> Array:
         """The policy head alone (B, 4), for acting."""
-        h, _ = self.trunk.forward(x)
-        layer = self.heads[0].layers[0]
-        return h @ layer.weight.T + layer.bias
+        return self.heads[0].apply(self.trunk.apply(x))
 
     def forward(self, x: Array) -> tuple[Array, Array, Array, tuple[list[Array], Array, Array]]:
         """Logits (B, 4), extrinsic value (B,), intrinsic value (B,), and the cache for `backward`."""

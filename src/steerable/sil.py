@@ -197,9 +197,10 @@ def sil_grads(
     weights: np.ndarray | None = None,
     max_advantage: float | None = None,
     index: np.ndarray | None = None,
+    losses: bool = True,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
     """`sil_loss` by hand: d total / d logits (U, 4), d total / d values (U,), ``(R - V)+`` (B,), policy and value
-    loss.
+    loss (NaN with ``losses=False``: the training loops compute them only on the updates they log).
 
     ``logits`` and ``values`` hold one row per sample, or with ``index`` (B,) one row per distinct state, each
     sample reading row ``index[i]`` (`steerable.numpy_nets.distinct_rows`); the gradients are then per row,
@@ -219,10 +220,12 @@ def sil_grads(
     exp = np.exp(shifted)
     total = exp.sum(axis=-1, keepdims=True)
     probs = exp / total
-    chosen = shifted[index, actions] - np.log(total[:, 0])[index]  # log pi(a|s)
-    policy = float(-(chosen * weighted).mean())
-    value = float(0.5 * (advantages * weighted).mean())
+    policy = value = float("nan")
+    if losses:
+        chosen = shifted[index, actions] - np.log(total[:, 0])[index]  # log pi(a|s)
+        policy = float(-(chosen * weighted).mean())
+        value = float(0.5 * (advantages * weighted).mean())
     scale = weighted / n
     g_logits = log_prob_grads(probs, index, actions, scale)
     g_values = sum_rows(index, scale * passes, num_rows) * np.float32(-value_coef)
-    return g_logits.astype(np.float32), g_values, advantages.astype(np.float32), policy, value
+    return g_logits.astype(np.float32, copy=False), g_values, advantages.astype(np.float32, copy=False), policy, value

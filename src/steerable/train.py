@@ -168,8 +168,10 @@ def policy_gradient_grads(
     *,
     ent_coef: float,
     index: np.ndarray | None = None,
+    losses: bool = True,
 ) -> tuple[np.ndarray, float, float]:
-    """d/d logits of ``-mean(log pi(a) A) - ent_coef * mean(H)``, with the policy loss and mean entropy H.
+    """d/d logits of ``-mean(log pi(a) A) - ent_coef * mean(H)``, with the policy loss and mean entropy H (NaN
+    with ``losses=False``).
 
     ``logits`` holds one row per sample, or with ``index`` (B,) one row per distinct state (as `sil_grads`);
     the gradient is then per row, summed over its samples.
@@ -180,9 +182,11 @@ def policy_gradient_grads(
     probs = np.exp(log_probs)
     entropy = -(probs * log_probs).sum(-1)
     share = sum_rows(index, np.ones(n), num_rows) / n  # each row's share of the samples
-    pg_loss = float(-(log_probs[index, actions] * advantages).mean())
     grads = log_prob_grads(probs, index, actions, advantages / n)
     grads += ent_coef * probs * (log_probs + entropy[:, None]) * share[:, None]  # dH/dz_k = -p_k (log p_k + H)
+    if not losses:
+        return grads.astype(np.float32), float("nan"), float("nan")
+    pg_loss = float(-(log_probs[index, actions] * advantages).mean())
     return grads.astype(np.float32), pg_loss, float((entropy * share).sum())
 
 
@@ -190,11 +194,11 @@ def nstep_returns(
     rewards: np.ndarray, dones: np.ndarray, values: np.ndarray, last_values: np.ndarray, gamma: float
 ) -> np.ndarray:
     """n-step returns (T, N) bootstrapped from ``last_values``; ``dones[t]`` cuts after step t."""
-    returns = np.zeros_like(rewards)
+    keep = gamma * (1.0 - dones)  # gamma, or 0 after a done: the same products as gamma * running * (1 - done)
+    returns = np.empty_like(rewards)
     running = last_values
     for t in range(len(rewards) - 1, -1, -1):
-        running = rewards[t] + gamma * running * (1.0 - dones[t])
-        returns[t] = running
+        running = returns[t] = rewards[t] + running * keep[t]
     return returns
 
 
@@ -285,7 +289,9 @@ class SubgoalLearner:
         samples = edit.samples
         self.replay.add(np.stack([samples.stages, samples.cells, samples.goals], 1), samples.actions, samples.returns)
         num_cells = grid_map.width * grid_map.height
-        visited = np.unique(segments.cell_walk() * num_cells + segments.cells)  # each walk's distinct cells, once
+        seen = np.zeros(len(walks) * num_cells, dtype=bool)  # each walk's distinct cells, once
+        seen[segments.cell_walk() * num_cells + segments.cells] = True
+        visited = np.flatnonzero(seen)
         on_stage = segments.stages[visited // num_cells] * num_cells + visited % num_cells
         self.visit_counts += np.bincount(on_stage, minlength=self.visit_counts.size).reshape(self.visit_counts.shape)
         self.stats["edited_episodes"] += len(walks)
@@ -588,7 +594,7 @@ def train(
     while num_episodes < config.episodes and not stopped:
         # --- simulation stage
         for step in range(num_steps):
-            states = venv.states.copy()
+            states = venv.states  # `step` replaces it, never writes into it
             actions = sample_actions(actor.logits(policy_in[states]), rng)
             out = venv.step(actions)
             buf_states[step], buf_next[step], buf_actions[step] = states, out.states, actions
@@ -622,6 +628,8 @@ def train(
                     num_episodes += 1
                 lengths[i] = 0
         global_step += num_steps * num_envs
+        # Losses are metrics only: computed on the updates that log them.
+        logs = (update + 1) % config.log_every == 0 or num_episodes >= config.episodes
         if sil_pending:  # the rollout's episodes into D at once: one pass over the sum tree
             states_, actions_, returns_ = (np.concatenate(parts) for parts in zip(*sil_pending, strict=True))
             sil.add(states_[:, None], actions_, returns_)
@@ -646,7 +654,7 @@ def train(
             buf_rewards, buf_dones, v_ext.reshape(num_steps, num_envs), last_ext, config.gamma
         ).reshape(-1)
         advantages = config.ext_coef * (ext_returns - v_ext)
-        value_loss = 0.5 * float(((ext_returns - v_ext) ** 2).mean())
+        value_loss = 0.5 * float(((ext_returns - v_ext) ** 2).mean()) if logs else 0.0
         g_ext = sum_rows(index, -config.vf_coef * (ext_returns - v_ext) / n, num_rows)
         g_int = None
         rnd_grads: list[np.ndarray] | None = None
@@ -656,7 +664,7 @@ def train(
             next_rows = distinct_rows(buf_next.reshape(-1), task.num_states)
             mean = rnd.obs_rms.mean.numpy().astype(np.float32)
             std = np.sqrt(rnd.obs_rms.var.numpy() + 1e-8).astype(np.float32)
-            x = np.clip((rnd_in[next_rows.states] - mean) / std, -5.0, 5.0).astype(np.float32)
+            x = np.clip((rnd_in[next_rows.states] - mean) / std, -5.0, 5.0).astype(np.float32, copy=False)
             prediction, prediction_cache = predictor.forward(x)
             error = prediction - rnd_target.forward(x)[0]
             novelty = (error**2).mean(-1)[next_rows.index]  # the predictor's error: the bonus, and its loss
@@ -672,14 +680,20 @@ def train(
                 int_rewards, int_dones, v_int.reshape(num_steps, num_envs), last_int, config.int_gamma
             ).reshape(-1)
             advantages = advantages + config.int_coef * (int_returns - v_int)
-            value_loss += 0.5 * float(((int_returns - v_int) ** 2).mean())
+            if logs:
+                value_loss += 0.5 * float(((int_returns - v_int) ** 2).mean())
             g_int = sum_rows(index, -config.vf_coef * (int_returns - v_int) / n, num_rows)
-            rnd_loss = float(novelty.mean())
+            rnd_loss = float(novelty.mean()) if logs else 0.0
             # d mean(error^2) / d prediction, summed over each state's samples
             per_state = sum_rows(next_rows.index, np.full(n, 2 / (n * error.shape[1])), len(next_rows.states))
             rnd_grads = list(predictor.backward(prediction_cache, error * per_state[:, None])[0])
         g_logits, pg_loss, entropy = policy_gradient_grads(
-            logits, buf_actions.reshape(-1), advantages.astype(np.float32), ent_coef=config.ent_coef, index=index
+            logits,
+            buf_actions.reshape(-1),
+            advantages.astype(np.float32),
+            ent_coef=config.ent_coef,
+            index=index,
+            losses=logs,
         )
         # --- the inverse module, online on real moving transitions
         inv_loss = 0.0
@@ -688,7 +702,8 @@ def train(
             inv_rows = inverse_train.sample(config.inverse_batch, rng)
             inv_logits, inv_cache = inverse_view.forward(inv_rows[:, 0], inv_rows[:, 1])
             inv_log_probs = log_softmax(inv_logits)
-            inv_loss = float(-inv_log_probs[np.arange(len(inv_rows)), inv_rows[:, 2]].mean())
+            if logs:
+                inv_loss = float(-inv_log_probs[np.arange(len(inv_rows)), inv_rows[:, 2]].mean())
             g_inv = (np.exp(inv_log_probs) - one_hot(inv_rows[:, 2], inv_logits.shape[1])) / len(inv_rows)
             inv_grads = list(inverse_view.mlp.backward(inv_cache, g_inv.astype(np.float32))[0])
         step_on(
@@ -718,6 +733,7 @@ def train(
                     weights=batches.weights[part],
                     max_advantage=1.0,
                     index=sil_rows.index,
+                    losses=logs and k == config.sil_updates - 1,  # the last one's value loss is logged
                 )
                 step_on(actor.backward(cache_b, g_lo, g_v, None), False)
                 new_priorities.append(clipped_adv)
@@ -734,6 +750,7 @@ def train(
                     batch.returns,
                     value_coef=config.sil_value_coef,
                     weights=batch.weights,
+                    losses=False,
                 )
                 step_on(actor.backward(cache_b, g_lo, g_v, None), False)
 
@@ -743,7 +760,7 @@ def train(
                 learner.update()
 
         update += 1
-        if update % config.log_every == 0 or num_episodes >= config.episodes:
+        if logs:
             inverse_accuracy = holdout_accuracy(inverse_view, inverse_holdout)
             elapsed = time.perf_counter() - started
             row = {

@@ -216,6 +216,13 @@ class VectorTask:
         self.start_state = task.start_state
         self.states = np.full(num_envs, self.start_state, dtype=np.int64)
         self.num_steps = np.zeros(num_envs, dtype=np.int64)
+        # The tables flat, indexed by ``state * actions + action``: one index per step for all of them.
+        self.num_actions = task.next_state.shape[1]
+        ends = task.success | task.leaves
+        self._tables = tuple(
+            np.ascontiguousarray(table).ravel()
+            for table in (task.next_state, task.entered, task.reward, ends, task.leaves, task.success)
+        )
 
     def reset(self) -> np.ndarray:
         """Put every copy at the start; returns the states."""
@@ -225,17 +232,12 @@ class VectorTask:
 
     def step(self, actions: np.ndarray) -> VectorStep:
         """Move every copy; ended copies are back at the start in ``self.states`` afterwards."""
-        task, here = self.task, self.states
-        left = task.leaves[here, actions]
-        success = task.success[here, actions]
-        states = task.next_state[here, actions]
+        at = self.states * self.num_actions + actions
+        next_state, entered, reward, terminated, left, success = (table.take(at) for table in self._tables)
         self.num_steps += 1
-        terminated = success | left
         truncated = ~terminated & (self.num_steps >= self.max_steps)
         done = terminated | truncated
-        out = VectorStep(
-            states, task.entered[here, actions], task.reward[here, actions], terminated, truncated, left, success
-        )
-        self.states = np.where(done, self.start_state, states)
+        out = VectorStep(next_state, entered, reward, terminated, truncated, left, success)
+        self.states = np.where(done, self.start_state, next_state)
         self.num_steps[done] = 0
         return out
