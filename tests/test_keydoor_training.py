@@ -268,6 +268,7 @@ def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp
 
 
 def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterrupted_run(tmp_path):
+    from steerable.storage import read_state, write_state
     from steerable.train import Checkpointing
 
     config = default_config("keydoor").replace(
@@ -299,6 +300,11 @@ def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterr
         saved.path.unlink()
         train(config, TASK, checkpoint=saved, callback=lambda s, n: saved.path.exists(), callback_every=1)
         train(config.replace(seed=3), TASK, checkpoint=saved)
+    arrays, meta = read_state(saved.path)  # as an older version wrote it: one more optimizer group
+    arrays["adam/m2"], arrays["adam/v2"] = arrays["adam/m1"][:5], arrays["adam/v1"][:5]
+    write_state(saved.path, arrays, {**meta, "adam_steps": [*meta["adam_steps"], 1]})
+    with pytest.raises(InputError, match="another steerable version"):
+        train(config, TASK, checkpoint=saved)
 
 
 def _numbers(trial):

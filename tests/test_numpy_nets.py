@@ -9,6 +9,7 @@ from steerable.nets import RND, ActorCritic, InverseModule, SubgoalNet, mlp
 from steerable.numpy_nets import (
     Adam,
     NumpyActorCritic,
+    NumpyInverse,
     NumpyMLP,
     clip_by_global_norm,
     distinct_rows,
@@ -193,3 +194,19 @@ def test_gradients_without_losses_are_the_same():
     for a, b in zip(with_sil[:3], without_sil[:3], strict=True):
         np.testing.assert_array_equal(a, b)
     assert np.isfinite(with_sil[3:]).all() and np.isnan(without_sil[3:]).all()
+
+
+def test_inverse_cross_entropy_on_distinct_moves_matches_autograd():
+    """Repeated moves run once, weighted by their count: the same gradient and loss as every row through torch."""
+    torch.manual_seed(7)
+    cell_xy = RNG.random((9, 2)).astype(np.float32)
+    inverse = InverseModule(2, 16, diff_scale=4.0)
+    rows = np.column_stack([RNG.integers(9, size=(40, 2)), RNG.integers(4, size=40)])
+    rows = np.concatenate([rows, rows[:25]])  # repeats, as a batch drawn from the move buffer has
+    xy = torch.from_numpy(cell_xy)
+    loss = F.cross_entropy(inverse(xy[rows[:, 0]], xy[rows[:, 1]]), torch.from_numpy(rows[:, 2]))
+    loss.backward()
+    grads, value = NumpyInverse(inverse, cell_xy).cross_entropy_grads(rows)
+    assert abs(value - loss.item()) < 1e-5
+    _close(grads, _grads(inverse.net.parameters()))
+    assert np.isnan(NumpyInverse(inverse, cell_xy).cross_entropy_grads(rows, loss=False)[1])

@@ -186,12 +186,6 @@ def log_softmax(logits: Array) -> Array:
     return shifted - np.log(np.exp(shifted).sum(axis=-1, keepdims=True))
 
 
-def one_hot(actions: Array, n: int) -> Array:
-    out = np.zeros((len(actions), n), dtype=np.float32)
-    out[np.arange(len(actions)), actions] = 1.0
-    return out
-
-
 class NumpyActorCritic:
     """`ActorCritic` (trunk, policy head, extrinsic and intrinsic value heads) as numpy views.
 
@@ -258,6 +252,28 @@ class NumpyInverse:
         """Logits (B, 4) of the action that took each cell ``here`` to ``there``, and the cache `backward` needs."""
         start, end = self.cell_xy[here], self.cell_xy[there]
         return self.mlp.forward(np.concatenate([start, (end - start) * self.scale], 1))
+
+    def cross_entropy_grads(self, rows: Array, *, loss: bool = True) -> tuple[list[Array], float]:
+        """Gradients (in `NumpyMLP.params` order) of the mean cross-entropy of the action in each row of ``rows``
+        (B, 3) ``[cell, next cell, action]``, and that loss (NaN with ``loss=False``).
+
+        A batch drawn from the move buffer repeats moves (about 160 distinct in 256), so each distinct row runs
+        once, its gradient weighted by its share of the batch.
+        """
+        num_cells = len(self.cell_xy)
+        num_actions = len(self.mlp.layers[-1].bias)
+        keys = (rows[:, 0] * num_cells + rows[:, 1]) * num_actions + rows[:, 2]
+        distinct, counts = np.unique(keys, return_counts=True)
+        pairs, actions = np.divmod(distinct, num_actions)
+        logits, cache = self.forward(pairs // num_cells, pairs % num_cells)
+        log_probs = log_softmax(logits)
+        share = (counts / len(rows)).astype(np.float32)
+        picked = (np.arange(len(distinct)), actions)
+        value = float(-(log_probs[picked] * share).sum()) if loss else float("nan")
+        g = np.exp(log_probs)  # d/d logits of -log softmax(logits)[a]: softmax less one at a
+        g[picked] -= 1.0
+        g *= share[:, None]
+        return self.mlp.backward(cache, g)[0], value
 
     def predict(self, here: Array, there: Array) -> Array:
         """The action the module names for each pair of cells (B,), each distinct pair run once."""

@@ -44,7 +44,6 @@ from steerable.numpy_nets import (
     flatten_parameters,
     log_prob_grads,
     log_softmax,
-    one_hot,
     sum_rows,
 )
 from steerable.seeding import derive_seed, seed_everything
@@ -400,18 +399,13 @@ def train(
     policy, rnd, inverse = nets.policy, nets.rnd, nets.inverse
     # The updates run in numpy on views of the modules' tensors (`steerable.numpy_nets`): for networks this
     # small torch's per-operation overhead, not arithmetic, was the cost.
-    # Parameter groups, each one flat array (Adam is per element, so grouping changes no arithmetic); the
-    # intrinsic value head is a group of its own because SIL steps leave it alone.
+    # Two parameter groups, each one flat array (Adam is per element, so grouping changes no arithmetic): the
+    # policy network less its intrinsic value head, which SIL steps too, and what only A2C steps move (the
+    # intrinsic value head, RND's predictor and the inverse module).
     main_params = [*policy.trunk.parameters(), *policy.pi.parameters(), *policy.v_ext.parameters()]
-    groups = [
-        flatten_parameters(g)
-        for g in (
-            main_params,
-            list(policy.v_int.parameters()),
-            list(rnd.predictor.parameters()),
-            list(inverse.net.parameters()),
-        )
-    ]
+    a2c_only = [list(policy.v_int.parameters()), list(rnd.predictor.parameters()), list(inverse.net.parameters())]
+    groups = [flatten_parameters(main_params), flatten_parameters([p for part in a2c_only for p in part])]
+    a2c_only_sizes = [sum(p.numel() for p in part) for part in a2c_only]
     actor = NumpyActorCritic(policy)
     predictor, rnd_target = NumpyMLP(rnd.predictor), NumpyMLP(rnd.target)
     inverse_view = NumpyInverse(inverse, task.cell_xy)
@@ -420,17 +414,25 @@ def train(
     # into the A2C loss is the same as stepping them apart (Adam is per parameter).
     optimizer = Adam(groups, lr=config.learning_rate, eps=1e-5)
 
-    def step_on(
-        policy_grads: list[np.ndarray], int_head: bool, others: tuple[list[np.ndarray] | None, ...] = (None, None)
-    ) -> None:
-        """One optimizer step, the policy network's gradient clipped (the intrinsic head's only if it has one).
+    def step_on(policy_grads: list[np.ndarray], others: tuple[list[np.ndarray] | None, ...] | None = None) -> None:
+        """One optimizer step, the policy network's gradient clipped (the intrinsic head's with it, if it has one).
 
+        SIL steps (no ``others``) move the first group alone. A2C steps pass RND's and the inverse module's
+        gradients as ``others`` and move both groups; a part with no gradient yet (RND off, the inverse module
+        before its first move) steps on zeros, which moves nothing while its Adam moments are still zero.
         SIL steps use this A2C optimizer too: its second-moment estimates keep SIL's small value coefficient
         small (a separate Adam rescaled SIL's steps to full size, and the value overshot every return).
         """
-        policy = [flat(policy_grads[:num_main]), *([flat(policy_grads[num_main:])] if int_head else [])]
-        main, *intrinsic = clip_by_global_norm(policy, config.max_grad_norm)
-        optimizer.step([main, intrinsic[0] if int_head else None, *(None if g is None else flat(g) for g in others)])
+        main = flat(policy_grads[:num_main])
+        if others is None:
+            optimizer.step([*clip_by_global_norm([main], config.max_grad_norm), None])
+            return
+        parts = [policy_grads[num_main:], *others]  # the intrinsic head's are zeros without RND
+        sized = zip(parts, a2c_only_sizes, strict=True)
+        rest = np.concatenate([np.zeros(size, np.float32) if g is None else flat(g) for g, size in sized])
+        intrinsic = rest[: a2c_only_sizes[0]]
+        main, intrinsic[:] = clip_by_global_norm([main, intrinsic], config.max_grad_norm)
+        optimizer.step([main, rest])
 
     sil = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
     during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
@@ -562,6 +564,9 @@ def train(
             module.load_state_dict(
                 {k[len(prefix) :]: torch.from_numpy(v) for k, v in arrays.items() if k.startswith(prefix)}
             )
+        saved_shapes = [arrays[f"adam/m{k}"].shape for k in range(len(meta["adam_steps"]))]
+        if saved_shapes != [m.shape for m in optimizer.m]:
+            raise InputError(f"{checkpoint.path}: a checkpoint of another steerable version; remove it to start afresh")
         for k in range(len(optimizer.m)):
             optimizer.m[k][...] = arrays[f"adam/m{k}"]
             optimizer.v[k][...] = arrays[f"adam/v{k}"]
@@ -700,17 +705,8 @@ def train(
         inv_grads: list[np.ndarray] | None = None
         if inverse_train.size:
             inv_rows = inverse_train.sample(config.inverse_batch, rng)
-            inv_logits, inv_cache = inverse_view.forward(inv_rows[:, 0], inv_rows[:, 1])
-            inv_log_probs = log_softmax(inv_logits)
-            if logs:
-                inv_loss = float(-inv_log_probs[np.arange(len(inv_rows)), inv_rows[:, 2]].mean())
-            g_inv = (np.exp(inv_log_probs) - one_hot(inv_rows[:, 2], inv_logits.shape[1])) / len(inv_rows)
-            inv_grads = list(inverse_view.mlp.backward(inv_cache, g_inv.astype(np.float32))[0])
-        step_on(
-            actor.backward(caches, g_logits, g_ext, g_int),
-            g_int is not None,
-            (rnd_grads, inv_grads),
-        )
+            inv_grads, inv_loss = inverse_view.cross_entropy_grads(inv_rows, loss=logs)
+        step_on(actor.backward(caches, g_logits, g_ext, g_int), (rnd_grads, inv_grads))
         if config.use_rnd:
             rnd.obs_rms.update(next_obs)
 
@@ -735,7 +731,7 @@ def train(
                     index=sil_rows.index,
                     losses=logs and k == config.sil_updates - 1,  # the last one's value loss is logged
                 )
-                step_on(actor.backward(cache_b, g_lo, g_v, None), False)
+                step_on(actor.backward(cache_b, g_lo, g_v, None))
                 new_priorities.append(clipped_adv)
             sil.update_priorities(batches.indices, np.concatenate(new_priorities))
         if config.shared and learner is not None and len(learner.replay) >= config.sil_batch:
@@ -752,7 +748,7 @@ def train(
                     weights=batch.weights,
                     losses=False,
                 )
-                step_on(actor.backward(cache_b, g_lo, g_v, None), False)
+                step_on(actor.backward(cache_b, g_lo, g_v, None))
 
         # --- sub-goal network during policy training
         if learner is not None and not config.shared and len(learner.replay) >= config.subgoal_batch:
