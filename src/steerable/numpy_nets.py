@@ -42,8 +42,8 @@ def _layer_output(layer: _Layer, x: Array) -> Array:
         return np.tanh(z, out=z)
     if layer.activation == "relu":
         return np.maximum(z, 0, out=z)
-    if layer.activation == "leaky":
-        return np.where(z > 0, z, z * layer.slope)
+    if layer.activation == "leaky":  # max(z, slope z) for a slope in [0, 1]: several times faster than np.where
+        return np.maximum(z, z * layer.slope, out=z)
     return z
 
 
@@ -59,6 +59,8 @@ class NumpyMLP:
                 kind = {nn.Tanh: "tanh", nn.ReLU: "relu", nn.LeakyReLU: "leaky"}[type(module)]
                 self.layers[-1].activation = kind
                 if isinstance(module, nn.LeakyReLU):
+                    if not 0.0 <= module.negative_slope <= 1.0:
+                        raise ValueError("NumpyMLP handles LeakyReLU slopes in [0, 1]")
                     self.layers[-1].slope = float(module.negative_slope)
             else:
                 raise TypeError(f"NumpyMLP does not handle {type(module).__name__}")

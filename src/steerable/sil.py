@@ -46,9 +46,12 @@ class SumTree:
         node = np.asarray(indices, dtype=np.int64) + self.leaves
         tree = self.tree
         tree[node] = weights
+        # A level of up to 2048 + 8 x (changed leaves) nodes is recomputed whole: one strided sum costs less
+        # than gathering and scattering the changed nodes' parents there (measured on 40 and 2048 of 2^17).
+        whole = 2048 + 8 * len(node)
         for level in range(self.depth - 1, -1, -1):  # the nodes of a level are [2^level, 2^(level + 1))
             first = 1 << level
-            if first <= len(node):  # no more nodes on this level than changed leaves: recompute all of it
+            if first <= whole:
                 tree[first : 2 * first] = tree[2 * first : 4 * first : 2] + tree[2 * first + 1 : 4 * first : 2]
             else:  # the changed leaves' parents (repeats get the same sum, so duplicates do no harm)
                 node >>= 1
@@ -78,7 +81,7 @@ class SumTree:
             node <<= 1  # the left child
             left = self.tree[node]
             go_right = remaining >= left
-            np.subtract(remaining, left, out=remaining, where=go_right)
+            remaining -= left * go_right  # less the left child's sum where the value lies right of it
             node += go_right
         leaves = np.empty(len(values), dtype=np.int64)
         leaves[order] = node - self.leaves
