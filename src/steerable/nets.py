@@ -94,7 +94,12 @@ class RunningMeanStd(nn.Module):
         the cost of a 128-sample update."""
         batch = np.asarray(batch, dtype=np.float64)
         mean, var, count = self.mean.numpy(), self.var.numpy(), self.count.numpy()
-        batch_mean, batch_var, n = batch.mean(0), batch.var(0), batch.shape[0]
+        n = batch.shape[0]
+        # np.mean and np.var's own arithmetic, without their per-call overhead (most of a 128-sample update)
+        batch_mean = np.add.reduce(batch, 0) / n
+        deviation = batch - batch_mean
+        deviation *= deviation
+        batch_var = np.add.reduce(deviation, 0) / n
         delta = batch_mean - mean
         total = count + n
         m2 = var * count + batch_var * n + delta**2 * count * n / total
