@@ -225,7 +225,7 @@ class NumpyActorCritic:
     def backward(
         self, cache: tuple[list[Array], Array, Array], g_logits: Array, g_ext: Array, g_int: Array | None
     ) -> list[Array]:
-        """Gradients in `params` order; without ``g_int`` the intrinsic head's are zeros (it takes no part)."""
+        """Gradients in `params` order; without ``g_int`` the intrinsic head's are left out (it takes no part)."""
         trunk_cache, h, weight = cache
         a = self.num_actions
         g = np.empty((len(h), a + 1 + (g_int is not None)), dtype=np.float32)
@@ -237,8 +237,6 @@ class NumpyActorCritic:
         grads_heads = [g_weight[:a], g_bias[:a], g_weight[a : a + 1], g_bias[a : a + 1]]
         if g_int is not None:
             grads_heads += [g_weight[a + 1 :], g_bias[a + 1 :]]
-        else:
-            grads_heads += [np.zeros_like(p) for p in self.heads[2].params]
         return grads_trunk + grads_heads
 
 

@@ -214,10 +214,8 @@ def sil_grads(
     index = np.arange(n) if index is None else index
     diff = returns - values[index]
     advantages = np.maximum(diff, 0.0)
-    passes = diff >= 0.0  # where clamp lets the gradient through, as torch's clamp does
     if max_advantage is not None:
         np.minimum(advantages, max_advantage, out=advantages)
-        passes &= diff <= max_advantage
     weighted = advantages if weights is None else advantages * weights
     shifted = logits - logits.max(axis=-1, keepdims=True)
     exp = np.exp(shifted)
@@ -230,5 +228,8 @@ def sil_grads(
         value = float(0.5 * (advantages * weighted).mean())
     scale = weighted / n
     g_logits = log_prob_grads(probs, index, actions, scale)
-    g_values = sum_rows(index, scale * passes, num_rows) * np.float32(-value_coef)
+    # The value's gradient flows where torch's clamps let it through, 0 <= R - V <= max_advantage (below 0 the
+    # scale is 0 already).
+    value_scale = scale if max_advantage is None else scale * (diff <= max_advantage)
+    g_values = sum_rows(index, value_scale, num_rows) * np.float32(-value_coef)
     return g_logits.astype(np.float32, copy=False), g_values, advantages.astype(np.float32, copy=False), policy, value

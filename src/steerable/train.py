@@ -427,7 +427,7 @@ def train(
         if others is None:
             optimizer.step([*clip_by_global_norm([main], config.max_grad_norm), None])
             return
-        parts = [policy_grads[num_main:], *others]  # the intrinsic head's are zeros without RND
+        parts = [policy_grads[num_main:] or None, *others]  # no intrinsic head's without RND
         sized = zip(parts, a2c_only_sizes, strict=True)
         rest = np.concatenate([np.zeros(size, np.float32) if g is None else flat(g) for g, size in sized])
         intrinsic = rest[: a2c_only_sizes[0]]
