@@ -239,10 +239,10 @@ def machine() -> dict[str, Any]:
     }
 
 
-ROUNDS = 3
-"""Throughput is measured in this many rounds, ours and each peer in turn, and the medians reported: this
-machine's speed drifts by 10% and more within minutes, and a drift between two single runs would show up
-in their ratio."""
+ROUNDS = 5
+"""Throughput is measured in this many rounds (3 with ``--quick``), ours and each peer in turn, and the medians
+reported: this machine's speed drifts by 10-25% within minutes, and a drift between two single runs would show
+up in their ratio."""
 
 
 def throughput_rounds(
@@ -270,7 +270,9 @@ def run_bench(*, quick: bool) -> dict[str, Any]:
     ppo_steps = 20_000 if quick else 100_000
     cap = 45.0 if quick else 300.0
     started = time.perf_counter()
-    rounds, runs = throughput_rounds(config.replace(episodes=episodes), sb3_steps=sb3_steps, ppo_steps=ppo_steps)
+    rounds, runs = throughput_rounds(
+        config.replace(episodes=episodes), sb3_steps=sb3_steps, ppo_steps=ppo_steps, rounds=3 if quick else ROUNDS
+    )
     median = {name: float(np.median(values)) for name, values in rounds.items()}
     results: dict[str, Any] = {
         "quick": quick,
