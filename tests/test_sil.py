@@ -98,3 +98,23 @@ def test_replay_prioritises_and_wraps():
     uniform = SILReplay(4, 1, alpha=0.0)
     uniform.add(np.arange(4)[:, None], np.zeros(4, dtype=np.int64), np.ones(4, dtype=np.float32))
     assert set(uniform.sample(200, np.random.default_rng(0)).indices.tolist()) == {0, 1, 2, 3}
+
+
+def test_discounted_returns_round_as_the_step_by_step_recursion():
+    """The stretch-wise cumulative products give the recursion's float64 roundings exactly."""
+
+    def step_by_step(rewards, gamma):
+        out, running = np.zeros(len(rewards), dtype=np.float32), 0.0
+        for t in range(len(rewards) - 1, -1, -1):
+            running = float(rewards[t]) + gamma * running
+            out[t] = running
+        return out
+
+    rng = np.random.default_rng(3)
+    for length in (1, 2, 7, 40, 400):
+        for density in (0.0, 0.02, 0.3, 1.0):
+            rewards = np.where(rng.random(length) < density, rng.normal(size=length), 0.0).astype(np.float32)
+            rewards[-1] = rng.choice([0.0, 1.0])
+            for gamma in (0.99, 0.5):
+                ours, theirs = discounted_returns(rewards, gamma), step_by_step(rewards, gamma)
+                assert ours.tobytes() == theirs.tobytes(), (length, density, gamma)

@@ -181,12 +181,25 @@ def sil_loss(
 
 
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
-    """``R_t = sum_k gamma^(k - t) r_k`` over a finished episode (float32)."""
+    """``R_t = sum_k gamma^(k - t) r_k`` over a finished episode (float32).
+
+    The recursion ``R_t = r_t + gamma R_{t+1}`` in float64. Between nonzero rewards it is repeated
+    multiplication by gamma, done as one cumulative product per stretch: the same roundings as step by step,
+    without a Python step per step (episodes run to hundreds of steps, rewards are few).
+    """
     out = np.zeros(len(rewards), dtype=np.float32)
-    running = 0.0
-    for t in range(len(rewards) - 1, -1, -1):
-        running = float(rewards[t]) + gamma * running
-        out[t] = running
+    running, end = 0.0, len(rewards)  # R_end, and out[end:] is done
+    for t in [*np.flatnonzero(rewards)[::-1].tolist(), -1]:
+        if end - t > 1 and running:  # steps t + 1 .. end - 1 earn nothing: R = gamma R_next, from end - 1 down
+            factors = np.full(end - t - 1, gamma)
+            factors[0] *= running
+            decayed = np.multiply.accumulate(factors)
+            out[t + 1 : end] = decayed[::-1]
+            running = float(decayed[-1])
+        if t >= 0:
+            running = float(rewards[t]) + gamma * running
+            out[t] = running
+        end = t
     return out
 
 
