@@ -462,8 +462,7 @@ def train(
         for walk in walks:
             cells = grid_map.cells_of(walk.positions)
             visits_all[walk.stage, cells] += 1  # a repeated index takes the += once: once per distinct cell
-            moved = (cells[1:] != cells[:-1]).nonzero()[0]
-            rows = np.column_stack([cells[moved], cells[moved + 1], walk.actions[moved]])
+            rows = np.stack([cells[:-1], cells[1:], walk.actions], 1)[cells[1:] != cells[:-1]]  # the moves
             holdout = rng.random(len(rows)) < config.inverse_holdout
             moves_pending.append((rows, holdout))
             if learner is not None and for_subgoals:
@@ -658,9 +657,10 @@ def train(
         ext_returns = nstep_returns(
             buf_rewards, buf_dones, v_ext.reshape(num_steps, num_envs), last_ext, config.gamma
         ).reshape(-1)
-        advantages = config.ext_coef * (ext_returns - v_ext)
-        value_loss = 0.5 * float(((ext_returns - v_ext) ** 2).mean()) if logs else 0.0
-        g_ext = sum_rows(index, -config.vf_coef * (ext_returns - v_ext) / n, num_rows)
+        ext_error = ext_returns - v_ext
+        advantages = config.ext_coef * ext_error
+        value_loss = 0.5 * float((ext_error**2).mean()) if logs else 0.0
+        g_ext = sum_rows(index, -config.vf_coef * ext_error / n, num_rows)
         g_int = None
         rnd_grads: list[np.ndarray] | None = None
         rnd_loss = 0.0
@@ -684,10 +684,11 @@ def train(
             int_returns = nstep_returns(
                 int_rewards, int_dones, v_int.reshape(num_steps, num_envs), last_int, config.int_gamma
             ).reshape(-1)
-            advantages = advantages + config.int_coef * (int_returns - v_int)
+            int_error = int_returns - v_int
+            advantages = advantages + config.int_coef * int_error
             if logs:
-                value_loss += 0.5 * float(((int_returns - v_int) ** 2).mean())
-            g_int = sum_rows(index, -config.vf_coef * (int_returns - v_int) / n, num_rows)
+                value_loss += 0.5 * float((int_error**2).mean())
+            g_int = sum_rows(index, -config.vf_coef * int_error / n, num_rows)
             rnd_loss = float(novelty.mean()) if logs else 0.0
             # d mean(error^2) / d prediction, summed over each state's samples
             per_state = sum_rows(next_rows.index, np.full(n, 2 / (n * error.shape[1])), len(next_rows.states))
