@@ -12,7 +12,6 @@ from steerable.editing import (
     reverse_segments,
     reverse_trajectory,
     sample_goal_pairs,
-    sample_goal_steps,
     trim_off_grid,
     wrong_moves,
 )
@@ -137,7 +136,7 @@ def test_reverse_drops_steps_that_did_not_move_and_counts_wrong_actions():
 
 def test_goal_sampling_stays_in_the_future_and_covers_the_near_future():
     settings = EditSettings(goals_per_step=8, near_fraction=0.5, near_window=2)
-    t, u = sample_goal_steps(30, settings, np.random.default_rng(1))
+    _, t, u = sample_goal_pairs(np.array([30]), settings, np.random.default_rng(1))  # one walk of 30 steps
     assert len(t) == 240 and (u > t).all() and (u <= 30).all()
     assert ((u - t) <= 2).mean() > 0.45  # about half near, plus uniform draws that land near
     assert (u - t).max() > 10

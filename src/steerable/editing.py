@@ -58,13 +58,6 @@ class EditedSamples(NamedTuple):
         z = np.zeros((0, 2), dtype=np.int64)
         return cls(z, z.copy(), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.float32))
 
-    @classmethod
-    def concat(cls, parts: list[EditedSamples]) -> EditedSamples:
-        parts = [p for p in parts if len(p.actions)]
-        if not parts:
-            return cls.empty()
-        return cls(*(np.concatenate(cols) for cols in zip(*parts, strict=True)))
-
 
 def trim_off_grid(positions: np.ndarray, actions: np.ndarray, left_grid: bool) -> tuple[np.ndarray, np.ndarray]:
     """Drop the last step if it left the grid (the agent did not arrive anywhere)."""
@@ -117,6 +110,14 @@ class Segments(NamedTuple):
         here = np.arange(len(self.actions)) + walk  # a walk's k-th step starts at cell_start + k
         return here, here + 1
 
+    def keep_steps(self, kept: np.ndarray) -> Segments:
+        """The walks with only the steps ``kept`` (bool, one per step), each dropped step's end cell going with
+        it: a walk's first cell always stays."""
+        kept_cells = np.ones(len(self.cells), dtype=bool)
+        kept_cells[self.step_cells()[1]] = kept
+        lengths = np.bincount(self.step_walk()[kept], minlength=len(self.lengths)).astype(np.int64)
+        return Segments(self.cells[kept_cells], self.actions[kept], lengths, self.stages)
+
 
 def sample_goal_pairs(
     lengths: np.ndarray, settings: EditSettings, rng: np.random.Generator
@@ -131,14 +132,6 @@ def sample_goal_pairs(
     hi = np.where(near, np.minimum(t + settings.near_window, end), end)
     u = t + 1 + np.floor(rng.random(t.shape) * (hi - t)).astype(np.int64)
     return walk, t, np.minimum(u, hi)
-
-
-def sample_goal_steps(
-    num_steps: int, settings: EditSettings, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(t, u)`` pairs: K per step t of ``0 .. num_steps - 1``, with ``t < u <= num_steps``."""
-    _, t, u = sample_goal_pairs(np.array([num_steps]), settings, rng)
-    return t, u
 
 
 def previous_visits(segments: Segments) -> np.ndarray:
@@ -205,18 +198,12 @@ def reverse_segments(segments: Segments, inverse_actions: np.ndarray) -> Segment
     """Every walk backwards, ``p_T .. p_0``, with ``inverse_actions`` (one per step, predicted for
     ``p_{t+1} -> p_t``). Steps that did not move are dropped, so every reversed step is a real move."""
     here, there = segments.step_cells()
-    moved = segments.cells[here] != segments.cells[there]
-    walk = segments.step_walk()
-    cell_walk = segments.cell_walk()
-    kept_cells = np.ones(len(segments.cells), dtype=bool)
-    kept_cells[there] = moved  # a walk's first cell always stays
-    cells = np.flatnonzero(kept_cells)
-    steps = np.flatnonzero(moved)
-    # each walk's kept cells and moves, walk by walk, latest first
-    cells = cells[np.lexsort((-cells, cell_walk[cells]))]
-    steps = steps[np.lexsort((-steps, walk[steps]))]
-    lengths = np.bincount(walk[steps], minlength=len(segments.lengths)).astype(np.int64)
-    return Segments(segments.cells[cells], np.asarray(inverse_actions, dtype=np.int64)[steps], lengths, segments.stages)
+    moves = segments._replace(actions=np.asarray(inverse_actions, dtype=np.int64))
+    moves = moves.keep_steps(segments.cells[here] != segments.cells[there])
+    # each walk's cells and moves, walk by walk, latest first
+    cells = np.lexsort((-np.arange(len(moves.cells)), moves.cell_walk()))
+    steps = np.lexsort((-np.arange(len(moves.actions)), moves.step_walk()))
+    return Segments(moves.cells[cells], moves.actions[steps], moves.lengths, moves.stages)
 
 
 def wrong_segment_moves(segments: Segments, next_cells: np.ndarray) -> np.ndarray:
@@ -230,14 +217,8 @@ def wrong_segment_moves(segments: Segments, next_cells: np.ndarray) -> np.ndarra
 def cut_at_first_wrong(segments: Segments, wrong: np.ndarray) -> Segments:
     """Each walk up to its first wrong step (a wrong step breaks the chain of positions)."""
     walk = segments.step_walk()
-    start = segments.action_start
-    wrong_so_far = np.cumsum(wrong) - np.concatenate([[0], np.cumsum(wrong)])[start][walk]
-    kept_steps = wrong_so_far == 0
-    there = segments.step_cells()[1]
-    kept_cells = np.ones(len(segments.cells), dtype=bool)
-    kept_cells[there] = kept_steps
-    lengths = np.bincount(walk[kept_steps], minlength=len(segments.lengths)).astype(np.int64)
-    return Segments(segments.cells[kept_cells], segments.actions[kept_steps], lengths, segments.stages)
+    wrong_so_far = np.cumsum(wrong) - np.concatenate([[0], np.cumsum(wrong)])[segments.action_start][walk]
+    return segments.keep_steps(wrong_so_far == 0)
 
 
 class WalkEdit(NamedTuple):
@@ -270,10 +251,7 @@ def edit_walks(
     if len(dropped):
         kept_steps = np.ones(len(segments.actions), dtype=bool)
         kept_steps[dropped] = False
-        kept_cells = np.ones(len(segments.cells), dtype=bool)
-        kept_cells[segments.step_cells()[1][dropped]] = False
-        lengths = segments.lengths - np.bincount(segments.step_walk()[dropped], minlength=len(segments.lengths))
-        segments = Segments(segments.cells[kept_cells], segments.actions[kept_steps], lengths, segments.stages)
+        segments = segments.keep_steps(kept_steps)
         if inverse_actions is not None:
             inverse_actions = np.asarray(inverse_actions)[kept_steps]
     parts = [segments]
@@ -346,19 +324,6 @@ def edit_pairs(
         settings=settings,
     )
     return _on_positions(samples, grid_map)
-
-
-def edit_forward(
-    positions: np.ndarray,
-    actions: np.ndarray,
-    *,
-    grid_map: GridMap,
-    settings: EditSettings,
-    rng: np.random.Generator,
-) -> EditedSamples:
-    """Forward memory editing of one trajectory ``p_0 .. p_T`` with actions ``a_0 .. a_{T-1}``."""
-    t, u = sample_goal_steps(len(actions), settings, rng)
-    return edit_pairs(positions, actions, t, u, grid_map=grid_map, settings=settings)
 
 
 def reverse_trajectory(positions: np.ndarray, inverse_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
