@@ -664,9 +664,9 @@ def train(
         g_int = None
         rnd_grads: list[np.ndarray] | None = None
         rnd_loss = 0.0
-        next_obs = rnd_in[buf_next.reshape(-1)]
+        next_states = buf_next.reshape(-1)
         if config.use_rnd:
-            next_rows = distinct_rows(buf_next.reshape(-1), task.num_states)
+            next_rows = distinct_rows(next_states, task.num_states)
             mean = rnd.obs_rms.mean.numpy().astype(np.float32)
             std = np.sqrt(rnd.obs_rms.var.numpy() + 1e-8).astype(np.float32)
             x = np.clip((rnd_in[next_rows.states] - mean) / std, -5.0, 5.0).astype(np.float32, copy=False)
@@ -709,7 +709,7 @@ def train(
             inv_grads, inv_loss = inverse_view.cross_entropy_grads(inv_rows, loss=logs)
         step_on(actor.backward(caches, g_logits, g_ext, g_int), (rnd_grads, inv_grads))
         if config.use_rnd:
-            rnd.obs_rms.update(next_obs)
+            rnd.obs_rms.update(rnd_in[next_states])
 
         # --- SIL on D: several updates per A2C update; their batches are drawn together and their new
         # priorities written together (one pass over the sum tree each).
