@@ -32,6 +32,6 @@ benchmarks:
 
 figures:
 	for s in grid-26 grid-20 four-rooms keydoor; do .venv/bin/steerable scenarios draw $$s --png docs/scenarios/$$s.png --oracle; done
-	$(PY) -c "from steerable.envs.keydoor import default_stages; from steerable.report import draw_keydoor_stages; draw_keydoor_stages(default_stages(), 'docs/keydoor.png')"
+	$(PY) -c "from steerable.envs.keydoor import default_stages; from steerable.experiments.figures import draw_keydoor_stages; draw_keydoor_stages(default_stages(), 'docs/keydoor.png')"
 
 check: lint typecheck test

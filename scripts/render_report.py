@@ -10,8 +10,8 @@ import os
 import sys
 from pathlib import Path
 
-from steerable.grid_report import write_grid_report
-from steerable.keydoor_report import write_keydoor_report
+from steerable.experiments.grid_report import write_grid_report
+from steerable.experiments.keydoor_report import write_keydoor_report
 
 ROOT = Path(__file__).resolve().parent.parent
 WRITERS = {"grid": write_grid_report, "keydoor": write_keydoor_report}

@@ -10,10 +10,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from steerable.evaluate import OracleController, evaluate
-from steerable.grid_report import ablation_markdown, contrasts
-from steerable.report import format_eval_table
-from steerable.scenarios import load_scenarios
+from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.scenarios import load_scenarios
+from steerable.experiments.figures import format_eval_table
+from steerable.experiments.grid_report import ablation_markdown, contrasts
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -46,7 +47,7 @@ def grid_block(results: dict[str, Any] | None = None) -> str:
 
 def keydoor_block(results: dict[str, Any] | None = None) -> str:
     """The key-door reproduction's table against the paper and its trials (default: the committed one)."""
-    from steerable.keydoor_report import keydoor_markdown
+    from steerable.experiments.keydoor_report import keydoor_markdown
 
     results = results if results is not None else json.loads(KEYDOOR_RESULTS.read_text())
     budget = results["budget"]

@@ -2,7 +2,7 @@
 
 import json
 
-from steerable.bench import bench_markdown, env_limit, forward_limit, machine, write_bench
+from steerable.experiments.bench import bench_markdown, env_limit, forward_limit, machine, write_bench
 
 
 def test_limits_measure_something():

@@ -42,7 +42,7 @@ def test_committed_grid_results_match_their_report():
 
     results = json.loads((ROOT / "results" / "grid" / "results.json").read_text())
     report = (ROOT / "results" / "grid" / "report.md").read_text()
-    from steerable.grid_report import ablation_markdown
+    from steerable.experiments.grid_report import ablation_markdown
 
     assert ablation_markdown(results) in report
     for name in ("fig4_heatmaps", "fig7_grid-20_shaped"):
@@ -71,7 +71,7 @@ def test_readme_block_does_not_depend_on_timings():
 def test_committed_keydoor_results_match_their_report():
     import json
 
-    from steerable.keydoor_report import keydoor_markdown
+    from steerable.experiments.keydoor_report import keydoor_markdown
 
     folder = ROOT / "results" / "keydoor"
     results = json.loads((folder / "results.json").read_text())

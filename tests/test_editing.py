@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from steerable.editing import (
+from steerable.envs import Actions, GridMap
+from steerable.envs.distances import all_pairs_distances
+from steerable.envs.vector import tabulate
+from steerable.subgoals.editing import (
     EditSettings,
     Segments,
     edit_episode,
@@ -15,9 +18,6 @@ from steerable.editing import (
     trim_off_grid,
     wrong_moves,
 )
-from steerable.envs import Actions, GridMap
-from steerable.envs.vector import tabulate
-from steerable.planning import all_pairs_distances
 
 U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT
 OPEN = GridMap.open(5, 5)

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 
 from steerable.envs import Actions, GridMap, default_map
-from steerable.evaluate import EvalSummary, OracleController, evaluate, run_scenario
-from steerable.planning import Order
-from steerable.scenarios import Scenario, load_scenarios, shipped_sets
+from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.planning import Order
+from steerable.evaluation.protocol import EvalSummary, evaluate, run_scenario
+from steerable.evaluation.scenarios import Scenario, load_scenarios, shipped_sets
 
 U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT
 

@@ -9,20 +9,21 @@ import torch
 
 from steerable.cli import main
 from steerable.config import default_config
+from steerable.envs.distances import next_action
 from steerable.envs.keydoor import default_stages
 from steerable.envs.vector import keydoor_task
 from steerable.errors import InputError
-from steerable.evaluate import OracleController, evaluate_keydoor, oracle_stages
-from steerable.keydoor_experiment import (
+from steerable.evaluation.controllers import OracleController, oracle_stages
+from steerable.evaluation.protocol import evaluate_keydoor
+from steerable.evaluation.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
+from steerable.experiments.keydoor import (
     LATE_EPISODES,
     KeyDoorBudget,
     reproduce_keydoor,
     trial_training,
 )
-from steerable.planning import next_action
-from steerable.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
-from steerable.storage import read_walks, write_walks
-from steerable.train import learn_subgoals, split_stages, train
+from steerable.subgoals.walks import read_walks, write_walks
+from steerable.training.loop import learn_subgoals, split_stages, train
 
 TASK = keydoor_task()
 STAGES = default_stages()
@@ -206,7 +207,7 @@ def test_keydoor_learning_clears_the_first_stage():
     result = train(config, TASK)
     assert result.summary["max_stage_reached"] >= 1
     assert result.metrics[-1]["charts/last_stage"] >= 0.9, "late episodes end in stage 2 or later"
-    from steerable.controllers import subgoal_stages
+    from steerable.evaluation.controllers import subgoal_stages
 
     scenario_set = load_keydoor_scenarios("keydoor")
     report = evaluate_keydoor(subgoal_stages(result.nets.subgoal, STAGES), scenario_set)
@@ -268,8 +269,8 @@ def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp
 
 
 def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterrupted_run(tmp_path):
-    from steerable.storage import read_state, write_state
-    from steerable.train import Checkpointing
+    from steerable.files import read_arrays, write_arrays
+    from steerable.training.loop import STATE_FORMAT, Checkpointing
 
     config = default_config("keydoor").replace(
         episodes=300, seed=2, editing="none", subgoal_last_episodes=0, subgoal_episode_stride=3, log_every=5
@@ -300,9 +301,9 @@ def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterr
         saved.path.unlink()
         train(config, TASK, checkpoint=saved, callback=lambda s, n: saved.path.exists(), callback_every=1)
         train(config.replace(seed=3), TASK, checkpoint=saved)
-    arrays, meta = read_state(saved.path)  # as an older version wrote it: one more optimizer group
+    arrays, meta = read_arrays(saved.path, kind=STATE_FORMAT)  # as an older version wrote it: one more optimizer group
     arrays["adam/m2"], arrays["adam/v2"] = arrays["adam/m1"][:5], arrays["adam/v1"][:5]
-    write_state(saved.path, arrays, {**meta, "adam_steps": [*meta["adam_steps"], 1]})
+    write_arrays(saved.path, arrays, {**meta, "adam_steps": [*meta["adam_steps"], 1]}, kind=STATE_FORMAT)
     with pytest.raises(InputError, match="another steerable version"):
         train(config, TASK, checkpoint=saved)
 
@@ -325,7 +326,7 @@ def test_reproduce_keydoor_refuses_an_existing_folder_without_resume_or_force(tm
 
 
 def test_the_wall_mask_never_chooses_a_move_into_a_wall():
-    from steerable.controllers import SubgoalController
+    from steerable.evaluation.controllers import SubgoalController
 
     class PrefersUp(torch.nn.Module):  # logits: up strongly, then down, left, right
         def forward(self, features):

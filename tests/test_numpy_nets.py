@@ -5,8 +5,8 @@ import pytest
 import torch
 import torch.nn.functional as F  # noqa: N812
 
-from steerable.nets import RND, ActorCritic, InverseModule, SubgoalNet, mlp
-from steerable.numpy_nets import (
+from steerable.agent.networks import RND, ActorCritic, InverseModule, SubgoalNet, mlp
+from steerable.agent.numpy_nets import (
     Adam,
     NumpyActorCritic,
     NumpyInverse,
@@ -16,8 +16,8 @@ from steerable.numpy_nets import (
     log_softmax,
     sum_rows,
 )
-from steerable.sil import sil_grads, sil_loss
-from steerable.train import policy_gradient_grads
+from steerable.agent.sil import sil_grads, sil_loss
+from steerable.training.loop import policy_gradient_grads
 
 RNG = np.random.default_rng(0)
 

@@ -4,20 +4,16 @@ import random
 import pytest
 
 from steerable.envs import GridMap, default_map
-from steerable.errors import InputError
-from steerable.planning import (
+from steerable.envs.distances import (
     UNREACHABLE,
-    Order,
     all_pairs_distances,
     distance,
     distance_field,
-    nearest_order,
     next_action,
-    optimal_order,
-    schedule,
     shortest_path,
-    tour_steps,
 )
+from steerable.errors import InputError
+from steerable.evaluation.planning import Order, nearest_order, optimal_order, schedule, tour_steps
 
 # S at (0, 0); the wall column x = 2 has one gap at y = 3.
 WALLED = GridMap.from_rows(

@@ -5,8 +5,8 @@ import json
 import pytest
 
 from steerable.cli import main
-from steerable.experiments import ABLATIONS, GridBudget, reproduce_grid
-from steerable.grid_report import write_grid_report
+from steerable.experiments.grid import ABLATIONS, GridBudget, reproduce_grid
+from steerable.experiments.grid_report import write_grid_report
 
 TINY = GridBudget(episodes=120, subgoal_updates=20, seeds=1)
 

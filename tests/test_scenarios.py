@@ -4,8 +4,8 @@ import pytest
 
 from steerable.envs import GridMap, default_map
 from steerable.errors import InputError
-from steerable.planning import Order
-from steerable.scenarios import load_scenarios, parse_scenarios, scenario_set_to_json, shipped_sets
+from steerable.evaluation.planning import Order
+from steerable.evaluation.scenarios import load_scenarios, parse_scenarios, scenario_set_to_json, shipped_sets
 
 GOOD = {
     "map": ["....", "....", "....", "...."],

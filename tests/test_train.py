@@ -4,16 +4,16 @@ import numpy as np
 import pytest
 import torch
 
-import steerable.train as train_module
+import steerable.training.loop as train_module
 from steerable.config import TrainConfig
-from steerable.controllers import PolicyController, SubgoalController
-from steerable.editing import edit_walks, wrong_moves
 from steerable.envs import GridMap
 from steerable.envs.vector import tabulate
-from steerable.evaluate import evaluate
-from steerable.runs import load_run, save_run
-from steerable.scenarios import parse_scenarios
-from steerable.train import train
+from steerable.evaluation.controllers import PolicyController, SubgoalController
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.scenarios import parse_scenarios
+from steerable.subgoals.editing import edit_walks, wrong_moves
+from steerable.training.loop import train
+from steerable.training.runs import load_run, save_run
 
 SMALL_MAP = GridMap.open(8, 8, start=(7, 7), target=(0, 0))
 SMALL = TrainConfig(episodes=800, max_steps=64, subgoal_updates_after=600, seed=0)

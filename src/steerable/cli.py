@@ -19,14 +19,15 @@ from steerable.envs.keydoor import Stage, default_stages, stages_from_file
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError
-from steerable.evaluate import Controller, EvalReport, OracleController, evaluate
+from steerable.evaluation.controllers import Controller, OracleController
+from steerable.evaluation.planning import Order
+from steerable.evaluation.protocol import EvalReport, evaluate
+from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios, scenario_env, shipped_sets
+from steerable.experiments.figures import draw_scenario_set, format_eval_table
 from steerable.files import write_json_atomic
-from steerable.planning import Order
-from steerable.report import draw_scenario_set, format_eval_table
-from steerable.scenarios import load_keydoor_scenarios, load_scenarios, scenario_env, shipped_sets
 
 if TYPE_CHECKING:
-    from steerable.runs import Run
+    from steerable.training.runs import Run
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
@@ -60,8 +61,8 @@ def _load_stages(path: str | None) -> tuple[Stage, ...]:
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from steerable.envs.vector import grid_task, keydoor_task
-    from steerable.runs import CONFIG_FILE, save_run
-    from steerable.train import train
+    from steerable.training.loop import train
+    from steerable.training.runs import CONFIG_FILE, save_run
 
     config = load_config(args.config, task=args.task) if args.config else default_config(args.task)
     overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
@@ -117,7 +118,7 @@ class _Progress:
 
 def _run_controller(run: Run, which: str) -> Controller:
     """A trained run's network as a controller: ``subgoal`` (steerable) or ``policy`` (goal-blind)."""
-    from steerable.controllers import PolicyController, SubgoalController
+    from steerable.evaluation.controllers import PolicyController, SubgoalController
 
     if which == "policy":
         return PolicyController(run.nets.policy, run.grid_map)
@@ -137,9 +138,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _evaluate_keydoor(args: argparse.Namespace) -> EvalReport:
-    from steerable.controllers import subgoal_stages
-    from steerable.evaluate import evaluate_keydoor, oracle_stages
-    from steerable.runs import load_run
+    from steerable.evaluation.controllers import oracle_stages, subgoal_stages
+    from steerable.evaluation.protocol import evaluate_keydoor
+    from steerable.training.runs import load_run
 
     if args.order and args.order != Order.GIVEN.value:
         raise InputError("evaluate: key-door scenarios are steered in the given order only")
@@ -159,7 +160,7 @@ def _evaluate_keydoor(args: argparse.Namespace) -> EvalReport:
 
 
 def _evaluate_grid(args: argparse.Namespace) -> EvalReport:
-    from steerable.runs import load_run
+    from steerable.training.runs import load_run
 
     visits = None
     if args.oracle:
@@ -203,8 +204,9 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
-    from steerable.evaluate import evaluate_keydoor, oracle_stages
-    from steerable.report import draw_keydoor_stages
+    from steerable.evaluation.controllers import oracle_stages
+    from steerable.evaluation.protocol import evaluate_keydoor
+    from steerable.experiments.figures import draw_keydoor_stages
 
     scenario_set = load_keydoor_scenarios(args.source)
     report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set) if args.oracle else None
@@ -218,8 +220,8 @@ def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from steerable.experiments import GridBudget, reproduce_grid
-    from steerable.grid_report import write_grid_report
+    from steerable.experiments.grid import GridBudget, reproduce_grid
+    from steerable.experiments.grid_report import write_grid_report
 
     if args.task == "keydoor":
         return _reproduce_keydoor(args)
@@ -233,7 +235,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     command = f"steerable reproduce grid --out {args.out}" + (" --quick" if args.quick else "")
     command += f" --seeds {args.seeds}" if args.seeds else ""
     report = write_grid_report(results, args.out, command=command)
-    from steerable.grid_report import ablation_markdown
+    from steerable.experiments.grid_report import ablation_markdown
 
     print(ablation_markdown(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
@@ -241,8 +243,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _reproduce_keydoor(args: argparse.Namespace) -> int:
-    from steerable.keydoor_experiment import KeyDoorBudget, reproduce_keydoor
-    from steerable.keydoor_report import keydoor_markdown, write_keydoor_report
+    from steerable.experiments.keydoor import KeyDoorBudget, reproduce_keydoor
+    from steerable.experiments.keydoor_report import keydoor_markdown, write_keydoor_report
 
     if args.seeds and args.trials and args.seeds != args.trials:
         raise InputError("reproduce keydoor: --seeds and --trials are the same setting here; give one")
@@ -280,10 +282,10 @@ def _position(text: str) -> tuple[int, int]:
 
 
 def _cmd_steer(args: argparse.Namespace) -> int:
-    from steerable.evaluate import run_scenario
-    from steerable.report import draw_scenario, path_ascii
-    from steerable.runs import load_run
-    from steerable.scenarios import DEFAULT_BUDGET, parse_scenarios
+    from steerable.evaluation.protocol import run_scenario
+    from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
+    from steerable.experiments.figures import draw_scenario, path_ascii
+    from steerable.training.runs import load_run
 
     run = load_run(args.run)
     data = {
@@ -335,7 +337,7 @@ def _cmd_steer(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from steerable.bench import run_bench, write_bench
+    from steerable.experiments.bench import run_bench, write_bench
 
     print(
         f"benchmarking ({'quick' if args.quick else 'full'}): training, env and forward limits, memory", file=sys.stderr

@@ -23,7 +23,7 @@ SCHEDULES = ("during", "after")
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Everything `steerable.train.train` needs besides the map."""
+    """Everything `steerable.training.loop.train` needs besides the map."""
 
     # --- the run
     task: str = "grid"

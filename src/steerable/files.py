@@ -1,5 +1,5 @@
-"""Reading input files with one-line errors, and writing results safely: a file is replaced whole or not at all,
-so nothing already written is lost."""
+"""Files: reading input with one-line errors, and writing text, JSON and arrays safely (a file is replaced whole or
+not at all, so nothing already written is lost). Arrays are safetensors, never pickle."""
 
 from __future__ import annotations
 
@@ -8,6 +8,10 @@ import os
 import tempfile
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+from safetensors import safe_open
+from safetensors.numpy import load_file, save_file
 
 from steerable.errors import InputError
 
@@ -50,3 +54,32 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
 def write_json_atomic(path: str | Path, data: Any, *, indent: int | None = 2) -> Path:
     """`write_text_atomic` of ``data`` as JSON (indented unless ``indent=None``: large results stay small)."""
     return write_text_atomic(path, json.dumps(data, indent=indent) + "\n")
+
+
+def write_arrays(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any], *, kind: str) -> None:
+    """Named numpy arrays and a JSON-able header as one safetensors file of format ``kind``, written to a
+    temporary name and renamed (a run killed while writing leaves the previous file intact)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    contiguous = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
+    save_file(contiguous, str(tmp), metadata={"format": kind, "meta": json.dumps(meta)})
+    tmp.replace(path)
+
+
+def read_arrays(path: Path, *, kind: str) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Arrays and header of a file `write_arrays` wrote; a missing, damaged or foreign file is an `InputError`
+    naming it."""
+    try:
+        with safe_open(str(path), framework="np") as handle:
+            header = handle.metadata() or {}
+        arrays = load_file(str(path))
+        if header.get("format") != kind:
+            raise ValueError(f"not a {kind} file")
+        meta = json.loads(header.get("meta", "{}"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: missing") from None
+    except Exception as err:  # safetensors raises several types for damaged files
+        raise InputError(
+            f"{path}: corrupt ({str(err).splitlines()[0][:60] if str(err) else type(err).__name__})"
+        ) from None
+    return arrays, meta

@@ -11,8 +11,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no GUI backend
 
 from steerable.envs.maps import GridMap, Pos
-from steerable.evaluate import EvalReport
-from steerable.scenarios import Scenario, ScenarioSet
+from steerable.evaluation.protocol import EvalReport
+from steerable.evaluation.scenarios import Scenario, ScenarioSet
 
 
 def format_value(value: float | None, spec: str) -> str:

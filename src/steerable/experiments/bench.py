@@ -19,13 +19,13 @@ import numpy as np
 import torch
 
 from steerable import __version__
+from steerable.agent.networks import ActorCritic
 from steerable.config import TrainConfig
 from steerable.envs.registry import GRID, default_map
 from steerable.envs.vector import VectorTask, grid_task
-from steerable.nets import ActorCritic
-from steerable.parallel import machine_info
+from steerable.experiments.parallel import machine_info
 from steerable.seeding import seed_everything
-from steerable.train import train
+from steerable.training.loop import train
 
 STEER_THRESHOLD = 0.95
 """Time to steer: until this share of grid-26 succeeds."""
@@ -103,7 +103,7 @@ class _Clock:
 
 def _steer_check(controller: Any, scenario_set: Any, clock: _Clock) -> tuple[float, float | None]:
     """Success rate and mean steps/optimal on the scenario set; the time it takes is left out of the clock."""
-    from steerable.evaluate import evaluate
+    from steerable.evaluation.protocol import evaluate
 
     began = time.perf_counter()
     summary = evaluate(controller, scenario_set).summary
@@ -113,8 +113,8 @@ def _steer_check(controller: Any, scenario_set: Any, clock: _Clock) -> tuple[flo
 
 def time_to_steer_ours(*, threshold: float, cap_seconds: float, check_every: int) -> dict[str, Any]:
     """Train (sub-goal network interleaved) until it succeeds on ``threshold`` of grid-26, or the cap."""
-    from steerable.controllers import SubgoalController
-    from steerable.scenarios import load_scenarios
+    from steerable.evaluation.controllers import SubgoalController
+    from steerable.evaluation.scenarios import load_scenarios
 
     grid26 = load_scenarios("grid-26")
     clock = _Clock()
@@ -174,7 +174,7 @@ def time_to_steer_dqn_her(*, threshold: float, cap_seconds: float, check_every: 
     from stable_baselines3.common.callbacks import BaseCallback
 
     from steerable.envs.goal_grid import GoalGridEnv
-    from steerable.scenarios import load_scenarios
+    from steerable.evaluation.scenarios import load_scenarios
 
     torch.set_num_threads(1)
     grid26 = load_scenarios("grid-26")

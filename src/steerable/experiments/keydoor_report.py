@@ -1,6 +1,6 @@
 """The key-door reproduction's report: results.json, the paper's Fig. 8 per stage, and report.md.
 
-Everything here is computed from the data `steerable.keydoor_experiment.reproduce_keydoor` returns.
+Everything here is computed from the data `steerable.experiments.keydoor.reproduce_keydoor` returns.
 """
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Any
 
 from steerable.envs.keydoor import Stage, default_stages
+from steerable.evaluation.scenarios import load_keydoor_scenarios
+from steerable.experiments.figures import draw_keydoor_stages
+from steerable.experiments.keydoor import VARIANT_LABELS
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.keydoor_experiment import VARIANT_LABELS
-from steerable.report import draw_keydoor_stages
-from steerable.scenarios import load_keydoor_scenarios
 
 
 def _policy_paths(trial: dict[str, Any], stages: Sequence[Stage]) -> list[list[tuple[int, int]] | None]:

@@ -23,11 +23,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from steerable.envs.distances import UNREACHABLE, distance_field
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
-from steerable.planning import UNREACHABLE, Order, distance_field
+from steerable.evaluation.planning import Order
 
 DEFAULT_ORDER = Order.NEAREST
 DEFAULT_BUDGET = 100

@@ -34,7 +34,7 @@ from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, keydoor_task
 from steerable.errors import InputError
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.train import Networks, TrainResult, as_task, build_networks
+from steerable.training.loop import Networks, TrainResult, as_task, build_networks
 
 RUN_FORMAT = "steerable-run"
 RUN_VERSION = 1

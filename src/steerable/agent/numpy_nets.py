@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from steerable.nets import ActorCritic, InverseModule
+from steerable.agent.networks import ActorCritic, InverseModule
 
 Array = np.ndarray
 

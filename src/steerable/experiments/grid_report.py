@@ -10,10 +10,10 @@ from typing import Any
 import numpy as np
 
 from steerable.envs.registry import default_map
-from steerable.experiments import ABLATIONS, SET_KEYS
+from steerable.evaluation.scenarios import load_scenarios
+from steerable.experiments.figures import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
+from steerable.experiments.grid import ABLATIONS, SET_KEYS
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.report import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
-from steerable.scenarios import load_scenarios
 
 LABELS = {
     "policy": "policy network alone",
@@ -182,7 +182,7 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
             f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios
         ]
 
-    from steerable.scenarios import ScenarioSet
+    from steerable.evaluation.scenarios import ScenarioSet
 
     picked = ScenarioSet(tuple(s for s in grid26.scenarios if s.name in FIG6_SCENARIOS), grid26.grid_map)
     index = [k for k, s in enumerate(grid26.scenarios) if s.name in FIG6_SCENARIOS]

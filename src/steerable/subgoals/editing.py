@@ -23,9 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import tabulate
-from steerable.planning import all_pairs_distances
 
 
 class EditSettings(NamedTuple):

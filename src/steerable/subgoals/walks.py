@@ -1,22 +1,17 @@
-"""Arrays on disk, safetensors only (never pickle): trajectories, and the full state of a training run.
-
-A state file is one safetensors file of named numpy arrays with a JSON header in its metadata; it is written
-to a temporary name and renamed, so a run killed while writing leaves the previous file intact.
-"""
+"""Walks: a finished episode's path on one stage, the unit that memory editing turns into D_s samples, and
+their files (safetensors, never pickle)."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from safetensors.numpy import load_file, save_file
 
 from steerable.errors import InputError
+from steerable.files import read_arrays, write_arrays
 
-STATE_FORMAT = "steerable-state"
 WALKS_FORMAT = "steerable-trajectories"
 
 
@@ -59,41 +54,12 @@ def unpack_walks(arrays: dict[str, np.ndarray], prefix: str = "") -> list[Trajec
 
 def write_walks(path: Path, walks: Sequence[Trajectory]) -> None:
     """Walks (the trajectories behind a D_s) as one safetensors file, written atomically."""
-    write_state(path, pack_walks(walks), {"walks": len(walks)}, kind=WALKS_FORMAT)
+    write_arrays(path, pack_walks(walks), {"walks": len(walks)}, kind=WALKS_FORMAT)
 
 
 def read_walks(path: Path) -> list[Trajectory]:
-    arrays, _ = read_state(path, kind=WALKS_FORMAT)
+    arrays, _ = read_arrays(path, kind=WALKS_FORMAT)
     try:
         return unpack_walks(arrays)
     except (KeyError, ValueError):
         raise InputError(f"{path}: corrupt trajectories file") from None
-
-
-def write_state(path: Path, arrays: dict[str, np.ndarray], meta: dict[str, Any], *, kind: str = STATE_FORMAT) -> None:
-    """Write arrays and a JSON-able header atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    contiguous = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
-    save_file(contiguous, str(tmp), metadata={"format": kind, "meta": json.dumps(meta)})
-    tmp.replace(path)
-
-
-def read_state(path: Path, *, kind: str = STATE_FORMAT) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """Arrays and header of a state file; a damaged or foreign file is an `InputError` naming it."""
-    from safetensors import safe_open
-
-    try:
-        with safe_open(str(path), framework="np") as handle:
-            header = handle.metadata() or {}
-        arrays = load_file(str(path))
-        if header.get("format") != kind:
-            raise ValueError(f"not a {kind} file")
-        meta = json.loads(header.get("meta", "{}"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: missing") from None
-    except Exception as err:  # safetensors raises several types for damaged files
-        raise InputError(
-            f"{path}: corrupt ({str(err).splitlines()[0][:60] if str(err) else type(err).__name__})"
-        ) from None
-    return arrays, meta

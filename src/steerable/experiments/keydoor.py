@@ -21,15 +21,15 @@ from typing import Any
 import numpy as np
 
 from steerable.config import TrainConfig, default_config
-from steerable.controllers import subgoal_stages
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.vector import keydoor_task
-from steerable.evaluate import evaluate_keydoor
+from steerable.evaluation.controllers import subgoal_stages
+from steerable.evaluation.protocol import evaluate_keydoor
+from steerable.evaluation.scenarios import load_keydoor_scenarios
+from steerable.experiments.parallel import machine_info, run_jobs
 from steerable.files import write_json_atomic
-from steerable.parallel import machine_info, run_jobs
-from steerable.scenarios import load_keydoor_scenarios
-from steerable.storage import read_walks, write_walks
-from steerable.train import Checkpointing, greedy_task_rollout, learn_subgoals, train
+from steerable.subgoals.walks import read_walks, write_walks
+from steerable.training.loop import Checkpointing, greedy_task_rollout, learn_subgoals, train
 
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""
@@ -92,7 +92,7 @@ def keydoor_trial(
     """One trial (``config.seed``): train (resuming from a checkpoint in ``folder``), or reuse the policy run
     already there; then sub-goal networks from the last ``late_episodes`` episodes and from every 10th
     episode (`VARIANTS`), steered through the shipped scenarios."""
-    from steerable.runs import CONFIG_FILE, load_run, save_run
+    from steerable.training.runs import CONFIG_FILE, load_run, save_run
 
     stages = tuple(stages or default_stages())
     task = keydoor_task(stages)

@@ -1,16 +1,37 @@
-"""Controllers the evaluator steers (`steerable.evaluate.Controller`): the learned networks as policies."""
+"""Controllers the evaluator steers: the `Controller` protocol, the learned networks as policies, and the BFS
+oracle every learned controller is held to."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
 
+from steerable.agent.networks import ActorCritic, SubgoalNet, goal_features
+from steerable.envs.distances import next_action
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
-from steerable.nets import ActorCritic, SubgoalNet, goal_features
+
+
+class Controller(Protocol):
+    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle."""
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        """The action to take at ``position`` while ``goal`` is the given goal."""
+        ...
+
+
+@dataclass(frozen=True)
+class OracleController:
+    """Follows a BFS shortest path to the given goal: the physical limit every learned controller is held to."""
+
+    grid_map: GridMap
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        return next_action(self.grid_map, position, goal)
 
 
 @dataclass
@@ -75,5 +96,14 @@ def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None)
 def subgoal_stages(
     net: SubgoalNet, stages: Sequence[Stage], *, mask_walls: bool = False
 ) -> Callable[[int], SubgoalController]:
-    """The sub-goal network of a key-door run as a controller per stage (`steerable.evaluate.StageControllers`)."""
+    """The sub-goal network of a key-door run as a controller per stage (`StageControllers`)."""
     return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages), mask_walls=mask_walls)
+
+
+StageControllers = Callable[[int], Controller]
+"""A controller per stage of a key-door task: ``controllers(stage)``."""
+
+
+def oracle_stages(stages: Sequence[Stage]) -> StageControllers:
+    """The BFS oracle on each stage's map."""
+    return lambda k: OracleController(stages[k].grid_map)

@@ -9,34 +9,18 @@ it is the given goal. Leaving the grid ends the run.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
+from steerable.envs.distances import distance
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
-from steerable.planning import Order, distance, next_action, optimal_order, tour_steps
-from steerable.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
-
-
-class Controller(Protocol):
-    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle."""
-
-    def act(self, position: Pos, goal: Pos) -> int:
-        """The action to take at ``position`` while ``goal`` is the given goal."""
-        ...
-
-
-@dataclass(frozen=True)
-class OracleController:
-    """Follows a BFS shortest path to the given goal: the physical limit every learned controller is held to."""
-
-    grid_map: GridMap
-
-    def act(self, position: Pos, goal: Pos) -> int:
-        return next_action(self.grid_map, position, goal)
+from steerable.evaluation.controllers import Controller, OracleController, StageControllers
+from steerable.evaluation.planning import Order, optimal_order, tour_steps
+from steerable.evaluation.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
 
 
 @dataclass(frozen=True)
@@ -288,10 +272,6 @@ class KeyDoorResult:
         return data
 
 
-StageControllers = Callable[[int], Controller]
-"""A controller per stage of a key-door task: ``controllers(stage)``."""
-
-
 def run_keydoor_scenario(
     controllers: StageControllers,
     scenario: KeyDoorScenario,
@@ -366,6 +346,16 @@ def evaluate_keydoor(
     )
 
 
-def oracle_stages(stages: Sequence[Stage]) -> StageControllers:
-    """The BFS oracle on each stage's map."""
-    return lambda k: OracleController(stages[k].grid_map)
+def greedy_rollout(controller: Controller, grid_map: GridMap, *, max_steps: int) -> tuple[list[Pos], bool]:
+    """A controller's greedy path from the map's start with the target as goal; whether it got there."""
+    assert grid_map.start is not None and grid_map.target is not None
+    pos = grid_map.start
+    path = [pos]
+    for _ in range(max_steps):
+        pos, left = grid_map.step(pos, controller.act(pos, grid_map.target))
+        if left:
+            return path, False
+        path.append(pos)
+        if pos == grid_map.target:
+            return path, True
+    return path, False

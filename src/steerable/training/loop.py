@@ -2,7 +2,7 @@
 
 `train` reads top to bottom as the paper's Algorithm 1: simulate a batched rollout, store finished episodes in
 D (SIL) and, edited in both directions, in D_s; optimise the policy network, the inverse module and (during or
-after) the sub-goal network. It returns data (`TrainResult`); writing a run directory is `steerable.runs`.
+after) the sub-goal network. It returns data (`TrainResult`); writing a run directory is `steerable.training.runs`.
 """
 
 from __future__ import annotations
@@ -17,14 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from steerable.config import TrainConfig
-from steerable.editing import EditSettings, Segments, edit_walks
-from steerable.envs.maps import GridMap, Pos
-from steerable.envs.registry import GRID
-from steerable.envs.vector import Task, VectorTask, grid_task
-from steerable.errors import InputError
-from steerable.evaluate import Controller
-from steerable.nets import (
+from steerable.agent.networks import (
     RND,
     ActorCritic,
     InverseModule,
@@ -33,7 +26,7 @@ from steerable.nets import (
     goal_feature_dim,
     goal_features,
 )
-from steerable.numpy_nets import (
+from steerable.agent.numpy_nets import (
     Adam,
     NumpyActorCritic,
     NumpyInverse,
@@ -46,10 +39,19 @@ from steerable.numpy_nets import (
     log_softmax,
     sum_rows,
 )
+from steerable.agent.replay import SILBatch, SILReplay
+from steerable.agent.sil import discounted_returns, sil_grads
+from steerable.config import TrainConfig
+from steerable.envs.maps import GridMap
+from steerable.envs.registry import GRID
+from steerable.envs.vector import Task, VectorTask, grid_task
+from steerable.errors import InputError
+from steerable.files import read_arrays, write_arrays
 from steerable.seeding import derive_seed, seed_everything
-from steerable.sil import SILBatch, SILReplay, discounted_returns, sil_grads
-from steerable.storage import Trajectory, pack_walks, read_state, unpack_walks, write_state
+from steerable.subgoals.editing import EditSettings, Segments, edit_walks
+from steerable.subgoals.walks import Trajectory, pack_walks, unpack_walks
 
+STATE_FORMAT = "steerable-state"
 ProgressFn = Callable[[dict[str, float]], None]
 
 
@@ -397,7 +399,7 @@ def train(
     num_envs, num_steps = config.num_envs, config.num_steps
 
     policy, rnd, inverse = nets.policy, nets.rnd, nets.inverse
-    # The updates run in numpy on views of the modules' tensors (`steerable.numpy_nets`): for networks this
+    # The updates run in numpy on views of the modules' tensors (`steerable.agent.numpy_nets`): for networks this
     # small torch's per-operation overhead, not arithmetic, was the cost.
     # Two parameter groups, each one flat array (Adam is per element, so grouping changes no arithmetic): the
     # policy network less its intrinsic value head, which SIL steps too, and what only A2C steps move (the
@@ -555,7 +557,7 @@ def train(
 
     next_checkpoint = next_checkpoint_after(0) if checkpoint is not None else 0
     if checkpoint is not None and checkpoint.path.exists():
-        arrays, meta = read_state(checkpoint.path)
+        arrays, meta = read_arrays(checkpoint.path, kind=STATE_FORMAT)
         if meta["config"] != config.to_json():
             raise InputError(f"{checkpoint.path}: a checkpoint of another config; remove it to start afresh")
         for name, module in modules.items():
@@ -645,7 +647,7 @@ def train(
             moves_pending.clear()
 
         # --- learning stage: A2C with extrinsic and intrinsic advantages. Each network runs once per distinct
-        # state of the batch, and per-sample gradients are summed by state (`steerable.numpy_nets`).
+        # state of the batch, and per-sample gradients are summed by state (`steerable.agent.numpy_nets`).
         batch_states = buf_states.reshape(-1)
         n = len(batch_states)
         rows = distinct_rows(np.concatenate([batch_states, venv.states]), task.num_states)
@@ -780,7 +782,7 @@ def train(
             }
             metrics.append(row)
         if checkpoint is not None and next_checkpoint <= num_episodes < config.episodes:
-            write_state(checkpoint.path, *training_state())
+            write_arrays(checkpoint.path, *training_state(), kind=STATE_FORMAT)
             next_checkpoint = next_checkpoint_after(num_episodes)
         if callback is not None and update % callback_every == 0:
             stopped = bool(callback(global_step, nets))
@@ -878,18 +880,3 @@ def holdout_accuracy(inverse: NumpyInverse, holdout: TransitionBuffer) -> float:
         return float("nan")
     rows = holdout.data[: holdout.size]
     return float((inverse.predict(rows[:, 0], rows[:, 1]) == rows[:, 2]).mean())
-
-
-def greedy_rollout(controller: Controller, grid_map: GridMap, *, max_steps: int) -> tuple[list[Pos], bool]:
-    """A controller's greedy path from the map's start with the target as goal; whether it got there."""
-    assert grid_map.start is not None and grid_map.target is not None
-    pos = grid_map.start
-    path = [pos]
-    for _ in range(max_steps):
-        pos, left = grid_map.step(pos, controller.act(pos, grid_map.target))
-        if left:
-            return path, False
-        path.append(pos)
-        if pos == grid_map.target:
-            return path, True
-    return path, False

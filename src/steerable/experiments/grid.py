@@ -1,6 +1,7 @@
 """The grid experiment as a library function: train, learn sub-goal variants from the same run, evaluate.
 
-Returns plain data (JSON-ready dicts); `steerable.report` turns it into tables and figures, the CLI writes it.
+Returns plain data (JSON-ready dicts); `steerable.experiments.grid_report` turns it into tables and figures,
+the CLI writes it.
 One policy run per seed serves every sub-goal variant: each is learned afresh (`learn_subgoals`, seeded on a
 stream of its own) from the same trajectories, so the variants differ only in how D_s was edited.
 """
@@ -15,12 +16,13 @@ from typing import Any
 import numpy as np
 
 from steerable.config import TrainConfig
-from steerable.controllers import PolicyController, SubgoalController
 from steerable.envs.maps import GridMap
-from steerable.evaluate import Controller, EvalReport, evaluate
-from steerable.parallel import machine_info, run_jobs
-from steerable.scenarios import ScenarioSet
-from steerable.train import TrainResult, Trajectory, greedy_rollout, learn_subgoals, train
+from steerable.evaluation.controllers import Controller, PolicyController, SubgoalController
+from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
+from steerable.evaluation.scenarios import ScenarioSet
+from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.subgoals.walks import Trajectory
+from steerable.training.loop import TrainResult, learn_subgoals, train
 
 # name -> (editing, shaping) of the sub-goal network, the paper's ablations (SPEC, method step 6).
 SUBGOAL_VARIANTS: dict[str, tuple[str, bool]] = {
@@ -174,7 +176,7 @@ def _seed_job(payload: tuple[dict[str, Any], list[str], int]) -> dict[str, Any]:
     """One seed of the grid experiment, in a worker process (arguments and result are plain data)."""
     from steerable.config import config_from_dict
     from steerable.envs.registry import default_map
-    from steerable.scenarios import load_scenarios
+    from steerable.evaluation.scenarios import load_scenarios
 
     config_data, set_names, late = payload
     sets = {name: load_scenarios(name) for name in set_names}

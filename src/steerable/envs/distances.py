@@ -1,0 +1,107 @@
+"""BFS on any map: distances between cells and shortest paths, the yardstick every evaluation and the
+shaping of memory editing measure by (walls count).
+
+Tie-break: `next_action` and `shortest_path` take the first action, in `Actions` order (up, down, left,
+right), that brings the agent one step closer to the goal.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from functools import lru_cache
+
+import numpy as np
+
+from steerable.envs.maps import MOVES, Actions, GridMap, Pos
+from steerable.errors import InputError
+
+UNREACHABLE = -1
+
+
+@lru_cache(maxsize=8192)
+def _field(grid_map: GridMap, source: Pos) -> np.ndarray:
+    dist = np.full((grid_map.height, grid_map.width), UNREACHABLE, dtype=np.int64)
+    if not grid_map.is_free(source):
+        raise InputError(f"position {list(source)} is off the map or on a wall")
+    dist[source[1], source[0]] = 0
+    queue = deque([source])
+    while queue:
+        x, y = queue.popleft()
+        here = dist[y, x]
+        for dx, dy in MOVES:
+            nx, ny = x + dx, y + dy
+            if 0 <= nx < grid_map.width and 0 <= ny < grid_map.height and dist[ny, nx] == UNREACHABLE:
+                if (nx, ny) in grid_map.walls:
+                    continue
+                dist[ny, nx] = here + 1
+                queue.append((nx, ny))
+    dist.setflags(write=False)
+    return dist
+
+
+def distance_field(grid_map: GridMap, source: Pos) -> np.ndarray:
+    """BFS distances from ``source`` to every cell, shape (height, width); `UNREACHABLE` on walls and islands.
+
+    Moves are symmetric on a grid, so this is also the distance from every cell to ``source``. Cached per map.
+    """
+    return _field(grid_map, (int(source[0]), int(source[1])))
+
+
+@lru_cache(maxsize=16)
+def all_pairs_distances(grid_map: GridMap) -> np.ndarray:
+    """(num_cells, num_cells) BFS distances between cells numbered ``y * width + x`` (read-only, cached).
+
+    Every source's BFS at once, one level per step: moves are symmetric on a grid, so a cell is one step past
+    the frontier when one of its neighbours is on it.
+    """
+    width, num_cells = grid_map.width, grid_map.width * grid_map.height
+    free = np.zeros(num_cells, dtype=bool)
+    neighbours = np.repeat(np.arange(num_cells)[:, None], len(Actions), axis=1)  # blocked moves stay
+    for x, y in grid_map.free_cells:
+        free[y * width + x] = True
+        for action in Actions:
+            (nx, ny), left = grid_map.step((x, y), action)
+            if not left:
+                neighbours[y * width + x, action] = ny * width + nx
+    reached = np.diag(free)
+    table = np.where(reached, 0, UNREACHABLE).astype(np.int64)
+    frontier, steps = reached.copy(), 0
+    while frontier.any():
+        steps += 1
+        frontier = frontier[:, neighbours].any(axis=2) & ~reached & free
+        table[frontier] = steps
+        reached |= frontier
+    table.setflags(write=False)
+    return table
+
+
+def distance(grid_map: GridMap, a: Pos, b: Pos) -> int:
+    """Shortest number of moves from ``a`` to ``b`` (`UNREACHABLE` if walls separate them)."""
+    return int(distance_field(grid_map, b)[a[1], a[0]])
+
+
+def next_action(grid_map: GridMap, pos: Pos, goal: Pos) -> int:
+    """The first action (up, down, left, right) that brings ``pos`` one step closer to ``goal``.
+
+    At the goal it returns `Actions.UP` by convention; raises `InputError` if the goal is unreachable.
+    """
+    field = distance_field(grid_map, goal)
+    here = field[pos[1], pos[0]]
+    if here == UNREACHABLE:
+        raise InputError(f"{list(goal)} cannot be reached from {list(pos)}")
+    if here == 0:
+        return int(Actions.UP)
+    for action in Actions:
+        nxt, left = grid_map.step(pos, action)
+        if not left and field[nxt[1], nxt[0]] == here - 1:
+            return int(action)
+    raise AssertionError("BFS field without a descending neighbour")  # cannot happen on a consistent field
+
+
+def shortest_path(grid_map: GridMap, a: Pos, b: Pos) -> list[Pos]:
+    """A shortest path from ``a`` to ``b``, both included, by the tie-break of `next_action`."""
+    path = [a]
+    while path[-1] != b:
+        nxt, _ = grid_map.step(path[-1], next_action(grid_map, path[-1], b))
+        path.append(nxt)
+    return path
