@@ -22,8 +22,10 @@ from steerable.experiments.keydoor import (
     reproduce_keydoor,
     trial_training,
 )
+from steerable.subgoals.learner import learn_subgoals
 from steerable.subgoals.walks import read_walks, write_walks
-from steerable.training.loop import learn_subgoals, split_stages, train
+from steerable.training.loop import train
+from steerable.training.rollout import Episode, split_stages
 
 TASK = keydoor_task()
 STAGES = default_stages()
@@ -49,6 +51,10 @@ def _play(task, moves_to):
     return np.array(states), np.array(entered), np.array(actions)
 
 
+def _episode(states, entered, actions):
+    return Episode(states, entered, actions, np.zeros(len(actions), np.float32), left_grid=False, success=False)
+
+
 def _through_door_one_and_on():
     s1 = STAGES[0]
     away = (8, 1)  # a cell of stage 2 the stage-1 walk never touches
@@ -57,7 +63,7 @@ def _through_door_one_and_on():
 
 def test_an_episode_is_split_at_the_door_into_walks_that_end_on_it():
     (states, entered, actions), away = _through_door_one_and_on()
-    walks = split_stages(TASK, states, entered, actions, False)
+    walks = split_stages(TASK, _episode(states, entered, actions))
     assert [w.stage for w in walks] == [0, 1]
     assert tuple(walks[0].positions[0]) == STAGES[0].start
     assert tuple(walks[0].positions[-1]) == STAGES[0].door, "stage 1's walk ends on its door"
@@ -72,7 +78,7 @@ def test_an_episode_is_split_at_the_door_into_walks_that_end_on_it():
 
 def test_editing_never_produces_a_goal_from_another_stage():
     (states, entered, actions), away = _through_door_one_and_on()
-    walks = split_stages(TASK, states, entered, actions, False)
+    walks = split_stages(TASK, _episode(states, entered, actions))
     config = default_config("keydoor").replace(goals_per_step=8)
     learner = learn_subgoals(
         walks, inverse=_perfect_inverse(), config=config.replace(subgoal_updates_after=1), task=TASK
@@ -217,7 +223,7 @@ def test_keydoor_learning_clears_the_first_stage():
 
 def test_trajectories_round_trip_and_damage_is_refused(tmp_path):
     (states, entered, actions), _ = _through_door_one_and_on()
-    walks = split_stages(TASK, states, entered, actions, False)
+    walks = split_stages(TASK, _episode(states, entered, actions))
     path = tmp_path / "t.safetensors"
     write_walks(path, walks)
     back = read_walks(path)
@@ -270,7 +276,7 @@ def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp
 
 def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterrupted_run(tmp_path):
     from steerable.files import read_arrays, write_arrays
-    from steerable.training.loop import STATE_FORMAT, Checkpointing
+    from steerable.training.checkpoint import STATE_FORMAT, Checkpointing
 
     config = default_config("keydoor").replace(
         episodes=300, seed=2, editing="none", subgoal_last_episodes=0, subgoal_episode_stride=3, log_every=5
@@ -303,7 +309,12 @@ def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterr
         train(config.replace(seed=3), TASK, checkpoint=saved)
     arrays, meta = read_arrays(saved.path, kind=STATE_FORMAT)  # as an older version wrote it: one more optimizer group
     arrays["adam/m2"], arrays["adam/v2"] = arrays["adam/m1"][:5], arrays["adam/v1"][:5]
-    write_arrays(saved.path, arrays, {**meta, "adam_steps": [*meta["adam_steps"], 1]}, kind=STATE_FORMAT)
+    adam = {**meta["adam"], "steps": [*meta["adam"]["steps"], 1]}
+    write_arrays(saved.path, arrays, {**meta, "adam": adam}, kind=STATE_FORMAT)
+    with pytest.raises(InputError, match="another steerable version"):
+        train(config, TASK, checkpoint=saved)
+    del meta["layout"]  # as versions before the loop's pieces wrote it
+    write_arrays(saved.path, arrays, meta, kind=STATE_FORMAT)
     with pytest.raises(InputError, match="another steerable version"):
         train(config, TASK, checkpoint=saved)
 

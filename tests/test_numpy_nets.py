@@ -5,6 +5,7 @@ import pytest
 import torch
 import torch.nn.functional as F  # noqa: N812
 
+from steerable.agent.a2c import policy_gradient_grads
 from steerable.agent.networks import RND, ActorCritic, InverseModule, SubgoalNet, mlp
 from steerable.agent.numpy_nets import (
     Adam,
@@ -17,7 +18,6 @@ from steerable.agent.numpy_nets import (
     sum_rows,
 )
 from steerable.agent.sil import sil_grads, sil_loss
-from steerable.training.loop import policy_gradient_grads
 
 RNG = np.random.default_rng(0)
 

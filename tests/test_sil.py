@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
+from steerable.agent.a2c import nstep_returns
 from steerable.agent.networks import RunningMeanStd
 from steerable.agent.replay import SILReplay, SumTree
 from steerable.agent.sil import discounted_returns, sil_loss
-from steerable.training.loop import nstep_returns
 
 
 def test_sil_loss_hand_numbers():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-import steerable.training.loop as train_module
+import steerable.subgoals.learner as learner_module
 from steerable.config import TrainConfig
 from steerable.envs import GridMap
 from steerable.envs.vector import tabulate
@@ -63,7 +63,7 @@ def test_broken_backward_editing_fails_the_threshold(monkeypatch):
             kwargs["inverse_actions"] = segments.actions
         return edit_walks(segments, **kwargs)
 
-    monkeypatch.setattr(train_module, "edit_walks", broken)
+    monkeypatch.setattr(learner_module, "edit_walks", broken)
     report = _subgoal_report(train(SMALL, SMALL_MAP))
     assert report.summary.success_rate < 5 / 6
 

@@ -1,12 +1,18 @@
-"""The networks: the policy actor-critic (two value heads), RND, the inverse module, the sub-goal network."""
+"""The networks: the policy actor-critic (two value heads), RND, the inverse module, the sub-goal network; and
+`Networks`, every network of a run, built for a config and a task."""
 
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 from torch import nn
+
+from steerable.config import TrainConfig
+from steerable.envs.maps import GridMap
+from steerable.envs.vector import Task, as_task
 
 NUM_ACTIONS = 4
 
@@ -163,3 +169,56 @@ GOAL_FEATURE_DIM = 6
 def goal_feature_dim(num_stages: int) -> int:
     """Width of `goal_features` on a task of ``num_stages`` stages."""
     return GOAL_FEATURE_DIM + (num_stages > 1)
+
+
+@dataclass
+class Networks:
+    """Every trained network of a run."""
+
+    policy: ActorCritic
+    rnd: RND
+    inverse: InverseModule
+    subgoal: SubgoalNet
+    int_return_rms: RunningMeanStd = field(default_factory=RunningMeanStd)
+
+    def modules(self) -> dict[str, torch.nn.Module]:
+        return {
+            "policy": self.policy,
+            "rnd": self.rnd,
+            "inverse": self.inverse,
+            "subgoal": self.subgoal,
+            "int_return_rms": self.int_return_rms,
+        }
+
+
+def rnd_input(config: TrainConfig, task: Task) -> np.ndarray:
+    """What RND sees of each state (S, D): the observation, or its one-hot encoding (`Task.one_hot`)."""
+    return task.one_hot() if config.rnd_input == "one_hot" else np.asarray(task.obs)
+
+
+def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
+    """Fresh networks for ``config`` (initialised from torch's global generator: seed first).
+
+    The inverse module sees positions only (``[x, y]``, and the move in cell units): actions move the agent,
+    nothing else, so that is all it needs on key-door too.
+    """
+    task = as_task(task)
+    grid_map = task.grid_map
+    feature_dim = goal_feature_dim(task.num_stages)
+    return Networks(
+        policy=ActorCritic(feature_dim if config.shared else task.obs_dim, config.hidden),
+        rnd=RND(rnd_input(config, task).shape[1], config.rnd_hidden, config.rnd_out),
+        inverse=InverseModule(2, config.inverse_hidden, diff_scale=max(grid_map.width, grid_map.height) - 1),
+        subgoal=SubgoalNet(feature_dim, config.subgoal_hidden),
+    )
+
+
+def policy_inputs(config: TrainConfig, task: Task) -> np.ndarray:
+    """What the policy network sees of each state (S, D): the observation, or (the shared ablation, on the grid)
+    the cell with the training target as goal features."""
+    if not config.shared:
+        return np.asarray(task.obs)
+    grid_map = task.grid_map
+    cells_xy = grid_map.positions_of(np.arange(grid_map.width * grid_map.height))
+    target_xy = np.broadcast_to(np.asarray(grid_map.target), cells_xy.shape)
+    return goal_features(cells_xy, target_xy, grid_map.width, grid_map.height)

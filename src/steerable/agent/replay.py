@@ -3,7 +3,7 @@ tree. D holds the policy network's episodes; D_s (`steerable.subgoals.learner`) 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -137,3 +137,16 @@ class SILReplay:
         self.tree.set(indices, clipped_advantages.astype(np.float64) ** self.alpha + _EPS)
         if len(clipped_advantages):
             self.max_priority = max(self.max_priority, float(clipped_advantages.max()))
+
+    def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The memory as arrays (its sum tree's too) and a header, for a checkpoint."""
+        arrays = {"keys": self.keys, "actions": self.actions, "returns": self.returns}
+        if self.tree is not None:
+            arrays["tree"] = self.tree.tree
+        return arrays, {"size": self.size, "cursor": self.cursor, "max_priority": self.max_priority}
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        self.keys[...], self.actions[...], self.returns[...] = arrays["keys"], arrays["actions"], arrays["returns"]
+        if self.tree is not None:
+            self.tree.tree[...] = arrays["tree"]
+        self.size, self.cursor, self.max_priority = meta["size"], meta["cursor"], meta["max_priority"]

@@ -1,4 +1,5 @@
-"""Self-imitation learning: the loss and its gradients (the replay memory D is `steerable.agent.replay`).
+"""Self-imitation learning: the loss, its gradients, and SIL on D for the policy network (`SelfImitation`; the
+replay memory itself is `steerable.agent.replay`).
 
 SIL (Oh et al., 2018): ``L = -log pi(a|s) (R - V(s))+ + beta/2 ((R - V(s))+)^2``, with ``(.)+ = max(., 0)``;
 only past decisions that did better than the current value estimate are imitated.
@@ -6,13 +7,17 @@ only past decisions that did better than the current value estimate are imitated
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 import torch.nn.functional as F  # noqa: N812
 
-from steerable.agent.numpy_nets import log_prob_grads, sum_rows
+from steerable.agent.numpy_nets import NumpyActorCritic, distinct_rows, log_prob_grads, sum_rows
+from steerable.agent.optimizer import PolicyOptimizer
+from steerable.agent.replay import SILBatch, SILReplay
+from steerable.config import TrainConfig
 
 
 class SILLoss(NamedTuple):
@@ -115,3 +120,84 @@ def sil_grads(
     value_scale = scale if max_advantage is None else scale * (diff <= max_advantage)
     g_values = sum_rows(index, value_scale, num_rows) * np.float32(-value_coef)
     return g_logits.astype(np.float32, copy=False), g_values, advantages.astype(np.float32, copy=False), policy, value
+
+
+class SelfImitation:
+    """SIL on D: the policy network imitates its own past decisions that did better than its value estimate.
+
+    D holds the states, actions and discounted returns of finished episodes that earned a reward (zero-return
+    episodes teach SIL nothing once V >= 0). A rollout's episodes go into D together, and each A2C update is
+    followed by ``sil_updates`` SIL updates of ``sil_batch`` samples.
+    """
+
+    def __init__(self, actor: NumpyActorCritic, policy_in: np.ndarray, config: TrainConfig) -> None:
+        self.actor, self.policy_in, self.config = actor, policy_in, config
+        self.replay = SILReplay(config.sil_capacity, 1, alpha=config.sil_alpha, beta=config.sil_beta)
+        self.pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def store(self, states: np.ndarray, actions: np.ndarray, rewards: np.ndarray) -> None:
+        """A finished episode, for D at the next `flush`."""
+        if self.config.use_sil and rewards.any():
+            self.pending.append((states, actions, discounted_returns(rewards, self.config.gamma)))
+
+    def flush(self) -> None:
+        """The stored episodes into D at once: one pass over the sum tree."""
+        if self.pending:
+            states, actions, returns = (np.concatenate(parts) for parts in zip(*self.pending, strict=True))
+            self.replay.add(states[:, None], actions, returns)
+            self.pending.clear()
+
+    def update(self, optimizer: PolicyOptimizer, rng: np.random.Generator, *, logs: bool) -> float:
+        """SIL's updates after an A2C update; the last one's value loss (0 where none ran, NaN where not logged).
+
+        Their batches are drawn together and their new priorities written together (one pass over the sum tree
+        each); each runs the network once per distinct state of its batch.
+        """
+        config = self.config
+        value_loss = 0.0
+        if not config.use_sil or len(self.replay) < config.sil_batch // 4:
+            return value_loss
+        batches = self.replay.sample(config.sil_batch * config.sil_updates, rng)
+        new_priorities = []
+        for k in range(config.sil_updates):
+            part = slice(k * config.sil_batch, (k + 1) * config.sil_batch)
+            rows = distinct_rows(batches.keys[part, 0], len(self.policy_in))
+            logits, values, _, cache = self.actor.forward(self.policy_in[rows.states])
+            g_logits, g_values, clipped, _, value_loss = sil_grads(
+                logits,
+                values,
+                batches.actions[part],
+                batches.returns[part],
+                value_coef=config.sil_value_coef,
+                weights=batches.weights[part],
+                max_advantage=1.0,
+                index=rows.index,
+                losses=logs and k == config.sil_updates - 1,  # the last one's value loss is logged
+            )
+            optimizer.step_sil(self.actor.backward(cache, g_logits, g_values, None))
+            new_priorities.append(clipped)
+        self.replay.update_priorities(batches.indices, np.concatenate(new_priorities))
+        return value_loss
+
+    def imitate_subgoals(self, sample: Callable[[], tuple[np.ndarray, SILBatch]], optimizer: PolicyOptimizer) -> None:
+        """The shared ablation, which the paper finds "confused": the policy network also imitates the edited
+        sub-goal samples of D_s (``sample`` gives a batch and its goal features), ``sil_updates`` times."""
+        for _ in range(self.config.sil_updates):
+            features, batch = sample()
+            logits, values, _, cache = self.actor.forward(features)
+            g_logits, g_values, _, _, _ = sil_grads(
+                logits,
+                values,
+                batch.actions,
+                batch.returns,
+                value_coef=self.config.sil_value_coef,
+                weights=batch.weights,
+                losses=False,
+            )
+            optimizer.step_sil(self.actor.backward(cache, g_logits, g_values, None))
+
+    def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        return self.replay.state()
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        self.replay.restore(arrays, meta)

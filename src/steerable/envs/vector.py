@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from steerable.envs.maps import Actions, GridMap
+from steerable.envs.registry import GRID
 
 
 class Transitions(NamedTuple):
@@ -142,6 +143,11 @@ def grid_task(grid_map: GridMap, goal_reward: float) -> Task:
         obs=table.obs,
         start_state=int(grid_map.cells_of(np.asarray(grid_map.start))),
     )
+
+
+def as_task(task: Task | GridMap) -> Task:
+    """A grid map means the grid task on it (`steerable/Grid-v0`'s rewards)."""
+    return task if isinstance(task, Task) else grid_task(task, GRID.goal_reward)
 
 
 def keydoor_task(stages: Sequence[object] | None = None) -> Task:

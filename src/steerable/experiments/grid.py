@@ -21,8 +21,9 @@ from steerable.evaluation.controllers import Controller, PolicyController, Subgo
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.subgoals.learner import learn_subgoals
 from steerable.subgoals.walks import Trajectory
-from steerable.training.loop import TrainResult, learn_subgoals, train
+from steerable.training.loop import TrainResult, train
 
 # name -> (editing, shaping) of the sub-goal network, the paper's ablations (SPEC, method step 6).
 SUBGOAL_VARIANTS: dict[str, tuple[str, bool]] = {

@@ -28,8 +28,11 @@ from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.parallel import machine_info, run_jobs
 from steerable.files import write_json_atomic
+from steerable.subgoals.learner import learn_subgoals
 from steerable.subgoals.walks import read_walks, write_walks
-from steerable.training.loop import Checkpointing, greedy_task_rollout, learn_subgoals, train
+from steerable.training.checkpoint import Checkpointing
+from steerable.training.loop import train
+from steerable.training.rollout import greedy_task_rollout
 
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""

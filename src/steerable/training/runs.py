@@ -28,13 +28,14 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 
 from steerable import __version__
+from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig, config_from_dict
 from steerable.envs.keydoor import Stage, parse_stages, stage_rows
 from steerable.envs.maps import GridMap
-from steerable.envs.vector import Task, keydoor_task
+from steerable.envs.vector import Task, as_task, keydoor_task
 from steerable.errors import InputError
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.training.loop import Networks, TrainResult, as_task, build_networks
+from steerable.training.loop import TrainResult
 
 RUN_FORMAT = "steerable-run"
 RUN_VERSION = 1

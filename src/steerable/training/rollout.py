@@ -1,0 +1,165 @@
+"""Simulation: the batched env's copies stepped by the policy network, a rollout of T steps at a time, each
+episode handed on as it finishes; and the policy network's greedy walk on the training task."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+
+from steerable.agent.a2c import RolloutBatch
+from steerable.agent.networks import ActorCritic
+from steerable.envs.vector import Task, VectorTask
+from steerable.subgoals.walks import Trajectory
+
+
+class Episode(NamedTuple):
+    """A finished episode of one env copy: T steps."""
+
+    states: np.ndarray
+    """(T,) int64: the state at each step's start."""
+    entered: np.ndarray
+    """(T,) int64: the cell each step entered."""
+    actions: np.ndarray
+    """(T,) int64."""
+    rewards: np.ndarray
+    """(T,) float32, scaled by ``reward_scale``."""
+    left_grid: bool
+    success: bool
+
+
+def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One action per row from softmax(logits), drawn with the numpy generator (so seeding stays in one place)."""
+    shifted = logits.astype(np.float64) - logits.max(axis=1, keepdims=True)
+    probs = np.exp(shifted)
+    cdf = np.cumsum(probs, axis=1)
+    draws = rng.random((len(probs), 1)) * cdf[:, -1:]
+    return np.minimum((cdf < draws).sum(axis=1), probs.shape[1] - 1)
+
+
+class Rollout:
+    """``num_envs`` copies of a tabulated task, stepped ``num_steps`` at a time, with the histories of their
+    running episodes (states at each step's start, cells entered, actions and rewards).
+
+    ``policy_in`` (S, D) is what the policy network sees of each state.
+    """
+
+    def __init__(
+        self, task: Task, policy_in: np.ndarray, *, num_envs: int, num_steps: int, max_steps: int, reward_scale: float
+    ) -> None:
+        self.venv = VectorTask(task, num_envs=num_envs, max_steps=max_steps)
+        self.policy_in = policy_in  # what the policy network sees of each state
+        self.num_steps, self.reward_scale = num_steps, reward_scale
+        self.history = {
+            "states": np.zeros((num_envs, max_steps), dtype=np.int64),
+            "entered": np.zeros((num_envs, max_steps), dtype=np.int64),
+            "actions": np.zeros((num_envs, max_steps), dtype=np.int64),
+            "rewards": np.zeros((num_envs, max_steps), dtype=np.float32),
+        }
+        self.lengths = np.zeros(num_envs, dtype=np.int64)
+        shape = (num_steps, num_envs)
+        self.batch = RolloutBatch(
+            states=np.zeros(shape, dtype=np.int64),
+            next_states=np.zeros(shape, dtype=np.int64),
+            actions=np.zeros(shape, dtype=np.int64),
+            rewards=np.zeros(shape, dtype=np.float32),
+            dones=np.zeros(shape, dtype=np.float32),
+            last_states=self.venv.reset(),
+        )
+
+    def collect(
+        self, policy_logits: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator, *, budget: int
+    ) -> Iterator[Episode]:
+        """Step every copy ``num_steps`` times with actions drawn from the policy's logits (``policy_logits`` of the
+        states' inputs), yielding each
+        episode as it ends (at most ``budget``; later ones are dropped); `batch` then holds the rollout.
+
+        An episode is yielded before the next step is taken, so whatever the caller draws from ``rng`` for it
+        comes between the steps' draws, in the order it would in a loop written out.
+        """
+        batch, history, lengths = self.batch, self.history, self.lengths
+        rows = np.arange(len(lengths))
+        finished = 0
+        for step in range(self.num_steps):
+            states = self.venv.states  # `step` replaces it, never writes into it
+            actions = sample_actions(policy_logits(self.policy_in[states]), rng)
+            out = self.venv.step(actions)
+            batch.states[step], batch.next_states[step], batch.actions[step] = states, out.states, actions
+            rewards = out.rewards * self.reward_scale
+            batch.rewards[step] = rewards
+            done = out.terminated | out.truncated
+            batch.dones[step] = done
+            for name, values in (("states", states), ("entered", out.entered), ("actions", actions)):
+                history[name][rows, lengths] = values
+            history["rewards"][rows, lengths] = rewards
+            lengths += 1
+            for i in done.nonzero()[0]:
+                if finished < budget:
+                    n = lengths[i]
+                    yield Episode(
+                        *(history[name][i, :n].copy() for name in ("states", "entered", "actions", "rewards")),
+                        left_grid=bool(out.left_grid[i]),
+                        success=bool(out.success[i]),
+                    )
+                    finished += 1
+                lengths[i] = 0
+        self.batch = batch._replace(last_states=self.venv.states)
+
+    @property
+    def steps_per_rollout(self) -> int:
+        return self.batch.states.size
+
+    def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        arrays = {f"history/{name}": h for name, h in self.history.items()}
+        arrays.update({"lengths": self.lengths, "venv_num_steps": self.venv.num_steps, "venv_states": self.venv.states})
+        return arrays, {}
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        for name, h in self.history.items():
+            h[...] = arrays[f"history/{name}"]
+        self.lengths[...] = arrays["lengths"]
+        self.venv.num_steps[...] = arrays["venv_num_steps"]
+        self.venv.states = arrays["venv_states"].copy()
+
+
+def split_stages(task: Task, episode: Episode) -> list[Trajectory]:
+    """A finished episode as a `Trajectory` per stage: states ``s_0 .. s_{T-1}`` at each step's start, the cell
+    each step entered and the actions. A stage's walk ends on its door (the cell entered), not on the next
+    stage's start."""
+    states, entered, actions = episode.states, episode.entered, episode.actions
+    stages = task.stage_of(states)
+    cuts = (np.flatnonzero(stages[1:] != stages[:-1]) + 1).tolist()
+    bounds = list(zip([0, *cuts], [*cuts, len(states)], strict=True))
+    out = []
+    for k, (begin, end) in enumerate(bounds):
+        cells = np.concatenate([task.cell_of(states[begin : begin + 1]), entered[begin:end]])
+        positions = task.grid_map.positions_of(cells)
+        last = k == len(bounds) - 1
+        out.append(Trajectory(positions, actions[begin:end], episode.left_grid and last, int(stages[begin])))
+    return out
+
+
+class TaskRollout(NamedTuple):
+    states: list[int]
+    """The states visited, from the start (before any move off the grid)."""
+    steps: int
+    success: bool
+    stages_cleared: int
+
+
+def greedy_task_rollout(policy: ActorCritic, policy_in: np.ndarray, task: Task, *, max_steps: int) -> TaskRollout:
+    """The policy network's greedy walk on the training task, as the env plays it, from the start."""
+    state, states = task.start_state, [task.start_state]
+    for _ in range(max_steps):
+        with torch.inference_mode():
+            action = int(policy(torch.tensor(policy_in[state][None]))[0][0].argmax())
+        if task.leaves[state, action]:
+            break
+        success = bool(task.success[state, action])
+        state = int(task.next_state[state, action])
+        states.append(state)
+        if success:
+            return TaskRollout(states, len(states) - 1, True, task.num_stages)
+    return TaskRollout(states, len(states) - 1, False, int(task.stage_of(np.asarray(states)).max()))
