@@ -16,23 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from steerable.agent.a2c import A2C
-from steerable.agent.inverse import InverseLearner
-from steerable.agent.networks import Networks, build_networks, policy_inputs, rnd_input
-from steerable.agent.numpy_nets import NumpyActorCritic
-from steerable.agent.optimizer import PolicyOptimizer
-from steerable.agent.rnd import IntrinsicReward
-from steerable.agent.sil import SelfImitation
+from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
 from steerable.seeding import seed_everything
 from steerable.subgoals.learner import SubgoalLearner, learn_subgoals, stage_visits
 from steerable.subgoals.walks import Trajectory
-from steerable.training.checkpoint import Checkpointing, Modules, RandomStream, load_checkpoint, save_checkpoint
-from steerable.training.log import ProgressFn, TrainingLog
-from steerable.training.memory import EpisodeMemory
-from steerable.training.rollout import Rollout, greedy_task_rollout, split_stages
+from steerable.training.checkpoint import Checkpointing, load_checkpoint, save_checkpoint
+from steerable.training.log import ProgressFn
+from steerable.training.pieces import Pieces, build_pieces, edits_during
+from steerable.training.rollout import greedy_task_rollout, split_stages
 
 
 @dataclass
@@ -82,74 +76,26 @@ def train(
     task = as_task(task)
     if config.shared and task.num_stages > 1:
         raise ValueError("the shared ablation is defined on the grid only")
-    during = config.editing != "none" and (config.subgoal_schedule == "during" or config.shared)
-    if checkpoint is not None and during:
+    if checkpoint is not None and edits_during(config):
         raise ValueError("checkpoints need the 'after' sub-goal schedule")
     rng = seed_everything(config.seed, torch_threads=config.torch_threads)
     nets = nets or build_networks(config, task)
-    policy_in = policy_inputs(config, task)
-    # The updates run in numpy on views of the modules' tensors (`steerable.agent.numpy_nets`): for networks this
-    # small torch's per-operation overhead, not arithmetic, was the cost. The optimizer comes first: it moves
-    # the parameters into the flat arrays those views must see.
-    optimizer = PolicyOptimizer(
-        nets.policy, nets.rnd, nets.inverse, learning_rate=config.learning_rate, max_grad_norm=config.max_grad_norm
-    )
-    actor = NumpyActorCritic(nets.policy)
-    intrinsic = None
-    if config.use_rnd:
-        intrinsic = IntrinsicReward(
-            nets.rnd, nets.int_return_rms, rnd_input(config, task), num_envs=config.num_envs, int_gamma=config.int_gamma
-        )
-    a2c = A2C(actor, policy_in, config, intrinsic)
-    sil = SelfImitation(actor, policy_in, config)
-    inverse = InverseLearner(
-        nets.inverse,
-        task.cell_xy,
-        task.grid_map,
-        capacity=config.inverse_capacity,
-        holdout_share=config.inverse_holdout,
-        batch_size=config.inverse_batch,
-    )
-    learner = SubgoalLearner(nets.subgoal, config, task, nets.inverse, rng) if during else None
-    memory = EpisodeMemory(
-        task, stride=config.subgoal_episode_stride, keep_episodes=config.subgoal_last_episodes, keep_last=keep_last
-    )
-    log = TrainingLog(episodes=config.episodes, log_every=config.log_every)
-    if intrinsic is not None:  # RND's observation normaliser starts from random-policy observations
-        intrinsic.warm_up(config.obs_norm_warmup * config.num_steps * config.num_envs, rng)
-    rollout = Rollout(
-        task,
-        policy_in,
-        num_envs=config.num_envs,
-        num_steps=config.num_steps,
-        max_steps=config.max_steps,
-        reward_scale=config.reward_scale,
-    )
-    parts = {
-        "net": Modules(nets.modules()),
-        "adam": optimizer,
-        "log": log,
-        "memory": memory,
-        "rollout": rollout,
-        "sil": sil,
-        "inverse": inverse,
-        **({"rnd": intrinsic} if intrinsic is not None else {}),
-        "rng": RandomStream(rng),
-    }
+    pieces = build_pieces(config, task, nets, rng, keep_last=keep_last)
+    rollout, a2c, intrinsic, optimizer, sil, inverse, learner, memory, log, state = pieces
     if checkpoint is not None and checkpoint.path.exists():
-        load_checkpoint(checkpoint.path, config, parts)
+        load_checkpoint(checkpoint.path, config, state)
     next_checkpoint = checkpoint.next_after(log.num_episodes) if checkpoint is not None else 0
 
     stopped = False
     while not log.done and not stopped:
-        # --- simulate, and store each episode as it ends: in D, as the inverse module's moves, as walks
-        for episode in rollout.collect(actor.logits, rng, budget=config.episodes - log.num_episodes):
+        # --- simulate; store each episode as it ends: in D, as real moves for the inverse module, as walks
+        for episode in rollout.collect(rng, budget=config.episodes - log.num_episodes):
             sil.store(episode.states, episode.actions, episode.rewards)
             walks = split_stages(task, episode)  # one walk per stage it played
             for walk in walks:
                 inverse.store(walk.positions, walk.actions, rng)
                 if learner is not None and memory.behind_subgoals(log.num_episodes):
-                    learner.add_walks([walk])  # --- edit: into D_s now, with the 'during' schedule
+                    learner.add_walks([walk])  # --- edit into D_s now, with the 'during' schedule
             memory.store(log.num_episodes, walks)
             log.episode(success=episode.success, length=len(episode.actions), stage=walks[-1].stage)
         log.global_step += rollout.steps_per_rollout
@@ -175,16 +121,20 @@ def train(
             losses = {"losses/inverse": inverse_loss, "losses/sil_value": sil_value}
             log.record({**step.metrics, **losses, "inverse/accuracy": inverse.accuracy()})
         if checkpoint is not None and next_checkpoint <= log.num_episodes < config.episodes:
-            save_checkpoint(checkpoint.path, config, parts)
+            save_checkpoint(checkpoint.path, config, state)
             next_checkpoint = checkpoint.next_after(log.num_episodes)
         if callback is not None and log.update % callback_every == 0:
             stopped = bool(callback(log.global_step, nets))
         if progress is not None:
             progress(log.progress())
+    return _finish(config, task, nets, pieces, policy_seconds=log.elapsed())
 
-    policy_seconds = log.elapsed()
-    # --- the sub-goal network after policy training, from the walks kept for D_s (or finishing 'during')
+
+def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, policy_seconds: float) -> TrainResult:
+    """The sub-goal network after policy training, from the walks kept for D_s (or finishing 'during'); the
+    run's summary and result."""
     subgoal_started = time.perf_counter()
+    learner, memory = pieces.learner, pieces.memory
     if config.editing != "none":
         if learner is None:
             learner = learn_subgoals(memory.subgoal_walks, inverse=nets.inverse, config=config, task=task)
@@ -192,13 +142,13 @@ def train(
         elif len(learner.replay) and not config.shared:
             for _ in range(config.subgoal_updates_after):
                 learner.update()
-    summary = _summary(config, task, nets, policy_in, log, inverse, learner, policy_seconds, subgoal_started)
+    summary = _summary(config, task, nets, pieces, learner, policy_seconds, subgoal_started)
     visits = memory.visits.reshape(task.num_stages, task.grid_map.height, task.grid_map.width)
     return TrainResult(
         config,
         task,
         nets,
-        log.metrics,
+        pieces.log.metrics,
         summary,
         stage_visits(task, visits),
         learner.visits if learner is not None else stage_visits(task, np.zeros_like(visits)),
@@ -211,16 +161,15 @@ def _summary(
     config: TrainConfig,
     task: Task,
     nets: Networks,
-    policy_in: np.ndarray,
-    log: TrainingLog,
-    inverse: InverseLearner,
+    pieces: Pieces,
     learner: SubgoalLearner | None,
     policy_seconds: float,
     subgoal_started: float,
 ) -> dict[str, Any]:
     """A run's summary: the greedy policy on the training task, counts and timings, the inverse module, D_s and
     editing."""
-    greedy = greedy_task_rollout(nets.policy, policy_in, task, max_steps=config.max_steps)
+    log, inverse = pieces.log, pieces.inverse
+    greedy = greedy_task_rollout(nets.policy, pieces.rollout.policy_in, task, max_steps=config.max_steps)
     summary: dict[str, Any] = {
         "policy_reaches_target": greedy.success,
         "policy_greedy_steps": greedy.steps,

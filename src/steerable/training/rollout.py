@@ -43,14 +43,23 @@ class Rollout:
     """``num_envs`` copies of a tabulated task, stepped ``num_steps`` at a time, with the histories of their
     running episodes (states at each step's start, cells entered, actions and rewards).
 
-    ``policy_in`` (S, D) is what the policy network sees of each state.
+    Actions are drawn from ``policy_logits`` (B, D) -> (B, 4) of ``policy_in`` (S, D), what the policy network
+    sees of each state.
     """
 
     def __init__(
-        self, task: Task, policy_in: np.ndarray, *, num_envs: int, num_steps: int, max_steps: int, reward_scale: float
+        self,
+        task: Task,
+        policy_logits: Callable[[np.ndarray], np.ndarray],
+        policy_in: np.ndarray,
+        *,
+        num_envs: int,
+        num_steps: int,
+        max_steps: int,
+        reward_scale: float,
     ) -> None:
         self.venv = VectorTask(task, num_envs=num_envs, max_steps=max_steps)
-        self.policy_in = policy_in  # what the policy network sees of each state
+        self.policy_logits, self.policy_in = policy_logits, policy_in
         self.num_steps, self.reward_scale = num_steps, reward_scale
         self.history = {
             "states": np.zeros((num_envs, max_steps), dtype=np.int64),
@@ -69,11 +78,8 @@ class Rollout:
             last_states=self.venv.reset(),
         )
 
-    def collect(
-        self, policy_logits: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator, *, budget: int
-    ) -> Iterator[Episode]:
-        """Step every copy ``num_steps`` times with actions drawn from the policy's logits (``policy_logits`` of the
-        states' inputs), yielding each
+    def collect(self, rng: np.random.Generator, *, budget: int) -> Iterator[Episode]:
+        """Step every copy ``num_steps`` times with actions drawn from the policy, yielding each
         episode as it ends (at most ``budget``; later ones are dropped); `batch` then holds the rollout.
 
         An episode is yielded before the next step is taken, so whatever the caller draws from ``rng`` for it
@@ -84,7 +90,7 @@ class Rollout:
         finished = 0
         for step in range(self.num_steps):
             states = self.venv.states  # `step` replaces it, never writes into it
-            actions = sample_actions(policy_logits(self.policy_in[states]), rng)
+            actions = sample_actions(self.policy_logits(self.policy_in[states]), rng)
             out = self.venv.step(actions)
             batch.states[step], batch.next_states[step], batch.actions[step] = states, out.states, actions
             rewards = out.rewards * self.reward_scale
