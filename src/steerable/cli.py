@@ -61,6 +61,7 @@ def _load_stages(path: str | None) -> tuple[Stage, ...]:
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from steerable.envs.vector import grid_task, keydoor_task
+    from steerable.training.log import ProgressBar, summary_line
     from steerable.training.loop import train
     from steerable.training.runs import CONFIG_FILE, save_run
 
@@ -78,42 +79,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
         task = grid_task(grid_map, GRID.goal_reward)
     if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
         raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
-    with _Progress(config.episodes, "train") as bar:
+    with ProgressBar(config.episodes, "train") as bar:
         result = train(config, task, progress=bar)
     save_run(result, args.out, stages=stages)
-    s = result.summary
-    if stages is None:
-        outcome = f"policy reaches the target greedily: {'yes' if s['policy_reaches_target'] else 'no'}"
-    else:
-        outcome = (
-            f"greedy policy clears {s['policy_greedy_stages_cleared']} of {len(stages)} stages; "
-            f"{s['episodes_cleared']} training episodes cleared all"
-        )
-    print(
-        f"trained {s['episodes']} episodes ({s['env_steps']} env steps) in {s['train_seconds']:.1f} s, "
-        f"{s['env_steps_per_second']:.0f} env steps/s; {outcome}; inverse module accuracy {s['inverse_accuracy']:.3f}"
-    )
+    print(summary_line(result.summary, num_stages=task.num_stages))
     print(f"wrote {args.out}")
     return EXIT_OK
-
-
-class _Progress:
-    """A progress bar on a terminal (episodes, success rate, steps/s); silent in CI logs and pipes."""
-
-    def __init__(self, total: int, label: str) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=total, desc=label, unit="ep", disable=not sys.stderr.isatty(), leave=False)
-
-    def __enter__(self) -> _Progress:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.bar.close()
-
-    def __call__(self, info: dict[str, float]) -> None:
-        self.bar.update(int(info["episodes"]) - self.bar.n)
-        self.bar.set_postfix(success=f"{info['success_rate']:.2f}", sps=f"{info['sps']:.0f}", refresh=False)
 
 
 def _run_controller(run: Run, which: str) -> Controller:
@@ -206,15 +177,11 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
     from steerable.evaluation.controllers import oracle_stages
     from steerable.evaluation.protocol import evaluate_keydoor
-    from steerable.experiments.figures import draw_keydoor_stages
+    from steerable.experiments.figures import draw_keydoor_scenarios
 
     scenario_set = load_keydoor_scenarios(args.source)
     report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set) if args.oracle else None
-    rows = []
-    for k, scenario in enumerate(scenario_set.scenarios):
-        paths = [stage.path for stage in report.scenarios[k].stages] if report else []  # type: ignore[attr-defined]
-        rows.append((scenario.name, paths, [stage.subgoals[:-1] for stage in scenario.stages]))
-    draw_keydoor_stages(scenario_set.stages, args.png, rows=rows)
+    draw_keydoor_scenarios(scenario_set, args.png, report=report)
     print(f"wrote {args.png}")
     return EXIT_OK
 
@@ -284,7 +251,7 @@ def _position(text: str) -> tuple[int, int]:
 def _cmd_steer(args: argparse.Namespace) -> int:
     from steerable.evaluation.protocol import run_scenario
     from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
-    from steerable.experiments.figures import draw_scenario, path_ascii
+    from steerable.experiments.figures import draw_steered, path_ascii
     from steerable.training.runs import load_run
 
     run = load_run(args.run)
@@ -323,15 +290,7 @@ def _cmd_steer(args: argparse.Namespace) -> int:
         + (", left the grid" if result.left_grid else "")
     )
     if args.png:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(4, 4.2))
-        ax = fig.subplots()
-        draw_scenario(ax, run.grid_map, scenario_set.scenarios[0], path=result.path)
-        ax.set_title(f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
-        fig.tight_layout()
-        Path(args.png).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.png, dpi=110)
+        draw_steered(run.grid_map, scenario_set.scenarios[0], result, args.png)
         print(f"wrote {args.png}")
     return EXIT_OK
 

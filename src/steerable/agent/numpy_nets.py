@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -154,8 +153,10 @@ def clip_by_global_norm(grads: list[Array], max_norm: float) -> list[Array]:
     return grads
 
 
-class Rows(NamedTuple):
-    """A batch of states as the distinct states it holds and each sample's row among them."""
+@dataclass(frozen=True)
+class Rows:
+    """A batch of states as the distinct states it holds and each sample's row among them (a dataclass, not a
+    NamedTuple: ``index`` would shadow tuple's)."""
 
     states: Array
     """(U,) int64: the distinct states, ascending."""

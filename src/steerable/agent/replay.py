@@ -140,7 +140,7 @@ class SILReplay:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """The memory as arrays (its sum tree's too) and a header, for a checkpoint."""
-        arrays = {"keys": self.keys, "actions": self.actions, "returns": self.returns}
+        arrays: dict[str, np.ndarray] = {"keys": self.keys, "actions": self.actions, "returns": self.returns}
         if self.tree is not None:
             arrays["tree"] = self.tree.tree
         return arrays, {"size": self.size, "cursor": self.cursor, "max_priority": self.max_priority}

@@ -11,8 +11,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no GUI backend
 
 from steerable.envs.maps import GridMap, Pos
-from steerable.evaluation.protocol import EvalReport
-from steerable.evaluation.scenarios import Scenario, ScenarioSet
+from steerable.evaluation.protocol import EvalReport, ScenarioResult
+from steerable.evaluation.scenarios import KeyDoorScenarioSet, Scenario, ScenarioSet
 
 
 def format_value(value: float | None, spec: str) -> str:
@@ -84,6 +84,16 @@ def draw_scenario(ax: Axes, grid_map: GridMap, scenario: Scenario, *, path: Sequ
         ax.text(gx, gy, str(k), ha="center", va="center", fontsize=6, color="white", zorder=4)
     tx, ty = scenario.target
     ax.scatter([tx], [ty], marker="*", s=110, color="forestgreen", zorder=4)
+
+
+def draw_steered(grid_map: GridMap, scenario: Scenario, result: ScenarioResult, out: str | Path) -> Path:
+    """One steered scenario and its path, titled with its steps against the optimum (`steerable steer --png`)."""
+    fig = Figure(figsize=(4, 4.2))
+    ax = fig.subplots()
+    draw_scenario(ax, grid_map, scenario, path=result.path)
+    ax.set_title(f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, out)
 
 
 def draw_scenario_set(
@@ -188,3 +198,14 @@ def draw_keydoor_stages(
             ax.set_title(f"{label}\n{title}" if label and k == 0 else title, fontsize=8, loc="left")
     fig.tight_layout()
     return _save(fig, out)
+
+
+def draw_keydoor_scenarios(
+    scenario_set: KeyDoorScenarioSet, out: str | Path, *, report: EvalReport | None = None
+) -> Path:
+    """A key-door scenario set, a row per scenario with its user sub-goals, and the paths of ``report``."""
+    rows = []
+    for k, scenario in enumerate(scenario_set.scenarios):
+        paths = [stage.path for stage in report.scenarios[k].stages] if report else []  # type: ignore[attr-defined]
+        rows.append((scenario.name, paths, [stage.subgoals[:-1] for stage in scenario.stages]))
+    return draw_keydoor_stages(scenario_set.stages, out, rows=rows)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from steerable.envs.registry import default_map
-from steerable.evaluation.scenarios import load_scenarios
+from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
 from steerable.experiments.figures import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
 from steerable.experiments.grid import ABLATIONS, SET_KEYS
 from steerable.files import write_json_atomic, write_text_atomic
@@ -167,7 +167,20 @@ def _without_later_paths(results: dict[str, Any]) -> dict[str, Any]:
 def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
     out_dir = Path(out_dir)
-    figures = out_dir / "figures"
+    draw_grid_figures(results, out_dir / "figures")
+    write_json_atomic(out_dir / "results.json", _without_later_paths(results), indent=None)
+    return write_text_atomic(out_dir / "report.md", grid_report_markdown(results, command=command))
+
+
+def _scenario_paths(seed: dict[str, Any], variant: str, set_name: str) -> tuple[list[Any], list[str]]:
+    """A variant's paths on a scenario set, and their labels (steps, and whether it failed)."""
+    scenarios = seed["variants"][variant][set_name]["scenarios"]
+    labels = [f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios]
+    return [s["path"] for s in scenarios], labels
+
+
+def draw_grid_figures(results: dict[str, Any], figures: Path) -> None:
+    """The paper's Figs. 4 to 7 from seed 0, and every seed's training curves."""
     seed0 = results["seeds"][0]
     grid_map = default_map()
     panels = [("policy network alone: visits while training", grid_map, np.array(seed0["visits_all"]))]
@@ -176,36 +189,10 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
     draw_heatmaps(panels, figures / "fig4_heatmaps.png")
     grid26, grid20 = load_scenarios("grid-26"), load_scenarios("grid-20")
 
-    def paths(variant: str, set_name: str) -> tuple[list[Any], list[str]]:
-        scenarios = seed0["variants"][variant][set_name]["scenarios"]
-        return [s["path"] for s in scenarios], [
-            f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios
-        ]
-
-    from steerable.evaluation.scenarios import ScenarioSet
-
-    picked = ScenarioSet(tuple(s for s in grid26.scenarios if s.name in FIG6_SCENARIOS), grid26.grid_map)
-    index = [k for k, s in enumerate(grid26.scenarios) if s.name in FIG6_SCENARIOS]
-    fig6_paths, fig6_labels = [], []
-    for variant in ("shared", "forward"):
-        if variant not in seed0["variants"]:
-            continue
-        all_paths, all_labels = paths(variant, "grid-26")
-        fig6_paths += [all_paths[k] for k in index]
-        fig6_labels += [f"{variant}: {all_labels[k]}" for k in index]
-    if fig6_paths:
-        doubled = ScenarioSet(picked.scenarios * (len(fig6_paths) // len(picked.scenarios)), grid26.grid_map)
-        draw_scenario_set(
-            doubled,
-            figures / "fig6_failures.png",
-            paths=fig6_paths,
-            labels=fig6_labels,
-            title="shared network (top) and forward-only editing (bottom)",
-            columns=len(index),
-        )
+    _draw_failures(seed0, grid26, figures / "fig6_failures.png")
     for fig, scenario_set, set_name in (("fig5", grid26, "grid-26"), ("fig7", grid20, "grid-20")):
         for variant, tag in (("bidirectional", "unshaped"), ("bidirectional_shaped", "shaped")):
-            p, labels = paths(variant, set_name)
+            p, labels = _scenario_paths(seed0, variant, set_name)
             draw_scenario_set(
                 scenario_set,
                 figures / f"{fig}_{set_name}_{tag}.png",
@@ -215,7 +202,33 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
             )
     draw_training_curves([seed["metrics"] for seed in results["seeds"]], figures / "training_curves.png")
 
-    write_json_atomic(out_dir / "results.json", _without_later_paths(results), indent=None)
+
+def _draw_failures(seed: dict[str, Any], grid26: ScenarioSet, out: Path) -> None:
+    """Fig. 6: the shared network's and forward-only editing's paths on a few grid-26 scenarios."""
+    picked = ScenarioSet(tuple(s for s in grid26.scenarios if s.name in FIG6_SCENARIOS), grid26.grid_map)
+    index = [k for k, s in enumerate(grid26.scenarios) if s.name in FIG6_SCENARIOS]
+    fig6_paths, fig6_labels = [], []
+    for variant in ("shared", "forward"):
+        if variant not in seed["variants"]:
+            continue
+        all_paths, all_labels = _scenario_paths(seed, variant, "grid-26")
+        fig6_paths += [all_paths[k] for k in index]
+        fig6_labels += [f"{variant}: {all_labels[k]}" for k in index]
+    if fig6_paths:
+        doubled = ScenarioSet(picked.scenarios * (len(fig6_paths) // len(picked.scenarios)), grid26.grid_map)
+        draw_scenario_set(
+            doubled,
+            out,
+            paths=fig6_paths,
+            labels=fig6_labels,
+            title="shared network (top) and forward-only editing (bottom)",
+            columns=len(index),
+        )
+
+
+def grid_report_markdown(results: dict[str, Any], *, command: str) -> str:
+    """report.md: the budget, the ablation table, the paper's contrasts, unvisited sub-goals, the figures."""
+    seed0 = results["seeds"][0]
     budget = results["budget"]
     lines = [
         "# Reproduction: the 2D grid experiment",
@@ -277,4 +290,4 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
         "![training](figures/training_curves.png)",
         "",
     ]
-    return write_text_atomic(out_dir / "report.md", "\n".join(lines))
+    return "\n".join(lines)

@@ -20,16 +20,17 @@ from typing import Any
 
 import numpy as np
 
+from steerable.agent.networks import Networks
 from steerable.config import TrainConfig, default_config
 from steerable.envs.keydoor import Stage, default_stages
-from steerable.envs.vector import keydoor_task
+from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.controllers import subgoal_stages
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.parallel import machine_info, run_jobs
 from steerable.files import write_json_atomic
 from steerable.subgoals.learner import learn_subgoals
-from steerable.subgoals.walks import read_walks, write_walks
+from steerable.subgoals.walks import Trajectory, read_walks, write_walks
 from steerable.training.checkpoint import Checkpointing
 from steerable.training.loop import train
 from steerable.training.rollout import greedy_task_rollout
@@ -95,45 +96,81 @@ def keydoor_trial(
     """One trial (``config.seed``): train (resuming from a checkpoint in ``folder``), or reuse the policy run
     already there; then sub-goal networks from the last ``late_episodes`` episodes and from every 10th
     episode (`VARIANTS`), steered through the shipped scenarios."""
-    from steerable.training.runs import CONFIG_FILE, load_run, save_run
-
     stages = tuple(stages or default_stages())
     task = keydoor_task(stages)
+    nets, summary, walks, reused = _trial_policy(config, folder, task, stages, late_episodes=late_episodes, log=log)
+    greedy = greedy_task_rollout(nets.policy, np.asarray(task.obs), task, max_steps=config.max_steps)
+    states = np.asarray(greedy.states)
+    positions = task.grid_map.positions_of(task.cell_of(states))
+    out = {
+        "trial": config.seed,
+        "train": summary,
+        "cleared_all": bool(summary["policy_reaches_target"]),
+        "policy_reused": reused,
+        "greedy_policy": {
+            "stages_cleared": greedy.stages_cleared,
+            "steps": greedy.steps,
+            "path": [[int(x), int(y), int(k)] for (x, y), k in zip(positions, task.stage_of(states), strict=True)],
+        },
+        "variants": _trial_variants(config, task, stages, nets, walks),
+    }
+    write_json_atomic(folder / RESULT, out)
+    return out
+
+
+def _trial_policy(
+    config: TrainConfig,
+    folder: Path,
+    task: Task,
+    stages: tuple[Stage, ...],
+    *,
+    late_episodes: int,
+    log: Callable[[str], None],
+) -> tuple[Networks, dict[str, Any], dict[str, list[Trajectory]], bool]:
+    """A trial's policy run: its networks, summary and walks (`WALK_FILES`), and whether it was on disk."""
+    from steerable.training.runs import CONFIG_FILE, load_run, save_run
+
     run_dir = folder / POLICY_RUN
     files = {name: folder / file for name, file in WALK_FILES.items()}
     if (run_dir / CONFIG_FILE).exists() and all(f.exists() for f in files.values()):
         run = load_run(run_dir)
-        nets, summary = run.nets, run.summary
-        walks = {name: read_walks(f) for name, f in files.items()}
-        reused = True
         log(f"trial {config.seed}: policy run found on disk, reused")
-    else:
-        reused = False
-        started = time.perf_counter()
-        policy_config, saved = trial_training(config, folder)
-        next_mark = [saved.every]
+        return run.nets, run.summary, {name: read_walks(f) for name, f in files.items()}, True
+    started = time.perf_counter()
+    policy_config, saved = trial_training(config, folder)
+    next_mark = [saved.every]
 
-        def progress(info: dict[str, float]) -> None:  # a line every tenth of the episodes
-            done = int(info["episodes"])
-            if done >= next_mark[0]:
-                next_mark[0] = (done // saved.every + 1) * saved.every
-                log(
-                    f"trial {config.seed}: {done:,}/{config.episodes:,} episodes, stage reached "
-                    f"{info.get('max_stage', 0) + 1:.0f}, {info['sps']:,.0f} steps/s, "
-                    f"{time.perf_counter() - started:.0f} s"
-                )
+    def progress(info: dict[str, float]) -> None:  # a line every tenth of the episodes
+        done = int(info["episodes"])
+        if done >= next_mark[0]:
+            next_mark[0] = (done // saved.every + 1) * saved.every
+            log(
+                f"trial {config.seed}: {done:,}/{config.episodes:,} episodes, stage reached "
+                f"{info.get('max_stage', 0) + 1:.0f}, {info['sps']:,.0f} steps/s, "
+                f"{time.perf_counter() - started:.0f} s"
+            )
 
-        if saved.path.exists():
-            log(f"trial {config.seed}: resuming its training from {saved.path}")
-        result = train(policy_config, task, progress=progress, keep_last=late_episodes, checkpoint=saved)
-        if run_dir.exists():  # a run directory left half-written by a killed trial
-            shutil.rmtree(run_dir)
-        walks = {"late": result.last_trajectories, "sampled": result.trajectories}
-        for name, f in files.items():
-            write_walks(f, walks[name])
-        save_run(result, run_dir, stages=stages)  # last: its config.json marks the trial's policy as done
-        saved.path.unlink(missing_ok=True)
-        nets, summary = result.nets, result.summary
+    if saved.path.exists():
+        log(f"trial {config.seed}: resuming its training from {saved.path}")
+    result = train(policy_config, task, progress=progress, keep_last=late_episodes, checkpoint=saved)
+    if run_dir.exists():  # a run directory left half-written by a killed trial
+        shutil.rmtree(run_dir)
+    walks = {"late": result.last_trajectories, "sampled": result.trajectories}
+    for name, f in files.items():
+        write_walks(f, walks[name])
+    save_run(result, run_dir, stages=stages)  # last: its config.json marks the trial's policy as done
+    saved.path.unlink(missing_ok=True)
+    return result.nets, result.summary, walks, False
+
+
+def _trial_variants(
+    config: TrainConfig,
+    task: Task,
+    stages: tuple[Stage, ...],
+    nets: Networks,
+    walks: dict[str, list[Trajectory]],
+) -> dict[str, Any]:
+    """Each sub-goal variant (`VARIANTS`) learned from its walks and steered through the shipped scenarios."""
     scenario_set = load_keydoor_scenarios(SCENARIOS, stages=stages)
     learners = {name: learn_subgoals(w, inverse=nets.inverse, config=config, task=task) for name, w in walks.items()}
     variants = {}
@@ -151,23 +188,7 @@ def keydoor_trial(
             "edit_stats": learner.stats,
             "evaluation": report.to_json(),
         }
-    greedy = greedy_task_rollout(nets.policy, np.asarray(task.obs), task, max_steps=config.max_steps)
-    states = np.asarray(greedy.states)
-    positions = task.grid_map.positions_of(task.cell_of(states))
-    out = {
-        "trial": config.seed,
-        "train": summary,
-        "cleared_all": bool(summary["policy_reaches_target"]),
-        "policy_reused": reused,
-        "greedy_policy": {
-            "stages_cleared": greedy.stages_cleared,
-            "steps": greedy.steps,
-            "path": [[int(x), int(y), int(k)] for (x, y), k in zip(positions, task.stage_of(states), strict=True)],
-        },
-        "variants": variants,
-    }
-    write_json_atomic(folder / RESULT, out)
-    return out
+    return variants
 
 
 def _trial_job(payload: tuple[dict[str, Any], str]) -> dict[str, Any]:

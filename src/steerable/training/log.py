@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -96,7 +97,7 @@ class TrainingLog:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays = {f"recent/{name}": np.array(d, dtype=np.float64) for name, d in self.recent.items()}
-        counters = [self.num_episodes, self.global_step, self.update]
+        counters: list[int | None] = [self.num_episodes, self.global_step, self.update]
         counters += [self.max_stage, self.cleared_episodes, self.first_cleared]
         return arrays, {"counters": counters, "metrics": self.metrics, "elapsed": self.elapsed()}
 
@@ -108,3 +109,41 @@ class TrainingLog:
         self.max_stage, self.cleared_episodes, self.first_cleared = rest
         self.metrics[:] = meta["metrics"]
         self.started = time.perf_counter() - meta["elapsed"]
+
+
+class ProgressBar:
+    """A `ProgressFn` that draws a progress bar on a terminal (episodes, success rate, steps/s); silent in logs
+    and pipes. Use it as a context manager: ``with ProgressBar(config.episodes, "train") as bar: train(...,
+    progress=bar)``."""
+
+    def __init__(self, total: int, label: str) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=label, unit="ep", disable=not sys.stderr.isatty(), leave=False)
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+
+    def __call__(self, info: dict[str, float]) -> None:
+        self.bar.update(int(info["episodes"]) - self.bar.n)
+        self.bar.set_postfix(success=f"{info['success_rate']:.2f}", sps=f"{info['sps']:.0f}", refresh=False)
+
+
+def summary_line(summary: dict[str, Any], *, num_stages: int) -> str:
+    """A run's summary in one line: its size and speed, the greedy policy on the training task, the inverse
+    module's accuracy."""
+    s = summary
+    if num_stages == 1:
+        outcome = f"policy reaches the target greedily: {'yes' if s['policy_reaches_target'] else 'no'}"
+    else:
+        outcome = (
+            f"greedy policy clears {s['policy_greedy_stages_cleared']} of {num_stages} stages; "
+            f"{s['episodes_cleared']} training episodes cleared all"
+        )
+    return (
+        f"trained {s['episodes']} episodes ({s['env_steps']} env steps) in {s['train_seconds']:.1f} s, "
+        f"{s['env_steps_per_second']:.0f} env steps/s; {outcome}; inverse module accuracy {s['inverse_accuracy']:.3f}"
+    )

@@ -61,7 +61,7 @@ class Rollout:
         self.venv = VectorTask(task, num_envs=num_envs, max_steps=max_steps)
         self.policy_logits, self.policy_in = policy_logits, policy_in
         self.num_steps, self.reward_scale = num_steps, reward_scale
-        self.history = {
+        self.history: dict[str, np.ndarray] = {
             "states": np.zeros((num_envs, max_steps), dtype=np.int64),
             "entered": np.zeros((num_envs, max_steps), dtype=np.int64),
             "actions": np.zeros((num_envs, max_steps), dtype=np.int64),
@@ -105,7 +105,10 @@ class Rollout:
                 if finished < budget:
                     n = lengths[i]
                     yield Episode(
-                        *(history[name][i, :n].copy() for name in ("states", "entered", "actions", "rewards")),
+                        states=history["states"][i, :n].copy(),
+                        entered=history["entered"][i, :n].copy(),
+                        actions=history["actions"][i, :n].copy(),
+                        rewards=history["rewards"][i, :n].copy(),
                         left_grid=bool(out.left_grid[i]),
                         success=bool(out.success[i]),
                     )
@@ -118,7 +121,7 @@ class Rollout:
         return self.batch.states.size
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        arrays = {f"history/{name}": h for name, h in self.history.items()}
+        arrays: dict[str, np.ndarray] = {f"history/{name}": h for name, h in self.history.items()}
         arrays.update({"lengths": self.lengths, "venv_num_steps": self.venv.num_steps, "venv_states": self.venv.states})
         return arrays, {}
 
