@@ -1,7 +1,84 @@
-"""steerable: train a path-planning agent once, then steer it through any waypoints you choose."""
+"""steerable: train a path-planning agent once, then steer it through any waypoints you choose.
+
+The public API is importable from here (``from steerable import train, evaluate, TrainConfig``); it loads its
+modules on first use, so ``import steerable`` (which registers the envs with Gymnasium) stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from steerable.envs import register_envs
 
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    "TrainConfig": "steerable.config",
+    "default_config": "steerable.config",
+    "GridMap": "steerable.envs",
+    "default_map": "steerable.envs",
+    "train": "steerable.training.loop",
+    "TrainResult": "steerable.training.loop",
+    "Checkpointing": "steerable.training.checkpoint",
+    "save_run": "steerable.training.runs",
+    "load_run": "steerable.training.runs",
+    "learn_subgoals": "steerable.subgoals.learner",
+    "evaluate": "steerable.evaluation.protocol",
+    "evaluate_keydoor": "steerable.evaluation.protocol",
+    "Controller": "steerable.evaluation.controllers",
+    "SubgoalController": "steerable.evaluation.controllers",
+    "PolicyController": "steerable.evaluation.controllers",
+    "OracleController": "steerable.evaluation.controllers",
+    "load_scenarios": "steerable.evaluation.scenarios",
+    "load_keydoor_scenarios": "steerable.evaluation.scenarios",
+}
+"""Each public name and the module that defines it."""
+
+__all__ = [
+    "Checkpointing",
+    "Controller",
+    "GridMap",
+    "OracleController",
+    "PolicyController",
+    "SubgoalController",
+    "TrainConfig",
+    "TrainResult",
+    "__version__",
+    "default_config",
+    "default_map",
+    "evaluate",
+    "evaluate_keydoor",
+    "learn_subgoals",
+    "load_keydoor_scenarios",
+    "load_run",
+    "load_scenarios",
+    "save_run",
+    "train",
+]
+
+if TYPE_CHECKING:
+    from steerable.config import TrainConfig, default_config
+    from steerable.envs import GridMap, default_map
+    from steerable.evaluation.controllers import Controller, OracleController, PolicyController, SubgoalController
+    from steerable.evaluation.protocol import evaluate, evaluate_keydoor
+    from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
+    from steerable.subgoals.learner import learn_subgoals
+    from steerable.training.checkpoint import Checkpointing
+    from steerable.training.loop import TrainResult, train
+    from steerable.training.runs import load_run, save_run
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _PUBLIC:
+        raise AttributeError(f"module 'steerable' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_PUBLIC[name]), name)
+    globals()[name] = value  # looked up once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_PUBLIC))
+
 
 register_envs()
