@@ -21,7 +21,7 @@ FLOORS = {
     "envs": 2,
     "agent": 3,
     "subgoals": 4,
-    "evaluation": 4,
+    "evaluation": 5,
     "training": 5,
     "experiments": 6,
     "cli": 7,

@@ -295,6 +295,27 @@ def _cmd_steer(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_diagnose(args: argparse.Namespace) -> int:
+    from steerable.evaluation.diagnostics import diagnose
+    from steerable.experiments.figures import format_diagnosis_table
+    from steerable.training.runs import load_run
+
+    run = load_run(args.run)
+    maps = [stage.grid_map for stage in run.stages] if run.config.task == "keydoor" else [run.grid_map]
+    epochs = args.upper_bound_epochs if args.upper_bound else 0
+    diagnoses = diagnose(
+        run.nets.subgoal, maps, subgoal_pairs=run.subgoal_pairs, upper_bound_epochs=epochs, mask_walls=args.mask_walls
+    )
+    if args.json:
+        write_json_atomic(args.json, [d.to_json() for d in diagnoses])
+    print(format_diagnosis_table(diagnoses))
+    if run.subgoal_pairs is None:
+        print("(the run holds no D_s pairs: trained without editing, or by an older steerable)")
+    if args.json:
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from steerable.experiments.bench import run_bench, write_bench
 
@@ -379,6 +400,17 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--budget", type=_int_at_least(1), metavar="N", help="steps per given goal (default 100)")
     st.add_argument("--png", metavar="FILE", help="also save the picture")
     st.set_defaults(handler=_cmd_steer)
+
+    dg = sub.add_parser(
+        "diagnose",
+        help="why steering fails: greedy moves against BFS over every (cell, goal) pair, D_s coverage, upper bound",
+    )
+    dg.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
+    dg.add_argument("--upper-bound", action="store_true", help="also train the supervised upper bound (seconds)")
+    dg.add_argument("--upper-bound-epochs", type=_int_at_least(1), default=150, metavar="N", help=argparse.SUPPRESS)
+    dg.add_argument("--mask-walls", action="store_true", help="steer with moves into walls masked")
+    dg.add_argument("--json", metavar="OUT", help="also write the diagnosis as JSON to OUT")
+    dg.set_defaults(handler=_cmd_diagnose)
 
     bn = sub.add_parser("bench", help="measure training throughput and the limits beside it")
     bn.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write bench.json and bench.md")

@@ -11,6 +11,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # the object API: no pyplot state, no GUI backend
 
 from steerable.envs.maps import GridMap, Pos
+from steerable.evaluation.diagnostics import StageDiagnosis
 from steerable.evaluation.protocol import EvalReport, ScenarioResult
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, Scenario, ScenarioSet
 
@@ -38,6 +39,27 @@ def format_eval_table(report: EvalReport) -> str:
         f"mean steps {format_value(s.mean_steps, '.2f')}, "
         f"mean steps/optimal {format_value(s.mean_optimal_ratio, '.3f')}"
     )
+    return "\n".join(lines)
+
+
+def format_diagnosis_table(diagnoses: Sequence[StageDiagnosis]) -> str:
+    """A Markdown table of `steerable.evaluation.diagnostics.diagnose`: a row per stage."""
+    lines = [
+        "| stage | pairs | greedy move shortest | pairs reached | steps/optimal | D_s holds | D_s holds a shortest "
+        "move | upper bound: shortest | upper bound: reached |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for d in diagnoses:
+        cells = [
+            format_value(d.greedy_shortest, ".1%"),
+            format_value(d.reached, ".1%"),
+            format_value(d.mean_ratio, ".3f"),
+            format_value(d.coverage, ".1%"),
+            format_value(d.shortest_coverage, ".1%"),
+            format_value(d.upper_bound_shortest, ".1%"),
+            format_value(d.upper_bound_reached, ".1%"),
+        ]
+        lines.append(f"| {d.stage + 1} | {d.pairs} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -17,11 +17,15 @@ from steerable.agent.numpy_nets import Adam, NumpyInverse, NumpyMLP, clip_by_glo
 from steerable.agent.replay import SILBatch, SILReplay
 from steerable.agent.sil import sil_grads
 from steerable.config import TrainConfig
+from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
-from steerable.envs.vector import Task, as_task
+from steerable.envs.vector import Task, as_task, tabulate
 from steerable.seeding import derive_seed, seed_everything
 from steerable.subgoals.editing import EditSettings, Segments, edit_walks
 from steerable.subgoals.walks import Trajectory
+
+HELD, SHORTEST = 1, 2
+"""`SubgoalLearner.pair_coverage` flags."""
 
 
 class SubgoalLearner:
@@ -103,6 +107,22 @@ class SubgoalLearner:
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
         self.edit_seconds += time.perf_counter() - started
+
+    def pair_coverage(self) -> np.ndarray:
+        """(stages, C, C) uint8 over (cell, goal cell) pairs: `HELD` where D_s holds a sample of the pair, plus
+        `SHORTEST` where one of them takes a BFS-shortest move (walls count)."""
+        num_cells = self.width * self.height
+        out = np.zeros((self.task.num_stages, num_cells, num_cells), dtype=np.uint8)
+        keys, actions = self.replay.keys[: len(self.replay)], self.replay.actions[: len(self.replay)]
+        for stage, grid_map in enumerate(self.task.maps):
+            on_stage = keys[:, 0] == stage
+            cells, goals, moves = keys[on_stage, 1], keys[on_stage, 2], actions[on_stage]
+            table = all_pairs_distances(grid_map)
+            after = table[tabulate(grid_map).next_cell[cells, moves], goals]
+            shortest = after == table[cells, goals] - 1
+            out[stage, cells, goals] = HELD
+            out[stage, cells[shortest], goals[shortest]] |= SHORTEST
+        return out
 
     def sample(self) -> tuple[np.ndarray, SILBatch]:
         """A batch of D_s and its goal features."""

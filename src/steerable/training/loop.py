@@ -47,6 +47,8 @@ class TrainResult:
     from the same policy run)."""
     last_trajectories: list[Trajectory] = field(default_factory=list)
     """With ``train(keep_last=N)``: the walks of the last N episodes."""
+    subgoal_pairs: np.ndarray | None = None
+    """The (cell, goal) pairs D_s held (`SubgoalLearner.pair_coverage`); None without D_s."""
 
     @property
     def grid_map(self) -> GridMap:
@@ -154,6 +156,7 @@ def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, 
         learner.visits if learner is not None else stage_visits(task, np.zeros_like(visits)),
         memory.subgoal_walks,
         memory.last_walks,
+        learner.pair_coverage() if learner is not None else None,
     )
 
 

@@ -79,8 +79,8 @@ class Rollout:
         )
 
     def collect(self, rng: np.random.Generator, *, budget: int) -> Iterator[Episode]:
-        """Step every copy ``num_steps`` times with actions drawn from the policy, yielding each
-        episode as it ends (at most ``budget``; later ones are dropped); `batch` then holds the rollout.
+        """Step every copy ``num_steps`` times with actions drawn from the policy, yielding each episode as it
+        ends (at most ``budget``; later ones are dropped); `batch` then holds the rollout.
 
         An episode is yielded before the next step is taken, so whatever the caller draws from ``rng`` for it
         comes between the steps' draws, in the order it would in a loop written out.

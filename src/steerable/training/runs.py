@@ -34,12 +34,14 @@ from steerable.envs.keydoor import Stage, parse_stages, stage_rows
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task, keydoor_task
 from steerable.errors import InputError
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
 from steerable.training.loop import TrainResult
 
 RUN_FORMAT = "steerable-run"
 RUN_VERSION = 1
 CONFIG_FILE = "config.json"
+PAIRS_FILE = "subgoal_pairs.safetensors"
+PAIRS_FORMAT = "steerable-subgoal-pairs"
 
 
 @dataclass
@@ -60,6 +62,9 @@ class Run:
 
     keydoor_stages: tuple[Stage, ...] | None = None
     """Key-door runs: the stages trained on."""
+    subgoal_pairs: np.ndarray | None = None
+    """The (cell, goal) pairs D_s held (`SubgoalLearner.pair_coverage`); None for a run without D_s, or one
+    written before steerable saved them."""
 
     @property
     def stages(self) -> tuple[Stage, ...]:
@@ -104,6 +109,8 @@ def save_run(
             "subgoal": result.visits_subgoal.tolist(),
         },
     )
+    if result.subgoal_pairs is not None:
+        write_arrays(out / PAIRS_FILE, {"pairs": result.subgoal_pairs}, {}, kind=PAIRS_FORMAT)
     write_json_atomic(out / "summary.json", {**result.summary, **(extra_summary or {})})
     # config.json last: its presence marks a complete run.
     write_json_atomic(
@@ -184,7 +191,14 @@ def load_run(path: str | Path) -> Run:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
         summary = {}
-    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages)
+    pairs = None
+    if (path / PAIRS_FILE).exists():
+        arrays, _ = read_arrays(path / PAIRS_FILE, kind=PAIRS_FORMAT)
+        pairs = arrays.get("pairs")
+        num_cells = grid_map.width * grid_map.height
+        if pairs is None or pairs.shape != (task.num_stages, num_cells, num_cells):
+            raise InputError(f"{path / PAIRS_FILE}: does not fit the {grid_map.describe()}")
+    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages, pairs)
 
 
 def _load_module(file: Path, name: str, module: torch.nn.Module) -> None:
