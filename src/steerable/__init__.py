@@ -23,7 +23,7 @@ _PUBLIC = {
     "Checkpointing": "steerable.training.checkpoint",
     "save_run": "steerable.training.runs",
     "load_run": "steerable.training.runs",
-    "learn_subgoals": "steerable.subgoals.learner",
+    "learn_subgoals": "steerable.subgoals.learn",
     "evaluate": "steerable.evaluation.protocol",
     "evaluate_keydoor": "steerable.evaluation.protocol",
     "Controller": "steerable.evaluation.controllers",
@@ -63,7 +63,7 @@ if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller, OracleController, PolicyController, SubgoalController
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
-    from steerable.subgoals.learner import learn_subgoals
+    from steerable.subgoals.learn import learn_subgoals
     from steerable.training.checkpoint import Checkpointing
     from steerable.training.loop import TrainResult, train
     from steerable.training.runs import load_run, save_run

@@ -19,6 +19,7 @@ TASKS = ("grid", "keydoor")
 RND_INPUTS = ("obs", "one_hot")
 EDITING_MODES = ("bidirectional", "forward", "none")
 SCHEDULES = ("during", "after")
+SUBGOAL_OBJECTIVES = ("sil", "td")
 
 
 @dataclass(frozen=True)
@@ -148,6 +149,17 @@ class TrainConfig:
     """Sub-goal updates after policy training (with either schedule)."""
     subgoal_value_coef: float = 0.5
     """beta of the sub-goal network's SIL loss (its value is a separate MLP)."""
+    subgoal_objective: str = "sil"
+    """How the sub-goal network learns: "sil", the paper's (SIL on the edited, return-labelled samples of D_s),
+    or "td", ours (goal-conditioned Q-learning on the walks' transitions with moves into walls kept, hindsight
+    goals relabelled at sampling; the network sees one-hot cells: `SubgoalQNet`)."""
+    td_gamma: float = 0.98
+    """"td": discount of the steps to the goal (-1 a step, 0 on arrival)."""
+    td_target_every: int = 200
+    """"td": updates between copies of the Q-network into its target network."""
+    td_random_goals: float = 0.5
+    """"td": share of hindsight goals drawn from any cell D_s visited on the same stage (the rest: a later cell
+    of the same walk)."""
     subgoal_capacity: int = 4_000_000
     """Edited samples held in D_s (enough for every episode of a 10,000-episode grid run, about 3.2 million)."""
     subgoal_alpha: float = 0.0
@@ -186,6 +198,10 @@ class TrainConfig:
             raise InputError(f"config: editing must be one of {', '.join(EDITING_MODES)}, got {self.editing!r}")
         if self.subgoal_schedule not in SCHEDULES:
             raise InputError(f"config: subgoal_schedule must be one of {', '.join(SCHEDULES)}")
+        if self.subgoal_objective not in SUBGOAL_OBJECTIVES:
+            raise InputError(f"config: subgoal_objective must be one of {', '.join(SUBGOAL_OBJECTIVES)}")
+        if self.subgoal_objective == "td" and (self.subgoal_schedule != "after" or self.shared):
+            raise InputError("config: the td objective learns after policy training (subgoal_schedule 'after')")
         if not 0.0 < self.gamma <= 1.0:
             raise InputError(f"config: gamma must be in (0, 1], got {self.gamma}")
         if self.subgoal_last_episodes < 0:

@@ -22,7 +22,7 @@ from steerable.experiments.keydoor import (
     reproduce_keydoor,
     trial_training,
 )
-from steerable.subgoals.learner import learn_subgoals
+from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import read_walks, write_walks
 from steerable.training.loop import train
 from steerable.training.rollout import Episode, split_stages

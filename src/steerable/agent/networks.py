@@ -65,6 +65,36 @@ class SubgoalNet(nn.Module):
         return self.pi(features), self.v(features).squeeze(-1)
 
 
+class SubgoalQNet(nn.Module):
+    """The sub-goal network as goal-conditioned Q-values (the "td" objective): Q(s, g, a), minus the discounted
+    steps from s to g after action a, for every action.
+
+    Inputs are `cell_features`: the column and the row of s and of g, each one-hot (held as embeddings, the same
+    as a first linear layer on the one-hot vectors, without the multiply by zeros), the offset ``(g - s) / 4``
+    and, on a task of several stages, the stage. Acting greedily takes the largest Q, so it steers like
+    `SubgoalNet`'s logits.
+    """
+
+    def __init__(self, width: int, height: int, hidden: int, num_stages: int = 1) -> None:
+        super().__init__()
+        self.columns = nn.ModuleList([nn.Embedding(width, hidden), nn.Embedding(width, hidden)])  # s, g
+        self.rows = nn.ModuleList([nn.Embedding(height, hidden), nn.Embedding(height, hidden)])
+        self.rest = nn.Linear(2 + (num_stages > 1), hidden)
+        bound = 1 / np.sqrt(2 * (width + height) + 2 + (num_stages > 1))  # as nn.Linear on the whole input
+        for part in [*self.columns.parameters(), *self.rows.parameters(), *self.rest.parameters()]:
+            nn.init.uniform_(part, -bound, bound)
+        self.head = nn.Sequential(nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, NUM_ACTIONS))
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``features`` (B, 6 or 7) from `cell_features` -> Q-values (B, 4), and their max (B,)."""
+        index = features[:, :4].long()
+        h = self.rest(features[:, 4:])
+        for k in range(2):  # s, then g
+            h = h + self.columns[k](index[:, 2 * k]) + self.rows[k](index[:, 2 * k + 1])
+        q = self.head(h)
+        return q, q.max(-1).values
+
+
 class InverseModule(nn.Module):
     """f(s, s') -> logits of the action that took s to s'; input ``[s, (s' - s) * diff_scale]``.
 
@@ -163,6 +193,40 @@ def goal_features(
     return np.concatenate(parts, axis=-1)
 
 
+def cell_features(
+    positions: np.ndarray,
+    goals: np.ndarray,
+    width: int,
+    height: int,
+    *,
+    stages: np.ndarray | None = None,
+    num_stages: int = 1,
+) -> np.ndarray:
+    """`SubgoalQNet`'s input for positions and goals ``[x, y]`` (N, 2): ``[s, g, (g - s) / 4]`` as float32
+    (N, 6), positions in cells (the network one-hot encodes them), and the stage as a seventh column on several
+    stages."""
+    parts = [positions.astype(np.float32), goals.astype(np.float32), (goals - positions).astype(np.float32) / 4]
+    if num_stages > 1:
+        assert stages is not None, "a task of several stages needs the stage of every sample"
+        parts.append((np.asarray(stages, dtype=np.float32) / (num_stages - 1)).reshape(-1, 1))
+    return np.concatenate(parts, axis=-1)
+
+
+def subgoal_features(
+    net: nn.Module,
+    positions: np.ndarray,
+    goals: np.ndarray,
+    width: int,
+    height: int,
+    *,
+    stages: np.ndarray | None = None,
+    num_stages: int = 1,
+) -> np.ndarray:
+    """What ``net`` (a `SubgoalQNet`, or a network over `goal_features`) takes for these positions and goals."""
+    features = cell_features if isinstance(net, SubgoalQNet) else goal_features
+    return features(positions, goals, width, height, stages=stages, num_stages=num_stages)
+
+
 GOAL_FEATURE_DIM = 6
 
 
@@ -178,7 +242,7 @@ class Networks:
     policy: ActorCritic
     rnd: RND
     inverse: InverseModule
-    subgoal: SubgoalNet
+    subgoal: SubgoalNet | SubgoalQNet
     int_return_rms: RunningMeanStd = field(default_factory=RunningMeanStd)
 
     def modules(self) -> dict[str, torch.nn.Module]:
@@ -209,8 +273,15 @@ def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
         policy=ActorCritic(feature_dim if config.shared else task.obs_dim, config.hidden),
         rnd=RND(rnd_input(config, task).shape[1], config.rnd_hidden, config.rnd_out),
         inverse=InverseModule(2, config.inverse_hidden, diff_scale=max(grid_map.width, grid_map.height) - 1),
-        subgoal=SubgoalNet(feature_dim, config.subgoal_hidden),
+        subgoal=build_subgoal_net(config, task),
     )
+
+
+def build_subgoal_net(config: TrainConfig, task: Task) -> SubgoalNet | SubgoalQNet:
+    """A fresh sub-goal network for ``config.subgoal_objective`` (initialised from torch's global generator)."""
+    if config.subgoal_objective == "td":
+        return SubgoalQNet(task.grid_map.width, task.grid_map.height, config.subgoal_hidden, task.num_stages)
+    return SubgoalNet(goal_feature_dim(task.num_stages), config.subgoal_hidden)
 
 
 def policy_inputs(config: TrainConfig, task: Task) -> np.ndarray:

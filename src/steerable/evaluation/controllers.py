@@ -10,7 +10,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from steerable.agent.networks import ActorCritic, SubgoalNet, goal_features
+from steerable.agent.networks import ActorCritic, SubgoalNet, SubgoalQNet, subgoal_features
 from steerable.envs.distances import next_action
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
@@ -42,7 +42,7 @@ class SubgoalController:
     over goal features ``[s, g, g - s]``.
     """
 
-    net: SubgoalNet | ActorCritic
+    net: SubgoalNet | SubgoalQNet | ActorCritic
     grid_map: GridMap
     greedy: bool = True
     rng: np.random.Generator | None = None
@@ -54,7 +54,8 @@ class SubgoalController:
     it a greedy agent that mistakes a wall for a passage pushes against it until the budget runs out."""
 
     def act(self, position: Pos, goal: Pos) -> int:
-        features = goal_features(
+        features = subgoal_features(
+            self.net,
             np.array([position]),
             np.array([goal]),
             self.grid_map.width,
@@ -94,7 +95,7 @@ def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None)
 
 
 def subgoal_stages(
-    net: SubgoalNet, stages: Sequence[Stage], *, mask_walls: bool = False
+    net: SubgoalNet | SubgoalQNet, stages: Sequence[Stage], *, mask_walls: bool = False
 ) -> Callable[[int], SubgoalController]:
     """The sub-goal network of a key-door run as a controller per stage (`StageControllers`)."""
     return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages), mask_walls=mask_walls)

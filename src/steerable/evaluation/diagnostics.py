@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.agent.networks import SubgoalNet, goal_feature_dim, goal_features
+from steerable.agent.networks import SubgoalNet, SubgoalQNet, goal_feature_dim, subgoal_features
 from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import tabulate
@@ -72,7 +72,13 @@ class StageDiagnosis:
 
 
 def greedy_actions(
-    net: SubgoalNet, grid_map: GridMap, pairs: Pairs, *, stage: int = 0, num_stages: int = 1, mask_walls: bool = False
+    net: SubgoalNet | SubgoalQNet,
+    grid_map: GridMap,
+    pairs: Pairs,
+    *,
+    stage: int = 0,
+    num_stages: int = 1,
+    mask_walls: bool = False,
 ) -> np.ndarray:
     """The network's greedy action (P,) for every pair, in batches (``mask_walls`` as `SubgoalController`)."""
     xy = grid_map.positions_of(np.arange(grid_map.width * grid_map.height))
@@ -82,8 +88,8 @@ def greedy_actions(
         part = slice(begin, begin + 65_536)
         cells, goals = pairs.cells[part], pairs.goals[part]
         stages = np.full(len(cells), stage) if num_stages > 1 else None
-        features = goal_features(
-            xy[cells], xy[goals], grid_map.width, grid_map.height, stages=stages, num_stages=num_stages
+        features = subgoal_features(
+            net, xy[cells], xy[goals], grid_map.width, grid_map.height, stages=stages, num_stages=num_stages
         )
         with torch.inference_mode():
             logits = net(torch.from_numpy(features))[0].numpy().copy()
@@ -100,7 +106,7 @@ def _blocked(grid_map: GridMap) -> np.ndarray:
 
 
 def greedy_policy_table(
-    net: SubgoalNet, grid_map: GridMap, *, stage: int = 0, num_stages: int = 1, mask_walls: bool = False
+    net: SubgoalNet | SubgoalQNet, grid_map: GridMap, *, stage: int = 0, num_stages: int = 1, mask_walls: bool = False
 ) -> np.ndarray:
     """(num_cells, num_cells) int64: the greedy action at every cell towards every goal (cell == goal too)."""
     num_cells = grid_map.width * grid_map.height
@@ -150,24 +156,32 @@ def supervised_upper_bound(
     seed: int = 0,
     budget: int = DEFAULT_BUDGET,
     torch_threads: int = 1,
-) -> tuple[float, float, SubgoalNet]:
+    q_net: bool = False,
+) -> tuple[float, float, SubgoalNet | SubgoalQNet]:
     """A sub-goal network of the same inputs and size trained on the BFS-shortest moves of every pair (soft
     labels over the shortest moves; Adam 3e-3, batches of 512): its ``greedy_shortest`` and ``reached`` shares,
-    and the network. Seeded from ``seed`` on a stream of its own, leaving the global generators as they were;
-    torch runs ``torch_threads`` threads (one is the fastest for networks this small)."""
+    and the network (a `SubgoalQNet` with ``q_net``, its Q-values as the logits). Seeded from ``seed`` on
+    streams of its own, leaving the global generators as they were; torch runs ``torch_threads`` threads (one is
+    the fastest for networks this small)."""
     torch.set_num_threads(torch_threads)
     pairs = Pairs.of(grid_map)
     xy = grid_map.positions_of(np.arange(grid_map.width * grid_map.height))
     stages = np.full(len(pairs), stage) if num_stages > 1 else None
+    net: SubgoalNet | SubgoalQNet
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(derive_seed(seed, f"upper-bound/{stage}"))
+        if q_net:
+            net = SubgoalQNet(grid_map.width, grid_map.height, hidden, num_stages)
+        else:
+            net = SubgoalNet(goal_feature_dim(num_stages), hidden)
     features = torch.from_numpy(
-        goal_features(
-            xy[pairs.cells], xy[pairs.goals], grid_map.width, grid_map.height, stages=stages, num_stages=num_stages
+        subgoal_features(
+            net, xy[pairs.cells], xy[pairs.goals], grid_map.width, grid_map.height, stages=stages, num_stages=num_stages
         )
     )
     labels = torch.from_numpy(pairs.shortest / pairs.shortest.sum(1, keepdims=True)).float()
     with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(derive_seed(seed, f"upper-bound/{stage}"))
-        net = SubgoalNet(goal_feature_dim(num_stages), hidden)
+        torch.manual_seed(derive_seed(seed, f"upper-bound/{stage}/batches"))
         optimizer = torch.optim.Adam(net.parameters(), lr=3e-3)
         for _ in range(epochs):
             order = torch.randperm(len(features))
@@ -185,7 +199,7 @@ def supervised_upper_bound(
 
 
 def diagnose(
-    net: SubgoalNet,
+    net: SubgoalNet | SubgoalQNet,
     grid_maps: Sequence[GridMap],
     *,
     subgoal_pairs: np.ndarray | None = None,
@@ -197,7 +211,7 @@ def diagnose(
     steering, D_s's coverage (with ``subgoal_pairs``, (stages, C, C) from `SubgoalLearner.pair_coverage`), and
     the supervised upper bound for the same inputs and size (with ``upper_bound_epochs`` > 0)."""
     num_stages = len(grid_maps)
-    hidden = next(net.pi.parameters()).shape[0]  # the first layer's width
+    hidden = next(net.parameters()).shape[-1 if isinstance(net, SubgoalQNet) else 0]  # the first layer's width
     out = []
     for stage, grid_map in enumerate(grid_maps):
         pairs = Pairs.of(grid_map)
@@ -215,7 +229,13 @@ def diagnose(
         bound_shortest = bound_reached = None
         if upper_bound_epochs:
             bound_shortest, bound_reached, _ = supervised_upper_bound(
-                grid_map, hidden=hidden, stage=stage, num_stages=num_stages, epochs=upper_bound_epochs, budget=budget
+                grid_map,
+                hidden=hidden,
+                stage=stage,
+                num_stages=num_stages,
+                epochs=upper_bound_epochs,
+                budget=budget,
+                q_net=isinstance(net, SubgoalQNet),
             )
         out.append(
             StageDiagnosis(

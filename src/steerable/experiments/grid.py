@@ -21,7 +21,7 @@ from steerable.evaluation.controllers import Controller, PolicyController, Subgo
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import machine_info, run_jobs
-from steerable.subgoals.learner import learn_subgoals
+from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
 from steerable.training.loop import TrainResult, train
 

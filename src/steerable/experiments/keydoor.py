@@ -29,7 +29,7 @@ from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.parallel import machine_info, run_jobs
 from steerable.files import write_json_atomic
-from steerable.subgoals.learner import learn_subgoals
+from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory, read_walks, write_walks
 from steerable.training.checkpoint import Checkpointing
 from steerable.training.loop import train

@@ -8,11 +8,11 @@ and (shaped) returns. The network learns from D_s by SIL alone (`steerable.agent
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
-from steerable.agent.networks import InverseModule, SubgoalNet, goal_feature_dim, goal_features
+from steerable.agent.networks import InverseModule, SubgoalNet, goal_features
 from steerable.agent.numpy_nets import Adam, NumpyInverse, NumpyMLP, clip_by_global_norm, flat, flatten_parameters
 from steerable.agent.replay import SILBatch, SILReplay
 from steerable.agent.sil import sil_grads
@@ -20,7 +20,6 @@ from steerable.config import TrainConfig
 from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task, tabulate
-from steerable.seeding import derive_seed, seed_everything
 from steerable.subgoals.editing import EditSettings, Segments, edit_walks
 from steerable.subgoals.walks import Trajectory
 
@@ -157,28 +156,3 @@ class SubgoalLearner:
 def stage_visits(task: Task, counts: np.ndarray) -> np.ndarray:
     """(stages, H, W) counts as (H, W) on a one-stage task (the grid), else unchanged."""
     return counts[0] if task.num_stages == 1 else counts
-
-
-def learn_subgoals(
-    trajectories: Iterable[Trajectory],
-    *,
-    inverse: InverseModule,
-    config: TrainConfig,
-    task: Task | GridMap,
-) -> SubgoalLearner:
-    """A fresh sub-goal network trained from ``trajectories`` alone (the 'after' schedule).
-
-    Seeded from ``config.seed`` on a stream of its own, so variants (forward only, no shaping, other episodes)
-    can be learned from one policy run and compared on equal terms.
-    """
-    task = as_task(task)
-    rng = seed_everything(derive_seed(config.seed, "subgoal"), torch_threads=config.torch_threads)
-    net = SubgoalNet(goal_feature_dim(task.num_stages), config.subgoal_hidden)
-    learner = SubgoalLearner(net, config, task, inverse, rng)
-    walks = list(trajectories)
-    for begin in range(0, len(walks), 500):  # batches well below D_s's capacity: the FIFO's slots as walk by walk
-        learner.add_walks(walks[begin : begin + 500])
-    if len(learner.replay):
-        for _ in range(config.subgoal_updates_after):
-            learner.update()
-    return learner

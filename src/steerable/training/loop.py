@@ -21,7 +21,8 @@ from steerable.config import TrainConfig
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
 from steerable.seeding import seed_everything
-from steerable.subgoals.learner import SubgoalLearner, learn_subgoals, stage_visits
+from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals
+from steerable.subgoals.learner import stage_visits
 from steerable.subgoals.walks import Trajectory
 from steerable.training.checkpoint import Checkpointing, load_checkpoint, save_checkpoint
 from steerable.training.log import ProgressFn
@@ -136,7 +137,8 @@ def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, 
     """The sub-goal network after policy training, from the walks kept for D_s (or finishing 'during'); the
     run's summary and result."""
     subgoal_started = time.perf_counter()
-    learner, memory = pieces.learner, pieces.memory
+    learner: AnySubgoalLearner | None = pieces.learner
+    memory = pieces.memory
     if config.editing != "none":
         if learner is None:
             learner = learn_subgoals(memory.subgoal_walks, inverse=nets.inverse, config=config, task=task)
@@ -165,7 +167,7 @@ def _summary(
     task: Task,
     nets: Networks,
     pieces: Pieces,
-    learner: SubgoalLearner | None,
+    learner: AnySubgoalLearner | None,
     policy_seconds: float,
     subgoal_started: float,
 ) -> dict[str, Any]:

@@ -9,7 +9,7 @@ import numpy as np
 
 from steerable.agent.a2c import A2C
 from steerable.agent.inverse import InverseLearner
-from steerable.agent.networks import Networks, policy_inputs, rnd_input
+from steerable.agent.networks import Networks, SubgoalNet, policy_inputs, rnd_input
 from steerable.agent.numpy_nets import NumpyActorCritic
 from steerable.agent.optimizer import PolicyOptimizer
 from steerable.agent.rnd import IntrinsicReward
@@ -77,7 +77,10 @@ def build_pieces(
         holdout_share=config.inverse_holdout,
         batch_size=config.inverse_batch,
     )
-    learner = SubgoalLearner(nets.subgoal, config, task, nets.inverse, rng) if edits_during(config) else None
+    learner = None
+    if edits_during(config):
+        assert isinstance(nets.subgoal, SubgoalNet), "the td objective learns after policy training"
+        learner = SubgoalLearner(nets.subgoal, config, task, nets.inverse, rng)
     memory = EpisodeMemory(
         task, stride=config.subgoal_episode_stride, keep_episodes=config.subgoal_last_episodes, keep_last=keep_last
     )
