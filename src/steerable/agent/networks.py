@@ -69,9 +69,9 @@ class SubgoalQNet(nn.Module):
     """The sub-goal network as goal-conditioned Q-values (the "td" objective): Q(s, g, a), minus the discounted
     steps from s to g after action a, for every action.
 
-    Inputs are `cell_features`: the column and the row of s and of g, each one-hot (held as embeddings, the same
-    as a first linear layer on the one-hot vectors, without the multiply by zeros), the offset ``(g - s) / 4``
-    and, on a task of several stages, the stage. Acting greedily takes the largest Q, so it steers like
+    Inputs are `goal_features` with ``cells``: the column and the row of s and of g, each one-hot (held as
+    embeddings, the same as a first linear layer on the one-hot vectors, without the multiply by zeros), the
+    offset ``(g - s) / 4`` and, on a task of several stages, the stage. Acting greedily takes the largest Q, so it steers like
     `SubgoalNet`'s logits.
     """
 
@@ -86,7 +86,7 @@ class SubgoalQNet(nn.Module):
         self.head = nn.Sequential(nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, NUM_ACTIONS))
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``features`` (B, 6 or 7) from `cell_features` -> Q-values (B, 4), and their max (B,)."""
+        """``features`` (B, 6 or 7) from `goal_features` (``cells``) -> Q-values (B, 4), and their max (B,)."""
         index = features[:, :4].long()
         h = self.rest(features[:, 4:])
         for k in range(2):  # s, then g
@@ -176,36 +176,23 @@ def goal_features(
     *,
     stages: np.ndarray | None = None,
     num_stages: int = 1,
+    cells: bool = False,
 ) -> np.ndarray:
     """Sub-goal network input for positions and goals ``[x, y]`` (N, 2): ``[s, g, g - s]`` as float32 (N, 6),
     and on a task of several stages the stage ``stage / (num_stages - 1)`` as a seventh column.
 
     ``s`` and ``g`` are normalised like observations; the offset ``g - s`` is in cell units, which the greedy
     agent needs to stop dithering next to the goal. The stage tells the network which room's walls it is in.
+    With ``cells`` (`SubgoalQNet`, which one-hot encodes them), ``s`` and ``g`` stay in cells and the offset is
+    ``(g - s) / 4``.
     """
-    scale = np.array([max(width - 1, 1), max(height - 1, 1)], dtype=np.float32)
     positions = positions.astype(np.float32)
     goals = goals.astype(np.float32)
-    parts = [positions / scale, goals / scale, goals - positions]
-    if num_stages > 1:
-        assert stages is not None, "a task of several stages needs the stage of every sample"
-        parts.append((np.asarray(stages, dtype=np.float32) / (num_stages - 1)).reshape(-1, 1))
-    return np.concatenate(parts, axis=-1)
-
-
-def cell_features(
-    positions: np.ndarray,
-    goals: np.ndarray,
-    width: int,
-    height: int,
-    *,
-    stages: np.ndarray | None = None,
-    num_stages: int = 1,
-) -> np.ndarray:
-    """`SubgoalQNet`'s input for positions and goals ``[x, y]`` (N, 2): ``[s, g, (g - s) / 4]`` as float32
-    (N, 6), positions in cells (the network one-hot encodes them), and the stage as a seventh column on several
-    stages."""
-    parts = [positions.astype(np.float32), goals.astype(np.float32), (goals - positions).astype(np.float32) / 4]
+    if cells:
+        parts = [positions, goals, (goals - positions) / 4]
+    else:
+        scale = np.array([max(width - 1, 1), max(height - 1, 1)], dtype=np.float32)
+        parts = [positions / scale, goals / scale, goals - positions]
     if num_stages > 1:
         assert stages is not None, "a task of several stages needs the stage of every sample"
         parts.append((np.asarray(stages, dtype=np.float32) / (num_stages - 1)).reshape(-1, 1))
@@ -223,8 +210,8 @@ def subgoal_features(
     num_stages: int = 1,
 ) -> np.ndarray:
     """What ``net`` (a `SubgoalQNet`, or a network over `goal_features`) takes for these positions and goals."""
-    features = cell_features if isinstance(net, SubgoalQNet) else goal_features
-    return features(positions, goals, width, height, stages=stages, num_stages=num_stages)
+    cells = isinstance(net, SubgoalQNet)
+    return goal_features(positions, goals, width, height, stages=stages, num_stages=num_stages, cells=cells)
 
 
 GOAL_FEATURE_DIM = 6

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from steerable.agent.networks import InverseModule, SubgoalQNet, cell_features
+from steerable.agent.networks import InverseModule, SubgoalQNet, goal_features
 from steerable.agent.numpy_nets import NumpyInverse
 from steerable.config import TrainConfig
 from steerable.envs.distances import all_pairs_distances
@@ -143,13 +143,14 @@ class TDSubgoalLearner:
         arrived = there == goals
         x, x_next = (
             torch.from_numpy(
-                cell_features(
+                goal_features(
                     self.xy[cells],
                     self.xy[goals],
                     self.width,
                     self.height,
                     stages=stage,
                     num_stages=self.task.num_stages,
+                    cells=True,
                 )
             )
             for cells in (here, there)
