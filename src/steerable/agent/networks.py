@@ -71,8 +71,8 @@ class SubgoalQNet(nn.Module):
 
     Inputs are `goal_features` with ``cells``: the column and the row of s and of g, each one-hot (held as
     embeddings, the same as a first linear layer on the one-hot vectors, without the multiply by zeros), the
-    offset ``(g - s) / 4`` and, on a task of several stages, the stage. Acting greedily takes the largest Q, so it steers like
-    `SubgoalNet`'s logits.
+    offset ``(g - s) / 4`` and, on a task of several stages, the stage. Acting greedily takes the largest Q, so
+    it steers like `SubgoalNet`'s logits.
     """
 
     def __init__(self, width: int, height: int, hidden: int, num_stages: int = 1) -> None:
