@@ -43,7 +43,7 @@ class TDSubgoalLearner:
         self.net, self.config, self.rng = net, config, rng
         self.task = task = as_task(task)
         self.target = copy.deepcopy(net)
-        self.optimizer = torch.optim.Adam(net.parameters(), lr=config.subgoal_learning_rate)
+        self.optimizer = torch.optim.Adam(net.parameters(), lr=config.subgoal_learning_rate, foreach=True)
         self.inverse_view = NumpyInverse(inverse, task.cell_xy)
         self.width, self.height = task.grid_map.width, task.grid_map.height
         self.xy = task.grid_map.positions_of(np.arange(self.width * self.height))  # [x, y] of every cell
