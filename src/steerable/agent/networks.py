@@ -83,7 +83,8 @@ class SubgoalQNet(nn.Module):
         bound = 1 / np.sqrt(2 * (width + height) + 2 + (num_stages > 1))  # as nn.Linear on the whole input
         for part in [*self.columns.parameters(), *self.rows.parameters(), *self.rest.parameters()]:
             nn.init.uniform_(part, -bound, bound)
-        self.head = nn.Sequential(nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, NUM_ACTIONS))
+        # after a ReLU on the sum above; torch's default initialisation (orthogonal, as `mlp`, learned less)
+        self.head = nn.Sequential(nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, NUM_ACTIONS))
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``features`` (B, 6 or 7) from `goal_features` (``cells``) -> Q-values (B, 4), and their max (B,)."""
@@ -91,7 +92,7 @@ class SubgoalQNet(nn.Module):
         h = self.rest(features[:, 4:])
         for k in range(2):  # s, then g
             h = h + self.columns[k](index[:, 2 * k]) + self.rows[k](index[:, 2 * k + 1])
-        q = self.head(h)
+        q = self.head(torch.relu(h))
         return q, q.max(-1).values
 
 

@@ -15,10 +15,9 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-import torch
 
 from steerable.agent.networks import InverseModule, SubgoalQNet, goal_features
-from steerable.agent.numpy_nets import NumpyInverse
+from steerable.agent.numpy_nets import Adam, NumpyInverse, NumpyMLP, flat, flatten_parameters
 from steerable.config import TrainConfig
 from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
@@ -26,6 +25,44 @@ from steerable.envs.vector import Task, as_task, tabulate
 from steerable.subgoals.editing import trim_off_grid
 from steerable.subgoals.learner import HELD, SHORTEST, stage_visits
 from steerable.subgoals.walks import Trajectory
+
+
+class NumpyQ:
+    """`SubgoalQNet` as numpy views of its parameters, moved into one flat array (`flatten_parameters`): the
+    four embedding tables, the offset layer and the head, forward and backward by hand (as the policy
+    network's updates: torch's per-operation overhead, not arithmetic, was the cost at these sizes)."""
+
+    def __init__(self, net: SubgoalQNet) -> None:
+        self.flat = flatten_parameters(list(net.parameters()))
+        views = [p.data.numpy() for p in net.parameters()]
+        self.tables = [views[0], views[2], views[1], views[3]]  # in feature order: s column, s row, g column, g row
+        self.rest_weight, self.rest_bias = views[4], views[5]
+        self.head = NumpyMLP(net.head)
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, list[np.ndarray]]]:
+        """Q-values (B, 4) for `goal_features` (``cells``) rows, and the cache `backward` needs."""
+        index = x[:, :4].astype(np.int64)
+        rest = x[:, 4:]
+        pre = rest @ self.rest_weight.T
+        pre += self.rest_bias
+        for k, table in enumerate(self.tables):
+            pre += table[index[:, k]]
+        q, cache = self.head.forward(np.maximum(pre, 0))
+        return q, (x, pre, cache)
+
+    def backward(self, cache: tuple[np.ndarray, np.ndarray, list[np.ndarray]], g_q: np.ndarray) -> np.ndarray:
+        """The gradient of every parameter given d loss / d Q, flat in the order of ``self.flat``."""
+        x, pre, head_cache = cache
+        head_grads, g = self.head.backward(head_cache, g_q, need_input=True)
+        g = g * (pre > 0)
+        index = x[:, :4].astype(np.int64)
+        table_grads = []
+        for k, table in enumerate(self.tables):  # rows summed by index: a one-hot matrix times g
+            picks = np.zeros((len(table), len(g)), dtype=np.float32)
+            picks[index[:, k], np.arange(len(g))] = 1.0
+            table_grads.append(picks @ g)
+        s_col, s_row, g_col, g_row = table_grads
+        return flat([s_col, g_col, s_row, g_row, g.T @ x[:, 4:], g.sum(0), *head_grads])
 
 
 class TDSubgoalLearner:
@@ -42,8 +79,9 @@ class TDSubgoalLearner:
     ) -> None:
         self.net, self.config, self.rng = net, config, rng
         self.task = task = as_task(task)
-        self.target = copy.deepcopy(net)
-        self.optimizer = torch.optim.Adam(net.parameters(), lr=config.subgoal_learning_rate, foreach=True)
+        self.q = NumpyQ(net)
+        self.target = NumpyQ(copy.deepcopy(net))
+        self.adam = Adam([self.q.flat], lr=config.subgoal_learning_rate)
         self.inverse_view = NumpyInverse(inverse, task.cell_xy)
         self.width, self.height = task.grid_map.width, task.grid_map.height
         self.xy = task.grid_map.positions_of(np.arange(self.width * self.height))  # [x, y] of every cell
@@ -142,32 +180,30 @@ class TDSubgoalLearner:
         here, there = table["here"][i], table["there"][i]
         arrived = there == goals
         x, x_next = (
-            torch.from_numpy(
-                goal_features(
-                    self.xy[cells],
-                    self.xy[goals],
-                    self.width,
-                    self.height,
-                    stages=stage,
-                    num_stages=self.task.num_stages,
-                    cells=True,
-                )
+            goal_features(
+                self.xy[cells],
+                self.xy[goals],
+                self.width,
+                self.height,
+                stages=stage,
+                num_stages=self.task.num_stages,
+                cells=True,
             )
             for cells in (here, there)
         )
-        with torch.no_grad():
-            best_next = self.target(x_next)[1]
-            target = torch.where(torch.from_numpy(arrived), 0.0, -1.0 + config.td_gamma * best_next)
-
-        q = self.net(x)[0].gather(1, torch.from_numpy(table["actions"][i])[:, None])[:, 0]
-        loss = torch.nn.functional.smooth_l1_loss(q, target)
-        self.optimizer.zero_grad()
-        loss.backward()
-        self.optimizer.step()
+        best_next = self.target.forward(x_next)[0].max(1)
+        target = np.where(arrived, 0.0, -1.0 + config.td_gamma * best_next).astype(np.float32)
+        q, cache = self.q.forward(x)
+        rows, actions = np.arange(batch), table["actions"][i]
+        error = q[rows, actions] - target
+        g_q = np.zeros_like(q)
+        g_q[rows, actions] = np.clip(error, -1.0, 1.0) / batch  # the mean Huber loss (smooth L1, beta 1)
+        self.adam.step([self.q.backward(cache, g_q)])
         self.stats["subgoal_updates"] += 1
         if self.stats["subgoal_updates"] % config.td_target_every == 0:
-            self.target.load_state_dict(self.net.state_dict())
-        return {"losses/subgoal_td": float(loss.detach())}
+            self.target.flat[...] = self.q.flat
+        absolute = np.abs(error)
+        return {"losses/subgoal_td": float(np.where(absolute < 1, 0.5 * error**2, absolute - 0.5).mean())}
 
     def pair_coverage(self) -> np.ndarray:
         """(stages, C, C) uint8 flags as `SubgoalLearner.pair_coverage`, over the hindsight pairs the walks can
