@@ -22,7 +22,14 @@ from steerable.errors import InputError
 from steerable.evaluation.controllers import Controller, OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalReport, evaluate
-from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios, scenario_env, shipped_sets
+from steerable.evaluation.scenarios import (
+    load_keydoor_scenarios,
+    load_scenarios,
+    random_scenarios,
+    scenario_env,
+    scenario_set_to_json,
+    shipped_sets,
+)
 from steerable.experiments.figures import draw_scenario_set, format_eval_table
 from steerable.files import write_json_atomic
 
@@ -158,6 +165,14 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
                 continue
             scenario_set = load_scenarios(name)
             print(f"{name:<12} {len(scenario_set):>3} scenarios on a {scenario_set.grid_map.describe()}")
+        return EXIT_OK
+    if args.action == "random":
+        if not args.out:
+            raise InputError("scenarios random: give --out FILE")
+        grid_map = GridMap.from_file(args.map) if args.map else default_map()
+        drawn = random_scenarios(grid_map, count=args.count, seed=args.seed)
+        write_json_atomic(args.out, scenario_set_to_json(drawn))
+        print(f"wrote {args.out}: {len(drawn)} scenarios on a {grid_map.describe()} (seed {args.seed})")
         return EXIT_OK
     if not args.source or not args.png:
         raise InputError("scenarios draw: give a scenario file or set name and --png FILE")
@@ -417,11 +432,15 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
     bn.set_defaults(handler=_cmd_bench)
 
-    sc = sub.add_parser("scenarios", help="list the shipped scenario sets, or draw one")
-    sc.add_argument("action", choices=["list", "draw"])
+    sc = sub.add_parser("scenarios", help="list the shipped scenario sets, draw one, or draw random ones")
+    sc.add_argument("action", choices=["list", "draw", "random"])
     sc.add_argument("source", nargs="?", metavar="FILE|NAME", help="with draw: the scenario set")
     sc.add_argument("--png", metavar="FILE", help="with draw: where to write the picture")
     sc.add_argument("--oracle", action="store_true", help="with draw: draw the BFS oracle's paths too")
+    sc.add_argument("--map", metavar="FILE", help="with random: the ASCII map (default: the 20 x 20 grid)")
+    sc.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="with random: how many")
+    sc.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="with random: the seed")
+    sc.add_argument("--out", metavar="FILE", help="with random: the scenario file to write (JSON)")
     sc.set_defaults(handler=_cmd_scenarios)
     return parser
 

@@ -127,3 +127,27 @@ def test_shipped_sets_are_listed_and_loaded_by_name():
         assert len(load_scenarios(name)) > 0
     with pytest.raises(InputError, match="key-door scenario file"):
         load_scenarios("keydoor")
+
+
+def test_random_scenarios_are_valid_seeded_and_hold_round_trips(tmp_path, capsys):
+    from steerable.cli import main
+    from steerable.evaluation.scenarios import random_scenarios
+
+    grid_map = load_scenarios("four-rooms").grid_map
+    drawn = random_scenarios(grid_map, count=200, seed=7)
+    again = random_scenarios(grid_map, count=200, seed=7)
+    assert drawn == again and drawn != random_scenarios(grid_map, count=200, seed=8)
+    assert {len(s.subgoals) for s in drawn.scenarios} == {1, 2, 3}
+    assert 0.15 < sum(s.is_round_trip for s in drawn.scenarios) / 200 < 0.35
+    for s in drawn.scenarios:
+        cells = [s.start, *s.subgoals] + ([] if s.is_round_trip else [s.target])
+        assert len(set(cells)) == len(cells) and all(grid_map.is_free(c) for c in cells)
+    # written by the command, read back as any scenario file
+    out, map_file = tmp_path / "held-out.json", tmp_path / "four-rooms.txt"
+    map_file.write_text("\n".join(grid_map.to_rows()) + "\n")
+    argv = ["scenarios", "random", "--map", str(map_file), "--count", "9", "--seed", "3"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert load_scenarios(out).scenarios == random_scenarios(grid_map, count=9, seed=3).scenarios
+    assert main(argv) == 2 and "--out" in capsys.readouterr().err
+    with pytest.raises(InputError, match="cells no path joins"):
+        random_scenarios(GridMap.from_rows(["S.#.", "..#G"]), count=1, seed=0)

@@ -23,12 +23,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from steerable.envs.distances import UNREACHABLE, distance_field
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
+from steerable.seeding import derive_seed
 
 DEFAULT_ORDER = Order.NEAREST
 DEFAULT_BUDGET = 100
@@ -305,6 +308,39 @@ def _parse_scenario(item: Any, i: int, grid_map: GridMap, fail: Any) -> Scenario
         if reach[pos[1], pos[0]] == UNREACHABLE:
             raise fail(field, f"{list(pos)} cannot be reached from the start {list(start)}", where)
     return Scenario(name, start, subgoals, target)
+
+
+def random_scenarios(
+    grid_map: GridMap,
+    *,
+    count: int,
+    seed: int,
+    subgoals: tuple[int, int] = (1, 3),
+    round_trips: float = 0.25,
+) -> ScenarioSet:
+    """``count`` scenarios drawn on the free cells of ``grid_map`` (one connected region: every cell reachable):
+    a start, ``subgoals[0]`` to ``subgoals[1]`` sub-goals, and a target that is the start for a share
+    ``round_trips`` of them; all cells of a scenario distinct but a round trip's. Seeded from ``seed`` on a
+    stream of its own (`steerable.seeding.derive_seed`), so a held-out set is a seed nobody tuned on."""
+    low, high = subgoals
+    if count < 1 or not 0 <= low <= high or not 0.0 <= round_trips <= 1.0:
+        raise InputError(f"random scenarios: bad count {count}, sub-goals {low}-{high} or round-trip share")
+    cells = list(grid_map.free_cells)
+    if len(cells) < high + 2:
+        raise InputError(f"random scenarios: the {grid_map.describe()} has too few free cells")
+    reach = distance_field(grid_map, cells[0])
+    if any(reach[y, x] == UNREACHABLE for x, y in cells):
+        raise InputError(f"random scenarios: the {grid_map.describe()} has cells no path joins")
+    rng = np.random.default_rng(derive_seed(seed, "scenarios"))
+    out = []
+    for k in range(count):
+        n = int(rng.integers(low, high + 1))
+        picked = [cells[i] for i in rng.choice(len(cells), size=n + 2, replace=False)]
+        start, target = picked[0], picked[-1]
+        if rng.random() < round_trips:
+            target = start
+        out.append(Scenario(f"random-{k}", start, tuple(picked[1:-1]), target))
+    return ScenarioSet(tuple(out), grid_map, source=f"random (seed {seed})")
 
 
 def scenario_set_to_json(scenario_set: ScenarioSet, *, include_map: bool = True) -> dict[str, Any]:
