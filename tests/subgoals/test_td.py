@@ -101,3 +101,12 @@ def test_the_numpy_passes_match_autograd():
     g = rng.standard_normal(q.shape).astype(np.float32)
     (q_torch * torch.from_numpy(g)).sum().backward()
     np.testing.assert_allclose(view.backward(cache, g), flat([p.grad.numpy() for p in net.parameters()]), atol=1e-5)
+
+
+def test_the_shipped_td_config_loads_as_the_settings_the_walls_note_measured():
+    from pathlib import Path
+
+    from steerable.config import load_config
+
+    config = load_config(Path(__file__).resolve().parents[2] / "configs" / "td-walls.json")
+    assert (config.subgoal_objective, config.subgoal_hidden, config.subgoal_updates_after) == ("td", 256, 40_000)
