@@ -200,19 +200,9 @@ def goal_features(
     return np.concatenate(parts, axis=-1)
 
 
-def subgoal_features(
-    net: nn.Module,
-    positions: np.ndarray,
-    goals: np.ndarray,
-    width: int,
-    height: int,
-    *,
-    stages: np.ndarray | None = None,
-    num_stages: int = 1,
-) -> np.ndarray:
-    """What ``net`` (a `SubgoalQNet`, or a network over `goal_features`) takes for these positions and goals."""
-    cells = isinstance(net, SubgoalQNet)
-    return goal_features(positions, goals, width, height, stages=stages, num_stages=num_stages, cells=cells)
+def takes_cells(net: nn.Module) -> bool:
+    """Whether ``net`` reads `goal_features` with ``cells`` (a `SubgoalQNet`) rather than normalised positions."""
+    return isinstance(net, SubgoalQNet)
 
 
 GOAL_FEATURE_DIM = 6

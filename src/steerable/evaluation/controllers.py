@@ -10,7 +10,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from steerable.agent.networks import ActorCritic, SubgoalNet, SubgoalQNet, subgoal_features
+from steerable.agent.networks import ActorCritic, SubgoalNet, SubgoalQNet, goal_features, takes_cells
 from steerable.envs.distances import next_action
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
@@ -54,14 +54,14 @@ class SubgoalController:
     it a greedy agent that mistakes a wall for a passage pushes against it until the budget runs out."""
 
     def act(self, position: Pos, goal: Pos) -> int:
-        features = subgoal_features(
-            self.net,
+        features = goal_features(
             np.array([position]),
             np.array([goal]),
             self.grid_map.width,
             self.grid_map.height,
             stages=np.array([self.stage]),
             num_stages=self.num_stages,
+            cells=takes_cells(self.net),
         )
         with torch.inference_mode():
             logits = self.net(torch.from_numpy(features))[0][0]

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.agent.networks import SubgoalNet, SubgoalQNet, goal_feature_dim, subgoal_features
+from steerable.agent.networks import SubgoalNet, SubgoalQNet, goal_feature_dim, goal_features, takes_cells
 from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import tabulate
@@ -88,8 +88,14 @@ def greedy_actions(
         part = slice(begin, begin + 65_536)
         cells, goals = pairs.cells[part], pairs.goals[part]
         stages = np.full(len(cells), stage) if num_stages > 1 else None
-        features = subgoal_features(
-            net, xy[cells], xy[goals], grid_map.width, grid_map.height, stages=stages, num_stages=num_stages
+        features = goal_features(
+            xy[cells],
+            xy[goals],
+            grid_map.width,
+            grid_map.height,
+            stages=stages,
+            num_stages=num_stages,
+            cells=takes_cells(net),
         )
         with torch.inference_mode():
             logits = net(torch.from_numpy(features))[0].numpy().copy()
@@ -175,8 +181,14 @@ def supervised_upper_bound(
         else:
             net = SubgoalNet(goal_feature_dim(num_stages), hidden)
     features = torch.from_numpy(
-        subgoal_features(
-            net, xy[pairs.cells], xy[pairs.goals], grid_map.width, grid_map.height, stages=stages, num_stages=num_stages
+        goal_features(
+            xy[pairs.cells],
+            xy[pairs.goals],
+            grid_map.width,
+            grid_map.height,
+            stages=stages,
+            num_stages=num_stages,
+            cells=q_net,
         )
     )
     labels = torch.from_numpy(pairs.shortest / pairs.shortest.sum(1, keepdims=True)).float()

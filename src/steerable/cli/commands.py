@@ -1,20 +1,15 @@
-"""The command line: the only place that parses arguments. Each command calls library functions.
-
-Exit status: 0 ok, 2 bad input (one line on stderr, no traceback), 1 internal error.
+"""What each command of the command line does, given its parsed arguments: calls into the library, prints,
+writes. Parsing is `steerable.cli` alone.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import sys
-import traceback
-from collections.abc import Callable, Sequence
-from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
-from steerable.config import default_config, load_config, settings_help
+from steerable.config import default_config, load_config
 from steerable.envs.keydoor import Stage, default_stages, stages_from_file
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
@@ -39,34 +34,12 @@ if TYPE_CHECKING:
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but a usage error is one line and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        raise InputError(f"{self.prog}: {message} (see --help)")
-
-
-def _int_at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse type: a whole number >= ``minimum``, refused with a one-line message otherwise."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be {minimum} or more, got {value}")
-        return value
-
-    return parse
-
-
 def _load_stages(path: str | None) -> tuple[Stage, ...]:
     """Key-door stages from ``--map``, or the shipped four."""
     return stages_from_file(path) if path else default_stages()
 
 
-def _cmd_train(args: argparse.Namespace) -> int:
+def train_command(args: argparse.Namespace) -> int:
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.training.log import ProgressBar, summary_line
     from steerable.training.loop import train
@@ -103,7 +76,7 @@ def _run_controller(run: Run, which: str) -> Controller:
     return SubgoalController(run.nets.subgoal, run.grid_map)
 
 
-def _cmd_evaluate(args: argparse.Namespace) -> int:
+def evaluate_command(args: argparse.Namespace) -> int:
     if args.oracle == bool(args.run):
         raise InputError("evaluate: give either a run directory or --oracle")
     report = _evaluate_keydoor(args) if scenario_env(args.scenarios) == "keydoor" else _evaluate_grid(args)
@@ -156,7 +129,7 @@ def _evaluate_grid(args: argparse.Namespace) -> EvalReport:
     return evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)
 
 
-def _cmd_scenarios(args: argparse.Namespace) -> int:
+def scenarios_command(args: argparse.Namespace) -> int:
     if args.action == "list":
         for name in shipped_sets():
             if scenario_env(name) == "keydoor":
@@ -201,7 +174,7 @@ def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_reproduce(args: argparse.Namespace) -> int:
+def reproduce_command(args: argparse.Namespace) -> int:
     from steerable.experiments.grid import GridBudget, reproduce_grid
     from steerable.experiments.grid_report import write_grid_report
 
@@ -253,17 +226,7 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _position(text: str) -> tuple[int, int]:
-    parts = text.split(",")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        return int(parts[0]), int(parts[1])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
-
-
-def _cmd_steer(args: argparse.Namespace) -> int:
+def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.protocol import run_scenario
     from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
     from steerable.experiments.figures import draw_steered, path_ascii
@@ -310,7 +273,7 @@ def _cmd_steer(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_diagnose(args: argparse.Namespace) -> int:
+def diagnose_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.diagnostics import diagnose
     from steerable.experiments.figures import format_diagnosis_table
     from steerable.training.runs import load_run
@@ -331,7 +294,7 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
+def bench_command(args: argparse.Namespace) -> int:
     from steerable.experiments.bench import run_bench, write_bench
 
     print(
@@ -343,128 +306,3 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(path.read_text())
     print(f"wrote {args.out / 'bench.json'} and {path}")
     return EXIT_OK
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="steerable",
-        description="Train a path-planning agent once, then steer it through any waypoints you choose.",
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
-    tr = sub.add_parser(
-        "train",
-        help="train the policy network and the sub-goal network into a run directory",
-        epilog=settings_help(),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    tr.add_argument("task", choices=["grid", "keydoor"], help="the paper's 2D grid, or the key-door domain")
-    tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
-    tr.add_argument(
-        "--map",
-        metavar="FILE",
-        help="grid: ASCII map with S and G (default: the 20 x 20 grid); keydoor: stages with S K P D, separated "
-        "by blank lines (default: the shipped four)",
-    )
-    tr.add_argument(
-        "--episodes", type=_int_at_least(1), metavar="N", help="training episodes (default 10,000; keydoor 50,000)"
-    )
-    tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
-    tr.add_argument("--config", metavar="FILE", help="JSON or TOML file with any TrainConfig settings")
-    tr.set_defaults(handler=_cmd_train)
-
-    ev = sub.add_parser("evaluate", help="steer a controller through a scenario file by the paper's protocol")
-    ev.add_argument("run", nargs="?", metavar="RUN", help="a run directory from `steerable train`")
-    ev.add_argument("--oracle", action="store_true", help="the BFS shortest-path controller (no training)")
-    ev.add_argument(
-        "--controller",
-        choices=["subgoal", "policy"],
-        default="subgoal",
-        help="with RUN: which network to steer (default: subgoal)",
-    )
-    ev.add_argument("--scenarios", required=True, metavar="FILE|NAME", help="scenario file, or a shipped set")
-    ev.add_argument("--map", metavar="FILE", help="ASCII map file (default: the file's map, else the default grid)")
-    ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
-    ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
-    ev.set_defaults(handler=_cmd_evaluate)
-
-    rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
-    rp.add_argument("task", choices=["grid", "keydoor"], help="the 2D grid or the key-door experiment")
-    rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
-    rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
-    rp.add_argument(
-        "--seeds",
-        type=_int_at_least(1),
-        metavar="N",
-        help="seeds (grid: default 3, 1 with --quick; keydoor: = --trials)",
-    )
-    rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
-    rp.add_argument(
-        "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
-    )
-    rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
-    rp.set_defaults(handler=_cmd_reproduce)
-
-    st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
-    st.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
-    st.add_argument("--start", required=True, type=_position, metavar="X,Y")
-    st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
-    st.add_argument("--target", required=True, type=_position, metavar="X,Y")
-    st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
-    st.add_argument("--controller", choices=["subgoal", "policy"], default="subgoal")
-    st.add_argument("--budget", type=_int_at_least(1), metavar="N", help="steps per given goal (default 100)")
-    st.add_argument("--png", metavar="FILE", help="also save the picture")
-    st.set_defaults(handler=_cmd_steer)
-
-    dg = sub.add_parser(
-        "diagnose",
-        help="why steering fails: greedy moves against BFS over every (cell, goal) pair, D_s coverage, upper bound",
-    )
-    dg.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
-    dg.add_argument("--upper-bound", action="store_true", help="also train the supervised upper bound (seconds)")
-    dg.add_argument("--upper-bound-epochs", type=_int_at_least(1), default=150, metavar="N", help=argparse.SUPPRESS)
-    dg.add_argument("--mask-walls", action="store_true", help="steer with moves into walls masked")
-    dg.add_argument("--json", metavar="OUT", help="also write the diagnosis as JSON to OUT")
-    dg.set_defaults(handler=_cmd_diagnose)
-
-    bn = sub.add_parser("bench", help="measure training throughput and the limits beside it")
-    bn.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write bench.json and bench.md")
-    bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
-    bn.set_defaults(handler=_cmd_bench)
-
-    sc = sub.add_parser("scenarios", help="list the shipped scenario sets, draw one, or draw random ones")
-    sc.add_argument("action", choices=["list", "draw", "random"])
-    sc.add_argument("source", nargs="?", metavar="FILE|NAME", help="with draw: the scenario set")
-    sc.add_argument("--png", metavar="FILE", help="with draw: where to write the picture")
-    sc.add_argument("--oracle", action="store_true", help="with draw: draw the BFS oracle's paths too")
-    sc.add_argument("--map", metavar="FILE", help="with random: the ASCII map (default: the 20 x 20 grid)")
-    sc.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="with random: how many")
-    sc.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="with random: the seed")
-    sc.add_argument("--out", metavar="FILE", help="with random: the scenario file to write (JSON)")
-    sc.set_defaults(handler=_cmd_scenarios)
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``steerable`` console script; returns the exit status."""
-    try:
-        args = build_parser().parse_args(argv)
-        return int(args.handler(args))
-    except InputError as err:
-        print(f"steerable: error: {err}", file=sys.stderr)
-        return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("steerable: interrupted", file=sys.stderr)
-        return 130
-    except Exception as err:  # an internal error: say so in one line, the traceback only on request
-        if os.environ.get("STEERABLE_DEBUG"):
-            traceback.print_exc()
-        print(
-            f"steerable: internal error: {type(err).__name__}: {err} (set STEERABLE_DEBUG=1 for the traceback)",
-            file=sys.stderr,
-        )
-        return EXIT_INTERNAL
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,7 @@
+"""``python -m steerable.cli``: the same as the ``steerable`` command."""
+
+import sys
+
+from steerable.cli import main
+
+sys.exit(main())
