@@ -13,6 +13,7 @@ from functools import lru_cache
 import numpy as np
 
 from steerable.envs.maps import MOVES, Actions, GridMap, Pos
+from steerable.envs.vector import tabulate
 from steerable.errors import InputError
 
 UNREACHABLE = -1
@@ -105,3 +106,10 @@ def shortest_path(grid_map: GridMap, a: Pos, b: Pos) -> list[Pos]:
         nxt, _ = grid_map.step(path[-1], next_action(grid_map, path[-1], b))
         path.append(nxt)
     return path
+
+
+def shortest_moves(grid_map: GridMap, cells: np.ndarray, goals: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """Whether each action takes its cell one BFS step closer to its goal (cells numbered ``y * width + x``;
+    the arrays broadcast, so ``actions`` (1, 4) against ``cells[:, None]`` asks of every action at once)."""
+    table = all_pairs_distances(grid_map)
+    return table[tabulate(grid_map).next_cell[cells, actions], goals] == table[cells, goals] - 1

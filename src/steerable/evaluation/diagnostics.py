@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from steerable.agent.networks import SubgoalNet, SubgoalQNet, goal_feature_dim, goal_features, takes_cells
-from steerable.envs.distances import all_pairs_distances
+from steerable.envs.distances import all_pairs_distances, shortest_moves
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import tabulate
 from steerable.evaluation.scenarios import DEFAULT_BUDGET
@@ -44,11 +44,9 @@ class Pairs:
 
     @classmethod
     def of(cls, grid_map: GridMap) -> Pairs:
-        table = all_pairs_distances(grid_map)  # symmetric: table[a, b] is the distance between a and b
+        table = all_pairs_distances(grid_map)
         cells, goals = np.nonzero(table > 0)
-        next_cell = tabulate(grid_map).next_cell  # (num_cells, 4); a blocked move stays put
-        after = table[next_cell[cells], goals[:, None]]  # (P, 4): the goal's distance after each move
-        shortest = after == table[cells, goals][:, None] - 1
+        shortest = shortest_moves(grid_map, cells[:, None], goals[:, None], np.arange(4)[None])  # (P, 4)
         return cls(cells, goals, table[cells, goals], shortest)
 
     def __len__(self) -> int:
@@ -71,40 +69,6 @@ class StageDiagnosis:
         return asdict(self)
 
 
-def greedy_actions(
-    net: SubgoalNet | SubgoalQNet,
-    grid_map: GridMap,
-    pairs: Pairs,
-    *,
-    stage: int = 0,
-    num_stages: int = 1,
-    mask_walls: bool = False,
-) -> np.ndarray:
-    """The network's greedy action (P,) for every pair, in batches (``mask_walls`` as `SubgoalController`)."""
-    xy = grid_map.positions_of(np.arange(grid_map.width * grid_map.height))
-    out = np.empty(len(pairs), dtype=np.int64)
-    blocked = _blocked(grid_map) if mask_walls else None
-    for begin in range(0, len(pairs), 65_536):
-        part = slice(begin, begin + 65_536)
-        cells, goals = pairs.cells[part], pairs.goals[part]
-        stages = np.full(len(cells), stage) if num_stages > 1 else None
-        features = goal_features(
-            xy[cells],
-            xy[goals],
-            grid_map.width,
-            grid_map.height,
-            stages=stages,
-            num_stages=num_stages,
-            cells=takes_cells(net),
-        )
-        with torch.inference_mode():
-            logits = net(torch.from_numpy(features))[0].numpy().copy()
-        if blocked is not None:
-            logits[blocked[cells]] = -np.inf
-        out[part] = logits.argmax(-1)
-    return out
-
-
 def _blocked(grid_map: GridMap) -> np.ndarray:
     """(num_cells, 4) bool: the moves that go nowhere (into a wall or off the map)."""
     table = tabulate(grid_map)
@@ -114,16 +78,31 @@ def _blocked(grid_map: GridMap) -> np.ndarray:
 def greedy_policy_table(
     net: SubgoalNet | SubgoalQNet, grid_map: GridMap, *, stage: int = 0, num_stages: int = 1, mask_walls: bool = False
 ) -> np.ndarray:
-    """(num_cells, num_cells) int64: the greedy action at every cell towards every goal (cell == goal too)."""
+    """(num_cells, num_cells) int64: the network's greedy action at every cell towards every goal, in batches
+    (``mask_walls`` as `SubgoalController`: never a move into a wall or off the map)."""
     num_cells = grid_map.width * grid_map.height
-    everything = Pairs(
-        np.repeat(np.arange(num_cells), num_cells),
-        np.tile(np.arange(num_cells), num_cells),
-        np.zeros(num_cells * num_cells, dtype=np.int64),
-        np.zeros((num_cells * num_cells, 4), dtype=bool),
-    )
-    actions = greedy_actions(net, grid_map, everything, stage=stage, num_stages=num_stages, mask_walls=mask_walls)
-    return actions.reshape(num_cells, num_cells)
+    xy = grid_map.positions_of(np.arange(num_cells))
+    cells, goals = np.repeat(np.arange(num_cells), num_cells), np.tile(np.arange(num_cells), num_cells)
+    out = np.empty(len(cells), dtype=np.int64)
+    blocked = _blocked(grid_map) if mask_walls else None
+    for begin in range(0, len(cells), 65_536):
+        part = slice(begin, begin + 65_536)
+        stages = np.full(len(cells[part]), stage) if num_stages > 1 else None
+        features = goal_features(
+            xy[cells[part]],
+            xy[goals[part]],
+            grid_map.width,
+            grid_map.height,
+            stages=stages,
+            num_stages=num_stages,
+            cells=takes_cells(net),
+        )
+        with torch.inference_mode():
+            logits = net(torch.from_numpy(features))[0].numpy().copy()
+        if blocked is not None:
+            logits[blocked[cells[part]]] = -np.inf
+        out[part] = logits.argmax(-1)
+    return out.reshape(num_cells, num_cells)
 
 
 def steer_all(
@@ -143,6 +122,12 @@ def steer_all(
         pos[moving] = table.next_cell[pos[moving], action]
         steps[moving] += 1
     return alive & (pos == pairs.goals), steps
+
+
+def _shortest_share(policy: np.ndarray, pairs: Pairs) -> float:
+    """The share of pairs whose greedy move in ``policy`` (C, C) is BFS-shortest."""
+    actions = policy[pairs.cells, pairs.goals]
+    return float(pairs.shortest[np.arange(len(pairs)), actions].mean())
 
 
 def ds_coverage(subgoal_pairs: np.ndarray, pairs: Pairs) -> tuple[float, float]:
@@ -203,11 +188,9 @@ def supervised_upper_bound(
                 optimizer.zero_grad()
                 loss.backward()
                 optimizer.step()
-    actions = greedy_actions(net, grid_map, pairs, stage=stage, num_stages=num_stages)
-    reached, _ = steer_all(
-        greedy_policy_table(net, grid_map, stage=stage, num_stages=num_stages), grid_map, pairs, budget=budget
-    )
-    return float(pairs.shortest[np.arange(len(pairs)), actions].mean()), float(reached.mean()), net
+    policy = greedy_policy_table(net, grid_map, stage=stage, num_stages=num_stages)
+    reached, _ = steer_all(policy, grid_map, pairs, budget=budget)
+    return _shortest_share(policy, pairs), float(reached.mean()), net
 
 
 def diagnose(
@@ -227,13 +210,8 @@ def diagnose(
     out = []
     for stage, grid_map in enumerate(grid_maps):
         pairs = Pairs.of(grid_map)
-        actions_now = greedy_actions(net, grid_map, pairs, stage=stage, num_stages=num_stages, mask_walls=mask_walls)
-        reached, steps = steer_all(
-            greedy_policy_table(net, grid_map, stage=stage, num_stages=num_stages, mask_walls=mask_walls),
-            grid_map,
-            pairs,
-            budget=budget,
-        )
+        policy = greedy_policy_table(net, grid_map, stage=stage, num_stages=num_stages, mask_walls=mask_walls)
+        reached, steps = steer_all(policy, grid_map, pairs, budget=budget)
         ratio = float((steps[reached] / pairs.distances[reached]).mean()) if reached.any() else None
         coverage = shortest = None
         if subgoal_pairs is not None:
@@ -253,7 +231,7 @@ def diagnose(
             StageDiagnosis(
                 stage=stage,
                 pairs=len(pairs),
-                greedy_shortest=float(pairs.shortest[np.arange(len(pairs)), actions_now].mean()),
+                greedy_shortest=_shortest_share(policy, pairs),
                 reached=float(reached.mean()),
                 mean_ratio=ratio,
                 coverage=coverage,

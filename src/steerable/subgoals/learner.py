@@ -17,14 +17,22 @@ from steerable.agent.numpy_nets import Adam, NumpyInverse, NumpyMLP, clip_by_glo
 from steerable.agent.replay import SILBatch, SILReplay
 from steerable.agent.sil import sil_grads
 from steerable.config import TrainConfig
-from steerable.envs.distances import all_pairs_distances
+from steerable.envs.distances import shortest_moves
 from steerable.envs.maps import GridMap
-from steerable.envs.vector import Task, as_task, tabulate
+from steerable.envs.vector import Task, as_task
 from steerable.subgoals.editing import EditSettings, Segments, edit_walks
 from steerable.subgoals.walks import Trajectory
 
 HELD, SHORTEST = 1, 2
 """`SubgoalLearner.pair_coverage` flags."""
+
+
+def mark_pairs(flags: np.ndarray, grid_map: GridMap, cells: np.ndarray, goals: np.ndarray, actions: np.ndarray) -> None:
+    """Flag each sample's (cell, goal) pair in ``flags`` (C, C): `HELD`, plus `SHORTEST` where its action is a
+    BFS-shortest move (walls count)."""
+    flags[cells, goals] |= HELD
+    shortest = shortest_moves(grid_map, cells, goals, actions)
+    flags[cells[shortest], goals[shortest]] |= SHORTEST
 
 
 class SubgoalLearner:
@@ -115,12 +123,7 @@ class SubgoalLearner:
         keys, actions = self.replay.keys[: len(self.replay)], self.replay.actions[: len(self.replay)]
         for stage, grid_map in enumerate(self.task.maps):
             on_stage = keys[:, 0] == stage
-            cells, goals, moves = keys[on_stage, 1], keys[on_stage, 2], actions[on_stage]
-            table = all_pairs_distances(grid_map)
-            after = table[tabulate(grid_map).next_cell[cells, moves], goals]
-            shortest = after == table[cells, goals] - 1
-            out[stage, cells, goals] = HELD
-            out[stage, cells[shortest], goals[shortest]] |= SHORTEST
+            mark_pairs(out[stage], grid_map, keys[on_stage, 1], keys[on_stage, 2], actions[on_stage])
         return out
 
     def sample(self) -> tuple[np.ndarray, SILBatch]:

@@ -19,11 +19,10 @@ import numpy as np
 from steerable.agent.networks import InverseModule, SubgoalQNet, goal_features
 from steerable.agent.numpy_nets import Adam, NumpyInverse, NumpyMLP, flat, flatten_parameters
 from steerable.config import TrainConfig
-from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task, tabulate
 from steerable.subgoals.editing import trim_off_grid
-from steerable.subgoals.learner import HELD, SHORTEST, stage_visits
+from steerable.subgoals.learner import mark_pairs, stage_visits
 from steerable.subgoals.walks import Trajectory
 
 
@@ -210,13 +209,7 @@ class TDSubgoalLearner:
         form (a cell and a later cell of the same walk); `SHORTEST` where that step's action is BFS-shortest."""
         num_cells = self.width * self.height
         out = np.zeros((self.task.num_stages, num_cells, num_cells), dtype=np.uint8)
-        distances = [all_pairs_distances(m) for m in self.task.maps]
         for cells, actions, stage in zip(self.walk_cells, self.walk_actions, self.walk_stages, strict=True):
             steps, later = np.triu_indices(len(cells), k=1)
-            here, goal = cells[steps], cells[later]
-            table = distances[stage]
-            after = table[self.next_cell[stage, here, actions[steps]], goal]
-            out[stage, here, goal] |= HELD
-            shortest = after == table[here, goal] - 1
-            out[stage, here[shortest], goal[shortest]] |= SHORTEST
+            mark_pairs(out[stage], self.task.maps[stage], cells[steps], cells[later], actions[steps])
         return out
