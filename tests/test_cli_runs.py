@@ -132,6 +132,9 @@ def test_bad_train_flags_exit_2(capsys, argv, fragment):
         ('{"episodez": 3}', "unknown setting 'episodez'"),
         ('{"episodes": "3"}', "must be int"),
         ('{"editing": "sideways"}', "editing must be one of"),
+        ('{"subgoal_objective": "td"}', "subgoal_objective must be one of paths, sil"),
+        ('{"subgoal_schedule": "during"}', "the paths objective learns after policy training"),
+        ('{"shared": true}', "the shared ablation imitates D_s by SIL"),
         ("{", "not valid JSON"),
     ],
 )

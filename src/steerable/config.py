@@ -16,10 +16,10 @@ from typing import Any
 from steerable.errors import InputError
 
 TASKS = ("grid", "keydoor")
-RND_INPUTS = ("obs", "one_hot")
+RND_INPUTS = ("obs", "one_hot", "state")
 EDITING_MODES = ("bidirectional", "forward", "none")
 SCHEDULES = ("during", "after")
-SUBGOAL_OBJECTIVES = ("sil", "td")
+SUBGOAL_OBJECTIVES = ("paths", "sil")
 
 
 @dataclass(frozen=True)
@@ -73,8 +73,9 @@ class TrainConfig:
     """Cut intrinsic returns at episode ends: leaving the grid then costs the bonus still to come (on this task
     the non-episodic returns of RND's Atari setting taught the agent nothing before the episode budget ran out)."""
     rnd_input: str = "obs"
-    """What RND sees: obs (the observation) or one_hot (column, row, stage and key one-hot: on the 4-number
-    key-door observation RND's predictor generalised to unvisited cells and its bonus vanished)."""
+    """What RND sees: obs (the observation), one_hot (column, row, stage and key one-hot: on the 4-number
+    key-door observation RND's predictor generalised to unvisited cells and its bonus vanished), or state (the
+    whole state, cell with stage and key, one-hot: no state's novelty carries to another)."""
     rnd_hidden: int = 64
     """Width of RND's target and predictor."""
     rnd_out: int = 32
@@ -149,17 +150,16 @@ class TrainConfig:
     """Sub-goal updates after policy training (with either schedule)."""
     subgoal_value_coef: float = 0.5
     """beta of the sub-goal network's SIL loss (its value is a separate MLP)."""
-    subgoal_objective: str = "sil"
-    """How the sub-goal network learns: "sil", the paper's (SIL on the edited, return-labelled samples of D_s),
-    or "td", ours (goal-conditioned Q-learning on the walks' transitions with moves into walls kept, hindsight
-    goals relabelled at sampling; the network sees one-hot cells: `SubgoalQNet`)."""
-    td_gamma: float = 0.98
-    """"td": discount of the steps to the goal (-1 a step, 0 on arrival)."""
-    td_target_every: int = 200
-    """"td": updates between copies of the Q-network into its target network."""
-    td_random_goals: float = 0.5
-    """"td": share of hindsight goals drawn from any cell D_s visited on the same stage (the rest: a later cell
-    of the same walk)."""
+    subgoal_objective: str = "paths"
+    """How the sub-goal network learns: "paths", ours (the walks' moves, reversed ones and bumps into walls
+    included, as one graph per stage with unknown moves assumed free, and cross-entropy on the moves that
+    start its shortest paths between every pair: `steerable.subgoals.paths`), or "sil", the paper's (SIL on
+    the edited, return-labelled samples of D_s), kept as its ablation."""
+    paths_learning_rate: float = 3e-3
+    """"paths": Adam step size of its cross-entropy updates (SIL's is ``subgoal_learning_rate``)."""
+    paths_assume_free: bool = True
+    """"paths": a move no walk made is assumed to go where it points (unknown space is free), unless it points
+    off the grid or into a cell a walk bumped against; False: the graph holds the walks' own moves alone."""
     subgoal_capacity: int = 4_000_000
     """Edited samples held in D_s (enough for every episode of a 10,000-episode grid run, about 3.2 million)."""
     subgoal_alpha: float = 0.0
@@ -200,8 +200,12 @@ class TrainConfig:
             raise InputError(f"config: subgoal_schedule must be one of {', '.join(SCHEDULES)}")
         if self.subgoal_objective not in SUBGOAL_OBJECTIVES:
             raise InputError(f"config: subgoal_objective must be one of {', '.join(SUBGOAL_OBJECTIVES)}")
-        if self.subgoal_objective == "td" and (self.subgoal_schedule != "after" or self.shared):
-            raise InputError("config: the td objective learns after policy training (subgoal_schedule 'after')")
+        if self.subgoal_objective != "sil" and self.subgoal_schedule != "after":
+            raise InputError(
+                f"config: the {self.subgoal_objective} objective learns after policy training (schedule 'after')"
+            )
+        if self.subgoal_objective != "sil" and self.shared:
+            raise InputError("config: the shared ablation imitates D_s by SIL: set subgoal_objective 'sil'")
         if not 0.0 < self.gamma <= 1.0:
             raise InputError(f"config: gamma must be in (0, 1], got {self.gamma}")
         if self.subgoal_last_episodes < 0:
@@ -222,7 +226,9 @@ KEYDOOR_DEFAULTS: dict[str, Any] = {
     "episodes": 50_000,  # the paper's budget
     "max_steps": 200,  # the env's episode length: nearly three times the 72 steps of the shortest clear
     "reward_scale": 0.01,  # the door's +100 becomes 1, the key's +10 0.1
-    "subgoal_last_episodes": 300,  # the paper: the last 300 episodes were enough
+    # D_s from every 10th episode, exploration included: the last 300 (the paper's) visit about a fifth of each
+    # stage's pairs and none of the corners (docs/walls-diagnosis.md); `reproduce keydoor` reports both
+    "subgoal_episode_stride": 10,
 }
 """How `steerable train keydoor` differs from the grid's defaults (a config file overrides these too)."""
 

@@ -73,3 +73,17 @@ def test_keydoor_task_door_step_enters_the_door_and_lands_on_the_next_start():
     assert task.reward[state, action] == 100.0
     # Without the key the door is floor.
     assert int(task.stage_of(task.next_state[state - task.num_cells, action])) == 0
+
+
+@pytest.mark.parametrize("kind", ["obs", "one_hot", "state"])
+def test_rnd_inputs_tell_the_states_apart_as_documented(kind):
+    from steerable.agent.networks import rnd_input
+    from steerable.config import default_config
+
+    task = keydoor_task()
+    x = rnd_input(default_config("keydoor").replace(rnd_input=kind), task)
+    assert len(x) == task.num_states and len(np.unique(x, axis=0)) == task.num_states, "no two states alike"
+    if kind == "state":
+        assert (x.sum(1) == 1).all() and x.shape[1] == task.num_states, "one state, one column"
+    if kind == "one_hot":
+        assert (x.sum(1) == 3).all(), "its column, its row and its stage with the key"

@@ -79,7 +79,7 @@ def test_an_episode_is_split_at_the_door_into_walks_that_end_on_it():
 def test_editing_never_produces_a_goal_from_another_stage():
     (states, entered, actions), away = _through_door_one_and_on()
     walks = split_stages(TASK, _episode(states, entered, actions))
-    config = default_config("keydoor").replace(goals_per_step=8)
+    config = default_config("keydoor").replace(goals_per_step=8, subgoal_objective="sil")
     learner = learn_subgoals(
         walks, inverse=_perfect_inverse(), config=config.replace(subgoal_updates_after=1), task=TASK
     )
@@ -93,6 +93,17 @@ def test_editing_never_produces_a_goal_from_another_stage():
     assert away_cell not in set(keys[keys[:, 0] == 0, 2].tolist()), "a stage-2 cell became a stage-1 goal"
     door_cell = STAGES[0].door[1] * 10 + STAGES[0].door[0]
     assert door_cell in set(keys[keys[:, 0] == 0, 2].tolist()), "stage 1's door is a goal of stage 1"
+    paths = learn_subgoals(
+        walks,
+        inverse=_perfect_inverse(),
+        config=config.replace(subgoal_objective="paths", paths_assume_free=False),
+        task=TASK,
+    )
+    labelled = paths.labels()
+    for walk in walks:  # the default objective's pairs from the walks' own moves keep to their stage as well
+        cells = set(STAGES[walk.stage].grid_map.cells_of(walk.positions).tolist())
+        rows = labelled["stage"] == walk.stage
+        assert set(labelled["cells"][rows].tolist()) | set(labelled["goals"][rows].tolist()) <= cells, walk.stage
     assert learner.stats["wrong_reverse"] == 0
 
 

@@ -16,7 +16,8 @@ from steerable.training.loop import train
 from steerable.training.runs import load_run, save_run
 
 SMALL_MAP = GridMap.open(8, 8, start=(7, 7), target=(0, 0))
-SMALL = TrainConfig(episodes=800, max_steps=64, subgoal_updates_after=600, seed=0)
+# The paper's loop: SIL on the edited D_s (the default objective, "paths", is tested in tests/subgoals/test_paths.py)
+SMALL = TrainConfig(episodes=800, max_steps=64, subgoal_updates_after=600, seed=0, subgoal_objective="sil")
 # Start and target swapped against training, a round trip, corners, and moves right and down, which a policy
 # trained to go up and left never makes.
 SCENARIOS = parse_scenarios(
@@ -129,6 +130,7 @@ def test_schedules_and_episode_selection(schedule, last):
         episodes=120,
         max_steps=32,
         subgoal_schedule=schedule,
+        subgoal_objective="sil" if schedule == "during" else "paths",
         subgoal_last_episodes=last,
         subgoal_updates_after=5,
         subgoal_batch=64,

@@ -65,14 +65,12 @@ class SubgoalNet(nn.Module):
         return self.pi(features), self.v(features).squeeze(-1)
 
 
-class SubgoalQNet(nn.Module):
-    """The sub-goal network as goal-conditioned Q-values (the "td" objective): Q(s, g, a), minus the discounted
-    steps from s to g after action a, for every action.
+class SubgoalCellNet(nn.Module):
+    """The sub-goal network of the "paths" objective: the logits of the four moves from s towards g.
 
     Inputs are `goal_features` with ``cells``: the column and the row of s and of g, each one-hot (held as
     embeddings, the same as a first linear layer on the one-hot vectors, without the multiply by zeros), the
-    offset ``(g - s) / 4`` and, on a task of several stages, the stage. Acting greedily takes the largest Q, so
-    it steers like `SubgoalNet`'s logits.
+    offset ``(g - s) / 4`` and, on a task of several stages, the stage. It steers as `SubgoalNet` does.
     """
 
     def __init__(self, width: int, height: int, hidden: int, num_stages: int = 1) -> None:
@@ -87,7 +85,7 @@ class SubgoalQNet(nn.Module):
         self.head = nn.Sequential(nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, NUM_ACTIONS))
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``features`` (B, 6 or 7) from `goal_features` (``cells``) -> Q-values (B, 4), and their max (B,)."""
+        """``features`` (B, 6 or 7) from `goal_features` (``cells``) -> logits (B, 4), and their max (B,)."""
         index = features[:, :4].long()
         h = self.rest(features[:, 4:])
         for k in range(2):  # s, then g
@@ -184,7 +182,7 @@ def goal_features(
 
     ``s`` and ``g`` are normalised like observations; the offset ``g - s`` is in cell units, which the greedy
     agent needs to stop dithering next to the goal. The stage tells the network which room's walls it is in.
-    With ``cells`` (`SubgoalQNet`, which one-hot encodes them), ``s`` and ``g`` stay in cells and the offset is
+    With ``cells`` (`SubgoalCellNet`, which one-hot encodes them), ``s`` and ``g`` stay in cells and the offset is
     ``(g - s) / 4``.
     """
     positions = positions.astype(np.float32)
@@ -201,8 +199,8 @@ def goal_features(
 
 
 def takes_cells(net: nn.Module) -> bool:
-    """Whether ``net`` reads `goal_features` with ``cells`` (a `SubgoalQNet`) rather than normalised positions."""
-    return isinstance(net, SubgoalQNet)
+    """Whether ``net`` reads `goal_features` with ``cells`` (a `SubgoalCellNet`) rather than normalised positions."""
+    return isinstance(net, SubgoalCellNet)
 
 
 GOAL_FEATURE_DIM = 6
@@ -220,7 +218,7 @@ class Networks:
     policy: ActorCritic
     rnd: RND
     inverse: InverseModule
-    subgoal: SubgoalNet | SubgoalQNet
+    subgoal: SubgoalNet | SubgoalCellNet
     int_return_rms: RunningMeanStd = field(default_factory=RunningMeanStd)
 
     def modules(self) -> dict[str, torch.nn.Module]:
@@ -234,7 +232,10 @@ class Networks:
 
 
 def rnd_input(config: TrainConfig, task: Task) -> np.ndarray:
-    """What RND sees of each state (S, D): the observation, or its one-hot encoding (`Task.one_hot`)."""
+    """What RND sees of each state (S, D): the observation, its factored one-hot encoding (`Task.one_hot`), or
+    the state one-hot."""
+    if config.rnd_input == "state":
+        return np.eye(task.num_states, dtype=np.float32)
     return task.one_hot() if config.rnd_input == "one_hot" else np.asarray(task.obs)
 
 
@@ -255,10 +256,10 @@ def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
     )
 
 
-def build_subgoal_net(config: TrainConfig, task: Task) -> SubgoalNet | SubgoalQNet:
+def build_subgoal_net(config: TrainConfig, task: Task) -> SubgoalNet | SubgoalCellNet:
     """A fresh sub-goal network for ``config.subgoal_objective`` (initialised from torch's global generator)."""
-    if config.subgoal_objective == "td":
-        return SubgoalQNet(task.grid_map.width, task.grid_map.height, config.subgoal_hidden, task.num_stages)
+    if config.subgoal_objective == "paths":
+        return SubgoalCellNet(task.grid_map.width, task.grid_map.height, config.subgoal_hidden, task.num_stages)
     return SubgoalNet(goal_feature_dim(task.num_stages), config.subgoal_hidden)
 
 

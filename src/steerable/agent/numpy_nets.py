@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from steerable.agent.networks import ActorCritic, InverseModule
+from steerable.agent.networks import ActorCritic, InverseModule, SubgoalCellNet
 
 Array = np.ndarray
 
@@ -282,6 +282,44 @@ class NumpyInverse:
         pairs, index = np.unique(np.asarray(here) * num_cells + there, return_inverse=True)
         logits, _ = self.forward(pairs // num_cells, pairs % num_cells)
         return logits.argmax(-1)[index]
+
+
+class NumpyCellNet:
+    """`SubgoalCellNet` as numpy views of its parameters, moved into one flat array (`flatten_parameters`): the
+    four embedding tables, the offset layer and the head, forward and backward by hand (as the policy
+    network's updates: torch's per-operation overhead, not arithmetic, was the cost at these sizes)."""
+
+    def __init__(self, net: SubgoalCellNet) -> None:
+        self.flat = flatten_parameters(list(net.parameters()))
+        views = [p.data.numpy() for p in net.parameters()]
+        self.tables = [views[0], views[2], views[1], views[3]]  # in feature order: s column, s row, g column, g row
+        self.rest_weight, self.rest_bias = views[4], views[5]
+        self.head = NumpyMLP(net.head)
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, list[np.ndarray]]]:
+        """Outputs (B, 4) for `goal_features` (``cells``) rows, and the cache `backward` needs."""
+        index = x[:, :4].astype(np.int64)
+        rest = x[:, 4:]
+        pre = rest @ self.rest_weight.T
+        pre += self.rest_bias
+        for k, table in enumerate(self.tables):
+            pre += table[index[:, k]]
+        q, cache = self.head.forward(np.maximum(pre, 0))
+        return q, (x, pre, cache)
+
+    def backward(self, cache: tuple[np.ndarray, np.ndarray, list[np.ndarray]], g_out: np.ndarray) -> np.ndarray:
+        """The gradient of every parameter given d loss / d output, flat in the order of ``self.flat``."""
+        x, pre, head_cache = cache
+        head_grads, g = self.head.backward(head_cache, g_out, need_input=True)
+        g = g * (pre > 0)
+        index = x[:, :4].astype(np.int64)
+        table_grads = []
+        for k, table in enumerate(self.tables):  # rows summed by index: a one-hot matrix times g
+            picks = np.zeros((len(table), len(g)), dtype=np.float32)
+            picks[index[:, k], np.arange(len(g))] = 1.0
+            table_grads.append(picks @ g)
+        s_col, s_row, g_col, g_row = table_grads
+        return flat([s_col, g_col, s_row, g_row, g.T @ x[:, 4:], g.sum(0), *head_grads])
 
 
 def flatten_parameters(parameters: Sequence[nn.Parameter]) -> Array:

@@ -10,7 +10,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from steerable.agent.networks import ActorCritic, SubgoalNet, SubgoalQNet, goal_features, takes_cells
+from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
 from steerable.envs.distances import next_action
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
@@ -42,7 +42,7 @@ class SubgoalController:
     over goal features ``[s, g, g - s]``.
     """
 
-    net: SubgoalNet | SubgoalQNet | ActorCritic
+    net: SubgoalNet | SubgoalCellNet | ActorCritic
     grid_map: GridMap
     greedy: bool = True
     rng: np.random.Generator | None = None
@@ -95,7 +95,7 @@ def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None)
 
 
 def subgoal_stages(
-    net: SubgoalNet | SubgoalQNet, stages: Sequence[Stage], *, mask_walls: bool = False
+    net: SubgoalNet | SubgoalCellNet, stages: Sequence[Stage], *, mask_walls: bool = False
 ) -> Callable[[int], SubgoalController]:
     """The sub-goal network of a key-door run as a controller per stage (`StageControllers`)."""
     return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages), mask_walls=mask_walls)

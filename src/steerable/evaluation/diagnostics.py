@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.agent.networks import SubgoalNet, SubgoalQNet, goal_feature_dim, goal_features, takes_cells
+from steerable.agent.networks import SubgoalCellNet, SubgoalNet, goal_feature_dim, goal_features, takes_cells
 from steerable.envs.distances import all_pairs_distances, shortest_moves
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import tabulate
@@ -76,7 +76,12 @@ def _blocked(grid_map: GridMap) -> np.ndarray:
 
 
 def greedy_policy_table(
-    net: SubgoalNet | SubgoalQNet, grid_map: GridMap, *, stage: int = 0, num_stages: int = 1, mask_walls: bool = False
+    net: SubgoalNet | SubgoalCellNet,
+    grid_map: GridMap,
+    *,
+    stage: int = 0,
+    num_stages: int = 1,
+    mask_walls: bool = False,
 ) -> np.ndarray:
     """(num_cells, num_cells) int64: the network's greedy action at every cell towards every goal, in batches
     (``mask_walls`` as `SubgoalController`: never a move into a wall or off the map)."""
@@ -147,22 +152,22 @@ def supervised_upper_bound(
     seed: int = 0,
     budget: int = DEFAULT_BUDGET,
     torch_threads: int = 1,
-    q_net: bool = False,
-) -> tuple[float, float, SubgoalNet | SubgoalQNet]:
+    cell_net: bool = False,
+) -> tuple[float, float, SubgoalNet | SubgoalCellNet]:
     """A sub-goal network of the same inputs and size trained on the BFS-shortest moves of every pair (soft
     labels over the shortest moves; Adam 3e-3, batches of 512): its ``greedy_shortest`` and ``reached`` shares,
-    and the network (a `SubgoalQNet` with ``q_net``, its Q-values as the logits). Seeded from ``seed`` on
+    and the network (a `SubgoalCellNet` with ``cell_net``). Seeded from ``seed`` on
     streams of its own, leaving the global generators as they were; torch runs ``torch_threads`` threads (one is
     the fastest for networks this small)."""
     torch.set_num_threads(torch_threads)
     pairs = Pairs.of(grid_map)
     xy = grid_map.positions_of(np.arange(grid_map.width * grid_map.height))
     stages = np.full(len(pairs), stage) if num_stages > 1 else None
-    net: SubgoalNet | SubgoalQNet
+    net: SubgoalNet | SubgoalCellNet
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(derive_seed(seed, f"upper-bound/{stage}"))
-        if q_net:
-            net = SubgoalQNet(grid_map.width, grid_map.height, hidden, num_stages)
+        if cell_net:
+            net = SubgoalCellNet(grid_map.width, grid_map.height, hidden, num_stages)
         else:
             net = SubgoalNet(goal_feature_dim(num_stages), hidden)
     features = torch.from_numpy(
@@ -173,7 +178,7 @@ def supervised_upper_bound(
             grid_map.height,
             stages=stages,
             num_stages=num_stages,
-            cells=q_net,
+            cells=cell_net,
         )
     )
     labels = torch.from_numpy(pairs.shortest / pairs.shortest.sum(1, keepdims=True)).float()
@@ -194,7 +199,7 @@ def supervised_upper_bound(
 
 
 def diagnose(
-    net: SubgoalNet | SubgoalQNet,
+    net: SubgoalNet | SubgoalCellNet,
     grid_maps: Sequence[GridMap],
     *,
     subgoal_pairs: np.ndarray | None = None,
@@ -206,7 +211,7 @@ def diagnose(
     steering, D_s's coverage (with ``subgoal_pairs``, (stages, C, C) from `SubgoalLearner.pair_coverage`), and
     the supervised upper bound for the same inputs and size (with ``upper_bound_epochs`` > 0)."""
     num_stages = len(grid_maps)
-    hidden = next(net.parameters()).shape[-1 if isinstance(net, SubgoalQNet) else 0]  # the first layer's width
+    hidden = next(net.parameters()).shape[-1 if isinstance(net, SubgoalCellNet) else 0]  # the first layer's width
     out = []
     for stage, grid_map in enumerate(grid_maps):
         pairs = Pairs.of(grid_map)
@@ -225,7 +230,7 @@ def diagnose(
                 num_stages=num_stages,
                 epochs=upper_bound_epochs,
                 budget=budget,
-                q_net=isinstance(net, SubgoalQNet),
+                cell_net=isinstance(net, SubgoalCellNet),
             )
         out.append(
             StageDiagnosis(

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from steerable.agent.networks import InverseModule, SubgoalNet, SubgoalQNet, build_subgoal_net
+from steerable.agent.networks import InverseModule, SubgoalCellNet, SubgoalNet, build_subgoal_net
 from steerable.config import TrainConfig
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
 from steerable.seeding import derive_seed, seed_everything
 from steerable.subgoals.learner import SubgoalLearner
-from steerable.subgoals.td import TDSubgoalLearner
+from steerable.subgoals.paths import PathsSubgoalLearner
 from steerable.subgoals.walks import Trajectory
 
-AnySubgoalLearner = SubgoalLearner | TDSubgoalLearner
+AnySubgoalLearner = SubgoalLearner | PathsSubgoalLearner
 
 
 def learn_subgoals(
@@ -24,7 +24,8 @@ def learn_subgoals(
     task: Task | GridMap,
 ) -> AnySubgoalLearner:
     """A fresh sub-goal network trained from ``trajectories`` alone (the 'after' schedule): SIL on D_s (the
-    paper's, ``subgoal_objective = "sil"``) or Q-learning on the walks' transitions (``"td"``).
+    paper's, ``subgoal_objective = "sil"``) or cross-entropy on the shortest paths of the walks' graph (ours,
+    ``"paths"``, the default).
 
     Seeded from ``config.seed`` on a stream of its own, so variants (forward only, no shaping, other episodes)
     can be learned from one policy run and compared on equal terms.
@@ -33,8 +34,8 @@ def learn_subgoals(
     rng = seed_everything(derive_seed(config.seed, "subgoal"), torch_threads=config.torch_threads)
     net = build_subgoal_net(config, task)
     learner: AnySubgoalLearner
-    if isinstance(net, SubgoalQNet):
-        learner = TDSubgoalLearner(net, config, task, inverse, rng)
+    if isinstance(net, SubgoalCellNet):
+        learner = PathsSubgoalLearner(net, config, task, inverse, rng)
     else:
         assert isinstance(net, SubgoalNet)
         learner = SubgoalLearner(net, config, task, inverse, rng)

@@ -79,7 +79,7 @@ def build_pieces(
     )
     learner = None
     if edits_during(config):
-        assert isinstance(nets.subgoal, SubgoalNet), "the td objective learns after policy training"
+        assert isinstance(nets.subgoal, SubgoalNet), "td and paths learn after policy training"
         learner = SubgoalLearner(nets.subgoal, config, task, nets.inverse, rng)
     memory = EpisodeMemory(
         task, stride=config.subgoal_episode_stride, keep_episodes=config.subgoal_last_episodes, keep_last=keep_last
