@@ -151,3 +151,31 @@ def test_random_scenarios_are_valid_seeded_and_hold_round_trips(tmp_path, capsys
     assert main(argv) == 2 and "--out" in capsys.readouterr().err
     with pytest.raises(InputError, match="cells no path joins"):
         random_scenarios(GridMap.from_rows(["S.#.", "..#G"]), count=1, seed=0)
+
+
+def test_random_keydoor_scenarios_are_valid_seeded_and_steerable_by_the_oracle(tmp_path, capsys):
+    from steerable.cli import main
+    from steerable.envs.keydoor import default_stages
+    from steerable.evaluation.controllers import oracle_stages
+    from steerable.evaluation.protocol import evaluate_keydoor
+    from steerable.evaluation.scenarios import load_keydoor_scenarios, random_keydoor_scenarios
+
+    stages = default_stages()
+    drawn = random_keydoor_scenarios(stages, count=30, seed=7)
+    assert drawn == random_keydoor_scenarios(stages, count=30, seed=7)
+    assert drawn != random_keydoor_scenarios(stages, count=30, seed=8)
+    counts = set()
+    for scenario in drawn.scenarios:
+        for stage, played in zip(stages, scenario.stages, strict=True):
+            user = played.subgoals[:-1]
+            counts.add(len(user))
+            assert played.subgoals[-1] == stage.key and played.target == stage.door and played.start == stage.start
+            assert len(set(user)) == len(user) and not set(user) & {stage.start, stage.key, stage.penalty, stage.door}
+    assert counts == {1, 2, 3}
+    report = evaluate_keydoor(oracle_stages(stages), drawn)
+    assert report.summary.success_rate == 1.0, "every drawn scenario can be steered"
+    out = tmp_path / "keydoor-held-out.json"
+    assert main(["scenarios", "random", "--env", "keydoor", "--count", "5", "--seed", "3", "--out", str(out)]) == 0
+    assert load_keydoor_scenarios(out).scenarios == random_keydoor_scenarios(stages, count=5, seed=3).scenarios
+    assert main(["scenarios", "random", "--env", "keydoor", "--map", "x.txt", "--out", str(out)]) == 2
+    assert "--map is for the grid" in capsys.readouterr().err

@@ -343,6 +343,56 @@ def random_scenarios(
     return ScenarioSet(tuple(out), grid_map, source=f"random (seed {seed})")
 
 
+def random_keydoor_scenarios(
+    stages: Sequence[Stage] | None = None, *, count: int, seed: int, subgoals: tuple[int, int] = (1, 3)
+) -> KeyDoorScenarioSet:
+    """``count`` key-door scenarios: per stage, ``subgoals[0]`` to ``subgoals[1]`` user sub-goals on distinct
+    free cells the stage's start reaches (its start, key, penalty point and door excluded), then the key and
+    the door as every key-door scenario. Seeded as `random_scenarios`, on a stream of its own."""
+    stage_list = tuple(stages) if stages is not None else default_stages()
+    low, high = subgoals
+    if count < 1 or not 0 <= low <= high:
+        raise InputError(f"random key-door scenarios: bad count {count} or sub-goals {low}-{high}")
+    rng = np.random.default_rng(derive_seed(seed, "keydoor-scenarios"))
+    choices = []
+    for stage in stage_list:
+        reach = distance_field(stage.grid_map, stage.start)
+        marked = {stage.start, stage.key, stage.penalty, stage.door}
+        cells = [c for c in stage.grid_map.free_cells if c not in marked and reach[c[1], c[0]] != UNREACHABLE]
+        if len(cells) < high:
+            raise InputError(f"random key-door scenarios: a stage has fewer than {high} free cells")
+        choices.append(cells)
+    items = [
+        {
+            "name": f"random-{k}",
+            "stages": [
+                {
+                    "subgoals": [
+                        list(cells[i])
+                        for i in rng.choice(len(cells), size=int(rng.integers(low, high + 1)), replace=False)
+                    ]
+                }
+                for cells in choices
+            ],
+        }
+        for k in range(count)
+    ]
+    data = {"env": "keydoor", "budget_per_subgoal": DEFAULT_BUDGET, "scenarios": items}
+    return parse_keydoor_scenarios(data, source=f"random key-door (seed {seed})", stages=stage_list)
+
+
+def keydoor_scenario_set_to_json(scenario_set: KeyDoorScenarioSet) -> dict[str, Any]:
+    """The JSON object of a key-door scenario set, as `load_keydoor_scenarios` reads it."""
+    return {
+        "env": "keydoor",
+        "budget_per_subgoal": scenario_set.budget_per_subgoal,
+        "scenarios": [
+            {"name": s.name, "stages": [{"subgoals": [list(g) for g in stage.subgoals[:-1]]} for stage in s.stages]}
+            for s in scenario_set.scenarios
+        ],
+    }
+
+
 def scenario_set_to_json(scenario_set: ScenarioSet, *, include_map: bool = True) -> dict[str, Any]:
     """The JSON object of a scenario set, as `load_scenarios` reads it."""
     data: dict[str, Any] = {}
