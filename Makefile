@@ -21,10 +21,11 @@ typecheck:
 readme:
 	$(PY) scripts/update_readme.py
 
-# Re-render results/{grid,keydoor}/report.md and their figures from their results.json (no training).
+# Re-render results/{grid,keydoor,walls}/report.md and their figures from their results.json (no training).
 report:
 	$(PY) scripts/render_report.py grid
 	$(PY) scripts/render_report.py keydoor
+	$(PY) scripts/render_report.py walls
 
 # Rewrite BENCHMARKS.md from results/bench/bench.json (the output of `steerable bench --out DIR`).
 benchmarks:

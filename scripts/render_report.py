@@ -1,6 +1,6 @@
 """Re-render report.md and figures/ of a reproduction from its results.json (no training).
 
-Usage: python scripts/render_report.py {grid,keydoor} [DIR]   (default results/grid or results/keydoor)
+Usage: python scripts/render_report.py {grid,keydoor,walls} [DIR]   (default results/EXPERIMENT)
 """
 
 from __future__ import annotations
@@ -12,18 +12,20 @@ from pathlib import Path
 
 from steerable.experiments.grid_report import write_grid_report
 from steerable.experiments.keydoor_report import write_keydoor_report
+from steerable.experiments.walls_report import write_walls_report
 
 ROOT = Path(__file__).resolve().parent.parent
-WRITERS = {"grid": write_grid_report, "keydoor": write_keydoor_report}
+WRITERS = {"grid": write_grid_report, "keydoor": write_keydoor_report, "walls": write_walls_report}
+FULL_EPISODES = {"grid": 10_000, "keydoor": 50_000, "walls": 10_000}
 
 if __name__ == "__main__":
     experiment = sys.argv[1] if len(sys.argv) > 1 else "grid"
     if experiment not in WRITERS:
-        sys.exit(f"usage: {sys.argv[0]} {{grid,keydoor}} [DIR]")
+        sys.exit(f"usage: {sys.argv[0]} {{grid,keydoor,walls}} [DIR]")
     folder = Path(sys.argv[2]) if len(sys.argv) > 2 else ROOT / "results" / experiment
     results = json.loads((folder / "results.json").read_text())
     shown = os.path.relpath(folder, ROOT) if folder.resolve().is_relative_to(ROOT) else str(folder)
-    quick = " --quick" if results["budget"]["episodes"] < (50_000 if experiment == "keydoor" else 10_000) else ""
+    quick = " --quick" if results["budget"]["episodes"] < FULL_EPISODES[experiment] else ""
     command = f"steerable reproduce {experiment} --out {shown}{quick}"
     report = WRITERS[experiment](results, folder, command=command)
     sys.stdout.write(f"wrote {report}\n")

@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 GRID_RESULTS = ROOT / "results" / "grid" / "results.json"
 KEYDOOR_RESULTS = ROOT / "results" / "keydoor" / "results.json"
+WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
 
 
 def oracle_block() -> str:
@@ -58,7 +59,20 @@ def keydoor_block(results: dict[str, Any] | None = None) -> str:
     return "\n".join([head, "", keydoor_markdown(results)])
 
 
-BLOCKS = {"oracle": oracle_block, "grid": grid_block, "keydoor": keydoor_block}
+def walls_block(results: dict[str, Any] | None = None) -> str:
+    """The walls reproduction's steering and diagnostic tables (default: the committed one)."""
+    from steerable.experiments.walls_report import shaping_lines, walls_markdown
+
+    results = results if results is not None else json.loads(WALLS_RESULTS.read_text())
+    budget, held = results["budget"], results["held_out"]
+    head = (
+        f"{budget['seeds']} seeds x {budget['episodes']:,} episodes per map, {held['count']} held-out scenarios per "
+        f"map (seed {held['seed']}); mean over seeds, range in brackets (times in `results/walls/report.md`):"
+    )
+    return "\n".join([head, "", walls_markdown(results), "", *[f"- {line}" for line in shaping_lines(results)]])
+
+
+BLOCKS = {"oracle": oracle_block, "grid": grid_block, "keydoor": keydoor_block, "walls": walls_block}
 
 
 def render(text: str) -> str:

@@ -55,17 +55,33 @@ def test_benchmarks_md_is_generated_from_the_committed_bench_json():
     assert update_benchmarks.render() == (ROOT / "BENCHMARKS.md").read_text(), "run `make benchmarks`"
 
 
-def test_readme_block_does_not_depend_on_timings():
-    """Rerunning the main job rewrites results.json with new timings; the README must stay current."""
+def _slower(results, seconds):
+    """The same results, as a slower machine writes them: every timing in ``seconds`` (paths of seed keys) up."""
     import json
 
-    results = json.loads(update_readme.GRID_RESULTS.read_text())
     slower = json.loads(json.dumps(results))
     slower["wall_seconds"] += 123.0
     for seed in slower["seeds"]:
-        seed["seconds"] += 1.0
-        seed["train"]["policy_seconds"] += 1.0
-    assert update_readme.grid_block(slower) == update_readme.grid_block(results)
+        for path in seconds:
+            entry = seed
+            for key in path[:-1]:
+                entry = entry[key]
+            entry[path[-1]] += 1.0
+    return slower
+
+
+def test_readme_blocks_do_not_depend_on_timings():
+    """Rerunning a reproduction rewrites results.json with new timings; the README must stay current."""
+    import json
+
+    grid = json.loads(update_readme.GRID_RESULTS.read_text())
+    assert update_readme.grid_block(_slower(grid, [("seconds",), ("train", "policy_seconds")])) == (
+        update_readme.grid_block(grid)
+    )
+    walls = json.loads(update_readme.WALLS_RESULTS.read_text())
+    assert update_readme.walls_block(_slower(walls, [("seconds",), ("policy_seconds",)])) == (
+        update_readme.walls_block(walls)
+    )
 
 
 def test_committed_keydoor_results_match_their_report():
@@ -80,3 +96,19 @@ def test_committed_keydoor_results_match_their_report():
     assert keydoor_markdown(results) in (folder / "report.md").read_text()
     for name in ("fig8ab_policy", "fig8_subgoal"):
         assert (folder / "figures" / f"{name}.png").is_file()
+
+
+def test_committed_walls_results_match_their_report():
+    import json
+
+    from steerable.experiments.walls import MAPS, VARIANTS
+    from steerable.experiments.walls_report import diagnosis_markdown, steering_markdown
+
+    folder = ROOT / "results" / "walls"
+    results = json.loads((folder / "results.json").read_text())
+    assert results["budget"]["seeds"] == 3 and results["budget"]["episodes"] == 10_000, "the full run"
+    report = (folder / "report.md").read_text()
+    assert steering_markdown(results) in report and diagnosis_markdown(results) in report
+    for map_name in MAPS:
+        for name in VARIANTS:
+            assert (folder / "figures" / f"{map_name}_{name}.png").is_file()

@@ -97,14 +97,16 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(handler=commands.evaluate_command)
 
     rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
-    rp.add_argument("task", choices=["grid", "keydoor"], help="the 2D grid or the key-door experiment")
+    rp.add_argument(
+        "task", choices=["grid", "keydoor", "walls"], help="the 2D grid, the key-door experiment, or walled maps (ours)"
+    )
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
     rp.add_argument(
         "--seeds",
         type=_int_at_least(1),
         metavar="N",
-        help="seeds (grid: default 3, 1 with --quick; keydoor: = --trials)",
+        help="seeds (grid and walls: default 3, 1 with --quick; keydoor: = --trials)",
     )
     rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
     rp.add_argument(
@@ -145,6 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("source", nargs="?", metavar="FILE|NAME", help="with draw: the scenario set")
     sc.add_argument("--png", metavar="FILE", help="with draw: where to write the picture")
     sc.add_argument("--oracle", action="store_true", help="with draw: draw the BFS oracle's paths too")
+    sc.add_argument("--env", choices=["grid", "keydoor"], default="grid", help="with random: which task")
     sc.add_argument("--map", metavar="FILE", help="with random: the ASCII map (default: the 20 x 20 grid)")
     sc.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="with random: how many")
     sc.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="with random: the seed")

@@ -18,8 +18,10 @@ from steerable.evaluation.controllers import Controller, OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalReport, evaluate
 from steerable.evaluation.scenarios import (
+    keydoor_scenario_set_to_json,
     load_keydoor_scenarios,
     load_scenarios,
+    random_keydoor_scenarios,
     random_scenarios,
     scenario_env,
     scenario_set_to_json,
@@ -142,6 +144,16 @@ def scenarios_command(args: argparse.Namespace) -> int:
     if args.action == "random":
         if not args.out:
             raise InputError("scenarios random: give --out FILE")
+        if args.env == "keydoor":
+            if args.map:
+                raise InputError("scenarios random: --map is for the grid; key-door uses its shipped stages")
+            keydoor = random_keydoor_scenarios(count=args.count, seed=args.seed)
+            write_json_atomic(args.out, keydoor_scenario_set_to_json(keydoor))
+            print(
+                f"wrote {args.out}: {len(keydoor)} scenarios through the {len(keydoor.stages)} key-door stages "
+                f"(seed {args.seed})"
+            )
+            return EXIT_OK
         grid_map = GridMap.from_file(args.map) if args.map else default_map()
         drawn = random_scenarios(grid_map, count=args.count, seed=args.seed)
         write_json_atomic(args.out, scenario_set_to_json(drawn))
@@ -181,7 +193,9 @@ def reproduce_command(args: argparse.Namespace) -> int:
     if args.task == "keydoor":
         return _reproduce_keydoor(args)
     if args.trials or args.resume:
-        raise InputError("reproduce grid: --trials and --resume are for keydoor (the grid takes --seeds)")
+        raise InputError(f"reproduce {args.task}: --trials and --resume are for keydoor (this one takes --seeds)")
+    if args.task == "walls":
+        return _reproduce_walls(args)
     if (args.out / "results.json").exists() and not args.force:
         raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
     budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
@@ -193,6 +207,26 @@ def reproduce_command(args: argparse.Namespace) -> int:
     from steerable.experiments.grid_report import ablation_markdown
 
     print(ablation_markdown(results))
+    print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
+    return EXIT_OK
+
+
+def _reproduce_walls(args: argparse.Namespace) -> int:
+    from steerable.experiments.walls import WallsBudget, reproduce_walls
+    from steerable.experiments.walls_report import walls_markdown, write_walls_report
+
+    if (args.out / "results.json").exists() and not args.force:
+        raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
+    budget = WallsBudget.of(quick=args.quick, seeds=args.seeds)
+    print(
+        f"reproducing the walls experiment: 2 maps x {budget.seeds} seed(s) x {budget.episodes} episodes",
+        file=sys.stderr,
+    )
+    results = reproduce_walls(budget=budget, log=lambda line: print(line, file=sys.stderr, flush=True))
+    command = f"steerable reproduce walls --out {args.out}" + (" --quick" if args.quick else "")
+    command += f" --seeds {args.seeds}" if args.seeds else ""
+    report = write_walls_report(results, args.out, command=command)
+    print(walls_markdown(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
     return EXIT_OK
 

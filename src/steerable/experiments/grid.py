@@ -25,11 +25,13 @@ from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
 from steerable.training.loop import TrainResult, train
 
-# name -> (editing, shaping) of the sub-goal network, the paper's ablations (SPEC, method step 6).
-SUBGOAL_VARIANTS: dict[str, tuple[str, bool]] = {
-    "forward": ("forward", False),
-    "bidirectional": ("bidirectional", False),
-    "bidirectional_shaped": ("bidirectional", True),
+# name -> (objective, editing, shaping) of the sub-goal network: the paper's ablations (SPEC, method step 6), all
+# SIL, and ours, the shortest paths of the walks' graph ("paths", `steerable.subgoals.paths`).
+SUBGOAL_VARIANTS: dict[str, tuple[str, str, bool]] = {
+    "forward": ("sil", "forward", False),
+    "bidirectional": ("sil", "bidirectional", False),
+    "bidirectional_shaped": ("sil", "bidirectional", True),
+    "paths": ("paths", "bidirectional", False),
 }
 LATE_EPISODES = 300
 
@@ -73,8 +75,10 @@ def _subgoal_variant(
     config: TrainConfig,
     scenario_sets: dict[str, ScenarioSet],
 ) -> dict[str, Any]:
-    editing, shaping = SUBGOAL_VARIANTS[name.removesuffix("_all")]
-    variant_config = config.replace(editing=editing, shaping=shaping, subgoal_schedule="after")
+    objective, editing, shaping = SUBGOAL_VARIANTS[name.removesuffix("_all")]
+    variant_config = config.replace(
+        subgoal_objective=objective, editing=editing, shaping=shaping, subgoal_schedule="after"
+    )
     grid_map = result.grid_map
     learner = learn_subgoals(trajectories, inverse=result.nets.inverse, config=variant_config, task=result.task)
     controller = SubgoalController(learner.net, grid_map)
@@ -106,7 +110,7 @@ def grid_seed(
 ) -> dict[str, Any]:
     """Everything the grid experiment measures for one seed (``config.seed``).
 
-    The sub-goal ablations (forward, bidirectional, bidirectional_shaped) learn from the last
+    The sub-goal ablations (forward, bidirectional, bidirectional_shaped, paths) learn from the last
     ``late_episodes`` episodes, when the policy has converged and walks near-identical routes up and left (the
     paper's setting: D_s from the policy's trajectories). ``*_all`` variants learn from every episode,
     exploration included.
@@ -119,14 +123,14 @@ def grid_seed(
     late = result.trajectories[-late_episodes:]
     for name in SUBGOAL_VARIANTS:
         out["variants"][name] = _subgoal_variant(name, late, result, config, scenario_sets)
-    for name in ("forward_all", "bidirectional_shaped_all"):
+    for name in ("forward_all", "bidirectional_shaped_all", "paths_all"):
         out["variants"][name] = _subgoal_variant(name, result.trajectories, result, config, scenario_sets)
     out["cells_free"] = len(grid_map.free_cells)
     out["visits_all"] = result.visits_all.tolist()
     out["metrics"] = result.metrics
     if shared:
         # The ablation: one goal-conditioned policy network that also imitates D_s.
-        shared_run = train(config.replace(shared=True, editing="bidirectional"), grid_map)
+        shared_run = train(config.replace(shared=True, editing="bidirectional", subgoal_objective="sil"), grid_map)
         controller = SubgoalController(shared_run.nets.policy, grid_map)
         out["variants"]["shared"] = evaluate_sets(controller, scenario_sets, None, "shared").to_json()
         out["shared_train"] = shared_run.summary
@@ -143,6 +147,8 @@ ABLATIONS = (
     "bidirectional_shaped",
     "forward_all",
     "bidirectional_shaped_all",
+    "paths",
+    "paths_all",
 )
 SET_KEYS = {"grid-26": "grid26", "grid-20": "grid20"}
 
@@ -155,6 +161,8 @@ PAPER_GRID = {
     "bidirectional_shaped": "all reached; 20 scenarios: mean 338.25 steps (17.8% fewer than without shaping)",
     "forward_all": "-",
     "bidirectional_shaped_all": "-",
+    "paths": "- (ours)",
+    "paths_all": "- (ours)",
 }
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,8 @@ LABELS = {
     "bidirectional_shaped": "sub-goal network, bi-directional + shaping",
     "forward_all": "forward only, D_s from every episode",
     "bidirectional_shaped_all": "bi-directional + shaping, D_s from every episode",
+    "paths": "sub-goal network, shortest paths of the walks (ours)",
+    "paths_all": "shortest paths of the walks (ours), D_s from every episode",
 }
 # The scenarios shown for the failure modes (the paper's Fig. 6).
 FIG6_SCENARIOS = ("swap-direct", "round-trip-top-right", "unvisited-bottom-left", "border-walk-right")
@@ -82,6 +85,13 @@ def contrasts(results: dict[str, Any]) -> list[str]:
             else ""
         )
     )
+    if "paths" in table:
+        out.append(
+            "Ours, the shortest paths of the walks (`paths`, the default objective), on the open grid: grid-26 "
+            f"success {success('paths', 'grid26'):.2f}, grid-20 {success('paths', 'grid20'):.2f} from the last "
+            f"episodes, against the paper's bi-directional SIL at {success('bidirectional', 'grid26'):.2f} and "
+            f"{success('bidirectional', 'grid20'):.2f}. It is built for walled maps (`steerable reproduce walls`)."
+        )
     if "shared" in table:
         sh = success("shared", "grid26")
         verdict = "holds" if bi > sh else "does NOT hold"
@@ -150,14 +160,17 @@ def unvisited_details(seed: dict[str, Any], name: str) -> list[str]:
     return lines
 
 
-def _without_later_paths(results: dict[str, Any]) -> dict[str, Any]:
-    """results.json keeps every number, but paths only for seed 0 (the figures' seed): megabytes otherwise."""
+def without_later_paths(results: dict[str, Any], set_names: Sequence[str]) -> dict[str, Any]:
+    """results.json keeps every number, but the steered paths of seed 0 only (the figures' seed): megabytes
+    otherwise. ``set_names``: the keys of each variant's scenario sets."""
     import copy
 
     trimmed = copy.deepcopy(results)
-    for seed in trimmed["seeds"][1:]:
+    for seed in trimmed["seeds"]:
+        if seed["seed"] == 0:
+            continue
         for variant in seed["variants"].values():
-            for key in SET_KEYS:
+            for key in set_names:
                 for scenario in variant.get(key, {}).get("scenarios", []):
                     scenario.pop("path", None)
                     scenario.pop("goals_given", None)
@@ -168,7 +181,7 @@ def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: 
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
     out_dir = Path(out_dir)
     draw_grid_figures(results, out_dir / "figures")
-    write_json_atomic(out_dir / "results.json", _without_later_paths(results), indent=None)
+    write_json_atomic(out_dir / "results.json", without_later_paths(results, list(SET_KEYS)), indent=None)
     return write_text_atomic(out_dir / "report.md", grid_report_markdown(results, command=command))
 
 

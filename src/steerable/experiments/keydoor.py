@@ -25,11 +25,12 @@ from steerable.config import TrainConfig, default_config
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.controllers import subgoal_stages
+from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.protocol import evaluate_keydoor
-from steerable.evaluation.scenarios import load_keydoor_scenarios
+from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios, random_keydoor_scenarios
 from steerable.experiments.parallel import machine_info, run_jobs
 from steerable.files import write_json_atomic
-from steerable.subgoals.learn import learn_subgoals
+from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals
 from steerable.subgoals.walks import Trajectory, read_walks, write_walks
 from steerable.training.checkpoint import Checkpointing
 from steerable.training.loop import train
@@ -38,6 +39,9 @@ from steerable.training.rollout import greedy_task_rollout
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""
 LATE_EPISODES = 300
+HELD_OUT = {"count": 40, "seed": 1000}
+"""The held-out key-door scenarios (`random_keydoor_scenarios`): seed 1000 was drawn once and tuned on by
+nobody (the development set was seed 7)."""
 CHECKPOINT = "checkpoint.safetensors"
 """A trial's training state, saved every tenth of its episodes while it trains (removed when it is done)."""
 POLICY_RUN, RESULT = "policy", "result.json"
@@ -46,15 +50,21 @@ WALK_FILES = {"late": "trajectories-late.safetensors", "sampled": "trajectories-
 SAMPLE_STRIDE = 10
 """Our variant's D_s: every 10th episode of the whole run (exploration included), 5,000 of 50,000."""
 VARIANTS = {
-    # name -> (trajectories, wall mask at test time)
-    "last300": ("late", False),
-    "last300_masked": ("late", True),
-    "sampled_masked": ("sampled", True),
+    # name -> (objective, shaping, trajectories, wall mask at test time)
+    "last300": ("sil", True, "late", False),
+    "last300_masked": ("sil", True, "late", True),
+    "last300_unshaped": ("sil", False, "late", False),
+    "sampled_masked": ("sil", True, "sampled", True),
+    "paths_last300": ("paths", False, "late", False),
+    "paths": ("paths", False, "sampled", False),
 }
 VARIANT_LABELS = {
-    "last300": "sub-goal network from the last 300 episodes (the paper's setting)",
+    "last300": "SIL, D_s from the last 300 episodes (the paper's setting)",
     "last300_masked": "the same network, never choosing a move into a wall",
-    "sampled_masked": "sub-goal network from every 10th episode of the run, never choosing a move into a wall",
+    "last300_unshaped": "SIL, last 300 episodes, without shaping",
+    "sampled_masked": "SIL, D_s from every 10th episode, never choosing a move into a wall",
+    "paths_last300": "shortest paths of the walks (ours), the last 300 episodes",
+    "paths": "shortest paths of the walks (ours), every 10th episode: `train keydoor`'s default",
 }
 PAPER_KEYDOOR = {
     "trials_cleared": "1 of 10 trials cleared all four stages within 50,000 episodes",
@@ -163,6 +173,11 @@ def _trial_policy(
     return result.nets, result.summary, walks, False
 
 
+def held_out_scenarios(stages: Sequence[Stage]) -> dict[str, KeyDoorScenarioSet]:
+    """The random key-door scenarios every trial is also steered through (`HELD_OUT`: a seed never tuned on)."""
+    return {"held_out": random_keydoor_scenarios(stages, count=HELD_OUT["count"], seed=HELD_OUT["seed"])}
+
+
 def _trial_variants(
     config: TrainConfig,
     task: Task,
@@ -170,23 +185,35 @@ def _trial_variants(
     nets: Networks,
     walks: dict[str, list[Trajectory]],
 ) -> dict[str, Any]:
-    """Each sub-goal variant (`VARIANTS`) learned from its walks and steered through the shipped scenarios."""
-    scenario_set = load_keydoor_scenarios(SCENARIOS, stages=stages)
-    learners = {name: learn_subgoals(w, inverse=nets.inverse, config=config, task=task) for name, w in walks.items()}
+    """Each sub-goal variant (`VARIANTS`) learned from its walks, steered through the shipped scenarios and the
+    held-out ones, and diagnosed over every pair of each stage."""
+    held_out = held_out_scenarios(stages)
+    scenario_sets = {"shipped": load_keydoor_scenarios(SCENARIOS, stages=stages), **held_out}
+    learners: dict[tuple[str, bool, str], AnySubgoalLearner] = {}
     variants = {}
-    for name, (data, mask) in VARIANTS.items():
-        learner = learners[data]
-        report = evaluate_keydoor(
-            subgoal_stages(learner.net, stages, mask_walls=mask),
-            scenario_set,
-            visit_counts=learner.visits,
-            controller_name=name,
-        )
+    for name, (objective, shaping, data, mask) in VARIANTS.items():
+        key = (objective, shaping, data)
+        if key not in learners:
+            variant_config = config.replace(subgoal_objective=objective, shaping=shaping)
+            learners[key] = learn_subgoals(walks[data], inverse=nets.inverse, config=variant_config, task=task)
+        learner = learners[key]
+        controller = subgoal_stages(learner.net, stages, mask_walls=mask)
+        reports = {
+            set_name: evaluate_keydoor(controller, scenario_set, visit_counts=learner.visits, controller_name=name)
+            for set_name, scenario_set in scenario_sets.items()
+        }
         variants[name] = {
             "walks": len(walks[data]),
             "stages_in_data": sorted({w.stage for w in walks[data]}),
             "edit_stats": learner.stats,
-            "evaluation": report.to_json(),
+            "evaluation": reports.pop("shipped").to_json(),
+            **{set_name: report.to_json() for set_name, report in reports.items()},
+            "diagnosis": [
+                d.to_json()
+                for d in diagnose(
+                    learner.net, [s.grid_map for s in stages], subgoal_pairs=learner.pair_coverage(), mask_walls=mask
+                )
+            ],
         }
     return variants
 
@@ -278,15 +305,31 @@ def _clear_trial(folder: Path) -> None:
 
 
 def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """The numbers the paper reports, over trials: how many cleared all four stages, and each sub-goal variant."""
+    """The numbers the paper reports, over trials: how many cleared all four stages, and each sub-goal variant
+    (the shipped scenarios, the held-out ones where the trials have them, and the diagnostic per stage)."""
     variants: dict[str, Any] = {}
+    failed = [t["trial"] for t in trials if t["greedy_policy"]["stages_cleared"] < 4]
+    stages = len(default_stages())
+    reached = [t["trial"] for t in trials if int(t["train"]["max_stage_reached"]) + 1 == stages]
     for name in VARIANTS:
-        evaluations = [t["variants"][name]["evaluation"] for t in trials]
+        if not trials or name not in trials[0]["variants"]:
+            continue
+        entries = [t["variants"][name] for t in trials]
+        evaluations = [e["evaluation"] for e in entries]
         names = [s["name"] for s in evaluations[0]["scenarios"]] if evaluations else []
-        variants[name] = {
+        both = [all(s["success"] for s in e["scenarios"]) for e in evaluations]
+        entry: dict[str, Any] = {
             "success_rate": [e["summary"]["success_rate"] for e in evaluations],
             "subgoal_hit_rate": [e["summary"]["subgoal_hit_rate"] for e in evaluations],
             "mean_optimal_ratio": [e["summary"]["mean_optimal_ratio"] for e in evaluations],
+            "mean_steps": [e["summary"]["mean_steps"] for e in evaluations],
+            "all_scenarios_trials": sum(both),
+            "all_scenarios_in_failed_trials": sum(
+                ok for t, ok in zip(trials, both, strict=True) if t["trial"] in failed
+            ),
+            "all_scenarios_in_reached_trials": sum(
+                ok for t, ok in zip(trials, both, strict=True) if t["trial"] in reached
+            ),
             "scenarios": {
                 n: {
                     "success_trials": sum(
@@ -302,9 +345,23 @@ def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
                 for n in names
             },
         }
+        if "held_out" in entries[0]:
+            entry["held_out_success_rate"] = [e["held_out"]["summary"]["success_rate"] for e in entries]
+            entry["held_out_subgoal_hit_rate"] = [e["held_out"]["summary"]["subgoal_hit_rate"] for e in entries]
+        if "diagnosis" in entries[0]:
+            entry["diagnosis"] = [
+                {
+                    key: [e["diagnosis"][k][key] for e in entries]
+                    for key in ("reached", "coverage", "shortest_coverage", "mean_ratio")
+                }
+                for k in range(len(entries[0]["diagnosis"]))
+            ]
+        variants[name] = entry
     return {
         "trials": len(trials),
         "policy_cleared_all": sum(1 for t in trials if t["cleared_all"]),
+        "policy_failed_trials": failed,
+        "reached_all_stages_trials": reached,
         "policy_stages_cleared": [t["greedy_policy"]["stages_cleared"] for t in trials],
         "max_stage_reached": [int(t["train"]["max_stage_reached"]) + 1 for t in trials],
         "episodes_cleared": [int(t["train"]["episodes_cleared"]) for t in trials],

@@ -11,8 +11,8 @@ from typing import Any
 
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.evaluation.scenarios import load_keydoor_scenarios
-from steerable.experiments.figures import draw_keydoor_stages
-from steerable.experiments.keydoor import VARIANT_LABELS
+from steerable.experiments.figures import draw_keydoor_stages, format_value
+from steerable.experiments.keydoor import HELD_OUT, VARIANT_LABELS, keydoor_summary
 from steerable.files import write_json_atomic, write_text_atomic
 
 
@@ -36,10 +36,23 @@ def _pick_trials(trials: list[dict[str, Any]]) -> tuple[dict[str, Any] | None, d
     return (cleared[0] if cleared else None), best_failed
 
 
+def _spread(values: Sequence[float | None], spec: str) -> str:
+    known = [v for v in values if v is not None]
+    if not known:
+        return "-"
+    mean = format_value(sum(known) / len(known), spec)
+    return mean if len(values) == 1 else f"{mean} ({format_value(min(known), spec)}-{format_value(max(known), spec)})"
+
+
+def _mean(values: Sequence[float | None], spec: str) -> str:
+    known = [v for v in values if v is not None]
+    return format_value(sum(known) / len(known), spec) if known else "-"
+
+
 def keydoor_markdown(results: dict[str, Any]) -> str:
-    """The table against the paper, and one row per trial."""
-    s = results["summary"]
-    n = s["trials"]
+    """The table against the paper, one row per sub-goal network, and one row per trial."""
+    s = keydoor_summary(results["trials"])
+    n, failed, reached = s["trials"], s["policy_failed_trials"], s["reached_all_stages_trials"]
     any_cleared = sum(1 for e in s["episodes_cleared"] if e)
     lines = [
         "| claim | ours | paper |",
@@ -47,31 +60,100 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
         f"| ASIL + RND clears all four stages (greedy policy after training) | {s['policy_cleared_all']} of {n} "
         f"trials | {results['paper']['trials_cleared']} |",
         f"| ... any training episode cleared all four | {any_cleared} of {n} trials | - |",
+        "",
+        "| sub-goal network | both shipped scenarios: every sub-goal, key and door in order | the same, in the "
+        f"{len(reached)} trial(s) whose training reached all four stages | the same, in the {len(failed)} "
+        "trial(s) whose policy did not clear all four | held-out scenarios steered | held-out sub-goals hit | "
+        "paper |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, entry in s["variants"].items():
-        for scenario, counts in entry["scenarios"].items():
-            paper = results["paper"]["subgoal"] if name == "last300" else "-"
-            lines.append(
-                f"| {VARIANT_LABELS[name]}, scenario `{scenario}`: through the last door / every sub-goal, key and "
-                f"door in order | {counts['final_door_trials']} / {counts['success_trials']} of {n} trials | {paper} |"
-            )
-    header = " | ".join(f"`{name}`: scenarios, sub-goals hit" for name in s["variants"])
+        paper = results["paper"]["subgoal"] if name == "last300" else "-"
+        lines.append(
+            f"| {VARIANT_LABELS[name]} (`{name}`) | {entry['all_scenarios_trials']} of {n} trials | "
+            f"{entry['all_scenarios_in_reached_trials']} of {len(reached)} | "
+            f"{entry['all_scenarios_in_failed_trials']} of {len(failed)} | "
+            f"{_spread(entry.get('held_out_success_rate', []), '.0%')} | "
+            f"{_spread(entry.get('held_out_subgoal_hit_rate', []), '.0%')} | {paper} |"
+        )
+    names = list(s["variants"])
     lines += [
         "",
-        "| trial | furthest stage in training | episodes that cleared all | greedy policy: stages cleared | "
-        f"{header} |",
-        "|---|---|---|---|" + "---|" * len(s["variants"]),
+        "Per trial (shipped scenarios steered of 2, held-out scenarios steered):",
+        "",
+        "| trial | furthest stage in training | greedy policy: stages cleared | "
+        + " | ".join(f"`{name}`" for name in names)
+        + " |",
+        "|---|---|---|" + "---|" * len(names),
     ]
     for t in results["trials"]:
         cells = []
-        for name in s["variants"]:
-            summary = t["variants"][name]["evaluation"]["summary"]
-            cells.append(f"{summary['success_rate']:.0%}, {summary['subgoal_hit_rate']:.0%}")
+        for name in names:
+            variant = t["variants"][name]
+            shipped = sum(1 for r in variant["evaluation"]["scenarios"] if r["success"])
+            held = variant.get("held_out", {}).get("summary", {}).get("success_rate")
+            cells.append(f"{shipped}/2, {format_value(held, '.0%')}")
         lines.append(
-            f"| {t['trial']} | {int(t['train']['max_stage_reached']) + 1} | {t['train']['episodes_cleared']} | "
-            f"{t['greedy_policy']['stages_cleared']} | {' | '.join(cells)} |"
+            f"| {t['trial']} | {int(t['train']['max_stage_reached']) + 1} | {t['greedy_policy']['stages_cleared']} | "
+            f"{' | '.join(cells)} |"
         )
     return "\n".join(lines)
+
+
+def diagnosis_markdown(results: dict[str, Any]) -> str:
+    """Per sub-goal network and stage, over every (cell, goal) pair: pairs steered to, and D_s's coverage."""
+    s = keydoor_summary(results["trials"])
+    variants = {n: v for n, v in s["variants"].items() if "diagnosis" in v}
+    if not variants:
+        return ""
+    stages = len(next(iter(variants.values()))["diagnosis"])
+    lines = [
+        "| sub-goal network | "
+        + " | ".join(f"stage {k + 1}: reached (D_s holds a shortest move)" for k in range(stages))
+        + " |",
+        "|---|" + "---|" * stages,
+    ]
+    for name, entry in variants.items():
+        cells = [f"{_mean(d['reached'], '.0%')} ({_mean(d['shortest_coverage'], '.0%')})" for d in entry["diagnosis"]]
+        lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def shaping_line(results: dict[str, Any]) -> str:
+    """The paper's shaping claim on key-door: SIL from the last 300 episodes with and without shaping."""
+    s = keydoor_summary(results["trials"])["variants"]
+    if "last300" not in s or "last300_unshaped" not in s or "diagnosis" not in s["last300"]:
+        return ""
+
+    def ratio(name: str) -> float | None:
+        known = [v for d in s[name]["diagnosis"] for v in d["mean_ratio"] if v is not None]
+        return sum(known) / len(known) if known else None
+
+    with_shaping, without = ratio("last300"), ratio("last300_unshaped")
+    if with_shaping is None or without is None:
+        return "Shaping: SIL reached no pair, so the steps it saves cannot be measured."
+    verdict = "holds" if with_shaping < without - 0.005 else "does not hold"
+    steps = [_spread(s[name]["mean_steps"], ".1f") for name in ("last300", "last300_unshaped")]
+    return (
+        f"Shaping: SIL from the last 300 episodes takes {with_shaping:.3f} x the shortest steps over the pairs it "
+        f"reaches with shaping and {without:.3f} without (shipped scenarios it steered: mean steps {steps[0]} "
+        f"and {steps[1]}). The paper's claim that shaping shortens paths {verdict} here."
+    )
+
+
+def _held_out_without_paths(results: dict[str, Any]) -> dict[str, Any]:
+    """results.json with the held-out scenarios' numbers but not their paths (tens of megabytes on 10 trials)."""
+    trials = []
+    for trial in results["trials"]:
+        variants = {}
+        for name, variant in trial["variants"].items():
+            if "held_out" in variant:
+                held = variant["held_out"]
+                scenarios = [{k: v for k, v in r.items() if k not in ("stages", "path")} for r in held["scenarios"]]
+                variant = {**variant, "held_out": {**held, "scenarios": scenarios}}
+            variants[name] = variant
+        trials.append({**trial, "variants": variants})
+    return {**results, "summary": keydoor_summary(trials), "trials": trials}
 
 
 def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
@@ -91,7 +173,7 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
     scenario_set = load_keydoor_scenarios("keydoor", stages=stages)
     sub_rows = []
     letters = iter("cdefgh")
-    for name in ("last300", "sampled_masked"):
+    for name in ("last300", "paths"):
         if steered is None:
             break
         evaluation = steered["variants"][name]["evaluation"]
@@ -106,7 +188,7 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
             sub_rows.append((label, paths, user))
     if sub_rows:
         draw_keydoor_stages(stages, figures / "fig8_subgoal.png", rows=sub_rows)
-    write_json_atomic(out_dir / "results.json", results, indent=None)
+    write_json_atomic(out_dir / "results.json", _held_out_without_paths(results), indent=None)
     budget = results["budget"]
     lines = [
         "# Reproduction: the key-door domain",
@@ -127,19 +209,36 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
         "",
         keydoor_markdown(results),
         "",
-        "Reading the table: the policy network's numbers are the paper's experiment on our stages. The sub-goal "
+        "Reading the tables: the policy network's numbers are the paper's experiment on our stages. The sub-goal "
         "networks are steered greedily by the paper's protocol: one goal at a time, 100 steps each, and a stage "
-        "whose door is not passed ends the run. In these walled rooms they walk towards the given goal and stop "
-        "against a wall or step back and forth beside it until the budget runs out (figures/fig8_subgoal.png), "
-        "with the wall mask too; this is where they fall short of the paper's claim.",
+        "whose door is not passed ends the run. Held-out scenarios: "
+        f"{HELD_OUT['count']} drawn by `steerable scenarios random --env keydoor --seed {HELD_OUT['seed']}` (1-3 "
+        "user sub-goals per stage on free cells), a seed nobody tuned on. The paper's SIL walks towards the given "
+        "goal and stops against a wall or steps back and forth beside it until the budget runs out "
+        "(figures/fig8_subgoal.png), with the wall mask too. Ours (`paths`, the default of `steerable train "
+        "keydoor`) learns the shortest paths of what the walks saw: their moves, and the walls they bumped "
+        "against, with unknown space assumed free. It needs walks that explore the rooms: the last 300 episodes "
+        "of a converged policy walk one route per stage and bump into few walls (the diagnostic below), every "
+        "10th episode of the run into nearly all; and a stage no walk reached leaves it nothing to learn.",
+        "",
+        "## The diagnostic (`steerable diagnose`), per stage over every (cell, goal) pair",
+        "",
+        "Mean over trials of the share of pairs steered greedily from cell to goal within 100 "
+        "steps, and of the pairs D_s holds a sample of whose move is BFS-shortest (ours: pairs whose label from the "
+        "walks' graph, unknown moves assumed free, is a BFS-shortest move; the rest is where the walks' belief "
+        "about the walls misleads).",
+        "",
+        diagnosis_markdown(results),
+        "",
+        shaping_line(results),
         "",
         "## Figures",
         "",
         "- `figures/fig8ab_policy.png`: the greedy policy network per stage (a: a trial that cleared all "
         "four, if any; b: the failed trial that got furthest).",
-        "- `figures/fig8_subgoal.png`: the sub-goal networks of that failed trial (c, d: the paper's last 300 "
-        "episodes; e, f: every 10th episode, wall mask) steered through both scenarios (numbered: the user's "
-        "sub-goals).",
+        "- `figures/fig8_subgoal.png`: the sub-goal networks of that failed trial (c, d: the paper's SIL from the "
+        "last 300 episodes; e, f: ours from every 10th episode) steered through both scenarios (numbered: the "
+        "user's sub-goals).",
         "",
     ]
     report = out_dir / "report.md"

@@ -1,0 +1,187 @@
+"""The walled-maps experiment (ours, issue 13): steering where the straight line is wrong, as library functions.
+
+On each shipped walled map (four rooms, 13 x 13; two rooms joined by one door, 20 x 20) and each seed, the
+policy network trains once (`steerable train grid --map` defaults); sub-goal networks then learn from its
+walks by our objective (the default, "paths") and by the paper's (SIL with and without shaping), and are
+steered through random held-out scenarios (1-3 sub-goals, round trips included; a seed nobody tuned on) and,
+on four rooms, the shipped set. Each network is diagnosed over every (cell, goal) pair; the supervised upper
+bound is computed once per map. Everything returned is plain data.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+
+from steerable.config import TrainConfig
+from steerable.envs.maps import GridMap
+from steerable.evaluation.controllers import SubgoalController
+from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.scenarios import load_scenarios, random_scenarios
+from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.subgoals.learn import learn_subgoals
+from steerable.training.loop import train
+
+MAPS = ("four-rooms", "two-rooms")
+"""Shipped maps (``steerable/data/maps/NAME.txt``); a shipped scenario set of the same name is steered too."""
+HELD_OUT = {"count": 40, "seed": 1000}
+"""The random held-out scenarios per map (`random_scenarios`): seed 1000, drawn once and tuned on by nobody."""
+VARIANTS: dict[str, tuple[str, bool]] = {
+    # name -> (sub-goal objective, shaping)
+    "paths": ("paths", False),
+    "sil_shaped": ("sil", True),
+    "sil": ("sil", False),
+}
+VARIANT_LABELS = {
+    "paths": "shortest paths of the walks (ours, the default)",
+    "sil_shaped": "SIL, bi-directional + shaping (the paper's)",
+    "sil": "SIL, bi-directional, without shaping",
+}
+UPPER_BOUND_UPDATES = 6000
+"""Batches of 512 the supervised upper bound trains for, on every map (epochs follow from its pairs)."""
+
+
+def shipped_map(name: str) -> GridMap:
+    """A map shipped with the package, by name (`MAPS`)."""
+    return GridMap.from_file(str(resources.files("steerable") / "data" / "maps" / f"{name}.txt"))
+
+
+@dataclass(frozen=True)
+class WallsBudget:
+    """How big a reproduction is: 3 seeds of `steerable train grid --map` defaults, or a quick run."""
+
+    episodes: int
+    seeds: int
+
+    @classmethod
+    def of(cls, *, quick: bool, seeds: int | None) -> WallsBudget:
+        if quick:
+            return cls(episodes=3000, seeds=seeds or 1)
+        return cls(episodes=TrainConfig().episodes, seeds=seeds or 3)
+
+
+def walls_seed(config: TrainConfig, map_name: str) -> dict[str, Any]:
+    """Everything the experiment measures on one map for one seed (``config.seed``)."""
+    started = time.perf_counter()
+    grid_map = shipped_map(map_name)
+    result = train(config.replace(editing="none"), grid_map)
+    policy_seconds = time.perf_counter() - started
+    sets = {"held_out": random_scenarios(grid_map, count=HELD_OUT["count"], seed=HELD_OUT["seed"])}
+    if map_name == "four-rooms":
+        sets["shipped"] = load_scenarios(map_name)
+    out: dict[str, Any] = {
+        "map": map_name,
+        "seed": config.seed,
+        "train": result.summary,
+        "policy_seconds": policy_seconds,
+        "variants": {},
+    }
+    for name, (objective, shaping) in VARIANTS.items():
+        variant_started = time.perf_counter()
+        variant_config = config.replace(subgoal_objective=objective, shaping=shaping)
+        learner = learn_subgoals(result.trajectories, inverse=result.nets.inverse, config=variant_config, task=grid_map)
+        seconds = time.perf_counter() - variant_started
+        controller = SubgoalController(learner.net, grid_map)
+        (diagnosis,) = diagnose(learner.net, [grid_map], subgoal_pairs=learner.pair_coverage())
+        out["variants"][name] = {
+            "subgoal_seconds": seconds,
+            "diagnosis": diagnosis.to_json(),
+            **{
+                set_name: evaluate(
+                    controller, scenario_set, visit_counts=learner.visits, controller_name=name
+                ).to_json()
+                for set_name, scenario_set in sets.items()
+            },
+        }
+    out["seconds"] = time.perf_counter() - started
+    return out
+
+
+def upper_bound(map_name: str, hidden: int) -> dict[str, Any]:
+    """The supervised upper bound of the default sub-goal network on a map (`supervised_upper_bound`)."""
+    grid_map = shipped_map(map_name)
+    epochs = math.ceil(UPPER_BOUND_UPDATES * 512 / len(Pairs.of(grid_map)))
+    shortest, reached, _ = supervised_upper_bound(grid_map, hidden=hidden, epochs=epochs, cell_net=True)
+    return {"map": map_name, "epochs": epochs, "greedy_shortest": shortest, "reached": reached}
+
+
+def _job(payload: tuple[str, str, dict[str, Any]]) -> dict[str, Any]:
+    """One job in a worker process: a (map, seed) or a map's upper bound (plain data in and out)."""
+    from steerable.config import config_from_dict
+
+    kind, map_name, config_data = payload
+    config = config_from_dict(config_data)
+    if kind == "bound":
+        return upper_bound(map_name, config.subgoal_hidden)
+    return walls_seed(config, map_name)
+
+
+def reproduce_walls(
+    *, budget: WallsBudget, base: TrainConfig | None = None, workers: int = 2, log: Callable[[str], None] = print
+) -> dict[str, Any]:
+    """The walled-maps experiment: every (map, seed) and each map's upper bound, in parallel worker processes.
+    Returns the ``results.json`` data: per map and variant the held-out and shipped numbers over seeds, and
+    every seed's measurements."""
+    started = time.perf_counter()
+    base = (base or TrainConfig()).replace(episodes=budget.episodes)
+    payloads = [("bound", name, base.to_json()) for name in MAPS]
+    payloads += [("seed", name, base.replace(seed=seed).to_json()) for name in MAPS for seed in range(budget.seeds)]
+    done: list[dict[str, Any]] = [{} for _ in payloads]
+
+    def finished(k: int, result: dict[str, Any]) -> None:
+        done[k] = result
+        if "variants" in result:
+            held = {n: v["held_out"]["summary"]["success_rate"] for n, v in result["variants"].items()}
+            log(
+                f"{result['map']} seed {result['seed']}: held-out success "
+                + ", ".join(f"{n} {rate:.0%}" for n, rate in held.items())
+                + f" ({result['seconds']:.0f} s)"
+            )
+
+    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished)
+    seeds = [r for r in done if "variants" in r]
+    return {
+        "experiment": "walls",
+        "machine": machine_info(),
+        "budget": {"episodes": budget.episodes, "seeds": budget.seeds},
+        "config": base.to_json(),
+        "held_out": HELD_OUT,
+        "wall_seconds": time.perf_counter() - started,
+        "upper_bounds": {r["map"]: r for r in done if "epochs" in r},
+        "summary": walls_summary(seeds),
+        "seeds": seeds,
+    }
+
+
+def walls_summary(seeds: list[dict[str, Any]]) -> dict[str, Any]:
+    """``{MAP: {VARIANT: {SET: {metric: [per seed]}, "diagnosis": {...}, "train_seconds": [...]}}}``."""
+    out: dict[str, Any] = {}
+    for map_name in MAPS:
+        runs = sorted((s for s in seeds if s["map"] == map_name), key=lambda s: s["seed"])
+        if not runs:
+            continue
+        out[map_name] = {}
+        for name in VARIANTS:
+            entries = [r["variants"][name] for r in runs]
+            entry: dict[str, Any] = {
+                "train_seconds": [
+                    r["policy_seconds"] + e["subgoal_seconds"] for r, e in zip(runs, entries, strict=True)
+                ],
+                "diagnosis": {
+                    key: [e["diagnosis"][key] for e in entries]
+                    for key in ("greedy_shortest", "reached", "mean_ratio", "coverage", "shortest_coverage")
+                },
+            }
+            for set_name in ("held_out", "shipped"):
+                if set_name in entries[0]:
+                    entry[set_name] = {
+                        metric: [e[set_name]["summary"][metric] for e in entries]
+                        for metric in ("success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio")
+                    }
+            out[map_name][name] = entry
+    return out

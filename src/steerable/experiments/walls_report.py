@@ -1,0 +1,182 @@
+"""The walled-maps reproduction's report: results.json, steered paths on both maps, and report.md.
+
+Everything here is computed from the data `steerable.experiments.walls.reproduce_walls` returns.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from steerable.evaluation.scenarios import random_scenarios
+from steerable.experiments.figures import draw_scenario_set, format_value
+from steerable.experiments.grid_report import without_later_paths
+from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
+from steerable.files import write_json_atomic, write_text_atomic
+
+FIGURE_SCENARIOS = 12
+"""Held-out scenarios drawn per map and variant (the first ones of the set)."""
+
+
+def spread(values: list[float | None], spec: str) -> str:
+    """Mean over seeds, with the range in brackets when there are several (None values left out)."""
+    known = [v for v in values if v is not None]
+    if not known:
+        return "-"
+    mean = format_value(sum(known) / len(known), spec)
+    if len(values) == 1:
+        return mean
+    return f"{mean} ({format_value(min(known), spec)}-{format_value(max(known), spec)})"
+
+
+def steering_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
+    """Per map and variant: the held-out scenarios, the shipped ones, and (``timings``) the training time."""
+    lines = [
+        "| map | sub-goal network | held-out success | sub-goals hit | steps/optimal | shipped set: success |"
+        + (" training seconds (policy + sub-goals) |" if timings else ""),
+        "|" + "---|" * (6 + timings),
+    ]
+    for map_name, variants in results["summary"].items():
+        for name, entry in variants.items():
+            held, shipped = entry["held_out"], entry.get("shipped")
+            lines.append(
+                f"| {map_name} | {VARIANT_LABELS[name]} | {spread(held['success_rate'], '.0%')} | "
+                f"{spread(held['subgoal_hit_rate'], '.0%')} | {spread(held['mean_optimal_ratio'], '.3f')} | "
+                f"{spread(shipped['success_rate'], '.0%') if shipped else '-'} |"
+                + (f" {spread(entry['train_seconds'], '.0f')} |" if timings else "")
+            )
+    return "\n".join(lines)
+
+
+def diagnosis_markdown(results: dict[str, Any]) -> str:
+    """The diagnostic over every (cell, goal) pair, per map and variant, with each map's upper bound."""
+    lines = [
+        "| map | sub-goal network | greedy move shortest | pairs reached | steps/optimal (reached) | D_s holds | "
+        "D_s holds a shortest move |",
+        "|" + "---|" * 7,
+    ]
+    for map_name, variants in results["summary"].items():
+        for name, entry in variants.items():
+            d = entry["diagnosis"]
+            lines.append(
+                f"| {map_name} | {VARIANT_LABELS[name]} | {spread(d['greedy_shortest'], '.1%')} | "
+                f"{spread(d['reached'], '.1%')} | {spread(d['mean_ratio'], '.3f')} | {spread(d['coverage'], '.1%')} | "
+                f"{spread(d['shortest_coverage'], '.1%')} |"
+            )
+        bound = results["upper_bounds"].get(map_name)
+        if bound:
+            lines.append(
+                f"| {map_name} | supervised upper bound: the same network on BFS labels of every pair | "
+                f"{bound['greedy_shortest']:.1%} | {bound['reached']:.1%} | - | - | - |"
+            )
+    return "\n".join(lines)
+
+
+def shaping_lines(results: dict[str, Any]) -> list[str]:
+    """The paper's shaping claim on walled maps: SIL's steps with and without shaping, and whether it holds."""
+    lines = []
+    for map_name, variants in results["summary"].items():
+        shaped, plain = variants["sil_shaped"], variants["sil"]
+        with_ratio = _mean(shaped["diagnosis"]["mean_ratio"])
+        without_ratio = _mean(plain["diagnosis"]["mean_ratio"])
+        with_steps, without_steps = _mean(shaped["held_out"]["mean_steps"]), _mean(plain["held_out"]["mean_steps"])
+        if with_ratio is None or without_ratio is None:
+            continue
+        verdict = "holds" if with_ratio < without_ratio - 0.005 else "does not hold"
+        lines.append(
+            f"{map_name}: SIL's steps/optimal over the pairs it reaches is {with_ratio:.3f} with shaping and "
+            f"{without_ratio:.3f} without; its held-out mean steps (successful scenarios only) "
+            f"{format_value(with_steps, '.1f')} and {format_value(without_steps, '.1f')}. The paper's claim that "
+            f"shaping shortens paths {verdict} here."
+        )
+    return lines
+
+
+def _mean(values: list[float | None]) -> float | None:
+    known = [v for v in values if v is not None]
+    return sum(known) / len(known) if known else None
+
+
+def draw_walls_figures(results: dict[str, Any], figures: Path) -> list[Path]:
+    """Seed 0's steered paths through the first held-out scenarios, per map and variant."""
+    out = []
+    held = results["held_out"]
+    for map_name in MAPS:
+        seed0 = next((s for s in results["seeds"] if s["map"] == map_name and s["seed"] == 0), None)
+        if seed0 is None:
+            continue
+        drawn = random_scenarios(shipped_map(map_name), count=held["count"], seed=held["seed"])
+        shown = dataclasses.replace(drawn, scenarios=drawn.scenarios[:FIGURE_SCENARIOS])
+        for name in seed0["variants"]:
+            scenarios = seed0["variants"][name]["held_out"]["scenarios"][:FIGURE_SCENARIOS]
+            labels = [f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios]
+            out.append(
+                draw_scenario_set(
+                    shown,
+                    figures / f"{map_name}_{name}.png",
+                    paths=[s["path"] for s in scenarios],
+                    labels=labels,
+                    title=f"{map_name}: {VARIANT_LABELS[name]}, held-out scenarios, seed 0",
+                )
+            )
+    return out
+
+
+def walls_markdown(results: dict[str, Any]) -> str:
+    """The tables the README shows: steering, then the diagnostic (no timings: a rerun leaves them current)."""
+    return "\n".join([steering_markdown(results, timings=False), "", diagnosis_markdown(results)])
+
+
+def walls_report_markdown(results: dict[str, Any], *, command: str) -> str:
+    budget, held = results["budget"], results["held_out"]
+    figures = "\n".join(
+        f"![{m} {n}](figures/{m}_{n}.png)" for m in MAPS for n in VARIANT_LABELS if m in results["summary"]
+    )
+    return "\n".join(
+        [
+            "# Steering through walls: four rooms and two rooms joined by one door",
+            "",
+            f"`{command}`: {budget['seeds']} seed(s) x {budget['episodes']:,} episodes per map, "
+            f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores. Each seed's "
+            "policy network trains once (`steerable train grid --map` defaults); every sub-goal network learns from "
+            f"its walks. Held-out scenarios: {held['count']} per map, `steerable scenarios random --seed "
+            f"{held['seed']}` (1-3 sub-goals, a quarter round trips). Means over seeds, range in brackets.",
+            "",
+            "## Steering",
+            "",
+            steering_markdown(results),
+            "",
+            "## The diagnostic (`steerable diagnose`), over every (cell, goal) pair",
+            "",
+            "Greedy steering with a budget of 100 steps. D_s holds: the share of pairs the sub-goal network has a "
+            "sample of, and of those whose move is BFS-shortest (ours: a label from the walks' graph, where "
+            "unknown space is assumed free, so nearly every pair has one; the shortest-move share says how often "
+            "the walks' belief about the walls is right).",
+            "",
+            diagnosis_markdown(results),
+            "",
+            "## Shaping",
+            "",
+            *[f"- {line}" for line in shaping_lines(results)],
+            "",
+            "## Steered paths (seed 0)",
+            "",
+            figures,
+            "",
+            "## Key-door",
+            "",
+            "The paper's walled rooms are the key-door stages: `steerable reproduce keydoor` (10 trials, about 20 "
+            "minutes on 2 cores) steers the same two objectives through them, with held-out scenarios, the "
+            "diagnostic per stage and the panels of the paper's Fig. 8 (`results/keydoor/report.md`).",
+            "",
+        ]
+    )
+
+
+def write_walls_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
+    """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
+    out_dir = Path(out_dir)
+    draw_walls_figures(results, out_dir / "figures")
+    write_json_atomic(out_dir / "results.json", without_later_paths(results, ["held_out", "shipped"]), indent=None)
+    return write_text_atomic(out_dir / "report.md", walls_report_markdown(results, command=command))
