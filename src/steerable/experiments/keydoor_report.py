@@ -137,7 +137,13 @@ def shaping_line(results: dict[str, Any]) -> str:
     return (
         f"Shaping: SIL from the last 300 episodes takes {with_shaping:.3f} x the shortest steps over the pairs it "
         f"reaches with shaping and {without:.3f} without (shipped scenarios it steered: mean steps {steps[0]} "
-        f"and {steps[1]}). The paper's claim that shaping shortens paths {verdict} here."
+        f"and {steps[1]}). The paper's claim that shaping shortens paths {verdict} here"
+        + (
+            ": the pairs SIL reaches are those where it already walks a shortest path, so shaping has nothing to "
+            "remove, and the ones behind walls it does not reach either way."
+            if max(with_shaping, without) < 1.01
+            else "."
+        )
     )
 
 

@@ -88,7 +88,13 @@ def shaping_lines(results: dict[str, Any]) -> list[str]:
             f"{map_name}: SIL's steps/optimal over the pairs it reaches is {with_ratio:.3f} with shaping and "
             f"{without_ratio:.3f} without; its held-out mean steps (successful scenarios only) "
             f"{format_value(with_steps, '.1f')} and {format_value(without_steps, '.1f')}. The paper's claim that "
-            f"shaping shortens paths {verdict} here."
+            f"shaping shortens paths {verdict} here"
+            + (
+                ": the pairs SIL reaches are those where it already walks a shortest path, so shaping has nothing "
+                "to remove, and the ones behind walls it does not reach either way."
+                if max(with_ratio, without_ratio) < 1.01
+                else "."
+            )
         )
     return lines
 
