@@ -7,7 +7,8 @@ from __future__ import annotations
 import argparse
 import re
 import sys
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from steerable.config import default_config, load_config
 from steerable.envs.keydoor import Stage, default_stages, stages_from_file
@@ -187,46 +188,33 @@ def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
-    from steerable.experiments.grid import GridBudget, reproduce_grid
-    from steerable.experiments.grid_report import write_grid_report
-
     if args.task == "keydoor":
         return _reproduce_keydoor(args)
     if args.trials or args.resume:
         raise InputError(f"reproduce {args.task}: --trials and --resume are for keydoor (this one takes --seeds)")
+    if (args.out / "results.json").exists() and not args.force:
+        raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
+    run: Callable[..., dict[str, Any]]
     if args.task == "walls":
-        return _reproduce_walls(args)
-    if (args.out / "results.json").exists() and not args.force:
-        raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
-    budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
-    print(f"reproducing the grid experiment: {budget.seeds} seed(s) x {budget.episodes} episodes", file=sys.stderr)
-    results = reproduce_grid(budget=budget, log=lambda line: print(line, file=sys.stderr))
-    command = f"steerable reproduce grid --out {args.out}" + (" --quick" if args.quick else "")
+        from steerable.experiments.walls import WallsBudget, reproduce_walls
+        from steerable.experiments.walls_report import walls_markdown, write_walls_report
+
+        budget: Any = WallsBudget.of(quick=args.quick, seeds=args.seeds)
+        shape = f"2 maps x {budget.seeds} seed(s) x {budget.episodes} episodes"
+        run, write, table = reproduce_walls, write_walls_report, walls_markdown
+    else:
+        from steerable.experiments.grid import GridBudget, reproduce_grid
+        from steerable.experiments.grid_report import ablation_markdown, write_grid_report
+
+        budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
+        shape = f"{budget.seeds} seed(s) x {budget.episodes} episodes"
+        run, write, table = reproduce_grid, write_grid_report, ablation_markdown
+    print(f"reproducing the {args.task} experiment: {shape}", file=sys.stderr)
+    results = run(budget=budget, log=lambda line: print(line, file=sys.stderr, flush=True))
+    command = f"steerable reproduce {args.task} --out {args.out}" + (" --quick" if args.quick else "")
     command += f" --seeds {args.seeds}" if args.seeds else ""
-    report = write_grid_report(results, args.out, command=command)
-    from steerable.experiments.grid_report import ablation_markdown
-
-    print(ablation_markdown(results))
-    print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
-    return EXIT_OK
-
-
-def _reproduce_walls(args: argparse.Namespace) -> int:
-    from steerable.experiments.walls import WallsBudget, reproduce_walls
-    from steerable.experiments.walls_report import walls_markdown, write_walls_report
-
-    if (args.out / "results.json").exists() and not args.force:
-        raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
-    budget = WallsBudget.of(quick=args.quick, seeds=args.seeds)
-    print(
-        f"reproducing the walls experiment: 2 maps x {budget.seeds} seed(s) x {budget.episodes} episodes",
-        file=sys.stderr,
-    )
-    results = reproduce_walls(budget=budget, log=lambda line: print(line, file=sys.stderr, flush=True))
-    command = f"steerable reproduce walls --out {args.out}" + (" --quick" if args.quick else "")
-    command += f" --seeds {args.seeds}" if args.seeds else ""
-    report = write_walls_report(results, args.out, command=command)
-    print(walls_markdown(results))
+    report = write(results, args.out, command=command)
+    print(table(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
     return EXIT_OK
 
