@@ -158,7 +158,8 @@ PAPER_GRID = {
     "shared": "confused, fails to reach the target",
     "forward": "fails on the test scenarios",
     "bidirectional": "all sub-goals and targets of the 26 scenarios reached; 20 scenarios: mean 411.45 steps",
-    "bidirectional_shaped": "all reached; 20 scenarios: mean 338.25 steps (17.8% fewer than without shaping)",
+    "bidirectional_shaped": 'all reached; 20 scenarios: mean 338.25 steps ("can shorten the number of steps to arrive '
+    'at the destination by 21.6")',
     "forward_all": "-",
     "bidirectional_shaped_all": "-",
     "paths": "- (ours)",

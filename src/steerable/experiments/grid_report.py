@@ -13,7 +13,7 @@ import numpy as np
 from steerable.envs.registry import default_map
 from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
 from steerable.experiments.figures import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
-from steerable.experiments.grid import ABLATIONS, SET_KEYS
+from steerable.experiments.grid import ABLATIONS, PAPER_GRID, SET_KEYS
 from steerable.files import write_json_atomic, write_text_atomic
 
 LABELS = {
@@ -55,7 +55,7 @@ def ablation_markdown(results: dict[str, Any]) -> str:
         g26, g20 = entry["grid26"], entry["grid20"]
         reached = entry["train_target_reached_seeds"]
         lines.append(
-            f"| {LABELS[name]} (`{name}`) | {results['paper'][name]} | {sum(reached)}/{len(reached)} | "
+            f"| {LABELS[name]} (`{name}`) | {PAPER_GRID[name]} | {sum(reached)}/{len(reached)} | "
             f"{_cell(g26, 'success_rate', '.2f', seeds)} | {_cell(g26, 'subgoal_hit_rate', '.2f', seeds)} | "
             f"{_cell(g26, 'mean_optimal_ratio', '.3f', seeds)} | {_cell(g20, 'success_rate', '.2f', seeds)} | "
             f"{_cell(g20, 'mean_steps', '.2f', seeds)} | {_cell(g20, 'mean_optimal_ratio', '.3f', seeds)} |"
@@ -71,12 +71,12 @@ def contrasts(results: dict[str, Any]) -> list[str]:
     def success(name: str, key: str) -> float:
         return float(table[name][key]["success_rate"])
 
-    bi, fw = success("bidirectional_shaped", "grid26"), success("forward", "grid26")
+    bi, fw = success("bidirectional", "grid26"), success("forward", "grid26")
     verdict = "holds" if bi > fw else "does NOT hold"
     out.append(
         f"Bi-directional beats forward-only editing: {verdict} (grid-26 success {bi:.2f} against {fw:.2f}; "
-        f"grid-20 {success('bidirectional_shaped', 'grid20'):.2f} against {success('forward', 'grid20'):.2f}), "
-        "both learning from the converged policy's last episodes."
+        f"grid-20 {success('bidirectional', 'grid20'):.2f} against {success('forward', 'grid20'):.2f}), "
+        "both without shaping and learning from the converged policy's last episodes."
         + (
             f" With D_s from every episode forward-only editing reaches {success('forward_all', 'grid26'):.2f} on "
             "grid-26: RND's exploration early in training walks every direction, which is what the reverse "
@@ -115,9 +115,12 @@ def contrasts(results: dict[str, Any]) -> list[str]:
     if plain and shaped:
         change = 100 * (plain - shaped) / plain
         ratio = table["bidirectional"]["grid20"]["mean_optimal_ratio"]
+        verdict = "holds" if shaped < plain - 0.005 else "does not hold"
         out.append(
-            f"Reward shaping shortens paths: grid-20 mean steps {plain:.2f} without, {shaped:.2f} with "
-            f"({change:+.1f}%; the paper: 411.45 and 338.25, 17.8% fewer, on its own 20 scenarios). "
+            f"Reward shaping shortens paths: {verdict} here (grid-20 mean steps {plain:.2f} without, {shaped:.2f} "
+            f'with, {change:+.1f}%). The paper, on its own 20 scenarios: 411.45 without and 338.25 with, "the '
+            'rewards shaping can shorten the number of steps to arrive at the destination by 21.6" (411.45 / '
+            "338.25 = 1.216; as a share of the steps without shaping, 17.8% fewer). "
             + (
                 "Without shaping our sub-goal network already walks "
                 f"{ratio:.3f} x the shortest path, so shaping has almost nothing left to remove: the policy's "
