@@ -11,7 +11,8 @@ from steerable.experiments.bench import bench_markdown
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE = ROOT / "results" / "bench" / "bench.json"
 
-HEADER = """Rerun on your machine: `steerable bench --out DIR` (about 13 minutes; `--quick` about 2.5), then copy
+HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stable-Baselines3), then
+`steerable bench --out DIR` (about 13 minutes; `--quick` about 2.5), then copy
 `DIR/bench.json` to `results/bench/bench.json` and run `make benchmarks` to rewrite this file from it.
 
 """

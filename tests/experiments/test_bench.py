@@ -64,3 +64,18 @@ def test_bench_files_have_the_contract_keys(tmp_path):
     assert "| ours / A2C, round by round | 0.45, 0.48, 0.63 |" in text
     assert "the median of 3 rounds" in text and "policy network 0.3 s, editing 0.1 s, 0.5 s in all" in text
     assert "not reached within 45 s" in text and "1.0 s, 100 env steps, steps/optimal 1.000" in text
+
+
+def test_bench_without_its_extra_is_one_line_naming_the_extra(tmp_path, capsys, monkeypatch):
+    import importlib.util
+
+    from steerable.cli import main
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "stable_baselines3" else real(name, *a)
+    )
+    assert main(["bench", "--out", str(tmp_path / "b"), "--quick"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "'.[bench]'" in err and "stable_baselines3" in err
+    assert not (tmp_path / "b").exists()

@@ -14,7 +14,7 @@ from steerable.config import default_config, load_config
 from steerable.envs.keydoor import Stage, default_stages, stages_from_file
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
-from steerable.errors import InputError
+from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller, OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalReport, evaluate
@@ -317,6 +317,7 @@ def diagnose_command(args: argparse.Namespace) -> int:
 
 
 def bench_command(args: argparse.Namespace) -> int:
+    require_extra("stable_baselines3", "bench", "steerable bench (its peers are Stable-Baselines3's)")
     from steerable.experiments.bench import run_bench, write_bench
 
     print(
