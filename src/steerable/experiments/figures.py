@@ -21,6 +21,34 @@ def format_value(value: float | None, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
+def mean_of(values: Sequence[float | None]) -> float | None:
+    """The mean of the values that are there (None when none is: a seed that steered no scenario)."""
+    known = [v for v in values if v is not None]
+    return sum(known) / len(known) if known else None
+
+
+def format_spread(values: Sequence[float | None], spec: str) -> str:
+    """The mean over seeds or trials, with the range in brackets when there are several."""
+    known = [v for v in values if v is not None]
+    mean = format_value(mean_of(known), spec)
+    if len(values) == 1 or not known:
+        return mean
+    return f"{mean} ({format_value(min(known), spec)}-{format_value(max(known), spec)})"
+
+
+def shaping_verdict(with_shaping: float, without: float) -> str:
+    """Whether the paper's "shaping shortens paths" holds, from steps/optimal with and without it, and why not
+    when both already walk shortest paths."""
+    verdict = "holds" if with_shaping < without - 0.005 else "does not hold"
+    reason = (
+        ": the pairs SIL reaches are those where it already walks a shortest path, so shaping has nothing to "
+        "remove, and the ones behind walls it does not reach either way."
+    )
+    return f"The paper's claim that shaping shortens paths {verdict} here" + (
+        reason if max(with_shaping, without) < 1.01 else "."
+    )
+
+
 def format_eval_table(report: EvalReport) -> str:
     """A readable table of an evaluation: one row a scenario, then the summary."""
     name_width = max([len("scenario"), *(len(r.name) for r in report.scenarios)])

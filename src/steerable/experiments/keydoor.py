@@ -189,14 +189,15 @@ def _trial_variants(
     held-out ones, and diagnosed over every pair of each stage."""
     held_out = held_out_scenarios(stages)
     scenario_sets = {"shipped": load_keydoor_scenarios(SCENARIOS, stages=stages), **held_out}
-    learners: dict[tuple[str, bool, str], AnySubgoalLearner] = {}
+    learners: dict[tuple[str, bool, str], tuple[AnySubgoalLearner, np.ndarray]] = {}  # with its pair coverage
     variants = {}
     for name, (objective, shaping, data, mask) in VARIANTS.items():
         key = (objective, shaping, data)
-        if key not in learners:
+        if key not in learners:  # the masked variants steer the same network as their unmasked twin
             variant_config = config.replace(subgoal_objective=objective, shaping=shaping)
-            learners[key] = learn_subgoals(walks[data], inverse=nets.inverse, config=variant_config, task=task)
-        learner = learners[key]
+            learner = learn_subgoals(walks[data], inverse=nets.inverse, config=variant_config, task=task)
+            learners[key] = learner, learner.pair_coverage()
+        learner, coverage = learners[key]
         controller = subgoal_stages(learner.net, stages, mask_walls=mask)
         reports = {
             set_name: evaluate_keydoor(controller, scenario_set, visit_counts=learner.visits, controller_name=name)
@@ -210,9 +211,7 @@ def _trial_variants(
             **{set_name: report.to_json() for set_name, report in reports.items()},
             "diagnosis": [
                 d.to_json()
-                for d in diagnose(
-                    learner.net, [s.grid_map for s in stages], subgoal_pairs=learner.pair_coverage(), mask_walls=mask
-                )
+                for d in diagnose(learner.net, [s.grid_map for s in stages], subgoal_pairs=coverage, mask_walls=mask)
             ],
         }
     return variants

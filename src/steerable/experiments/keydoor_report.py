@@ -11,7 +11,7 @@ from typing import Any
 
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.evaluation.scenarios import load_keydoor_scenarios
-from steerable.experiments.figures import draw_keydoor_stages, format_value
+from steerable.experiments.figures import draw_keydoor_stages, format_spread, format_value, mean_of, shaping_verdict
 from steerable.experiments.keydoor import HELD_OUT, VARIANT_LABELS, keydoor_summary
 from steerable.files import write_json_atomic, write_text_atomic
 
@@ -34,19 +34,6 @@ def _pick_trials(trials: list[dict[str, Any]]) -> tuple[dict[str, Any] | None, d
     failed = [t for t in trials if not t["cleared_all"]]
     best_failed = max(failed, key=lambda t: (t["greedy_policy"]["stages_cleared"], -t["trial"]), default=None)
     return (cleared[0] if cleared else None), best_failed
-
-
-def _spread(values: Sequence[float | None], spec: str) -> str:
-    known = [v for v in values if v is not None]
-    if not known:
-        return "-"
-    mean = format_value(sum(known) / len(known), spec)
-    return mean if len(values) == 1 else f"{mean} ({format_value(min(known), spec)}-{format_value(max(known), spec)})"
-
-
-def _mean(values: Sequence[float | None], spec: str) -> str:
-    known = [v for v in values if v is not None]
-    return format_value(sum(known) / len(known), spec) if known else "-"
 
 
 def keydoor_markdown(results: dict[str, Any]) -> str:
@@ -73,8 +60,8 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
             f"| {VARIANT_LABELS[name]} (`{name}`) | {entry['all_scenarios_trials']} of {n} trials | "
             f"{entry['all_scenarios_in_reached_trials']} of {len(reached)} | "
             f"{entry['all_scenarios_in_failed_trials']} of {len(failed)} | "
-            f"{_spread(entry.get('held_out_success_rate', []), '.0%')} | "
-            f"{_spread(entry.get('held_out_subgoal_hit_rate', []), '.0%')} | {paper} |"
+            f"{format_spread(entry.get('held_out_success_rate', []), '.0%')} | "
+            f"{format_spread(entry.get('held_out_subgoal_hit_rate', []), '.0%')} | {paper} |"
         )
     names = list(s["variants"])
     lines += [
@@ -114,7 +101,10 @@ def diagnosis_markdown(results: dict[str, Any]) -> str:
         "|---|" + "---|" * stages,
     ]
     for name, entry in variants.items():
-        cells = [f"{_mean(d['reached'], '.0%')} ({_mean(d['shortest_coverage'], '.0%')})" for d in entry["diagnosis"]]
+        cells = [
+            f"{format_value(mean_of(d['reached']), '.0%')} ({format_value(mean_of(d['shortest_coverage']), '.0%')})"
+            for d in entry["diagnosis"]
+        ]
         lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -126,24 +116,16 @@ def shaping_line(results: dict[str, Any]) -> str:
         return ""
 
     def ratio(name: str) -> float | None:
-        known = [v for d in s[name]["diagnosis"] for v in d["mean_ratio"] if v is not None]
-        return sum(known) / len(known) if known else None
+        return mean_of([v for d in s[name]["diagnosis"] for v in d["mean_ratio"]])
 
     with_shaping, without = ratio("last300"), ratio("last300_unshaped")
     if with_shaping is None or without is None:
         return "Shaping: SIL reached no pair, so the steps it saves cannot be measured."
-    verdict = "holds" if with_shaping < without - 0.005 else "does not hold"
-    steps = [_spread(s[name]["mean_steps"], ".1f") for name in ("last300", "last300_unshaped")]
+    steps = [format_spread(s[name]["mean_steps"], ".1f") for name in ("last300", "last300_unshaped")]
     return (
         f"Shaping: SIL from the last 300 episodes takes {with_shaping:.3f} x the shortest steps over the pairs it "
         f"reaches with shaping and {without:.3f} without (shipped scenarios it steered: mean steps {steps[0]} "
-        f"and {steps[1]}). The paper's claim that shaping shortens paths {verdict} here"
-        + (
-            ": the pairs SIL reaches are those where it already walks a shortest path, so shaping has nothing to "
-            "remove, and the ones behind walls it does not reach either way."
-            if max(with_shaping, without) < 1.01
-            else "."
-        )
+        f"and {steps[1]}). " + shaping_verdict(with_shaping, without)
     )
 
 

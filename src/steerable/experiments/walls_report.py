@@ -10,24 +10,21 @@ from pathlib import Path
 from typing import Any
 
 from steerable.evaluation.scenarios import random_scenarios
-from steerable.experiments.figures import draw_scenario_set, format_value
+from steerable.experiments.figures import draw_scenario_set, format_spread, format_value, mean_of, shaping_verdict
 from steerable.experiments.grid_report import without_later_paths
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
 from steerable.files import write_json_atomic, write_text_atomic
 
+DIAGNOSIS_COLUMNS = {
+    "greedy_shortest": ".1%",
+    "reached": ".1%",
+    "mean_ratio": ".3f",
+    "coverage": ".1%",
+    "shortest_coverage": ".1%",
+}
+"""The diagnostic's numbers per row of `diagnosis_markdown`, in column order, with their formats."""
 FIGURE_SCENARIOS = 12
 """Held-out scenarios drawn per map and variant (the first ones of the set)."""
-
-
-def spread(values: list[float | None], spec: str) -> str:
-    """Mean over seeds, with the range in brackets when there are several (None values left out)."""
-    known = [v for v in values if v is not None]
-    if not known:
-        return "-"
-    mean = format_value(sum(known) / len(known), spec)
-    if len(values) == 1:
-        return mean
-    return f"{mean} ({format_value(min(known), spec)}-{format_value(max(known), spec)})"
 
 
 def steering_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
@@ -40,12 +37,14 @@ def steering_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
     for map_name, variants in results["summary"].items():
         for name, entry in variants.items():
             held, shipped = entry["held_out"], entry.get("shipped")
-            lines.append(
-                f"| {map_name} | {VARIANT_LABELS[name]} | {spread(held['success_rate'], '.0%')} | "
-                f"{spread(held['subgoal_hit_rate'], '.0%')} | {spread(held['mean_optimal_ratio'], '.3f')} | "
-                f"{spread(shipped['success_rate'], '.0%') if shipped else '-'} |"
-                + (f" {spread(entry['train_seconds'], '.0f')} |" if timings else "")
-            )
+            cells = [
+                format_spread(held["success_rate"], ".0%"),
+                format_spread(held["subgoal_hit_rate"], ".0%"),
+                format_spread(held["mean_optimal_ratio"], ".3f"),
+                format_spread(shipped["success_rate"], ".0%") if shipped else "-",
+                *([format_spread(entry["train_seconds"], ".0f")] if timings else []),
+            ]
+            lines.append(f"| {map_name} | {VARIANT_LABELS[name]} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -59,11 +58,8 @@ def diagnosis_markdown(results: dict[str, Any]) -> str:
     for map_name, variants in results["summary"].items():
         for name, entry in variants.items():
             d = entry["diagnosis"]
-            lines.append(
-                f"| {map_name} | {VARIANT_LABELS[name]} | {spread(d['greedy_shortest'], '.1%')} | "
-                f"{spread(d['reached'], '.1%')} | {spread(d['mean_ratio'], '.3f')} | {spread(d['coverage'], '.1%')} | "
-                f"{spread(d['shortest_coverage'], '.1%')} |"
-            )
+            cells = [format_spread(d[key], spec) for key, spec in DIAGNOSIS_COLUMNS.items()]
+            lines.append(f"| {map_name} | {VARIANT_LABELS[name]} | " + " | ".join(cells) + " |")
         bound = results["upper_bounds"].get(map_name)
         if bound:
             lines.append(
@@ -78,30 +74,18 @@ def shaping_lines(results: dict[str, Any]) -> list[str]:
     lines = []
     for map_name, variants in results["summary"].items():
         shaped, plain = variants["sil_shaped"], variants["sil"]
-        with_ratio = _mean(shaped["diagnosis"]["mean_ratio"])
-        without_ratio = _mean(plain["diagnosis"]["mean_ratio"])
-        with_steps, without_steps = _mean(shaped["held_out"]["mean_steps"]), _mean(plain["held_out"]["mean_steps"])
+        with_ratio = mean_of(shaped["diagnosis"]["mean_ratio"])
+        without_ratio = mean_of(plain["diagnosis"]["mean_ratio"])
+        with_steps, without_steps = mean_of(shaped["held_out"]["mean_steps"]), mean_of(plain["held_out"]["mean_steps"])
         if with_ratio is None or without_ratio is None:
             continue
-        verdict = "holds" if with_ratio < without_ratio - 0.005 else "does not hold"
         lines.append(
             f"{map_name}: SIL's steps/optimal over the pairs it reaches is {with_ratio:.3f} with shaping and "
             f"{without_ratio:.3f} without; its held-out mean steps (successful scenarios only) "
-            f"{format_value(with_steps, '.1f')} and {format_value(without_steps, '.1f')}. The paper's claim that "
-            f"shaping shortens paths {verdict} here"
-            + (
-                ": the pairs SIL reaches are those where it already walks a shortest path, so shaping has nothing "
-                "to remove, and the ones behind walls it does not reach either way."
-                if max(with_ratio, without_ratio) < 1.01
-                else "."
-            )
+            f"{format_value(with_steps, '.1f')} and {format_value(without_steps, '.1f')}. "
+            + shaping_verdict(with_ratio, without_ratio)
         )
     return lines
-
-
-def _mean(values: list[float | None]) -> float | None:
-    known = [v for v in values if v is not None]
-    return sum(known) / len(known) if known else None
 
 
 def draw_walls_figures(results: dict[str, Any], figures: Path) -> list[Path]:
