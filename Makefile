@@ -25,6 +25,7 @@ readme:
 report:
 	$(PY) scripts/render_report.py grid
 	$(PY) scripts/render_report.py keydoor
+	$(PY) scripts/render_report.py keydoor results/keydoor-rnd-only --config configs/keydoor-rnd-only.json
 	$(PY) scripts/render_report.py walls
 
 # Rewrite BENCHMARKS.md from results/bench/bench.json (the output of `steerable bench --out DIR`).

@@ -1,6 +1,7 @@
 """Re-render report.md and figures/ of a reproduction from its results.json (no training).
 
-Usage: python scripts/render_report.py {grid,keydoor,walls} [DIR]   (default results/EXPERIMENT)
+Usage: python scripts/render_report.py {grid,keydoor,walls} [DIR] [--config FILE]   (default results/EXPERIMENT;
+--config names the settings file the reproduction ran with, for the report's command line)
 """
 
 from __future__ import annotations
@@ -19,13 +20,19 @@ WRITERS = {"grid": write_grid_report, "keydoor": write_keydoor_report, "walls": 
 FULL_EPISODES = {"grid": 10_000, "keydoor": 50_000, "walls": 10_000}
 
 if __name__ == "__main__":
-    experiment = sys.argv[1] if len(sys.argv) > 1 else "grid"
+    args = sys.argv[1:]
+    config = ""
+    if "--config" in args:
+        at = args.index("--config")
+        config = f" --config {args[at + 1]}"
+        del args[at : at + 2]
+    experiment = args[0] if args else "grid"
     if experiment not in WRITERS:
         sys.exit(f"usage: {sys.argv[0]} {{grid,keydoor,walls}} [DIR]")
-    folder = Path(sys.argv[2]) if len(sys.argv) > 2 else ROOT / "results" / experiment
+    folder = Path(args[1]) if len(args) > 1 else ROOT / "results" / experiment
     results = json.loads((folder / "results.json").read_text())
     shown = os.path.relpath(folder, ROOT) if folder.resolve().is_relative_to(ROOT) else str(folder)
     quick = " --quick" if results["budget"]["episodes"] < FULL_EPISODES[experiment] else ""
-    command = f"steerable reproduce {experiment} --out {shown}{quick}"
+    command = f"steerable reproduce {experiment} --out {shown}{quick}{config}"
     report = WRITERS[experiment](results, folder, command=command)
     sys.stdout.write(f"wrote {report}\n")

@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
 GRID_RESULTS = ROOT / "results" / "grid" / "results.json"
 KEYDOOR_RESULTS = ROOT / "results" / "keydoor" / "results.json"
+KEYDOOR_RND_ONLY = ROOT / "results" / "keydoor-rnd-only" / "results.json"
 WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
 
 
@@ -56,7 +57,18 @@ def keydoor_block(results: dict[str, Any] | None = None) -> str:
         f"{budget['trials']} trials x {budget['episodes']:,} episodes of at most {results['config']['max_steps']} "
         "steps (wall time in `results/keydoor/report.md`):"
     )
-    return "\n".join([head, "", keydoor_markdown(results)])
+    lines = [head, "", keydoor_markdown(results)]
+    if KEYDOOR_RND_ONLY.exists():
+        from steerable.experiments.keydoor_report import exploration_markdown
+
+        runs = {
+            "RND + count bonus (`count_bonus = 0.01`, `train keydoor`'s default)": results,
+            "RND alone, the paper's (`--config configs/keydoor-rnd-only.json`, in `results/keydoor-rnd-only`)": (
+                json.loads(KEYDOOR_RND_ONLY.read_text())
+            ),
+        }
+        lines += ["", "The same reproduction with RND alone, as the paper explores:", "", exploration_markdown(runs)]
+    return "\n".join(lines)
 
 
 def walls_block(results: dict[str, Any] | None = None) -> str:

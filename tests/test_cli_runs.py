@@ -135,6 +135,9 @@ def test_bad_train_flags_exit_2(capsys, argv, fragment):
         ('{"subgoal_objective": "td"}', "subgoal_objective must be one of paths, sil"),
         ('{"subgoal_schedule": "during"}', "the paths objective learns after policy training"),
         ('{"shared": true}', "the shared ablation imitates D_s by SIL"),
+        ('{"shared_matched": true}', "shared_matched is a setting of the shared ablation"),
+        ('{"count_bonus": -0.1}', "count_bonus must be at least 0"),
+        ('{"inverse_inputs": "both"}', "inverse_inputs must be one of offset, pair"),
         ("{", "not valid JSON"),
     ],
 )

@@ -20,6 +20,7 @@ RND_INPUTS = ("obs", "one_hot", "state")
 EDITING_MODES = ("bidirectional", "forward", "none")
 SCHEDULES = ("during", "after")
 SUBGOAL_OBJECTIVES = ("paths", "sil")
+INVERSE_INPUTS = ("offset", "pair")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,9 @@ class TrainConfig:
     """What RND sees: obs (the observation), one_hot (column, row, stage and key one-hot: on the 4-number
     key-door observation RND's predictor generalised to unvisited cells and its bonus vanished), or state (the
     whole state, cell with stage and key, one-hot: no state's novelty carries to another)."""
+    count_bonus: float = 0.0
+    """Weight of a count bonus ``1 / sqrt(N(s))`` on the tabulated state (cell, stage, key), added to RND's error
+    before the normalisation (0: RND alone)."""
     rnd_hidden: int = 64
     """Width of RND's target and predictor."""
     rnd_out: int = 32
@@ -108,6 +112,9 @@ class TrainConfig:
     """Real moving transitions kept for the inverse module."""
     inverse_holdout: float = 0.1
     """Share of transitions held out to measure the inverse module's accuracy."""
+    inverse_inputs: str = "offset"
+    """What the inverse module sees of a move: offset (``[s, s' - s]``, the difference in cells, which makes a
+    move's action plain to read) or pair (``[s, s']`` in the observation's scale, the paper's inputs)."""
 
     # --- memory editing
     editing: str = "bidirectional"
@@ -129,6 +136,10 @@ class TrainConfig:
     shared: bool = False
     """Ablation: no separate sub-goal network; the policy network (goal-conditioned, the training target as
     its goal) also imitates D_s, with as many updates as SIL on D."""
+    shared_matched: bool = False
+    """The shared ablation's D_s updates with the sub-goal network's settings: its value coefficient, learning
+    rate and clipping, on an Adam of their own (set ``hidden`` to ``subgoal_hidden`` for its width too), so
+    that the sharing is the difference; False: SIL's settings on the policy network's optimizer."""
 
     # --- sub-goal network
     subgoal_last_episodes: int = 0
@@ -188,12 +199,18 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise InputError(f"config: {name} must be at least 1, got {getattr(self, name)}")
+        if self.count_bonus < 0:
+            raise InputError(f"config: count_bonus must be at least 0, got {self.count_bonus}")
         if self.task not in TASKS:
             raise InputError(f"config: task must be one of {', '.join(TASKS)}, got {self.task!r}")
         if self.task == "keydoor" and self.shared:
             raise InputError("config: the shared ablation is defined on the grid only")
         if self.rnd_input not in RND_INPUTS:
             raise InputError(f"config: rnd_input must be one of {', '.join(RND_INPUTS)}, got {self.rnd_input!r}")
+        if self.inverse_inputs not in INVERSE_INPUTS:
+            raise InputError(
+                f"config: inverse_inputs must be one of {', '.join(INVERSE_INPUTS)}, got {self.inverse_inputs!r}"
+            )
         if self.editing not in EDITING_MODES:
             raise InputError(f"config: editing must be one of {', '.join(EDITING_MODES)}, got {self.editing!r}")
         if self.subgoal_schedule not in SCHEDULES:
@@ -204,6 +221,8 @@ class TrainConfig:
             raise InputError(
                 f"config: the {self.subgoal_objective} objective learns after policy training (schedule 'after')"
             )
+        if self.shared_matched and not self.shared:
+            raise InputError("config: shared_matched is a setting of the shared ablation: set shared true")
         if self.subgoal_objective != "sil" and self.shared:
             raise InputError("config: the shared ablation imitates D_s by SIL: set subgoal_objective 'sil'")
         if not 0.0 < self.gamma <= 1.0:
@@ -229,6 +248,9 @@ KEYDOOR_DEFAULTS: dict[str, Any] = {
     # D_s from every 10th episode, exploration included: the last 300 (the paper's) visit about a fifth of each
     # stage's pairs and none of the corners (docs/walls-diagnosis.md); `reproduce keydoor` reports both
     "subgoal_episode_stride": 10,
+    # RND's predictor generalises over the 4-number observation and its bonus vanishes in the rooms after a key:
+    # 4 of 10 trials never passed a door with RND alone (docs/walls-diagnosis.md); the count keeps them going
+    "count_bonus": 0.01,
 }
 """How `steerable train keydoor` differs from the grid's defaults (a config file overrides these too)."""
 

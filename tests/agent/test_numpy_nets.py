@@ -196,11 +196,13 @@ def test_gradients_without_losses_are_the_same():
     assert np.isfinite(with_sil[3:]).all() and np.isnan(without_sil[3:]).all()
 
 
-def test_inverse_cross_entropy_on_distinct_moves_matches_autograd():
-    """Repeated moves run once, weighted by their count: the same gradient and loss as every row through torch."""
+@pytest.mark.parametrize("pair", [False, True])
+def test_inverse_cross_entropy_on_distinct_moves_matches_autograd(pair):
+    """Repeated moves run once, weighted by their count: the same gradient and loss as every row through torch
+    (on the offset inputs and on the paper's pair)."""
     torch.manual_seed(7)
     cell_xy = RNG.random((9, 2)).astype(np.float32)
-    inverse = InverseModule(2, 16, diff_scale=4.0)
+    inverse = InverseModule(2, 16, diff_scale=4.0, pair=pair)
     rows = np.column_stack([RNG.integers(9, size=(40, 2)), RNG.integers(4, size=40)])
     rows = np.concatenate([rows, rows[:25]])  # repeats, as a batch drawn from the move buffer has
     xy = torch.from_numpy(cell_xy)

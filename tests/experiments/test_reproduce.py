@@ -29,7 +29,11 @@ def test_results_json_has_the_contract_keys(tiny_results, tmp_path):
         for key in ("grid26", "grid20"):
             assert {"success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio"} <= set(entry[key])
             assert 0.0 <= entry[key]["success_rate"] <= 1.0
-    assert data["budget"] == {"episodes": 120, "subgoal_updates": 20, "seeds": 1}
+    assert data["budget"] == {"episodes": 120, "subgoal_updates": 20, "seeds": 1, "late_episodes": 300}
+    # the paper's inverse inputs change nothing but the inverse module: the same walks, another module
+    inverse = data["seeds"][0]["inverse"]
+    assert inverse["same_walks"] is True and 0.0 <= inverse["pair_accuracy"] <= 1.0
+    assert data["seeds"][0]["shared_matched_train"]["episodes"] == 120
     assert data["late"]["bidirectional_shaped"]["episodes"] == 120  # fewer episodes than the window of 300
 
 

@@ -95,20 +95,23 @@ class SubgoalCellNet(nn.Module):
 
 
 class InverseModule(nn.Module):
-    """f(s, s') -> logits of the action that took s to s'; input ``[s, (s' - s) * diff_scale]``.
+    """f(s, s') -> logits of the action that took s to s'; input ``[s, (s' - s) * diff_scale]``, or with
+    ``pair`` the paper's ``[s, s']``.
 
     ``diff_scale`` (W - 1 on a grid) puts the difference in cell units: one move is then a unit step, not 1/19.
     """
 
     diff_scale: torch.Tensor
 
-    def __init__(self, obs_dim: int, hidden: int, diff_scale: float = 1.0) -> None:
+    def __init__(self, obs_dim: int, hidden: int, diff_scale: float = 1.0, *, pair: bool = False) -> None:
         super().__init__()
         self.net = mlp([2 * obs_dim, hidden, hidden, NUM_ACTIONS])
         self.register_buffer("diff_scale", torch.tensor(float(diff_scale)))
+        self.pair = pair
 
     def forward(self, obs: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, (next_obs - obs) * self.diff_scale], dim=-1))
+        second = next_obs if self.pair else (next_obs - obs) * self.diff_scale
+        return self.net(torch.cat([obs, second], dim=-1))
 
 
 class RunningMeanStd(nn.Module):
@@ -251,7 +254,12 @@ def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
     return Networks(
         policy=ActorCritic(feature_dim if config.shared else task.obs_dim, config.hidden),
         rnd=RND(rnd_input(config, task).shape[1], config.rnd_hidden, config.rnd_out),
-        inverse=InverseModule(2, config.inverse_hidden, diff_scale=max(grid_map.width, grid_map.height) - 1),
+        inverse=InverseModule(
+            2,
+            config.inverse_hidden,
+            diff_scale=max(grid_map.width, grid_map.height) - 1,
+            pair=config.inverse_inputs == "pair",
+        ),
         subgoal=build_subgoal_net(config, task),
     )
 

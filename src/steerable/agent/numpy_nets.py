@@ -248,11 +248,12 @@ class NumpyInverse:
         self.mlp = NumpyMLP(inverse.net)
         self.cell_xy = np.asarray(cell_xy, dtype=np.float32)
         self.scale = np.float32(inverse.diff_scale.item())
+        self.pair = inverse.pair
 
     def forward(self, here: Array, there: Array) -> tuple[Array, list[Array]]:
         """Logits (B, 4) of the action that took each cell ``here`` to ``there``, and the cache `backward` needs."""
         start, end = self.cell_xy[here], self.cell_xy[there]
-        return self.mlp.forward(np.concatenate([start, (end - start) * self.scale], 1))
+        return self.mlp.forward(np.concatenate([start, end if self.pair else (end - start) * self.scale], 1))
 
     def cross_entropy_grads(self, rows: Array, *, loss: bool = True) -> tuple[list[Array], float]:
         """Gradients (in `NumpyMLP.params` order) of the mean cross-entropy of the action in each row of ``rows``

@@ -55,14 +55,43 @@ class PolicyOptimizer:
         self.adam.step([main, rest])
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        arrays = {f"m{k}": m for k, m in enumerate(self.adam.m)}
-        arrays.update({f"v{k}": v for k, v in enumerate(self.adam.v)})
-        return arrays, {"steps": self.adam.steps}
+        return adam_state(self.adam)
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
-        if [arrays[f"m{k}"].shape for k in range(len(meta["steps"]))] != [m.shape for m in self.adam.m]:
-            raise ValueError("another optimizer layout")
-        for k in range(len(self.adam.m)):
-            self.adam.m[k][...] = arrays[f"m{k}"]
-            self.adam.v[k][...] = arrays[f"v{k}"]
-        self.adam.steps = list(meta["steps"])
+        restore_adam(self.adam, arrays, meta)
+
+
+class SharedSubgoalSteps:
+    """The shared ablation's D_s steps with the sub-goal network's settings (``shared_matched``): an Adam of
+    their own over the policy network's first group, at the sub-goal network's learning rate and clipping."""
+
+    def __init__(self, policy: PolicyOptimizer, *, learning_rate: float, max_grad_norm: float) -> None:
+        self.num_main = policy.num_main
+        self.max_grad_norm = max_grad_norm
+        self.adam = Adam([policy.adam.params[0]], lr=learning_rate)  # the sub-goal network's Adam has torch's eps
+
+    def step_sil(self, policy_grads: Grads) -> None:
+        self.adam.step(clip_by_global_norm([flat(policy_grads[: self.num_main])], self.max_grad_norm))
+
+    def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        return adam_state(self.adam)
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        restore_adam(self.adam, arrays, meta)
+
+
+def adam_state(adam: Adam) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """An Adam's moments and step counts, for a checkpoint."""
+    arrays = {f"m{k}": m for k, m in enumerate(adam.m)}
+    arrays.update({f"v{k}": v for k, v in enumerate(adam.v)})
+    return arrays, {"steps": adam.steps}
+
+
+def restore_adam(adam: Adam, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+    """Put back what `adam_state` saved; another layout is refused."""
+    if [arrays[f"m{k}"].shape for k in range(len(meta["steps"]))] != [m.shape for m in adam.m]:
+        raise ValueError("another optimizer layout")
+    for k in range(len(adam.m)):
+        adam.m[k][...] = arrays[f"m{k}"]
+        adam.v[k][...] = arrays[f"v{k}"]
+    adam.steps = list(meta["steps"])

@@ -35,12 +35,21 @@ class IntrinsicReward:
     """RND's bonus for the states a rollout entered, and its predictor's gradient."""
 
     def __init__(
-        self, rnd: RND, return_rms: RunningMeanStd, inputs: np.ndarray, *, num_envs: int, int_gamma: float
+        self,
+        rnd: RND,
+        return_rms: RunningMeanStd,
+        inputs: np.ndarray,
+        *,
+        num_envs: int,
+        int_gamma: float,
+        count_bonus: float = 0.0,
     ) -> None:
         self.rnd, self.return_rms, self.inputs = rnd, return_rms, inputs
         self.predictor, self.target = NumpyMLP(rnd.predictor), NumpyMLP(rnd.target)
         self.int_gamma = int_gamma
         self.reward_filter = np.zeros(num_envs)  # the running discounted intrinsic return of each env copy
+        self.count_bonus = count_bonus
+        self.counts = np.zeros(len(inputs), dtype=np.int64)  # entries of each state (with ``count_bonus`` on)
 
     def warm_up(self, num_samples: int, rng: np.random.Generator) -> None:
         """Start the observation normaliser from random states (a random policy's observations)."""
@@ -60,6 +69,9 @@ class IntrinsicReward:
         error = prediction - self.target.forward(x)[0]
         novelty = (error**2).mean(-1)[rows.index]  # the predictor's error: the bonus, and its loss
         rewards = novelty.reshape(num_steps, -1)
+        if self.count_bonus:  # a count bonus on the tabulated state, which no generalisation can wear down
+            self.counts += np.bincount(flat_states, minlength=len(self.counts))
+            rewards = rewards + self.count_bonus / np.sqrt(self.counts[next_states])
         filtered = np.empty_like(rewards, dtype=np.float64)
         for t in range(num_steps):  # the reward forward filter: normalise by the std of intrinsic returns
             self.reward_filter = self.reward_filter * self.int_gamma + rewards[t]
@@ -76,7 +88,9 @@ class IntrinsicReward:
         self.rnd.obs_rms.update(self.inputs[next_states.reshape(-1)])
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        return {"reward_filter": np.asarray(self.reward_filter, dtype=np.float64)}, {}
+        return {"reward_filter": np.asarray(self.reward_filter, dtype=np.float64), "counts": self.counts}, {}
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         self.reward_filter = arrays["reward_filter"].copy()
+        if "counts" in arrays:  # checkpoints from before the count bonus have none
+            self.counts[...] = arrays["counts"]

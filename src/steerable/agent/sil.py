@@ -15,7 +15,7 @@ import torch
 import torch.nn.functional as F  # noqa: N812
 
 from steerable.agent.numpy_nets import NumpyActorCritic, distinct_rows, log_prob_grads, sum_rows
-from steerable.agent.optimizer import PolicyOptimizer
+from steerable.agent.optimizer import PolicyOptimizer, SharedSubgoalSteps
 from steerable.agent.replay import SILBatch, SILReplay
 from steerable.config import TrainConfig
 
@@ -179,9 +179,13 @@ class SelfImitation:
         self.replay.update_priorities(batches.indices, np.concatenate(new_priorities))
         return value_loss
 
-    def imitate_subgoals(self, sample: Callable[[], tuple[np.ndarray, SILBatch]], optimizer: PolicyOptimizer) -> None:
+    def imitate_subgoals(
+        self, sample: Callable[[], tuple[np.ndarray, SILBatch]], optimizer: PolicyOptimizer | SharedSubgoalSteps
+    ) -> None:
         """The shared ablation, which the paper finds "confused": the policy network also imitates the edited
-        sub-goal samples of D_s (``sample`` gives a batch and its goal features), ``sil_updates`` times."""
+        sub-goal samples of D_s (``sample`` gives a batch and its goal features), ``sil_updates`` times; with
+        ``shared_matched`` at the sub-goal network's value coefficient, on ``optimizer``'s steps."""
+        value_coef = self.config.subgoal_value_coef if self.config.shared_matched else self.config.sil_value_coef
         for _ in range(self.config.sil_updates):
             features, batch = sample()
             logits, values, _, cache = self.actor.forward(features)
@@ -190,7 +194,7 @@ class SelfImitation:
                 values,
                 batch.actions,
                 batch.returns,
-                value_coef=self.config.sil_value_coef,
+                value_coef=value_coef,
                 weights=batch.weights,
                 losses=False,
             )

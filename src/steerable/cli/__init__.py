@@ -113,6 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
     )
     rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
+    rp.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TrainConfig settings (JSON or TOML) over the experiment's defaults, e.g. an ablation; the budget's "
+        "episode count stays",
+    )
     rp.set_defaults(handler=commands.reproduce_command)
 
     st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")

@@ -209,10 +209,11 @@ def reproduce_command(args: argparse.Namespace) -> int:
         budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
         shape = f"{budget.seeds} seed(s) x {budget.episodes} episodes"
         run, write, table = reproduce_grid, write_grid_report, ablation_markdown
+    base = load_config(args.config, task="grid") if args.config else None
     print(f"reproducing the {args.task} experiment: {shape}", file=sys.stderr)
-    results = run(budget=budget, log=lambda line: print(line, file=sys.stderr, flush=True))
+    results = run(budget=budget, base=base, log=lambda line: print(line, file=sys.stderr, flush=True))
     command = f"steerable reproduce {args.task} --out {args.out}" + (" --quick" if args.quick else "")
-    command += f" --seeds {args.seeds}" if args.seeds else ""
+    command += (f" --seeds {args.seeds}" if args.seeds else "") + (f" --config {args.config}" if args.config else "")
     report = write(results, args.out, command=command)
     print(table(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
@@ -232,16 +233,21 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
             f"{args.out}: already holds a key-door reproduction; --resume to finish it, --force to start over"
         )
     budget = KeyDoorBudget.of(quick=args.quick, trials=trials)
+    base = load_config(args.config, task="keydoor") if args.config else None
     print(
         f"reproducing the key-door experiment: {budget.trials} trial(s) x {budget.episodes:,} episodes"
         + (" (resuming)" if args.resume else ""),
         file=sys.stderr,
     )
     results = reproduce_keydoor(
-        args.out, budget=budget, resume=args.resume, log=lambda line: print(line, file=sys.stderr, flush=True)
+        args.out,
+        budget=budget,
+        base=base,
+        resume=args.resume,
+        log=lambda line: print(line, file=sys.stderr, flush=True),
     )
     command = f"steerable reproduce keydoor --out {args.out}" + (" --quick" if args.quick else "")
-    command += f" --trials {trials}" if trials else ""
+    command += (f" --trials {trials}" if trials else "") + (f" --config {args.config}" if args.config else "")
     report = write_keydoor_report(results, args.out, command=command)
     print(keydoor_markdown(results))
     print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")

@@ -32,6 +32,7 @@ SUBGOAL_VARIANTS: dict[str, tuple[str, str, bool]] = {
     "bidirectional": ("sil", "bidirectional", False),
     "bidirectional_shaped": ("sil", "bidirectional", True),
     "paths": ("paths", "bidirectional", False),
+    "bidirectional_pair_inverse": ("sil", "bidirectional", False),
 }
 LATE_EPISODES = 300
 
@@ -111,9 +112,9 @@ def grid_seed(
     """Everything the grid experiment measures for one seed (``config.seed``).
 
     The sub-goal ablations (forward, bidirectional, bidirectional_shaped, paths) learn from the last
-    ``late_episodes`` episodes, when the policy has converged and walks near-identical routes up and left (the
-    paper's setting: D_s from the policy's trajectories). ``*_all`` variants learn from every episode,
-    exploration included.
+    ``late_episodes`` episodes, when the policy has converged and walks near-identical routes up and left (a
+    window of our choosing: the paper gives 300 episodes for key-door only, and its Algorithm 1 edits every
+    episode). ``*_all`` variants learn from every episode, exploration included, as Algorithm 1.
     """
     started = time.perf_counter()
     result: TrainResult = train(config.replace(editing="none"), grid_map, progress=progress)
@@ -135,6 +136,37 @@ def grid_seed(
         out["variants"]["shared"] = evaluate_sets(controller, scenario_sets, None, "shared").to_json()
         out["shared_train"] = shared_run.summary
         out["visits_shared"] = shared_run.visits_all.tolist()
+        # ... and with the dedicated network's width, value coefficient, learning rate and clipping for its D_s
+        # updates, so that the sharing is the only difference
+        matched_run = train(
+            config.replace(
+                shared=True,
+                shared_matched=True,
+                hidden=config.subgoal_hidden,
+                editing="bidirectional",
+                subgoal_objective="sil",
+            ),
+            grid_map,
+        )
+        controller = SubgoalController(matched_run.nets.policy, grid_map)
+        out["variants"]["shared_matched"] = evaluate_sets(controller, scenario_sets, None, "shared_matched").to_json()
+        out["shared_matched_train"] = matched_run.summary
+    # The paper's inverse inputs [s, s']: the run again with only the inverse module changed, which moves
+    # nothing else (its own Adam moments, no clipping with the policy, the same random draws), so the walks
+    # are the same and the reverse walks come from that module
+    pair_run = train(config.replace(editing="none", inverse_inputs="pair"), grid_map)
+    out["variants"]["bidirectional_pair_inverse"] = _subgoal_variant(
+        "bidirectional_pair_inverse", pair_run.trajectories[-late_episodes:], pair_run, config, scenario_sets
+    )
+    out["inverse"] = {
+        "offset_accuracy": result.summary["inverse_accuracy"],
+        "pair_accuracy": pair_run.summary["inverse_accuracy"],
+        "same_walks": len(result.trajectories) == len(pair_run.trajectories)
+        and all(
+            np.array_equal(a.positions, b.positions) and np.array_equal(a.actions, b.actions)
+            for a, b in zip(result.trajectories, pair_run.trajectories, strict=True)
+        ),
+    }
     out["seconds"] = time.perf_counter() - started
     return out
 
@@ -142,6 +174,7 @@ def grid_seed(
 ABLATIONS = (
     "policy",
     "shared",
+    "shared_matched",
     "forward",
     "bidirectional",
     "bidirectional_shaped",
@@ -149,6 +182,7 @@ ABLATIONS = (
     "bidirectional_shaped_all",
     "paths",
     "paths_all",
+    "bidirectional_pair_inverse",
 )
 SET_KEYS = {"grid-26": "grid26", "grid-20": "grid20"}
 
@@ -156,6 +190,7 @@ SET_KEYS = {"grid-26": "grid26", "grid-20": "grid20"}
 PAPER_GRID = {
     "policy": "reaches the target always",
     "shared": "confused, fails to reach the target",
+    "shared_matched": "-",
     "forward": "fails on the test scenarios",
     "bidirectional": "all sub-goals and targets of the 26 scenarios reached; 20 scenarios: mean 411.45 steps",
     "bidirectional_shaped": 'all reached; 20 scenarios: mean 338.25 steps ("can shorten the number of steps to arrive '
@@ -164,6 +199,7 @@ PAPER_GRID = {
     "bidirectional_shaped_all": "-",
     "paths": "- (ours)",
     "paths_all": "- (ours)",
+    "bidirectional_pair_inverse": "- (the paper's inverse inputs)",
 }
 
 
@@ -224,7 +260,12 @@ def reproduce_grid(
     return {
         "experiment": "grid",
         "machine": machine_info(),
-        "budget": {"episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates, "seeds": budget.seeds},
+        "budget": {
+            "episodes": budget.episodes,
+            "subgoal_updates": budget.subgoal_updates,
+            "seeds": budget.seeds,
+            "late_episodes": LATE_EPISODES,
+        },
         "config": base.to_json(),
         "wall_seconds": time.perf_counter() - started,
         "ablations": ablation_table(seed_results),
@@ -237,8 +278,8 @@ def reproduce_grid(
 def _target_reached(seed: dict[str, Any], name: str) -> bool:
     if name == "policy":
         return bool(seed["train"]["policy_reaches_target"])
-    if name == "shared":
-        return bool(seed["shared_train"]["policy_reaches_target"])
+    if name in ("shared", "shared_matched"):
+        return bool(seed[f"{name}_train"]["policy_reaches_target"])
     # A sub-goal network steered from the training start to the training target (no sub-goals).
     return bool(seed["variants"][name].get("train_target", {}).get("success", False))
 

@@ -13,12 +13,13 @@ import numpy as np
 from steerable.envs.registry import default_map
 from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
 from steerable.experiments.figures import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
-from steerable.experiments.grid import ABLATIONS, PAPER_GRID, SET_KEYS
+from steerable.experiments.grid import ABLATIONS, LATE_EPISODES, PAPER_GRID, SET_KEYS
 from steerable.files import write_json_atomic, write_text_atomic
 
 LABELS = {
     "policy": "policy network alone",
     "shared": "policy network trained on D_s too (shared)",
+    "shared_matched": "shared, with the sub-goal network's width and D_s update settings",
     "forward": "sub-goal network, forward editing only",
     "bidirectional": "sub-goal network, bi-directional",
     "bidirectional_shaped": "sub-goal network, bi-directional + shaping",
@@ -26,6 +27,7 @@ LABELS = {
     "bidirectional_shaped_all": "bi-directional + shaping, D_s from every episode",
     "paths": "sub-goal network, shortest paths of the walks (ours)",
     "paths_all": "shortest paths of the walks (ours), D_s from every episode",
+    "bidirectional_pair_inverse": "bi-directional, the inverse module on the paper's inputs [s, s']",
 }
 # The scenarios shown for the failure modes (the paper's Fig. 6).
 FIG6_SCENARIOS = ("swap-direct", "round-trip-top-right", "unvisited-bottom-left", "border-walk-right")
@@ -73,18 +75,28 @@ def contrasts(results: dict[str, Any]) -> list[str]:
 
     bi, fw = success("bidirectional", "grid26"), success("forward", "grid26")
     verdict = "holds" if bi > fw else "does NOT hold"
-    out.append(
-        f"Bi-directional beats forward-only editing: {verdict} (grid-26 success {bi:.2f} against {fw:.2f}; "
-        f"grid-20 {success('bidirectional', 'grid20'):.2f} against {success('forward', 'grid20'):.2f}), "
-        "both without shaping and learning from the converged policy's last episodes."
-        + (
-            f" With D_s from every episode forward-only editing reaches {success('forward_all', 'grid26'):.2f} on "
-            "grid-26: RND's exploration early in training walks every direction, which is what the reverse "
-            "trajectories supply later."
-            if "forward_all" in table
-            else ""
-        )
+    last = results["budget"].get("late_episodes", LATE_EPISODES)
+    sentence = (
+        f"Bi-directional beats forward-only editing: {verdict} with D_s from the converged policy's last {last} "
+        f"episodes (grid-26 success {bi:.2f} against {fw:.2f}; grid-20 {success('bidirectional', 'grid20'):.2f} "
+        f"against {success('forward', 'grid20'):.2f}; both without shaping)"
     )
+    if "forward_all" in table:
+        fa = success("forward_all", "grid26")
+        sentence += (
+            f", a window of our choosing: the paper gives {last} episodes only for key-door, and its Algorithm 1 "
+            f"edits every episode. Under Algorithm 1 (`forward_all`) forward-only editing steers grid-26 at "
+            f"{fa:.2f}"
+            + (
+                ", as well as bi-directional, which qualifies the paper's central contrast: RND's exploration "
+                "early in training walks every direction, which is what the reverse trajectories supply later."
+                if fa >= bi
+                else f", below bi-directional's {bi:.2f}."
+            )
+        )
+    else:
+        sentence += "."
+    out.append(sentence)
     if "paths" in table:
         out.append(
             "Ours, the shortest paths of the walks (`paths`, the default objective), on the open grid: grid-26 "
@@ -93,6 +105,7 @@ def contrasts(results: dict[str, Any]) -> list[str]:
             f"{success('bidirectional', 'grid20'):.2f}. It is built for walled maps (`steerable reproduce walls`)."
         )
     if "shared" in table:
+        cfg = results["config"]
         sh = success("shared", "grid26")
         verdict = "holds" if bi > sh else "does NOT hold"
         reached = table["shared"]["train_target_reached_seeds"]
@@ -101,6 +114,34 @@ def contrasts(results: dict[str, Any]) -> list[str]:
             f"{bi:.2f}). The paper also finds the shared network fails the training task; here it still reached "
             f"the training target greedily in {sum(reached)} of {len(reached)} seeds: what it loses is "
             "steerability, not the training task."
+            + (
+                f" With the dedicated network's width ({cfg['subgoal_hidden']}), value coefficient "
+                f"({cfg['subgoal_value_coef']}), learning rate ({cfg['subgoal_learning_rate']:g}) and clipping for "
+                "its D_s updates (`shared_matched`, the sharing the only difference): grid-26 "
+                f"success {success('shared_matched', 'grid26'):.2f}, the training target reached in "
+                f"{sum(table['shared_matched']['train_target_reached_seeds'])} of {len(reached)} seeds."
+                if "shared_matched" in table
+                else ""
+            )
+        )
+    if "bidirectional_pair_inverse" in table:
+        inverse = [seed["inverse"] for seed in results["seeds"]]
+        pair, offset = (float(np.mean([i[f"{k}_accuracy"] for i in inverse])) for k in ("pair", "offset"))
+        same = sum(i["same_walks"] for i in inverse)
+
+        def wrong(name: str) -> float:
+            stats = [seed["variants"][name]["edit_stats"] for seed in results["seeds"]]
+            return float(np.mean([st["wrong_reverse"] / max(st["reverse_steps"], 1) for st in stats]))
+
+        out.append(
+            "The inverse module on the paper's inputs `[s, s']` (`bidirectional_pair_inverse`): held-out accuracy "
+            f"{pair:.3f} against {offset:.3f} on ours, `[s, s' - s]` in cells, which makes the action plain to "
+            f"read; the walks were the same in {same} of {len(inverse)} seeds, so only the reverse walks differ. "
+            f"Yet it names a move the env contradicts for {wrong('bidirectional_pair_inverse'):.0%} of the reversed "
+            f"steps (ours: {wrong('bidirectional'):.0%}): the held-out moves are real ones, in the directions the "
+            "policy walks, and a reversed walk asks for the opposite ones, which `[s, s']` does not generalise to. "
+            f"Bi-directional SIL steers grid-26 at {success('bidirectional_pair_inverse', 'grid26'):.2f} with it "
+            f"(against {bi:.2f}), grid-20 at {success('bidirectional_pair_inverse', 'grid20'):.2f}."
         )
     pol = success("policy", "grid26")
     out.append(
@@ -123,8 +164,7 @@ def contrasts(results: dict[str, Any]) -> list[str]:
             "338.25 = 1.216; as a share of the steps without shaping, 17.8% fewer). "
             + (
                 "Without shaping our sub-goal network already walks "
-                f"{ratio:.3f} x the shortest path, so shaping has almost nothing left to remove: the policy's "
-                "trajectories behind D_s are near-monotone routes, every part of which is itself a shortest path."
+                f"{ratio:.3f} x the shortest path, so shaping has almost nothing left to remove."
                 if ratio is not None and ratio < 1.02
                 else ""
             )

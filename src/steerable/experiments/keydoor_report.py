@@ -87,6 +87,25 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def exploration_markdown(runs: dict[str, dict[str, Any]]) -> str:
+    """Reproductions that differ in exploration side by side (label -> results.json data): how many trials'
+    training reached all four stages, whose greedy policy cleared them, and how ours (`paths`) steers."""
+    lines = [
+        "| exploration | training reached stage 4 | greedy policy clears all four | ours (`paths`): both shipped "
+        "scenarios | ours: held-out scenarios steered |",
+        "|---|---|---|---|---|",
+    ]
+    for label, results in runs.items():
+        s = keydoor_summary(results["trials"])
+        n, paths = s["trials"], s["variants"]["paths"]
+        held = paths.get("held_out_success_rate", [])
+        lines.append(
+            f"| {label} | {len(s['reached_all_stages_trials'])} of {n} trials | {s['policy_cleared_all']} of {n} | "
+            f"{paths['all_scenarios_trials']} of {n} | {format_spread(held, '.0%')} |"
+        )
+    return "\n".join(lines)
+
+
 def diagnosis_markdown(results: dict[str, Any]) -> str:
     """Per sub-goal network and stage, over every (cell, goal) pair: pairs steered to, and D_s's coverage."""
     s = keydoor_summary(results["trials"])

@@ -84,7 +84,7 @@ def train(
     rng = seed_everything(config.seed, torch_threads=config.torch_threads)
     nets = nets or build_networks(config, task)
     pieces = build_pieces(config, task, nets, rng, keep_last=keep_last)
-    rollout, a2c, intrinsic, optimizer, sil, inverse, learner, memory, log, state = pieces
+    rollout, a2c, intrinsic, optimizer, shared_steps, sil, inverse, learner, memory, log, state = pieces
     if checkpoint is not None and checkpoint.path.exists():
         load_checkpoint(checkpoint.path, config, state)
     next_checkpoint = checkpoint.next_after(log.num_episodes) if checkpoint is not None else 0
@@ -114,7 +114,7 @@ def train(
             intrinsic.update_normaliser(rollout.batch.next_states)
         sil_value = sil.update(optimizer, rng, logs=logs)
         if learner is not None and config.shared and len(learner.replay) >= config.sil_batch:
-            sil.imitate_subgoals(learner.sample, optimizer)
+            sil.imitate_subgoals(learner.sample, shared_steps)
         if learner is not None and not config.shared and len(learner.replay) >= config.subgoal_batch:
             for _ in range(config.subgoal_updates_during):
                 learner.update()

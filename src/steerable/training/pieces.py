@@ -11,7 +11,7 @@ from steerable.agent.a2c import A2C
 from steerable.agent.inverse import InverseLearner
 from steerable.agent.networks import Networks, SubgoalNet, policy_inputs, rnd_input
 from steerable.agent.numpy_nets import NumpyActorCritic
-from steerable.agent.optimizer import PolicyOptimizer
+from steerable.agent.optimizer import PolicyOptimizer, SharedSubgoalSteps
 from steerable.agent.rnd import IntrinsicReward
 from steerable.agent.sil import SelfImitation
 from steerable.config import TrainConfig
@@ -32,6 +32,9 @@ class Pieces(NamedTuple):
     """RND's bonus (None with ``use_rnd`` off)."""
     optimizer: PolicyOptimizer
     """The one Adam that A2C, RND's predictor, the inverse module and SIL step."""
+    shared_steps: PolicyOptimizer | SharedSubgoalSteps
+    """What steps the shared ablation's D_s updates: ``optimizer``, or with ``shared_matched`` an Adam of their
+    own at the sub-goal network's settings."""
     sil: SelfImitation
     """D, and SIL's updates on it."""
     inverse: InverseLearner
@@ -66,9 +69,19 @@ def build_pieces(
     intrinsic = None
     if config.use_rnd:
         intrinsic = IntrinsicReward(
-            nets.rnd, nets.int_return_rms, rnd_input(config, task), num_envs=config.num_envs, int_gamma=config.int_gamma
+            nets.rnd,
+            nets.int_return_rms,
+            rnd_input(config, task),
+            num_envs=config.num_envs,
+            int_gamma=config.int_gamma,
+            count_bonus=config.count_bonus,
         )
     sil = SelfImitation(actor, policy_in, config)
+    shared_steps: PolicyOptimizer | SharedSubgoalSteps = optimizer
+    if config.shared_matched:
+        shared_steps = SharedSubgoalSteps(
+            optimizer, learning_rate=config.subgoal_learning_rate, max_grad_norm=config.max_grad_norm * 10
+        )
     inverse = InverseLearner(
         nets.inverse,
         task.cell_xy,
@@ -99,6 +112,7 @@ def build_pieces(
     state: dict[str, Stateful] = {
         "net": Modules(nets.modules()),
         "adam": optimizer,
+        **({"shared_adam": shared_steps} if shared_steps is not optimizer else {}),
         "log": log,
         "memory": memory,
         "rollout": rollout,
@@ -108,4 +122,4 @@ def build_pieces(
         "rng": RandomStream(rng),
     }
     a2c = A2C(actor, policy_in, config, intrinsic)
-    return Pieces(rollout, a2c, intrinsic, optimizer, sil, inverse, learner, memory, log, state)
+    return Pieces(rollout, a2c, intrinsic, optimizer, shared_steps, sil, inverse, learner, memory, log, state)
