@@ -10,9 +10,10 @@ from steerable.experiments.bench import bench_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE = ROOT / "results" / "bench" / "bench.json"
+WEB = ROOT / "results" / "bench" / "web.json"
 
 HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stable-Baselines3), then
-`steerable bench --out DIR` (about 13 minutes; `--quick` about 2.5), then copy
+`steerable bench --out DIR` (about {minutes} minutes here; `--quick` about 5), then copy
 `DIR/bench.json` to `results/bench/bench.json` and run `make benchmarks` to rewrite this file from it.
 
 """
@@ -20,7 +21,35 @@ HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stabl
 
 def render(source: Path = SOURCE) -> str:
     results = json.loads(source.read_text())
-    return bench_markdown(results, command="steerable bench --out DIR").replace("\n\n", "\n\n" + HEADER, 1)
+    header = HEADER.format(minutes=round(results["seconds"] / 60))
+    text = bench_markdown(results, command="steerable bench --out DIR").replace("\n\n", "\n\n" + header, 1)
+    return text + (web_markdown(json.loads(WEB.read_text())) if WEB.exists() else "")
+
+
+def web_markdown(web: dict) -> str:
+    """The web API's latency and load (results/bench/web.json, from `python scripts/web_bench.py`)."""
+    seq, burst, m = web["sequential"], web["concurrent"], web["machine"]
+    return "\n".join(
+        [
+            "",
+            "## The web API",
+            "",
+            f"Command: `python scripts/web_bench.py` (a `steerable train grid` run with its defaults, served by "
+            f"`steerable serve` in a process of its own; {m['cpus']} CPUs, Python {m['python']}). The request "
+            f"steers one scenario of 3 sub-goals on the 20 x 20 grid ({web['steps_per_request']} steps); every "
+            "answer is checked against the first. The server steers one request at a time (side by side, its "
+            "threads only contend for Python's lock), so a burst queues: its p50 is the queue's.",
+            "",
+            "| measurement | value |",
+            "|---|---|",
+            f"| `POST /api/steer`, one request at a time ({seq['requests']}) | p50 {seq['p50_ms']:.1f} ms, "
+            f"p99 {seq['p99_ms']:.1f} ms |",
+            f"| {burst['requests']} requests at once | {burst['answered_correctly']} of {burst['requests']} "
+            f"answered correctly in {burst['wall_seconds']:.2f} s; p50 {burst['p50_ms']:.0f} ms, "
+            f"p99 {burst['p99_ms']:.0f} ms |",
+            "",
+        ]
+    )
 
 
 if __name__ == "__main__":

@@ -55,3 +55,22 @@ def test_leaving_the_grid_terminates(action):
     env.reset(options={"start": [19, 0], "goal": [0, 0]})
     _, reward, terminated, _, info = env.step(action)
     assert (reward, terminated, info["left_grid"]) == (0.0, True, True)
+
+
+def test_her_reward_design_is_minus_one_per_step_zero_at_the_goal_and_leaving_costs_most():
+    env = GoalGridEnv(reward="her")
+    env.reset(options={"start": [3, 3], "goal": [5, 3]})
+    assert env.step(3)[1:3] == (-1.0, False)
+    assert env.step(3)[1:3] == (0.0, True)
+    env.reset(options={"start": [0, 3], "goal": [5, 3]})
+    _, reward, terminated, _, info = env.step(2)  # off the grid
+    assert (reward, terminated, info["left_grid"]) == (-100.0, True, True)
+    # vectorised, with the infos HER stores: a relabelled move that left the grid keeps its penalty
+    batch = env.compute_reward(
+        np.array([[0.0, 0.0], [0.5, 0.5], [0.5, 0.5]], dtype=np.float32),
+        np.array([[0.0, 0.0], [0.0, 0.5], [0.0, 0.5]], dtype=np.float32),
+        np.array([{"left_grid": False}, {"left_grid": False}, {"left_grid": True}], dtype=object),
+    )
+    assert batch.tolist() == [0.0, -1.0, -100.0]
+    with pytest.raises(ValueError, match="reward must be one of"):
+        GoalGridEnv(reward="dense")

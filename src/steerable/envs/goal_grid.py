@@ -15,6 +15,7 @@ from steerable.envs.registry import GRID
 
 # Goals are compared in normalised coordinates, where neighbouring cells differ by 1 / (W - 1) >> 1e-4.
 _GOAL_TOLERANCE = 1e-4
+REWARDS = ("sparse", "her")
 
 
 class GoalGridEnv(gym.Env[dict[str, Any], np.int64]):
@@ -30,8 +31,12 @@ class GoalGridEnv(gym.Env[dict[str, Any], np.int64]):
     ``observation`` and ``achieved_goal`` are the agent's position.
 
     ## Rewards
-    ``compute_reward(achieved_goal, desired_goal, info)``: ``goal_reward`` where they match, else 0;
-    vectorised over a leading batch axis as HER needs.
+    ``compute_reward(achieved_goal, desired_goal, info)``, vectorised over a leading batch axis as HER needs.
+    ``reward="sparse"`` (default, as Grid-v0): ``goal_reward`` where they match, else 0. ``reward="her"``, the
+    design HER is built for: -1 per step and 0 at the goal, and leaving the grid ``leave_penalty`` (default
+    -100, about the return of never arriving at gamma 0.99) read from ``info["left_grid"]``, so that a
+    relabelled transition that left the grid still costs more than any walk. (SB3's HER buffer keeps a stored
+    transition's ``done`` when it relabels the goal, so rewards must not rely on the episode ending there.)
 
     ## Termination
     Reaching the goal, or leaving the grid; truncation after ``max_steps``.
@@ -50,8 +55,13 @@ class GoalGridEnv(gym.Env[dict[str, Any], np.int64]):
         random_start: bool = False,
         max_steps: int = GRID.max_steps,
         goal_reward: float = GRID.goal_reward,
+        reward: str = "sparse",
+        leave_penalty: float = -100.0,
         render_mode: str | None = None,
     ) -> None:
+        if reward not in REWARDS:
+            raise ValueError(f"reward must be one of {', '.join(REWARDS)}, got {reward!r}")
+        self.reward_design, self.leave_penalty = reward, leave_penalty
         # The target is re-drawn every episode, so the map's own G (or the default one) is only a placeholder.
         self.grid = GridEnv(
             grid_map=grid_map, start=start, max_steps=max_steps, goal_reward=goal_reward, render_mode=render_mode
@@ -88,11 +98,19 @@ class GoalGridEnv(gym.Env[dict[str, Any], np.int64]):
 
     def step(self, action: np.int64 | int) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.grid.step(action)
-        return self._obs(obs), reward, terminated, truncated, info
+        out = self._obs(obs)
+        if self.reward_design == "her":
+            reward = float(self.compute_reward(out["achieved_goal"], out["desired_goal"], info))
+        return out, reward, terminated, truncated, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray | float:
         hit = np.all(np.abs(np.asarray(achieved_goal) - np.asarray(desired_goal)) < _GOAL_TOLERANCE, axis=-1)
-        reward = np.where(hit, self.goal_reward, 0.0).astype(np.float32)
+        if self.reward_design == "her":
+            infos = [info] if isinstance(info, dict) else list(np.asarray(info, dtype=object).reshape(-1))
+            left = np.array([bool(i.get("left_grid", False)) for i in infos]).reshape(hit.shape)
+            reward = np.where(hit, 0.0, np.where(left, self.leave_penalty, -1.0)).astype(np.float32)
+        else:
+            reward = np.where(hit, self.goal_reward, 0.0).astype(np.float32)
         return float(reward) if reward.ndim == 0 else reward
 
     def render(self) -> np.ndarray | str | None:
