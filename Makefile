@@ -1,7 +1,7 @@
 # The few commands people type. The README's two set-up commands create .venv.
 PY := .venv/bin/python
 
-.PHONY: test lint typecheck format readme report benchmarks figures check
+.PHONY: test lint typecheck format readme report benchmarks figures screenshot check
 
 test:
 	$(PY) -m pytest -q
@@ -32,8 +32,13 @@ report:
 benchmarks:
 	$(PY) scripts/update_benchmarks.py
 
+# Redraw every picture under docs/ and record what each was drawn from (docs/figures.json; a test checks it).
 figures:
-	for s in grid-26 grid-20 four-rooms keydoor; do .venv/bin/steerable scenarios draw $$s --png docs/scenarios/$$s.png --oracle; done
-	$(PY) -c "from steerable.envs.keydoor import default_stages; from steerable.experiments.figures import draw_keydoor_stages; draw_keydoor_stages(default_stages(), 'docs/keydoor.png')"
+	$(PY) scripts/figures.py
+
+# The web page's picture in the README: the end-to-end test's screenshot (needs Debian's chromium).
+screenshot:
+	STEERABLE_SCREENSHOT=docs/web.png $(PY) -m pytest -q tests/web/test_page.py
+	$(PY) scripts/figures.py --record docs/web.png
 
 check: lint typecheck test

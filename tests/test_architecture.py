@@ -24,7 +24,8 @@ FLOORS = {
     "evaluation": 5,
     "training": 5,
     "experiments": 6,
-    "cli": 7,
+    "web": 7,
+    "cli": 8,
 }
 """A package (or top-level module) imports only from floors below its own, and from itself."""
 

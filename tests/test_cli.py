@@ -114,3 +114,12 @@ def test_console_script_exit_codes_and_no_traceback(tmp_path):
     assert "Traceback" not in proc.stderr
     proc = subprocess.run([exe, "evaluate", "--oracle", "--scenarios", "grid-20"], capture_output=True, text=True)
     assert proc.returncode == 0 and "success 100%" in proc.stdout
+
+
+def test_version_is_the_installed_package_version(capsys):
+    import importlib.metadata
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.strip() == f"steerable {importlib.metadata.version('steerable')}"

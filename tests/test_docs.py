@@ -112,3 +112,23 @@ def test_committed_walls_results_match_their_report():
     for map_name in MAPS:
         for name in VARIANTS:
             assert (folder / "figures" / f"{map_name}_{name}.png").is_file()
+
+
+def test_pictures_under_docs_are_drawn_from_todays_inputs():
+    """Each picture's inputs (maps, stages, scenario files, page files) hash as when it was drawn."""
+    import json
+
+    import figures
+
+    recorded = json.loads(figures.SIDECAR.read_text())
+    pictures = {p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").rglob("*.png")}
+    assert pictures == set(figures.FIGURES), "a picture under docs/ that `make figures` does not know, or missing"
+    for picture in sorted(pictures):
+        hint = "run `make screenshot`" if figures.FIGURES[picture][1] is None else "run `make figures`"
+        assert recorded.get(picture) == figures.input_hash(picture), f"{picture} is stale: {hint}"
+
+
+def test_every_picture_the_readme_shows_exists():
+    text = ROOT.joinpath("README.md").read_text()
+    linked = re.findall(r"\]\(([^)\s]+\.png)\)", text)
+    assert linked and [p for p in linked if not (ROOT / p).is_file()] == []

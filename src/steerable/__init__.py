@@ -7,11 +7,15 @@ modules on first use, so ``import steerable`` (which registers the envs with Gym
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 from typing import TYPE_CHECKING, Any
 
 from steerable.envs import register_envs
 
-__version__ = "0.1.0"
+try:  # the version lives in pyproject.toml alone; the installed metadata carries it here
+    __version__ = importlib.metadata.version("steerable")
+except importlib.metadata.PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0.0.0+unknown"
 
 _PUBLIC = {
     "TrainConfig": "steerable.config",

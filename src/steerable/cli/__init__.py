@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from steerable import __version__
 from steerable.cli import commands
 from steerable.cli.commands import EXIT_INPUT, EXIT_INTERNAL
 from steerable.config import settings_help
@@ -58,6 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="steerable",
         description="Train a path-planning agent once, then steer it through any waypoints you choose.",
     )
+    parser.add_argument("--version", action="version", version=f"steerable {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     tr = sub.add_parser(
@@ -121,6 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
         "episode count stays",
     )
     rp.set_defaults(handler=commands.reproduce_command)
+
+    sv = sub.add_parser("serve", help="a local web page to steer trained runs in the browser (the 'web' extra)")
+    sv.add_argument("runs", type=Path, metavar="RUN|RUNS_DIR", help="a run directory, or a folder of runs")
+    sv.add_argument("--host", default="127.0.0.1", help="the address to bind (default 127.0.0.1: this machine only)")
+    sv.add_argument("--port", type=_int_at_least(1), default=8765, metavar="N", help="default 8765")
+    sv.set_defaults(handler=commands.serve_command)
 
     st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
     st.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")

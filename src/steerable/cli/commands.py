@@ -15,9 +15,9 @@ from steerable.envs.keydoor import Stage, default_stages, stages_from_file
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError, require_extra
-from steerable.evaluation.controllers import Controller, OracleController
+from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
-from steerable.evaluation.protocol import EvalReport, evaluate
+from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import (
     keydoor_scenario_set_to_json,
     load_keydoor_scenarios,
@@ -32,7 +32,7 @@ from steerable.experiments.figures import draw_scenario_set, format_eval_table
 from steerable.files import write_json_atomic
 
 if TYPE_CHECKING:
-    from steerable.training.runs import Run
+    pass
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
@@ -70,66 +70,30 @@ def train_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _run_controller(run: Run, which: str) -> Controller:
-    """A trained run's network as a controller: ``subgoal`` (steerable) or ``policy`` (goal-blind)."""
-    from steerable.evaluation.controllers import PolicyController, SubgoalController
-
-    if which == "policy":
-        return PolicyController(run.nets.policy, run.grid_map)
-    return SubgoalController(run.nets.subgoal, run.grid_map)
-
-
 def evaluate_command(args: argparse.Namespace) -> int:
+    from steerable.experiments.steering import steer_scenarios
+
     if args.oracle == bool(args.run):
         raise InputError("evaluate: give either a run directory or --oracle")
-    report = _evaluate_keydoor(args) if scenario_env(args.scenarios) == "keydoor" else _evaluate_grid(args)
+    run = None
+    if args.run:
+        from steerable.training.runs import load_run
+
+        run = load_run(args.run)
+    report = steer_scenarios(
+        args.scenarios,
+        run=run,
+        controller="oracle" if args.oracle else args.controller,
+        order=args.order,
+        map_file=args.map,
+        label=str(args.scenarios),
+    )
     if args.json:
         write_json_atomic(args.json, report.to_json())
     print(format_eval_table(report))
     if args.json:
         print(f"wrote {args.json}")
     return EXIT_OK
-
-
-def _evaluate_keydoor(args: argparse.Namespace) -> EvalReport:
-    from steerable.evaluation.controllers import oracle_stages, subgoal_stages
-    from steerable.evaluation.protocol import evaluate_keydoor
-    from steerable.training.runs import load_run
-
-    if args.order and args.order != Order.GIVEN.value:
-        raise InputError("evaluate: key-door scenarios are steered in the given order only")
-    if args.oracle:
-        scenario_set = load_keydoor_scenarios(args.scenarios, stages=_load_stages(args.map))
-        return evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set, controller_name="oracle")
-    run = load_run(args.run)
-    if args.controller != "subgoal":
-        raise InputError("evaluate: key-door scenarios steer the sub-goal network (--controller subgoal)")
-    scenario_set = load_keydoor_scenarios(args.scenarios, stages=run.stages)
-    return evaluate_keydoor(
-        subgoal_stages(run.nets.subgoal, scenario_set.stages),
-        scenario_set,
-        visit_counts=run.visits_subgoal,
-        controller_name="subgoal",
-    )
-
-
-def _evaluate_grid(args: argparse.Namespace) -> EvalReport:
-    from steerable.training.runs import load_run
-
-    visits = None
-    if args.oracle:
-        scenario_set = load_scenarios(args.scenarios, grid_map=GridMap.from_file(args.map) if args.map else None)
-        controller: Controller = OracleController(scenario_set.grid_map)
-        name = "oracle"
-    else:
-        run = load_run(args.run)
-        if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):
-            raise InputError(f"{args.map}: not the map {args.run} was trained on ({run.grid_map.describe()})")
-        scenario_set = load_scenarios(args.scenarios, grid_map=run.grid_map)
-        controller, name = _run_controller(run, args.controller), args.controller
-        visits = run.visits_subgoal if name == "subgoal" else None
-    order = Order(args.order) if args.order else None
-    return evaluate(controller, scenario_set, order=order, controller_name=name, visit_counts=visits)
 
 
 def scenarios_command(args: argparse.Namespace) -> int:
@@ -258,6 +222,7 @@ def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.protocol import run_scenario
     from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
     from steerable.experiments.figures import draw_steered, path_ascii
+    from steerable.experiments.steering import run_controller
     from steerable.training.runs import load_run
 
     run = load_run(args.run)
@@ -282,7 +247,7 @@ def steer_command(args: argparse.Namespace) -> int:
         message = re.sub(r"steer: scenario 'steer' \(#0\): field '(start|target)'", r"--\1", message)
         raise InputError(f"steer: {message}") from None
     result = run_scenario(
-        _run_controller(run, args.controller),
+        run_controller(run, args.controller),
         scenario_set.scenarios[0],
         grid_map=run.grid_map,
         order=Order(args.order),
@@ -334,4 +299,21 @@ def bench_command(args: argparse.Namespace) -> int:
     path = write_bench(results, args.out, command=command)
     print(path.read_text())
     print(f"wrote {args.out / 'bench.json'} and {path}")
+    return EXIT_OK
+
+
+def serve_command(args: argparse.Namespace) -> int:
+    for module in ("fastapi", "uvicorn"):
+        require_extra(module, "web", "steerable serve")
+    import torch
+    import uvicorn
+
+    from steerable.web.app import create_app
+
+    if args.port > 65535:
+        raise InputError(f"--port must be at most 65535, got {args.port}")
+    torch.set_num_threads(1)  # the networks are small: one thread per request is fastest
+    app = create_app(args.runs)
+    print(f"steerable: serving {args.runs} at http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     return EXIT_OK

@@ -41,8 +41,10 @@ def parse_rows(rows: Sequence[str], *, allowed: Iterable[str] = GRID_CHARS) -> d
     Raises `InputError` for ragged or empty rows and for characters outside ``allowed``.
     """
     allowed = frozenset(allowed)
-    if isinstance(rows, str) or not rows:
+    if isinstance(rows, str) or not isinstance(rows, Sequence) or not rows:
         raise InputError("a map is a non-empty list of equally long rows")
+    if not isinstance(rows[0], str):
+        raise InputError("map row 0 is not a string")
     width = len(rows[0])
     cells: dict[str, list[Pos]] = {}
     for y, row in enumerate(rows):

@@ -1,0 +1,1 @@
+"""The web page and its JSON API (``steerable serve``; the ``web`` extra: FastAPI and uvicorn)."""

@@ -1,0 +1,242 @@
+"""``steerable serve``: a JSON API over trained runs, and the page (``static/``) that steers them in a browser.
+
+The API (the page and the tests both use it):
+
+- ``GET /api/runs``: the runs under the served directory (one run, or every run below a folder of runs);
+- ``GET /api/runs/{id}``: a run's map (or key-door stages), visit counts and metadata;
+- ``GET /api/scenarios`` and ``GET /api/scenarios/{name}``: the shipped scenario sets, as the files the CLI reads;
+- ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "oracle", "order": ...,
+  "scenarios": {a scenario file}}``; the answer is what ``steerable evaluate --json`` writes for the same
+  scenarios (`steerable.experiments.steering.steer_scenarios`, the same code).
+
+Bad input is a 4xx with ``{"error": one line}``, never a 500: a malformed scenario or position off the map
+(400), an unknown run (404, also for any id that resolves outside the served directory), a body over
+`MAX_BODY` bytes (413).
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.staticfiles import StaticFiles
+from starlette.concurrency import run_in_threadpool
+
+from steerable import __version__
+from steerable.envs.keydoor import stage_rows
+from steerable.errors import InputError
+from steerable.evaluation.scenarios import shipped_sets
+from steerable.experiments.steering import CONTROLLERS, steer_scenarios
+from steerable.training.runs import CONFIG_FILE, Run, load_run
+
+MAX_BODY = 256 * 1024
+"""The largest request body accepted (a scenario file of thousands of scenarios fits)."""
+STEER_KEYS = frozenset({"run", "controller", "order", "scenarios"})
+
+
+class Runs:
+    """The runs under ``root`` (itself a run, or a folder of runs), loaded once each and kept."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root.resolve()
+        if not self.root.is_dir():
+            raise InputError(f"{root}: no such run directory or folder of runs")
+        self._loaded: dict[str, Run] = {}
+        self._lock = threading.Lock()
+        if not self.ids():
+            raise InputError(f"{root}: holds no run (no {CONFIG_FILE} in it or below it)")
+
+    def ids(self) -> list[str]:
+        """Each run's id: its path relative to ``root`` ("." when ``root`` is the run)."""
+        if (self.root / CONFIG_FILE).is_file():
+            return ["."]
+        found = [p.parent for p in self.root.rglob(CONFIG_FILE) if "tb" not in p.relative_to(self.root).parts]
+        return sorted(p.relative_to(self.root).as_posix() for p in found)
+
+    def path_of(self, run_id: str) -> Path:
+        """The run's folder; `LookupError` for an id that names no run under ``root`` (``..`` included)."""
+        if run_id not in self.ids():  # only ids found under root: nothing a client types reaches elsewhere
+            raise LookupError(f"no run {run_id!r} here (runs: {', '.join(self.ids())})")
+        return (self.root / run_id).resolve()
+
+    def get(self, run_id: str) -> Run:
+        path = self.path_of(run_id)
+        with self._lock:
+            if run_id not in self._loaded:
+                self._loaded[run_id] = load_run(path)
+            return self._loaded[run_id]
+
+
+def run_info(run_id: str, run: Run) -> dict[str, Any]:
+    """What the page draws of a run: its map or stages, visit counts, and what it was trained with."""
+    grid_map = run.grid_map
+    info: dict[str, Any] = {
+        "id": run_id,
+        "task": run.config.task,
+        "width": grid_map.width,
+        "height": grid_map.height,
+        "episodes": run.config.episodes,
+        "seed": run.config.seed,
+        "subgoal_objective": run.config.subgoal_objective,
+        "visits": run.visits_all.tolist(),
+        "visits_subgoal": run.visits_subgoal.tolist(),
+        "reaches_target": bool(run.summary.get("policy_reaches_target", False)),
+    }
+    if run.config.task == "keydoor":
+        info["stages"] = [
+            {
+                "rows": stage_rows(stage),
+                "start": list(stage.start),
+                "key": list(stage.key),
+                "penalty": list(stage.penalty),
+                "door": list(stage.door),
+            }
+            for stage in run.stages
+        ]
+    else:
+        info["map"] = list(grid_map.to_rows())
+        info["start"] = list(grid_map.start) if grid_map.start else None
+        info["target"] = list(grid_map.target) if grid_map.target else None
+    return info
+
+
+def _error(status: int, message: str) -> JSONResponse:
+    return JSONResponse({"error": message}, status_code=status)
+
+
+async def _json_body(request: Request) -> Any:
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > MAX_BODY:
+        raise BodyTooLargeError
+    body = b""
+    async for chunk in request.stream():
+        body += chunk
+        if len(body) > MAX_BODY:
+            raise BodyTooLargeError
+    try:
+        return json.loads(body.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise InputError(f"request body: not valid JSON ({err})") from None
+
+
+class BodyTooLargeError(Exception):
+    """A request body over `MAX_BODY` bytes (answered 413)."""
+
+
+def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
+    """The answer to a ``POST /api/steer`` body: `steer_scenarios`'s report as JSON."""
+    if not isinstance(data, dict):
+        raise InputError("request body: a JSON object with 'scenarios' (and 'run', 'controller', 'order')")
+    unknown = sorted(set(data) - STEER_KEYS)
+    if unknown:
+        raise InputError(f"request body: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(STEER_KEYS))})")
+    controller = data.get("controller", "subgoal")
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    run_id = data.get("run")
+    if run_id is not None and not isinstance(run_id, str):
+        raise InputError("run: a run id from /api/runs, or null for the oracle")
+    order = data.get("order")
+    if order is not None and not isinstance(order, str):
+        raise InputError("order: one of nearest, given, optimal")
+    scenarios = data.get("scenarios")
+    if not isinstance(scenarios, dict):
+        raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
+    run = runs.get(run_id) if run_id is not None else None
+    stages = None
+    if controller == "oracle" and run is not None:  # BFS on the run's map or stages
+        if run.config.task == "keydoor":
+            stages = run.stages
+        else:
+            scenarios = {**scenarios, "map": list(run.grid_map.to_rows(marks=False))}
+        run = None
+    report = steer_scenarios(scenarios, run=run, controller=controller, order=order, stages=stages, label="scenarios")
+    return report.to_json()
+
+
+def create_app(root: str | Path) -> FastAPI:
+    """The API and page over the runs in ``root``. Sets torch to one thread: the networks are small, and
+    requests steered side by side in the server's threads otherwise contend for the cores."""
+    import torch
+
+    torch.set_num_threads(1)
+    runs = Runs(Path(root))
+    app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None)
+    static = resources.files("steerable") / "web" / "static"
+
+    @app.exception_handler(InputError)
+    async def bad_input(request: Request, err: InputError) -> JSONResponse:
+        return _error(400, str(err))
+
+    @app.exception_handler(LookupError)
+    async def unknown(request: Request, err: LookupError) -> JSONResponse:
+        return _error(404, str(err.args[0]) if err.args else "not found")
+
+    @app.exception_handler(BodyTooLargeError)
+    async def too_large(request: Request, err: BodyTooLargeError) -> JSONResponse:
+        return _error(413, f"request body over {MAX_BODY:,} bytes")
+
+    @app.exception_handler(404)
+    async def no_route(request: Request, err: Exception) -> JSONResponse:
+        return _error(404, f"no such page or API route: {request.url.path}")
+
+    @app.exception_handler(405)
+    async def bad_method(request: Request, err: Exception) -> JSONResponse:
+        return _error(405, f"{request.method} is not allowed on {request.url.path}")
+
+    @app.exception_handler(Exception)
+    async def internal(request: Request, err: Exception) -> JSONResponse:
+        return _error(500, f"internal error: {type(err).__name__}")
+
+    @app.get("/api/runs")
+    def list_runs() -> list[dict[str, Any]]:
+        out: list[dict[str, Any]] = []
+        for run_id in runs.ids():
+            try:
+                run = runs.get(run_id)
+            except InputError as err:  # a broken run is listed with its reason, not hidden
+                out.append({"id": run_id, "error": str(err)})
+                continue
+            out.append({"id": run_id, "task": run.config.task, "map": run.grid_map.describe(), "seed": run.config.seed})
+        return out
+
+    @app.get("/api/runs/{run_id:path}")
+    def get_run(run_id: str) -> dict[str, Any]:
+        return run_info(run_id, runs.get(run_id))
+
+    @app.get("/api/scenarios")
+    def list_scenarios() -> list[dict[str, str]]:
+        return [{"name": name, "env": env} for env in ("grid", "keydoor") for name in shipped_sets(env)]
+
+    @app.get("/api/scenarios/{name}")
+    def get_scenarios(name: str) -> Response:
+        if name not in shipped_sets():
+            raise LookupError(f"no shipped scenario set {name!r} (shipped: {', '.join(shipped_sets())})")
+        text = (resources.files("steerable") / "data" / "scenarios" / f"{name}.json").read_text("utf-8")
+        return Response(text, media_type="application/json")
+
+    # Steering is CPU-bound Python: side by side the server's threads only fight for the GIL (200 requests at
+    # once took 12.8 s in all that way, 3.0 s one after another; scripts/web_bench.py)
+    one_at_a_time = threading.Lock()
+
+    def steer_serially(data: Any) -> dict[str, Any]:
+        with one_at_a_time:
+            return steer_request(runs, data)
+
+    @app.post("/api/steer")
+    async def steer(request: Request) -> dict[str, Any]:
+        data = await _json_body(request)
+        result: dict[str, Any] = await run_in_threadpool(steer_serially, data)
+        return result
+
+    @app.get("/")
+    def page() -> FileResponse:
+        return FileResponse(str(static / "index.html"))
+
+    app.mount("/static", StaticFiles(directory=str(static)), name="static")
+    return app

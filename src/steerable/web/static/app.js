@@ -1,0 +1,365 @@
+// The page: pick a run, click a start, sub-goals and a target, press Steer, watch the agent go.
+// Everything it shows comes from the JSON API (/api/...); the scenario lives in the URL's hash.
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const state = {
+  runs: [], run: null, info: null, stage: 0,
+  start: null, subgoals: [], target: null,
+  kd: [],  // key-door: the user's sub-goals of each stage (the start, key and door are the stage's own)
+  result: null, oracle: null, path: null, optimal: null, shown: 0, timer: null,
+  set: null, setIndex: 0,
+};
+
+async function api(path, body) {
+  const response = await fetch(path, body === undefined ? {} : {
+    method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(body),
+  });
+  const data = await response.json();
+  if (!response.ok) throw new Error(data.error || response.statusText);
+  return data;
+}
+
+function showError(message) { $("error").textContent = message || ""; }
+
+// --- drawing
+function cellSize() {
+  const info = state.info;
+  return Math.floor(Math.min(600 / info.width, 600 / info.height));
+}
+
+function stageRows() {
+  const info = state.info;
+  return info.task === "keydoor" ? info.stages[state.stage].rows : info.map;
+}
+
+function draw() {
+  const canvas = $("map"), ctx = canvas.getContext("2d");
+  const info = state.info;
+  if (!info) return;
+  const size = cellSize();
+  canvas.width = info.width * size;
+  canvas.height = info.height * size;
+  const rows = stageRows();
+  const visits = info.task === "keydoor" ? info.visits[state.stage] : info.visits;
+  let most = 1;
+  if ($("heat").checked) for (const row of visits) for (const v of row) most = Math.max(most, v);
+  for (let y = 0; y < info.height; y++) {
+    for (let x = 0; x < info.width; x++) {
+      const wall = rows[y][x] === "#";
+      let fill = wall ? "#333" : "#fff";
+      if (!wall && $("heat").checked) {
+        const share = Math.log1p(visits[y][x]) / Math.log1p(most);
+        fill = `rgba(255, 140, 0, ${share.toFixed(3)})`;
+        ctx.fillStyle = "#fff";
+        ctx.fillRect(x * size, y * size, size, size);
+      }
+      ctx.fillStyle = fill;
+      ctx.fillRect(x * size, y * size, size, size);
+      ctx.strokeStyle = "#ddd";
+      ctx.strokeRect(x * size, y * size, size, size);
+    }
+  }
+  if (info.task === "keydoor") {
+    const stage = info.stages[state.stage];
+    mark(stage.key, "#d4a017", "K");
+    mark(stage.door, "#7a4b1f", "D");
+    mark(stage.penalty, "#c0392b", "P");
+  }
+  if (state.optimal) line(state.optimal, "rgba(0, 120, 255, 0.45)", size * 0.45);
+  if (state.path) line(state.path.slice(0, state.shown + 1), "#2c9a2c", size * 0.22);
+  if (state.path && state.shown < state.path.length) {
+    const [ax, ay] = state.path[state.shown];
+    ctx.fillStyle = "#2c9a2c";
+    ctx.beginPath();
+    ctx.arc((ax + 0.5) * size, (ay + 0.5) * size, size * 0.35, 0, 2 * Math.PI);
+    ctx.fill();
+  }
+  if (info.task === "keydoor") {
+    mark(info.stages[state.stage].start, "#1565c0", "S");
+    (state.kd[state.stage] || []).forEach((p, i) => mark(p, "#8e44ad", String(i + 1)));
+  } else {
+    if (state.start) mark(state.start, "#1565c0", "S");
+    state.subgoals.forEach((p, i) => mark(p, "#8e44ad", String(i + 1)));
+    if (state.target) mark(state.target, "#c62828", "T");
+  }
+
+  function mark([x, y], color, text) {
+    ctx.fillStyle = color;
+    ctx.fillRect(x * size + 2, y * size + 2, size - 4, size - 4);
+    ctx.fillStyle = "#fff";
+    ctx.font = `bold ${Math.floor(size * 0.55)}px sans-serif`;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.fillText(text, (x + 0.5) * size, (y + 0.5) * size);
+  }
+  function line(points, color, width) {
+    if (points.length < 2) return;
+    ctx.strokeStyle = color;
+    ctx.lineWidth = width;
+    ctx.lineJoin = "round";
+    ctx.beginPath();
+    points.forEach(([x, y], i) => (i ? ctx.lineTo : ctx.moveTo).call(ctx, (x + 0.5) * size, (y + 0.5) * size));
+    ctx.stroke();
+    ctx.lineWidth = 1;
+  }
+}
+
+// --- the scenario and its list
+function currentSubgoals() {
+  return state.info && state.info.task === "keydoor" ? state.kd[state.stage] : state.subgoals;
+}
+
+function renderPoints() {
+  const keydoor = state.info && state.info.task === "keydoor";
+  const stage = keydoor ? state.info.stages[state.stage] : null;
+  $("start-at").textContent = keydoor ? `${stage.start.join(",")} (stage ${state.stage + 1})` : (state.start ? state.start.join(",") : "-");
+  $("target-at").textContent = keydoor ? `key ${stage.key.join(",")}, then door ${stage.door.join(",")}` : (state.target ? state.target.join(",") : "-");
+  const list = $("subgoals");
+  list.innerHTML = "";
+  const subgoals = currentSubgoals();
+  subgoals.forEach((p, i) => {
+    const item = document.createElement("li");
+    item.textContent = `sub-goal ${p.join(",")}`;
+    for (const [label, act] of [["up", -1], ["down", 1], ["remove", 0]]) {
+      const button = document.createElement("button");
+      button.type = "button";
+      button.textContent = label;
+      button.dataset.index = String(i);
+      button.addEventListener("click", () => {
+        if (act === 0) subgoals.splice(i, 1);
+        else if (i + act >= 0 && i + act < subgoals.length) {
+          [subgoals[i], subgoals[i + act]] = [subgoals[i + act], subgoals[i]];
+        }
+        changed();
+      });
+      item.appendChild(button);
+    }
+    list.appendChild(item);
+  });
+}
+
+function scenarioFile() {
+  if (state.info && state.info.task === "keydoor") {
+    return {
+      env: "keydoor",
+      budget_per_subgoal: Number($("budget").value),
+      scenarios: [{name: "page", stages: state.kd.map((subgoals) => ({subgoals}))}],
+    };
+  }
+  const scenario = {name: "page", start: state.start, subgoals: state.subgoals, target: state.target};
+  const file = {order: $("order").value, budget_per_subgoal: Number($("budget").value), scenarios: [scenario]};
+  if (state.info && state.info.task !== "keydoor") file.map = state.info.map;
+  return file;
+}
+
+function changed() {
+  state.result = state.oracle = state.path = state.optimal = null;
+  renderPoints();
+  writeHash();
+  draw();
+}
+
+function writeHash() {
+  const parts = new URLSearchParams();
+  if (state.run) parts.set("run", state.run);
+  if (state.start) parts.set("start", state.start.join(","));
+  if (state.subgoals.length) parts.set("via", state.subgoals.map((p) => p.join(",")).join(";"));
+  if (state.kd.some((s) => s.length)) parts.set("kd", state.kd.map((s) => s.map((p) => p.join(",")).join(";")).join("|"));
+  if (state.target) parts.set("target", state.target.join(","));
+  parts.set("order", $("order").value);
+  parts.set("controller", $("controller").value);
+  parts.set("budget", $("budget").value);
+  history.replaceState(null, "", "#" + parts.toString());
+}
+
+function readHash() {
+  const parts = new URLSearchParams(location.hash.slice(1));
+  const pos = (text) => (text ? text.split(",").map(Number) : null);
+  state.start = pos(parts.get("start"));
+  state.target = pos(parts.get("target"));
+  state.subgoals = parts.get("via") ? parts.get("via").split(";").map(pos) : [];
+  state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos) : [])) : [];
+  for (const key of ["order", "controller", "budget"]) if (parts.get(key)) $(key).value = parts.get(key);
+  return parts.get("run");
+}
+
+// --- clicks
+$("map").addEventListener("click", (event) => {
+  if (!state.info) return;
+  const size = cellSize();
+  const box = $("map").getBoundingClientRect();
+  const x = Math.floor((event.clientX - box.left) / size), y = Math.floor((event.clientY - box.top) / size);
+  if (x < 0 || y < 0 || x >= state.info.width || y >= state.info.height) return;
+  if (stageRows()[y][x] === "#") { showError(`${x},${y} is a wall`); return; }
+  showError("");
+  if (state.info.task === "keydoor") {  // a user sub-goal of the stage shown
+    state.kd[state.stage].push([x, y]);
+    changed();
+    return;
+  }
+  const mode = document.querySelector("input[name=mode]:checked").value;
+  if (mode === "start") state.start = [x, y];
+  else if (mode === "target") state.target = [x, y];
+  else state.subgoals.push([x, y]);
+  const next = {start: "subgoal", subgoal: "subgoal", target: "target"}[mode];
+  if (mode === "start") document.querySelector(`input[value=${next}]`).checked = true;
+  $("placing").textContent = document.querySelector("input[name=mode]:checked").value;
+  changed();
+});
+for (const radio of document.querySelectorAll("input[name=mode]")) {
+  radio.addEventListener("change", () => { $("placing").textContent = radio.value; });
+}
+$("clear").addEventListener("click", () => { state.start = state.target = null; state.subgoals = []; changed(); });
+for (const id of ["order", "controller", "budget"]) $(id).addEventListener("change", changed);
+$("heat").addEventListener("change", draw);
+$("speed").addEventListener("input", () => { $("speed-at").textContent = $("speed").value; });
+$("stage").addEventListener("change", () => {
+  state.stage = Number($("stage").value);
+  if (state.result) { state.path = flatPath(state.result); state.optimal = flatPath(state.oracle); state.shown = state.path.length - 1; }
+  renderPoints();
+  draw();
+});
+
+// --- steering
+async function steer() {
+  showError("");
+  clearInterval(state.timer);
+  const body = {run: state.run, controller: $("controller").value, order: $("order").value};
+  if (state.info.task === "keydoor") delete body.order;  // key-door goes through each stage in the given order
+  else if (!state.start || !state.target) { showError("place a start and a target first"); return; }
+  const file = scenarioFile();
+  try {
+    const [report, oracle] = await Promise.all([
+      api("/api/steer", {...body, scenarios: file}),
+      api("/api/steer", {...body, controller: "oracle", scenarios: file}),
+    ]);
+    show(report.scenarios[0], oracle.scenarios[0]);
+  } catch (err) {
+    showError(err.message);
+  }
+}
+$("steer").addEventListener("click", steer);
+
+function flatPath(result) {
+  if (result.stages) {  // key-door: the stage the page shows
+    return result.stages[state.stage] ? result.stages[state.stage].path : [];
+  }
+  return result.path;
+}
+
+function show(result, oracle) {
+  state.result = result;
+  state.oracle = oracle;
+  state.path = flatPath(result);
+  state.optimal = flatPath(oracle);
+  state.shown = 0;
+  const panel = $("result");
+  panel.className = "";
+  panel.textContent = "steering...";
+  const finish = () => {
+    const unvisited = [];
+    const goals = result.goals_given || [];
+    (result.subgoals_visited_in_training || []).forEach((seen, i) => { if (!seen) unvisited.push(goals[i]); });
+    const ratio = result.optimal_ratio === null || result.optimal_ratio === undefined ? "-" : result.optimal_ratio.toFixed(2);
+    panel.className = result.success ? "ok" : "failed";
+    panel.dataset.steps = String(result.steps);
+    panel.dataset.success = String(result.success);
+    panel.textContent = [
+      result.success ? "success" : "FAILED",
+      `sub-goals reached: ${result.subgoals_reached}/${result.subgoals_total}`,
+      `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
+      `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
+    ].join("\n");
+    document.body.dataset.steered = "done";
+  };
+  document.body.dataset.steered = "running";
+  state.timer = setInterval(() => {
+    if (state.shown >= state.path.length - 1) { clearInterval(state.timer); draw(); finish(); return; }
+    state.shown += 1;
+    draw();
+  }, 1000 / Number($("speed").value));
+  draw();
+}
+
+// --- scenario sets, import and export
+async function loadSet(name) {
+  if (!name) return;
+  state.set = await api(`/api/scenarios/${encodeURIComponent(name)}`);
+  state.setIndex = 0;
+  pickScenario();
+}
+
+function pickScenario() {
+  const set = state.set;
+  if (!set || !set.scenarios.length) return;
+  const s = set.scenarios[state.setIndex];
+  $("which").textContent = `${state.setIndex + 1}/${set.scenarios.length}: ${s.name}`;
+  const keydoor = state.info && state.info.task === "keydoor";
+  if ((set.env === "keydoor") !== keydoor) { showError(`a ${set.env || "grid"} scenario set, but the run is ${state.info.task}`); return; }
+  if (keydoor) state.kd = s.stages.map((st) => (st.subgoals || []).map((p) => [...p]));
+  else { state.start = s.start; state.target = s.target; state.subgoals = s.subgoals || []; }
+  if (set.order) $("order").value = set.order;
+  if (set.budget_per_subgoal) $("budget").value = set.budget_per_subgoal;
+  changed();
+}
+$("sets").addEventListener("change", () => loadSet($("sets").value).catch((e) => showError(e.message)));
+$("prev").addEventListener("click", () => { if (state.set) { state.setIndex = Math.max(0, state.setIndex - 1); pickScenario(); } });
+$("next").addEventListener("click", () => {
+  if (state.set) { state.setIndex = Math.min(state.set.scenarios.length - 1, state.setIndex + 1); pickScenario(); }
+});
+$("import").addEventListener("change", async () => {
+  const file = $("import").files[0];
+  if (!file) return;
+  try {
+    state.set = JSON.parse(await file.text());
+    if (!Array.isArray(state.set.scenarios)) throw new Error("not a scenario file (no 'scenarios' list)");
+    state.setIndex = 0;
+    pickScenario();
+  } catch (err) { showError(`${file.name}: ${err.message}`); }
+});
+$("export").addEventListener("click", () => {
+  const blob = new Blob([JSON.stringify(scenarioFile(), null, 2)], {type: "application/json"});
+  const link = document.createElement("a");
+  link.href = URL.createObjectURL(blob);
+  link.download = "scenario.json";
+  link.click();
+});
+
+// --- runs
+async function pickRun(id) {
+  state.run = id;
+  state.info = await api(`/api/runs/${id.split("/").map(encodeURIComponent).join("/")}`);
+  state.stage = 0;
+  const keydoor = state.info.task === "keydoor";
+  $("stage-pick").hidden = !keydoor;
+  $("stage").innerHTML = keydoor ? state.info.stages.map((_, i) => `<option value="${i}">${i + 1}</option>`).join("") : "";
+  $("hint").textContent = keydoor
+    ? "Click the stage shown to add its sub-goals; each stage then takes its key and its door."
+    : "Click the map to place the start, then sub-goals, then (with target picked) the target.";
+  if (keydoor && state.kd.length !== state.info.stages.length) state.kd = state.info.stages.map(() => []);
+  changed();
+}
+$("run").addEventListener("change", () => pickRun($("run").value).catch((e) => showError(e.message)));
+
+async function boot() {
+  const wanted = readHash();
+  state.runs = await api("/api/runs");
+  const option = (value, text) => { const o = document.createElement("option"); o.value = value; o.textContent = text; return o; };
+  $("run").replaceChildren(...state.runs.map((r) => option(r.id, `${r.id} (${r.task || r.error})`)));
+  const sets = await api("/api/scenarios");
+  $("sets").replaceChildren(option("", "-"), ...sets.map((s) => option(s.name, `${s.name} (${s.env})`)));
+  const first = state.runs.find((r) => r.id === wanted) || state.runs.find((r) => !r.error);
+  if (first) {
+    const keep = {start: state.start, subgoals: state.subgoals, target: state.target, kd: state.kd};
+    $("run").value = first.id;
+    await pickRun(first.id);
+    Object.assign(state, keep);
+    if (state.info.task === "keydoor" && state.kd.length !== state.info.stages.length) {
+      state.kd = state.info.stages.map(() => []);
+    }
+    changed();
+  }
+  document.body.dataset.ready = "yes";
+}
+boot().catch((err) => showError(err.message));
