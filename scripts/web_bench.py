@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "bench" / "web.json"
 SEQUENTIAL, CONCURRENT = 200, 200
 BODY = {
-    "run": ".",
+    "run": None,  # filled in by measure(): the served run's id, its folder's name
     "controller": "subgoal",
     "scenarios": {
         "order": "nearest",
@@ -46,6 +46,7 @@ def _free_port() -> int:
 
 def measure(run_dir: Path) -> dict[str, Any]:
     """Serve ``run_dir`` with `steerable serve` in a process of its own (as a user runs it), then measure."""
+    BODY["run"] = run_dir.resolve().name
     port = _free_port()
     command = [sys.executable, "-m", "steerable.cli", "serve", str(run_dir), "--port", str(port)]
     server = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)

@@ -46,7 +46,13 @@ def test_runs_and_a_run(client):
 
 def test_one_run_served_alone(runs_dir):
     alone = TestClient(create_app(runs_dir / "small"))
-    assert [r["id"] for r in alone.get("/api/runs").json()] == ["."]
+    assert [r["id"] for r in alone.get("/api/runs").json()] == ["small"]  # named by its folder
+    assert alone.get("/api/runs/small").json()["width"] == 20
+    body = {"run": "small", "scenarios": SCENARIO}
+    assert (
+        alone.post("/api/steer", json=body).json()
+        == TestClient(create_app(runs_dir)).post("/api/steer", json=body).json()
+    )
 
 
 @pytest.mark.parametrize("controller", ["subgoal", "policy"])

@@ -52,9 +52,9 @@ class Runs:
             raise InputError(f"{root}: holds no run (no {CONFIG_FILE} in it or below it)")
 
     def ids(self) -> list[str]:
-        """Each run's id: its path relative to ``root`` ("." when ``root`` is the run)."""
+        """Each run's id: its path relative to ``root``, or the folder's name when ``root`` is the run."""
         if (self.root / CONFIG_FILE).is_file():
-            return ["."]
+            return [self.root.name or "run"]
         found = [p.parent for p in self.root.rglob(CONFIG_FILE) if "tb" not in p.relative_to(self.root).parts]
         return sorted(p.relative_to(self.root).as_posix() for p in found)
 
@@ -62,7 +62,7 @@ class Runs:
         """The run's folder; `LookupError` for an id that names no run under ``root`` (``..`` included)."""
         if run_id not in self.ids():  # only ids found under root: nothing a client types reaches elsewhere
             raise LookupError(f"no run {run_id!r} here (runs: {', '.join(self.ids())})")
-        return (self.root / run_id).resolve()
+        return self.root if (self.root / CONFIG_FILE).is_file() else (self.root / run_id).resolve()
 
     def get(self, run_id: str) -> Run:
         path = self.path_of(run_id)
@@ -233,6 +233,10 @@ def create_app(root: str | Path) -> FastAPI:
         data = await _json_body(request)
         result: dict[str, Any] = await run_in_threadpool(steer_serially, data)
         return result
+
+    @app.get("/favicon.ico")
+    def no_icon() -> Response:
+        return Response(status_code=204)
 
     @app.get("/")
     def page() -> FileResponse:
