@@ -233,6 +233,12 @@ class TrainConfig:
             raise InputError("config: the last N episodes are only known after training: use subgoal_schedule 'after'")
         return self
 
+    @property
+    def subgoal_max_grad_norm(self) -> float:
+        """Gradient clipping of the sub-goal network's SIL updates (and of ``shared_matched``'s): ten times
+        ``max_grad_norm``."""
+        return self.max_grad_norm * 10
+
     def to_json(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 

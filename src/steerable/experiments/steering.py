@@ -63,7 +63,7 @@ def steer_scenarios(
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if (controller == "oracle") == (run is not None):
         raise InputError("steer either a run's network or the oracle (with no run)")
-    if order is not None and order not in {o.value for o in Order}:
+    if order is not None and order not in [o.value for o in Order]:  # a list: the order may be any JSON
         raise InputError(f"order must be one of {', '.join(o.value for o in Order)}, got {order!r}")
     if source_env(source) == "keydoor":
         if stages is None and run is None:

@@ -150,7 +150,7 @@ class SubgoalLearner:
             weights=batch.weights,
         )
         grads = self.pi.backward(pi_cache, g_logits)[0] + self.v.backward(v_cache, g_values[:, None])[0]
-        self.adam.step(clip_by_global_norm([flat(grads)], self.config.max_grad_norm * 10))
+        self.adam.step(clip_by_global_norm([flat(grads)], self.config.subgoal_max_grad_norm))
         self.replay.update_priorities(batch.indices, clipped)
         self.stats["subgoal_updates"] += 1
         return {"losses/subgoal_policy": policy_loss, "losses/subgoal_value": value_loss}

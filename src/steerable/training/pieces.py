@@ -80,7 +80,7 @@ def build_pieces(
     shared_steps: PolicyOptimizer | SharedSubgoalSteps = optimizer
     if config.shared_matched:
         shared_steps = SharedSubgoalSteps(
-            optimizer, learning_rate=config.subgoal_learning_rate, max_grad_norm=config.max_grad_norm * 10
+            optimizer, learning_rate=config.subgoal_learning_rate, max_grad_norm=config.subgoal_max_grad_norm
         )
     inverse = InverseLearner(
         nets.inverse,

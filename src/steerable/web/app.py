@@ -31,7 +31,7 @@ from steerable import __version__
 from steerable.envs.keydoor import stage_rows
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_sets
-from steerable.experiments.steering import CONTROLLERS, steer_scenarios
+from steerable.experiments.steering import steer_scenarios
 from steerable.training.runs import CONFIG_FILE, Run, load_run
 
 MAX_BODY = 256 * 1024
@@ -65,10 +65,10 @@ class Runs:
         return self.root if (self.root / CONFIG_FILE).is_file() else (self.root / run_id).resolve()
 
     def get(self, run_id: str) -> Run:
-        path = self.path_of(run_id)
+        """The run, loaded on its first request (the folder is searched only then)."""
         with self._lock:
             if run_id not in self._loaded:
-                self._loaded[run_id] = load_run(path)
+                self._loaded[run_id] = load_run(self.path_of(run_id))
             return self._loaded[run_id]
 
 
@@ -135,15 +135,11 @@ def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
     unknown = sorted(set(data) - STEER_KEYS)
     if unknown:
         raise InputError(f"request body: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(STEER_KEYS))})")
-    controller = data.get("controller", "subgoal")
-    if controller not in CONTROLLERS:
-        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    controller = data.get("controller", "subgoal")  # steer_scenarios checks it, and the order
     run_id = data.get("run")
     if run_id is not None and not isinstance(run_id, str):
         raise InputError("run: a run id from /api/runs, or null for the oracle")
     order = data.get("order")
-    if order is not None and not isinstance(order, str):
-        raise InputError("order: one of nearest, given, optimal")
     scenarios = data.get("scenarios")
     if not isinstance(scenarios, dict):
         raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
