@@ -8,10 +8,10 @@ import argparse
 import re
 import sys
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from steerable.config import default_config, load_config
-from steerable.envs.keydoor import Stage, default_stages, stages_from_file
+from steerable.envs.keydoor import stages_or_default
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError, require_extra
@@ -31,15 +31,7 @@ from steerable.evaluation.scenarios import (
 from steerable.experiments.figures import draw_scenario_set, format_eval_table
 from steerable.files import write_json_atomic
 
-if TYPE_CHECKING:
-    pass
-
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
-
-
-def _load_stages(path: str | None) -> tuple[Stage, ...]:
-    """Key-door stages from ``--map``, or the shipped four."""
-    return stages_from_file(path) if path else default_stages()
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -53,7 +45,7 @@ def train_command(args: argparse.Namespace) -> int:
     config = config.replace(**overrides) if overrides else config
     stages = None
     if args.task == "keydoor":
-        stages = _load_stages(args.map)
+        stages = stages_or_default(args.map)
         task = keydoor_task(stages)
     else:
         grid_map = GridMap.from_file(args.map) if args.map else default_map()

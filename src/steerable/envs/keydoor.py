@@ -78,6 +78,11 @@ def stages_from_file(path: str | Path) -> tuple[Stage, ...]:
     return parse_stages(read_text_file(path, "key-door stages file"), source=str(path))
 
 
+def stages_or_default(path: str | Path | None) -> tuple[Stage, ...]:
+    """The stages in ``path`` (a ``--map`` file), or the shipped four without one."""
+    return stages_from_file(path) if path else default_stages()
+
+
 def default_stages() -> tuple[Stage, ...]:
     """The four shipped stages (``steerable/data/maps/keydoor.txt``, pictured in docs/keydoor.png)."""
     text = (resources.files("steerable") / "data" / "maps" / "keydoor.txt").read_text("utf-8")

@@ -77,12 +77,16 @@ def shipped_sets(env: str | None = None) -> list[str]:
     return [n for n in names if env is None or scenario_env(n) == env]
 
 
+def shipped_set_text(name: str) -> str:
+    """The JSON text of the shipped scenario set ``name`` (one of `shipped_sets`)."""
+    return (resources.files("steerable") / "data" / "scenarios" / f"{name}.json").read_text("utf-8")
+
+
 def _read_source(source: str | Path) -> tuple[str, str]:
     """The text of a scenario file, or of a shipped set by name; returns (label, text)."""
     path = Path(source)
     if not path.exists() and str(source) in shipped_sets():
-        text = (resources.files("steerable") / "data" / "scenarios" / f"{source}.json").read_text("utf-8")
-        return str(source), text
+        return str(source), shipped_set_text(str(source))
     try:
         raw = path.read_bytes()
     except FileNotFoundError:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from steerable.envs.keydoor import Stage, default_stages, stages_from_file
+from steerable.envs.keydoor import Stage, stages_or_default
 from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.controllers import Controller, OracleController
@@ -67,7 +67,7 @@ def steer_scenarios(
         raise InputError(f"order must be one of {', '.join(o.value for o in Order)}, got {order!r}")
     if source_env(source) == "keydoor":
         if stages is None and run is None:
-            stages = _load_stages(map_file)
+            stages = stages_or_default(map_file)
         return _steer_keydoor(source, run=run, order=order, stages=stages, label=label, controller=controller)
     grid_map = None
     if run is not None and run.config.task == "keydoor":
@@ -125,7 +125,3 @@ def _steer_keydoor(
         visit_counts=run.visits_subgoal,
         controller_name="subgoal",
     )
-
-
-def _load_stages(path: str | Path | None) -> tuple[Stage, ...]:
-    return stages_from_file(path) if path else default_stages()

@@ -30,7 +30,7 @@ from starlette.concurrency import run_in_threadpool
 from steerable import __version__
 from steerable.envs.keydoor import stage_rows
 from steerable.errors import InputError
-from steerable.evaluation.scenarios import shipped_sets
+from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
 from steerable.experiments.steering import steer_scenarios
 from steerable.training.runs import CONFIG_FILE, Run, load_run
 
@@ -213,8 +213,7 @@ def create_app(root: str | Path) -> FastAPI:
     def get_scenarios(name: str) -> Response:
         if name not in shipped_sets():
             raise LookupError(f"no shipped scenario set {name!r} (shipped: {', '.join(shipped_sets())})")
-        text = (resources.files("steerable") / "data" / "scenarios" / f"{name}.json").read_text("utf-8")
-        return Response(text, media_type="application/json")
+        return Response(shipped_set_text(name), media_type="application/json")
 
     # Steering is CPU-bound Python: side by side the server's threads only fight for the GIL (200 requests at
     # once took 12.8 s in all that way, 3.0 s one after another; scripts/web_bench.py)
