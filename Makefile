@@ -21,12 +21,13 @@ typecheck:
 readme:
 	$(PY) scripts/update_readme.py
 
-# Re-render results/{grid,keydoor,walls}/report.md and their figures from their results.json (no training).
+# Re-render results/{grid,keydoor,walls,unseen}/report.md and their figures from their results.json (no training).
 report:
 	$(PY) scripts/render_report.py grid
 	$(PY) scripts/render_report.py keydoor
 	$(PY) scripts/render_report.py keydoor results/keydoor-rnd-only --config configs/keydoor-rnd-only.json
 	$(PY) scripts/render_report.py walls
+	$(PY) scripts/render_report.py unseen
 
 # Rewrite BENCHMARKS.md from results/bench/bench.json (the output of `steerable bench --out DIR`).
 benchmarks:

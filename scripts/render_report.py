@@ -1,6 +1,6 @@
 """Re-render report.md and figures/ of a reproduction from its results.json (no training).
 
-Usage: python scripts/render_report.py {grid,keydoor,walls} [DIR] [--config FILE]   (default results/EXPERIMENT;
+Usage: python scripts/render_report.py {grid,keydoor,walls,unseen} [DIR] [--config FILE]   (default results/EXPERIMENT;
 --config names the settings file the reproduction ran with, for the report's command line)
 """
 
@@ -13,11 +13,17 @@ from pathlib import Path
 
 from steerable.experiments.grid_report import write_grid_report
 from steerable.experiments.keydoor_report import write_keydoor_report
+from steerable.experiments.unseen_report import write_unseen_report
 from steerable.experiments.walls_report import write_walls_report
 
 ROOT = Path(__file__).resolve().parent.parent
-WRITERS = {"grid": write_grid_report, "keydoor": write_keydoor_report, "walls": write_walls_report}
-FULL_EPISODES = {"grid": 10_000, "keydoor": 50_000, "walls": 10_000}
+WRITERS = {
+    "grid": write_grid_report,
+    "keydoor": write_keydoor_report,
+    "walls": write_walls_report,
+    "unseen": write_unseen_report,
+}
+FULL_EPISODES = {"grid": 10_000, "keydoor": 50_000, "walls": 10_000, "unseen": 1500}
 
 if __name__ == "__main__":
     args = sys.argv[1:]
@@ -28,7 +34,7 @@ if __name__ == "__main__":
         del args[at : at + 2]
     experiment = args[0] if args else "grid"
     if experiment not in WRITERS:
-        sys.exit(f"usage: {sys.argv[0]} {{grid,keydoor,walls}} [DIR]")
+        sys.exit(f"usage: {sys.argv[0]} {{grid,keydoor,walls,unseen}} [DIR]")
     folder = Path(args[1]) if len(args) > 1 else ROOT / "results" / experiment
     results = json.loads((folder / "results.json").read_text())
     shown = os.path.relpath(folder, ROOT) if folder.resolve().is_relative_to(ROOT) else str(folder)

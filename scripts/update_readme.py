@@ -22,6 +22,7 @@ GRID_RESULTS = ROOT / "results" / "grid" / "results.json"
 KEYDOOR_RESULTS = ROOT / "results" / "keydoor" / "results.json"
 KEYDOOR_RND_ONLY = ROOT / "results" / "keydoor-rnd-only" / "results.json"
 WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
+UNSEEN_RESULTS = ROOT / "results" / "unseen" / "results.json"
 
 
 def oracle_block() -> str:
@@ -84,7 +85,29 @@ def walls_block(results: dict[str, Any] | None = None) -> str:
     return "\n".join([head, "", walls_markdown(results), "", *[f"- {line}" for line in shaping_lines(results)]])
 
 
-BLOCKS = {"oracle": oracle_block, "grid": grid_block, "keydoor": keydoor_block, "walls": walls_block}
+def unseen_block(results: dict[str, Any] | None = None) -> str:
+    """The unseen-maps reproduction's tables: ours per kind of map, then every variant (default: the committed
+    one)."""
+    from steerable.experiments.unseen_report import ANCHORS, unseen_markdown
+
+    results = results if results is not None else json.loads(UNSEEN_RESULTS.read_text())
+    budget = results["budget"]
+    sizes = ", ".join(f"{w} x {h}" for w, h in budget["sizes"])
+    head = (
+        f"{budget['seeds']} seeds x {budget['episodes']:,} training maps per variant; held-out maps at {sizes} and "
+        f"imported Minigrid layouts, {budget['scenarios_per_map']} scenarios each; mean over seeds, range in "
+        "brackets (times in `results/unseen/report.md`):"
+    )
+    return "\n".join([head, "", unseen_markdown(results), "", ANCHORS])
+
+
+BLOCKS = {
+    "oracle": oracle_block,
+    "grid": grid_block,
+    "keydoor": keydoor_block,
+    "walls": walls_block,
+    "unseen": unseen_block,
+}
 
 
 def render(text: str) -> str:

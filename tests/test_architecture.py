@@ -23,9 +23,10 @@ FLOORS = {
     "subgoals": 4,
     "evaluation": 5,
     "training": 5,
-    "experiments": 6,
-    "web": 7,
-    "cli": 8,
+    "unseen": 6,
+    "experiments": 7,
+    "web": 8,
+    "cli": 9,
 }
 """A package (or top-level module) imports only from floors below its own, and from itself."""
 

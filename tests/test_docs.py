@@ -132,3 +132,27 @@ def test_every_picture_the_readme_shows_exists():
     text = ROOT.joinpath("README.md").read_text()
     linked = re.findall(r"\]\(([^)\s]+\.png)\)", text)
     assert linked and [p for p in linked if not (ROOT / p).is_file()] == []
+
+
+def test_committed_unseen_results_match_their_report_and_the_readme_block_ignores_timings():
+    import copy
+    import json
+
+    from steerable.experiments.unseen_report import families_markdown, variants_markdown
+
+    folder = ROOT / "results" / "unseen"
+    results = json.loads((folder / "results.json").read_text())
+    assert results["budget"]["seeds"] == 3 and results["budget"]["episodes"] == 1500, "the full run"
+    report = (folder / "report.md").read_text()
+    assert families_markdown(results) in report and variants_markdown(results) in report
+    assert (folder / "figures" / "unseen_paths.png").is_file()
+    slower = copy.deepcopy(results)
+    slower["wall_seconds"] += 100.0
+    for trial in slower["trials"]:
+        trial["train"]["train_seconds"] += 5.0
+        for entry in trial["sets"]:
+            entry["seconds_per_scenario"] += 0.5
+    from steerable.experiments.unseen import unseen_summary
+
+    slower["summary"] = unseen_summary(slower["trials"], slower["families"])
+    assert update_readme.unseen_block(slower) == update_readme.unseen_block(results)

@@ -36,6 +36,12 @@ _PUBLIC = {
     "OracleController": "steerable.evaluation.controllers",
     "load_scenarios": "steerable.evaluation.scenarios",
     "load_keydoor_scenarios": "steerable.evaluation.scenarios",
+    "generate_map": "steerable.envs.generate",
+    "MapsConfig": "steerable.unseen.train",
+    "train_maps": "steerable.unseen.train",
+    "MapController": "steerable.unseen.runs",
+    "save_maps_run": "steerable.unseen.runs",
+    "open_run": "steerable.unseen.runs",
 }
 """Each public name and the module that defines it."""
 
@@ -43,6 +49,8 @@ __all__ = [
     "Checkpointing",
     "Controller",
     "GridMap",
+    "MapController",
+    "MapsConfig",
     "OracleController",
     "PolicyController",
     "SubgoalController",
@@ -53,17 +61,22 @@ __all__ = [
     "default_map",
     "evaluate",
     "evaluate_keydoor",
+    "generate_map",
     "learn_subgoals",
     "load_keydoor_scenarios",
     "load_run",
     "load_scenarios",
+    "open_run",
+    "save_maps_run",
     "save_run",
     "train",
+    "train_maps",
 ]
 
 if TYPE_CHECKING:
     from steerable.config import TrainConfig, default_config
     from steerable.envs import GridMap, default_map
+    from steerable.envs.generate import generate_map
     from steerable.evaluation.controllers import Controller, OracleController, PolicyController, SubgoalController
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
@@ -71,6 +84,8 @@ if TYPE_CHECKING:
     from steerable.training.checkpoint import Checkpointing
     from steerable.training.loop import TrainResult, train
     from steerable.training.runs import load_run, save_run
+    from steerable.unseen.runs import MapController, open_run, save_maps_run
+    from steerable.unseen.train import MapsConfig, train_maps
 
 
 def __getattr__(name: str) -> Any:

@@ -299,6 +299,14 @@ def config_from_dict(data: dict[str, Any], *, source: str = "config") -> TrainCo
 def load_config(path: str | Path, *, task: str = "grid") -> TrainConfig:
     """Read a JSON or TOML config file (any subset of `TrainConfig`'s fields, over ``task``'s defaults)."""
     path = Path(path)
+    data = read_settings_file(path)
+    if data.get("task", task) != task:
+        raise InputError(f"{path}: a config for task {data['task']!r}, but training {task!r}")
+    return config_from_dict({**default_config(task).to_json(), **data}, source=str(path))
+
+
+def read_settings_file(path: Path) -> dict[str, Any]:
+    """A JSON or TOML file of settings, as a dict; anything else is an `InputError` naming the file."""
     try:
         raw = path.read_bytes().decode("utf-8")
     except FileNotFoundError:
@@ -311,9 +319,7 @@ def load_config(path: str | Path, *, task: str = "grid") -> TrainConfig:
         raise InputError(f"{path}: not valid {'TOML' if path.suffix == '.toml' else 'JSON'}: {err}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: a config is an object of settings")
-    if data.get("task", task) != task:
-        raise InputError(f"{path}: a config for task {data['task']!r}, but training {task!r}")
-    return config_from_dict({**default_config(task).to_json(), **data}, source=str(path))
+    return data
 
 
 def settings_help() -> str:

@@ -18,6 +18,7 @@ from steerable import __version__
 from steerable.cli import commands
 from steerable.cli.commands import EXIT_INPUT, EXIT_INTERNAL
 from steerable.config import settings_help
+from steerable.envs.generate import KINDS
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
 
@@ -68,7 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=settings_help(),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    tr.add_argument("task", choices=["grid", "keydoor"], help="the paper's 2D grid, or the key-door domain")
+    tr.add_argument(
+        "task",
+        choices=["grid", "keydoor", "maps"],
+        help="the paper's 2D grid, the key-door domain, or a stream of generated maps (steers on unseen maps)",
+    )
     tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
     tr.add_argument(
         "--map",
@@ -77,7 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
         "by blank lines (default: the shipped four)",
     )
     tr.add_argument(
-        "--episodes", type=_int_at_least(1), metavar="N", help="training episodes (default 10,000; keydoor 50,000)"
+        "--episodes",
+        type=_int_at_least(1),
+        metavar="N",
+        help="training episodes (default 10,000; keydoor 50,000; maps: 400 maps, one walk each)",
     )
     tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
     tr.add_argument("--config", metavar="FILE", help="JSON or TOML file with any TrainConfig settings")
@@ -100,7 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
     rp.add_argument(
-        "task", choices=["grid", "keydoor", "walls"], help="the 2D grid, the key-door experiment, or walled maps (ours)"
+        "task",
+        choices=["grid", "keydoor", "walls", "unseen"],
+        help="the 2D grid, the key-door experiment, walled maps (ours), or steering on maps never seen (ours)",
     )
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
@@ -132,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
     st.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
+    st.add_argument("--map", metavar="FILE", help="a train-maps run: the ASCII map to steer on (any map to 32 x 32)")
     st.add_argument("--start", required=True, type=_position, metavar="X,Y")
     st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
     st.add_argument("--target", required=True, type=_position, metavar="X,Y")
@@ -156,6 +167,23 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write bench.json and bench.md")
     bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
     bn.set_defaults(handler=commands.bench_command)
+
+    mp = sub.add_parser("maps", help="generate maps (rooms, mazes, obstacles) or import a Minigrid layout")
+    maps_sub = mp.add_subparsers(dest="maps_action", required=True, metavar="ACTION")
+    gen = maps_sub.add_parser("generate", help="a random map whose free cells all connect")
+    gen.add_argument("--kind", required=True, choices=list(KINDS), help="rooms joined by doorways, a maze, obstacles")
+    gen.add_argument("--size", default="16", metavar="W[xH]", help="7 to 32 cells a side (default 16)")
+    gen.add_argument(
+        "--loops", type=float, default=0.0, metavar="P", help="maze: share of inner walls knocked out (default 0)"
+    )
+    gen.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    gen.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
+    gen.set_defaults(handler=commands.maps_generate_command)
+    mg = maps_sub.add_parser("from-minigrid", help="a Minigrid env's layout as an ASCII map (the 'minigrid' extra)")
+    mg.add_argument("env_id", metavar="ENV_ID", help="e.g. MiniGrid-FourRooms-v0, MiniGrid-MultiRoom-N6-v0")
+    mg.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    mg.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
+    mg.set_defaults(handler=commands.maps_minigrid_command)
 
     sc = sub.add_parser("scenarios", help="list the shipped scenario sets, draw one, or draw random ones")
     sc.add_argument("action", choices=["list", "draw", "random"])

@@ -8,6 +8,7 @@ import argparse
 import re
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from steerable.config import default_config, load_config
@@ -15,7 +16,7 @@ from steerable.envs.keydoor import stages_or_default
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError, require_extra
-from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.controllers import Controller, OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import (
@@ -35,6 +36,8 @@ EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
 
 def train_command(args: argparse.Namespace) -> int:
+    if args.task == "maps":
+        return _train_maps(args)
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.training.log import ProgressBar, summary_line
     from steerable.training.loop import train
@@ -62,6 +65,56 @@ def train_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _train_maps(args: argparse.Namespace) -> int:
+    from steerable.config import read_settings_file
+    from steerable.training.log import ProgressBar
+    from steerable.training.runs import CONFIG_FILE
+    from steerable.unseen.runs import save_maps_run
+    from steerable.unseen.train import maps_config_from_dict, train_maps
+
+    if args.map:
+        raise InputError("train maps: trains on generated maps; --map is for grid and keydoor")
+    data = read_settings_file(Path(args.config)) if args.config else {}
+    overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
+    config = maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
+    if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
+        raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
+    with ProgressBar(config.episodes, "train maps") as bar:
+        result = train_maps(config, progress=bar)
+    save_maps_run(result, args.out)
+    s = result.summary
+    print(
+        f"trained on {s['episodes']} maps ({s['env_steps']} env steps, {s['updates']} updates) in "
+        f"{s['train_seconds']:.1f} s; exploration covered {s['mean_coverage']:.0%} of each map; "
+        f"inverse module accuracy {s['inverse_accuracy']:.3f}"
+    )
+    print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def maps_generate_command(args: argparse.Namespace) -> int:
+    from steerable.envs.generate import generate_map, parse_size
+
+    width, height = parse_size(args.size)
+    grid_map = generate_map(args.kind, width, height, args.seed, loops=args.loops)
+    return _write_map(grid_map, args.out)
+
+
+def maps_minigrid_command(args: argparse.Namespace) -> int:
+    from steerable.envs.minigrid_import import from_minigrid
+
+    return _write_map(from_minigrid(args.env_id, args.seed), args.out)
+
+
+def _write_map(grid_map: GridMap, out: Path) -> int:
+    from steerable.files import write_text_atomic
+
+    write_text_atomic(out, "\n".join(grid_map.to_rows()) + "\n")
+    print("\n".join(grid_map.to_rows()))
+    print(f"wrote {out} ({grid_map.describe()}, {len(grid_map.free_cells)} free cells)")
+    return EXIT_OK
+
+
 def evaluate_command(args: argparse.Namespace) -> int:
     from steerable.experiments.steering import steer_scenarios
 
@@ -69,9 +122,9 @@ def evaluate_command(args: argparse.Namespace) -> int:
         raise InputError("evaluate: give either a run directory or --oracle")
     run = None
     if args.run:
-        from steerable.training.runs import load_run
+        from steerable.unseen.runs import open_run
 
-        run = load_run(args.run)
+        run = open_run(args.run)
     report = steer_scenarios(
         args.scenarios,
         run=run,
@@ -151,11 +204,23 @@ def reproduce_command(args: argparse.Namespace) -> int:
     if (args.out / "results.json").exists() and not args.force:
         raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
     run: Callable[..., dict[str, Any]]
-    if args.task == "walls":
+    base: Any = load_config(args.config, task="grid") if args.config and args.task != "unseen" else None
+    if args.task == "unseen":
+        from steerable.config import read_settings_file
+        from steerable.experiments.unseen import VARIANTS, UnseenBudget, reproduce_unseen
+        from steerable.experiments.unseen_report import unseen_markdown, write_unseen_report
+        from steerable.unseen.train import maps_config_from_dict
+
+        budget: Any = UnseenBudget.of(quick=args.quick, seeds=args.seeds)
+        shape = f"{len(VARIANTS)} variants x {budget.seeds} seed(s) x {budget.episodes} training maps"
+        run, write, table = reproduce_unseen, write_unseen_report, unseen_markdown
+        if args.config:
+            base = maps_config_from_dict(read_settings_file(args.config), source=str(args.config))
+    elif args.task == "walls":
         from steerable.experiments.walls import WallsBudget, reproduce_walls
         from steerable.experiments.walls_report import walls_markdown, write_walls_report
 
-        budget: Any = WallsBudget.of(quick=args.quick, seeds=args.seeds)
+        budget = WallsBudget.of(quick=args.quick, seeds=args.seeds)
         shape = f"2 maps x {budget.seeds} seed(s) x {budget.episodes} episodes"
         run, write, table = reproduce_walls, write_walls_report, walls_markdown
     else:
@@ -165,7 +230,6 @@ def reproduce_command(args: argparse.Namespace) -> int:
         budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
         shape = f"{budget.seeds} seed(s) x {budget.episodes} episodes"
         run, write, table = reproduce_grid, write_grid_report, ablation_markdown
-    base = load_config(args.config, task="grid") if args.config else None
     print(f"reproducing the {args.task} experiment: {shape}", file=sys.stderr)
     results = run(budget=budget, base=base, log=lambda line: print(line, file=sys.stderr, flush=True))
     command = f"steerable reproduce {args.task} --out {args.out}" + (" --quick" if args.quick else "")
@@ -215,9 +279,21 @@ def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
     from steerable.experiments.figures import draw_steered, path_ascii
     from steerable.experiments.steering import run_controller
-    from steerable.training.runs import load_run
+    from steerable.unseen.runs import MapsRun, open_run
 
-    run = load_run(args.run)
+    run = open_run(args.run)
+    if isinstance(run, MapsRun):
+        if args.controller != "subgoal":
+            raise InputError("steer: a train-maps run steers its sub-goal network (--controller subgoal)")
+        grid_map = GridMap.from_file(args.map) if args.map else default_map()
+        steerer: Controller = run.controller(grid_map)
+        budget = args.budget or max(DEFAULT_BUDGET, len(grid_map.free_cells))
+        visits = None
+    else:
+        if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):
+            raise InputError(f"{args.map}: not the map the run was trained on ({run.grid_map.describe()})")
+        grid_map, steerer = run.grid_map, run_controller(run, args.controller)
+        budget, visits = args.budget or DEFAULT_BUDGET, run.visits_subgoal
     data = {
         "scenarios": [
             {
@@ -229,7 +305,7 @@ def steer_command(args: argparse.Namespace) -> int:
         ]
     }
     try:
-        scenario_set = parse_scenarios(data, source="steer", grid_map=run.grid_map)
+        scenario_set = parse_scenarios(data, source="steer", grid_map=grid_map)
     except InputError as err:  # name the flag, not the scenario-file field it became
         message = re.sub(
             r"steer: scenario 'steer' \(#0\): field 'subgoals\[(\d+)\]'",
@@ -239,21 +315,21 @@ def steer_command(args: argparse.Namespace) -> int:
         message = re.sub(r"steer: scenario 'steer' \(#0\): field '(start|target)'", r"--\1", message)
         raise InputError(f"steer: {message}") from None
     result = run_scenario(
-        run_controller(run, args.controller),
+        steerer,
         scenario_set.scenarios[0],
-        grid_map=run.grid_map,
+        grid_map=grid_map,
         order=Order(args.order),
-        budget_per_subgoal=args.budget or DEFAULT_BUDGET,
-        visit_counts=run.visits_subgoal,
+        budget_per_subgoal=budget,
+        visit_counts=visits,
     )
-    print(path_ascii(run.grid_map, scenario_set.scenarios[0], result.path))
+    print(path_ascii(grid_map, scenario_set.scenarios[0], result.path))
     print(
         f"{'success' if result.success else 'FAILED'}: sub-goals {result.subgoals_reached}/{result.subgoals_total}, "
         f"steps {result.steps}, optimal steps {result.optimal_steps} (ratio {result.optimal_ratio:.2f})"
         + (", left the grid" if result.left_grid else "")
     )
     if args.png:
-        draw_steered(run.grid_map, scenario_set.scenarios[0], result, args.png)
+        draw_steered(grid_map, scenario_set.scenarios[0], result, args.png)
         print(f"wrote {args.png}")
     return EXIT_OK
 

@@ -64,6 +64,8 @@ class ScenarioSet:
     order: Order = DEFAULT_ORDER
     budget_per_subgoal: int = DEFAULT_BUDGET
     source: str = "<memory>"
+    budget_given: bool = True
+    """Whether the file set ``budget_per_subgoal`` (False: the default was taken)."""
 
     def __len__(self) -> int:
         return len(self.scenarios)
@@ -181,7 +183,7 @@ def parse_scenarios(data: Any, *, source: str = "<memory>", grid_map: GridMap | 
             raise fail("name", f"{scenario.name!r} is used twice", f"scenario {scenario.name!r} (#{i}): ")
         seen.add(scenario.name)
         scenarios.append(scenario)
-    return ScenarioSet(tuple(scenarios), the_map, Order(order_value), budget, source)
+    return ScenarioSet(tuple(scenarios), the_map, Order(order_value), budget, source, "budget_per_subgoal" in data)
 
 
 def _fail_in(source: str) -> Any:

@@ -143,7 +143,7 @@ def draw_steered(grid_map: GridMap, scenario: Scenario, result: ScenarioResult, 
     draw_scenario(ax, grid_map, scenario, path=result.path)
     ax.set_title(f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def draw_scenario_set(
@@ -172,7 +172,7 @@ def draw_scenario_set(
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def draw_heatmaps(panels: Sequence[tuple[str, GridMap, np.ndarray]], out: str | Path) -> Path:
@@ -183,7 +183,7 @@ def draw_heatmaps(panels: Sequence[tuple[str, GridMap, np.ndarray]], out: str | 
         draw_map(ax, grid_map, heat=np.log1p(np.asarray(counts, dtype=float)))
         ax.set_title(title, fontsize=8)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def draw_training_curves(runs: Sequence[Sequence[dict[str, float]]], out: str | Path) -> Path:
@@ -203,10 +203,10 @@ def draw_training_curves(runs: Sequence[Sequence[dict[str, float]]], out: str | 
         ax.tick_params(labelsize=7)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
-def _save(fig: Figure, out: str | Path) -> Path:
+def save_figure(fig: Figure, out: str | Path) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
@@ -247,7 +247,7 @@ def draw_keydoor_stages(
             title = f"stage {k + 1}" + ("" if path is not None or not label else " (not reached)")
             ax.set_title(f"{label}\n{title}" if label and k == 0 else title, fontsize=8, loc="left")
     fig.tight_layout()
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def draw_keydoor_scenarios(

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,6 +23,7 @@ from steerable.evaluation.scenarios import (
 
 if TYPE_CHECKING:
     from steerable.training.runs import Run
+    from steerable.unseen.runs import MapsRun
 
 CONTROLLERS = ("subgoal", "policy", "oracle")
 """Who steers: the sub-goal network, the policy network (goal-blind), or BFS."""
@@ -49,7 +51,7 @@ def run_controller(run: Run, which: str) -> Controller:
 def steer_scenarios(
     source: ScenarioSource,
     *,
-    run: Run | None = None,
+    run: Run | MapsRun | None = None,
     controller: str = "subgoal",
     order: str | None = None,
     map_file: str | Path | None = None,
@@ -65,6 +67,10 @@ def steer_scenarios(
         raise InputError("steer either a run's network or the oracle (with no run)")
     if order is not None and order not in [o.value for o in Order]:  # a list: the order may be any JSON
         raise InputError(f"order must be one of {', '.join(o.value for o in Order)}, got {order!r}")
+    from steerable.unseen.runs import MapsRun
+
+    if isinstance(run, MapsRun):
+        return _steer_on_any_map(source, run, controller=controller, order=order, map_file=map_file, label=label)
     if source_env(source) == "keydoor":
         if stages is None and run is None:
             stages = stages_or_default(map_file)
@@ -94,6 +100,33 @@ def steer_scenarios(
         order=Order(order) if order else None,
         controller_name=controller,
         visit_counts=visits,
+    )
+
+
+def _steer_on_any_map(
+    source: ScenarioSource, run: MapsRun, *, controller: str, order: str | None, map_file: str | Path | None, label: str
+) -> EvalReport:
+    """A train-maps run steers on the scenarios' own map (or ``map_file``), which it need not have seen."""
+    from steerable.unseen.runs import check_map_size
+
+    if controller != "subgoal":
+        raise InputError("a train-maps run steers its sub-goal network (controller subgoal)")
+    if source_env(source) != "grid":
+        raise InputError(f"{label}: a train-maps run steers on grid maps, not key-door stages")
+    grid_map = GridMap.from_file(map_file) if map_file else None
+    if isinstance(source, dict):
+        scenario_set = parse_scenarios(source, source=label, grid_map=grid_map)
+    else:
+        scenario_set = load_scenarios(source, grid_map=grid_map)
+    check_map_size(scenario_set.grid_map)
+    if not scenario_set.budget_given:  # a long leg of a big maze can outrun the default 100 steps
+        budget = max(scenario_set.budget_per_subgoal, len(scenario_set.grid_map.free_cells))
+        scenario_set = replace(scenario_set, budget_per_subgoal=budget)
+    return evaluate(
+        run.controller(scenario_set.grid_map),
+        scenario_set,
+        order=Order(order) if order else None,
+        controller_name=controller,
     )
 
 

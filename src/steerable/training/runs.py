@@ -42,6 +42,8 @@ RUN_VERSION = 1
 CONFIG_FILE = "config.json"
 PAIRS_FILE = "subgoal_pairs.safetensors"
 PAIRS_FORMAT = "steerable-subgoal-pairs"
+MAPS_TASK = "maps"
+"""The ``task`` of a run header written by `steerable train maps`."""
 
 
 @dataclass
@@ -81,6 +83,24 @@ def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
     return {"stages": [stage_rows(stage) for stage in stages]}
 
 
+def new_run_dir(out: str | Path) -> Path:
+    """Create the run directory ``out``, refusing one that already holds a run."""
+    out = Path(out)
+    if (out / CONFIG_FILE).exists():
+        raise InputError(f"{out}: already holds a run; choose another --out or remove it first")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def save_module(file: Path, name: str, module: torch.nn.Module) -> None:
+    """One network's weights as safetensors, tagged with the run format and the network's name."""
+    meta = {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__, "network": name}
+    tensors = {k: v.detach().clone().contiguous() for k, v in module.state_dict().items()}
+    save_file(tensors, str(file), metadata=meta)
+
+
 def save_run(
     result: TrainResult,
     out: str | Path,
@@ -90,16 +110,9 @@ def save_run(
 ) -> Path:
     """Write ``result`` to a new run directory ``out`` (refused if ``out`` already holds a run); a key-door
     run needs the ``stages`` it was trained on."""
-    out = Path(out)
-    if (out / CONFIG_FILE).exists():
-        raise InputError(f"{out}: already holds a run; choose another --out or remove it first")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-    meta = {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__}
+    out = new_run_dir(out)
     for name, module in result.nets.modules().items():
-        tensors = {k: v.detach().clone().contiguous() for k, v in module.state_dict().items()}
-        save_file(tensors, str(out / f"{name}.safetensors"), metadata={**meta, "network": name})
+        save_module(out / f"{name}.safetensors", name, module)
     write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in result.metrics))
     _write_tensorboard(out / "tb", result.metrics)
     write_json_atomic(
@@ -140,9 +153,8 @@ def _write_tensorboard(folder: Path, rows: list[dict[str, float]]) -> None:
     writer.close()
 
 
-def load_run(path: str | Path) -> Run:
-    """Read a run directory; any missing, foreign or corrupt part is an `InputError` naming the file."""
-    path = Path(path)
+def read_header(path: Path) -> dict[str, Any]:
+    """A run directory's config.json, checked for format and version."""
     if not path.is_dir():
         raise InputError(f"{path}: no such run directory")
     config_path = path / CONFIG_FILE
@@ -158,6 +170,16 @@ def load_run(path: str | Path) -> Run:
         raise InputError(
             f"{config_path}: run format version {header.get('version')}, this steerable reads {RUN_VERSION}"
         )
+    return header
+
+
+def load_run(path: str | Path) -> Run:
+    """Read a run directory; any missing, foreign or corrupt part is an `InputError` naming the file."""
+    path = Path(path)
+    header = read_header(path)
+    config_path = path / CONFIG_FILE
+    if header.get("task") == MAPS_TASK:
+        raise InputError(f"{path}: a train-maps run, which steers on any map (steerable.unseen.runs.open_run reads it)")
     try:
         config = config_from_dict(header["config"], source=str(config_path))
         stages = None
@@ -173,7 +195,7 @@ def load_run(path: str | Path) -> Run:
     grid_map = task.grid_map
     nets = build_networks(config, task)
     for name, module in nets.modules().items():
-        _load_module(path / f"{name}.safetensors", name, module)
+        load_module(path / f"{name}.safetensors", name, module)
     try:
         visits = json.loads((path / "visits.json").read_text("utf-8"))
         visits_all = np.asarray(visits["all"], dtype=np.int64)
@@ -201,7 +223,7 @@ def load_run(path: str | Path) -> Run:
     return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages, pairs)
 
 
-def _load_module(file: Path, name: str, module: torch.nn.Module) -> None:
+def load_module(file: Path, name: str, module: torch.nn.Module) -> None:
     if not file.exists():
         raise InputError(f"{file}: missing checkpoint")
     try:

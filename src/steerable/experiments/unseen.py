@@ -1,0 +1,204 @@
+"""Steering on maps never seen (ours, issue 16), as library functions that return plain data.
+
+Each variant of `steerable train maps` trains on its stream of generated maps (squares of 7 to 12 cells), once
+per seed, and is steered by the paper's protocol through random scenarios (1-3 sub-goals, a quarter round
+trips) on held-out maps: rooms, mazes without and with loops and obstacle fields of 12 x 12, 24 x 16 and
+32 x 32, from a seed stream no training map is drawn from, and Minigrid's FourRooms and MultiRoom layouts
+(imported with `from_minigrid`, never trained on; only with the ``minigrid`` extra). The sub-goal budget is a
+map's free-cell count: a leg of a 32 x 32 maze can be longer than the default 100 steps.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from importlib.util import find_spec
+from typing import Any
+
+import numpy as np
+import torch
+
+from steerable.envs.generate import family_map
+from steerable.envs.maps import GridMap
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.scenarios import ScenarioSet, random_scenarios, scenario_set_to_json
+from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.unseen.net import MapPlanner, move_model_errors
+from steerable.unseen.runs import MapController
+from steerable.unseen.train import MapsConfig, maps_config_from_dict, train_maps
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    "ours": {},
+    "forward_only": {"bidirectional": False},
+    "sigmoid_gradient": {"move_gradient": "sigmoid"},
+    "sil": {"loss": "sil"},
+    "patch": {"network": "patch"},
+}
+VARIANT_LABELS = {
+    "ours": "value iteration over a learned move model, Bellman backups on bi-directional D_s (ours, default)",
+    "forward_only": "the same, forward editing only",
+    "sigmoid_gradient": "the same, the move model's gradient through the sigmoid's own slope",
+    "sil": "the same network, the paper's SIL loss on bi-directional hindsight returns",
+    "patch": "local 5 x 5 wall patch + goal offset, an MLP, Bellman backups",
+}
+FAMILY_LABELS = {
+    "rooms": "rooms joined by doorways",
+    "maze": "mazes without loops",
+    "maze-loops": "mazes with loops",
+    "obstacles": "scattered obstacles",
+    "MiniGrid-FourRooms-v0": "Minigrid FourRooms (imported)",
+    "MiniGrid-MultiRoom-N6-v0": "Minigrid MultiRoom-N6 (imported)",
+}
+GENERATED = ("rooms", "maze", "maze-loops", "obstacles")
+MINIGRID = ("MiniGrid-FourRooms-v0", "MiniGrid-MultiRoom-N6-v0")
+HELD_OUT_SEED = 10_000
+"""Held-out maps and their scenarios are drawn from seeds 10,000 on, on a stream of their own."""
+
+
+@dataclass(frozen=True)
+class UnseenBudget:
+    """How big a reproduction is."""
+
+    episodes: int
+    seeds: int
+    sizes: tuple[tuple[int, int], ...]
+    maps_per_size: int
+    scenarios_per_map: int
+    minigrid_maps: int
+
+    @classmethod
+    def of(cls, *, quick: bool, seeds: int | None) -> UnseenBudget:
+        if quick:
+            return cls(400, seeds or 1, ((12, 12), (32, 32)), 1, 5, 1)
+        return cls(MapsConfig().episodes, seeds or 3, ((12, 12), (24, 16), (32, 32)), 3, 10, 5)
+
+
+def held_out_sets(budget: UnseenBudget) -> list[tuple[str, str, ScenarioSet]]:
+    """``(family, map name, scenarios)`` of every held-out map; Minigrid's only with the ``minigrid`` extra."""
+    out = []
+    for family in GENERATED:
+        for width, height in budget.sizes:
+            for k in range(budget.maps_per_size):
+                seed = HELD_OUT_SEED + k
+                grid_map = family_map(family, width, height, seed, stream="heldout")
+                out.append((family, f"{family}-{width}x{height}-{seed}", _scenarios(grid_map, budget, seed)))
+    if find_spec("minigrid") is not None:
+        from steerable.envs.minigrid_import import from_minigrid
+
+        for env_id in MINIGRID:
+            for k in range(budget.minigrid_maps):
+                seed = HELD_OUT_SEED + k
+                grid_map = from_minigrid(env_id, seed)
+                out.append((env_id, f"{env_id}-{seed}", _scenarios(grid_map, budget, seed)))
+    return out
+
+
+def _scenarios(grid_map: GridMap, budget: UnseenBudget, seed: int) -> ScenarioSet:
+    drawn = random_scenarios(
+        GridMap(grid_map.width, grid_map.height, grid_map.walls), count=budget.scenarios_per_map, seed=seed
+    )
+    return replace(drawn, budget_per_subgoal=max(100, len(grid_map.free_cells)))
+
+
+def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
+    """Train one variant for one seed and steer it on every held-out map."""
+    result = train_maps(config)
+    torch.set_num_threads(1)
+    sets = held_out_sets(budget)
+    out: dict[str, Any] = {"train": result.summary, "sets": []}
+    for family, name, scenario_set in sets:
+        controller = MapController(result.net, scenario_set.grid_map)
+        started = time.perf_counter()
+        report = evaluate(controller, scenario_set, controller_name="subgoal")
+        seconds = (time.perf_counter() - started) / len(scenario_set)
+        entry = {
+            "family": family,
+            "map": name,
+            "size": [scenario_set.grid_map.width, scenario_set.grid_map.height],
+            "seconds_per_scenario": seconds,
+            "scenario_file": scenario_set_to_json(scenario_set),
+            **report.to_json(),
+        }
+        if isinstance(result.net, MapPlanner):
+            walls = torch.from_numpy(scenario_set.grid_map.wall_mask[None])
+            entry["move_model"] = move_model_errors(result.net, walls)
+        out["sets"].append(entry)
+    return out
+
+
+def _job(payload: tuple[str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
+    name, config_data, budget_data = payload
+    budget = UnseenBudget(**{**budget_data, "sizes": tuple(tuple(s) for s in budget_data["sizes"])})
+    config = maps_config_from_dict(config_data)
+    return {"variant": name, "seed": config.seed, **unseen_trial(config, budget)}
+
+
+def reproduce_unseen(
+    *, budget: UnseenBudget, base: MapsConfig | None = None, workers: int = 2, log: Callable[[str], None] = print
+) -> dict[str, Any]:
+    """Every variant x seed in worker processes; returns the ``results.json`` data."""
+    started = time.perf_counter()
+    base = replace(base or MapsConfig(), episodes=budget.episodes)
+    budget_data = {**budget.__dict__, "sizes": [list(s) for s in budget.sizes]}
+    payloads = [
+        (name, replace(base, seed=seed, **overrides).to_dict(), budget_data)
+        for name, overrides in VARIANTS.items()
+        for seed in range(budget.seeds)
+    ]
+    done: list[dict[str, Any]] = [{} for _ in payloads]
+
+    def finished(k: int, trial: dict[str, Any]) -> None:
+        done[k] = trial
+        rate = np.mean([s["summary"]["success_rate"] for s in trial["sets"]])
+        log(
+            f"{trial['variant']} seed {trial['seed']}: mean success {rate:.0%} "
+            f"({trial['train']['train_seconds']:.0f} s)"
+        )
+
+    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished)
+    families = list(dict.fromkeys(s["family"] for s in done[0]["sets"]))
+    return {
+        "experiment": "unseen",
+        "machine": machine_info(),
+        "budget": budget_data,
+        "config": base.to_dict(),
+        "variants": {name: {**base.to_dict(), **VARIANTS[name]} for name in VARIANTS},
+        "families": families,
+        "wall_seconds": time.perf_counter() - started,
+        "summary": unseen_summary(done, families),
+        "trials": done,
+    }
+
+
+def unseen_summary(trials: list[dict[str, Any]], families: list[str]) -> dict[str, Any]:
+    """``{VARIANT: {FAMILY: {metric: [per seed]}}}``: success over the family's scenarios, steps/optimal over its
+    successful ones, the slowest steering of a scenario, and the move model's wrong wall moves."""
+    out: dict[str, Any] = {}
+    for name in VARIANTS:
+        runs = sorted((t for t in trials if t["variant"] == name), key=lambda t: t["seed"])
+        out[name] = {"train_seconds": [t["train"]["train_seconds"] for t in runs]}
+        for family in [*families, "all"]:
+            metrics: dict[str, list[float | None]] = {
+                "success_rate": [],
+                "mean_optimal_ratio": [],
+                "scenarios": [],
+                "max_seconds_per_scenario": [],
+                "wall_moves_wrong": [],
+            }
+            for t in runs:
+                sets = [s for s in t["sets"] if family in ("all", s["family"])]
+                scenarios = [r for s in sets for r in s["scenarios"]]
+                ratios = [r["steps"] / r["optimal_steps"] for r in scenarios if r["success"] and r["optimal_steps"]]
+                metrics["success_rate"].append(float(np.mean([r["success"] for r in scenarios])))
+                metrics["mean_optimal_ratio"].append(float(np.mean(ratios)) if ratios else None)
+                metrics["scenarios"].append(len(scenarios))
+                metrics["max_seconds_per_scenario"].append(max(s["seconds_per_scenario"] for s in sets))
+                wrong = [
+                    s["move_model"]["wall_moves_wrong"] / max(1, s["move_model"]["wall_moves"])
+                    for s in sets
+                    if "move_model" in s
+                ]
+                metrics["wall_moves_wrong"].append(float(np.mean(wrong)) if wrong else None)
+            out[name][family] = metrics
+    return out

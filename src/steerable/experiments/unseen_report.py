@@ -1,0 +1,167 @@
+"""report.md, figures and the README's tables of `steerable reproduce unseen`, from its results (plain data)."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from steerable.evaluation.scenarios import parse_scenarios
+from steerable.experiments.figures import draw_scenario, format_spread, save_figure
+from steerable.experiments.unseen import FAMILY_LABELS, VARIANT_LABELS, VARIANTS
+from steerable.files import write_json_atomic, write_text_atomic
+
+ANCHORS = (
+    "Anchors, all trained by imitating BFS-optimal paths: Value Iteration Networks (reruns) reach 99.7% / 97.0% / "
+    "91.1% of unseen 8 x 8 / 16 x 16 / 28 x 28 maps; Gated Path Planning Networks 99.8% success and 99.7% optimal "
+    "on 15 x 15 mazes with 100,000 training mazes, about 97.8% on 28 x 28. Our bar: at least 90% success at mean "
+    "steps/optimal <= 1.15 on every kind of map; our aim: 97% at <= 1.05."
+)
+
+
+def _verdict(success: list[float | None], ratio: list[float | None]) -> str:
+    worst_success = min((s for s in success if s is not None), default=0.0)
+    worst_ratio = max((r for r in ratio if r is not None), default=float("inf"))
+    if worst_success >= 0.97 and worst_ratio <= 1.05:
+        return "aim met"
+    if worst_success >= 0.90 and worst_ratio <= 1.15:
+        return "bar met"
+    return "below the bar"
+
+
+def families_markdown(results: dict[str, Any], variant: str = "ours", *, timings: bool = True) -> str:
+    """Per kind of held-out map: the variant's success and steps/optimal, against the bar (every seed)."""
+    summary = results["summary"][variant]
+    head = "| held-out maps | scenarios per seed | success | steps/optimal (successful) | bar (90%, 1.15) |"
+    rule = "|---|---|---|---|---|"
+    if timings:
+        head, rule = head + " slowest scenario |", rule + "---|"
+    rows = [head, rule]
+    for family in [*results["families"], "all"]:
+        m = summary[family]
+        label = FAMILY_LABELS.get(family, family) if family != "all" else "**all**"
+        row = (
+            f"| {label} | {m['scenarios'][0]} | {format_spread(m['success_rate'], '.1%')} | "
+            f"{format_spread(m['mean_optimal_ratio'], '.3f')} | "
+            f"{_verdict(m['success_rate'], m['mean_optimal_ratio'])} |"
+        )
+        if timings:
+            row += f" {max(m['max_seconds_per_scenario']):.2f} s |"
+        rows.append(row)
+    return "\n".join(rows)
+
+
+def variants_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
+    """Every variant over all held-out maps: what we tried, measured on the same maps."""
+    head = "| sub-goal network | success | steps/optimal (successful) | wall moves it believes open |"
+    rule = "|---|---|---|---|"
+    if timings:
+        head, rule = head + " training time |", rule + "---|"
+    rows = [head, rule]
+    for name in VARIANTS:
+        m = results["summary"][name]["all"]
+        row = (
+            f"| {VARIANT_LABELS[name]} | {format_spread(m['success_rate'], '.1%')} | "
+            f"{format_spread(m['mean_optimal_ratio'], '.3f')} | {format_spread(m['wall_moves_wrong'], '.1%')} |"
+        )
+        if timings:
+            row += f" {format_spread(results['summary'][name]['train_seconds'], '.0f')} s |"
+        rows.append(row)
+    return "\n".join(rows)
+
+
+def unseen_markdown(results: dict[str, Any]) -> str:
+    """The tables the README shows (no timings: a rerun leaves them current)."""
+    return "\n".join([families_markdown(results, timings=False), "", variants_markdown(results, timings=False)])
+
+
+def draw_unseen_figures(results: dict[str, Any], figures: Path) -> list[Path]:
+    """Seed 0 of ours: the first scenario on the largest held-out map of every kind, with its steered path."""
+    trial = next(t for t in results["trials"] if t["variant"] == "ours" and t["seed"] == 0)
+    panels = []
+    for family in results["families"]:
+        sets = [s for s in trial["sets"] if s["family"] == family]
+        largest = max(sets, key=lambda s: s["size"][0] * s["size"][1])
+        panels.append((family, largest))
+    columns = min(3, len(panels))
+    rows = -(-len(panels) // columns)
+    fig = Figure(figsize=(3.4 * columns, 3.7 * rows))
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[len(panels) :]:
+        ax.set_axis_off()
+    for ax, (family, entry) in zip(axes, panels, strict=False):
+        scenario_set = parse_scenarios(entry["scenario_file"], source=entry["map"])
+        result = entry["scenarios"][0]
+        draw_scenario(ax, scenario_set.grid_map, scenario_set.scenarios[0], path=result["path"])
+        ok = "" if result["success"] else ", failed"
+        ax.set_title(
+            f"{FAMILY_LABELS.get(family, family)}\n{entry['size'][0]} x {entry['size'][1]}: "
+            f"{result['steps']} steps (optimal {result['optimal_steps']}{ok})",
+            fontsize=7,
+        )
+    fig.tight_layout()
+    return [save_figure(fig, figures / "unseen_paths.png")]
+
+
+def unseen_report_markdown(results: dict[str, Any], *, command: str) -> str:
+    budget = results["budget"]
+    sizes = ", ".join(f"{w} x {h}" for w, h in budget["sizes"])
+    minigrid = [f for f in results["families"] if f.startswith("MiniGrid")]
+    imported = (
+        f" and {budget['minigrid_maps']} layouts each of {', '.join(minigrid)} (`steerable maps from-minigrid`)"
+        if minigrid
+        else " (Minigrid layouts left out: the `minigrid` extra was not installed)"
+    )
+    return "\n".join(
+        [
+            "# Steering on maps never seen",
+            "",
+            f"`{command}`: {budget['seeds']} seed(s) per variant, each `steerable train maps --episodes "
+            f"{budget['episodes']}` (square training maps of 7 to 12 cells a side, rooms, mazes with and without "
+            f"loops, obstacles), {results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores. "
+            f"Held-out maps, from a seed stream no training map comes from: {budget['maps_per_size']} of each kind "
+            f"at {sizes}{imported}; {budget['scenarios_per_map']} random scenarios on each (1-3 sub-goals, a quarter "
+            "round trips), a sub-goal budget of the map's free cells. Means over seeds, range in brackets.",
+            "",
+            "## Ours, per kind of map",
+            "",
+            families_markdown(results),
+            "",
+            ANCHORS,
+            "",
+            "## What we tried, on the same maps",
+            "",
+            variants_markdown(results),
+            "",
+            "'Wall moves it believes open': the share of moves into a wall that the network's move model "
+            "(thresholded at 0.5) takes for open, on the held-out maps (value-iteration variants only).",
+            "",
+            "## Steered paths (ours, seed 0)",
+            "",
+            "![steered paths on unseen maps](figures/unseen_paths.png)",
+            "",
+        ]
+    )
+
+
+def _trimmed(results: dict[str, Any]) -> dict[str, Any]:
+    """Every number, but the paths of ours, seed 0 only (the figure's): megabytes otherwise."""
+    trimmed = copy.deepcopy(results)
+    for trial in trimmed["trials"]:
+        keep = trial["variant"] == "ours" and trial["seed"] == 0
+        for entry in trial["sets"]:
+            for scenario in entry["scenarios"]:
+                scenario.pop("goals_given", None)
+                if not keep:
+                    scenario.pop("path", None)
+    return trimmed
+
+
+def write_unseen_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
+    """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
+    out_dir = Path(out_dir)
+    draw_unseen_figures(results, out_dir / "figures")
+    write_json_atomic(out_dir / "results.json", _trimmed(results), indent=None)
+    return write_text_atomic(out_dir / "report.md", unseen_report_markdown(results, command=command))

@@ -1,0 +1,169 @@
+"""Map-conditioned sub-goal networks: what steers on a map it never saw.
+
+`MapPlanner` (ours) is a value iteration network (Tamar et al., 2016) whose transition model is learned and
+local: a small convolution reads the walls around each cell and says, for each of the four moves, how likely
+the move is to leave the cell. Value iteration over that model gives Q(s, a; g) for every cell at once, with
+``-1`` a step and ``0`` at the goal, so a value is minus the steps left. Nothing in it knows the map's size, so
+what it learns on small maps runs on any map up to 32 x 32; value iteration runs until the values settle.
+
+`PatchNet`, the alternative we measured against it, sees only a local wall patch beside the goal offset.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+from torch.nn import functional
+
+from steerable.envs.maps import MOVES
+
+NUM_ACTIONS = 4
+
+
+def map_planes(walls: torch.Tensor) -> torch.Tensor:
+    """Walls (B, H, W) as the input planes (B, 2, H + 2, W + 2): wall, and outside the map."""
+    wall = functional.pad(walls.float(), (1, 1, 1, 1), value=0.0)
+    outside = functional.pad(torch.zeros_like(walls, dtype=torch.float32), (1, 1, 1, 1), value=1.0)
+    return torch.stack([wall, outside], dim=1)
+
+
+def neighbour_values(values: torch.Tensor, floor: float) -> torch.Tensor:
+    """Values (B, H, W) of the cell each move leads to (B, 4, H, W); ``floor`` beyond the map's edge."""
+    padded = functional.pad(values, (1, 1, 1, 1), value=floor)
+    height, width = values.shape[1:]
+    return torch.stack([padded[:, 1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width] for dx, dy in MOVES], dim=1)
+
+
+class MapPlanner(nn.Module):
+    """Q(s, a; g, map) by value iteration over a learned local move model (see the module's doc)."""
+
+    def __init__(self, hidden: int = 16) -> None:
+        super().__init__()
+        self.model = nn.Sequential(
+            nn.Conv2d(2, hidden, 3),
+            nn.ReLU(),
+            nn.Conv2d(hidden, hidden, 1),
+            nn.ReLU(),
+            nn.Conv2d(hidden, NUM_ACTIONS, 1),
+        )
+
+    def move_logits(self, walls: torch.Tensor) -> torch.Tensor:
+        """Logits (B, 4, H, W) that each move leaves its cell (rather than bumping into a wall)."""
+        return self.model(map_planes(walls))
+
+    @staticmethod
+    def moves_for_learning(logits: torch.Tensor) -> torch.Tensor:
+        """Move probabilities whose gradient is linear in the logits (a straight-through estimator).
+
+        Forward, ``sigmoid(logits)``. Backward, ``d/d logits = 1/4`` (the sigmoid's slope at 0) everywhere: with
+        the sigmoid's own slope, the Bellman error of a bump into a wall vanished once the many open moves had
+        saturated the logits, and walls stayed open (``MapsConfig.move_gradient = "sigmoid"``, a variant of
+        `steerable reproduce unseen`).
+        """
+        return torch.sigmoid(logits).detach() + 0.25 * (logits - logits.detach())
+
+    @staticmethod
+    def floor(walls: torch.Tensor) -> float:
+        """The value of 'never': below any path's length on a map of this size."""
+        return -2.0 * walls.shape[1] * walls.shape[2]
+
+    def q_values(self, moves: torch.Tensor, values: torch.Tensor, floor: float) -> torch.Tensor:
+        """One Bellman backup: Q (B, 4, H, W) from move probabilities and the values (B, H, W)."""
+        return -1.0 + moves * neighbour_values(values, floor) + (1.0 - moves) * values.unsqueeze(1)
+
+    def plan(
+        self,
+        walls: torch.Tensor,
+        goals: torch.Tensor,
+        *,
+        hard: bool = True,
+        max_iterations: int | None = None,
+        tolerance: float = 1e-3,
+    ) -> tuple[torch.Tensor, torch.Tensor, int]:
+        """Value iteration to its fixed point, without gradients.
+
+        Returns ``(values (B, H, W), move probabilities (B, 4, H, W), iterations run)``. ``goals`` (B, 2) are
+        ``[x, y]``. With ``hard`` the move model is thresholded at 0.5: the agent acts on what it believes, so
+        a wall it is 99% sure of does not leak value through.
+        """
+        with torch.no_grad():
+            probs = torch.sigmoid(self.move_logits(walls))
+            moves = (probs > 0.5).float() if hard else probs
+            batch, height, width = walls.shape
+            floor = self.floor(walls)
+            at_goal = torch.zeros((batch, height, width), dtype=torch.bool)
+            at_goal[torch.arange(batch), goals[:, 1], goals[:, 0]] = True
+            values = torch.full((batch, height, width), floor)
+            values[at_goal] = 0.0
+            limit = max_iterations if max_iterations is not None else height * width + 1
+            steps = 0
+            for steps in range(1, limit + 1):  # noqa: B007  (the count is returned)
+                new = self.q_values(moves, values, floor).amax(dim=1).clamp_(min=floor)
+                new[at_goal] = 0.0
+                change = float((new - values).abs().max())
+                values = new
+                if change < tolerance:
+                    break
+        return values, moves, steps
+
+
+class PatchNet(nn.Module):
+    """The local alternative: an MLP on the wall patch around the agent and the goal offset, Q in steps/100."""
+
+    def __init__(self, radius: int = 2, hidden: int = 128) -> None:
+        super().__init__()
+        self.radius = radius
+        side = 2 * radius + 1
+        self.net = nn.Sequential(
+            nn.Linear(2 * side * side + 2, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, hidden),
+            nn.ReLU(),
+            nn.Linear(hidden, NUM_ACTIONS),
+        )
+
+    def features(
+        self, planes: torch.Tensor, index: torch.Tensor, pos: torch.Tensor, goal: torch.Tensor
+    ) -> torch.Tensor:
+        """Inputs (N, .) for positions ``pos`` (N, 2) on maps ``planes[index]`` (planes padded by `radius`)."""
+        r = self.radius
+        offsets = torch.arange(-r, r + 1)
+        ys = (pos[:, 1, None] + 1 + r + offsets)[:, :, None]
+        xs = (pos[:, 0, None] + 1 + r + offsets)[:, None, :]
+        patch = planes[index[:, None, None], :, ys, xs]  # (N, side, side, 2)
+        offset = (goal - pos).float() / 32.0
+        return torch.cat([patch.flatten(1), offset], dim=1)
+
+    @staticmethod
+    def padded_planes(walls: torch.Tensor, radius: int) -> torch.Tensor:
+        planes = map_planes(walls)
+        extra = radius
+        wall = functional.pad(planes[:, 0], (extra, extra, extra, extra), value=0.0)
+        outside = functional.pad(planes[:, 1], (extra, extra, extra, extra), value=1.0)
+        return torch.stack([wall, outside], dim=1)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.net(features)
+
+
+def true_moves(walls: torch.Tensor) -> torch.Tensor:
+    """Whether each move leaves its cell (B, 4, H, W), from the walls themselves: what `MapPlanner.move_logits`
+    learns. Off the map counts as leaving (the run ends there)."""
+    planes = map_planes(walls)[:, 0]
+    height, width = walls.shape[1:]
+    return torch.stack([planes[:, 1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width] < 0.5 for dx, dy in MOVES], dim=1)
+
+
+def move_model_errors(net: MapPlanner, walls: torch.Tensor) -> dict[str, int]:
+    """Moves from free cells the network's model gets wrong, split by what the move really does."""
+    with torch.no_grad():
+        believed = net.move_logits(walls) > 0
+    truth = true_moves(walls)
+    free = ~walls.bool().unsqueeze(1).expand_as(truth)
+    wrong = believed != truth
+    return {
+        "wall_moves": int((free & ~truth).sum()),
+        "wall_moves_wrong": int((free & ~truth & wrong).sum()),
+        "open_moves": int((free & truth).sum()),
+        "open_moves_wrong": int((free & truth & wrong).sum()),
+    }

@@ -1,0 +1,111 @@
+"""`steerable train maps`, then `evaluate` and `steer` on maps the run never saw; bad input is one line, exit 2."""
+
+import json
+
+import pytest
+
+from steerable.cli import main
+from steerable.envs.distances import distance
+from steerable.envs.generate import generate_map
+
+
+def _run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("maps") / "run"
+    assert main(["train", "maps", "--out", str(out), "--episodes", "300", "--seed", "0"]) == 0
+    return out
+
+
+@pytest.fixture()
+def maze(tmp_path):
+    grid_map = generate_map("maze", 32, 32, 77)
+    path = tmp_path / "maze.txt"
+    path.write_text("\n".join(grid_map.to_rows()) + "\n")
+    return grid_map, path
+
+
+def test_evaluate_steers_on_the_files_own_unseen_map(run_dir, maze, tmp_path, capsys):
+    grid_map, _ = maze
+    far = max(grid_map.free_cells, key=lambda c: distance(grid_map, (0, 0), c))
+    assert distance(grid_map, (0, 0), far) > 100  # longer than the default budget of 100 steps
+    scenarios = {
+        "map": grid_map.to_rows(),
+        "scenarios": [
+            {"name": "far", "start": [0, 0], "subgoals": [list(far)], "target": [0, 0]},
+            {"name": "near", "start": [0, 0], "subgoals": [], "target": list(grid_map.free_cells[5])},
+        ],
+    }
+    file = tmp_path / "s.json"
+    file.write_text(json.dumps(scenarios))
+    out_json = tmp_path / "r.json"
+    code, _, err = _run(capsys, "evaluate", run_dir, "--scenarios", file, "--json", out_json)
+    assert code == 0, err
+    summary = json.loads(out_json.read_text())["summary"]
+    assert summary["success_rate"] == 1.0 and summary["mean_optimal_ratio"] == 1.0
+
+
+def test_steer_on_a_map_file(run_dir, maze, capsys):
+    _, path = maze
+    code, out, err = _run(
+        capsys, "steer", run_dir, "--map", path, "--start", "0,0", "--via", "30,30", "--target", "0,30"
+    )
+    assert code == 0, err
+    assert "success" in out and "ratio 1.00" in out
+
+
+def test_a_run_for_one_map_still_refuses_another(tmp_path, maze, capsys):
+    run = tmp_path / "grid"
+    assert main(["train", "grid", "--out", str(run), "--episodes", "20"]) == 0
+    _, path = maze
+    code, _, err = _run(capsys, "steer", run, "--map", path, "--start", "0,0", "--target", "2,0")
+    assert code == 2 and "not the map the run was trained on" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "maps", "--out", "{tmp}/x", "--map", "{map}"], "--map is for grid and keydoor"),
+        (["train", "maps", "--out", "{tmp}/x", "--config", "{bad_config}"], "unknown setting 'walkers'"),
+        (
+            ["steer", "{run}", "--map", "{map}", "--start", "0,0", "--target", "1,1", "--controller", "policy"],
+            "sub-goal",
+        ),
+        (["steer", "{run}", "--map", "{big}", "--start", "0,0", "--target", "1,0"], "up to 64 x 64"),
+        (["steer", "{run}", "--map", "{map}", "--start", "1,1", "--target", "0,0"], "--start"),
+        (["evaluate", "{run}", "--scenarios", "keydoor"], "not key-door"),
+        (["evaluate", "{run}", "--scenarios", "grid-26", "--controller", "policy"], "sub-goal network"),
+        (["diagnose", "{run}"], "a train-maps run"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(run_dir, maze, tmp_path, capsys, argv, message):
+    _, path = maze
+    bad_config = tmp_path / "c.json"
+    bad_config.write_text('{"walkers": 3}')
+    big = tmp_path / "big.txt"
+    big.write_text("\n".join(["." * 70] * 3) + "\n")
+    fill = {"tmp": tmp_path, "map": path, "run": run_dir, "bad_config": bad_config, "big": big}
+    code, _, err = _run(capsys, *[a.format(**fill) for a in argv])
+    assert code == 2 and err.count("\n") == 1, err
+    assert message in err
+
+
+def test_a_corrupt_checkpoint_is_one_line(run_dir, tmp_path, capsys):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(run_dir, copy)
+    (copy / "subgoal.safetensors").write_bytes(b"not a checkpoint")
+    code, _, err = _run(capsys, "evaluate", copy, "--scenarios", "grid-26")
+    assert code == 2 and "corrupt checkpoint" in err
+
+
+def test_a_train_maps_run_steers_the_shipped_grid_too(run_dir, capsys):
+    code, out, err = _run(capsys, "evaluate", run_dir, "--scenarios", "grid-26")
+    assert code == 0, err
+    assert "success 100%" in out
