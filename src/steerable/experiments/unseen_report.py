@@ -37,7 +37,7 @@ def families_markdown(results: dict[str, Any], variant: str = "ours", *, timings
     head = "| held-out maps | scenarios per seed | success | steps/optimal (successful) | bar (90%, 1.15) |"
     rule = "|---|---|---|---|---|"
     if timings:
-        head, rule = head + " slowest scenario |", rule + "---|"
+        head, rule = head + " steering time per scenario, slowest map |", rule + "---|"
     rows = [head, rule]
     for family in [*results["families"], "all"]:
         m = summary[family]
@@ -147,11 +147,13 @@ def unseen_report_markdown(results: dict[str, Any], *, command: str) -> str:
 
 
 def _trimmed(results: dict[str, Any]) -> dict[str, Any]:
-    """Every number, but the paths of ours, seed 0 only (the figure's): megabytes otherwise."""
+    """Every number, but the paths and maps of ours, seed 0 only (the figure's): megabytes otherwise."""
     trimmed = copy.deepcopy(results)
     for trial in trimmed["trials"]:
         keep = trial["variant"] == "ours" and trial["seed"] == 0
         for entry in trial["sets"]:
+            if not keep:
+                entry.pop("scenario_file", None)
             for scenario in entry["scenarios"]:
                 scenario.pop("goals_given", None)
                 if not keep:
