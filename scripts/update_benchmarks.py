@@ -11,6 +11,7 @@ from steerable.experiments.bench import bench_markdown
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE = ROOT / "results" / "bench" / "bench.json"
 WEB = ROOT / "results" / "bench" / "web.json"
+SWEEP = ROOT / "results" / "bench" / "sweep.json"
 
 HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stable-Baselines3), then
 `steerable bench --out DIR` (about {minutes} minutes here; `--quick` about 5), then copy
@@ -23,7 +24,8 @@ def render(source: Path = SOURCE) -> str:
     results = json.loads(source.read_text())
     header = HEADER.format(minutes=round(results["seconds"] / 60))
     text = bench_markdown(results, command="steerable bench --out DIR").replace("\n\n", "\n\n" + header, 1)
-    return text + (web_markdown(json.loads(WEB.read_text())) if WEB.exists() else "")
+    text += web_markdown(json.loads(WEB.read_text())) if WEB.exists() else ""
+    return text + (sweep_markdown(json.loads(SWEEP.read_text())) if SWEEP.exists() else "")
 
 
 def web_markdown(web: dict) -> str:
@@ -47,6 +49,37 @@ def web_markdown(web: dict) -> str:
             f"| {burst['requests']} requests at once | {burst['answered_correctly']} of {burst['requests']} "
             f"answered correctly in {burst['wall_seconds']:.2f} s; p50 {burst['p50_ms']:.0f} ms, "
             f"p99 {burst['p99_ms']:.0f} ms |",
+            "",
+        ]
+    )
+
+
+def sweep_markdown(sweep: dict) -> str:
+    """Ray against the local pool on one sweep (results/bench/sweep.json, from `python scripts/sweep_bench.py`)."""
+    local, ray, m = sweep["backends"]["local"], sweep["backends"]["ray"], sweep["machine"]
+    spec = sweep["spec"]
+    return "\n".join(
+        [
+            "",
+            "## Sweeps: the local pool against Ray",
+            "",
+            f"Command: `python scripts/sweep_bench.py` (the `ray` extra; {m['cpus']} CPUs, Python {m['python']}). "
+            f"The same sweep on both backends, 2 workers each: {sweep['trials']} trials of `train grid` "
+            f"({spec['base']['episodes']:,} episodes, {len(spec['grid']['subgoal_objective'])} sub-goal objectives x "
+            f"{spec['seeds']} seeds, steered on grid-26). Ray's wall time counts starting a local Ray "
+            f"(`ray.init`, 2 CPUs, no dashboard). Start-up: seconds from submitting the jobs to the first "
+            "line of the first two trials (one per worker: a fresh interpreter importing torch). Numbers the same "
+            f"seed for seed on both: {'yes' if sweep['same_numbers'] else 'NO'}.",
+            "",
+            "| backend | wall time | of which starting Ray | first trials' start-up | mean trial |",
+            "|---|---|---|---|---|",
+            f"| local process pool | {local['wall_seconds']:.1f} s | - | {local['first_trials_seconds']:.1f} s | "
+            f"{local['trial_seconds']:.1f} s |",
+            f"| Ray, local | {ray['wall_seconds']:.1f} s | {ray['init_seconds']:.1f} s | "
+            f"{ray['first_trials_seconds']:.1f} s | {ray['trial_seconds']:.1f} s |",
+            "",
+            f"Ray costs {ray['wall_seconds'] - local['wall_seconds']:+.1f} s on this sweep "
+            f"({ray['wall_seconds'] / local['wall_seconds']:.2f} x the local pool's wall time).",
             "",
         ]
     )

@@ -55,6 +55,20 @@ def _position(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
 
 
+def _runner_flags(parser: argparse.ArgumentParser) -> None:
+    """Where the jobs of an experiment or a sweep run."""
+    parser.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local: a pool of worker processes (default); ray: one Ray task of one CPU per job (the 'ray' extra)",
+    )
+    parser.add_argument("--address", metavar="ADDR", help="with --backend ray: the cluster (default: a local Ray)")
+    parser.add_argument(
+        "--workers", type=_int_at_least(1), default=2, metavar="N", help="local processes, or a local Ray's CPUs"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="steerable",
@@ -132,7 +146,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="TrainConfig settings (JSON or TOML) over the experiment's defaults, e.g. an ablation; the budget's "
         "episode count stays",
     )
+    _runner_flags(rp)
     rp.set_defaults(handler=commands.reproduce_command)
+
+    sw = sub.add_parser("sweep", help="seeds x settings: each trial trained and steered, locally or on Ray")
+    sw.add_argument("spec", type=Path, metavar="SPEC.toml", help="the sweep: task, base, grid, seeds, scenarios")
+    sw.add_argument("--out", required=True, type=Path, metavar="DIR", help="results.json, report.md, trials/")
+    sw.add_argument("--resume", action="store_true", help="keep the trials already in DIR, run the rest")
+    _runner_flags(sw)
+    sw.set_defaults(handler=commands.sweep_command)
 
     sv = sub.add_parser("serve", help="a local web page to steer trained runs in the browser (the 'web' extra)")
     sv.add_argument("runs", type=Path, metavar="RUN|RUNS_DIR", help="a run directory, or a folder of runs")

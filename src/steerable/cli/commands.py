@@ -30,6 +30,7 @@ from steerable.evaluation.scenarios import (
     shipped_sets,
 )
 from steerable.experiments.figures import draw_scenario_set, format_eval_table
+from steerable.experiments.parallel import Runner
 from steerable.files import write_json_atomic
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
@@ -196,6 +197,14 @@ def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _runner(args: argparse.Namespace) -> Runner:
+    """Where an experiment's jobs run, from ``--backend``, ``--workers`` and ``--address``."""
+    runner = Runner(args.backend, args.workers, args.address)
+    if runner.backend == "ray":
+        require_extra("ray", "ray", "--backend ray")
+    return runner
+
+
 def reproduce_command(args: argparse.Namespace) -> int:
     if args.task == "keydoor":
         return _reproduce_keydoor(args)
@@ -231,7 +240,9 @@ def reproduce_command(args: argparse.Namespace) -> int:
         shape = f"{budget.seeds} seed(s) x {budget.episodes} episodes"
         run, write, table = reproduce_grid, write_grid_report, ablation_markdown
     print(f"reproducing the {args.task} experiment: {shape}", file=sys.stderr)
-    results = run(budget=budget, base=base, log=lambda line: print(line, file=sys.stderr, flush=True))
+    results = run(
+        budget=budget, base=base, runner=_runner(args), log=lambda line: print(line, file=sys.stderr, flush=True)
+    )
     command = f"steerable reproduce {args.task} --out {args.out}" + (" --quick" if args.quick else "")
     command += (f" --seeds {args.seeds}" if args.seeds else "") + (f" --config {args.config}" if args.config else "")
     report = write(results, args.out, command=command)
@@ -264,6 +275,7 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
         budget=budget,
         base=base,
         resume=args.resume,
+        runner=_runner(args),
         log=lambda line: print(line, file=sys.stderr, flush=True),
     )
     command = f"steerable reproduce keydoor --out {args.out}" + (" --quick" if args.quick else "")
@@ -367,6 +379,27 @@ def bench_command(args: argparse.Namespace) -> int:
     path = write_bench(results, args.out, command=command)
     print(path.read_text())
     print(f"wrote {args.out / 'bench.json'} and {path}")
+    return EXIT_OK
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    from steerable.experiments.sweep import load_sweep_spec, run_sweep
+    from steerable.experiments.sweep_report import sweep_markdown, write_sweep_report
+
+    spec = load_sweep_spec(args.spec)
+    runner = _runner(args)
+    trials = len(spec.settings()) * len(spec.seeds)
+    print(
+        f"sweeping {len(spec.settings())} setting(s) x {len(spec.seeds)} seed(s) = {trials} trials on {runner.backend}",
+        file=sys.stderr,
+    )
+    results = run_sweep(
+        spec, args.out, runner=runner, resume=args.resume, log=lambda line: print(line, file=sys.stderr, flush=True)
+    )
+    command = f"steerable sweep {args.spec} --out {args.out} --backend {runner.backend}"
+    report = write_sweep_report(results, args.out, command=command)
+    print(sweep_markdown(results))
+    print(f"wrote {report} and {args.out / 'results.json'} in {results['wall_seconds']:.0f} s")
     return EXIT_OK
 
 

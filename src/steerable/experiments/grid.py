@@ -20,7 +20,7 @@ from steerable.envs.maps import GridMap
 from steerable.evaluation.controllers import Controller, PolicyController, SubgoalController
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
-from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
 from steerable.training.loop import TrainResult, train
@@ -234,6 +234,7 @@ def reproduce_grid(
     budget: GridBudget,
     base: TrainConfig | None = None,
     workers: int = 2,
+    runner: Runner | None = None,
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, Any]:
     """The paper's grid experiment over ``budget.seeds`` seeds, seeds in parallel worker processes.
@@ -255,7 +256,7 @@ def reproduce_grid(
             f"{'yes' if s['policy_reaches_target'] else 'no'}, {result['seconds']:.0f} s"
         )
 
-    run_jobs(_seed_job, list(enumerate(payloads)), workers=workers, on_done=finished)
+    run_jobs(_seed_job, list(enumerate(payloads)), workers=workers, on_done=finished, runner=runner)
 
     return {
         "experiment": "grid",

@@ -28,7 +28,7 @@ from steerable.evaluation.controllers import subgoal_stages
 from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios, random_keydoor_scenarios
-from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
 from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals
 from steerable.subgoals.walks import Trajectory, read_walks, write_walks
@@ -235,6 +235,7 @@ def reproduce_keydoor(
     budget: KeyDoorBudget,
     base: TrainConfig | None = None,
     workers: int = 2,
+    runner: Runner | None = None,
     resume: bool = False,
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, Any]:
@@ -278,7 +279,7 @@ def reproduce_keydoor(
             + " of the scenarios"
         )
 
-    run_jobs(_trial_job, jobs, workers=workers, on_done=finished)
+    run_jobs(_trial_job, jobs, workers=workers, on_done=finished, runner=runner)
     trials = [r for r in results if r is not None]
     return {
         "experiment": "keydoor",

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any, TypeVar
+
+from steerable.errors import InputError, require_extra
 
 T = TypeVar("T")
 
@@ -16,22 +19,92 @@ def machine_info() -> dict[str, Any]:
     return {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()}
 
 
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Runner:
+    """Where jobs run: ``local``, a pool of ``workers`` processes on this machine, or ``ray``, one Ray task of
+    one CPU per job, on the cluster at ``address`` or on a Ray started here (with ``workers`` CPUs) and stopped
+    when the jobs are done. Both give the same numbers: every job seeds itself."""
+
+    backend: str = "local"
+    workers: int = 2
+    address: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise InputError(f"backend is local or ray, got {self.backend!r}")
+        if self.workers < 1:
+            raise InputError(f"workers must be 1 or more, got {self.workers}")
+        if self.address and self.backend != "ray":
+            raise InputError("--address names a Ray cluster: it needs --backend ray")
+
+
 def run_jobs(
     fn: Callable[[Any], T],
     jobs: Sequence[tuple[int, Any]],
     *,
     workers: int = 2,
     on_done: Callable[[int, T], None] = lambda key, result: None,
+    runner: Runner | None = None,
 ) -> None:
-    """Run ``fn(payload)`` for every ``(key, payload)`` in fresh worker processes, ``on_done(key, result)`` as
-    each finishes (in the order they finish). ``fn`` must be importable and its payloads plain data."""
+    """Run ``fn(payload)`` for every ``(key, payload)`` on ``runner`` (default: ``workers`` fresh local worker
+    processes), ``on_done(key, result)`` as each finishes (in the order they finish). ``fn`` must be importable
+    and its payloads plain data."""
     if not jobs:
+        return
+    runner = runner or Runner(workers=workers)
+    if runner.backend == "ray":
+        _run_on_ray(fn, jobs, runner, on_done)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     context = multiprocessing.get_context("spawn")  # fresh interpreters: no torch state shared through fork
-    with ProcessPoolExecutor(max_workers=max(1, min(workers, len(jobs))), mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=max(1, min(runner.workers, len(jobs))), mp_context=context) as pool:
         futures = {pool.submit(fn, payload): key for key, payload in jobs}
         for future in as_completed(futures):
             on_done(futures[future], future.result())
+
+
+def _run_on_ray(
+    fn: Callable[[Any], T], jobs: Sequence[tuple[int, Any]], runner: Runner, on_done: Callable[[int, T], None]
+) -> None:
+    require_extra("ray", "ray", "--backend ray")
+    import os
+
+    os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # read when ray is imported: a local Ray without tokens
+    import ray
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        start_ray(runner)
+    try:
+        task = ray.remote(num_cpus=1)(fn)
+        pending = {task.remote(payload): key for key, payload in jobs}
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            for ref in done:
+                on_done(pending.pop(ref), ray.get(ref))
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def start_ray(runner: Runner) -> None:
+    """``ray.init`` for ``runner``: its cluster, or a local Ray of ``runner.workers`` CPUs in a temporary
+    directory of its own, without the dashboard."""
+    import tempfile
+
+    import ray
+
+    if runner.address:
+        ray.init(address=runner.address, log_to_driver=False)
+        return
+    ray.init(
+        num_cpus=runner.workers,
+        include_dashboard=False,
+        log_to_driver=False,
+        _temp_dir=tempfile.mkdtemp(prefix="steerable-ray-"),
+    )

@@ -23,7 +23,7 @@ from steerable.envs.generate import family_map
 from steerable.envs.maps import GridMap
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import ScenarioSet, random_scenarios, scenario_set_to_json
-from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.unseen.net import MapPlanner, move_model_errors
 from steerable.unseen.runs import MapController
 from steerable.unseen.train import MapsConfig, maps_config_from_dict, train_maps
@@ -135,7 +135,12 @@ def _job(payload: tuple[str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
 
 
 def reproduce_unseen(
-    *, budget: UnseenBudget, base: MapsConfig | None = None, workers: int = 2, log: Callable[[str], None] = print
+    *,
+    budget: UnseenBudget,
+    base: MapsConfig | None = None,
+    workers: int = 2,
+    runner: Runner | None = None,
+    log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Every variant x seed in worker processes; returns the ``results.json`` data."""
     started = time.perf_counter()
@@ -156,7 +161,7 @@ def reproduce_unseen(
             f"({trial['train']['train_seconds']:.0f} s)"
         )
 
-    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished)
+    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished, runner=runner)
     families = list(dict.fromkeys(s["family"] for s in done[0]["sets"]))
     return {
         "experiment": "unseen",

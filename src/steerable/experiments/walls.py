@@ -23,7 +23,7 @@ from steerable.evaluation.controllers import SubgoalController
 from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import load_scenarios, random_scenarios
-from steerable.experiments.parallel import machine_info, run_jobs
+from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.subgoals.learn import learn_subgoals
 from steerable.training.loop import train
 
@@ -122,7 +122,12 @@ def _job(payload: tuple[str, str, dict[str, Any]]) -> dict[str, Any]:
 
 
 def reproduce_walls(
-    *, budget: WallsBudget, base: TrainConfig | None = None, workers: int = 2, log: Callable[[str], None] = print
+    *,
+    budget: WallsBudget,
+    base: TrainConfig | None = None,
+    workers: int = 2,
+    runner: Runner | None = None,
+    log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """The walled-maps experiment: every (map, seed) and each map's upper bound, in parallel worker processes.
     Returns the ``results.json`` data: per map and variant the held-out and shipped numbers over seeds, and
@@ -143,7 +148,7 @@ def reproduce_walls(
                 + f" ({result['seconds']:.0f} s)"
             )
 
-    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished)
+    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished, runner=runner)
     seeds = [r for r in done if "variants" in r]
     return {
         "experiment": "walls",
