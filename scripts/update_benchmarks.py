@@ -68,7 +68,8 @@ def sweep_markdown(sweep: dict) -> str:
             f"({spec['base']['episodes']:,} episodes, {len(spec['grid']['subgoal_objective'])} sub-goal objectives x "
             f"{spec['seeds']} seeds, steered on grid-26). Ray's wall time counts starting a local Ray "
             f"(`ray.init`, 2 CPUs, no dashboard). Start-up: seconds from submitting the jobs to the first "
-            "line of the first two trials (one per worker: a fresh interpreter importing torch). Numbers the same "
+            "line of the first two trials (the first on each worker: a fresh process and its imports; Ray starts "
+            "its worker processes during `ray.init`, which its own column counts). Numbers the same "
             f"seed for seed on both: {'yes' if sweep['same_numbers'] else 'NO'}.",
             "",
             "| backend | wall time | of which starting Ray | first trials' start-up | mean trial |",

@@ -156,3 +156,17 @@ def test_committed_unseen_results_match_their_report_and_the_readme_block_ignore
 
     slower["summary"] = unseen_summary(slower["trials"], slower["families"])
     assert update_readme.unseen_block(slower) == update_readme.unseen_block(results)
+
+
+def test_the_shipped_sweep_example_report_is_its_spec_run_whole():
+    import json
+
+    from steerable.experiments.sweep import load_sweep_spec
+    from steerable.experiments.sweep_report import sweep_markdown
+
+    folder = ROOT / "docs" / "sweeps" / "four-rooms-subgoal"
+    results = json.loads((folder / "results.json").read_text())
+    spec = load_sweep_spec(ROOT / "configs" / "sweeps" / "four-rooms-subgoal.toml")
+    assert results["spec"]["grid"] == spec.to_json()["grid"] and results["spec"]["map"] == spec.to_json()["map"]
+    assert len(results["trials"]) == len(spec.settings()) * len(spec.seeds) == 20
+    assert sweep_markdown(results) in (folder / "report.md").read_text()

@@ -340,10 +340,12 @@ def sweep_summary(settings: list[dict[str, Any]], trials: list[dict[str, Any]]) 
     rows = []
     for i, setting in enumerate(settings):
         mine = [t for t in trials if t["setting_index"] == i]
+        sets = list(mine[0]["sets"]) if mine else []
         rows.append(
             {
                 "setting": setting,
                 "seeds": [t["seed"] for t in mine],
+                "sets": {name: mean_ci([t["sets"][name]["success_rate"] for t in mine]) for name in sets},
                 **{
                     key: mean_ci([t[key] for t in mine])
                     for key in ("success_rate", "mean_optimal_ratio", "train_seconds")

@@ -19,6 +19,14 @@ def _cell(stat: dict[str, Any], spec: str) -> str:
     return f"{format(stat['mean'], spec)} ± {format(stat['ci95'], spec)}"
 
 
+def _on_map(spec: dict[str, Any]) -> str:
+    if not spec["map"]:
+        return ""
+    from steerable.envs.maps import GridMap
+
+    return f" on a {GridMap.from_rows(spec['map']).describe()}"
+
+
 def varied_keys(results: dict[str, Any]) -> list[str]:
     """The grid's settings that take more than one value."""
     return [k for k, values in sorted(results["spec"]["grid"].items()) if len(values) > 1]
@@ -27,8 +35,11 @@ def varied_keys(results: dict[str, Any]) -> list[str]:
 def sweep_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
     """One row per setting: mean ± 95% interval over seeds of success, steps/optimal, training time."""
     keys = sorted(results["spec"]["grid"])
-    head = "| " + " | ".join(keys) + " | seeds | success | steps/optimal (successful) |"
-    rule = "|" + "---|" * (len(keys) + 3)
+    sets = list(results["summary"][0]["sets"]) if results["summary"] else []
+    shown = [Path(name).stem for name in sets]
+    head = "| " + " | ".join(keys) + " | seeds | success | " + "".join(f"on {n} | " for n in shown)
+    head += "steps/optimal (successful) |"
+    rule = "|" + "---|" * (len(keys) + 3 + len(sets))
     if timings:
         head, rule = head + " training time (s) |", rule + "---|"
     rows = [head, rule]
@@ -37,6 +48,7 @@ def sweep_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
             "| "
             + " | ".join(f"`{row['setting'][k]}`" for k in keys)
             + f" | {len(row['seeds'])} | {_cell(row['success_rate'], '.1%')} | "
+            + "".join(f"{_cell(row['sets'][name], '.1%')} | " for name in sets)
             + f"{_cell(row['mean_optimal_ratio'], '.3f')} |"
         )
         if timings:
@@ -75,16 +87,17 @@ def sweep_report_markdown(results: dict[str, Any], *, command: str, figure: Path
     lines = [
         "# Sweep",
         "",
-        f"`{command}`: task `{spec['task'] if not spec['map'] else 'grid on its own map'}`, {len(results['summary'])} "
+        f"`{command}`: task `{spec['task']}`{_on_map(spec)}, {len(results['summary'])} "
         f"setting(s) x {len(spec['seeds'])} seed(s) = {trials} trials on the `{backend['backend']}` backend "
         f"({backend['workers']} workers{', at ' + backend['address'] if backend['address'] else ''}), "
         f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores"
         + (f", {results['resumed_trials']} trial(s) read back from an earlier run" if results["resumed_trials"] else "")
         + ".",
         "",
-        f"Base settings: `{spec['base']}`. Steered on: {', '.join(f'`{s}`' for s in spec['scenarios'])} (success and "
-        "steps/optimal are means over these sets). Each cell: mean ± the half-width of the 95% confidence interval "
-        "over seeds (Student's t).",
+        f"Base settings: `{spec['base']}` over the task's defaults. Steered on: "
+        f"{', '.join(f'`{s}`' for s in spec['scenarios'])}. Success is the mean over these sets, and steps/optimal "
+        "the mean over them for a trial that succeeded somewhere in each ('-' when a setting never did). Each cell: "
+        "mean ± the half-width of the 95% confidence interval over seeds (Student's t).",
         "",
         sweep_markdown(results),
         "",
@@ -97,6 +110,20 @@ def sweep_report_markdown(results: dict[str, Any], *, command: str, figure: Path
 def write_sweep_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figure (when one setting varies) and report.md into ``out_dir``."""
     out_dir = Path(out_dir)
+    results = {**results, "command": command}
     figure = draw_sweep_figure(results, out_dir / "sweep.png")
     write_json_atomic(out_dir / "results.json", results, indent=None)
     return write_text_atomic(out_dir / "report.md", sweep_report_markdown(results, command=command, figure=figure))
+
+
+def rerender_sweep(out_dir: str | Path) -> Path:
+    """Rewrite a finished sweep's summary, report and figure from its results.json (no training)."""
+    import json
+
+    from steerable.experiments.sweep import sweep_summary
+
+    out_dir = Path(out_dir)
+    results = json.loads((out_dir / "results.json").read_text("utf-8"))
+    settings = [row["setting"] for row in results["summary"]]
+    results["summary"] = sweep_summary(settings, results["trials"])
+    return write_sweep_report(results, out_dir, command=results["command"])
