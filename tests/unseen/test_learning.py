@@ -94,3 +94,12 @@ def test_hindsight_returns_count_steps_to_the_first_arrival():
             if path[t] == (x, y) and rows[t][2] == a and (gx, gy) in path[t + 1 :]
         ]
         assert ret in candidates
+
+
+def test_shaping_charges_each_step_beyond_the_shortest_path():
+    from steerable.envs.maps import GridMap
+    from steerable.unseen.train import shaped_returns
+
+    grid_map = GridMap.from_rows(["...", "...", "..."])
+    samples = np.array([[0, 0, 3, 2, 0, -2], [0, 0, 1, 2, 0, -6]])  # a shortest walk of 2, a detour of 6
+    assert shaped_returns(samples, grid_map)[:, 5].tolist() == [-2, -10]

@@ -80,7 +80,7 @@ def _train_maps(args: argparse.Namespace) -> int:
     config = maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
     if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
         raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
-    with ProgressBar(config.episodes, "train maps") as bar:
+    with ProgressBar(config.episodes, "train maps", shown="coverage", shown_as="coverage") as bar:
         result = train_maps(config, progress=bar)
     save_maps_run(result, args.out)
     s = result.summary

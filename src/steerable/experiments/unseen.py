@@ -32,6 +32,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "ours": {},
     "forward_only": {"bidirectional": False},
     "sigmoid_gradient": {"move_gradient": "sigmoid"},
+    "sil_shaped": {"loss": "sil", "shaping": True},
     "sil": {"loss": "sil"},
     "patch": {"network": "patch"},
 }
@@ -39,7 +40,8 @@ VARIANT_LABELS = {
     "ours": "value iteration over a learned move model, Bellman backups on bi-directional D_s (ours, default)",
     "forward_only": "the same, forward editing only",
     "sigmoid_gradient": "the same, the move model's gradient through the sigmoid's own slope",
-    "sil": "the same network, the paper's SIL loss on bi-directional hindsight returns",
+    "sil_shaped": "the same network, the paper's SIL loss on bi-directional hindsight returns with BFS shaping",
+    "sil": "the same network, the paper's SIL loss, without shaping",
     "patch": "local 5 x 5 wall patch + goal offset, an MLP, Bellman backups",
 }
 FAMILY_LABELS = {

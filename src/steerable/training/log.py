@@ -116,10 +116,11 @@ class ProgressBar:
     and pipes. Use it as a context manager: ``with ProgressBar(config.episodes, "train") as bar: train(...,
     progress=bar)``."""
 
-    def __init__(self, total: int, label: str) -> None:
+    def __init__(self, total: int, label: str, *, shown: str = "success_rate", shown_as: str = "success") -> None:
         from tqdm import tqdm
 
         self.bar = tqdm(total=total, desc=label, unit="ep", disable=not sys.stderr.isatty(), leave=False)
+        self.shown, self.shown_as = shown, shown_as
 
     def __enter__(self) -> ProgressBar:
         return self
@@ -129,7 +130,7 @@ class ProgressBar:
 
     def __call__(self, info: dict[str, float]) -> None:
         self.bar.update(int(info["episodes"]) - self.bar.n)
-        self.bar.set_postfix(success=f"{info['success_rate']:.2f}", sps=f"{info['sps']:.0f}", refresh=False)
+        self.bar.set_postfix({self.shown_as: f"{info[self.shown]:.2f}", "sps": f"{info['sps']:.0f}"}, refresh=False)
 
 
 def summary_line(summary: dict[str, Any], *, num_stages: int) -> str:

@@ -28,7 +28,7 @@ from torch.nn import functional
 
 from steerable.agent.networks import InverseModule
 from steerable.envs.generate import FAMILIES, MAX_SIDE, MIN_SIDE, family_map
-from steerable.envs.maps import MOVES, GridMap
+from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.seeding import derive_seed, seed_everything
 from steerable.unseen.net import MapPlanner, PatchNet
@@ -54,6 +54,9 @@ class MapsConfig:
     """``planner`` (value iteration over a learned move model: ours) or ``patch`` (local wall patch + goal offset)."""
     loss: str = "td"
     """``td`` (Bellman backups on D_s's transitions: ours) or ``sil`` (the paper's loss on hindsight returns)."""
+    shaping: bool = False
+    """``sil``: the paper's reward shaping, a penalty of one for every step a hindsight return took beyond the
+    BFS shortest path on the training map (``td`` needs none, and no BFS enters its training)."""
     bidirectional: bool = True
     """Add the reverse of every move (from the inverse module) to D_s."""
     move_gradient: str = "straight_through"
@@ -203,6 +206,21 @@ def hindsight_returns(rows: np.ndarray, rng: np.random.Generator, per_step: int)
     return np.array(out, dtype=np.int64).reshape(-1, 6)
 
 
+def shaped_returns(returns: np.ndarray, grid_map: GridMap) -> np.ndarray:
+    """The paper's shaping of hindsight returns ``(x, y, a, gx, gy, R)``, R = -steps: one more step's penalty
+    for every step beyond the BFS shortest path from (x, y) to the sub-goal, ``R + (dist_short - steps)``."""
+    from steerable.envs.distances import all_pairs_distances
+
+    if not len(returns):
+        return returns
+    distances = all_pairs_distances(grid_map)
+    here = grid_map.cells_of(returns[:, :2])
+    goal = grid_map.cells_of(returns[:, 3:5])
+    shaped = returns.copy()
+    shaped[:, 5] = returns[:, 5] + (distances[here, goal] + returns[:, 5])
+    return shaped
+
+
 class InverseLearner:
     """The inverse module on offsets in cells, trained online on every real move; names reverse actions."""
 
@@ -296,7 +314,9 @@ def train_maps(config: MapsConfig, *, progress: ProgressFn | None = None) -> Tra
         moved = walk.rows[(walk.rows[:, :2] != walk.rows[:, 3:5]).any(1)]
         inverse.learn(moved, rng, config.inverse_updates)
         transitions, off = walk.rows, walk.off
-        returns = hindsight_returns(walk.rows, rng, config.subgoals_per_step) if config.loss == "sil" else None
+        returns = None
+        if config.loss == "sil":
+            returns = hindsight_returns(walk.rows, rng, config.subgoals_per_step)
         if config.bidirectional:
             back = reversed_moves(moved, inverse)
             wrong += wrong_reverse_moves(back, grid_map)
@@ -307,6 +327,8 @@ def train_maps(config: MapsConfig, *, progress: ProgressFn | None = None) -> Tra
                 # the reversed walk, p_T .. p_0 over its moves: edited the same way
                 reverse_walk = back[::-1]
                 returns = np.concatenate([returns, hindsight_returns(reverse_walk, rng, config.subgoals_per_step)])
+        if returns is not None and config.shaping:
+            returns = shaped_returns(returns, grid_map)
         goals = np.argwhere(walk.visits > 0)[:, ::-1]
         buffer.append(MapSamples(grid_map.wall_mask.copy(), transitions, off, goals, returns))
         del buffer[: -config.buffer_maps]
@@ -329,7 +351,7 @@ def train_maps(config: MapsConfig, *, progress: ProgressFn | None = None) -> Tra
             metrics.append(row)
             if progress is not None:
                 progress(
-                    {"episodes": episode + 1, "success_rate": row["charts/coverage"], "sps": env_steps / row["seconds"]}
+                    {"episodes": episode + 1, "coverage": row["charts/coverage"], "sps": env_steps / row["seconds"]}
                 )
     seconds = time.perf_counter() - started
     summary = {
@@ -454,6 +476,3 @@ def patch_q(net: PatchNet, walls: np.ndarray, pos: tuple[int, int], goal: tuple[
     with torch.no_grad():
         feats = net.features(planes, torch.zeros(1, dtype=torch.long), torch.tensor([pos]), torch.tensor([goal]))
         return net(feats)[0].numpy()
-
-
-__all__ = ["MOVES", "MapsConfig", "TrainMapsResult", "explore", "maps_config_from_dict", "train_maps"]
