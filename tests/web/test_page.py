@@ -5,52 +5,24 @@ equal `steerable steer` for the same scenario."""
 import os
 import re
 import shutil
-import socket
-import threading
-import time
 
 import pytest
-import uvicorn
 
 from steerable.cli import main
 from steerable.evaluation.scenarios import Scenario
 from steerable.experiments.figures import path_ascii
 from steerable.training.runs import load_run
-from steerable.web.app import create_app
+from tests.web.serving import CHROMIUM_FLAGS, serving
 
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 START, VIA, TARGET = (19, 19), [(10, 3), (2, 15)], (0, 0)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     root = tmp_path_factory.mktemp("page-runs")
     assert main(["train", "grid", "--out", str(root / "small"), "--episodes", "150", "--seed", "3"]) == 0
-    port = _free_port()
-    server = uvicorn.Server(uvicorn.Config(create_app(root), host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    for _ in range(100):
-        if server.started:
-            break
-        time.sleep(0.05)
-    yield root / "small", f"http://127.0.0.1:{port}/"
-    server.should_exit = True
-    thread.join(timeout=5)
+    with serving(root) as url:
+        yield root / "small", url
 
 
 def test_click_steer_and_read_the_result(served, tmp_path, capsys):

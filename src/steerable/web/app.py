@@ -3,7 +3,9 @@
 The API (the page and the tests both use it):
 
 - ``GET /api/runs``: the runs under the served directory (one run, or every run below a folder of runs);
-- ``GET /api/runs/{id}``: a run's map (or key-door stages), visit counts and metadata;
+- ``GET /api/runs/{id}``: a run's map (or key-door stages), visit counts and metadata; a ``train maps`` run
+  steers on any map, and comes with a generated one to start from;
+- ``GET /api/maps/generate?kind=rooms|maze|obstacles&size=W[xH]&seed=S[&loops=P]``: a generated map's rows;
 - ``GET /api/scenarios`` and ``GET /api/scenarios/{name}``: the shipped scenario sets, as the files the CLI reads;
 - ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "oracle", "order": ...,
   "scenarios": {a scenario file}}``; the answer is what ``steerable evaluate --json`` writes for the same
@@ -32,7 +34,8 @@ from steerable.envs.keydoor import stage_rows
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
 from steerable.experiments.steering import steer_scenarios
-from steerable.training.runs import CONFIG_FILE, Run, load_run
+from steerable.training.runs import CONFIG_FILE, Run
+from steerable.unseen.runs import MapsRun, open_run
 
 MAX_BODY = 256 * 1024
 """The largest request body accepted (a scenario file of thousands of scenarios fits)."""
@@ -46,7 +49,7 @@ class Runs:
         self.root = root.resolve()
         if not self.root.is_dir():
             raise InputError(f"{root}: no such run directory or folder of runs")
-        self._loaded: dict[str, Run] = {}
+        self._loaded: dict[str, Run | MapsRun] = {}
         self._lock = threading.Lock()
         if not self.ids():
             raise InputError(f"{root}: holds no run (no {CONFIG_FILE} in it or below it)")
@@ -64,16 +67,46 @@ class Runs:
             raise LookupError(f"no run {run_id!r} here (runs: {', '.join(self.ids())})")
         return self.root if (self.root / CONFIG_FILE).is_file() else (self.root / run_id).resolve()
 
-    def get(self, run_id: str) -> Run:
+    def get(self, run_id: str) -> Run | MapsRun:
         """The run, loaded on its first request (the folder is searched only then)."""
         with self._lock:
             if run_id not in self._loaded:
-                self._loaded[run_id] = load_run(self.path_of(run_id))
+                self._loaded[run_id] = open_run(self.path_of(run_id))
             return self._loaded[run_id]
 
 
-def run_info(run_id: str, run: Run) -> dict[str, Any]:
+STARTING_MAP = ("rooms", 16, 16, 1)
+"""The map a ``train maps`` run opens on in the page, (kind, width, height, seed): any other can be generated
+or painted there."""
+
+
+def maps_run_info(run_id: str, run: MapsRun) -> dict[str, Any]:
+    """A ``train maps`` run: no map of its own, so a generated one to start from, and no visit counts."""
+    from steerable.envs.generate import generate_map
+
+    grid_map = generate_map(*STARTING_MAP)
+    zeros = [[0] * grid_map.width for _ in range(grid_map.height)]
+    return {
+        "id": run_id,
+        "task": "maps",
+        "width": grid_map.width,
+        "height": grid_map.height,
+        "episodes": run.config.episodes,
+        "seed": run.config.seed,
+        "subgoal_objective": f"{run.config.network}, {run.config.loss}",
+        "visits": zeros,
+        "visits_subgoal": zeros,
+        "reaches_target": False,
+        "map": grid_map.to_rows(),
+        "start": None,
+        "target": None,
+    }
+
+
+def run_info(run_id: str, run: Run | MapsRun) -> dict[str, Any]:
     """What the page draws of a run: its map or stages, visit counts, and what it was trained with."""
+    if isinstance(run, MapsRun):
+        return maps_run_info(run_id, run)
     grid_map = run.grid_map
     info: dict[str, Any] = {
         "id": run_id,
@@ -145,7 +178,9 @@ def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
         raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
     run = runs.get(run_id) if run_id is not None else None
     stages = None
-    if controller == "oracle" and run is not None:  # BFS on the run's map or stages
+    if controller == "oracle" and isinstance(run, MapsRun):  # BFS on the scenarios' own map
+        run = None
+    elif controller == "oracle" and isinstance(run, Run):  # BFS on the run's map or stages
         if run.config.task == "keydoor":
             stages = run.stages
         else:
@@ -198,8 +233,30 @@ def create_app(root: str | Path) -> FastAPI:
             except InputError as err:  # a broken run is listed with its reason, not hidden
                 out.append({"id": run_id, "error": str(err)})
                 continue
-            out.append({"id": run_id, "task": run.config.task, "map": run.grid_map.describe(), "seed": run.config.seed})
+            where = "any map" if isinstance(run, MapsRun) else run.grid_map.describe()
+            out.append(
+                {
+                    "id": run_id,
+                    "task": run.config.task if isinstance(run, Run) else "maps",
+                    "map": where,
+                    "seed": run.config.seed,
+                }
+            )
         return out
+
+    @app.get("/api/maps/generate")
+    def generate(kind: str = "rooms", size: str = "16", seed: str = "0", loops: str = "0") -> dict[str, Any]:
+        from steerable.envs.generate import generate_map, parse_size
+
+        width, height = parse_size(size)
+        try:
+            seed_value, loops_value = int(seed), float(loops)
+        except ValueError:
+            raise InputError(f"seed is a whole number and loops a share, got {seed!r} and {loops!r}") from None
+        if seed_value < 0:
+            raise InputError(f"seed must be 0 or more, got {seed_value}")
+        grid_map = generate_map(kind, width, height, seed_value, loops=loops_value)
+        return {"map": grid_map.to_rows(), "width": width, "height": height}
 
     @app.get("/api/runs/{run_id:path}")
     def get_run(run_id: str) -> dict[str, Any]:

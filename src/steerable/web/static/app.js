@@ -8,7 +8,7 @@ const state = {
   start: null, subgoals: [], target: null,
   kd: [],  // key-door: the user's sub-goals of each stage (the start, key and door are the stage's own)
   result: null, oracle: null, path: null, optimal: null, shown: 0, timer: null,
-  set: null, setIndex: 0,
+  set: null, setIndex: 0, hashMap: null,
 };
 
 async function api(path, body) {
@@ -167,6 +167,7 @@ function writeHash() {
   if (state.subgoals.length) parts.set("via", state.subgoals.map((p) => p.join(",")).join(";"));
   if (state.kd.some((s) => s.length)) parts.set("kd", state.kd.map((s) => s.map((p) => p.join(",")).join(";")).join("|"));
   if (state.target) parts.set("target", state.target.join(","));
+  if (state.info && state.info.task === "maps") parts.set("map", state.info.map.join("/"));
   parts.set("order", $("order").value);
   parts.set("controller", $("controller").value);
   parts.set("budget", $("budget").value);
@@ -181,8 +182,42 @@ function readHash() {
   state.subgoals = parts.get("via") ? parts.get("via").split(";").map(pos) : [];
   state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos) : [])) : [];
   for (const key of ["order", "controller", "budget"]) if (parts.get(key)) $(key).value = parts.get(key);
+  state.hashMap = parts.get("map") ? parts.get("map").split("/") : null;
   return parts.get("run");
 }
+
+// --- a map of one's own (a train-maps run steers on any map)
+function setMap(rows) {
+  const info = state.info;
+  info.map = rows;
+  info.height = rows.length;
+  info.width = rows[0].length;
+  info.visits = info.visits_subgoal = rows.map((row) => Array.from(row, () => 0));
+  const free = (p) => p && p[0] < info.width && p[1] < info.height && rows[p[1]][p[0]] !== "#";
+  if (!free(state.start)) state.start = null;
+  if (!free(state.target)) state.target = null;
+  state.subgoals = state.subgoals.filter(free);
+  // a leg across a big maze can outrun 100 steps: the budget grows with the map (as `steerable steer` does)
+  const cells = rows.reduce((n, row) => n + Array.from(row).filter((c) => c !== "#").length, 0);
+  $("budget").value = String(Math.max(100, cells));
+  changed();
+}
+
+function toggleWall(x, y) {
+  const row = state.info.map[y];
+  const rows = [...state.info.map];
+  rows[y] = row.slice(0, x) + (row[x] === "#" ? "." : "#") + row.slice(x + 1);
+  setMap(rows);
+}
+
+$("generate").addEventListener("click", async () => {
+  showError("");
+  const query = new URLSearchParams({
+    kind: $("gen-kind").value, size: $("gen-size").value, seed: $("gen-seed").value, loops: $("gen-loops").value,
+  });
+  try { setMap((await api(`/api/maps/generate?${query}`)).map); } catch (err) { showError(err.message); }
+});
+$("no-walls").addEventListener("click", () => setMap(state.info.map.map((row) => row.replace(/#/g, "."))));
 
 // --- clicks
 $("map").addEventListener("click", (event) => {
@@ -191,6 +226,10 @@ $("map").addEventListener("click", (event) => {
   const box = $("map").getBoundingClientRect();
   const x = Math.floor((event.clientX - box.left) / size), y = Math.floor((event.clientY - box.top) / size);
   if (x < 0 || y < 0 || x >= state.info.width || y >= state.info.height) return;
+  if (state.info.task === "maps" && document.querySelector("input[name=mode]:checked").value === "wall") {
+    toggleWall(x, y);
+    return;
+  }
   if (stageRows()[y][x] === "#") { showError(`${x},${y} is a wall`); return; }
   showError("");
   if (state.info.task === "keydoor") {  // a user sub-goal of the stage shown
@@ -202,7 +241,7 @@ $("map").addEventListener("click", (event) => {
   if (mode === "start") state.start = [x, y];
   else if (mode === "target") state.target = [x, y];
   else state.subgoals.push([x, y]);
-  const next = {start: "subgoal", subgoal: "subgoal", target: "target"}[mode];
+  const next = {start: "subgoal", subgoal: "subgoal", target: "target", wall: "wall"}[mode];
   if (mode === "start") document.querySelector(`input[value=${next}]`).checked = true;
   $("placing").textContent = document.querySelector("input[name=mode]:checked").value;
   changed();
@@ -269,7 +308,9 @@ function show(result, oracle) {
       result.success ? "success" : "FAILED",
       `sub-goals reached: ${result.subgoals_reached}/${result.subgoals_total}`,
       `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
-      `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
+      state.info.task === "maps"
+        ? "on a map this run never trained on"
+        : `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
     ].join("\n");
     document.body.dataset.steered = "done";
   };
@@ -298,7 +339,11 @@ function pickScenario() {
   const keydoor = state.info && state.info.task === "keydoor";
   if ((set.env === "keydoor") !== keydoor) { showError(`a ${set.env || "grid"} scenario set, but the run is ${state.info.task}`); return; }
   if (keydoor) state.kd = s.stages.map((st) => (st.subgoals || []).map((p) => [...p]));
-  else { state.start = s.start; state.target = s.target; state.subgoals = s.subgoals || []; }
+  else {
+    // a train-maps run steers on the set's own map (without one, the default 20 x 20 grid)
+    if (state.info.task === "maps") setMap(set.map || Array.from({length: 20}, () => ".".repeat(20)));
+    state.start = s.start; state.target = s.target; state.subgoals = s.subgoals || [];
+  }
   if (set.order) $("order").value = set.order;
   if (set.budget_per_subgoal) $("budget").value = set.budget_per_subgoal;
   changed();
@@ -333,10 +378,19 @@ async function pickRun(id) {
   state.stage = 0;
   const keydoor = state.info.task === "keydoor";
   $("stage-pick").hidden = !keydoor;
+  const anyMap = state.info.task === "maps";
+  $("map-tools").hidden = $("wall-mode").hidden = !anyMap;
+  document.querySelector("#controller option[value=policy]").hidden = anyMap;
+  if (anyMap && $("controller").value === "policy") $("controller").value = "subgoal";
+  if (!anyMap && document.querySelector("input[name=mode]:checked").value === "wall") {
+    document.querySelector("input[name=mode][value=start]").checked = true;
+  }
   $("stage").innerHTML = keydoor ? state.info.stages.map((_, i) => `<option value="${i}">${i + 1}</option>`).join("") : "";
   $("hint").textContent = keydoor
     ? "Click the stage shown to add its sub-goals; each stage then takes its key and its door."
-    : "Click the map to place the start, then sub-goals, then (with target picked) the target.";
+    : anyMap
+      ? "Generate a map or paint walls (Place: wall), then place the start, sub-goals and target: this run never saw it."
+      : "Click the map to place the start, then sub-goals, then (with target picked) the target.";
   if (keydoor && state.kd.length !== state.info.stages.length) state.kd = state.info.stages.map(() => []);
   changed();
 }
@@ -355,6 +409,10 @@ async function boot() {
     $("run").value = first.id;
     await pickRun(first.id);
     Object.assign(state, keep);
+    const rows = state.hashMap;
+    if (state.info.task === "maps" && rows && rows.length && rows.every((r) => r.length === rows[0].length && /^[.#SG]+$/.test(r))) {
+      setMap(rows);
+    }
     if (state.info.task === "keydoor" && state.kd.length !== state.info.stages.length) {
       state.kd = state.info.stages.map(() => []);
     }
