@@ -74,7 +74,8 @@ def _run_on_ray(
     require_extra("ray", "ray", "--backend ray")
     import os
 
-    os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # read when ray is imported: a local Ray without tokens
+    if not runner.address:  # a local Ray of our own, without tokens (read when ray is imported); a cluster's
+        os.environ.setdefault("RAY_AUTH_MODE", "disabled")  # own auth settings are left alone
     import ray
 
     started_here = not ray.is_initialized()
@@ -93,8 +94,8 @@ def _run_on_ray(
 
 
 def start_ray(runner: Runner) -> None:
-    """``ray.init`` for ``runner``: its cluster, or a local Ray of ``runner.workers`` CPUs in a temporary
-    directory of its own, without the dashboard."""
+    """``ray.init`` for ``runner``: its cluster, or a local Ray of ``runner.workers`` CPUs on 127.0.0.1 in a
+    temporary directory of its own, without the dashboard."""
     import tempfile
 
     import ray
@@ -106,5 +107,6 @@ def start_ray(runner: Runner) -> None:
         num_cpus=runner.workers,
         include_dashboard=False,
         log_to_driver=False,
+        _node_ip_address="127.0.0.1",  # without tokens, only this machine may reach it
         _temp_dir=tempfile.mkdtemp(prefix="steerable-ray-"),
     )
