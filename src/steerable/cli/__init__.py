@@ -102,7 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="training episodes (default 10,000; keydoor 50,000; maps: 400 maps, one walk each)",
     )
     tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
-    tr.add_argument("--config", metavar="FILE", help="JSON or TOML file with any TrainConfig settings")
+    tr.add_argument(
+        "--config",
+        metavar="FILE",
+        help="JSON or TOML file with any TrainConfig settings (listed below; train maps: MapsConfig's, in "
+        "steerable.unseen.train)",
+    )
     tr.set_defaults(handler=commands.train_command)
 
     ev = sub.add_parser("evaluate", help="steer a controller through a scenario file by the paper's protocol")
