@@ -8,6 +8,7 @@ import pytest
 
 from steerable.cli import main
 from steerable.errors import InputError
+from steerable.experiments.grid import GridBudget, reproduce_grid
 from steerable.experiments.parallel import Runner
 from steerable.experiments.sweep import mean_ci, parse_sweep_spec, run_sweep
 
@@ -18,6 +19,7 @@ TINY = {
     "base": {"episodes": 200, "subgoal_updates_after": 100},
     "grid": {"subgoal_objective": ["paths", "sil"]},
 }
+TINY_GRID = GridBudget(episodes=120, subgoal_updates=20, seeds=1)
 TIMINGS = ("train_seconds", "seconds", "started_at", "queued_seconds")
 
 
@@ -119,7 +121,11 @@ def test_local_and_ray_give_the_same_numbers_seed_for_seed(tmp_path):
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, _temp_dir=temp)
     try:
         on_ray = run_sweep(spec, tmp_path / "ray-sweep", runner=Runner("ray", workers=2))
+        grid_on_ray = reproduce_grid(budget=TINY_GRID, runner=Runner("ray", workers=2))
     finally:
         ray.shutdown()
     assert on_ray["backend"]["backend"] == "ray"
     assert _numbers(on_ray) == _numbers(local)
+    # the reproductions run on the same runner: the same grid numbers on Ray as on the local pool
+    grid_local = reproduce_grid(budget=TINY_GRID, workers=1)
+    assert grid_on_ray["ablations"] == grid_local["ablations"]
