@@ -9,7 +9,7 @@ import pytest
 from steerable.cli import main
 from steerable.errors import InputError
 from steerable.experiments.grid import GridBudget, reproduce_grid
-from steerable.experiments.parallel import Runner
+from steerable.experiments.parallel import Runner, run_jobs
 from steerable.experiments.sweep import mean_ci, parse_sweep_spec, run_sweep
 
 TINY = {
@@ -122,6 +122,8 @@ def test_local_and_ray_give_the_same_numbers_seed_for_seed(tmp_path):
     try:
         on_ray = run_sweep(spec, tmp_path / "ray-sweep", runner=Runner("ray", workers=2))
         grid_on_ray = reproduce_grid(budget=TINY_GRID, runner=Runner("ray", workers=2))
+        with pytest.raises(InputError, match=r"^a bad scenario file$"):  # one line, not Ray's remote traceback
+            run_jobs(_bad_input, [(0, 0)], runner=Runner("ray", workers=2))
     finally:
         ray.shutdown()
     assert on_ray["backend"]["backend"] == "ray"
@@ -129,3 +131,37 @@ def test_local_and_ray_give_the_same_numbers_seed_for_seed(tmp_path):
     # the reproductions run on the same runner: the same grid numbers on Ray as on the local pool
     grid_local = reproduce_grid(budget=TINY_GRID, workers=1)
     assert grid_on_ray["ablations"] == grid_local["ablations"]
+
+
+def _bad_input(_):
+    raise InputError("a bad scenario file")
+
+
+def _fails_on_two(x):
+    if x == 2:
+        raise ValueError("job 2 fails")
+    return x * 10
+
+
+def test_a_failing_job_lets_the_others_land_then_raises():
+    landed = {}
+    with pytest.raises(ValueError, match="job 2 fails"):
+        run_jobs(_fails_on_two, [(k, k) for k in range(4)], runner=Runner(workers=2), on_done=landed.__setitem__)
+    assert landed == {0: 0, 1: 10, 3: 30}
+
+
+@pytest.mark.parametrize("content", [b"\xff\xfe not text", b"[]", b'{"name": "setting-000-seed-0"}', b'{"a": '])
+def test_resume_reruns_a_torn_or_foreign_trial_file(tmp_path, content):
+    spec = parse_sweep_spec({**TINY, "seeds": 1, "grid": {"subgoal_objective": ["paths"]}}, source="tiny")
+    out = tmp_path / "sweep"
+    first = run_sweep(spec, out, runner=Runner(workers=1))
+    (out / "trials" / "setting-000-seed-0.json").write_bytes(content)
+    again = run_sweep(spec, out, runner=Runner(workers=1), resume=True)
+    assert again["resumed_trials"] == 0 and _numbers(again) == _numbers(first)
+
+
+def test_a_maps_sweep_checks_its_scenario_maps_up_front(tmp_path):
+    big = tmp_path / "big.json"
+    big.write_text(json.dumps({"map": ["." * 70] * 3, "scenarios": [{"name": "a", "start": [0, 0], "target": [5, 0]}]}))
+    with pytest.raises(InputError, match="up to 64 x 64"):
+        parse_sweep_spec({"task": "maps", "scenarios": [str(big)], "grid": {"episodes": [20, 30]}}, source="maps.toml")

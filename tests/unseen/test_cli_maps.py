@@ -109,3 +109,29 @@ def test_a_train_maps_run_steers_the_shipped_grid_too(run_dir, capsys):
     code, out, err = _run(capsys, "evaluate", run_dir, "--scenarios", "grid-26")
     assert code == 0, err
     assert "success 100%" in out
+
+
+@pytest.mark.parametrize(
+    ("setting", "message"),
+    [
+        ({"walk_factor": float("nan")}, "walk_factor"),
+        ({"walk_factor": 0}, "walk_factor"),
+        ({"learning_rate": 0.0}, "learning_rate"),
+        ({"explore_epsilon": 2.0}, "explore_epsilon"),
+        ({"seed": -1}, "seed"),
+        ({"task": "keydoor"}, "but training maps"),
+    ],
+)
+def test_a_maps_config_out_of_range_is_one_line(tmp_path, capsys, setting, message):
+    config = tmp_path / "c.json"
+    config.write_text(json.dumps(setting))
+    code, _, err = _run(capsys, "train", "maps", "--out", tmp_path / "r", "--config", config)
+    assert code == 2 and err.count("\n") == 1 and message in err
+
+
+def test_train_maps_accepts_its_own_task_in_a_config(tmp_path, capsys):
+    config = tmp_path / "c.toml"
+    config.write_text('task = "maps"\nepisodes = 5\n')
+    code, out, err = _run(capsys, "train", "maps", "--out", tmp_path / "r", "--config", config)
+    assert code == 0, err
+    assert "trained on 5 maps" in out

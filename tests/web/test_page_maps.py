@@ -99,4 +99,9 @@ def test_a_run_for_one_map_shows_no_map_tools(tmp_path):
         page.wait_for_selector("body[data-ready=yes]", timeout=20_000)
         assert not page.is_visible("#wall-mode") and not page.is_visible("#map-tools")
         assert page.is_visible("input[name=mode][value=start]")
+        page.goto(url + "#start=0,-1&via=1.5,2;4,4&target=3,3")  # a hand-edited link: bad cells are dropped
+        page.reload()
+        page.wait_for_selector("body[data-ready=yes]", timeout=20_000)
+        assert page.inner_text("#start-at") == "-" and page.inner_text("#target-at") == "3,3"
+        assert page.locator("#subgoals li").count() == 1
         context.close()

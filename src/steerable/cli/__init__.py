@@ -99,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--episodes",
         type=_int_at_least(1),
         metavar="N",
-        help="training episodes (default 10,000; keydoor 50,000; maps: 400 maps, one walk each)",
+        help="training episodes (default 10,000; keydoor 50,000; maps: 1,500 maps, one walk each)",
     )
     tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
     tr.add_argument(
@@ -169,13 +169,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
     st.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
-    st.add_argument("--map", metavar="FILE", help="a train-maps run: the ASCII map to steer on (any map to 32 x 32)")
+    st.add_argument(
+        "--map",
+        metavar="FILE",
+        help="a train-maps run: the ASCII map to steer on (any map to 64 x 64; 32 x 32 measured)",
+    )
     st.add_argument("--start", required=True, type=_position, metavar="X,Y")
     st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
     st.add_argument("--target", required=True, type=_position, metavar="X,Y")
     st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
     st.add_argument("--controller", choices=["subgoal", "policy"], default="subgoal")
-    st.add_argument("--budget", type=_int_at_least(1), metavar="N", help="steps per given goal (default 100)")
+    st.add_argument(
+        "--budget",
+        type=_int_at_least(1),
+        metavar="N",
+        help="steps per given goal (default 100; a train-maps run: the map's free cells, if more)",
+    )
     st.add_argument("--png", metavar="FILE", help="also save the picture")
     st.set_defaults(handler=commands.steer_command)
 

@@ -80,6 +80,8 @@ def _train_maps(args: argparse.Namespace) -> int:
     config = maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
     if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
         raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
+    if args.out.exists() and not args.out.is_dir():
+        raise InputError(f"{args.out}: exists and is not a directory")
     with ProgressBar(config.episodes, "train maps", shown="coverage", shown_as="coverage") as bar:
         result = train_maps(config, progress=bar)
     save_maps_run(result, args.out)

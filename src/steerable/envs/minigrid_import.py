@@ -24,7 +24,7 @@ def from_minigrid(env_id: str, seed: int) -> GridMap:
     try:
         env = gym.make(env_id)
     except gym.error.Error as err:
-        raise InputError(f"unknown Minigrid env {env_id!r} ({str(err).splitlines()[0][:80]})") from None
+        raise InputError(f"unknown Minigrid env {env_id!r} ({(str(err).splitlines() or [''])[0][:80]})") from None
     try:
         env.reset(seed=seed)
         base = env.unwrapped

@@ -62,10 +62,18 @@ def run_jobs(
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     context = multiprocessing.get_context("spawn")  # fresh interpreters: no torch state shared through fork
+    failure: BaseException | None = None
     with ProcessPoolExecutor(max_workers=max(1, min(runner.workers, len(jobs))), mp_context=context) as pool:
         futures = {pool.submit(fn, payload): key for key, payload in jobs}
         for future in as_completed(futures):
-            on_done(futures[future], future.result())
+            try:
+                result = future.result()
+            except Exception as err:  # the others still land (a sweep keeps them), then the first error is raised
+                failure = failure or err
+                continue
+            on_done(futures[future], result)
+    if failure is not None:
+        raise failure
 
 
 def _run_on_ray(
@@ -84,10 +92,20 @@ def _run_on_ray(
     try:
         task = ray.remote(num_cpus=1)(fn)
         pending = {task.remote(payload): key for key, payload in jobs}
+        failure: BaseException | None = None
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
-                on_done(pending.pop(ref), ray.get(ref))
+                key = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayTaskError as err:
+                    cause = getattr(err, "cause", None)  # bad input in a task is one line here too
+                    failure = failure or (InputError(str(cause)) if isinstance(cause, InputError) else err)
+                    continue
+                on_done(key, result)
+        if failure is not None:
+            raise failure
     finally:
         if started_here:
             ray.shutdown()

@@ -167,7 +167,9 @@ def _check_scenarios(spec: SweepSpec) -> None:
         elif spec.task == "grid":
             load_scenarios(name, grid_map=GridMap.from_rows(spec.map_rows) if spec.map_rows else None)
         else:
-            load_scenarios(name)
+            from steerable.unseen.runs import check_map_size
+
+            check_map_size(load_scenarios(name).grid_map)
 
 
 def trial_name(setting_index: int, seed: int) -> str:
@@ -256,10 +258,12 @@ def run_sweep(
     out = Path(out)
     trials_dir = out / TRIALS_DIR
     spec_file = out / SPEC_FILE
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a directory")
     if spec_file.exists():
         try:
             earlier = json.loads(spec_file.read_text("utf-8"))
-        except json.JSONDecodeError:
+        except ValueError:  # not JSON, or not text
             raise InputError(f"{spec_file}: corrupt (not JSON)") from None
         if not resume:
             raise InputError(f"{out}: already holds a sweep; --resume to finish it, or choose another --out")
@@ -279,11 +283,10 @@ def run_sweep(
             name = trial_name(i, seed)
             file = trials_dir / f"{name}.json"
             if resume and file.exists():
-                try:
-                    done[name] = json.loads(file.read_text("utf-8"))
-                    continue
-                except json.JSONDecodeError:
-                    pass  # a torn file: run the trial again
+                earlier_trial = _read_trial(file)
+                if earlier_trial is not None and earlier_trial.get("name") == name:
+                    done[name] = earlier_trial
+                    continue  # else a torn or foreign file: run the trial again
             payload = {"spec": spec_data, "setting_index": i, "setting": setting, "config": spec.config(setting, seed)}
             jobs.append((len(jobs), payload))
             names.append(name)
@@ -313,6 +316,18 @@ def run_sweep(
         "summary": sweep_summary(settings, trials),
         "trials": trials,
     }
+
+
+TRIAL_KEYS = frozenset({"name", "setting_index", "setting", "seed", "sets", "success_rate", "train_seconds"})
+
+
+def _read_trial(file: Path) -> dict[str, Any] | None:
+    """A finished trial's file, or None when it is not one (torn by a kill, or not a trial)."""
+    try:
+        data = json.loads(file.read_text("utf-8"))
+    except (ValueError, OSError):
+        return None
+    return data if isinstance(data, dict) and set(data) >= TRIAL_KEYS else None
 
 
 def _describe(setting: dict[str, Any]) -> str:

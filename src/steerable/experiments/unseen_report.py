@@ -119,7 +119,8 @@ def unseen_report_markdown(results: dict[str, Any], *, command: str) -> str:
             "# Steering on maps never seen",
             "",
             f"`{command}`: {budget['seeds']} seed(s) per variant, each `steerable train maps --episodes "
-            f"{budget['episodes']}` (square training maps of 7 to 12 cells a side, rooms, mazes with and without "
+            f"{budget['episodes']}` (square training maps of {results['config']['min_side']} to "
+            f"{results['config']['max_side']} cells a side: rooms, mazes with and without "
             f"loops, obstacles), {results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores. "
             f"Held-out maps, from a seed stream no training map comes from: {budget['maps_per_size']} of each kind "
             f"at {sizes}{imported}; {budget['scenarios_per_map']} random scenarios on each (1-3 sub-goals, a quarter "

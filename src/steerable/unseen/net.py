@@ -4,7 +4,7 @@
 local: a small convolution reads the walls around each cell and says, for each of the four moves, how likely
 the move is to leave the cell. Value iteration over that model gives Q(s, a; g) for every cell at once, with
 ``-1`` a step and ``0`` at the goal, so a value is minus the steps left. Nothing in it knows the map's size, so
-what it learns on small maps runs on any map up to 32 x 32; value iteration runs until the values settle.
+what it learns on small maps runs on any map (32 x 32 measured); value iteration runs until the values settle.
 
 `PatchNet`, the alternative we measured against it, sees only a local wall patch beside the goal offset.
 """

@@ -42,7 +42,7 @@ from steerable.unseen.train import InverseLearner, MapsConfig, TrainMapsResult, 
 
 @dataclass
 class MapsRun:
-    """A loaded ``train maps`` run: it steers on any map up to 32 x 32."""
+    """A loaded ``train maps`` run: it steers on any map up to 64 x 64 (32 x 32 measured)."""
 
     path: Path
     config: MapsConfig

@@ -17,6 +17,7 @@ Each training episode is a new map. On it:
 from __future__ import annotations
 
 import copy
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
@@ -87,9 +88,26 @@ class MapsConfig:
         unknown = [f for f in self.families if f not in FAMILIES]
         if unknown or not self.families:
             raise InputError(f"families are some of {', '.join(FAMILIES)}, got {list(self.families)}")
-        for name in ("episodes", "batch_maps", "batch_transitions", "buffer_maps", "hidden", "subgoals_per_step"):
+        for name in (
+            "episodes",
+            "batch_maps",
+            "batch_transitions",
+            "buffer_maps",
+            "hidden",
+            "subgoals_per_step",
+            "inverse_hidden",
+            "updates_per_episode",
+        ):
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be 1 or more, got {getattr(self, name)}")
+        if self.inverse_updates < 0 or self.seed < 0:
+            raise InputError(f"inverse_updates and seed must be 0 or more, got {self.inverse_updates}, {self.seed}")
+        for name, low, high in (("walk_factor", 0.0, 100.0), ("learning_rate", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and low < value <= high):
+                raise InputError(f"{name} must be above {low} and at most {high}, got {value}")
+        if not (math.isfinite(self.explore_epsilon) and 0.0 <= self.explore_epsilon <= 1.0):
+            raise InputError(f"explore_epsilon is a share from 0 to 1, got {self.explore_epsilon}")
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
@@ -100,6 +118,9 @@ class MapsConfig:
 def maps_config_from_dict(data: dict[str, Any], *, source: str = "config") -> MapsConfig:
     """A `MapsConfig` from a dict, refusing unknown keys and wrong types with one line."""
     known = {f.name: f for f in fields(MapsConfig)}
+    if data.get("task", "maps") != "maps":
+        raise InputError(f"{source}: a config for task {data['task']!r}, but training maps")
+    data = {k: v for k, v in data.items() if k != "task"}
     unknown = sorted(set(data) - set(known))
     if unknown:
         raise InputError(f"{source}: unknown setting {unknown[0]!r} for train maps")

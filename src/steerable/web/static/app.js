@@ -176,30 +176,33 @@ function writeHash() {
 
 function readHash() {
   const parts = new URLSearchParams(location.hash.slice(1));
-  const pos = (text) => (text ? text.split(",").map(Number) : null);
+  const pos = (text) => {  // "x,y" of two whole numbers >= 0, else nothing (a hand-edited or stale link)
+    const p = text ? text.split(",").map(Number) : [];
+    return p.length === 2 && p.every((v) => Number.isInteger(v) && v >= 0) ? p : null;
+  };
   state.start = pos(parts.get("start"));
   state.target = pos(parts.get("target"));
-  state.subgoals = parts.get("via") ? parts.get("via").split(";").map(pos) : [];
-  state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos) : [])) : [];
+  state.subgoals = parts.get("via") ? parts.get("via").split(";").map(pos).filter(Boolean) : [];
+  state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos).filter(Boolean) : [])) : [];
   for (const key of ["order", "controller", "budget"]) if (parts.get(key)) $(key).value = parts.get(key);
   state.hashMap = parts.get("map") ? parts.get("map").split("/") : null;
   return parts.get("run");
 }
 
 // --- a map of one's own (a train-maps run steers on any map)
-function setMap(rows) {
+function setMap(rows, {keepBudget = false} = {}) {
   const info = state.info;
   info.map = rows;
   info.height = rows.length;
   info.width = rows[0].length;
   info.visits = info.visits_subgoal = rows.map((row) => Array.from(row, () => 0));
-  const free = (p) => p && p[0] < info.width && p[1] < info.height && rows[p[1]][p[0]] !== "#";
+  const free = (p) => p && p[0] >= 0 && p[1] >= 0 && p[0] < info.width && p[1] < info.height && rows[p[1]][p[0]] !== "#";
   if (!free(state.start)) state.start = null;
   if (!free(state.target)) state.target = null;
   state.subgoals = state.subgoals.filter(free);
   // a leg across a big maze can outrun 100 steps: the budget grows with the map (as `steerable steer` does)
   const cells = rows.reduce((n, row) => n + Array.from(row).filter((c) => c !== "#").length, 0);
-  $("budget").value = String(Math.max(100, cells));
+  if (!keepBudget) $("budget").value = String(Math.max(100, cells));
   changed();
 }
 
@@ -410,8 +413,9 @@ async function boot() {
     await pickRun(first.id);
     Object.assign(state, keep);
     const rows = state.hashMap;
-    if (state.info.task === "maps" && rows && rows.length && rows.every((r) => r.length === rows[0].length && /^[.#SG]+$/.test(r))) {
-      setMap(rows);
+    const fits = rows && rows.length >= 1 && rows.length <= 64 && rows[0].length <= 64;  // as the server steers
+    if (state.info.task === "maps" && fits && rows.every((r) => r.length === rows[0].length && /^[.#SG]+$/.test(r))) {
+      setMap(rows, {keepBudget: true});
     }
     if (state.info.task === "keydoor" && state.kd.length !== state.info.stages.length) {
       state.kd = state.info.stages.map(() => []);
