@@ -135,3 +135,14 @@ def test_train_maps_accepts_its_own_task_in_a_config(tmp_path, capsys):
     code, out, err = _run(capsys, "train", "maps", "--out", tmp_path / "r", "--config", config)
     assert code == 0, err
     assert "trained on 5 maps" in out
+
+
+def test_the_readme_flow_random_scenarios_on_a_big_maze_fit_their_budget(run_dir, tmp_path, capsys):
+    maze, scenarios = tmp_path / "maze.txt", tmp_path / "maze.json"
+    assert main(["maps", "generate", "--kind", "maze", "--size", "32", "--seed", "7", "--out", str(maze)]) == 0
+    assert main(["scenarios", "random", "--map", str(maze), "--count", "8", "--out", str(scenarios)]) == 0
+    budget = json.loads(scenarios.read_text())["budget_per_subgoal"]
+    assert budget > 100  # twice the maze's longest shortest path: no leg outruns it
+    code, out, err = _run(capsys, "evaluate", run_dir, "--scenarios", scenarios)
+    assert code == 0, err
+    assert "success 100%" in out and "mean steps/optimal 1.000" in out

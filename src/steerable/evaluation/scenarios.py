@@ -327,7 +327,8 @@ def random_scenarios(
     """``count`` scenarios drawn on the free cells of ``grid_map`` (one connected region: every cell reachable):
     a start, ``subgoals[0]`` to ``subgoals[1]`` sub-goals, and a target that is the start for a share
     ``round_trips`` of them; all cells of a scenario distinct but a round trip's. Seeded from ``seed`` on a
-    stream of its own (`steerable.seeding.derive_seed`), so a held-out set is a seed nobody tuned on."""
+    stream of its own (`steerable.seeding.derive_seed`), so a held-out set is a seed nobody tuned on. The
+    sub-goal budget is `fitting_budget`'s."""
     low, high = subgoals
     if count < 1 or not 0 <= low <= high or not 0.0 <= round_trips <= 1.0:
         raise InputError(f"random scenarios: bad count {count}, sub-goals {low}-{high} or round-trip share")
@@ -346,7 +347,18 @@ def random_scenarios(
         if rng.random() < round_trips:
             target = start
         out.append(Scenario(f"random-{k}", start, tuple(picked[1:-1]), target))
-    return ScenarioSet(tuple(out), grid_map, source=f"random (seed {seed})")
+    return ScenarioSet(
+        tuple(out), grid_map, budget_per_subgoal=fitting_budget(grid_map), source=f"random (seed {seed})"
+    )
+
+
+def fitting_budget(grid_map: GridMap) -> int:
+    """The default sub-goal budget, or twice the longest shortest path of the map when that is more: a leg
+    across a big maze can be longer than 100 steps (the default is kept on every map up to 50 steps across)."""
+    from steerable.envs.distances import all_pairs_distances
+
+    longest = int(all_pairs_distances(grid_map).max())
+    return max(DEFAULT_BUDGET, 2 * longest)
 
 
 def random_keydoor_scenarios(
