@@ -42,7 +42,7 @@ def train_command(args: argparse.Namespace) -> int:
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.training.log import ProgressBar, summary_line
     from steerable.training.loop import train
-    from steerable.training.runs import CONFIG_FILE, save_run
+    from steerable.training.runs import refuse_taken_run_dir, save_run
 
     config = load_config(args.config, task=args.task) if args.config else default_config(args.task)
     overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
@@ -56,8 +56,7 @@ def train_command(args: argparse.Namespace) -> int:
         if grid_map.start is None or grid_map.target is None:
             raise InputError(f"{args.map}: the training map needs a start S and a target G")
         task = grid_task(grid_map, GRID.goal_reward)
-    if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
-        raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
+    refuse_taken_run_dir(args.out)  # before training, not after
     with ProgressBar(config.episodes, "train") as bar:
         result = train(config, task, progress=bar)
     save_run(result, args.out, stages=stages)
@@ -69,7 +68,7 @@ def train_command(args: argparse.Namespace) -> int:
 def _train_maps(args: argparse.Namespace) -> int:
     from steerable.config import read_settings_file
     from steerable.training.log import ProgressBar
-    from steerable.training.runs import CONFIG_FILE
+    from steerable.training.runs import refuse_taken_run_dir
     from steerable.unseen.runs import save_maps_run
     from steerable.unseen.train import maps_config_from_dict, train_maps
 
@@ -78,10 +77,7 @@ def _train_maps(args: argparse.Namespace) -> int:
     data = read_settings_file(Path(args.config)) if args.config else {}
     overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
     config = maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
-    if (args.out / CONFIG_FILE).exists():  # refuse before training, not after
-        raise InputError(f"{args.out}: already holds a run; choose another --out or remove it first")
-    if args.out.exists() and not args.out.is_dir():
-        raise InputError(f"{args.out}: exists and is not a directory")
+    refuse_taken_run_dir(args.out)  # before training, not after
     with ProgressBar(config.episodes, "train maps", shown="coverage", shown_as="coverage") as bar:
         result = train_maps(config, progress=bar)
     save_maps_run(result, args.out)
@@ -293,7 +289,7 @@ def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
     from steerable.experiments.figures import draw_steered, path_ascii
     from steerable.experiments.steering import run_controller
-    from steerable.unseen.runs import MapsRun, open_run
+    from steerable.unseen.runs import MapsRun, default_budget, open_run
 
     run = open_run(args.run)
     if isinstance(run, MapsRun):
@@ -301,7 +297,7 @@ def steer_command(args: argparse.Namespace) -> int:
             raise InputError("steer: a train-maps run steers its sub-goal network (--controller subgoal)")
         grid_map = GridMap.from_file(args.map) if args.map else default_map()
         steerer: Controller = run.controller(grid_map)
-        budget = args.budget or max(DEFAULT_BUDGET, len(grid_map.free_cells))
+        budget = args.budget or default_budget(grid_map)
         visits = None
     else:
         if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):

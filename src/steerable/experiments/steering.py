@@ -107,7 +107,7 @@ def _steer_on_any_map(
     source: ScenarioSource, run: MapsRun, *, controller: str, order: str | None, map_file: str | Path | None, label: str
 ) -> EvalReport:
     """A train-maps run steers on the scenarios' own map (or ``map_file``), which it need not have seen."""
-    from steerable.unseen.runs import check_map_size
+    from steerable.unseen.runs import check_map_size, default_budget
 
     if controller != "subgoal":
         raise InputError("a train-maps run steers its sub-goal network (controller subgoal)")
@@ -120,8 +120,7 @@ def _steer_on_any_map(
         scenario_set = load_scenarios(source, grid_map=grid_map)
     check_map_size(scenario_set.grid_map)
     if not scenario_set.budget_given:  # a long leg of a big maze can outrun the default 100 steps
-        budget = max(scenario_set.budget_per_subgoal, len(scenario_set.grid_map.free_cells))
-        scenario_set = replace(scenario_set, budget_per_subgoal=budget)
+        scenario_set = replace(scenario_set, budget_per_subgoal=default_budget(scenario_set.grid_map))
     return evaluate(
         run.controller(scenario_set.grid_map),
         scenario_set,

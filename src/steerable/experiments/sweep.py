@@ -180,7 +180,7 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
     """One trial in a worker (plain data in and out): train, then steer every scenario set."""
     started = time.time()
     clock = time.perf_counter()
-    spec = SweepSpec(**{**payload["spec"], "map_rows": payload["spec"]["map_rows"]})
+    spec = SweepSpec(**payload["spec"])
     config_data = payload["config"]
     sets: dict[str, Any] = {}
     if spec.task == "maps":
@@ -256,6 +256,7 @@ def run_sweep(
     under). Returns the ``results.json`` data.
     """
     out = Path(out)
+    runner = runner or Runner()
     trials_dir = out / TRIALS_DIR
     spec_file = out / SPEC_FILE
     if out.exists() and not out.is_dir():
@@ -276,8 +277,7 @@ def run_sweep(
     done: dict[str, dict[str, Any]] = {}
     jobs: list[tuple[int, dict[str, Any]]] = []
     names: list[str] = []
-    spec_data = {**spec.to_json(), "map_rows": spec.map_rows, "source": spec.source}
-    del spec_data["map"]
+    spec_data = asdict(spec)  # plain data for the workers: every field as it is
     for i, setting in enumerate(settings):
         for seed in spec.seeds:
             name = trial_name(i, seed)
@@ -303,9 +303,8 @@ def run_sweep(
             f"({trial['seconds']:.0f} s; {len(done)} of {len(settings) * len(spec.seeds)})"
         )
 
-    run_jobs(run_trial, jobs, on_done=finished, runner=runner or Runner())
+    run_jobs(run_trial, jobs, on_done=finished, runner=runner)
     trials = [done[trial_name(i, s)] for i in range(len(settings)) for s in spec.seeds]
-    runner = runner or Runner()
     return {
         "experiment": "sweep",
         "machine": machine_info(),

@@ -25,7 +25,7 @@ from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import ScenarioSet, random_scenarios, scenario_set_to_json
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.unseen.net import MapPlanner, move_model_errors
-from steerable.unseen.runs import MapController
+from steerable.unseen.runs import MapController, default_budget
 from steerable.unseen.train import MapsConfig, maps_config_from_dict, train_maps
 
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -97,16 +97,13 @@ def held_out_sets(budget: UnseenBudget) -> list[tuple[str, str, ScenarioSet]]:
 
 
 def _scenarios(grid_map: GridMap, budget: UnseenBudget, seed: int) -> ScenarioSet:
-    drawn = random_scenarios(
-        GridMap(grid_map.width, grid_map.height, grid_map.walls), count=budget.scenarios_per_map, seed=seed
-    )
-    return replace(drawn, budget_per_subgoal=max(100, len(grid_map.free_cells)))
+    drawn = random_scenarios(grid_map, count=budget.scenarios_per_map, seed=seed)
+    return replace(drawn, budget_per_subgoal=default_budget(grid_map))
 
 
 def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
     """Train one variant for one seed and steer it on every held-out map."""
-    result = train_maps(config)
-    torch.set_num_threads(1)
+    result = train_maps(config)  # seeds everything, and sets torch to one thread
     sets = held_out_sets(budget)
     out: dict[str, Any] = {"train": result.summary, "sets": []}
     for family, name, scenario_set in sets:

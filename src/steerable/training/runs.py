@@ -83,13 +83,19 @@ def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
     return {"stages": [stage_rows(stage) for stage in stages]}
 
 
-def new_run_dir(out: str | Path) -> Path:
-    """Create the run directory ``out``, refusing one that already holds a run."""
+def refuse_taken_run_dir(out: str | Path) -> Path:
+    """``out`` as a path, refused when it already holds a run or is a file: the CLI asks before training."""
     out = Path(out)
     if (out / CONFIG_FILE).exists():
         raise InputError(f"{out}: already holds a run; choose another --out or remove it first")
     if out.exists() and not out.is_dir():
         raise InputError(f"{out}: exists and is not a directory")
+    return out
+
+
+def new_run_dir(out: str | Path) -> Path:
+    """Create the run directory ``out``, refusing one that already holds a run."""
+    out = refuse_taken_run_dir(out)
     out.mkdir(parents=True, exist_ok=True)
     return out
 

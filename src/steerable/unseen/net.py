@@ -15,15 +15,17 @@ import torch
 from torch import nn
 from torch.nn import functional
 
+from steerable.envs.generate import MAX_SIDE
 from steerable.envs.maps import MOVES
 
 NUM_ACTIONS = 4
 
 
-def map_planes(walls: torch.Tensor) -> torch.Tensor:
-    """Walls (B, H, W) as the input planes (B, 2, H + 2, W + 2): wall, and outside the map."""
-    wall = functional.pad(walls.float(), (1, 1, 1, 1), value=0.0)
-    outside = functional.pad(torch.zeros_like(walls, dtype=torch.float32), (1, 1, 1, 1), value=1.0)
+def map_planes(walls: torch.Tensor, pad: int = 1) -> torch.Tensor:
+    """Walls (B, H, W) as the input planes (B, 2, H + 2 pad, W + 2 pad): wall, and outside the map."""
+    sides = (pad, pad, pad, pad)
+    wall = functional.pad(walls.float(), sides, value=0.0)
+    outside = functional.pad(torch.zeros_like(walls, dtype=torch.float32), sides, value=1.0)
     return torch.stack([wall, outside], dim=1)
 
 
@@ -108,7 +110,8 @@ class MapPlanner(nn.Module):
 
 
 class PatchNet(nn.Module):
-    """The local alternative: an MLP on the wall patch around the agent and the goal offset, Q in steps/100."""
+    """The local alternative: an MLP on the wall patch around the agent and the goal offset; Q is the
+    discounted return of -1 a step (`PATCH_DISCOUNT` in `steerable.unseen.train`)."""
 
     def __init__(self, radius: int = 2, hidden: int = 128) -> None:
         super().__init__()
@@ -131,16 +134,13 @@ class PatchNet(nn.Module):
         ys = (pos[:, 1, None] + 1 + r + offsets)[:, :, None]
         xs = (pos[:, 0, None] + 1 + r + offsets)[:, None, :]
         patch = planes[index[:, None, None], :, ys, xs]  # (N, side, side, 2)
-        offset = (goal - pos).float() / 32.0
+        offset = (goal - pos).float() / MAX_SIDE
         return torch.cat([patch.flatten(1), offset], dim=1)
 
     @staticmethod
     def padded_planes(walls: torch.Tensor, radius: int) -> torch.Tensor:
-        planes = map_planes(walls)
-        extra = radius
-        wall = functional.pad(planes[:, 0], (extra, extra, extra, extra), value=0.0)
-        outside = functional.pad(planes[:, 1], (extra, extra, extra, extra), value=1.0)
-        return torch.stack([wall, outside], dim=1)
+        """The map's planes with room for a patch around every cell: padded by 1 + ``radius``."""
+        return map_planes(walls, pad=1 + radius)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         return self.net(features)
@@ -149,9 +149,7 @@ class PatchNet(nn.Module):
 def true_moves(walls: torch.Tensor) -> torch.Tensor:
     """Whether each move leaves its cell (B, 4, H, W), from the walls themselves: what `MapPlanner.move_logits`
     learns. Off the map counts as leaving (the run ends there)."""
-    planes = map_planes(walls)[:, 0]
-    height, width = walls.shape[1:]
-    return torch.stack([planes[:, 1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width] < 0.5 for dx, dy in MOVES], dim=1)
+    return neighbour_values(walls.float(), floor=0.0) < 0.5  # the cell a move points at is no wall
 
 
 def move_model_errors(net: MapPlanner, walls: torch.Tensor) -> dict[str, int]:

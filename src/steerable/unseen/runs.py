@@ -23,6 +23,7 @@ from steerable import __version__
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.maps import GridMap, Pos
 from steerable.errors import InputError
+from steerable.evaluation.scenarios import DEFAULT_BUDGET
 from steerable.files import write_json_atomic, write_text_atomic
 from steerable.training.runs import (
     CONFIG_FILE,
@@ -110,6 +111,12 @@ STEER_MAX_SIDE = 2 * MAX_SIDE
 times path length; 32 x 32 is what we measure)."""
 
 
+def default_budget(grid_map: GridMap) -> int:
+    """The sub-goal budget a train-maps run steers with when none is given: the default 100, or the map's free
+    cells when they are more (a leg of a 32 x 32 maze can be 300 steps)."""
+    return max(DEFAULT_BUDGET, len(grid_map.free_cells))
+
+
 def check_map_size(grid_map: GridMap) -> None:
     if grid_map.width > STEER_MAX_SIDE or grid_map.height > STEER_MAX_SIDE:
         raise InputError(
@@ -136,7 +143,9 @@ class MapController:
             walls = torch.from_numpy(self._walls[None])
             values, moves, _ = self.net.plan(walls, torch.tensor([goal]))
             q = self.net.q_values(moves, values, self.net.floor(walls))[0].numpy()
-            self._plans = {goal: q} if len(self._plans) > 64 else {**self._plans, goal: q}
+            if len(self._plans) > 64:  # a long session of many goals: start the cache again
+                self._plans.clear()
+            self._plans[goal] = q
         return self._plans[goal]
 
     def act(self, position: Pos, goal: Pos) -> int:

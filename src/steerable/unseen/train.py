@@ -212,13 +212,14 @@ def hindsight_returns(rows: np.ndarray, rng: np.random.Generator, per_step: int)
     cells = np.concatenate([rows[:, :2], rows[-1:, 3:5]])  # p_0 .. p_T
     keys = cells[:, 1] * (MAX_SIDE + 1) + cells[:, 0]
     order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
     steps = len(rows)
     out = []
     for t in range(steps):
         for u in rng.integers(t + 1, steps + 1, size=per_step):
             key = keys[u]
-            lo = np.searchsorted(keys[order], key, side="left")
-            hi = np.searchsorted(keys[order], key, side="right")
+            lo = np.searchsorted(sorted_keys, key, side="left")
+            hi = np.searchsorted(sorted_keys, key, side="right")
             times = order[lo:hi]
             first = int(times[np.searchsorted(times, t + 1)])
             if cells[first].tolist() == cells[t].tolist():
