@@ -22,7 +22,7 @@ import httpx
 import numpy as np
 
 from steerable.cli import main
-from steerable.experiments.bench import machine
+from steerable.experiments.machine import machine
 from steerable.files import write_json_atomic
 
 ROOT = Path(__file__).resolve().parent.parent

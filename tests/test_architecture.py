@@ -1,6 +1,6 @@
-"""The package's floors run one way (the CLI uses experiments, experiments use training and evaluation,
-training uses the agent and sub-goals, everything uses envs), no modules import each other in a cycle, and the
-public API is importable from the top."""
+"""The package's floors run one way (the CLI uses experiments, experiments use training, training uses
+evaluation (a run steers through the controllers), the agent and sub-goals, everything uses envs), no modules
+import each other in a cycle, and the public API is importable from the top."""
 
 import ast
 import subprocess
@@ -16,17 +16,16 @@ SRC = Path(steerable.__file__).resolve().parent
 FLOORS = {
     "errors": 0,
     "files": 1,
-    "config": 1,
     "seeding": 1,
     "envs": 2,
-    "agent": 3,
-    "subgoals": 4,
-    "evaluation": 5,
-    "training": 5,
-    "unseen": 6,
-    "experiments": 7,
-    "web": 8,
-    "cli": 9,
+    "config": 3,
+    "agent": 4,
+    "subgoals": 5,
+    "evaluation": 6,
+    "training": 7,
+    "experiments": 8,
+    "web": 9,
+    "cli": 10,
 }
 """A package (or top-level module) imports only from floors below its own, and from itself."""
 
@@ -101,3 +100,24 @@ def test_importing_steerable_stays_light():
     assert out == ["False", "True"]
     with pytest.raises(AttributeError, match="no attribute 'trian'"):
         steerable.trian  # noqa: B018
+
+
+def _imported_by_tests() -> set[str]:
+    """Every steerable module a test file imports: ``import steerable.x.y``, ``from steerable.x.y import name``,
+    and ``from steerable.x import y`` (``steerable.x.y`` counts where y is a module of x)."""
+    found: set[str] = set()
+    for path in Path(__file__).resolve().parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and not node.level and (node.module or "").split(".")[0] == "steerable":
+                found.add(node.module)
+                found.update(f"{node.module}.{a.name}" for a in node.names)
+            elif isinstance(node, ast.Import):
+                found.update(a.name for a in node.names if a.name.split(".")[0] == "steerable")
+    return found
+
+
+def test_every_module_is_imported_by_some_test():
+    modules = {_module_name(path) for path in SRC.rglob("*.py") if path.name not in ("__init__.py", "__main__.py")}
+    assert "steerable.envs.render" in modules and "steerable.cli.parser" in modules  # the walk finds them
+    untested = sorted(modules - _imported_by_tests())
+    assert not untested, f"no test imports {', '.join(untested)}"

@@ -37,11 +37,11 @@ _PUBLIC = {
     "load_scenarios": "steerable.evaluation.scenarios",
     "load_keydoor_scenarios": "steerable.evaluation.scenarios",
     "generate_map": "steerable.envs.generate",
-    "MapsConfig": "steerable.unseen.train",
-    "train_maps": "steerable.unseen.train",
-    "MapController": "steerable.unseen.runs",
-    "save_maps_run": "steerable.unseen.runs",
-    "open_run": "steerable.unseen.runs",
+    "MapsConfig": "steerable.config",
+    "train_maps": "steerable.training.maps",
+    "MapController": "steerable.evaluation.controllers",
+    "save_maps_run": "steerable.training.maps_run",
+    "open_run": "steerable.training.run_kinds",
 }
 """Each public name and the module that defines it."""
 
@@ -74,18 +74,25 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from steerable.config import TrainConfig, default_config
+    from steerable.config import MapsConfig, TrainConfig, default_config
     from steerable.envs import GridMap, default_map
     from steerable.envs.generate import generate_map
-    from steerable.evaluation.controllers import Controller, OracleController, PolicyController, SubgoalController
+    from steerable.evaluation.controllers import (
+        Controller,
+        MapController,
+        OracleController,
+        PolicyController,
+        SubgoalController,
+    )
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
     from steerable.subgoals.learn import learn_subgoals
     from steerable.training.checkpoint import Checkpointing
     from steerable.training.loop import TrainResult, train
+    from steerable.training.maps import train_maps
+    from steerable.training.maps_run import save_maps_run
+    from steerable.training.run_kinds import open_run
     from steerable.training.runs import load_run, save_run
-    from steerable.unseen.runs import MapController, open_run, save_maps_run
-    from steerable.unseen.train import MapsConfig, train_maps
 
 
 def __getattr__(name: str) -> Any:

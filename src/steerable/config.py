@@ -1,26 +1,29 @@
-"""Training settings: one frozen dataclass whose every field says what it does, and its file format.
+"""Every setting: one frozen dataclass per method whose every field says what it does, and their file format.
 
-A config file is JSON (or TOML) with any subset of the fields; unknown keys and wrong types are refused.
-Library code receives a `TrainConfig` and never changes it.
+`TrainConfig` is the paper's method (`steerable train grid|keydoor`); `MapsConfig` the map-conditioned one
+(`steerable train maps`). A config file is JSON (or TOML) with any subset of the fields; unknown keys, wrong
+types and choices not offered are refused. Library code receives a config and never changes it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 from steerable.errors import InputError
 
-TASKS = ("grid", "keydoor")
-RND_INPUTS = ("obs", "one_hot", "state")
-EDITING_MODES = ("bidirectional", "forward", "none")
-SCHEDULES = ("during", "after")
-SUBGOAL_OBJECTIVES = ("paths", "sil")
-INVERSE_INPUTS = ("offset", "pair")
+Task = Literal["grid", "keydoor"]
+RndInput = Literal["obs", "one_hot", "state"]
+EditingMode = Literal["bidirectional", "forward", "none"]
+Schedule = Literal["during", "after"]
+SubgoalObjective = Literal["paths", "sil"]
+InverseInputs = Literal["offset", "pair"]
+TASKS: tuple[str, ...] = get_args(Task)
 
 
 @dataclass(frozen=True)
@@ -28,7 +31,7 @@ class TrainConfig:
     """Everything `steerable.training.loop.train` needs besides the map."""
 
     # --- the run
-    task: str = "grid"
+    task: Task = "grid"
     """What is trained: grid (`steerable/Grid-v0`) or keydoor (`steerable/KeyDoor-v0`; see `KEYDOOR_DEFAULTS`)."""
     episodes: int = 10_000
     """Training episodes of the policy network (the paper: 10,000 on the grid)."""
@@ -73,7 +76,7 @@ class TrainConfig:
     int_episodic: bool = True
     """Cut intrinsic returns at episode ends: leaving the grid then costs the bonus still to come (on this task
     the non-episodic returns of RND's Atari setting taught the agent nothing before the episode budget ran out)."""
-    rnd_input: str = "obs"
+    rnd_input: RndInput = "obs"
     """What RND sees: obs (the observation), one_hot (column, row, stage and key one-hot: on the 4-number
     key-door observation RND's predictor generalised to unvisited cells and its bonus vanished), or state (the
     whole state, cell with stage and key, one-hot: no state's novelty carries to another)."""
@@ -112,12 +115,12 @@ class TrainConfig:
     """Real moving transitions kept for the inverse module."""
     inverse_holdout: float = 0.1
     """Share of transitions held out to measure the inverse module's accuracy."""
-    inverse_inputs: str = "offset"
+    inverse_inputs: InverseInputs = "offset"
     """What the inverse module sees of a move: offset (``[s, s' - s]``, the difference in cells, which makes a
     move's action plain to read) or pair (``[s, s']`` in the observation's scale, the paper's inputs)."""
 
     # --- memory editing
-    editing: str = "bidirectional"
+    editing: EditingMode = "bidirectional"
     """Which trajectories feed D_s: bidirectional, forward (only), none (no sub-goal network)."""
     shaping: bool = True
     """Reward shaping for shorter paths (one point off per step above the shortest path)."""
@@ -147,7 +150,7 @@ class TrainConfig:
     subgoal_episode_stride: int = 1
     """Feed D_s from every k-th episode only (1: each one): a sample across all of training that fits D_s's
     capacity on long runs (key-door: 50,000 episodes)."""
-    subgoal_schedule: str = "after"
+    subgoal_schedule: Schedule = "after"
     """Train the sub-goal network during policy training (interleaved) or after it."""
     subgoal_hidden: int = 128
     """Width of the sub-goal network (policy and value MLPs)."""
@@ -161,7 +164,7 @@ class TrainConfig:
     """Sub-goal updates after policy training (with either schedule)."""
     subgoal_value_coef: float = 0.5
     """beta of the sub-goal network's SIL loss (its value is a separate MLP)."""
-    subgoal_objective: str = "paths"
+    subgoal_objective: SubgoalObjective = "paths"
     """How the sub-goal network learns: "paths", ours (the walks' moves, reversed ones and bumps into walls
     included, as one graph per stage with unknown moves assumed free, and cross-entropy on the moves that
     start its shortest paths between every pair: `steerable.subgoals.paths`), or "sil", the paper's (SIL on
@@ -177,46 +180,19 @@ class TrainConfig:
     """Priority exponent of D_s (0: uniform sampling, which is cheap on a D_s this large)."""
 
     def validate(self) -> TrainConfig:
-        positive = (
-            "episodes",
-            "num_envs",
-            "num_steps",
-            "max_steps",
-            "hidden",
-            "sil_batch",
-            "sil_capacity",
-            "inverse_batch",
-            "inverse_capacity",
-            "goals_per_step",
-            "subgoal_batch",
-            "subgoal_capacity",
-            "subgoal_hidden",
-            "torch_threads",
-            "log_every",
-            "near_window",
-            "subgoal_episode_stride",
-        )
+        positive = (  # noqa: SIM905  (the names read better as one sentence than as 17 lines)
+            "episodes num_envs num_steps max_steps hidden sil_batch sil_capacity inverse_batch inverse_capacity "
+            "goals_per_step subgoal_batch subgoal_capacity subgoal_hidden torch_threads log_every near_window "
+            "subgoal_episode_stride"
+        ).split()
         for name in positive:
             if getattr(self, name) < 1:
                 raise InputError(f"config: {name} must be at least 1, got {getattr(self, name)}")
         if self.count_bonus < 0:
             raise InputError(f"config: count_bonus must be at least 0, got {self.count_bonus}")
-        if self.task not in TASKS:
-            raise InputError(f"config: task must be one of {', '.join(TASKS)}, got {self.task!r}")
+        check_choices(self, "config: ")
         if self.task == "keydoor" and self.shared:
             raise InputError("config: the shared ablation is defined on the grid only")
-        if self.rnd_input not in RND_INPUTS:
-            raise InputError(f"config: rnd_input must be one of {', '.join(RND_INPUTS)}, got {self.rnd_input!r}")
-        if self.inverse_inputs not in INVERSE_INPUTS:
-            raise InputError(
-                f"config: inverse_inputs must be one of {', '.join(INVERSE_INPUTS)}, got {self.inverse_inputs!r}"
-            )
-        if self.editing not in EDITING_MODES:
-            raise InputError(f"config: editing must be one of {', '.join(EDITING_MODES)}, got {self.editing!r}")
-        if self.subgoal_schedule not in SCHEDULES:
-            raise InputError(f"config: subgoal_schedule must be one of {', '.join(SCHEDULES)}")
-        if self.subgoal_objective not in SUBGOAL_OBJECTIVES:
-            raise InputError(f"config: subgoal_objective must be one of {', '.join(SUBGOAL_OBJECTIVES)}")
         if self.subgoal_objective != "sil" and self.subgoal_schedule != "after":
             raise InputError(
                 f"config: the {self.subgoal_objective} objective learns after policy training (schedule 'after')"
@@ -266,6 +242,113 @@ def default_config(task: str = "grid") -> TrainConfig:
     return TrainConfig(**KEYDOOR_DEFAULTS) if task == "keydoor" else TrainConfig()
 
 
+@dataclass(frozen=True)
+class MapsConfig:
+    """Everything `steerable.training.maps.train_maps` needs: the map-conditioned method (`steerable train maps`),
+    trained on a stream of generated maps and steered on any map."""
+
+    episodes: int = 1500
+    """Training maps, one exploration walk each."""
+    min_side: int = 7
+    """Training maps are squares of a side drawn from ``min_side..max_side``."""
+    max_side: int = 12
+    """The largest side of a training map."""
+    families: tuple[str, ...] = ("rooms", "maze", "maze-loops", "obstacles")
+    """Map families the training maps take in turn (`steerable.envs.generate.FAMILIES`)."""
+    walk_factor: float = 2.0
+    """Exploration steps per free cell of the map."""
+    explore_epsilon: float = 0.1
+    """Share of the explorer's moves drawn at random instead of by novelty."""
+    network: Literal["planner", "patch"] = "planner"
+    """``planner`` (`MapsSubgoalNet`: value iteration over a learned move model, ours) or ``patch`` (`PatchNet`:
+    an MLP on the local wall patch and the goal offset)."""
+    loss: Literal["td", "sil"] = "td"
+    """``td`` (Bellman backups on D_s's transitions: ours) or ``sil`` (the paper's loss on hindsight returns)."""
+    shaping: bool = False
+    """``sil``: the paper's reward shaping, a penalty of one for every step a hindsight return took beyond the
+    BFS shortest path on the training map (``td`` needs none, and no BFS enters its training)."""
+    bidirectional: bool = True
+    """Add the reverse of every move (from the inverse module) to D_s."""
+    move_gradient: Literal["straight_through", "sigmoid"] = "straight_through"
+    """``planner``: the move model's gradient, ``straight_through`` (linear in the logits: ours) or ``sigmoid``."""
+    hidden: int = 16
+    """Channels of the move model's convolutions."""
+    learning_rate: float = 1e-2
+    """Adam step size of the sub-goal network."""
+    updates_per_episode: int = 4
+    """Sub-goal network updates after each training map's walk."""
+    batch_maps: int = 16
+    """(map, sub-goal) pairs per update; each plans once and learns from ``batch_transitions`` of its D_s."""
+    batch_transitions: int = 128
+    """Samples of D_s per map of a batch."""
+    buffer_maps: int = 200
+    """D_s keeps the samples of this many recent maps."""
+    subgoals_per_step: int = 4
+    """``sil``: hindsight sub-goals edited per step of a walk (the "future" strategy)."""
+    inverse_hidden: int = 32
+    """Width of the inverse module."""
+    inverse_updates: int = 4
+    """Inverse module updates after each training map's walk."""
+    seed: int = 0
+    """Seeds torch, the numpy generator and the training maps (`steerable.seeding`)."""
+
+    def __post_init__(self) -> None:
+        from steerable.envs.generate import FAMILIES, MAX_SIDE, MIN_SIDE
+
+        check_choices(self)
+        if not MIN_SIDE <= self.min_side <= self.max_side <= MAX_SIDE:
+            raise InputError(f"training map sides are {MIN_SIDE} <= min_side <= max_side <= {MAX_SIDE}")
+        unknown = [f for f in self.families if f not in FAMILIES]
+        if unknown or not self.families:
+            raise InputError(f"families are some of {', '.join(FAMILIES)}, got {list(self.families)}")
+        positive = ("episodes", "batch_maps", "batch_transitions", "buffer_maps", "hidden")
+        for name in (*positive, "subgoals_per_step", "inverse_hidden", "updates_per_episode"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name} must be 1 or more, got {getattr(self, name)}")
+        if self.inverse_updates < 0 or self.seed < 0:
+            raise InputError(f"inverse_updates and seed must be 0 or more, got {self.inverse_updates}, {self.seed}")
+        for name, low, high in (("walk_factor", 0.0, 100.0), ("learning_rate", 0.0, 1.0)):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and low < value <= high):
+                raise InputError(f"{name} must be above {low} and at most {high}, got {value}")
+        if not (math.isfinite(self.explore_epsilon) and 0.0 <= self.explore_epsilon <= 1.0):
+            raise InputError(f"explore_epsilon is a share from 0 to 1, got {self.explore_epsilon}")
+
+    def to_dict(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["families"] = list(self.families)
+        return data
+
+
+def maps_config_from_dict(data: dict[str, Any], *, source: str = "config") -> MapsConfig:
+    """A `MapsConfig` from a dict (``task`` may be given, as ``maps``), refusing unknown keys, wrong types and
+    values out of range with one line."""
+    if isinstance(data, dict) and data.get("task", "maps") != "maps":
+        raise InputError(f"{source}: a config for task {data['task']!r}, but training maps")
+    if isinstance(data, dict):
+        data = {k: v for k, v in data.items() if k != "task"}
+    values = settings_from_dict(MapsConfig, data, source=source, command="steerable train maps")
+    try:
+        return MapsConfig(**values)
+    except InputError as err:
+        raise InputError(f"{source}: {err}") from None
+
+
+def choices(cls: type, name: str) -> tuple[str, ...] | None:
+    """The strings a ``Literal`` field of config class ``cls`` may take (None for any other field)."""
+    hint = get_type_hints(cls)[name]
+    return get_args(hint) if get_origin(hint) is Literal else None
+
+
+def check_choices(config: Any, prefix: str = "") -> None:
+    """Refuse a ``Literal`` field of ``config`` set to a string it does not offer."""
+    for field in fields(config):
+        offered = choices(type(config), field.name)
+        value = getattr(config, field.name)
+        if offered is not None and value not in offered:
+            raise InputError(f"{prefix}{field.name} must be one of {', '.join(offered)}, got {value!r}")
+
+
 def _coerce(name: str, kind: str, value: Any, source: str) -> Any:
     if kind == "bool":
         if isinstance(value, bool):
@@ -276,20 +359,32 @@ def _coerce(name: str, kind: str, value: Any, source: str) -> Any:
     elif kind == "float":
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return float(value)
-    elif kind == "str" and isinstance(value, str):
+    elif kind.startswith("tuple"):
+        if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+            return tuple(value)
+        kind = "a list of names"
+    elif isinstance(value, str):  # str, or a Literal of strings (checked against its choices after)
         return value
+    else:
+        kind = "str"
     raise InputError(f"{source}: field {name!r} must be {kind}, got {value!r}")
+
+
+def settings_from_dict(cls: type, data: Any, *, source: str, command: str) -> dict[str, Any]:
+    """The fields of config class ``cls`` in ``data``, each of its type; unknown keys are refused, naming
+    ``command`` (whose ``--help`` lists them)."""
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: a config is an object of settings")
+    known = {f.name: str(f.type) for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise InputError(f"{source}: unknown setting {unknown[0]!r} (see `{command} --help`)")
+    return {name: _coerce(name, known[name], value, source) for name, value in data.items()}
 
 
 def config_from_dict(data: dict[str, Any], *, source: str = "config") -> TrainConfig:
     """A validated `TrainConfig` from a mapping of field names; unknown keys and wrong types are refused."""
-    if not isinstance(data, dict):
-        raise InputError(f"{source}: a config is an object of settings")
-    known = {f.name: str(f.type) for f in fields(TrainConfig)}
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise InputError(f"{source}: unknown setting {unknown[0]!r} (see `steerable train --help`)")
-    values = {name: _coerce(name, known[name], value, source) for name, value in data.items()}
+    values = settings_from_dict(TrainConfig, data, source=source, command="steerable train")
     try:
         return TrainConfig(**values).validate()
     except InputError as err:
@@ -320,22 +415,3 @@ def read_settings_file(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise InputError(f"{path}: a config is an object of settings")
     return data
-
-
-def settings_help() -> str:
-    """Every `TrainConfig` field with its default and docstring, for ``steerable train --help``."""
-    import ast
-    import inspect
-    import itertools
-    import textwrap
-
-    tree = ast.parse(textwrap.dedent(inspect.getsource(TrainConfig)))
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    defaults = TrainConfig().to_json()
-    lines = ["settings for --config (JSON or TOML, any subset):"]
-    for node, after in itertools.pairwise(body):
-        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
-            doc = after.value.value if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) else ""
-            name = node.target.id
-            lines.append(f"  {name} = {defaults[name]!r}: {' '.join(str(doc).split())}")
-    return "\n".join(lines)

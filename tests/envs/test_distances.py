@@ -15,17 +15,9 @@ from steerable.envs.distances import (
     shortest_path,
 )
 from steerable.errors import InputError
+from tests.helpers import WALLED
 
-# S at (0, 0); the wall column x = 2 has one gap at y = 3.
-WALLED = GridMap.from_rows(
-    [
-        "S.#..",
-        "..#..",
-        "..#..",
-        ".....",
-        "..#.G",
-    ]
-)
+# WALLED: S at (0, 0); the wall column x = 2 has one gap at y = 3.
 
 
 def test_open_grid_distances_are_manhattan():

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import steerable  # noqa: F401
-from steerable.envs import GoalGridEnv
+from steerable.envs.goal_grid import GoalGridEnv
 
 
 def test_sb3_check_env_passes():

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 import steerable  # noqa: F401
-from steerable.envs import GRID, Actions, GridEnv, GridMap
+from steerable.envs import GRID, Actions, GridMap
+from steerable.envs.grid import GridEnv
 from steerable.errors import InputError
 
 

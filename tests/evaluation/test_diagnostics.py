@@ -15,7 +15,7 @@ from steerable.envs.distances import distance
 from steerable.evaluation.diagnostics import Pairs, diagnose, ds_coverage, supervised_upper_bound
 from steerable.subgoals.learner import HELD, SHORTEST, SubgoalLearner
 from steerable.training.runs import load_run
-from tests.envs.test_distances import WALLED
+from tests.helpers import WALLED
 
 # Two rooms joined by one door at (3, 2): the straight line is wrong across the wall.
 ROOMS = GridMap.from_rows(["...#...", "...#...", ".......", "...#...", "S..#..G"])
@@ -66,13 +66,12 @@ def _inverse():
     return InverseModule(2, 8)
 
 
-def test_diagnose_command_prints_the_table_and_writes_json(tmp_path, capsys):
+def test_diagnose_command_prints_the_table_and_writes_json(tmp_path, capsys, map_file):
     config = tmp_path / "tiny.json"
     config.write_text(json.dumps({"episodes": 60, "max_steps": 30, "subgoal_updates_after": 10, "subgoal_batch": 64}))
-    map_file = tmp_path / "rooms.txt"
-    map_file.write_text("\n".join(ROOMS.to_rows()) + "\n")
+    rooms = map_file(ROOMS, "rooms.txt")
     run = tmp_path / "run"
-    assert main(["train", "grid", "--out", str(run), "--map", str(map_file), "--config", str(config)]) == 0
+    assert main(["train", "grid", "--out", str(run), "--map", str(rooms), "--config", str(config)]) == 0
     assert load_run(run).subgoal_pairs is not None
     capsys.readouterr()
     assert main(["diagnose", str(run), "--json", str(tmp_path / "d.json")]) == 0

@@ -6,7 +6,7 @@ import pytest
 from steerable.envs import GridMap, default_map
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order, nearest_order, optimal_order, schedule, tour_steps
-from tests.envs.test_distances import WALLED
+from tests.helpers import WALLED
 
 
 def test_nearest_order_hand_worked():

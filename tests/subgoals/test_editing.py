@@ -27,7 +27,9 @@ LOOP_ACT = np.array([R, R, L, D])
 
 
 def _settings(shaping):
-    return EditSettings(gamma=0.9, subgoal_reward=10.0, shaping=shaping)
+    return EditSettings(
+        goals_per_step=4, near_fraction=0.5, near_window=4, gamma=0.9, subgoal_reward=10.0, shaping=shaping
+    )
 
 
 def _rows(samples):
@@ -220,3 +222,13 @@ def test_many_walks_at_once_edit_as_each_walk_alone():
         n = reverse.lengths[k]
         assert grid_map.cells_of(rev_pos).tolist() == reverse.cells[at[k] : at[k] + n + 1].tolist()
         assert rev_act.tolist() == reverse.actions[steps_at[k] : steps_at[k] + n].tolist()
+
+
+def test_edit_settings_default_to_the_train_configs_and_take_a_configs_values():
+    from steerable.config import TrainConfig
+
+    config = TrainConfig(near_fraction=0.25, goals_per_step=7, shaping=False)
+    assert EditSettings() == EditSettings.of(TrainConfig())
+    assert EditSettings.of(config) == EditSettings(
+        7, 0.25, config.near_window, config.gamma, config.subgoal_reward, False
+    )

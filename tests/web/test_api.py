@@ -8,6 +8,7 @@ from fastapi.testclient import TestClient
 
 from steerable.cli import main
 from steerable.web.app import MAX_BODY, create_app
+from tests.helpers import one_line_error
 
 SCENARIO = {
     "order": "given",
@@ -17,22 +18,13 @@ SCENARIO = {
 
 
 @pytest.fixture(scope="module")
-def runs_dir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("runs")
-    assert main(["train", "grid", "--out", str(root / "small"), "--episodes", "150", "--seed", "3"]) == 0
-    return root
+def runs_dir(small_grid_run):
+    return small_grid_run.parent
 
 
 @pytest.fixture(scope="module")
 def client(runs_dir):
     return TestClient(create_app(runs_dir), raise_server_exceptions=False)
-
-
-def _one_line(response, status):
-    assert response.status_code == status, response.text
-    message = response.json()["error"]
-    assert message and "\n" not in message and "Traceback" not in message
-    return message
 
 
 def test_runs_and_a_run(client):
@@ -81,7 +73,7 @@ def test_shipped_scenarios_are_the_files_the_cli_reads(client):
     assert {"grid-26", "grid-20", "keydoor"} <= names
     grid26 = client.get("/api/scenarios/grid-26").json()
     assert len(grid26["scenarios"]) == 26
-    _one_line(client.get("/api/scenarios/nope"), 404)
+    one_line_error(client.get("/api/scenarios/nope"), 404)
 
 
 @pytest.mark.parametrize(
@@ -100,23 +92,23 @@ def test_shipped_scenarios_are_the_files_the_cli_reads(client):
         ({"run": None, "controller": "oracle", "scenarios": {"map": 1.0, "scenarios": []}}, "a map is a non-empty"),
     ],
 )
-def test_bad_steer_requests_are_400_with_one_line(client, body, fragment):
-    assert fragment in _one_line(client.post("/api/steer", json=body), 400)
+def test_bad_steer_requests_are_400_withone_line_error(client, body, fragment):
+    assert fragment in one_line_error(client.post("/api/steer", json=body), 400)
 
 
 def test_malformed_json_oversized_body_and_unknown_routes(client):
-    _one_line(client.post("/api/steer", content=b"{not json", headers={"Content-Type": "application/json"}), 400)
-    _one_line(client.post("/api/steer", content=b" " * (MAX_BODY + 1)), 413)
-    _one_line(client.get("/api/nothing"), 404)
-    _one_line(client.delete("/api/runs"), 405)
+    one_line_error(client.post("/api/steer", content=b"{not json", headers={"Content-Type": "application/json"}), 400)
+    one_line_error(client.post("/api/steer", content=b" " * (MAX_BODY + 1)), 413)
+    one_line_error(client.get("/api/nothing"), 404)
+    one_line_error(client.delete("/api/runs"), 405)
 
 
 @pytest.mark.parametrize("run_id", ["nope", "..", "../small", "small/..", "/etc", "../../etc/passwd", "small/../small"])
 def test_only_runs_under_the_served_folder(client, run_id):
     # percent-encoded, so that no client tidies the dots away before the server sees them
-    assert "no run" in _one_line(client.get("/api/runs/" + quote(run_id, safe="").replace(".", "%2E")), 404)
+    assert "no run" in one_line_error(client.get("/api/runs/" + quote(run_id, safe="").replace(".", "%2E")), 404)
     body = {"run": run_id, "scenarios": SCENARIO}
-    assert "no run" in _one_line(client.post("/api/steer", json=body), 404)
+    assert "no run" in one_line_error(client.post("/api/steer", json=body), 404)
 
 
 def test_the_page_and_its_files_are_served(client):
@@ -132,4 +124,4 @@ def test_key_door_scenarios_through_the_oracle(client):
     assert answer.status_code == 200
     assert all(s["success"] and s["stages_cleared"] == 4 for s in answer.json()["scenarios"])
     refused = client.post("/api/steer", json={"run": "small", "scenarios": keydoor})
-    assert "not a key-door run" in _one_line(refused, 400)
+    assert "not a key-door run" in one_line_error(refused, 400)

@@ -4,12 +4,11 @@
 import pytest
 from fastapi.testclient import TestClient
 
-from steerable.cli import main
 from steerable.envs.generate import generate_map
 from steerable.experiments.steering import steer_scenarios
-from steerable.unseen.runs import open_run
+from steerable.training.run_kinds import open_run
 from steerable.web.app import create_app
-from tests.web.test_api import _one_line
+from tests.helpers import one_line_error
 
 MAZE = generate_map("maze", 17, 13, 8)
 FILE = {
@@ -21,9 +20,8 @@ FILE = {
 
 
 @pytest.fixture(scope="module")
-def served(tmp_path_factory):
-    root = tmp_path_factory.mktemp("maps-runs")
-    assert main(["train", "maps", "--out", str(root / "maps"), "--episodes", "300", "--seed", "0"]) == 0
+def served(small_maps_run):
+    root = small_maps_run.parent
     return root, TestClient(create_app(root), raise_server_exceptions=False)
 
 
@@ -48,9 +46,9 @@ def test_generate_a_map_and_refuse_bad_ones(served):
     _, client = served
     rows = client.get("/api/maps/generate", params={"kind": "maze", "size": "17x13", "seed": 8}).json()["map"]
     assert rows == MAZE.to_rows()
-    assert "7 to 32" in _one_line(client.get("/api/maps/generate", params={"size": "40"}), 400)
-    assert "unknown map kind" in _one_line(client.get("/api/maps/generate", params={"kind": "caves"}), 400)
-    assert "whole number" in _one_line(client.get("/api/maps/generate", params={"seed": "x"}), 400)
-    assert "sub-goal network" in _one_line(
+    assert "7 to 32" in one_line_error(client.get("/api/maps/generate", params={"size": "40"}), 400)
+    assert "unknown map kind" in one_line_error(client.get("/api/maps/generate", params={"kind": "caves"}), 400)
+    assert "whole number" in one_line_error(client.get("/api/maps/generate", params={"seed": "x"}), 400)
+    assert "sub-goal network" in one_line_error(
         client.post("/api/steer", json={"run": "maps", "controller": "policy", "scenarios": FILE}), 400
     )

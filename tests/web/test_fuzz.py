@@ -39,16 +39,14 @@ FUZZ = settings(
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    root = tmp_path_factory.mktemp("fuzz-runs")
-    assert main(["train", "grid", "--out", str(root / "r"), "--episodes", "60"]) == 0
-    return TestClient(create_app(root), raise_server_exceptions=False)
+def client(small_grid_run):
+    return TestClient(create_app(small_grid_run.parent), raise_server_exceptions=False)
 
 
 @FUZZ
 @given(data=scenario_file, controller=st.sampled_from(["oracle", "subgoal"]))
 def test_api_answers_or_refuses_in_one_line(client, data, controller):
-    body = {"run": "r" if controller == "subgoal" else None, "controller": controller, "scenarios": data}
+    body = {"run": "small" if controller == "subgoal" else None, "controller": controller, "scenarios": data}
     response = client.post("/api/steer", json=json.loads(json.dumps(body, default=str)))
     assert response.status_code == 200 or 400 <= response.status_code < 500, response.text
     if response.status_code != 200:

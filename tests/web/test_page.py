@@ -18,11 +18,9 @@ START, VIA, TARGET = (19, 19), [(10, 3), (2, 15)], (0, 0)
 
 
 @pytest.fixture(scope="module")
-def served(tmp_path_factory):
-    root = tmp_path_factory.mktemp("page-runs")
-    assert main(["train", "grid", "--out", str(root / "small"), "--episodes", "150", "--seed", "3"]) == 0
-    with serving(root) as url:
-        yield root / "small", url
+def served(small_grid_run):
+    with serving(small_grid_run.parent) as url:
+        yield small_grid_run, url
 
 
 def test_click_steer_and_read_the_result(served, tmp_path, capsys):

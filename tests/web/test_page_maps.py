@@ -18,14 +18,12 @@ SIZE, SEED = 15, 4
 
 
 @pytest.fixture(scope="module")
-def served(tmp_path_factory):
-    root = tmp_path_factory.mktemp("maps-page")
-    assert main(["train", "maps", "--out", str(root / "maps"), "--episodes", "300", "--seed", "0"]) == 0
-    with serving(root) as url:
-        yield root / "maps", url
+def served(small_maps_run):
+    with serving(small_maps_run.parent) as url:
+        yield small_maps_run, url
 
 
-def test_generate_paint_steer_on_a_map_the_run_never_saw(served, tmp_path, capsys):
+def test_generate_paint_steer_on_a_map_the_run_never_saw(served, tmp_path, capsys, map_file):
     from playwright.sync_api import sync_playwright
 
     run_dir, url = served
@@ -70,11 +68,10 @@ def test_generate_paint_steer_on_a_map_the_run_never_saw(served, tmp_path, capsy
         text = page.inner_text("#result")
         context.close()
 
-    map_file = tmp_path / "painted.txt"
-    map_file.write_text("\n".join(rows) + "\n")
-    grid_map = GridMap.from_file(map_file)
+    painted_file = map_file(rows, "painted.txt")
+    grid_map = GridMap.from_file(painted_file)
     capsys.readouterr()
-    argv = ["steer", str(run_dir), "--map", str(map_file), "--start", "{},{}".format(*start)]
+    argv = ["steer", str(run_dir), "--map", str(painted_file), "--start", "{},{}".format(*start)]
     argv += ["--via", "{},{}".format(*via), "--target", "{},{}".format(*target)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
@@ -84,13 +81,11 @@ def test_generate_paint_steer_on_a_map_the_run_never_saw(served, tmp_path, capsy
     assert f"steps: {steps} (optimal {optimal}," in text
 
 
-def test_a_run_for_one_map_shows_no_map_tools(tmp_path):
+def test_a_run_for_one_map_shows_no_map_tools(small_grid_run, tmp_path):
     """The wall brush and the generator belong to train-maps runs alone."""
     from playwright.sync_api import sync_playwright
 
-    root = tmp_path / "runs"
-    assert main(["train", "grid", "--out", str(root / "g"), "--episodes", "30"]) == 0
-    with serving(root) as url, sync_playwright() as p:
+    with serving(small_grid_run.parent) as url, sync_playwright() as p:
         context = p.chromium.launch_persistent_context(
             str(tmp_path / "profile"), executable_path=shutil.which("chromium"), headless=True, args=CHROMIUM_FLAGS
         )

@@ -1,14 +1,27 @@
-"""The inverse module's data and update: f(s, s') names the action that took s to s', learned online from the
-policy's real moves; memory editing asks it for the actions of reversed walks."""
+"""The inverse module's data and updates: f(s, s') names the action that took s to s', learned online from
+real moves; memory editing asks it for the actions of reversed walks.
+
+One module (`steerable.agent.networks.InverseModule`, on ``[s, s' - s]``), trained two ways:
+
+- `InverseLearner`, the paper's method on one map: cells of that map, moves kept in a ring, its gradients
+  stepped by the one Adam that also steps A2C, RND and SIL (`steerable.agent.optimizer`), as the paper trains
+  them together;
+- `CrossMapInverseLearner`, the map-conditioned method: positions in cells across a stream of maps of
+  different sizes, the recent maps' moves kept, stepped by an Adam of its own after each map's walk (there is
+  no policy network to share one with).
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+import torch
+from torch.nn import functional
 
 from steerable.agent.networks import InverseModule
 from steerable.agent.numpy_nets import NumpyInverse
+from steerable.envs.generate import MAX_SIDE
 from steerable.envs.maps import GridMap
 
 HOLDOUT_CAPACITY = 10_000
@@ -93,3 +106,44 @@ class InverseLearner:
         for name, b in (("train", self.train), ("holdout", self.holdout)):
             b.data[...] = arrays[name]
             b.size, b.cursor = meta[name]
+
+
+class CrossMapInverseLearner:
+    """The inverse module on positions in cells across maps, trained online on every real move of each map's
+    walk (a tenth held out); it names the actions of reversed moves (`steerable.subgoals.transitions`)."""
+
+    def __init__(self, hidden: int, learning_rate: float = 3e-3) -> None:
+        self.net = InverseModule(2, hidden, diff_scale=float(MAX_SIDE))
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=learning_rate)
+        self.train_rows: list[np.ndarray] = []
+        self.holdout: list[np.ndarray] = []
+
+    def logits(self, here: np.ndarray, there: np.ndarray) -> torch.Tensor:
+        scale = float(MAX_SIDE)
+        return self.net(torch.from_numpy(here / scale).float(), torch.from_numpy(there / scale).float())
+
+    def learn(self, moves: np.ndarray, rng: np.random.Generator, updates: int) -> float:
+        """Fold in ``moves`` (N, 5) real moving transitions (a tenth held out) and take ``updates`` steps."""
+        held = rng.random(len(moves)) < 0.1
+        self.holdout = ([*self.holdout, moves[held]])[-20:]
+        self.train_rows = ([*self.train_rows, moves[~held]])[-50:]
+        data = np.concatenate(self.train_rows)
+        loss = float("nan")
+        for _ in range(updates):
+            batch = data[rng.integers(len(data), size=min(256, len(data)))]
+            out = functional.cross_entropy(self.logits(batch[:, :2], batch[:, 3:5]), torch.from_numpy(batch[:, 2]))
+            self.optimizer.zero_grad()
+            out.backward()
+            self.optimizer.step()
+            loss = float(out.detach())
+        return loss
+
+    def predict(self, here: np.ndarray, there: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return self.logits(here, there).argmax(1).numpy()
+
+    def accuracy(self) -> float:
+        if not self.holdout:
+            return float("nan")
+        rows = np.concatenate(self.holdout)
+        return float((self.predict(rows[:, :2], rows[:, 3:5]) == rows[:, 2]).mean()) if len(rows) else float("nan")

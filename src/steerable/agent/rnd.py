@@ -13,13 +13,6 @@ import numpy as np
 
 from steerable.agent.networks import RND, RunningMeanStd
 from steerable.agent.numpy_nets import NumpyMLP, distinct_rows, sum_rows
-from steerable.config import TrainConfig
-from steerable.envs.vector import Task
-
-
-def rnd_input(config: TrainConfig, task: Task) -> np.ndarray:
-    """What RND sees of each state (S, D): the observation, or its one-hot encoding (`Task.one_hot`)."""
-    return task.one_hot() if config.rnd_input == "one_hot" else np.asarray(task.obs)
 
 
 class Bonus(NamedTuple):

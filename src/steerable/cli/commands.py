@@ -16,20 +16,9 @@ from steerable.envs.keydoor import stages_or_default
 from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError, require_extra
-from steerable.evaluation.controllers import Controller, OracleController
+from steerable.evaluation.controllers import Controller
 from steerable.evaluation.planning import Order
-from steerable.evaluation.protocol import evaluate
-from steerable.evaluation.scenarios import (
-    keydoor_scenario_set_to_json,
-    load_keydoor_scenarios,
-    load_scenarios,
-    random_keydoor_scenarios,
-    random_scenarios,
-    scenario_env,
-    scenario_set_to_json,
-    shipped_sets,
-)
-from steerable.experiments.figures import draw_scenario_set, format_eval_table
+from steerable.experiments.figures import format_eval_table
 from steerable.experiments.parallel import Runner
 from steerable.files import write_json_atomic
 
@@ -66,11 +55,11 @@ def train_command(args: argparse.Namespace) -> int:
 
 
 def _train_maps(args: argparse.Namespace) -> int:
-    from steerable.config import read_settings_file
+    from steerable.config import maps_config_from_dict, read_settings_file
     from steerable.training.log import ProgressBar
+    from steerable.training.maps import train_maps
+    from steerable.training.maps_run import save_maps_run
     from steerable.training.runs import refuse_taken_run_dir
-    from steerable.unseen.runs import save_maps_run
-    from steerable.unseen.train import maps_config_from_dict, train_maps
 
     if args.map:
         raise InputError("train maps: trains on generated maps; --map is for grid and keydoor")
@@ -121,7 +110,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
         raise InputError("evaluate: give either a run directory or --oracle")
     run = None
     if args.run:
-        from steerable.unseen.runs import open_run
+        from steerable.training.run_kinds import open_run
 
         run = open_run(args.run)
     report = steer_scenarios(
@@ -137,61 +126,6 @@ def evaluate_command(args: argparse.Namespace) -> int:
     print(format_eval_table(report))
     if args.json:
         print(f"wrote {args.json}")
-    return EXIT_OK
-
-
-def scenarios_command(args: argparse.Namespace) -> int:
-    if args.action == "list":
-        for name in shipped_sets():
-            if scenario_env(name) == "keydoor":
-                stages = load_keydoor_scenarios(name)
-                print(f"{name:<12} {len(stages):>3} scenarios through the {len(stages.stages)} key-door stages")
-                continue
-            scenario_set = load_scenarios(name)
-            print(f"{name:<12} {len(scenario_set):>3} scenarios on a {scenario_set.grid_map.describe()}")
-        return EXIT_OK
-    if args.action == "random":
-        if not args.out:
-            raise InputError("scenarios random: give --out FILE")
-        if args.env == "keydoor":
-            if args.map:
-                raise InputError("scenarios random: --map is for the grid; key-door uses its shipped stages")
-            keydoor = random_keydoor_scenarios(count=args.count, seed=args.seed)
-            write_json_atomic(args.out, keydoor_scenario_set_to_json(keydoor))
-            print(
-                f"wrote {args.out}: {len(keydoor)} scenarios through the {len(keydoor.stages)} key-door stages "
-                f"(seed {args.seed})"
-            )
-            return EXIT_OK
-        grid_map = GridMap.from_file(args.map) if args.map else default_map()
-        drawn = random_scenarios(grid_map, count=args.count, seed=args.seed)
-        write_json_atomic(args.out, scenario_set_to_json(drawn))
-        print(f"wrote {args.out}: {len(drawn)} scenarios on a {grid_map.describe()} (seed {args.seed})")
-        return EXIT_OK
-    if not args.source or not args.png:
-        raise InputError("scenarios draw: give a scenario file or set name and --png FILE")
-    if scenario_env(args.source) == "keydoor":
-        return _draw_keydoor_scenarios(args)
-    scenario_set = load_scenarios(args.source)
-    paths = labels = None
-    if args.oracle:
-        report = evaluate(OracleController(scenario_set.grid_map), scenario_set, controller_name="oracle")
-        paths = [r.path for r in report.scenarios]
-        labels = [f"BFS {r.steps} steps" for r in report.scenarios]
-    draw_scenario_set(scenario_set, args.png, paths=paths, labels=labels, title=scenario_set.source)
-    print(f"wrote {args.png}")
-    return EXIT_OK
-
-
-def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
-    from steerable.evaluation.controllers import oracle_stages
-    from steerable.evaluation.protocol import evaluate_keydoor
-    from steerable.experiments.figures import draw_keydoor_scenarios
-
-    scenario_set = load_keydoor_scenarios(args.source)
-    report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set) if args.oracle else None
-    draw_keydoor_scenarios(scenario_set, args.png, report=report)
-    print(f"wrote {args.png}")
     return EXIT_OK
 
 
@@ -213,10 +147,9 @@ def reproduce_command(args: argparse.Namespace) -> int:
     run: Callable[..., dict[str, Any]]
     base: Any = load_config(args.config, task="grid") if args.config and args.task != "unseen" else None
     if args.task == "unseen":
-        from steerable.config import read_settings_file
+        from steerable.config import maps_config_from_dict, read_settings_file
         from steerable.experiments.unseen import VARIANTS, UnseenBudget, reproduce_unseen
         from steerable.experiments.unseen_report import unseen_markdown, write_unseen_report
-        from steerable.unseen.train import maps_config_from_dict
 
         budget: Any = UnseenBudget.of(quick=args.quick, seeds=args.seeds)
         shape = f"{len(VARIANTS)} variants x {budget.seeds} seed(s) x {budget.episodes} training maps"
@@ -255,7 +188,7 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
 
     if args.seeds and args.trials and args.seeds != args.trials:
         raise InputError("reproduce keydoor: --seeds and --trials are the same setting here; give one")
-    trials = args.trials or args.seeds  # SPEC's --seeds N; each trial is one seed
+    trials = args.trials or args.seeds  # the protocol's --seeds N (docs/protocol.md); each trial is one seed
     started_before = (args.out / "trials").exists() or (args.out / "results.json").exists()
     if started_before and not (args.resume or args.force):
         raise InputError(
@@ -286,24 +219,14 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
 
 def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.protocol import run_scenario
-    from steerable.evaluation.scenarios import DEFAULT_BUDGET, parse_scenarios
+    from steerable.evaluation.scenarios import parse_scenarios
     from steerable.experiments.figures import draw_steered, path_ascii
-    from steerable.experiments.steering import run_controller
-    from steerable.unseen.runs import MapsRun, default_budget, open_run
+    from steerable.training.run_kinds import open_run
 
     run = open_run(args.run)
-    if isinstance(run, MapsRun):
-        if args.controller != "subgoal":
-            raise InputError("steer: a train-maps run steers its sub-goal network (--controller subgoal)")
-        grid_map = GridMap.from_file(args.map) if args.map else default_map()
-        steerer: Controller = run.controller(grid_map)
-        budget = args.budget or default_budget(grid_map)
-        visits = None
-    else:
-        if args.map and not GridMap.from_file(args.map).same_layout(run.grid_map):
-            raise InputError(f"{args.map}: not the map the run was trained on ({run.grid_map.describe()})")
-        grid_map, steerer = run.grid_map, run_controller(run, args.controller)
-        budget, visits = args.budget or DEFAULT_BUDGET, run.visits_subgoal
+    grid_map = run.steering_map(args.map) or default_map()
+    steerer: Controller = run.controller(args.controller, grid_map)
+    budget, visits = args.budget or run.default_budget(grid_map), run.visit_counts(args.controller)
     data = {
         "scenarios": [
             {

@@ -12,7 +12,7 @@ from steerable.errors import InputError
 
 @dataclass(frozen=True)
 class GridDefaults:
-    """The paper's simple 2D grid (SPEC, Environments)."""
+    """The paper's simple 2D grid (docs/protocol.md, Environments)."""
 
     width: int = 20
     """Columns."""

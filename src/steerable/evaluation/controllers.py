@@ -1,10 +1,11 @@
-"""Controllers the evaluator steers: the `Controller` protocol, the learned networks as policies, and the BFS
-oracle every learned controller is held to."""
+"""Controllers the evaluator steers: the `Controller` protocol, the learned networks as policies (the paper's on
+the map they were trained on, the map-conditioned one on any map), and the BFS oracle every learned controller
+is held to."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -12,8 +13,11 @@ import torch
 
 from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
 from steerable.envs.distances import next_action
+from steerable.envs.generate import MAX_SIDE
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
+from steerable.errors import InputError
+from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet, patch_q
 
 
 class Controller(Protocol):
@@ -108,3 +112,45 @@ StageControllers = Callable[[int], Controller]
 def oracle_stages(stages: Sequence[Stage]) -> StageControllers:
     """The BFS oracle on each stage's map."""
     return lambda k: OracleController(stages[k].grid_map)
+
+
+STEER_MAX_SIDE = 2 * MAX_SIDE
+"""The largest map a train-maps run steers on: twice the generators' largest (planning cost grows with area
+times path length; 32 x 32 is what we measure)."""
+
+
+def check_map_size(grid_map: GridMap) -> None:
+    if grid_map.width > STEER_MAX_SIDE or grid_map.height > STEER_MAX_SIDE:
+        raise InputError(
+            f"a train-maps run steers on maps up to {STEER_MAX_SIDE} x {STEER_MAX_SIDE}, got a {grid_map.describe()}"
+        )
+
+
+@dataclass
+class MapController:
+    """The map-conditioned sub-goal network steering greedily on ``grid_map``: one plan per given goal."""
+
+    net: MapsSubgoalNet | PatchNet
+    grid_map: GridMap
+    _plans: dict[Pos, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        check_map_size(self.grid_map)
+        self._walls = self.grid_map.wall_mask
+
+    def q_map(self, goal: Pos) -> np.ndarray:
+        """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""
+        if goal not in self._plans:
+            assert isinstance(self.net, MapsSubgoalNet)
+            walls = torch.from_numpy(self._walls[None])
+            values, moves, _ = self.net.plan(walls, torch.tensor([goal]))
+            q = self.net.q_values(moves, values, self.net.floor(walls))[0].numpy()
+            if len(self._plans) > 64:  # a long session of many goals: start the cache again
+                self._plans.clear()
+            self._plans[goal] = q
+        return self._plans[goal]
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        if isinstance(self.net, PatchNet):
+            return int(np.argmax(patch_q(self.net, self._walls, position, goal)))
+        return int(np.argmax(self.q_map(goal)[:, position[1], position[0]]))

@@ -22,7 +22,7 @@ MAX_OPTIMAL_SUBGOALS = 12
 
 
 class Order(StrEnum):
-    """In which order a scenario's sub-goals are given (SPEC, Test protocol)."""
+    """In which order a scenario's sub-goals are given (docs/protocol.md, Test protocol)."""
 
     NEAREST = "nearest"
     """The remaining sub-goal nearest the agent (shortest-path distance), chosen anew after each one."""

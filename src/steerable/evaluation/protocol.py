@@ -1,4 +1,4 @@
-"""The paper's test protocol (SPEC, Test protocol) for any controller, and its metrics.
+"""The paper's test protocol (docs/protocol.md, Test protocol) for any controller, and its metrics.
 
 A controller maps the agent's position and the goal given at that moment to an action. The evaluator gives
 one goal at a time: the pending sub-goal chosen by the order (nearest to the agent by default), then the final
@@ -85,7 +85,7 @@ class EvalSummary:
 
 @dataclass(frozen=True)
 class EvalReport:
-    """Every scenario's result and the summary; ``to_json`` is the ``evaluate --json`` file (SPEC)."""
+    """Every scenario's result and the summary; ``to_json`` is the ``evaluate --json`` file (docs/protocol.md)."""
 
     scenarios: list[ScenarioResult]
     summary: EvalSummary

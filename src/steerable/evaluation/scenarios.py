@@ -1,4 +1,5 @@
-"""Scenario files (SPEC, Scenario file): load, validate with errors that name the place, list the shipped sets.
+"""Scenario files (`docs/protocol.md`, Scenario files): load, validate with errors that name the place, list the
+shipped sets; random sets are drawn by `steerable.evaluation.random_scenarios`.
 
 A scenario file is JSON::
 
@@ -23,15 +24,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from steerable.envs.distances import UNREACHABLE, distance_field
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
-from steerable.seeding import derive_seed
 
 DEFAULT_ORDER = Order.NEAREST
 DEFAULT_BUDGET = 100
@@ -216,7 +214,7 @@ class KeyDoorScenario:
 
 @dataclass(frozen=True)
 class KeyDoorScenarioSet:
-    """Validated key-door scenarios; the protocol's order is `Order.GIVEN` (SPEC, Test protocol)."""
+    """Validated key-door scenarios; the protocol's order is `Order.GIVEN` (`docs/protocol.md`, Test protocol)."""
 
     scenarios: tuple[KeyDoorScenario, ...]
     stages: tuple[Stage, ...]
@@ -314,89 +312,6 @@ def _parse_scenario(item: Any, i: int, grid_map: GridMap, fail: Any) -> Scenario
         if reach[pos[1], pos[0]] == UNREACHABLE:
             raise fail(field, f"{list(pos)} cannot be reached from the start {list(start)}", where)
     return Scenario(name, start, subgoals, target)
-
-
-def random_scenarios(
-    grid_map: GridMap,
-    *,
-    count: int,
-    seed: int,
-    subgoals: tuple[int, int] = (1, 3),
-    round_trips: float = 0.25,
-) -> ScenarioSet:
-    """``count`` scenarios drawn on the free cells of ``grid_map`` (one connected region: every cell reachable):
-    a start, ``subgoals[0]`` to ``subgoals[1]`` sub-goals, and a target that is the start for a share
-    ``round_trips`` of them; all cells of a scenario distinct but a round trip's. Seeded from ``seed`` on a
-    stream of its own (`steerable.seeding.derive_seed`), so a held-out set is a seed nobody tuned on. The
-    sub-goal budget is `fitting_budget`'s."""
-    low, high = subgoals
-    if count < 1 or not 0 <= low <= high or not 0.0 <= round_trips <= 1.0:
-        raise InputError(f"random scenarios: bad count {count}, sub-goals {low}-{high} or round-trip share")
-    cells = list(grid_map.free_cells)
-    if len(cells) < high + 2:
-        raise InputError(f"random scenarios: the {grid_map.describe()} has too few free cells")
-    reach = distance_field(grid_map, cells[0])
-    if any(reach[y, x] == UNREACHABLE for x, y in cells):
-        raise InputError(f"random scenarios: the {grid_map.describe()} has cells no path joins")
-    rng = np.random.default_rng(derive_seed(seed, "scenarios"))
-    out = []
-    for k in range(count):
-        n = int(rng.integers(low, high + 1))
-        picked = [cells[i] for i in rng.choice(len(cells), size=n + 2, replace=False)]
-        start, target = picked[0], picked[-1]
-        if rng.random() < round_trips:
-            target = start
-        out.append(Scenario(f"random-{k}", start, tuple(picked[1:-1]), target))
-    return ScenarioSet(
-        tuple(out), grid_map, budget_per_subgoal=fitting_budget(grid_map), source=f"random (seed {seed})"
-    )
-
-
-def fitting_budget(grid_map: GridMap) -> int:
-    """The default sub-goal budget, or twice the longest shortest path of the map when that is more: a leg
-    across a big maze can be longer than 100 steps (the default is kept on every map up to 50 steps across)."""
-    from steerable.envs.distances import all_pairs_distances
-
-    longest = int(all_pairs_distances(grid_map).max())
-    return max(DEFAULT_BUDGET, 2 * longest)
-
-
-def random_keydoor_scenarios(
-    stages: Sequence[Stage] | None = None, *, count: int, seed: int, subgoals: tuple[int, int] = (1, 3)
-) -> KeyDoorScenarioSet:
-    """``count`` key-door scenarios: per stage, ``subgoals[0]`` to ``subgoals[1]`` user sub-goals on distinct
-    free cells the stage's start reaches (its start, key, penalty point and door excluded), then the key and
-    the door as every key-door scenario. Seeded as `random_scenarios`, on a stream of its own."""
-    stage_list = tuple(stages) if stages is not None else default_stages()
-    low, high = subgoals
-    if count < 1 or not 0 <= low <= high:
-        raise InputError(f"random key-door scenarios: bad count {count} or sub-goals {low}-{high}")
-    rng = np.random.default_rng(derive_seed(seed, "keydoor-scenarios"))
-    choices = []
-    for stage in stage_list:
-        reach = distance_field(stage.grid_map, stage.start)
-        marked = {stage.start, stage.key, stage.penalty, stage.door}
-        cells = [c for c in stage.grid_map.free_cells if c not in marked and reach[c[1], c[0]] != UNREACHABLE]
-        if len(cells) < high:
-            raise InputError(f"random key-door scenarios: a stage has fewer than {high} free cells")
-        choices.append(cells)
-    items = [
-        {
-            "name": f"random-{k}",
-            "stages": [
-                {
-                    "subgoals": [
-                        list(cells[i])
-                        for i in rng.choice(len(cells), size=int(rng.integers(low, high + 1)), replace=False)
-                    ]
-                }
-                for cells in choices
-            ],
-        }
-        for k in range(count)
-    ]
-    data = {"env": "keydoor", "budget_per_subgoal": DEFAULT_BUDGET, "scenarios": items}
-    return parse_keydoor_scenarios(data, source=f"random key-door (seed {seed})", stages=stage_list)
 
 
 def keydoor_scenario_set_to_json(scenario_set: KeyDoorScenarioSet) -> dict[str, Any]:

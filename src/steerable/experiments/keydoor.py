@@ -27,7 +27,8 @@ from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.controllers import subgoal_stages
 from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.protocol import evaluate_keydoor
-from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios, random_keydoor_scenarios
+from steerable.evaluation.random_scenarios import random_keydoor_scenarios
+from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
 from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals

@@ -166,7 +166,15 @@ def _held_out_without_paths(results: dict[str, Any]) -> dict[str, Any]:
 def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, figures/ and report.md into ``out_dir``; returns the report's path."""
     out_dir = Path(out_dir)
-    figures = out_dir / "figures"
+    draw_keydoor_figures(results, out_dir / "figures")
+    write_json_atomic(out_dir / "results.json", _held_out_without_paths(results), indent=None)
+    report = out_dir / "report.md"
+    write_text_atomic(report, keydoor_report_markdown(results, command=command))
+    return report
+
+
+def draw_keydoor_figures(results: dict[str, Any], figures: Path) -> None:
+    """The greedy policy per stage (the paper's Fig. 8a-b) and the sub-goal networks steered (Fig. 8c-f)."""
     stages = default_stages()
     trials = results["trials"]
     cleared, failed = _pick_trials(trials)
@@ -195,7 +203,10 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
             sub_rows.append((label, paths, user))
     if sub_rows:
         draw_keydoor_stages(stages, figures / "fig8_subgoal.png", rows=sub_rows)
-    write_json_atomic(out_dir / "results.json", _held_out_without_paths(results), indent=None)
+
+
+def keydoor_report_markdown(results: dict[str, Any], *, command: str) -> str:
+    """report.md: the budget, the tables, how to read them, the diagnostic, shaping, the figures."""
     budget = results["budget"]
     lines = [
         "# Reproduction: the key-door domain",
@@ -248,6 +259,4 @@ def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, comman
         "user's sub-goals).",
         "",
     ]
-    report = out_dir / "report.md"
-    write_text_atomic(report, "\n".join(lines))
-    return report
+    return "\n".join(lines)

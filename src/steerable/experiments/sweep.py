@@ -65,7 +65,7 @@ class SweepSpec:
         """The trial's full config as plain data (checked: a wrong type fails here, before anything runs)."""
         data = {**self.base, **setting, "seed": seed}
         if self.task == "maps":
-            from steerable.unseen.train import maps_config_from_dict
+            from steerable.config import maps_config_from_dict
 
             return maps_config_from_dict(data, source=self.source).to_dict()
         defaults = default_config(self.task).to_json()
@@ -167,7 +167,7 @@ def _check_scenarios(spec: SweepSpec) -> None:
         elif spec.task == "grid":
             load_scenarios(name, grid_map=GridMap.from_rows(spec.map_rows) if spec.map_rows else None)
         else:
-            from steerable.unseen.runs import check_map_size
+            from steerable.evaluation.controllers import check_map_size
 
             check_map_size(load_scenarios(name).grid_map)
 
@@ -184,9 +184,10 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
     config_data = payload["config"]
     sets: dict[str, Any] = {}
     if spec.task == "maps":
+        from steerable.config import maps_config_from_dict
         from steerable.experiments.steering import steer_scenarios
-        from steerable.unseen.runs import MapsRun
-        from steerable.unseen.train import maps_config_from_dict, train_maps
+        from steerable.training.maps import train_maps
+        from steerable.training.maps_run import MapsRun
 
         maps_config = maps_config_from_dict(config_data)
         result = train_maps(maps_config)

@@ -19,14 +19,17 @@ from typing import Any
 import numpy as np
 import torch
 
+from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.envs.generate import family_map
 from steerable.envs.maps import GridMap
+from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
-from steerable.evaluation.scenarios import ScenarioSet, random_scenarios, scenario_set_to_json
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.evaluation.scenarios import ScenarioSet, scenario_set_to_json
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
-from steerable.unseen.net import MapPlanner, move_model_errors
-from steerable.unseen.runs import MapController, default_budget
-from steerable.unseen.train import MapsConfig, maps_config_from_dict, train_maps
+from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
+from steerable.training.maps import train_maps
+from steerable.training.maps_run import default_budget
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "ours": {},
@@ -119,7 +122,7 @@ def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
             "scenario_file": scenario_set_to_json(scenario_set),
             **report.to_json(),
         }
-        if isinstance(result.net, MapPlanner):
+        if isinstance(result.net, MapsSubgoalNet):
             walls = torch.from_numpy(scenario_set.grid_map.wall_mask[None])
             entry["move_model"] = move_model_errors(result.net, walls)
         out["sets"].append(entry)

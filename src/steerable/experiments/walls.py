@@ -22,7 +22,8 @@ from steerable.envs.maps import GridMap
 from steerable.evaluation.controllers import SubgoalController
 from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
 from steerable.evaluation.protocol import evaluate
-from steerable.evaluation.scenarios import load_scenarios, random_scenarios
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.evaluation.scenarios import load_scenarios
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.subgoals.learn import learn_subgoals
 from steerable.training.loop import train

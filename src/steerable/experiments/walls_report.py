@@ -9,7 +9,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from steerable.evaluation.scenarios import random_scenarios
+from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.experiments.figures import draw_scenario_set, format_spread, format_value, mean_of, shaping_verdict
 from steerable.experiments.grid_report import without_later_paths
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map

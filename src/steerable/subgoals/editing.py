@@ -1,4 +1,4 @@
-"""Memory editing (SPEC, method steps 3 and 4): a finished trajectory becomes hindsight sub-goal samples.
+"""Memory editing (docs/protocol.md, Method, steps 3 and 4): a finished trajectory becomes hindsight sub-goal samples.
 
 Forward: for a step t from ``p_t`` with action ``a_t``, a goal ``g = p_u`` with ``u > t`` ("future" strategy;
 some near-future goals are drawn too), first reached again at ``u* = min{u' > t : p_u' = g}``, gives the
@@ -23,24 +23,31 @@ from typing import NamedTuple
 
 import numpy as np
 
+from steerable.config import TrainConfig
 from steerable.envs.distances import all_pairs_distances
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import tabulate
 
 
 class EditSettings(NamedTuple):
-    goals_per_step: int = 4
+    """How walks are edited into D_s; the defaults are `TrainConfig`'s (`EditSettings.of` takes a config's)."""
+
+    goals_per_step: int = TrainConfig.goals_per_step
     """K: sub-goals sampled for every step."""
-    near_fraction: float = 0.5
+    near_fraction: float = TrainConfig.near_fraction
     """Share of the K goals drawn from the near future, ``u`` in ``t+1 .. t+near_window``."""
-    near_window: int = 4
+    near_window: int = TrainConfig.near_window
     """How far the near future reaches, in steps."""
-    gamma: float = 0.99
+    gamma: float = TrainConfig.gamma
     """Discount of the sub-goal returns."""
-    subgoal_reward: float = 1.0
+    subgoal_reward: float = TrainConfig.subgoal_reward
     """r': the reward for reaching a sub-goal (before shaping)."""
-    shaping: bool = True
+    shaping: bool = TrainConfig.shaping
     """Subtract one point for every step above the shortest path (the paper's reward shaping, Eq. 5)."""
+
+    @classmethod
+    def of(cls, config: TrainConfig) -> EditSettings:
+        return cls(*(getattr(config, name) for name in cls._fields))
 
 
 class EditedSamples(NamedTuple):
@@ -144,6 +151,24 @@ def previous_visits(segments: Segments) -> np.ndarray:
     return previous
 
 
+def first_arrivals(segments: Segments, walk: np.ndarray, t: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices into ``segments.cells`` of ``p_t`` and of ``p_u*``, u* the first arrival after t at the cell
+    ``p_u`` (``t < u* <= u``), for pairs ``(walk, t, u)``."""
+    start = segments.cell_start[walk]
+    here = start + t
+    # u*: the first return to p_u after t. Walk back from u over earlier visits of that cell while they lie
+    # after t; most pairs stop at once, a pair stops for good when no earlier visit is left.
+    first = start + u
+    previous = previous_visits(segments)
+    active = np.arange(len(first))
+    while active.size:
+        back = previous[first[active]]
+        later = back > here[active]
+        active = active[later]
+        first[active] = back[later]
+    return here, first
+
+
 class EditedCells(NamedTuple):
     """Hindsight samples on cell numbers: the walk's map, where the agent stood, the goal, action and R."""
 
@@ -169,18 +194,7 @@ def edit_segment_pairs(
     ``distances`` (maps, C, C) are the BFS distances on each map, for shaping. Pairs whose goal is where the
     agent already stands (a loop back to ``p_t``) are dropped.
     """
-    start = segments.cell_start[walk]
-    here = start + t
-    # u*: the first return to p_u after t. Walk back from u over earlier visits of that cell while they lie
-    # after t; most pairs stop at once, a pair stops for good when no earlier visit is left.
-    first = start + u
-    previous = previous_visits(segments)
-    active = np.arange(len(first))
-    while active.size:
-        back = previous[first[active]]
-        later = back > here[active]
-        active = active[later]
-        first[active] = back[later]
+    here, first = first_arrivals(segments, walk, t, u)
     keep = segments.cells[first] != segments.cells[here]
     walk, t, here, first = walk[keep], t[keep], here[keep], first[keep]
     steps = (first - here).astype(np.float64)

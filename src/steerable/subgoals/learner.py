@@ -59,14 +59,7 @@ class SubgoalLearner:
         self.params = flatten_parameters([*net.pi.parameters(), *net.v.parameters()])
         self.pi, self.v = NumpyMLP(net.pi), NumpyMLP(net.v)
         self.adam = Adam([self.params], lr=config.subgoal_learning_rate)
-        self.settings = EditSettings(
-            goals_per_step=config.goals_per_step,
-            near_fraction=config.near_fraction,
-            near_window=config.near_window,
-            gamma=config.gamma,
-            subgoal_reward=config.subgoal_reward,
-            shaping=config.shaping,
-        )
+        self.settings = EditSettings.of(config)
         self.visit_counts = np.zeros((task.num_stages, self.height, self.width), dtype=np.int64)
         self.stats = {"edited_episodes": 0, "reverse_steps": 0, "wrong_reverse": 0, "subgoal_updates": 0}
         self.edit_seconds = 0.0  # wall time spent editing walks into D_s

@@ -1,4 +1,9 @@
-"""Run directories: what `steerable train` writes and `steerable evaluate RUN` reads.
+"""Run directories: what `steerable train` writes and `steerable evaluate RUN` reads, and `SteerableRun`, what
+every kind of run offers the callers that steer it (`steerable.training.run_kinds.open_run` reads any).
+
+A run of the paper's method (`steerable train grid|keydoor`, `Run`) steers on the map or stages it was trained
+on; a run of the map-conditioned method (`steerable train maps`, `steerable.training.maps_run.MapsRun`) on any
+map.
 
 A run directory holds::
 
@@ -20,7 +25,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import torch
@@ -37,6 +42,9 @@ from steerable.errors import InputError
 from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
 from steerable.training.loop import TrainResult
 
+if TYPE_CHECKING:
+    from steerable.evaluation.controllers import Controller, StageControllers
+
 RUN_FORMAT = "steerable-run"
 RUN_VERSION = 1
 CONFIG_FILE = "config.json"
@@ -46,9 +54,60 @@ MAPS_TASK = "maps"
 """The ``task`` of a run header written by `steerable train maps`."""
 
 
+class SteerableRun(Protocol):
+    """A loaded run, of either method: what steering, the CLI and the web API ask of it."""
+
+    path: Path
+
+    @property
+    def kind(self) -> str:
+        """What it was trained for: ``grid``, ``keydoor`` (the paper's method) or ``maps`` (map-conditioned)."""
+        ...
+
+    @property
+    def seed(self) -> int:
+        """The seed it was trained with."""
+        ...
+
+    @property
+    def where(self) -> str:
+        """Where it steers, in words: its map's size, or "any map"."""
+        ...
+
+    @property
+    def layout(self) -> GridMap | tuple[Stage, ...] | None:
+        """The map or the key-door stages it steers on, or None for any map (the scenarios' own)."""
+        ...
+
+    def steering_map(self, map_file: str | Path | None) -> GridMap | None:
+        """The map a scenario set is steered on: the run's own (``map_file`` refused unless it is the same), or
+        ``map_file``'s, or None for the scenarios' own."""
+        ...
+
+    def controller(self, which: str, grid_map: GridMap) -> Controller:
+        """Its ``which`` network (``subgoal`` or ``policy``) steering on ``grid_map``."""
+        ...
+
+    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
+        """Its sub-goal network on each key-door stage (refused by a run that steers grid maps only)."""
+        ...
+
+    def default_budget(self, grid_map: GridMap) -> int:
+        """The steps per sub-goal it steers with on ``grid_map`` when a scenario file gives none."""
+        ...
+
+    def visit_counts(self, which: str) -> np.ndarray | None:
+        """How often its ``which`` network's training visited each cell, where it trained on the map."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """What a client is shown of it: the map it opens on, visit counts, what it was trained with."""
+        ...
+
+
 @dataclass
 class Run:
-    """A loaded run directory."""
+    """A loaded run directory of the paper's method; a `SteerableRun`."""
 
     path: Path
     config: TrainConfig
@@ -74,6 +133,78 @@ class Run:
         if self.keydoor_stages is None:
             raise InputError(f"{self.path}: a {self.config.task} run, not a key-door run")
         return self.keydoor_stages
+
+    @property
+    def kind(self) -> str:
+        return self.config.task
+
+    @property
+    def seed(self) -> int:
+        return self.config.seed
+
+    @property
+    def where(self) -> str:
+        return self.grid_map.describe()
+
+    @property
+    def layout(self) -> GridMap | tuple[Stage, ...]:
+        return self.stages if self.config.task == "keydoor" else self.grid_map
+
+    def steering_map(self, map_file: str | Path | None) -> GridMap:
+        if map_file and not GridMap.from_file(map_file).same_layout(self.grid_map):
+            raise InputError(f"{map_file}: not the map the run was trained on ({self.where})")
+        return self.grid_map
+
+    def controller(self, which: str, grid_map: GridMap) -> Controller:
+        """Its sub-goal network (steerable) or policy network (goal-blind), on the map it was trained on."""
+        from steerable.evaluation.controllers import PolicyController, SubgoalController
+
+        if which == "policy":
+            return PolicyController(self.nets.policy, self.grid_map)
+        return SubgoalController(self.nets.subgoal, self.grid_map)
+
+    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
+        from steerable.evaluation.controllers import subgoal_stages
+
+        return subgoal_stages(self.nets.subgoal, stages)
+
+    def default_budget(self, grid_map: GridMap) -> int:
+        from steerable.evaluation.scenarios import DEFAULT_BUDGET
+
+        return DEFAULT_BUDGET
+
+    def visit_counts(self, which: str) -> np.ndarray | None:
+        return self.visits_subgoal if which == "subgoal" else None
+
+    def describe(self) -> dict[str, Any]:
+        """Its map or stages, visit counts, and what it was trained with."""
+        info: dict[str, Any] = {
+            "task": self.config.task,
+            "width": self.grid_map.width,
+            "height": self.grid_map.height,
+            "episodes": self.config.episodes,
+            "seed": self.config.seed,
+            "subgoal_objective": self.config.subgoal_objective,
+            "visits": self.visits_all.tolist(),
+            "visits_subgoal": self.visits_subgoal.tolist(),
+            "reaches_target": bool(self.summary.get("policy_reaches_target", False)),
+        }
+        if self.config.task == "keydoor":
+            info["stages"] = [
+                {
+                    "rows": stage_rows(stage),
+                    "start": list(stage.start),
+                    "key": list(stage.key),
+                    "penalty": list(stage.penalty),
+                    "door": list(stage.door),
+                }
+                for stage in self.stages
+            ]
+        else:
+            info["map"] = list(self.grid_map.to_rows())
+            info["start"] = list(self.grid_map.start) if self.grid_map.start else None
+            info["target"] = list(self.grid_map.target) if self.grid_map.target else None
+        return info
 
 
 def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
@@ -185,7 +316,9 @@ def load_run(path: str | Path) -> Run:
     header = read_header(path)
     config_path = path / CONFIG_FILE
     if header.get("task") == MAPS_TASK:
-        raise InputError(f"{path}: a train-maps run, which steers on any map (steerable.unseen.runs.open_run reads it)")
+        raise InputError(
+            f"{path}: a train-maps run, which steers on any map (`steerable.training.run_kinds.open_run` reads it)"
+        )
     try:
         config = config_from_dict(header["config"], source=str(config_path))
         stages = None

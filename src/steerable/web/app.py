@@ -30,12 +30,12 @@ from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from steerable import __version__
-from steerable.envs.keydoor import stage_rows
+from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
 from steerable.experiments.steering import steer_scenarios
-from steerable.training.runs import CONFIG_FILE, Run
-from steerable.unseen.runs import MapsRun, open_run
+from steerable.training.run_kinds import open_run
+from steerable.training.runs import CONFIG_FILE, SteerableRun
 
 MAX_BODY = 256 * 1024
 """The largest request body accepted (a scenario file of thousands of scenarios fits)."""
@@ -49,7 +49,7 @@ class Runs:
         self.root = root.resolve()
         if not self.root.is_dir():
             raise InputError(f"{root}: no such run directory or folder of runs")
-        self._loaded: dict[str, Run | MapsRun] = {}
+        self._loaded: dict[str, SteerableRun] = {}
         self._lock = threading.Lock()
         if not self.ids():
             raise InputError(f"{root}: holds no run (no {CONFIG_FILE} in it or below it)")
@@ -67,7 +67,7 @@ class Runs:
             raise LookupError(f"no run {run_id!r} here (runs: {', '.join(self.ids())})")
         return self.root if (self.root / CONFIG_FILE).is_file() else (self.root / run_id).resolve()
 
-    def get(self, run_id: str) -> Run | MapsRun:
+    def get(self, run_id: str) -> SteerableRun:
         """The run, loaded on its first request (the folder is searched only then)."""
         with self._lock:
             if run_id not in self._loaded:
@@ -75,67 +75,9 @@ class Runs:
             return self._loaded[run_id]
 
 
-STARTING_MAP = ("rooms", 16, 16, 1)
-"""The map a ``train maps`` run opens on in the page, (kind, width, height, seed): any other can be generated
-or painted there."""
-
-
-def maps_run_info(run_id: str, run: MapsRun) -> dict[str, Any]:
-    """A ``train maps`` run: no map of its own, so a generated one to start from, and no visit counts."""
-    from steerable.envs.generate import generate_map
-
-    grid_map = generate_map(*STARTING_MAP)
-    zeros = [[0] * grid_map.width for _ in range(grid_map.height)]
-    return {
-        "id": run_id,
-        "task": "maps",
-        "width": grid_map.width,
-        "height": grid_map.height,
-        "episodes": run.config.episodes,
-        "seed": run.config.seed,
-        "subgoal_objective": f"{run.config.network}, {run.config.loss}",
-        "visits": zeros,
-        "visits_subgoal": zeros,
-        "reaches_target": False,
-        "map": grid_map.to_rows(),
-        "start": None,
-        "target": None,
-    }
-
-
-def run_info(run_id: str, run: Run | MapsRun) -> dict[str, Any]:
+def run_info(run_id: str, run: SteerableRun) -> dict[str, Any]:
     """What the page draws of a run: its map or stages, visit counts, and what it was trained with."""
-    if isinstance(run, MapsRun):
-        return maps_run_info(run_id, run)
-    grid_map = run.grid_map
-    info: dict[str, Any] = {
-        "id": run_id,
-        "task": run.config.task,
-        "width": grid_map.width,
-        "height": grid_map.height,
-        "episodes": run.config.episodes,
-        "seed": run.config.seed,
-        "subgoal_objective": run.config.subgoal_objective,
-        "visits": run.visits_all.tolist(),
-        "visits_subgoal": run.visits_subgoal.tolist(),
-        "reaches_target": bool(run.summary.get("policy_reaches_target", False)),
-    }
-    if run.config.task == "keydoor":
-        info["stages"] = [
-            {
-                "rows": stage_rows(stage),
-                "start": list(stage.start),
-                "key": list(stage.key),
-                "penalty": list(stage.penalty),
-                "door": list(stage.door),
-            }
-            for stage in run.stages
-        ]
-    else:
-        info["map"] = list(grid_map.to_rows())
-        info["start"] = list(grid_map.start) if grid_map.start else None
-        info["target"] = list(grid_map.target) if grid_map.target else None
-    return info
+    return {"id": run_id, **run.describe()}
 
 
 def _error(status: int, message: str) -> JSONResponse:
@@ -178,27 +120,20 @@ def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
         raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
     run = runs.get(run_id) if run_id is not None else None
     stages = None
-    if controller == "oracle" and isinstance(run, MapsRun):  # BFS on the scenarios' own map
-        run = None
-    elif controller == "oracle" and isinstance(run, Run):  # BFS on the run's map or stages
-        if run.config.task == "keydoor":
-            stages = run.stages
-        else:
-            scenarios = {**scenarios, "map": list(run.grid_map.to_rows(marks=False))}
+    if controller == "oracle" and run is not None:  # BFS where the run steers: its map or stages, or any map
+        layout = run.layout
+        if isinstance(layout, GridMap):
+            scenarios = {**scenarios, "map": list(layout.to_rows(marks=False))}
+        elif layout is not None:
+            stages = layout
         run = None
     report = steer_scenarios(scenarios, run=run, controller=controller, order=order, stages=stages, label="scenarios")
     return report.to_json()
 
 
-def create_app(root: str | Path) -> FastAPI:
-    """The API and page over the runs in ``root``. Sets torch to one thread: the networks are small, and
-    requests steered side by side in the server's threads otherwise contend for the cores."""
-    import torch
-
-    torch.set_num_threads(1)
-    runs = Runs(Path(root))
-    app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None)
-    static = resources.files("steerable") / "web" / "static"
+def answer_errors_in_one_line(app: FastAPI) -> None:
+    """Every error as ``{"error": one line}``: bad input 400, an unknown run or route 404, a wrong method 405, a
+    body too large 413, anything else 500 naming only the exception's type."""
 
     @app.exception_handler(InputError)
     async def bad_input(request: Request, err: InputError) -> JSONResponse:
@@ -224,6 +159,19 @@ def create_app(root: str | Path) -> FastAPI:
     async def internal(request: Request, err: Exception) -> JSONResponse:
         return _error(500, f"internal error: {type(err).__name__}")
 
+
+def create_app(root: str | Path) -> FastAPI:
+    """The API and page over the runs in ``root``. Sets torch to one thread: the networks are small, and
+    requests steered side by side in the server's threads otherwise contend for the cores."""
+    import torch
+
+    torch.set_num_threads(1)
+    runs = Runs(Path(root))
+    app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None)
+    static = resources.files("steerable") / "web" / "static"
+
+    answer_errors_in_one_line(app)
+
     @app.get("/api/runs")
     def list_runs() -> list[dict[str, Any]]:
         out: list[dict[str, Any]] = []
@@ -233,15 +181,7 @@ def create_app(root: str | Path) -> FastAPI:
             except InputError as err:  # a broken run is listed with its reason, not hidden
                 out.append({"id": run_id, "error": str(err)})
                 continue
-            where = "any map" if isinstance(run, MapsRun) else run.grid_map.describe()
-            out.append(
-                {
-                    "id": run_id,
-                    "task": run.config.task if isinstance(run, Run) else "maps",
-                    "map": where,
-                    "seed": run.config.seed,
-                }
-            )
+            out.append({"id": run_id, "task": run.kind, "map": run.where, "seed": run.seed})
         return out
 
     @app.get("/api/maps/generate")

@@ -1,6 +1,6 @@
 """Map-conditioned sub-goal networks: what steers on a map it never saw.
 
-`MapPlanner` (ours) is a value iteration network (Tamar et al., 2016) whose transition model is learned and
+`MapsSubgoalNet` (ours) is a value iteration network (Tamar et al., 2016) whose transition model is learned and
 local: a small convolution reads the walls around each cell and says, for each of the four moves, how likely
 the move is to leave the cell. Value iteration over that model gives Q(s, a; g) for every cell at once, with
 ``-1`` a step and ``0`` at the goal, so a value is minus the steps left. Nothing in it knows the map's size, so
@@ -11,6 +11,7 @@ what it learns on small maps runs on any map (32 x 32 measured); value iteration
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 from torch.nn import functional
@@ -36,7 +37,7 @@ def neighbour_values(values: torch.Tensor, floor: float) -> torch.Tensor:
     return torch.stack([padded[:, 1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width] for dx, dy in MOVES], dim=1)
 
 
-class MapPlanner(nn.Module):
+class MapsSubgoalNet(nn.Module):
     """Q(s, a; g, map) by value iteration over a learned local move model (see the module's doc)."""
 
     def __init__(self, hidden: int = 16) -> None:
@@ -111,7 +112,7 @@ class MapPlanner(nn.Module):
 
 class PatchNet(nn.Module):
     """The local alternative: an MLP on the wall patch around the agent and the goal offset; Q is the
-    discounted return of -1 a step (`PATCH_DISCOUNT` in `steerable.unseen.train`)."""
+    discounted return of -1 a step (`PATCH_DISCOUNT` in `steerable.training.maps`)."""
 
     def __init__(self, radius: int = 2, hidden: int = 128) -> None:
         super().__init__()
@@ -147,12 +148,12 @@ class PatchNet(nn.Module):
 
 
 def true_moves(walls: torch.Tensor) -> torch.Tensor:
-    """Whether each move leaves its cell (B, 4, H, W), from the walls themselves: what `MapPlanner.move_logits`
+    """Whether each move leaves its cell (B, 4, H, W), from the walls themselves: what `MapsSubgoalNet.move_logits`
     learns. Off the map counts as leaving (the run ends there)."""
     return neighbour_values(walls.float(), floor=0.0) < 0.5  # the cell a move points at is no wall
 
 
-def move_model_errors(net: MapPlanner, walls: torch.Tensor) -> dict[str, int]:
+def move_model_errors(net: MapsSubgoalNet, walls: torch.Tensor) -> dict[str, int]:
     """Moves from free cells the network's model gets wrong, split by what the move really does."""
     with torch.no_grad():
         believed = net.move_logits(walls) > 0
@@ -165,3 +166,11 @@ def move_model_errors(net: MapPlanner, walls: torch.Tensor) -> dict[str, int]:
         "open_moves": int((free & truth).sum()),
         "open_moves_wrong": int((free & truth & wrong).sum()),
     }
+
+
+def patch_q(net: PatchNet, walls: np.ndarray, pos: tuple[int, int], goal: tuple[int, int]) -> np.ndarray:
+    """The patch network's Q-values (4,) at ``pos`` for ``goal`` on one map ``walls`` (H, W)."""
+    planes = PatchNet.padded_planes(torch.from_numpy(walls[None]), net.radius)
+    with torch.no_grad():
+        feats = net.features(planes, torch.zeros(1, dtype=torch.long), torch.tensor([pos]), torch.tensor([goal]))
+        return net(feats)[0].numpy()

@@ -5,7 +5,7 @@ import pytest
 
 from steerable.cli import main
 from steerable.envs.maps import GridMap
-from tests.unseen.test_generate import _connected
+from tests.helpers import connected
 
 minigrid = pytest.importorskip("minigrid", reason="the minigrid extra")
 
@@ -25,7 +25,7 @@ def test_minigrid_four_rooms_keeps_its_walls_and_doorways():
     walls = grid_map.wall_mask
     # one wall down the middle column and one across, each with a doorway in each half
     assert walls[:, 8].sum() == 15 and walls[8].sum() >= 14
-    assert _connected(grid_map) and grid_map.start is not None and grid_map.target is not None
+    assert connected(grid_map) and grid_map.start is not None and grid_map.target is not None
 
 
 def test_minigrid_multiroom_walls_the_cells_outside_its_rooms():
@@ -33,7 +33,7 @@ def test_minigrid_multiroom_walls_the_cells_outside_its_rooms():
 
     grid_map = from_minigrid("MiniGrid-MultiRoom-N6-v0", 3)
     walls = grid_map.wall_mask
-    assert _connected(grid_map)
+    assert connected(grid_map)
     # cropped to the free cells: every edge row and column holds one
     assert not walls[0].all() and not walls[-1].all() and not walls[:, 0].all() and not walls[:, -1].all()
     assert walls.mean() > 0.3  # what lies outside the rooms is wall, not floor

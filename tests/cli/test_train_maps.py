@@ -9,28 +9,13 @@ from steerable.envs.distances import distance
 from steerable.envs.generate import generate_map
 
 
-def _run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("maps") / "run"
-    assert main(["train", "maps", "--out", str(out), "--episodes", "300", "--seed", "0"]) == 0
-    return out
-
-
 @pytest.fixture()
-def maze(tmp_path):
+def maze(map_file):
     grid_map = generate_map("maze", 32, 32, 77)
-    path = tmp_path / "maze.txt"
-    path.write_text("\n".join(grid_map.to_rows()) + "\n")
-    return grid_map, path
+    return grid_map, map_file(grid_map, "maze.txt")
 
 
-def test_evaluate_steers_on_the_files_own_unseen_map(run_dir, maze, tmp_path, capsys):
+def test_evaluate_steers_on_the_files_own_unseen_map(small_maps_run, maze, tmp_path, cli):
     grid_map, _ = maze
     far = max(grid_map.free_cells, key=lambda c: distance(grid_map, (0, 0), c))
     assert distance(grid_map, (0, 0), far) > 100  # longer than the default budget of 100 steps
@@ -44,26 +29,22 @@ def test_evaluate_steers_on_the_files_own_unseen_map(run_dir, maze, tmp_path, ca
     file = tmp_path / "s.json"
     file.write_text(json.dumps(scenarios))
     out_json = tmp_path / "r.json"
-    code, _, err = _run(capsys, "evaluate", run_dir, "--scenarios", file, "--json", out_json)
+    code, _, err = cli("evaluate", small_maps_run, "--scenarios", file, "--json", out_json)
     assert code == 0, err
     summary = json.loads(out_json.read_text())["summary"]
     assert summary["success_rate"] == 1.0 and summary["mean_optimal_ratio"] == 1.0
 
 
-def test_steer_on_a_map_file(run_dir, maze, capsys):
+def test_steer_on_a_map_file(small_maps_run, maze, cli):
     _, path = maze
-    code, out, err = _run(
-        capsys, "steer", run_dir, "--map", path, "--start", "0,0", "--via", "30,30", "--target", "0,30"
-    )
+    code, out, err = cli("steer", small_maps_run, "--map", path, "--start", "0,0", "--via", "30,30", "--target", "0,30")
     assert code == 0, err
     assert "success" in out and "ratio 1.00" in out
 
 
-def test_a_run_for_one_map_still_refuses_another(tmp_path, maze, capsys):
-    run = tmp_path / "grid"
-    assert main(["train", "grid", "--out", str(run), "--episodes", "20"]) == 0
+def test_a_run_for_one_map_still_refuses_another(small_grid_run, maze, cli):
     _, path = maze
-    code, _, err = _run(capsys, "steer", run, "--map", path, "--start", "0,0", "--target", "2,0")
+    code, _, err = cli("steer", small_grid_run, "--map", path, "--start", "0,0", "--target", "2,0")
     assert code == 2 and "not the map the run was trained on" in err
 
 
@@ -83,30 +64,30 @@ def test_a_run_for_one_map_still_refuses_another(tmp_path, maze, capsys):
         (["diagnose", "{run}"], "a train-maps run"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(run_dir, maze, tmp_path, capsys, argv, message):
+def test_bad_input_is_one_line_and_exit_2(small_maps_run, maze, tmp_path, cli, argv, message):
     _, path = maze
     bad_config = tmp_path / "c.json"
     bad_config.write_text('{"walkers": 3}')
     big = tmp_path / "big.txt"
     big.write_text("\n".join(["." * 70] * 3) + "\n")
-    fill = {"tmp": tmp_path, "map": path, "run": run_dir, "bad_config": bad_config, "big": big}
-    code, _, err = _run(capsys, *[a.format(**fill) for a in argv])
+    fill = {"tmp": tmp_path, "map": path, "run": small_maps_run, "bad_config": bad_config, "big": big}
+    code, _, err = cli(*[a.format(**fill) for a in argv])
     assert code == 2 and err.count("\n") == 1, err
     assert message in err
 
 
-def test_a_corrupt_checkpoint_is_one_line(run_dir, tmp_path, capsys):
+def test_a_corrupt_checkpoint_is_one_line(small_maps_run, tmp_path, cli):
     import shutil
 
     copy = tmp_path / "copy"
-    shutil.copytree(run_dir, copy)
+    shutil.copytree(small_maps_run, copy)
     (copy / "subgoal.safetensors").write_bytes(b"not a checkpoint")
-    code, _, err = _run(capsys, "evaluate", copy, "--scenarios", "grid-26")
+    code, _, err = cli("evaluate", copy, "--scenarios", "grid-26")
     assert code == 2 and "corrupt checkpoint" in err
 
 
-def test_a_train_maps_run_steers_the_shipped_grid_too(run_dir, capsys):
-    code, out, err = _run(capsys, "evaluate", run_dir, "--scenarios", "grid-26")
+def test_a_train_maps_run_steers_the_shipped_grid_too(small_maps_run, cli):
+    code, out, err = cli("evaluate", small_maps_run, "--scenarios", "grid-26")
     assert code == 0, err
     assert "success 100%" in out
 
@@ -122,27 +103,27 @@ def test_a_train_maps_run_steers_the_shipped_grid_too(run_dir, capsys):
         ({"task": "keydoor"}, "but training maps"),
     ],
 )
-def test_a_maps_config_out_of_range_is_one_line(tmp_path, capsys, setting, message):
+def test_a_maps_config_out_of_range_is_one_line(tmp_path, cli, setting, message):
     config = tmp_path / "c.json"
     config.write_text(json.dumps(setting))
-    code, _, err = _run(capsys, "train", "maps", "--out", tmp_path / "r", "--config", config)
+    code, _, err = cli("train", "maps", "--out", tmp_path / "r", "--config", config)
     assert code == 2 and err.count("\n") == 1 and message in err
 
 
-def test_train_maps_accepts_its_own_task_in_a_config(tmp_path, capsys):
+def test_train_maps_accepts_its_own_task_in_a_config(tmp_path, cli):
     config = tmp_path / "c.toml"
     config.write_text('task = "maps"\nepisodes = 5\n')
-    code, out, err = _run(capsys, "train", "maps", "--out", tmp_path / "r", "--config", config)
+    code, out, err = cli("train", "maps", "--out", tmp_path / "r", "--config", config)
     assert code == 0, err
     assert "trained on 5 maps" in out
 
 
-def test_the_readme_flow_random_scenarios_on_a_big_maze_fit_their_budget(run_dir, tmp_path, capsys):
+def test_the_readme_flow_random_scenarios_on_a_big_maze_fit_their_budget(small_maps_run, tmp_path, cli):
     maze, scenarios = tmp_path / "maze.txt", tmp_path / "maze.json"
     assert main(["maps", "generate", "--kind", "maze", "--size", "32", "--seed", "7", "--out", str(maze)]) == 0
     assert main(["scenarios", "random", "--map", str(maze), "--count", "8", "--out", str(scenarios)]) == 0
     budget = json.loads(scenarios.read_text())["budget_per_subgoal"]
     assert budget > 100  # twice the maze's longest shortest path: no leg outruns it
-    code, out, err = _run(capsys, "evaluate", run_dir, "--scenarios", scenarios)
+    code, out, err = cli("evaluate", small_maps_run, "--scenarios", scenarios)
     assert code == 0, err
     assert "success 100%" in out and "mean steps/optimal 1.000" in out

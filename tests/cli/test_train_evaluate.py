@@ -9,12 +9,6 @@ from steerable.cli import main
 TINY = {"episodes": 60, "max_steps": 24, "subgoal_updates_after": 10, "subgoal_batch": 64}
 
 
-def _run(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     folder = tmp_path_factory.mktemp("runs")
@@ -52,42 +46,36 @@ def test_train_writes_a_complete_run(trained):
     assert summary["episodes"] == 60 and "policy_reaches_target" in summary
 
 
-def test_evaluate_run_json_marks_visited_subgoals(trained, tmp_path, capsys):
+def test_evaluate_run_json_marks_visited_subgoals(trained, tmp_path, cli):
     scen = tmp_path / "s.json"
     scen.write_text(
         json.dumps({"scenarios": [{"name": "a", "start": [0, 0], "subgoals": [[5, 5], [0, 5]], "target": [5, 0]}]})
     )
     out_file = tmp_path / "r.json"
-    code, out, _ = _run(capsys, "evaluate", trained / "run", "--scenarios", scen, "--json", out_file)
+    code, out, _ = cli("evaluate", trained / "run", "--scenarios", scen, "--json", out_file)
     assert code == 0 and "(subgoal, order nearest)" in out
     result = json.loads(out_file.read_text())["scenarios"][0]
     assert result["subgoals_visited_in_training"][0] is True  # the training start
-    code, out, _ = _run(capsys, "evaluate", trained / "run", "--scenarios", scen, "--controller", "policy")
+    code, out, _ = cli("evaluate", trained / "run", "--scenarios", scen, "--controller", "policy")
     assert code == 0 and "(policy," in out
 
 
-def _one_line_exit_2(capsys, argv, fragment):
-    code, out, err = _run(capsys, *argv)
-    assert code == 2 and out == "", err
-    assert err.count("\n") == 1 and "Traceback" not in err and fragment in err, err
-
-
-def test_bad_runs_exit_2(trained, tmp_path, capsys):
-    _one_line_exit_2(capsys, ["evaluate", tmp_path / "none", "--scenarios", "grid-26"], "no such run directory")
+def test_bad_runs_exit_2(trained, tmp_path, cli_exit_2):
+    cli_exit_2(["evaluate", tmp_path / "none", "--scenarios", "grid-26"], "no such run directory")
     empty = tmp_path / "empty"
     empty.mkdir()
-    _one_line_exit_2(capsys, ["evaluate", empty, "--scenarios", "grid-26"], "not a run directory")
+    cli_exit_2(["evaluate", empty, "--scenarios", "grid-26"], "not a run directory")
     # The run was trained on a 6 x 6 map: grid-26 (no map of its own) does not fit, four-rooms (13 x 13) differs.
-    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--scenarios", "grid-26"], "off the 6x6 map")
-    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--scenarios", "four-rooms"], "but the run uses")
+    cli_exit_2(["evaluate", trained / "run", "--scenarios", "grid-26"], "off the 6x6 map")
+    cli_exit_2(["evaluate", trained / "run", "--scenarios", "four-rooms"], "but the run uses")
     other_map = tmp_path / "other.txt"
     other_map.write_text("S....\n....G\n")
-    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--scenarios", "grid-26", "--map", other_map], "not the map")
-    _one_line_exit_2(capsys, ["evaluate", trained / "run", "--oracle", "--scenarios", "grid-26"], "either")
+    cli_exit_2(["evaluate", trained / "run", "--scenarios", "grid-26", "--map", other_map], "not the map")
+    cli_exit_2(["evaluate", trained / "run", "--oracle", "--scenarios", "grid-26"], "either")
 
 
 @pytest.mark.parametrize("damage", ["missing", "corrupt", "foreign", "config"])
-def test_damaged_checkpoints_exit_2_and_name_the_file(trained, tmp_path, capsys, damage):
+def test_damaged_checkpoints_exit_2_and_name_the_file(trained, tmp_path, cli_exit_2, damage):
     import shutil
 
     run = tmp_path / "copy"
@@ -106,7 +94,7 @@ def test_damaged_checkpoints_exit_2_and_name_the_file(trained, tmp_path, capsys,
         fragment = "config.json: corrupt"
     scen = tmp_path / "s.json"
     scen.write_text(json.dumps({"scenarios": [{"name": "a", "start": [0, 0], "target": [5, 0]}]}))
-    _one_line_exit_2(capsys, ["evaluate", run, "--scenarios", scen], fragment)
+    cli_exit_2(["evaluate", run, "--scenarios", scen], fragment)
 
 
 @pytest.mark.parametrize(
@@ -122,8 +110,8 @@ def test_damaged_checkpoints_exit_2_and_name_the_file(trained, tmp_path, capsys,
         (["evaluate", "RUN", "--scenarios", "grid-26", "--controller", "brain"], "invalid choice"),
     ],
 )
-def test_bad_train_flags_exit_2(capsys, argv, fragment):
-    _one_line_exit_2(capsys, argv, fragment)
+def test_bad_train_flags_exit_2(cli_exit_2, argv, fragment):
+    cli_exit_2(argv, fragment)
 
 
 @pytest.mark.parametrize(
@@ -141,16 +129,16 @@ def test_bad_train_flags_exit_2(capsys, argv, fragment):
         ("{", "not valid JSON"),
     ],
 )
-def test_bad_config_files_exit_2(tmp_path, capsys, content, fragment):
+def test_bad_config_files_exit_2(tmp_path, cli_exit_2, content, fragment):
     config = tmp_path / "c.json"
     config.write_text(content)
-    _one_line_exit_2(capsys, ["train", "grid", "--out", tmp_path / "r", "--config", config], fragment)
+    cli_exit_2(["train", "grid", "--out", tmp_path / "r", "--config", config], fragment)
     assert not (tmp_path / "r").exists()
 
 
-def test_training_into_an_existing_run_is_refused_and_keeps_it(trained, capsys):
+def test_training_into_an_existing_run_is_refused_and_keeps_it(trained, cli_exit_2):
     before = (trained / "run" / "config.json").read_text()
-    _one_line_exit_2(capsys, ["train", "grid", "--out", trained / "run", "--episodes", "5"], "already holds a run")
+    cli_exit_2(["train", "grid", "--out", trained / "run", "--episodes", "5"], "already holds a run")
     assert (trained / "run" / "config.json").read_text() == before
 
 

@@ -4,15 +4,10 @@ Minigrid import on known layouts."""
 import pytest
 
 from steerable.cli import main
-from steerable.envs.distances import UNREACHABLE, distance_field
 from steerable.envs.generate import FAMILIES, KINDS, MAX_SIDE, MIN_SIDE, family_map, generate_map, parse_size
 from steerable.envs.maps import MOVES, GridMap
 from steerable.errors import InputError
-
-
-def _connected(grid_map: GridMap) -> bool:
-    field = distance_field(grid_map, grid_map.free_cells[0])
-    return all(field[y, x] != UNREACHABLE for x, y in grid_map.free_cells)
+from tests.helpers import connected
 
 
 def _edges(grid_map: GridMap) -> int:
@@ -27,7 +22,7 @@ def test_every_kind_and_size_is_connected_and_sized(kind, size):
         grid_map = generate_map(kind, *size, seed)
         assert (grid_map.width, grid_map.height) == size
         assert len(grid_map.free_cells) >= 0.3 * size[0] * size[1]
-        assert _connected(grid_map), (kind, size, seed)
+        assert connected(grid_map), (kind, size, seed)
 
 
 @pytest.mark.parametrize("family", FAMILIES)
@@ -48,7 +43,7 @@ def test_a_maze_without_loops_is_a_tree_and_loops_add_cycles(size):
 
 def test_rooms_are_joined_by_doorways():
     grid_map = generate_map("rooms", 24, 24, 1)
-    assert grid_map.walls and _connected(grid_map)
+    assert grid_map.walls and connected(grid_map)
     # walls run in straight lines: most wall cells have a wall neighbour in line on both sides or at an end
     walls = grid_map.wall_mask
     assert walls.sum(0).max() >= 10 or walls.sum(1).max() >= 10

@@ -12,12 +12,6 @@ from steerable.cli import main
 GOOD = {"scenarios": [{"name": "a", "start": [0, 0], "subgoals": [[5, 5]], "target": [19, 19]}]}
 
 
-def _run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def _write(tmp_path, name, content):
     path = tmp_path / name
     if isinstance(content, bytes):
@@ -27,9 +21,9 @@ def _write(tmp_path, name, content):
     return path
 
 
-def test_oracle_table_and_json(tmp_path, capsys):
+def test_oracle_table_and_json(tmp_path, cli):
     out_file = tmp_path / "res" / "oracle.json"
-    code, out, err = _run(capsys, "evaluate", "--oracle", "--scenarios", "grid-26", "--json", str(out_file))
+    code, out, err = cli("evaluate", "--oracle", "--scenarios", "grid-26", "--json", str(out_file))
     assert code == 0 and err == ""
     assert "success 100%" in out and "mean steps/optimal 1.000" in out
     data = json.loads(out_file.read_text())
@@ -37,14 +31,12 @@ def test_oracle_table_and_json(tmp_path, capsys):
     assert all(s["steps"] == s["optimal_steps"] for s in data["scenarios"])
 
 
-def test_oracle_on_a_walled_map_file(tmp_path, capsys):
+def test_oracle_on_a_walled_map_file(tmp_path, cli):
     map_file = _write(tmp_path, "m.txt", "S.#..\n..#..\n.....\n..#.G\n")
     scen = _write(
         tmp_path, "s.json", {"scenarios": [{"name": "w", "start": [0, 0], "subgoals": [[4, 0]], "target": [0, 3]}]}
     )
-    code, out, _ = _run(
-        capsys, "evaluate", "--oracle", "--scenarios", str(scen), "--map", str(map_file), "--order", "optimal"
-    )
+    code, out, _ = cli("evaluate", "--oracle", "--scenarios", str(scen), "--map", str(map_file), "--order", "optimal")
     assert code == 0 and "success 100%" in out
 
 
@@ -64,10 +56,10 @@ BAD_SCENARIOS = [
 
 
 @pytest.mark.parametrize(("name", "content", "fragment"), BAD_SCENARIOS)
-def test_bad_scenario_files_exit_2_with_one_line(tmp_path, capsys, name, content, fragment):
+def test_bad_scenario_files_exit_2_with_one_line(tmp_path, cli, name, content, fragment):
     path = _write(tmp_path, name, content)
     map_file = _write(tmp_path, "grid.txt", "\n".join(["." * 20] * 20))
-    code, out, err = _run(capsys, "evaluate", "--oracle", "--scenarios", str(path), "--map", str(map_file))
+    code, out, err = cli("evaluate", "--oracle", "--scenarios", str(path), "--map", str(map_file))
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("steerable: error: ") and fragment in err
     assert name in err
@@ -86,23 +78,23 @@ def test_bad_scenario_files_exit_2_with_one_line(tmp_path, capsys, name, content
         (["scenarios", "draw", "grid-26"], "--png"),
     ],
 )
-def test_bad_flags_exit_2_with_one_line(capsys, argv, fragment):
-    code, _out, err = _run(capsys, *argv)
+def test_bad_flags_exit_2_with_one_line(cli, argv, fragment):
+    code, _out, err = cli(*argv)
     assert code == 2 and err.count("\n") == 1 and fragment in err and "Traceback" not in err
 
 
-def test_bad_input_keeps_what_was_written(tmp_path, capsys):
+def test_bad_input_keeps_what_was_written(tmp_path, cli):
     out_file = _write(tmp_path, "keep.json", '{"kept": true}')
     bad = _write(tmp_path, "bad.json", "{")
-    code, _, _ = _run(capsys, "evaluate", "--oracle", "--scenarios", str(bad), "--json", str(out_file))
+    code, _, _ = cli("evaluate", "--oracle", "--scenarios", str(bad), "--json", str(out_file))
     assert code == 2 and out_file.read_text() == '{"kept": true}'
 
 
-def test_scenarios_list_and_draw(tmp_path, capsys):
-    code, out, _ = _run(capsys, "scenarios", "list")
+def test_scenarios_list_and_draw(tmp_path, cli):
+    code, out, _ = cli("scenarios", "list")
     assert code == 0 and "grid-26" in out and "26 scenarios" in out and "grid-20" in out
     png = tmp_path / "g.png"
-    code, _, _ = _run(capsys, "scenarios", "draw", "four-rooms", "--png", str(png), "--oracle")
+    code, _, _ = cli("scenarios", "draw", "four-rooms", "--png", str(png), "--oracle")
     assert code == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -1,0 +1,293 @@
+"""The command line's parser: one small function per command adds its subparser, `build_parser` assembles them.
+Each subparser's handler is a function of `steerable.cli.commands` (the ``scenarios`` actions:
+`steerable.cli.scenarios_commands`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
+
+import steerable.cli.commands as commands
+import steerable.cli.scenarios_commands as scenarios_commands
+from steerable import __version__
+from steerable.config import MapsConfig, TrainConfig
+from steerable.envs.generate import KINDS
+from steerable.errors import InputError
+from steerable.evaluation.planning import Order
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        raise InputError(f"{self.prog}: {message} (see --help)")
+
+
+if TYPE_CHECKING:
+    Subparsers = argparse._SubParsersAction[_Parser]
+    """What ``add_subparsers`` returns: each ``add_*_parser`` adds its command to it."""
+
+
+def _int_at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse type: a whole number >= ``minimum``, refused with a one-line message otherwise."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be {minimum} or more, got {value}")
+        return value
+
+    return parse
+
+
+def _position(text: str) -> tuple[int, int]:
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return int(parts[0]), int(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
+
+
+def _runner_flags(parser: argparse.ArgumentParser) -> None:
+    """Where the jobs of an experiment or a sweep run."""
+    parser.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local: a pool of worker processes (default); ray: one Ray task of one CPU per job (the 'ray' extra)",
+    )
+    parser.add_argument("--address", metavar="ADDR", help="with --backend ray: the cluster (default: a local Ray)")
+    parser.add_argument(
+        "--workers", type=_int_at_least(1), default=2, metavar="N", help="local processes, or a local Ray's CPUs"
+    )
+
+
+def add_train_parser(sub: Subparsers) -> None:
+    tr = sub.add_parser(
+        "train",
+        help="train the policy network and the sub-goal network into a run directory",
+        epilog=settings_help().replace("settings for", "grid and keydoor settings for", 1)
+        + "\n\n"
+        + settings_help(MapsConfig).replace("settings for", "maps (the map-conditioned method) settings for", 1),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    tr.add_argument(
+        "task",
+        choices=["grid", "keydoor", "maps"],
+        help="the paper's method on its 2D grid or key-door domain, or the map-conditioned method on a stream of "
+        "generated maps (it steers on any map)",
+    )
+    tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
+    tr.add_argument(
+        "--map",
+        metavar="FILE",
+        help="grid: ASCII map with S and G (default: the 20 x 20 grid); keydoor: stages with S K P D, separated "
+        "by blank lines (default: the shipped four)",
+    )
+    tr.add_argument(
+        "--episodes",
+        type=_int_at_least(1),
+        metavar="N",
+        help="training episodes (default 10,000; keydoor 50,000; maps: 1,500 maps, one walk each)",
+    )
+    tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
+    tr.add_argument(
+        "--config",
+        metavar="FILE",
+        help="JSON or TOML file with any of the task's settings (TrainConfig's or MapsConfig's, listed below)",
+    )
+    tr.set_defaults(handler=commands.train_command)
+
+
+def add_evaluate_parser(sub: Subparsers) -> None:
+    ev = sub.add_parser("evaluate", help="steer a controller through a scenario file by the paper's protocol")
+    ev.add_argument("run", nargs="?", metavar="RUN", help="a run directory from `steerable train`")
+    ev.add_argument("--oracle", action="store_true", help="the BFS shortest-path controller (no training)")
+    ev.add_argument(
+        "--controller",
+        choices=["subgoal", "policy"],
+        default="subgoal",
+        help="with RUN: which network to steer (default: subgoal)",
+    )
+    ev.add_argument("--scenarios", required=True, metavar="FILE|NAME", help="scenario file, or a shipped set")
+    ev.add_argument("--map", metavar="FILE", help="ASCII map file (default: the file's map, else the default grid)")
+    ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
+    ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
+    ev.set_defaults(handler=commands.evaluate_command)
+
+
+def add_reproduce_parser(sub: Subparsers) -> None:
+    rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
+    rp.add_argument(
+        "task",
+        choices=["grid", "keydoor", "walls", "unseen"],
+        help="the 2D grid, the key-door experiment, walled maps (ours), or steering on maps never seen (ours)",
+    )
+    rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
+    rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
+    rp.add_argument(
+        "--seeds",
+        type=_int_at_least(1),
+        metavar="N",
+        help="seeds (grid and walls: default 3, 1 with --quick; keydoor: = --trials)",
+    )
+    rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
+    rp.add_argument(
+        "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
+    )
+    rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
+    rp.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="TrainConfig settings (JSON or TOML) over the experiment's defaults, e.g. an ablation; the budget's "
+        "episode count stays",
+    )
+    _runner_flags(rp)
+    rp.set_defaults(handler=commands.reproduce_command)
+
+
+def add_sweep_parser(sub: Subparsers) -> None:
+    sw = sub.add_parser("sweep", help="seeds x settings: each trial trained and steered, locally or on Ray")
+    sw.add_argument("spec", type=Path, metavar="SPEC.toml", help="the sweep: task, base, grid, seeds, scenarios")
+    sw.add_argument("--out", required=True, type=Path, metavar="DIR", help="results.json, report.md, trials/")
+    sw.add_argument("--resume", action="store_true", help="keep the trials already in DIR, run the rest")
+    _runner_flags(sw)
+    sw.set_defaults(handler=commands.sweep_command)
+
+
+def add_serve_parser(sub: Subparsers) -> None:
+    sv = sub.add_parser("serve", help="a local web page to steer trained runs in the browser (the 'web' extra)")
+    sv.add_argument("runs", type=Path, metavar="RUN|RUNS_DIR", help="a run directory, or a folder of runs")
+    sv.add_argument("--host", default="127.0.0.1", help="the address to bind (default 127.0.0.1: this machine only)")
+    sv.add_argument("--port", type=_int_at_least(1), default=8765, metavar="N", help="default 8765")
+    sv.set_defaults(handler=commands.serve_command)
+
+
+def add_steer_parser(sub: Subparsers) -> None:
+    st = sub.add_parser("steer", help="steer a trained agent through waypoints and print the path on the map")
+    st.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
+    st.add_argument(
+        "--map",
+        metavar="FILE",
+        help="a train-maps run: the ASCII map to steer on (any map to 64 x 64; 32 x 32 measured)",
+    )
+    st.add_argument("--start", required=True, type=_position, metavar="X,Y")
+    st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
+    st.add_argument("--target", required=True, type=_position, metavar="X,Y")
+    st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
+    st.add_argument("--controller", choices=["subgoal", "policy"], default="subgoal")
+    st.add_argument(
+        "--budget",
+        type=_int_at_least(1),
+        metavar="N",
+        help="steps per given goal (default 100; a train-maps run: the map's free cells, if more)",
+    )
+    st.add_argument("--png", metavar="FILE", help="also save the picture")
+    st.set_defaults(handler=commands.steer_command)
+
+
+def add_diagnose_parser(sub: Subparsers) -> None:
+    dg = sub.add_parser(
+        "diagnose",
+        help="why steering fails: greedy moves against BFS over every (cell, goal) pair, D_s coverage, upper bound",
+    )
+    dg.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
+    dg.add_argument("--upper-bound", action="store_true", help="also train the supervised upper bound (seconds)")
+    dg.add_argument("--upper-bound-epochs", type=_int_at_least(1), default=150, metavar="N", help=argparse.SUPPRESS)
+    dg.add_argument("--mask-walls", action="store_true", help="steer with moves into walls masked")
+    dg.add_argument("--json", metavar="OUT", help="also write the diagnosis as JSON to OUT")
+    dg.set_defaults(handler=commands.diagnose_command)
+
+
+def add_bench_parser(sub: Subparsers) -> None:
+    bn = sub.add_parser("bench", help="measure training throughput and the limits beside it")
+    bn.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write bench.json and bench.md")
+    bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
+    bn.set_defaults(handler=commands.bench_command)
+
+
+def add_maps_parser(sub: Subparsers) -> None:
+    mp = sub.add_parser("maps", help="generate maps (rooms, mazes, obstacles) or import a Minigrid layout")
+    maps_sub = mp.add_subparsers(dest="maps_action", required=True, metavar="ACTION")
+    gen = maps_sub.add_parser("generate", help="a random map whose free cells all connect")
+    gen.add_argument("--kind", required=True, choices=list(KINDS), help="rooms joined by doorways, a maze, obstacles")
+    gen.add_argument("--size", default="16", metavar="W[xH]", help="7 to 32 cells a side (default 16)")
+    gen.add_argument(
+        "--loops", type=float, default=0.0, metavar="P", help="maze: share of inner walls knocked out (default 0)"
+    )
+    gen.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    gen.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
+    gen.set_defaults(handler=commands.maps_generate_command)
+    mg = maps_sub.add_parser("from-minigrid", help="a Minigrid env's layout as an ASCII map (the 'minigrid' extra)")
+    mg.add_argument("env_id", metavar="ENV_ID", help="e.g. MiniGrid-FourRooms-v0, MiniGrid-MultiRoom-N6-v0")
+    mg.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    mg.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
+    mg.set_defaults(handler=commands.maps_minigrid_command)
+
+
+def add_scenarios_parser(sub: Subparsers) -> None:
+    sc = sub.add_parser("scenarios", help="list the shipped scenario sets, draw one, or draw random ones")
+    actions = sc.add_subparsers(dest="scenarios_action", required=True, metavar="ACTION")
+    ls = actions.add_parser("list", help="the shipped scenario sets, one line each")
+    ls.set_defaults(handler=scenarios_commands.scenarios_list_command)
+    dr = actions.add_parser("draw", help="a picture of a scenario set (and the BFS oracle's paths)")
+    dr.add_argument("source", nargs="?", metavar="FILE|NAME", help="the scenario set: a file, or a shipped set")
+    dr.add_argument("--png", metavar="FILE", help="where to write the picture")
+    dr.add_argument("--oracle", action="store_true", help="draw the BFS oracle's paths too")
+    dr.set_defaults(handler=scenarios_commands.scenarios_draw_command)
+    rd = actions.add_parser("random", help="random held-out scenarios, seeded, written as a scenario file")
+    rd.add_argument("--env", choices=["grid", "keydoor"], default="grid", help="which task")
+    rd.add_argument("--map", metavar="FILE", help="the ASCII map (default: the 20 x 20 grid)")
+    rd.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="how many")
+    rd.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="the seed")
+    rd.add_argument("--out", metavar="FILE", help="the scenario file to write (JSON)")
+    rd.set_defaults(handler=scenarios_commands.scenarios_random_command)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="steerable",
+        description="Train a path-planning agent once, then steer it through any waypoints you choose.",
+    )
+    parser.add_argument("--version", action="version", version=f"steerable {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    add_train_parser(sub)
+    add_evaluate_parser(sub)
+    add_reproduce_parser(sub)
+    add_sweep_parser(sub)
+    add_serve_parser(sub)
+    add_steer_parser(sub)
+    add_diagnose_parser(sub)
+    add_bench_parser(sub)
+    add_maps_parser(sub)
+    add_scenarios_parser(sub)
+    return parser
+
+
+def settings_help(cls: type = TrainConfig) -> str:
+    """Every field of config class ``cls`` with its default and docstring, for ``steerable train --help``."""
+    import ast
+    import dataclasses
+    import inspect
+    import itertools
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    body = tree.body[0].body  # type: ignore[attr-defined]
+    defaults = dataclasses.asdict(cls())
+    lines = ["settings for --config (JSON or TOML, any subset):"]
+    for node, after in itertools.pairwise(body):
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            doc = after.value.value if isinstance(after, ast.Expr) and isinstance(after.value, ast.Constant) else ""
+            name = node.target.id
+            lines.append(f"  {name} = {defaults[name]!r}: {' '.join(str(doc).split())}")
+    return "\n".join(lines)

@@ -1,0 +1,83 @@
+"""What ``steerable scenarios list``, ``draw`` and ``random`` do, given their parsed arguments (each action's
+flags are its own subparser's, `steerable.cli.parser.add_scenarios_parser`)."""
+
+from __future__ import annotations
+
+import argparse
+
+from steerable.cli.commands import EXIT_OK
+from steerable.envs.maps import GridMap
+from steerable.envs.registry import default_map
+from steerable.errors import InputError
+from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.random_scenarios import random_keydoor_scenarios, random_scenarios
+from steerable.evaluation.scenarios import (
+    keydoor_scenario_set_to_json,
+    load_keydoor_scenarios,
+    load_scenarios,
+    scenario_env,
+    scenario_set_to_json,
+    shipped_sets,
+)
+from steerable.experiments.figures import draw_scenario_set
+from steerable.files import write_json_atomic
+
+
+def scenarios_list_command(args: argparse.Namespace) -> int:
+    for name in shipped_sets():
+        if scenario_env(name) == "keydoor":
+            stages = load_keydoor_scenarios(name)
+            print(f"{name:<12} {len(stages):>3} scenarios through the {len(stages.stages)} key-door stages")
+            continue
+        scenario_set = load_scenarios(name)
+        print(f"{name:<12} {len(scenario_set):>3} scenarios on a {scenario_set.grid_map.describe()}")
+    return EXIT_OK
+
+
+def scenarios_random_command(args: argparse.Namespace) -> int:
+    if not args.out:
+        raise InputError("scenarios random: give --out FILE")
+    if args.env == "keydoor":
+        if args.map:
+            raise InputError("scenarios random: --map is for the grid; key-door uses its shipped stages")
+        keydoor = random_keydoor_scenarios(count=args.count, seed=args.seed)
+        write_json_atomic(args.out, keydoor_scenario_set_to_json(keydoor))
+        print(
+            f"wrote {args.out}: {len(keydoor)} scenarios through the {len(keydoor.stages)} key-door stages "
+            f"(seed {args.seed})"
+        )
+        return EXIT_OK
+    grid_map = GridMap.from_file(args.map) if args.map else default_map()
+    drawn = random_scenarios(grid_map, count=args.count, seed=args.seed)
+    write_json_atomic(args.out, scenario_set_to_json(drawn))
+    print(f"wrote {args.out}: {len(drawn)} scenarios on a {grid_map.describe()} (seed {args.seed})")
+    return EXIT_OK
+
+
+def scenarios_draw_command(args: argparse.Namespace) -> int:
+    if not args.source or not args.png:
+        raise InputError("scenarios draw: give a scenario file or set name and --png FILE")
+    if scenario_env(args.source) == "keydoor":
+        return _draw_keydoor_scenarios(args)
+    scenario_set = load_scenarios(args.source)
+    paths = labels = None
+    if args.oracle:
+        report = evaluate(OracleController(scenario_set.grid_map), scenario_set, controller_name="oracle")
+        paths = [r.path for r in report.scenarios]
+        labels = [f"BFS {r.steps} steps" for r in report.scenarios]
+    draw_scenario_set(scenario_set, args.png, paths=paths, labels=labels, title=scenario_set.source)
+    print(f"wrote {args.png}")
+    return EXIT_OK
+
+
+def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
+    from steerable.evaluation.controllers import oracle_stages
+    from steerable.evaluation.protocol import evaluate_keydoor
+    from steerable.experiments.figures import draw_keydoor_scenarios
+
+    scenario_set = load_keydoor_scenarios(args.source)
+    report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set) if args.oracle else None
+    draw_keydoor_scenarios(scenario_set, args.png, report=report)
+    print(f"wrote {args.png}")
+    return EXIT_OK

@@ -1,0 +1,207 @@
+"""`steerable bench`'s markdown: the table `BENCHMARKS.md` holds, from the results `run_bench` returns."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from steerable.config import TrainConfig
+from steerable.experiments.bench_steer import CHECK_EVERY, HELD_OUT
+from steerable.experiments.bench_throughput import PEERS
+
+
+def bench_markdown(results: dict[str, Any], *, command: str) -> str:
+    m, t = results["machine"], results["throughput"]
+    tr = results["training"]
+    return "\n".join(
+        [
+            "# Benchmarks",
+            "",
+            f"Command: `{command}` ({'quick' if results['quick'] else 'full'}), "
+            f"{results['seconds']:.0f} s. Machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, "
+            f"torch {m['torch']} ({m['torch_threads']} thread), numpy {m['numpy']}, steerable {m['steerable']}.",
+            "",
+            "| measurement | value |",
+            "|---|---|",
+            f"| training throughput: policy network (A2C + SIL + RND), inverse module, editing into D_s | "
+            f"{t['steerable']:,.0f} env steps/s |",
+            f"| training throughput, end to end (with the sub-goal network's updates) | "
+            f"{t['steerable_end_to_end']:,.0f} env steps/s |",
+            *_peer_rows(results),
+            *_round_rows(results),
+            f"| batched env alone (limit) | {t['env_limit']:,.0f} env steps/s |",
+            f"| policy forward pass alone, batch of {TrainConfig().num_envs} (limit) | "
+            f"{t['forward_limit']:,.0f} samples/s |",
+            f"| training run measured (the median round) | {tr['episodes']:,.0f} episodes, "
+            f"{tr['env_steps']:,.0f} env steps: policy network {tr['policy_seconds']:.1f} s, editing "
+            f"{tr['edit_seconds']:.1f} s, {tr['train_seconds']:.1f} s in all |",
+            f"| peak resident memory of `steerable train grid` | "
+            f"{results['memory']['peak_rss_mib_train_grid']:,.0f} MiB |",
+            *_steer_rows(results["time_to_steer"]),
+            *_update_rows(results),
+            "",
+            "Throughput: env steps per second of training on `steerable/Grid-v0`, one torch thread each, the same "
+            f"number of envs; the median of {_rounds(results)} rounds, ours and each peer in turn (PPO on half "
+            "A2C's steps), as this machine's speed drifts within minutes. The rows on our tabulated env step SB3 "
+            "through `steerable.envs.sb3.TaskVecEnv`, the same tables ours steps (tested move for move against "
+            "the Python env): their ratio is the learning loops' alone. Time to steer: training wall time "
+            "(evaluations left out) and env steps until each set succeeds on the share above, checked through the "
+            f"same evaluator every {CHECK_EVERY:,} env steps, for both learners, over seeds 0 to "
+            f"{len(results['time_to_steer']['steerable']['runs']) - 1}; the held-out set is `steerable scenarios "
+            f"random --count {HELD_OUT['count']} --seed {HELD_OUT['seed']}` on the default grid. SB3 DQN + HER "
+            "trains on `steerable/GoalGrid-v0` with random starts and goals, HER's reward design (-1 a step, 0 at "
+            "the goal, leaving the grid -100) and our goal features (the position and the offset to the goal in "
+            "cells), with the settings the search below found best; ours trains on the training task with the "
+            'sub-goal network (the paper\'s SIL) learning alongside (`subgoal_schedule = "during"`).',
+            *_search_rows(results["time_to_steer"]),
+            *_update_note(results),
+            "",
+        ]
+    )
+
+
+UPDATE_LABELS = {
+    "numpy": "numpy, hand-written gradients (ours)",
+    "torch_eager": "torch eager",
+    "torch_compile": "torch.compile",
+    "torch_func": "torch.func (grad over functional_call)",
+}
+
+
+def _update_rows(results: dict[str, Any]) -> list[str]:
+    updates = results.get("updates")
+    if not updates:
+        return []
+    rows = []
+    for name, entry in updates["implementations"].items():
+        loop = (
+            f"; the training loop with it: {entry['projected_loop_seconds']:.1f} s "
+            f"({entry['loop_over_numpy']:.2f} x numpy's)"
+            if "projected_loop_seconds" in entry
+            else ""
+        )
+        rows.append(
+            f"| policy network's update per rollout, {UPDATE_LABELS[name]} | "
+            f"{1000 * entry['seconds_per_update']:.2f} ms ({entry['over_numpy']:.2f} x numpy){loop} |"
+        )
+    return rows
+
+
+def _update_note(results: dict[str, Any]) -> list[str]:
+    updates = results.get("updates")
+    if not updates:
+        return []
+    loop = updates.get("loop", {})
+    return [
+        "",
+        "The update rows: one rollout's update of the policy network (1 A2C step on 128 samples, 4 SIL steps of "
+        "512, Adam with clipping after each) on the same batches and initial weights in each implementation "
+        "(tests check that torch eager and torch.func move the weights as numpy does), the median of "
+        f"{updates['rounds']} rounds once warm; torch.compile's first calls (compilation) took "
+        f"{updates['implementations'].get('torch_compile', {}).get('warmup_seconds', float('nan')):.0f} s and are "
+        "left out. The loop's time with each is projected from the measured run: its policy-network seconds "
+        f"({loop.get('policy_seconds', float('nan')):.1f} s) plus its {loop.get('updates', 0):,.0f} updates times "
+        "the difference per update. Numbers are `steerable.experiments.update_bench`'s. " + _update_verdict(updates),
+    ]
+
+
+def _update_verdict(updates: dict[str, Any]) -> str:
+    """Whether a torch path comes within 20% of numpy's training loop (the bar for dropping the hand-written
+    gradients)."""
+    close = [
+        UPDATE_LABELS[name]
+        for name, entry in updates["implementations"].items()
+        if name != "numpy" and entry.get("loop_over_numpy", float("inf")) <= 1.2
+    ]
+    if close:
+        return f"Within 20% of numpy end to end: {', '.join(close)}; the hand-written passes could go."
+    best = min(
+        (e.get("loop_over_numpy", float("inf")), n) for n, e in updates["implementations"].items() if n != "numpy"
+    )
+    return (
+        f"No torch path comes within 20% of numpy end to end (the closest, {UPDATE_LABELS[best[1]]}, makes the "
+        f"loop {best[0]:.2f} x as long), so the hand-written passes stay."
+    )
+
+
+def _peer_rows(results: dict[str, Any]) -> list[str]:
+    t, work = results["throughput"], results.get("work_per_step", {})
+    num_envs = TrainConfig().num_envs
+    rows = []
+    if "steerable" in work:
+        rows.append(f"| work per env step, ours | {work['steerable']} |")
+    for peer, label in PEERS.items():
+        if peer not in t:
+            continue
+        algo = label.split(",")[0]
+        rows.append(
+            f"| Stable-Baselines3 {label}, MlpPolicy, {num_envs} envs | {t[peer]:,.0f} env steps/s "
+            f"(ours / {algo}: {results['ratios'][f'steerable_over_{peer}']:.2f}) |"
+        )
+    for algo in ("a2c", "ppo"):
+        if f"sb3_{algo}" in work:
+            rows.append(f"| work per env step, SB3 {algo.upper()} | {work[f'sb3_{algo}']} |")
+    return rows
+
+
+def _round_rows(results: dict[str, Any]) -> list[str]:
+    """Each round's ratios, so that the spread behind the medians shows."""
+    rounds = results.get("throughput_rounds", {})
+    rows = []
+    for peer, label in PEERS.items():
+        if rounds.get("steerable") and rounds.get(peer):
+            ratios = ", ".join(f"{a / b:.2f}" for a, b in zip(rounds["steerable"], rounds[peer], strict=True))
+            rows.append(f"| ours / {label}, round by round | {ratios} |")
+    return rows
+
+
+def _rounds(results: dict[str, Any]) -> int:
+    return len(results.get("throughput_rounds", {}).get("steerable", [])) or 1
+
+
+def _steer_rows(tts: dict[str, Any]) -> list[str]:
+    rows = []
+    for key, label in (
+        ("steerable", "steerable (sub-goal network, during training)"),
+        ("sb3_dqn_her", "Stable-Baselines3 DQN + HER (the search's best settings)"),
+    ):
+        for name, entry in tts[key]["summary"].items():
+            where = "grid-26" if name == "grid-26" else f"{tts['held_out']['count']} held-out scenarios"
+            reached = f"{entry['reached_seeds']} of {entry['seeds']} seeds"
+            if entry["seconds"] is None:
+                best = ", ".join(f"{r:.2f}" for r in entry["best_success_rates"])
+                verdict = f"{reached} within {tts['cap_seconds']:.0f} s (best check per seed: {best})"
+            else:
+                sec, steps = entry["seconds"], entry["env_steps"]
+                verdict = (
+                    f"{reached}; median {sec['median']:.1f} s ({sec['min']:.1f}-{sec['max']:.1f}), "
+                    f"{steps['median']:,.0f} env steps ({steps['min']:,.0f}-{steps['max']:,.0f})"
+                )
+            rows.append(f"| time to steer {tts['threshold']:.0%} of {where}: {label} | {verdict} |")
+    return rows
+
+
+def _search_rows(tts: dict[str, Any]) -> list[str]:
+    """The DQN + HER search, one row per setting tried."""
+    search = tts.get("search")
+    if not search:
+        return []
+    base = ", ".join(f"{k} {v}" for k, v in search["base"].items())
+    rows = [
+        "",
+        f"DQN + HER search (seed 0, grid-26, cap {search['cap_seconds']:.0f} s each, checked every "
+        f"{tts['check_every']:,} env steps, so a run stops at its first check past the cap; the best is the "
+        f"soonest to 95%; base: {base}):",
+        "",
+        "| change from the base | grid-26 |",
+        "|---|---|",
+    ]
+    for run in search["runs"]:
+        change = ", ".join(f"{k} {v}" for k, v in run["change"].items()) or "(the base)"
+        r = run["grid-26"]
+        verdict = (
+            f"{r['success_rate']:.2f} at {r['env_steps']:,} env steps, {r['seconds']:.1f} s"
+            if r["reached"]
+            else f"not reached (best {r['success_rate']:.2f} at {r['env_steps']:,} env steps)"
+        )
+        rows.append(f"| {change} | {verdict} |")
+    return rows

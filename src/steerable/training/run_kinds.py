@@ -1,0 +1,18 @@
+"""Which kind of run a directory holds, and `open_run`, which reads either: the paper's method's (`Run`) or the
+map-conditioned method's (`MapsRun`), both a `SteerableRun`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from steerable.training.maps_run import load_maps_run
+from steerable.training.runs import MAPS_TASK, SteerableRun, load_run, read_header
+
+
+def open_run(path: str | Path) -> SteerableRun:
+    """Read any run directory: the paper's method's (`load_run`) or the map-conditioned method's
+    (`steerable.training.maps_run.load_maps_run`)."""
+    path = Path(path)
+    if read_header(path).get("task") == MAPS_TASK:
+        return load_maps_run(path)
+    return load_run(path)

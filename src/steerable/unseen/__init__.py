@@ -1,1 +1,0 @@
-"""Steering on maps never seen: map generators feed `train_maps`, whose sub-goal network sees the map."""

@@ -1,0 +1,59 @@
+"""`train_maps` learns to steer on maps it never saw (small config, fixed seed, a success threshold), the same
+seed gives the same network, and the measured ablation (the paper's SIL loss) stays measurably worse."""
+
+import pytest
+import torch
+
+from steerable.config import MapsConfig
+from steerable.envs.generate import family_map
+from steerable.evaluation.controllers import MapController
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.subgoals.maps_net import move_model_errors
+from steerable.training.maps import train_maps
+
+SMALL = MapsConfig(episodes=300, seed=0)
+
+
+@pytest.fixture(scope="module")
+def trained():
+    return train_maps(SMALL)
+
+
+def _held_out(families=("rooms", "maze", "maze-loops", "obstacles"), size=(24, 20)):
+    for k, family in enumerate(families):
+        grid_map = family_map(family, *size, 500 + k, stream="heldout")
+        yield family, random_scenarios(grid_map, count=5, seed=500 + k)
+
+
+def test_steers_on_held_out_maps_of_every_kind(trained):
+    for family, scenario_set in _held_out():
+        scenario_set = scenario_set.__class__(
+            scenario_set.scenarios, scenario_set.grid_map, budget_per_subgoal=len(scenario_set.grid_map.free_cells)
+        )
+        report = evaluate(MapController(trained.net, scenario_set.grid_map), scenario_set)
+        assert report.summary.success_rate >= 0.9, family
+        assert report.summary.mean_optimal_ratio <= 1.05, family
+
+
+def test_the_move_model_has_learned_the_walls_of_unseen_maps(trained):
+    for _family, scenario_set in _held_out(size=(32, 32)):
+        errors = move_model_errors(trained.net, torch.from_numpy(scenario_set.grid_map.wall_mask[None]))
+        assert errors["wall_moves_wrong"] <= 0.01 * errors["wall_moves"]
+        assert errors["open_moves_wrong"] <= 0.01 * errors["open_moves"]
+
+
+def test_the_papers_lower_bound_loss_leaves_walls_open():
+    result = train_maps(MapsConfig(episodes=150, seed=0, loss="sil"))
+    grid_map = family_map("maze", 20, 20, 3, stream="heldout")
+    errors = move_model_errors(result.net, torch.from_numpy(grid_map.wall_mask[None]))
+    assert errors["wall_moves_wrong"] > 0.2 * errors["wall_moves"]
+
+
+def test_same_seed_same_network_other_seed_other():
+    def weights(seed):
+        net = train_maps(MapsConfig(episodes=20, seed=seed)).net
+        return torch.cat([p.detach().flatten() for p in net.parameters()])
+
+    assert torch.equal(weights(3), weights(3))
+    assert not torch.equal(weights(3), weights(4))
