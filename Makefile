@@ -17,7 +17,7 @@ format:
 typecheck:
 	.venv/bin/mypy
 
-# Regenerate the results block of README.md and the scenario pictures from the code.
+# Regenerate the generated blocks of README.md and docs/*.md from the code and the committed results.
 readme:
 	$(PY) scripts/update_readme.py
 

@@ -1,32 +1,119 @@
-"""Rewrite the generated blocks of README.md from the code and the committed results (``make readme``).
+"""Rewrite the generated blocks of README.md and docs/*.md from the code and the committed results
+(``make readme``).
 
-Tests check that the blocks are current, so the README never shows a number the code did not produce.
+A block is ``<!-- generated:NAME -->`` ... ``<!-- /generated:NAME -->``; `BLOCKS` says what renders each NAME.
+Tests check that every block is current, so no page shows a number the code did not produce.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
-from steerable.evaluation.controllers import OracleController
-from steerable.evaluation.protocol import evaluate
-from steerable.evaluation.scenarios import load_scenarios
-from steerable.experiments.figures import format_eval_table
-from steerable.experiments.grid_report import ablation_markdown, contrasts
-
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
+DOCS = ROOT / "docs"
 GRID_RESULTS = ROOT / "results" / "grid" / "results.json"
 KEYDOOR_RESULTS = ROOT / "results" / "keydoor" / "results.json"
 KEYDOOR_RND_ONLY = ROOT / "results" / "keydoor-rnd-only" / "results.json"
 WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
 UNSEEN_RESULTS = ROOT / "results" / "unseen" / "results.json"
+BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
+
+
+def _load(path: Path, given: dict[str, Any] | None) -> dict[str, Any]:
+    return given if given is not None else json.loads(path.read_text())
+
+
+def headline_block(
+    grid: dict[str, Any] | None = None,
+    walls: dict[str, Any] | None = None,
+    keydoor: dict[str, Any] | None = None,
+    unseen: dict[str, Any] | None = None,
+) -> str:
+    """The README's table: ours against the paper's sub-goal network in each committed reproduction (default:
+    the committed results). Success rates and steps/optimal only, no timings, so a rerun leaves it current."""
+    from steerable.experiments.figures import format_value, mean_of
+    from steerable.experiments.keydoor import keydoor_summary
+
+    grid, walls = _load(GRID_RESULTS, grid), _load(WALLS_RESULTS, walls)
+    keydoor, unseen = _load(KEYDOOR_RESULTS, keydoor), _load(UNSEEN_RESULTS, unseen)
+
+    def cells(success: float | None, ratio: float | None) -> str:
+        return f"{format_value(success, '.0%')} | {format_value(ratio, '.3f')}"
+
+    rows = []
+    seeds, late = grid["budget"]["seeds"], grid["budget"]["late_episodes"]
+    for name, label in (
+        ("paths", "ours: shortest paths of the walks (`paths`)"),
+        ("bidirectional", "the paper's: SIL, bi-directional editing"),
+        ("forward", "the paper's: SIL, forward editing only"),
+    ):
+        entry = grid["ablations"][name]["grid26"]
+        where = f"grid-26 on the paper's 20 x 20 grid, D_s from the last {late} episodes ({seeds} seeds)"
+        rows.append(f"| {where} | {label} | {cells(entry['success_rate'], entry['mean_optimal_ratio'])} |")
+    maps, count = list(walls["summary"]), walls["held_out"]["count"]
+    for name, label in (
+        ("paths", "ours: shortest paths of the walks"),
+        ("sil_shaped", "the paper's: SIL, bi-directional + shaping"),
+    ):
+        held = [walls["summary"][m][name]["held_out"] for m in maps]
+        success = " / ".join(format_value(mean_of(h["success_rate"]), ".0%") for h in held)
+        ratio = " / ".join(format_value(mean_of(h["mean_optimal_ratio"]), ".3f") for h in held)
+        where = f"walled maps {' / '.join(maps)}, {count} held-out scenarios each ({walls['budget']['seeds']} seeds)"
+        rows.append(f"| {where} | {label} | {success} | {ratio} |")
+    trials = keydoor["trials"]
+    summary = keydoor_summary(trials)
+    held_n = trials[0]["variants"]["paths"]["held_out"]["summary"]["n"]
+    for name, label in (
+        ("paths", "ours: shortest paths of the walks, D_s from every 10th episode"),
+        ("last300", "the paper's: SIL, D_s from the last 300 episodes (the paper's setting)"),
+    ):
+        ratios = [t["variants"][name]["held_out"]["summary"]["mean_optimal_ratio"] for t in trials]
+        success = mean_of(summary["variants"][name]["held_out_success_rate"])
+        where = f"key-door, {held_n} held-out scenarios ({len(trials)} trials)"
+        rows.append(f"| {where} | {label} | {cells(success, mean_of(ratios))} |")
+    ours = unseen["summary"]["ours"]["all"]
+    where = f"maps never seen, {ours['scenarios'][0]} scenarios per seed ({unseen['budget']['seeds']} seeds)"
+    label = "ours, map-conditioned: value iteration over a learned move model"
+    rows.append(f"| {where} | {label} | {cells(mean_of(ours['success_rate']), mean_of(ours['mean_optimal_ratio']))} |")
+    head = [
+        "| experiment | sub-goal network | success | steps/optimal |",
+        "|---|---|---|---|",
+    ]
+    note = (
+        "Mean over seeds (key-door: over trials); steps/optimal is the steps taken over the BFS oracle's, on the "
+        "successful scenarios (1.000 is the physical limit; `-`: none succeeded). Ranges, every variant and the "
+        "paper's own claims are in the reports."
+    )
+    return "\n".join([*head, *rows, "", note])
+
+
+def keydoor_exploration_block(results: dict[str, Any] | None = None, rnd_only: dict[str, Any] | None = None) -> str:
+    """The key-door reproduction with RND + count bonus (the default) beside RND alone (the paper's)."""
+    from steerable.experiments.keydoor_report import exploration_markdown
+
+    runs = {
+        "RND + count bonus (`count_bonus = 0.01`, `train keydoor`'s default, in `results/keydoor`)": _load(
+            KEYDOOR_RESULTS, results
+        ),
+        "RND alone, the paper's (`--config configs/keydoor-rnd-only.json`, in `results/keydoor-rnd-only`)": _load(
+            KEYDOOR_RND_ONLY, rnd_only
+        ),
+    }
+    return exploration_markdown(runs)
 
 
 def oracle_block() -> str:
     """The closing summary line of ``steerable evaluate --oracle`` for every shipped grid set."""
+    from steerable.evaluation.controllers import OracleController
+    from steerable.evaluation.protocol import evaluate
+    from steerable.evaluation.scenarios import load_scenarios
+    from steerable.experiments.figures import format_eval_table
+
     lines = []
     for name in ("grid-26", "grid-20", "four-rooms"):
         scenario_set = load_scenarios(name)
@@ -35,92 +122,55 @@ def oracle_block() -> str:
     return "```\n" + "\n".join(lines) + "\n```"
 
 
-def grid_block(results: dict[str, Any] | None = None) -> str:
-    """The ablation table and contrasts of a grid reproduction (default: the committed one)."""
-    results = results if results is not None else json.loads(GRID_RESULTS.read_text())
-    budget = results["budget"]
-    # Only what the seeds determine: the wall time differs from run to run and stays in report.md, so that
-    # rerunning the main job leaves this block current.
-    head = (
-        f"{budget['seeds']} seeds x {budget['episodes']} episodes (mean over seeds, range in brackets; wall time "
-        "in `results/grid/report.md`):"
-    )
-    return "\n".join([head, "", ablation_markdown(results), "", *[f"- {line}" for line in contrasts(results)]])
+def keydoor_stages_block() -> str:
+    """The shipped key-door stages' shortest clear (start, key, door), by BFS: what the episode length is set by."""
+    from steerable.envs.distances import distance
+    from steerable.envs.keydoor import default_stages
 
-
-def keydoor_block(results: dict[str, Any] | None = None) -> str:
-    """The key-door reproduction's table against the paper and its trials (default: the committed one)."""
-    from steerable.experiments.keydoor_report import keydoor_markdown
-
-    results = results if results is not None else json.loads(KEYDOOR_RESULTS.read_text())
-    budget = results["budget"]
-    head = (
-        f"{budget['trials']} trials x {budget['episodes']:,} episodes of at most {results['config']['max_steps']} "
-        "steps (wall time in `results/keydoor/report.md`):"
-    )
-    lines = [head, "", keydoor_markdown(results)]
-    if KEYDOOR_RND_ONLY.exists():
-        from steerable.experiments.keydoor_report import exploration_markdown
-
-        runs = {
-            "RND + count bonus (`count_bonus = 0.01`, `train keydoor`'s default)": results,
-            "RND alone, the paper's (`--config configs/keydoor-rnd-only.json`, in `results/keydoor-rnd-only`)": (
-                json.loads(KEYDOOR_RND_ONLY.read_text())
-            ),
-        }
-        lines += ["", "The same reproduction with RND alone, as the paper explores:", "", exploration_markdown(runs)]
-    return "\n".join(lines)
-
-
-def walls_block(results: dict[str, Any] | None = None) -> str:
-    """The walls reproduction's steering and diagnostic tables (default: the committed one)."""
-    from steerable.experiments.walls_report import shaping_lines, walls_markdown
-
-    results = results if results is not None else json.loads(WALLS_RESULTS.read_text())
-    budget, held = results["budget"], results["held_out"]
-    head = (
-        f"{budget['seeds']} seeds x {budget['episodes']:,} episodes per map, {held['count']} held-out scenarios per "
-        f"map (seed {held['seed']}); mean over seeds, range in brackets (times in `results/walls/report.md`):"
-    )
-    return "\n".join([head, "", walls_markdown(results), "", *[f"- {line}" for line in shaping_lines(results)]])
-
-
-def unseen_block(results: dict[str, Any] | None = None) -> str:
-    """The unseen-maps reproduction's tables: ours per kind of map, then every variant (default: the committed
-    one)."""
-    from steerable.experiments.unseen_report import ANCHORS, unseen_markdown
-
-    results = results if results is not None else json.loads(UNSEEN_RESULTS.read_text())
-    budget = results["budget"]
-    sizes = ", ".join(f"{w} x {h}" for w, h in budget["sizes"])
-    head = (
-        f"{budget['seeds']} seeds x {budget['episodes']:,} training maps per variant; held-out maps at {sizes} and "
-        f"imported Minigrid layouts, {budget['scenarios_per_map']} scenarios each; mean over seeds, range in "
-        "brackets (times in `results/unseen/report.md`):"
-    )
-    return "\n".join([head, "", unseen_markdown(results), "", ANCHORS])
+    steps = [distance(s.grid_map, s.start, s.key) + distance(s.grid_map, s.key, s.door) for s in default_stages()]
+    each = ", ".join(str(n) for n in steps[:-1]) + f" and {steps[-1]}"
+    return f"A stage's shortest clear (start, key, door; BFS, walls count) is {each} steps; all four, {sum(steps)}."
 
 
 BLOCKS = {
+    "headline": headline_block,
+    "keydoor-exploration": keydoor_exploration_block,
     "oracle": oracle_block,
-    "grid": grid_block,
-    "keydoor": keydoor_block,
-    "walls": walls_block,
-    "unseen": unseen_block,
+    "keydoor-stages": keydoor_stages_block,
 }
 
 
-def render(text: str) -> str:
-    for name, make in BLOCKS.items():
+def pages() -> list[Path]:
+    """README.md and every Markdown page under docs/ (the sweep report included: it has no blocks)."""
+    return [README, *sorted(DOCS.rglob("*.md"))]
+
+
+def block_names(text: str) -> list[str]:
+    return BLOCK.findall(text)
+
+
+def render(text: str, source: str = "<text>") -> str:
+    """``text`` with every generated block rewritten; a block `BLOCKS` does not know is an error."""
+    for name in block_names(text):
+        if name not in BLOCKS:
+            raise SystemExit(f"{source}: unknown generated block {name!r} (known: {', '.join(BLOCKS)})")
         start, end = f"<!-- generated:{name} -->", f"<!-- /generated:{name} -->"
-        if start not in text:
-            continue
         head, rest = text.split(start, 1)
+        if end not in rest:
+            raise SystemExit(f"{source}: generated block {name!r} has no end marker")
         _, tail = rest.split(end, 1)
-        text = f"{head}{start}\n{make()}\n{end}{tail}"
+        text = f"{head}{start}\n{BLOCKS[name]()}\n{end}{tail}"
     return text
 
 
 if __name__ == "__main__":
-    README.write_text(render(README.read_text()))
-    sys.stdout.write(f"updated {README}\n")
+    for page in pages():
+        text = page.read_text()
+        if not block_names(text):
+            continue
+        new = render(text, str(page.relative_to(ROOT)))
+        if new != text:
+            page.write_text(new)
+            sys.stdout.write(f"updated {page.relative_to(ROOT)}\n")
+        else:
+            sys.stdout.write(f"current {page.relative_to(ROOT)}\n")

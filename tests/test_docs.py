@@ -1,5 +1,8 @@
-"""The README's promises: two set-up commands, CI running exactly the test one, generated results current."""
+"""The README's and the docs' promises: two set-up commands, CI running exactly the test one, every generated
+block current, links that resolve, a README that stays a front door, and an architecture page that names every
+module."""
 
+import json
 import re
 import sys
 from pathlib import Path
@@ -9,17 +12,34 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import update_readme  # noqa: E402
 
+README = ROOT / "README.md"
+MAIN_JOB = ".venv/bin/steerable reproduce grid --out runs/grid --force"
+README_MAX_BYTES = 12_500
+
 
 def _setup_commands():
-    section = ROOT.joinpath("README.md").read_text().split("## Set up", 1)[1].split("\n## ", 1)[0]
+    section = README.read_text().split("## Set up", 1)[1].split("\n## ", 1)[0]
     return re.findall(r"```bash\n(.*?)\n```", section, flags=re.S)
+
+
+def _doc_pages():
+    """README.md and the pages directly under docs/ (what the README's map of the docs links)."""
+    return [README, *sorted((ROOT / "docs").glob("*.md"))]
 
 
 def test_readme_opens_with_exactly_two_setup_commands():
     commands = _setup_commands()
     assert len(commands) == 2 and all("\n" not in c for c in commands)
-    assert "pip install -q torch==2.13.0" in commands[0] and "steerable reproduce grid" in commands[0]
+    assert commands[0].startswith("python3.11 -m venv .venv && .venv/bin/pip install -q torch==2.13.0 && ")
+    assert commands[0].endswith(f" && {MAIN_JOB}")
     assert "'.[test]'" in commands[1] and "pytest" in commands[1]
+
+
+def test_the_main_job_writes_outside_the_committed_results():
+    """Rerunning the main job leaves results/ (what the README and docs show) as committed."""
+    assert "results/" not in _setup_commands()[0]
+    ignored = ROOT.joinpath(".gitignore").read_text().splitlines()
+    assert "/runs/" in ignored or "runs/" in ignored
 
 
 def test_ci_runs_exactly_the_readme_test_command():
@@ -31,20 +51,123 @@ def test_ci_runs_exactly_the_readme_test_command():
     assert ci_lines == [_setup_commands()[1]]
 
 
-def test_generated_readme_blocks_are_current():
-    text = ROOT.joinpath("README.md").read_text()
-    assert "<!-- generated:grid -->" in text and "<!-- generated:oracle -->" in text
-    assert update_readme.render(text) == text, "run `make readme`"
+def test_readme_stays_a_front_door():
+    assert len(README.read_bytes()) <= README_MAX_BYTES, "move the detail into docs/"
+    text = README.read_text()
+    pictures = re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", text)
+    assert len(pictures) == 1 and (ROOT / pictures[0]).is_file()
+    linked = set(re.findall(r"\]\((docs/[^)#\s]+\.md)", text))
+    pages = {p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")}
+    assert pages <= linked, f"the README's map of the docs misses {sorted(pages - linked)}"
+
+
+def test_every_generated_block_is_current():
+    """Every ``<!-- generated:NAME -->`` block in README.md and under docs/ is what `make readme` writes."""
+    used = {}
+    for page in update_readme.pages():
+        text = page.read_text()
+        for name in update_readme.block_names(text):
+            assert name in update_readme.BLOCKS, f"{page}: unknown generated block {name!r}"
+            used.setdefault(name, page.relative_to(ROOT).as_posix())
+        assert update_readme.render(text, str(page)) == text, f"{page.relative_to(ROOT)} is stale: run `make readme`"
+    assert used.get("headline") == "README.md"
+    assert used.get("oracle") == "docs/protocol.md"
+    assert used.get("keydoor-exploration") == "docs/results.md"
+    assert used.get("keydoor-stages") == "docs/protocol.md"
+    assert set(used) == set(update_readme.BLOCKS), "a block renderer no page uses"
+
+
+def _slug(heading):
+    """GitHub's anchor of a Markdown heading."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _anchors(page):
+    text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+    return {_slug(h) for h in re.findall(r"^#{1,6} (.+)$", text, flags=re.M)}
+
+
+def test_every_relative_link_in_the_readme_and_docs_resolves():
+    broken = []
+    for page in _doc_pages():
+        text = re.sub(r"```.*?```", "", page.read_text(), flags=re.S)
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"[a-z]+:", target):
+                continue  # http(s), mailto
+            path, _, anchor = target.partition("#")
+            file = (page.parent / path).resolve() if path else page
+            if not file.exists():
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+            elif anchor and file.suffix == ".md" and anchor not in _anchors(file):
+                broken.append(f"{page.relative_to(ROOT)}: {target} (no such heading)")
+    assert broken == []
+
+
+def _modules_named_in_architecture():
+    text = ROOT.joinpath("docs", "architecture.md").read_text()
+    return set(re.findall(r"^\| `((?:\w+/)*\w+\.py)` \|", text, flags=re.M))
+
+
+def test_architecture_names_every_module_and_only_modules_that_exist():
+    src = ROOT / "src" / "steerable"
+    modules = {p.relative_to(src).as_posix() for p in src.rglob("*.py") if p.name not in ("__init__.py", "__main__.py")}
+    named = _modules_named_in_architecture()
+    assert sorted(modules - named) == [], "modules docs/architecture.md does not name"
+    assert sorted(named - modules) == [], "docs/architecture.md names modules that do not exist"
+
+
+def _leaf_parsers(parser, path=()):
+    """(command path, parser) of every command that takes flags, e.g. (("maps", "generate"), ...)."""
+    import argparse
+
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        yield path, parser
+    for action in subs:
+        for name, sub in action.choices.items():
+            yield from _leaf_parsers(sub, (*path, name))
+
+
+def test_the_cli_page_names_every_command_and_flag():
+    import argparse
+
+    from steerable.cli import build_parser
+
+    text = ROOT.joinpath("docs", "cli.md").read_text()
+    sections = dict(re.findall(r"^## `steerable (\w[\w-]*)`\n(.*?)(?=^## |\Z)", text, flags=re.M | re.S))
+    missing = []
+    for path, parser in _leaf_parsers(build_parser()):
+        section = sections.get(path[0])
+        if section is None:
+            missing.append(f"section `steerable {path[0]}`")
+            continue
+        for action in parser._actions:
+            if action.help == argparse.SUPPRESS:
+                continue  # a hidden flag, for the tests
+            for flag in action.option_strings:
+                if flag.startswith("--") and flag != "--help" and flag not in section:
+                    missing.append(f"steerable {' '.join(path)} {flag}")
+    assert missing == [], "docs/cli.md does not say"
+
+
+def test_the_api_page_names_every_public_name_and_its_module():
+    import steerable
+
+    text = ROOT.joinpath("docs", "api.md").read_text()
+    rows = re.findall(r"^\| ((?:`\w+`(?:, )?)+) \| `([\w.]+)` \|", text, flags=re.M)
+    documented = {name: module for names, module in rows for name in re.findall(r"`(\w+)`", names)}
+    public = {name: steerable._PUBLIC[name] for name in steerable.__all__ if name != "__version__"}
+    assert documented == public, "docs/api.md's table differs from steerable's public names"
 
 
 def test_committed_grid_results_match_their_report():
-    import json
-
     results = json.loads((ROOT / "results" / "grid" / "results.json").read_text())
     report = (ROOT / "results" / "grid" / "report.md").read_text()
+    from steerable.experiments.grid_contrasts import contrasts
     from steerable.experiments.grid_report import ablation_markdown
 
     assert ablation_markdown(results) in report
+    assert all(line in report for line in contrasts(results))
     for name in ("fig4_heatmaps", "fig7_grid-20_shaped"):
         assert (ROOT / "results" / "grid" / "figures" / f"{name}.png").is_file()
 
@@ -57,8 +180,6 @@ def test_benchmarks_md_is_generated_from_the_committed_bench_json():
 
 def _slower(results, seconds):
     """The same results, as a slower machine writes them: every timing in ``seconds`` (paths of seed keys) up."""
-    import json
-
     slower = json.loads(json.dumps(results))
     slower["wall_seconds"] += 123.0
     for seed in slower["seeds"]:
@@ -70,23 +191,16 @@ def _slower(results, seconds):
     return slower
 
 
-def test_readme_blocks_do_not_depend_on_timings():
+def test_the_headline_block_does_not_depend_on_timings():
     """Rerunning a reproduction rewrites results.json with new timings; the README must stay current."""
-    import json
-
     grid = json.loads(update_readme.GRID_RESULTS.read_text())
-    assert update_readme.grid_block(_slower(grid, [("seconds",), ("train", "policy_seconds")])) == (
-        update_readme.grid_block(grid)
-    )
     walls = json.loads(update_readme.WALLS_RESULTS.read_text())
-    assert update_readme.walls_block(_slower(walls, [("seconds",), ("policy_seconds",)])) == (
-        update_readme.walls_block(walls)
-    )
+    slower_grid = _slower(grid, [("seconds",), ("train", "policy_seconds")])
+    slower_walls = _slower(walls, [("seconds",), ("policy_seconds",)])
+    assert update_readme.headline_block(grid=slower_grid, walls=slower_walls) == update_readme.headline_block()
 
 
 def test_committed_keydoor_results_match_their_report():
-    import json
-
     from steerable.experiments.keydoor_report import keydoor_markdown
 
     folder = ROOT / "results" / "keydoor"
@@ -99,8 +213,6 @@ def test_committed_keydoor_results_match_their_report():
 
 
 def test_committed_walls_results_match_their_report():
-    import json
-
     from steerable.experiments.walls import MAPS, VARIANTS
     from steerable.experiments.walls_report import diagnosis_markdown, steering_markdown
 
@@ -116,8 +228,6 @@ def test_committed_walls_results_match_their_report():
 
 def test_pictures_under_docs_are_drawn_from_todays_inputs():
     """Each picture's inputs (maps, stages, scenario files, page files) hash as when it was drawn."""
-    import json
-
     import figures
 
     recorded = json.loads(figures.SIDECAR.read_text())
@@ -128,15 +238,8 @@ def test_pictures_under_docs_are_drawn_from_todays_inputs():
         assert recorded.get(picture) == figures.input_hash(picture), f"{picture} is stale: {hint}"
 
 
-def test_every_picture_the_readme_shows_exists():
-    text = ROOT.joinpath("README.md").read_text()
-    linked = re.findall(r"\]\(([^)\s]+\.png)\)", text)
-    assert linked and [p for p in linked if not (ROOT / p).is_file()] == []
-
-
-def test_committed_unseen_results_match_their_report_and_the_readme_block_ignores_timings():
+def test_committed_unseen_results_match_their_report_and_the_headline_ignores_timings():
     import copy
-    import json
 
     from steerable.experiments.unseen_report import families_markdown, variants_markdown
 
@@ -155,12 +258,10 @@ def test_committed_unseen_results_match_their_report_and_the_readme_block_ignore
     from steerable.experiments.unseen import unseen_summary
 
     slower["summary"] = unseen_summary(slower["trials"], slower["families"])
-    assert update_readme.unseen_block(slower) == update_readme.unseen_block(results)
+    assert update_readme.headline_block(unseen=slower) == update_readme.headline_block(unseen=results)
 
 
 def test_the_shipped_sweep_example_report_is_its_spec_run_whole():
-    import json
-
     from steerable.experiments.sweep import load_sweep_spec
     from steerable.experiments.sweep_report import sweep_markdown
 

@@ -16,8 +16,11 @@ from steerable.files import write_json_atomic, write_text_atomic
 ANCHORS = (
     "Anchors, all trained by imitating BFS-optimal paths: Value Iteration Networks (reruns) reach 99.7% / 97.0% / "
     "91.1% of unseen 8 x 8 / 16 x 16 / 28 x 28 maps; Gated Path Planning Networks 99.8% success and 99.7% optimal "
-    "on 15 x 15 mazes with 100,000 training mazes, about 97.8% on 28 x 28. Our bar: at least 90% success at mean "
-    "steps/optimal <= 1.15 on every kind of map; our aim: 97% at <= 1.05."
+    "on 15 x 15 mazes with 100,000 training mazes, about 97.8% on 28 x 28. These compare settings, not like with "
+    "like: VIN and GPPN iterate a fixed number of times and learn the whole planner (transition model and values) "
+    "from optimal paths; ours runs value iteration to its fixed point over a learned 3 x 3 wall rule, the only "
+    "learned part, trained on its own walks with no BFS label (docs/method.md). Our bar: at least 90% success at "
+    "mean steps/optimal <= 1.15 on every kind of map; our aim: 97% at <= 1.05."
 )
 
 
