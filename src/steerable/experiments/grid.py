@@ -25,8 +25,8 @@ from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
 from steerable.training.loop import TrainResult, train
 
-# name -> (objective, editing, shaping) of the sub-goal network: the paper's ablations (SPEC, method step 6), all
-# SIL, and ours, the shortest paths of the walks' graph ("paths", `steerable.subgoals.paths`).
+# name -> (objective, editing, shaping) of the sub-goal network: the paper's ablations (docs/protocol.md, Method,
+# step 6), all SIL, and ours, the shortest paths of the walks' graph ("paths", `steerable.subgoals.paths`).
 SUBGOAL_VARIANTS: dict[str, tuple[str, str, bool]] = {
     "forward": ("sil", "forward", False),
     "bidirectional": ("sil", "bidirectional", False),
@@ -186,7 +186,22 @@ ABLATIONS = (
 )
 SET_KEYS = {"grid-26": "grid26", "grid-20": "grid20"}
 
-# SPEC's table of the paper's claims, printed beside ours.
+LABELS = {
+    "policy": "policy network alone",
+    "shared": "policy network trained on D_s too (shared)",
+    "shared_matched": "shared, with the sub-goal network's width and D_s update settings",
+    "forward": "sub-goal network, forward editing only",
+    "bidirectional": "sub-goal network, bi-directional",
+    "bidirectional_shaped": "sub-goal network, bi-directional + shaping",
+    "forward_all": "forward only, D_s from every episode",
+    "bidirectional_shaped_all": "bi-directional + shaping, D_s from every episode",
+    "paths": "sub-goal network, shortest paths of the walks (ours)",
+    "paths_all": "shortest paths of the walks (ours), D_s from every episode",
+    "bidirectional_pair_inverse": "bi-directional, the inverse module on the paper's inputs [s, s']",
+}
+"""What each ablation is, in the reports' words."""
+
+# The protocol's table of the paper's claims (docs/protocol.md), printed beside ours.
 PAPER_GRID = {
     "policy": "reaches the target always",
     "shared": "confused, fails to reach the target",

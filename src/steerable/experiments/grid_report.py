@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 from collections.abc import Sequence
@@ -13,22 +14,10 @@ import numpy as np
 from steerable.envs.registry import default_map
 from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
 from steerable.experiments.figures import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
-from steerable.experiments.grid import ABLATIONS, LATE_EPISODES, PAPER_GRID, SET_KEYS
+from steerable.experiments.grid import ABLATIONS, LABELS, PAPER_GRID, SET_KEYS
+from steerable.experiments.grid_contrasts import contrasts, spread_section
 from steerable.files import write_json_atomic, write_text_atomic
 
-LABELS = {
-    "policy": "policy network alone",
-    "shared": "policy network trained on D_s too (shared)",
-    "shared_matched": "shared, with the sub-goal network's width and D_s update settings",
-    "forward": "sub-goal network, forward editing only",
-    "bidirectional": "sub-goal network, bi-directional",
-    "bidirectional_shaped": "sub-goal network, bi-directional + shaping",
-    "forward_all": "forward only, D_s from every episode",
-    "bidirectional_shaped_all": "bi-directional + shaping, D_s from every episode",
-    "paths": "sub-goal network, shortest paths of the walks (ours)",
-    "paths_all": "shortest paths of the walks (ours), D_s from every episode",
-    "bidirectional_pair_inverse": "bi-directional, the inverse module on the paper's inputs [s, s']",
-}
 # The scenarios shown for the failure modes (the paper's Fig. 6).
 FIG6_SCENARIOS = ("swap-direct", "round-trip-top-right", "unvisited-bottom-left", "border-walk-right")
 
@@ -63,113 +52,6 @@ def ablation_markdown(results: dict[str, Any]) -> str:
             f"{_cell(g20, 'mean_steps', '.2f', seeds)} | {_cell(g20, 'mean_optimal_ratio', '.3f', seeds)} |"
         )
     return "\n".join(lines)
-
-
-def contrasts(results: dict[str, Any]) -> list[str]:
-    """The paper's contrasts, each stated as holding or not in our numbers."""
-    table = results["ablations"]
-    out = []
-
-    def success(name: str, key: str) -> float:
-        return float(table[name][key]["success_rate"])
-
-    bi, fw = success("bidirectional", "grid26"), success("forward", "grid26")
-    verdict = "holds" if bi > fw else "does NOT hold"
-    last = results["budget"].get("late_episodes", LATE_EPISODES)
-    sentence = (
-        f"Bi-directional beats forward-only editing: {verdict} with D_s from the converged policy's last {last} "
-        f"episodes (grid-26 success {bi:.2f} against {fw:.2f}; grid-20 {success('bidirectional', 'grid20'):.2f} "
-        f"against {success('forward', 'grid20'):.2f}; both without shaping)"
-    )
-    if "forward_all" in table:
-        fa = success("forward_all", "grid26")
-        sentence += (
-            f", a window of our choosing: the paper gives {last} episodes only for key-door, and its Algorithm 1 "
-            f"edits every episode. Under Algorithm 1 (`forward_all`) forward-only editing steers grid-26 at "
-            f"{fa:.2f}"
-            + (
-                ", as well as bi-directional, which qualifies the paper's central contrast: RND's exploration "
-                "early in training walks every direction, which is what the reverse trajectories supply later."
-                if fa >= bi
-                else f", below bi-directional's {bi:.2f}."
-            )
-        )
-    else:
-        sentence += "."
-    out.append(sentence)
-    if "paths" in table:
-        out.append(
-            "Ours, the shortest paths of the walks (`paths`, the default objective), on the open grid: grid-26 "
-            f"success {success('paths', 'grid26'):.2f}, grid-20 {success('paths', 'grid20'):.2f} from the last "
-            f"episodes, against the paper's bi-directional SIL at {success('bidirectional', 'grid26'):.2f} and "
-            f"{success('bidirectional', 'grid20'):.2f}. It is built for walled maps (`steerable reproduce walls`)."
-        )
-    if "shared" in table:
-        cfg = results["config"]
-        sh = success("shared", "grid26")
-        verdict = "holds" if bi > sh else "does NOT hold"
-        reached = table["shared"]["train_target_reached_seeds"]
-        out.append(
-            f"The shared network is worse than the dedicated one: {verdict} (grid-26 success {sh:.2f} against "
-            f"{bi:.2f}). The paper also finds the shared network fails the training task; here it still reached "
-            f"the training target greedily in {sum(reached)} of {len(reached)} seeds: what it loses is "
-            "steerability, not the training task."
-            + (
-                f" With the dedicated network's width ({cfg['subgoal_hidden']}), value coefficient "
-                f"({cfg['subgoal_value_coef']}), learning rate ({cfg['subgoal_learning_rate']:g}) and clipping for "
-                "its D_s updates (`shared_matched`, the sharing the only difference): grid-26 "
-                f"success {success('shared_matched', 'grid26'):.2f}, the training target reached in "
-                f"{sum(table['shared_matched']['train_target_reached_seeds'])} of {len(reached)} seeds."
-                if "shared_matched" in table
-                else ""
-            )
-        )
-    if "bidirectional_pair_inverse" in table:
-        inverse = [seed["inverse"] for seed in results["seeds"]]
-        pair, offset = (float(np.mean([i[f"{k}_accuracy"] for i in inverse])) for k in ("pair", "offset"))
-        same = sum(i["same_walks"] for i in inverse)
-
-        def wrong(name: str) -> float:
-            stats = [seed["variants"][name]["edit_stats"] for seed in results["seeds"]]
-            return float(np.mean([st["wrong_reverse"] / max(st["reverse_steps"], 1) for st in stats]))
-
-        out.append(
-            "The inverse module on the paper's inputs `[s, s']` (`bidirectional_pair_inverse`): held-out accuracy "
-            f"{pair:.3f} against {offset:.3f} on ours, `[s, s' - s]` in cells, which makes the action plain to "
-            f"read; the walks were the same in {same} of {len(inverse)} seeds, so only the reverse walks differ. "
-            f"Yet it names a move the env contradicts for {wrong('bidirectional_pair_inverse'):.0%} of the reversed "
-            f"steps (ours: {wrong('bidirectional'):.0%}): the held-out moves are real ones, in the directions the "
-            "policy walks, and a reversed walk asks for the opposite ones, which `[s, s']` does not generalise to. "
-            f"Bi-directional SIL steers grid-26 at {success('bidirectional_pair_inverse', 'grid26'):.2f} with it "
-            f"(against {bi:.2f}), grid-20 at {success('bidirectional_pair_inverse', 'grid20'):.2f}."
-        )
-    pol = success("policy", "grid26")
-    out.append(
-        f"The policy network alone reaches the training target in "
-        f"{sum(table['policy']['train_target_reached_seeds'])} of {len(table['policy']['train_target_reached_seeds'])} "
-        f"seeds, and cannot be steered (grid-26 success {pol:.2f}): it ignores the goals it is given."
-    )
-    plain, shaped = (
-        table["bidirectional"]["grid20"]["mean_steps"],
-        table["bidirectional_shaped"]["grid20"]["mean_steps"],
-    )
-    if plain and shaped:
-        change = 100 * (plain - shaped) / plain
-        ratio = table["bidirectional"]["grid20"]["mean_optimal_ratio"]
-        verdict = "holds" if shaped < plain - 0.005 else "does not hold"
-        out.append(
-            f"Reward shaping shortens paths: {verdict} here (grid-20 mean steps {plain:.2f} without, {shaped:.2f} "
-            f'with, {change:+.1f}%). The paper, on its own 20 scenarios: 411.45 without and 338.25 with, "the '
-            'rewards shaping can shorten the number of steps to arrive at the destination by 21.6" (411.45 / '
-            "338.25 = 1.216; as a share of the steps without shaping, 17.8% fewer). "
-            + (
-                "Without shaping our sub-goal network already walks "
-                f"{ratio:.3f} x the shortest path, so shaping has almost nothing left to remove."
-                if ratio is not None and ratio < 1.02
-                else ""
-            )
-        )
-    return out
 
 
 def late_markdown(results: dict[str, Any], name: str) -> str:
@@ -220,12 +102,19 @@ def without_later_paths(results: dict[str, Any], set_names: Sequence[str]) -> di
     return trimmed
 
 
+def read_kernel_spread(out_dir: str | Path) -> dict[str, Any] | None:
+    """The kernel-spread file beside a grid reproduction, or None."""
+    path = Path(out_dir) / KERNEL_SPREAD_FILE
+    return json.loads(path.read_text("utf-8")) if path.is_file() else None
+
+
 def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
     out_dir = Path(out_dir)
     draw_grid_figures(results, out_dir / "figures")
     write_json_atomic(out_dir / "results.json", without_later_paths(results, list(SET_KEYS)), indent=None)
-    return write_text_atomic(out_dir / "report.md", grid_report_markdown(results, command=command))
+    markdown = grid_report_markdown(results, command=command, spread=read_kernel_spread(out_dir))
+    return write_text_atomic(out_dir / "report.md", markdown)
 
 
 def _scenario_paths(seed: dict[str, Any], variant: str, set_name: str) -> tuple[list[Any], list[str]]:
@@ -282,8 +171,14 @@ def _draw_failures(seed: dict[str, Any], grid26: ScenarioSet, out: Path) -> None
         )
 
 
-def grid_report_markdown(results: dict[str, Any], *, command: str) -> str:
-    """report.md: the budget, the ablation table, the paper's contrasts, unvisited sub-goals, the figures."""
+KERNEL_SPREAD_FILE = "kernel-spread.json"
+"""Beside a grid reproduction's results.json: the same reproduction's ablation table under other BLAS kernels
+(`scripts/kernel_spread.py`), shown in its report."""
+
+
+def grid_report_markdown(results: dict[str, Any], *, command: str, spread: dict[str, Any] | None = None) -> str:
+    """report.md: the budget, the ablation table, the paper's contrasts, unvisited sub-goals, the figures; and
+    with ``spread`` (the same reproduction under other BLAS kernels) how far its numbers move."""
     seed0 = results["seeds"][0]
     budget = results["budget"]
     lines = [
@@ -293,9 +188,9 @@ def grid_report_markdown(results: dict[str, Any], *, command: str) -> str:
         f"{budget['subgoal_updates']} sub-goal network updates per variant. Wall time {results['wall_seconds']:.0f} s "
         f"on {os.cpu_count()} CPU cores ({platform.machine()}, Python {platform.python_version()}).",
         "",
-        "Training task: the 20 x 20 grid, start [19, 19], target [0, 0], +30 at the target (SPEC). Test sets: "
-        "`grid-26` and `grid-20` (shipped with steerable, designed by us: the paper shows its scenarios only as "
-        "pictures). Every variant of a seed is learned from the same policy run's trajectories.",
+        "Training task: the 20 x 20 grid, start [19, 19], target [0, 0], +30 at the target (docs/protocol.md). "
+        "Test sets: `grid-26` and `grid-20` (shipped with steerable, designed by us: the paper shows its scenarios "
+        "only as pictures). Every variant of a seed is learned from the same policy run's trajectories.",
         "",
         "## Results" + (" (mean over seeds, range in brackets)" if budget["seeds"] > 1 else ""),
         "",
@@ -308,6 +203,7 @@ def grid_report_markdown(results: dict[str, Any], *, command: str) -> str:
         "",
         *[f"- {line}" for line in contrasts(results)],
         "",
+        *(spread_section(results, spread) if spread else []),
         "## Sub-goals in cells never visited",
         "",
         f"The sub-goal networks above (`forward`, `bidirectional`, `bidirectional_shaped`) learn only from the last "
