@@ -55,11 +55,12 @@ def test_a_run_for_one_map_still_refuses_another(small_grid_run, maze, cli):
         (["train", "maps", "--out", "{tmp}/x", "--config", "{bad_config}"], "unknown setting 'walkers'"),
         (
             ["steer", "{run}", "--map", "{map}", "--start", "0,0", "--target", "1,1", "--controller", "policy"],
-            "sub-goal",
+            "steer: a maps run steers only its sub-goal network (--controller subgoal)",
         ),
         (["steer", "{run}", "--map", "{big}", "--start", "0,0", "--target", "1,0"], "up to 64 x 64"),
         (["steer", "{run}", "--map", "{map}", "--start", "1,1", "--target", "0,0"], "--start"),
         (["evaluate", "{run}", "--scenarios", "keydoor"], "not key-door"),
+        (["evaluate", "{run}", "--scenarios", "keydoor", "--controller", "policy"], "sub-goal network"),
         (["evaluate", "{run}", "--scenarios", "grid-26", "--controller", "policy"], "sub-goal network"),
         (["diagnose", "{run}"], "a train-maps run"),
     ],

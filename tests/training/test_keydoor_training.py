@@ -213,6 +213,11 @@ def test_train_keydoor_writes_a_run_that_evaluate_steers(tmp_path, capsys):
     assert all(len(s["path"][0]) == 3 for s in data["scenarios"]), "key-door paths are [x, y, stage]"
     assert main(["evaluate", str(run), "--scenarios", "grid-26"]) == 2  # a grid file on a key-door run
     assert main(["evaluate", str(run), "--scenarios", "keydoor", "--order", "nearest"]) == 2
+    capsys.readouterr()
+    # steer takes grid waypoints: a key-door run refuses them in one line, not a shape error from its network
+    assert main(["steer", str(run), "--start", "1,1", "--target", "2,2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "stage by stage" in err[0]
 
 
 def test_keydoor_learning_clears_the_first_stage():

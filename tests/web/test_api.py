@@ -124,4 +124,8 @@ def test_key_door_scenarios_through_the_oracle(client):
     assert answer.status_code == 200
     assert all(s["success"] and s["stages_cleared"] == 4 for s in answer.json()["scenarios"])
     refused = client.post("/api/steer", json={"run": "small", "scenarios": keydoor})
-    assert "not a key-door run" in one_line_error(refused, 400)
+    message = one_line_error(refused, 400)
+    assert "not a key-door run" in message and "/" not in message.split("scenarios:", 1)[1]  # no server path
+    # the oracle where a grid run steers, on key-door scenarios: their own stages, no map added to the file
+    beside = client.post("/api/steer", json={"run": "small", "controller": "oracle", "scenarios": keydoor})
+    assert beside.status_code == 200 and beside.json() == answer.json()

@@ -221,9 +221,14 @@ def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.protocol import run_scenario
     from steerable.evaluation.scenarios import parse_scenarios
     from steerable.experiments.figures import draw_steered, path_ascii
+    from steerable.experiments.steering import refuse_controller
     from steerable.training.run_kinds import open_run
 
     run = open_run(args.run)
+    try:
+        refuse_controller(run, args.controller, flag="--controller")
+    except InputError as err:
+        raise InputError(f"steer: {err}") from None
     grid_map = run.steering_map(args.map) or default_map()
     steerer: Controller = run.controller(args.controller, grid_map)
     budget, visits = args.budget or run.default_budget(grid_map), run.visit_counts(args.controller)

@@ -38,6 +38,13 @@ def source_env(source: ScenarioSource) -> str:
     return scenario_env(source)
 
 
+def refuse_controller(run: SteerableRun, which: str, *, flag: str = "controller") -> None:
+    """Refuse a controller ``run`` does not have (a map-conditioned run has no policy network)."""
+    if which not in run.controllers:
+        networks = " and ".join("sub-goal" if name == "subgoal" else name for name in run.controllers)
+        raise InputError(f"a {run.kind} run steers only its {networks} network ({flag} {'|'.join(run.controllers)})")
+
+
 def steer_scenarios(
     source: ScenarioSource,
     *,
@@ -57,11 +64,13 @@ def steer_scenarios(
         raise InputError("steer either a run's network or the oracle (with no run)")
     if order is not None and order not in [o.value for o in Order]:  # a list: the order may be any JSON
         raise InputError(f"order must be one of {', '.join(o.value for o in Order)}, got {order!r}")
+    if run is not None:
+        refuse_controller(run, controller)
     if source_env(source) == "keydoor":
-        if run is not None and (run.layout is None or isinstance(run.layout, GridMap)):
+        if run is not None and run.kind != "keydoor":
             raise InputError(
-                f"{label}: key-door scenarios, but {run.path} is not a key-door run: it steers on grid maps, not "
-                f"key-door stages ({run.where})"
+                f"{label}: key-door scenarios, but this is not a key-door run: a {run.kind} run steers on grid "
+                f"maps, not key-door stages ({run.where})"
             )
         if stages is None and run is None:
             stages = stages_or_default(map_file)

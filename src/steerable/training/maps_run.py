@@ -70,6 +70,9 @@ class MapsRun:
         """The map to steer on: ``map_file``'s, or None for the scenarios' own."""
         return GridMap.from_file(map_file) if map_file else None
 
+    controllers = ("subgoal",)
+    """It has no policy network: the sub-goal network is what steers."""
+
     def controller(self, which: str, grid_map: GridMap) -> Controller:
         if which != "subgoal":
             raise InputError("a train-maps run steers its sub-goal network (controller subgoal)")

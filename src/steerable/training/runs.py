@@ -79,6 +79,11 @@ class SteerableRun(Protocol):
         """The map or the key-door stages it steers on, or None for any map (the scenarios' own)."""
         ...
 
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """The networks it can steer with: ``subgoal``, and ``policy`` where it has one."""
+        ...
+
     def steering_map(self, map_file: str | Path | None) -> GridMap | None:
         """The map a scenario set is steered on: the run's own (``map_file`` refused unless it is the same), or
         ``map_file``'s, or None for the scenarios' own."""
@@ -150,6 +155,10 @@ class Run:
     def layout(self) -> GridMap | tuple[Stage, ...]:
         return self.stages if self.config.task == "keydoor" else self.grid_map
 
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        return ("subgoal", "policy")
+
     def steering_map(self, map_file: str | Path | None) -> GridMap:
         if map_file and not GridMap.from_file(map_file).same_layout(self.grid_map):
             raise InputError(f"{map_file}: not the map the run was trained on ({self.where})")
@@ -159,6 +168,8 @@ class Run:
         """Its sub-goal network (steerable) or policy network (goal-blind), on the map it was trained on."""
         from steerable.evaluation.controllers import PolicyController, SubgoalController
 
+        if self.config.task == "keydoor":
+            raise InputError("a key-door run steers stage by stage: give it key-door scenarios (`evaluate`)")
         if which == "policy":
             return PolicyController(self.nets.policy, self.grid_map)
         return SubgoalController(self.nets.subgoal, self.grid_map)
@@ -166,6 +177,7 @@ class Run:
     def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
         from steerable.evaluation.controllers import subgoal_stages
 
+        self.stages  # noqa: B018  (refuses a grid run)
         return subgoal_stages(self.nets.subgoal, stages)
 
     def default_budget(self, grid_map: GridMap) -> int:

@@ -123,7 +123,8 @@ def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
     if controller == "oracle" and run is not None:  # BFS where the run steers: its map or stages, or any map
         layout = run.layout
         if isinstance(layout, GridMap):
-            scenarios = {**scenarios, "map": list(layout.to_rows(marks=False))}
+            if scenarios.get("env", "grid") == "grid":  # key-door scenarios: the oracle on their own stages
+                scenarios = {**scenarios, "map": list(layout.to_rows(marks=False))}
         elif layout is not None:
             stages = layout
         run = None
