@@ -29,7 +29,7 @@ def test_random_scenarios_are_valid_seeded_and_hold_round_trips(tmp_path, capsys
     assert main([*argv, "--out", str(out)]) == 0
     assert load_scenarios(out).scenarios == random_scenarios(grid_map, count=9, seed=3).scenarios
     assert main(argv) == 2 and "--out" in capsys.readouterr().err
-    with pytest.raises(InputError, match="cells no path joins"):
+    with pytest.raises(InputError, match="no region of 5 free cells"):  # two pockets of 4: too small for 3 sub-goals
         random_scenarios(GridMap.from_rows(["S.#.", "..#G"]), count=1, seed=0)
 
 

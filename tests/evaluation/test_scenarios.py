@@ -71,7 +71,6 @@ def test_defaults_and_round_trip_through_json():
         (_with(budget_per_subgoal="10"), ["'budget_per_subgoal'"]),
         (_with(map=["...", ".."]), ["'map'", "row 1"]),
         (_with(map=["..#.", "....", "....", "...."], s_subgoals=[[2, 0]]), ["'subgoals[0]'", "on a wall"]),
-        (_with(map=[".#..", "##..", "....", "...."]), ["'subgoals[0]'", "cannot be reached"]),
     ],
 )
 def test_bad_files_name_file_scenario_and_field(data, fragments):

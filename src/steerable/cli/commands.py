@@ -261,6 +261,9 @@ def steer_command(args: argparse.Namespace) -> int:
         visit_counts=visits,
     )
     print(path_ascii(grid_map, scenario_set.scenarios[0], result.path))
+    if result.reason:
+        print(f"FAILED: {result.reason}")
+        return EXIT_OK
     print(
         f"{'success' if result.success else 'FAILED'}: sub-goals {result.subgoals_reached}/{result.subgoals_total}, "
         f"steps {result.steps}, optimal steps {result.optimal_steps} (ratio {result.optimal_ratio:.2f})"

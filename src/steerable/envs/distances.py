@@ -76,6 +76,35 @@ def all_pairs_distances(grid_map: GridMap) -> np.ndarray:
     return table
 
 
+@lru_cache(maxsize=64)
+def regions(grid_map: GridMap) -> tuple[np.ndarray, np.ndarray]:
+    """The map's joined regions: labels (H, W) int64, ``-1`` on walls, regions numbered in the order of their
+    first cell row by row; and each region's size. Real maps have pockets no path joins. With 8 moves and no
+    corner cutting the regions are the same (a diagonal move needs both straight ones free)."""
+    labels = np.full((grid_map.height, grid_map.width), -1, dtype=np.int64)
+    labels[grid_map.wall_mask] = -2  # not yet a region's
+    free = ~grid_map.wall_mask
+    sizes: list[int] = []
+    for y, x in np.argwhere(free):
+        if labels[y, x] != -1:
+            continue
+        label, size = len(sizes), 1
+        labels[y, x] = label
+        queue = deque([(int(x), int(y))])
+        while queue:
+            cx, cy = queue.popleft()
+            for dx, dy in MOVES:
+                nx, ny = cx + dx, cy + dy
+                if 0 <= nx < grid_map.width and 0 <= ny < grid_map.height and labels[ny, nx] == -1:
+                    labels[ny, nx] = label
+                    size += 1
+                    queue.append((nx, ny))
+        sizes.append(size)
+    labels[labels == -2] = -1
+    labels.setflags(write=False)
+    return labels, np.array(sizes, dtype=np.int64)
+
+
 def distance(grid_map: GridMap, a: Pos, b: Pos) -> int:
     """Shortest number of moves from ``a`` to ``b`` (`UNREACHABLE` if walls separate them)."""
     return int(distance_field(grid_map, b)[a[1], a[0]])

@@ -5,6 +5,9 @@ one goal at a time: the pending sub-goal chosen by the order (nearest to the age
 target. A goal is given until it is reached or its step budget runs out. A pending sub-goal counts as reached
 whenever the agent stands on it (also one given up on after its budget ran out); the target counts only when
 it is the given goal. Leaving the grid ends the run.
+
+A scenario that no path can answer (a sub-goal or the target in another region of the map: real maps have
+pockets) is not steered: its result says so (`ScenarioResult.reason`), it is no success, and it has no optimum.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.envs.distances import distance
+from steerable.envs.distances import distance, regions
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
 from steerable.evaluation.controllers import Controller, OracleController, StageControllers
@@ -33,11 +36,12 @@ class ScenarioResult:
     subgoals_reached: int
     subgoals_total: int
     steps: int
-    optimal_steps: int
-    """Steps of the BFS oracle under the same protocol and order: the physical limit through that order."""
-    optimal_ratio: float
+    optimal_steps: int | None
+    """Steps of the BFS oracle under the same protocol and order: the physical limit through that order (None
+    when no path answers the scenario)."""
+    optimal_ratio: float | None
     """``steps / optimal_steps``; with 0 optimal steps, ``steps + 1``."""
-    optimal_tour_steps: int
+    optimal_tour_steps: int | None
     """BFS length through the best order of sub-goals."""
     path: list[Pos]
     left_grid: bool
@@ -47,11 +51,15 @@ class ScenarioResult:
     """Every goal the controller was given, in order (the target last, if it was given)."""
     subgoals_visited_in_training: list[bool] | None = None
     """Per sub-goal: was the cell visited in the trajectories the controller learned from (None: unknown)."""
+    reason: str | None = None
+    """Why the scenario was not steered: no path joins its cells (None: it was steered)."""
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["path"] = [list(p) for p in self.path]
         data["goals_given"] = [list(p) for p in self.goals_given]
+        if self.reason is None:
+            del data["reason"]  # the files of scenarios a path answers stay as they were
         return data
 
 
@@ -184,12 +192,42 @@ def run_scenario(
     visit_counts: np.ndarray | None = None,
 ) -> ScenarioResult:
     """Steer ``controller`` through one scenario by the test protocol and measure it against BFS."""
+    unanswered = no_path(grid_map, scenario)
+    if unanswered is not None:
+        return ScenarioResult(
+            scenario.name,
+            success=False,
+            subgoals_reached=0,
+            subgoals_total=len(scenario.subgoals),
+            steps=0,
+            optimal_steps=None,
+            optimal_ratio=None,
+            optimal_tour_steps=None,
+            path=[scenario.start],
+            left_grid=False,
+            reached=[g == scenario.start for g in scenario.subgoals],
+            goals_given=[],
+            reason=unanswered,
+        )
     walk = _steer(controller, scenario, grid_map, order, budget_per_subgoal)
     # The physical limit through the same order: the BFS oracle under the same protocol, with a budget no
     # shortest path can exhaust (so it also counts pending sub-goals it happens to pass).
     limit = _steer(OracleController(grid_map), scenario, grid_map, order, grid_map.width * grid_map.height)
     best = [scenario.subgoals[i] for i in optimal_order(grid_map, scenario.start, scenario.subgoals, scenario.target)]
     return _result(scenario, walk, limit, tour_steps(grid_map, scenario.start, best, scenario.target), visit_counts)
+
+
+def no_path(grid_map: GridMap, scenario: Scenario) -> str | None:
+    """Why no path answers ``scenario`` (a cell of it in a region the start's does not join), or None."""
+    labels, _ = regions(grid_map)
+    home = labels[scenario.start[1], scenario.start[0]]
+    for name, cell in [
+        *((f"sub-goal {list(g)}", g) for g in scenario.subgoals),
+        (f"target {list(scenario.target)}", scenario.target),
+    ]:
+        if labels[cell[1], cell[0]] != home:
+            return f"no path: the {name} lies in a region the start {list(scenario.start)} does not join"
+    return None
 
 
 def _result(

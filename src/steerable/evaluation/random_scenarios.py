@@ -1,5 +1,5 @@
-"""Random scenario sets, seeded (`steerable scenarios random`): held-out grid scenarios on any map whose free
-cells all connect, and key-door scenarios through the shipped stages; each a set as
+"""Random scenario sets, seeded (`steerable scenarios random`): held-out grid scenarios on any map, each drawn
+inside one joined region (real maps have pockets), and key-door scenarios through the shipped stages; each a set as
 `steerable.evaluation.scenarios` loads one from a file (`docs/protocol.md`, Scenario files)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from steerable.envs.distances import UNREACHABLE, distance_field
+from steerable.envs.distances import UNREACHABLE, distance_field, regions
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap
 from steerable.errors import InputError
@@ -30,23 +30,25 @@ def random_scenarios(
     subgoals: tuple[int, int] = (1, 3),
     round_trips: float = 0.25,
 ) -> ScenarioSet:
-    """``count`` scenarios drawn on the free cells of ``grid_map`` (one connected region: every cell reachable):
-    a start, ``subgoals[0]`` to ``subgoals[1]`` sub-goals, and a target that is the start for a share
-    ``round_trips`` of them; all cells of a scenario distinct but a round trip's. Seeded from ``seed`` on a
-    stream of its own (`steerable.seeding.derive_seed`), so a held-out set is a seed nobody tuned on. The
-    sub-goal budget is `fitting_budget`'s."""
+    """``count`` scenarios drawn on the free cells of ``grid_map``: a start, ``subgoals[0]`` to ``subgoals[1]``
+    sub-goals, and a target that is the start for a share ``round_trips`` of them; all cells of a scenario
+    distinct but a round trip's, and all in one joined region (on a map with pockets, a region drawn by its
+    size among those large enough). Seeded from ``seed`` on a stream of its own
+    (`steerable.seeding.derive_seed`), so a held-out set is a seed nobody tuned on. The sub-goal budget is
+    `fitting_budget`'s."""
     low, high = subgoals
     if count < 1 or not 0 <= low <= high or not 0.0 <= round_trips <= 1.0:
         raise InputError(f"random scenarios: bad count {count}, sub-goals {low}-{high} or round-trip share")
-    cells = list(grid_map.free_cells)
-    if len(cells) < high + 2:
-        raise InputError(f"random scenarios: the {grid_map.describe()} has too few free cells")
-    reach = distance_field(grid_map, cells[0])
-    if any(reach[y, x] == UNREACHABLE for x, y in cells):
-        raise InputError(f"random scenarios: the {grid_map.describe()} has cells no path joins")
+    labels, sizes = regions(grid_map)
+    large = np.flatnonzero(sizes >= high + 2)
+    if not len(large):
+        raise InputError(f"random scenarios: the {grid_map.describe()} has no region of {high + 2} free cells")
+    region_cells = [[(int(x), int(y)) for y, x in np.argwhere(labels == r)] for r in large]
     rng = np.random.default_rng(derive_seed(seed, "scenarios"))
     out = []
     for k in range(count):
+        # a map joined whole draws as it always did: no draw of a region
+        cells = region_cells[0] if len(large) == 1 else region_cells[_draw_region(rng, sizes[large])]
         n = int(rng.integers(low, high + 1))
         picked = [cells[i] for i in rng.choice(len(cells), size=n + 2, replace=False)]
         start, target = picked[0], picked[-1]
@@ -58,13 +60,30 @@ def random_scenarios(
     )
 
 
+def _draw_region(rng: np.random.Generator, sizes: np.ndarray) -> int:
+    return int(rng.choice(len(sizes), p=sizes / sizes.sum()))
+
+
 def fitting_budget(grid_map: GridMap) -> int:
     """The default sub-goal budget, or twice the longest shortest path of the map when that is more: a leg
-    across a big maze can be longer than 100 steps (the default is kept on every map up to 50 steps across)."""
+    across a big maze can be longer than 100 steps (the default is kept on every map up to 50 steps across).
+
+    On a map of more than `EXACT_BUDGET_CELLS` free cells, where the longest path of all pairs would need a
+    table of cells x cells, four times the farthest cell from each region's first: at least twice any shortest
+    path (a cell's farthest is at least half the longest)."""
     from steerable.envs.distances import all_pairs_distances
 
-    longest = int(all_pairs_distances(grid_map).max())
-    return max(DEFAULT_BUDGET, 2 * longest)
+    if len(grid_map.free_cells) <= EXACT_BUDGET_CELLS:
+        longest = int(all_pairs_distances(grid_map).max())
+        return max(DEFAULT_BUDGET, 2 * longest)
+    labels, sizes = regions(grid_map)
+    firsts = [np.argwhere(labels == r)[0] for r in range(len(sizes))]
+    farthest = max(int(distance_field(grid_map, (int(x), int(y))).max()) for y, x in firsts)
+    return max(DEFAULT_BUDGET, 4 * farthest)
+
+
+EXACT_BUDGET_CELLS = 4096
+"""Up to this many free cells `fitting_budget` measures the longest shortest path exactly."""
 
 
 def random_keydoor_scenarios(

@@ -24,7 +24,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.distances import UNREACHABLE, distance_field
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
@@ -307,11 +306,7 @@ def _parse_scenario(item: Any, i: int, grid_map: GridMap, fail: Any) -> Scenario
     if not isinstance(raw_subgoals, list):
         raise fail("subgoals", f"must be a list of [x, y], got {type(raw_subgoals).__name__}", where)
     subgoals = tuple(position(f"subgoals[{k}]", value) for k, value in enumerate(raw_subgoals))
-    reach = distance_field(grid_map, start)
-    for field, pos in [("target", target), *((f"subgoals[{k}]", g) for k, g in enumerate(subgoals))]:
-        if reach[pos[1], pos[0]] == UNREACHABLE:
-            raise fail(field, f"{list(pos)} cannot be reached from the start {list(start)}", where)
-    return Scenario(name, start, subgoals, target)
+    return Scenario(name, start, subgoals, target)  # one no path joins is answered as such (`evaluate`)
 
 
 def keydoor_scenario_set_to_json(scenario_set: KeyDoorScenarioSet) -> dict[str, Any]:

@@ -57,7 +57,8 @@ def format_eval_table(report: EvalReport) -> str:
     for r in report.scenarios:
         lines.append(
             f"{r.name:<{name_width}}  {'yes' if r.success else 'NO':>7}  {r.subgoals_reached:>4}/{r.subgoals_total:<3}"
-            f"  {r.steps:>5}  {r.optimal_steps:>7}  {r.optimal_ratio:>5.2f}"
+            f"  {r.steps:>5}  {format_value(r.optimal_steps, 'd'):>7}  {format_value(r.optimal_ratio, '.2f'):>5}"
+            + (f"  {r.reason}" if r.reason else "")
         )
     s = report.summary
     lines.append("-" * len(header))
