@@ -70,7 +70,9 @@ def test_a_query_no_path_answers_is_reported_and_the_others_are_steered():
     assert not across.success and across.optimal_steps is None and across.optimal_ratio is None
     assert across.reason == "no path: the target [7, 4] lies in a region the start [0, 0] does not join"
     assert via.reason.startswith("no path: the sub-goal [0, 4]") and via.path == [(5, 0)]
-    assert inside.success and inside.reason is None and inside.optimal_steps == 10  # (5,0) to (3,4): 6, then to (7,4): 4
+    assert (
+        inside.success and inside.reason is None and inside.optimal_steps == 10
+    )  # (5,0) to (3,4): 6, then to (7,4): 4
     assert report.summary.n == 3 and report.summary.success_rate == 1 / 3
     as_json = report.to_json()["scenarios"]
     assert as_json[0]["optimal_steps"] is None and "reason" in as_json[0] and "reason" not in as_json[1]

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from steerable.envs.movingai import is_movingai_map
+from steerable.envs.movingai import parse_map as parse_movingai_map
 from steerable.errors import InputError
 from steerable.files import read_text_file
 
@@ -33,6 +35,24 @@ class Actions(IntEnum):
 
 # (dx, dy) for each action, indexed by its value.
 MOVES: tuple[Pos, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))
+
+MOVES_8: tuple[Pos, ...] = (*MOVES, (-1, -1), (1, -1), (-1, 1), (1, 1))
+"""The eight moves of the Moving AI benchmark: the four of `MOVES` (same indices), then up-left, up-right,
+down-left, down-right. A diagonal costs sqrt 2 and may not cut a corner: both cells beside it must be free."""
+
+DIAGONAL_COST = float(np.sqrt(2.0))
+
+
+def moves_of(num_moves: int) -> tuple[Pos, ...]:
+    """`MOVES` (4) or `MOVES_8` (8)."""
+    if num_moves not in (4, 8):
+        raise InputError(f"moves are 4 or 8, got {num_moves}")
+    return MOVES if num_moves == 4 else MOVES_8
+
+
+def move_cost(action: int) -> float:
+    """1 for the four straight moves, sqrt 2 for a diagonal."""
+    return 1.0 if action < 4 else DIAGONAL_COST
 
 
 def parse_rows(rows: Sequence[str], *, allowed: Iterable[str] = GRID_CHARS) -> dict[str, list[Pos]]:
@@ -98,9 +118,15 @@ class GridMap:
 
     @classmethod
     def from_file(cls, path: str | Path) -> GridMap:
-        """Read a map from a text file of ASCII rows (blank lines at the ends are ignored)."""
+        """Read a map from a text file: a Moving AI ``.map`` (it starts with ``type``; `steerable.envs.movingai`),
+        else ASCII rows (blank lines at the ends are ignored)."""
         path = Path(path)
         text = read_text_file(path, "map file")
+        if is_movingai_map(text):
+            layout = parse_movingai_map(text, source=path)
+            grid_map = cls(layout.width, layout.height, layout.walls)
+            grid_map.__dict__["wall_mask"] = layout.wall_mask  # the cached property, already known
+            return grid_map
         rows = [line.rstrip("\r") for line in text.strip("\n").split("\n")]
         try:
             return cls.from_rows(rows)
@@ -120,14 +146,15 @@ class GridMap:
     def wall_mask(self) -> np.ndarray:
         """Boolean array of shape (height, width), True on walls."""
         mask = np.zeros((self.height, self.width), dtype=bool)
-        for x, y in self.walls:
-            mask[y, x] = True
+        if self.walls:
+            xy = np.fromiter((c for pos in self.walls for c in pos), dtype=np.int64, count=2 * len(self.walls))
+            mask[xy[1::2], xy[0::2]] = True
         return mask
 
     @cached_property
     def free_cells(self) -> list[Pos]:
         """Every cell that is not a wall, row by row."""
-        return [(x, y) for y in range(self.height) for x in range(self.width) if (x, y) not in self.walls]
+        return [(int(x), int(y)) for y, x in np.argwhere(~self.wall_mask)]
 
     def in_bounds(self, pos: Pos) -> bool:
         return 0 <= pos[0] < self.width and 0 <= pos[1] < self.height
