@@ -104,7 +104,7 @@ def _write_map(grid_map: GridMap, out: Path) -> int:
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
-    from steerable.experiments.steering import steer_scenarios
+    from steerable.experiments.steering import steer_queries, steer_scenarios
 
     if args.oracle == bool(args.run):
         raise InputError("evaluate: give either a run directory or --oracle")
@@ -113,14 +113,22 @@ def evaluate_command(args: argparse.Namespace) -> int:
         from steerable.training.run_kinds import open_run
 
         run = open_run(args.run)
-    report = steer_scenarios(
-        args.scenarios,
-        run=run,
-        controller="oracle" if args.oracle else args.controller,
-        order=args.order,
-        map_file=args.map,
-        label=str(args.scenarios),
-    )
+    controller = "oracle" if args.oracle else args.controller
+    if args.scen:
+        if args.order:
+            raise InputError("evaluate: --order is for --scenarios; a .scen query has no sub-goals to order")
+        report = steer_queries(args.scen, run=run, controller=controller, map_file=args.map, limit=args.limit)
+    else:
+        if args.limit:
+            raise InputError("evaluate: --limit is for --scen")
+        report = steer_scenarios(
+            args.scenarios,
+            run=run,
+            controller=controller,
+            order=args.order,
+            map_file=args.map,
+            label=str(args.scenarios),
+        )
     if args.json:
         write_json_atomic(args.json, report.to_json())
     print(format_eval_table(report))

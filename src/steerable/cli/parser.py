@@ -117,8 +117,20 @@ def add_evaluate_parser(sub: Subparsers) -> None:
         default="subgoal",
         help="with RUN: which network to steer (default: subgoal)",
     )
-    ev.add_argument("--scenarios", required=True, metavar="FILE|NAME", help="scenario file, or a shipped set")
-    ev.add_argument("--map", metavar="FILE", help="ASCII map file (default: the file's map, else the default grid)")
+    which = ev.add_mutually_exclusive_group(required=True)
+    which.add_argument("--scenarios", metavar="FILE|NAME", help="scenario file, or a shipped set")
+    which.add_argument(
+        "--scen",
+        metavar="FILE",
+        help="a Moving AI .scen file: every query, start to goal, in the file's order (its map: --map, or the "
+        "one it names, beside it)",
+    )
+    ev.add_argument("--limit", type=_int_at_least(1), metavar="N", help="with --scen: the first N queries only")
+    ev.add_argument(
+        "--map",
+        metavar="FILE",
+        help="map file, ASCII rows or Moving AI .map (default: the file's map, else the default grid)",
+    )
     ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
     ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
     ev.set_defaults(handler=commands.evaluate_command)

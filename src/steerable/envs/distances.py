@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections import deque
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 from steerable.envs.maps import MOVES, Actions, GridMap, Pos
@@ -19,23 +20,31 @@ from steerable.errors import InputError
 UNREACHABLE = -1
 
 
+@numba.njit(cache=True)
+def _bfs(walls: np.ndarray, x: int, y: int) -> np.ndarray:  # pragma: no cover  (compiled)
+    """BFS distances (H, W) from ``(x, y)`` over the four moves, `UNREACHABLE` on walls and other regions."""
+    height, width = walls.shape
+    dist = np.full((height, width), -1, dtype=np.int64)
+    queue = np.empty(height * width, dtype=np.int64)
+    dist[y, x] = 0
+    queue[0], head, tail = y * width + x, 0, 1
+    while head < tail:
+        cy, cx = divmod(queue[head], width)
+        head += 1
+        for dx, dy in ((0, -1), (0, 1), (-1, 0), (1, 0)):  # MOVES
+            nx, ny = cx + dx, cy + dy
+            if 0 <= nx < width and 0 <= ny < height and dist[ny, nx] == -1 and not walls[ny, nx]:
+                dist[ny, nx] = dist[cy, cx] + 1
+                queue[tail] = ny * width + nx
+                tail += 1
+    return dist
+
+
 @lru_cache(maxsize=8192)
 def _field(grid_map: GridMap, source: Pos) -> np.ndarray:
-    dist = np.full((grid_map.height, grid_map.width), UNREACHABLE, dtype=np.int64)
     if not grid_map.is_free(source):
         raise InputError(f"position {list(source)} is off the map or on a wall")
-    dist[source[1], source[0]] = 0
-    queue = deque([source])
-    while queue:
-        x, y = queue.popleft()
-        here = dist[y, x]
-        for dx, dy in MOVES:
-            nx, ny = x + dx, y + dy
-            if 0 <= nx < grid_map.width and 0 <= ny < grid_map.height and dist[ny, nx] == UNREACHABLE:
-                if (nx, ny) in grid_map.walls:
-                    continue
-                dist[ny, nx] = here + 1
-                queue.append((nx, ny))
+    dist = _bfs(grid_map.wall_mask, source[0], source[1])
     dist.setflags(write=False)
     return dist
 

@@ -53,13 +53,18 @@ class ScenarioResult:
     """Per sub-goal: was the cell visited in the trajectories the controller learned from (None: unknown)."""
     reason: str | None = None
     """Why the scenario was not steered: no path joins its cells (None: it was steered)."""
+    cost: float | None = None
+    """A benchmark query's (`steerable evaluate --scen`): the path's cost, every move's cost added."""
+    optimal_cost: float | None = None
+    """A benchmark query's optimum: the scenario file's for 8 moves, BFS for 4 (None: no path)."""
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["path"] = [list(p) for p in self.path]
         data["goals_given"] = [list(p) for p in self.goals_given]
-        if self.reason is None:
-            del data["reason"]  # the files of scenarios a path answers stay as they were
+        for key in ("reason", "cost", "optimal_cost"):
+            if data[key] is None and not (key == "optimal_cost" and self.cost is not None):
+                del data[key]  # only where they say something: other files stay as they were
         return data
 
 

@@ -14,6 +14,7 @@ from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor
 from steerable.evaluation.scenarios import (
+    DEFAULT_BUDGET,
     load_keydoor_scenarios,
     load_scenarios,
     parse_keydoor_scenarios,
@@ -130,3 +131,55 @@ def _steer_keydoor(
         visit_counts=run.visit_counts("subgoal"),
         controller_name="subgoal",
     )
+
+
+def steer_queries(
+    scen_file: str | Path,
+    *,
+    run: SteerableRun | None = None,
+    controller: str = "subgoal",
+    map_file: str | Path | None = None,
+    limit: int | None = None,
+) -> EvalReport:
+    """Steer every query of a Moving AI ``.scen`` file, in the file's order (the first ``limit``), each a
+    scenario from start to goal with no sub-goals, on ``map_file`` or the map the file names (found beside it).
+
+    Each row keeps its path and adds ``cost`` (every move's cost), ``optimal_cost`` (BFS for the four moves of
+    today's runs; the file's length is for eight) and ``optimal_ratio`` = cost / optimal_cost. A query no path
+    answers is no success with ``optimal_cost`` null and its reason."""
+    from steerable.envs.movingai import check_queries_fit, read_scen, scen_map_path
+    from steerable.evaluation.scenarios import Scenario, ScenarioSet
+
+    if controller not in CONTROLLERS:
+        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    if (controller == "oracle") == (run is not None):
+        raise InputError("steer either a run's network or the oracle (with no run)")
+    if limit is not None and limit < 1:
+        raise InputError(f"--limit must be 1 or more, got {limit}")
+    scen = read_scen(scen_file)
+    if run is not None:
+        refuse_controller(run, controller)
+    grid_map = GridMap.from_file(map_file or scen_map_path(scen))
+    if run is not None:
+        grid_map = run.steering_map(map_file or scen_map_path(scen)) or grid_map
+    check_queries_fit(scen, grid_map)
+    queries = scen.queries[:limit]
+    scenarios = tuple(Scenario(f"line-{scen.line_of(i)}", q.start, (), q.goal) for i, q in enumerate(queries))
+    budget = run.default_budget(grid_map) if run is not None else max(DEFAULT_BUDGET, len(grid_map.free_cells))
+    scenario_set = ScenarioSet(scenarios, grid_map, Order.GIVEN, budget, source=str(scen_file))
+    steerer = run.controller(controller, grid_map) if run is not None else OracleController(grid_map)
+    report = evaluate(steerer, scenario_set, controller_name=controller)
+    rows = [
+        replace(
+            r,
+            cost=float(r.steps),
+            optimal_cost=None if r.optimal_steps is None else float(r.optimal_steps),
+            optimal_ratio=None if r.optimal_steps is None else _cost_ratio(r.steps, r.optimal_steps),
+        )
+        for r in report.scenarios
+    ]
+    return replace(report, scenarios=rows, meta={"moves": 4, "map": grid_map.describe(), "queries": len(rows)})
+
+
+def _cost_ratio(cost: float, optimal: float) -> float:
+    return cost / optimal if optimal else float(cost + 1)

@@ -1,0 +1,85 @@
+"""`steerable evaluate --scen`: a Moving AI query file, every query a scenario from start to goal in the file's
+order, each row with its path, cost, optimum and ratio; pockets answered as such; bad input one line."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
+needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="the shared Moving AI maps are not beside the repo")
+
+POCKET_MAP = "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n"
+POCKET_SCEN = "version 1\n0\tpocket.map\t5\t3\t0\t0\t1\t2\t2.41421356\n0\tpocket.map\t5\t3\t0\t0\t4\t0\t4.00000000\n"
+
+
+@needs_shared
+def test_the_oracle_answers_every_query_in_the_files_order(cli, tmp_path):
+    out = tmp_path / "q.json"
+    code, stdout, _ = cli(
+        "evaluate", "--oracle", "--scen", SHARED / "maze-32-32-2-random-1.scen", "--limit", "20", "--json", out
+    )
+    assert code == 0 and "20 scenarios, success 100%" in stdout
+    data = json.loads(out.read_text())
+    rows = data["scenarios"]
+    assert [r["name"] for r in rows] == [f"line-{k}" for k in range(2, 22)]
+    lines = (SHARED / "maze-32-32-2-random-1.scen").read_text().splitlines()[1:21]
+    for row, line in zip(rows, lines, strict=True):
+        fields = line.split("\t")
+        assert row["path"][0] == [int(fields[4]), int(fields[5])] and row["path"][-1] == [
+            int(fields[6]),
+            int(fields[7]),
+        ]
+        assert row["cost"] == row["optimal_cost"] == len(row["path"]) - 1 and row["optimal_ratio"] == 1.0
+        assert row["cost"] >= float(fields[8]) - 1e-6  # 4 moves never beat the file's 8-move optimum
+    assert data["meta"]["moves"] == 4
+
+
+def test_a_query_no_path_answers_is_its_own_row(cli, tmp_path):
+    (tmp_path / "pocket.map").write_text(POCKET_MAP)
+    scen = tmp_path / "pocket.scen"
+    scen.write_text(POCKET_SCEN)
+    out = tmp_path / "q.json"
+    code, stdout, _ = cli("evaluate", "--oracle", "--scen", scen, "--json", out)
+    assert code == 0 and "no path" in stdout
+    inside, across = json.loads(out.read_text())["scenarios"]
+    assert inside["success"] and inside["cost"] == inside["optimal_cost"] == 3.0
+    assert not across["success"] and across["optimal_cost"] is None and across["optimal_ratio"] is None
+    assert across["reason"] == "no path: the target [4, 0] lies in a region the start [0, 0] does not join"
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--limit", "3", "--scenarios", "grid-26"], "not allowed with argument"),
+        (["--order", "nearest"], "--order is for --scenarios"),
+        (["--limit", "0"], "must be 1 or more"),
+        (["--map", "{tmp}/absent.map"], "absent.map"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(cli_exit_2, tmp_path, extra, message):
+    (tmp_path / "pocket.map").write_text(POCKET_MAP)
+    scen = tmp_path / "pocket.scen"
+    scen.write_text(POCKET_SCEN)
+    argv = ["evaluate", "--oracle", "--scen", str(scen), *(a.format(tmp=tmp_path) for a in extra)]
+    cli_exit_2(argv, message)
+
+
+def test_a_scen_without_its_map_beside_it_is_refused(cli_exit_2, tmp_path):
+    scen = tmp_path / "pocket.scen"
+    scen.write_text(POCKET_SCEN)
+    cli_exit_2(["evaluate", "--oracle", "--scen", str(scen)], "pocket.map")
+
+
+@needs_shared
+@pytest.mark.slow
+def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_path):
+    """Learned on generated maps of 7-12 cells a side, steered on the benchmark's room-64-64-8, never seen."""
+    out = tmp_path / "q.json"
+    code, _, _ = cli(
+        "evaluate", small_maps_run, "--scen", SHARED / "room-64-64-8-random-1.scen", "--limit", "30", "--json", out
+    )
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["summary"]["success_rate"] >= 0.95
+    assert data["summary"]["mean_optimal_ratio"] <= 1.05
