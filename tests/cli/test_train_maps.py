@@ -57,7 +57,7 @@ def test_a_run_for_one_map_still_refuses_another(small_grid_run, maze, cli):
             ["steer", "{run}", "--map", "{map}", "--start", "0,0", "--target", "1,1", "--controller", "policy"],
             "steer: a maps run steers only its sub-goal network (--controller subgoal)",
         ),
-        (["steer", "{run}", "--map", "{big}", "--start", "0,0", "--target", "1,0"], "up to 64 x 64"),
+        (["steer", "{run}", "--map", "{big}", "--start", "0,0", "--target", "1,0"], "up to 4096 x 4096"),
         (["steer", "{run}", "--map", "{map}", "--start", "1,1", "--target", "0,0"], "--start"),
         (["evaluate", "{run}", "--scenarios", "keydoor"], "not key-door"),
         (["evaluate", "{run}", "--scenarios", "keydoor", "--controller", "policy"], "sub-goal network"),
@@ -70,7 +70,7 @@ def test_bad_input_is_one_line_and_exit_2(small_maps_run, maze, tmp_path, cli, a
     bad_config = tmp_path / "c.json"
     bad_config.write_text('{"walkers": 3}')
     big = tmp_path / "big.txt"
-    big.write_text("\n".join(["." * 70] * 3) + "\n")
+    big.write_text("\n".join(["." * 4097] * 3) + "\n")
     fill = {"tmp": tmp_path, "map": path, "run": small_maps_run, "bad_config": bad_config, "big": big}
     code, _, err = cli(*[a.format(**fill) for a in argv])
     assert code == 2 and err.count("\n") == 1, err

@@ -73,13 +73,18 @@ def test_a_scen_without_its_map_beside_it_is_refused(cli_exit_2, tmp_path):
 
 @needs_shared
 @pytest.mark.slow
-def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_path):
-    """Learned on generated maps of 7-12 cells a side, steered on the benchmark's room-64-64-8, never seen."""
+@pytest.mark.parametrize("name", ["room-64-64-8", "Berlin_1_256"])
+def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_path, name):
+    """Learned on generated maps of 7-12 cells a side, steered on the benchmark's maps, never seen: a room
+    map and a 256 x 256 city (A* over the learned move model)."""
     out = tmp_path / "q.json"
     code, _, _ = cli(
-        "evaluate", small_maps_run, "--scen", SHARED / "room-64-64-8-random-1.scen", "--limit", "30", "--json", out
+        "evaluate", small_maps_run, "--scen", SHARED / f"{name}-random-1.scen", "--limit", "30", "--json", out
     )
     assert code == 0
     data = json.loads(out.read_text())
     assert data["summary"]["success_rate"] >= 0.95
     assert data["summary"]["mean_optimal_ratio"] <= 1.05
+    for row in data["scenarios"]:  # every move legal: one step to a free cell
+        for (x, y), (nx, ny) in zip(row["path"], row["path"][1:], strict=False):
+            assert abs(nx - x) + abs(ny - y) == 1

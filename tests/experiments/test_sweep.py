@@ -162,6 +162,8 @@ def test_resume_reruns_a_torn_or_foreign_trial_file(tmp_path, content):
 
 def test_a_maps_sweep_checks_its_scenario_maps_up_front(tmp_path):
     big = tmp_path / "big.json"
-    big.write_text(json.dumps({"map": ["." * 70] * 3, "scenarios": [{"name": "a", "start": [0, 0], "target": [5, 0]}]}))
-    with pytest.raises(InputError, match="up to 64 x 64"):
+    big.write_text(
+        json.dumps({"map": ["." * 4097] * 2, "scenarios": [{"name": "a", "start": [0, 0], "target": [5, 0]}]})
+    )
+    with pytest.raises(InputError, match="up to 4096 x 4096"):
         parse_sweep_spec({"task": "maps", "scenarios": [str(big)], "grid": {"episodes": [20, 30]}}, source="maps.toml")

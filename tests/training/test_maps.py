@@ -57,3 +57,39 @@ def test_same_seed_same_network_other_seed_other():
 
     assert torch.equal(weights(3), weights(3))
     assert not torch.equal(weights(3), weights(4))
+
+
+def test_both_planners_walk_shortest_believed_paths(trained):
+    """A* over the learned move model and the network's own value iteration: same successes, same steps."""
+    for _family, scenario_set in _held_out():
+        grid_map = scenario_set.grid_map
+        scenario_set = scenario_set.__class__(scenario_set.scenarios, grid_map, budget_per_subgoal=400)
+        searched = evaluate(MapController(trained.net, grid_map, planner="astar"), scenario_set)
+        iterated = evaluate(MapController(trained.net, grid_map, planner="value_iteration"), scenario_set)
+        assert [r.success for r in searched.scenarios] == [r.success for r in iterated.scenarios]
+        assert [r.steps for r in searched.scenarios] == [r.steps for r in iterated.scenarios]
+
+
+def test_the_agent_acts_on_its_learned_move_model_not_the_walls(trained):
+    """The planner reads only what the network believes: corrupt the model and the path changes (through a
+    wall it now believes open), though the map is the same."""
+    import copy
+
+    import numpy as np
+
+    from steerable.envs.generate import generate_map
+
+    grid_map = generate_map("rooms", 16, 16, 1)
+    start, goal = (0, 0), (15, 15)
+    honest = MapController(trained.net, grid_map)
+    assert (honest.model == trained.net.believed_moves(grid_map.wall_mask)).all()
+    corrupt_net = copy.deepcopy(trained.net)
+    with torch.no_grad():
+        corrupt_net.model[-1].bias.fill_(50.0)  # every move believed to leave its cell
+    corrupt = MapController(corrupt_net, grid_map)
+    assert corrupt.model.all() and not honest.model.all()
+    honest_path, corrupt_path = honest.planned_path(start, goal), corrupt.planned_path(start, goal)
+    assert all(not grid_map.wall_mask[y, x] for x, y in honest_path)
+    assert any(grid_map.wall_mask[y, x] for x, y in corrupt_path)  # it plans through walls it cannot see
+    assert corrupt_path != honest_path and len(corrupt_path) - 1 == 30  # Manhattan: it believes the map open
+    assert np.array_equal(grid_map.wall_mask, generate_map("rooms", 16, 16, 1).wall_mask)

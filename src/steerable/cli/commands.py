@@ -304,7 +304,35 @@ def diagnose_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def bench_planning_command(args: argparse.Namespace) -> int:
+    from steerable.envs.movingai import check_queries_fit, read_scen
+    from steerable.experiments.bench_planning import bench_planning, planning_table, random_queries
+    from steerable.training.run_kinds import open_run
+
+    run = open_run(args.run)
+    net = getattr(run, "net", None)
+    if run.kind != "maps" or net is None or not hasattr(net, "believed_moves"):
+        raise InputError(f"bench planning: {args.run} is not a train-maps run with a move model")
+    grid_map = GridMap.from_file(args.map)
+    if args.scen:
+        scen = read_scen(args.scen)
+        check_queries_fit(scen, grid_map)
+        queries = [(q.start, q.goal) for q in scen.queries[: args.queries]]
+    else:
+        queries = random_queries(grid_map, args.queries, args.seed)
+    data = bench_planning(net, grid_map, queries)
+    data["command"] = f"steerable bench planning {args.run} --map {args.map}" + (
+        f" --scen {args.scen}" if args.scen else ""
+    )
+    write_json_atomic(args.json, data)
+    print(planning_table(data))
+    print(f"wrote {args.json}")
+    return EXIT_OK
+
+
 def bench_command(args: argparse.Namespace) -> int:
+    if args.out is None:
+        raise InputError("bench: --out DIR is required (or `steerable bench planning ...`)")
     require_extra("stable_baselines3", "bench", "steerable bench (its peers are Stable-Baselines3's)")
     from steerable.experiments.bench import run_bench, write_bench
 

@@ -190,7 +190,7 @@ def add_steer_parser(sub: Subparsers) -> None:
     st.add_argument(
         "--map",
         metavar="FILE",
-        help="a train-maps run: the ASCII map to steer on (any map to 64 x 64; 32 x 32 measured)",
+        help="a train-maps run: the map to steer on, ASCII rows or Moving AI .map (any up to 4096 x 4096)",
     )
     st.add_argument("--start", required=True, type=_position, metavar="X,Y")
     st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
@@ -221,10 +221,20 @@ def add_diagnose_parser(sub: Subparsers) -> None:
 
 
 def add_bench_parser(sub: Subparsers) -> None:
-    bn = sub.add_parser("bench", help="measure training throughput and the limits beside it")
-    bn.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write bench.json and bench.md")
+    bn = sub.add_parser("bench", help="measure training throughput and the limits beside it; `bench planning`")
+    bn.add_argument("--out", type=Path, metavar="DIR", help="where to write bench.json and bench.md (required)")
     bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
     bn.set_defaults(handler=commands.bench_command)
+    what = bn.add_subparsers(dest="bench_what", metavar="planning")
+    pl = what.add_parser("planning", help="a query's cost on a map: ours beside A*, pyastar2d, BFS, value iteration")
+    pl.add_argument("run", metavar="RUN", help="a `train maps` run (its learned move model is what plans)")
+    pl.add_argument("--map", required=True, metavar="FILE", help="the map: ASCII rows or a Moving AI .map")
+    pl.add_argument("--scen", metavar="FILE", help="a Moving AI .scen file for the map: its queries (else random ones)")
+    pl.add_argument("--queries", type=_int_at_least(1), default=100, metavar="N", help="queries (default 100)")
+    pl.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="random queries' seed (default 0)")
+    pl.add_argument("--moves", type=int, choices=[4], default=4, help="moves (4: what runs plan with today)")
+    pl.add_argument("--json", required=True, type=Path, metavar="OUT", help="write every query's numbers to OUT")
+    pl.set_defaults(handler=commands.bench_planning_command)
 
 
 def add_maps_parser(sub: Subparsers) -> None:

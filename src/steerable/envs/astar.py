@@ -137,9 +137,25 @@ def _pop(heap: np.ndarray, table: np.ndarray, base: int, size: int) -> int:
     return top
 
 
+@numba.njit(cache=True, inline="always")
+def _opens(
+    free: np.ndarray, open_moves: np.ndarray, cell: int, nxt: int, move: int, dx: int, dy: int, width: int
+) -> bool:
+    """Whether ``move`` takes ``cell`` to ``nxt`` (on the map): as ``open_moves`` says where it is given (a
+    learned move model), else by ``free`` and the corner rule."""
+    if open_moves.shape[0] > 0:
+        return open_moves[move, cell]
+    if not free[nxt]:
+        return False
+    if dx != 0 and dy != 0:
+        return free[cell + dx] and free[cell + dy * width]  # a diagonal may not cut a corner
+    return True
+
+
 @numba.njit(cache=True, nogil=True)
 def _astar(
     free: np.ndarray,
+    open_moves: np.ndarray,
     width: int,
     height: int,
     start: int,
@@ -187,17 +203,12 @@ def _astar(
             if nx < 0 or nx >= width or ny < 0 or ny >= height:
                 continue
             nxt = cell + dy * width + dx
-            if not free[nxt]:
+            if not _opens(free, open_moves, cell, nxt, move, dx, dy, width):
                 continue
             stamp = table[nxt, _STAMP]
             if stamp == base:
                 continue
-            if dx != 0 and dy != 0:
-                if not (free[cell + dx] and free[cell + dy * width]):
-                    continue  # a diagonal may not cut a corner
-                counts = here + _DIAGONAL
-            else:
-                counts = here + _STRAIGHT
+            counts = here + (_DIAGONAL if dx != 0 and dy != 0 else _STRAIGHT)
             new_g = _cost(counts)
             if stamp > base:
                 if new_g >= _cost(table[nxt, _COUNTS]):
@@ -220,7 +231,7 @@ def _astar(
         return math.inf, np.empty((0, 2), dtype=np.int64), expanded
     return (
         _cost(table[goal, _COUNTS]),
-        _trace(free, width, height, goal, num_moves, move_dx, move_dy, table, base),
+        _trace(free, open_moves, width, height, goal, num_moves, move_dx, move_dy, table, base),
         expanded,
     )
 
@@ -228,6 +239,7 @@ def _astar(
 @numba.njit(cache=True, nogil=True)
 def _trace(
     free: np.ndarray,
+    open_moves: np.ndarray,
     width: int,
     height: int,
     goal: int,
@@ -255,14 +267,12 @@ def _trace(
             dx, dy = move_dx[move], move_dy[move]
             previous = cell - dy * width - dx  # the cell from which ``move`` leads here
             px, py = x - dx, y - dy
-            if px < 0 or px >= width or py < 0 or py >= height or not free[previous]:
-                continue
-            if table[previous, _STAMP] < base:
+            if px < 0 or px >= width or py < 0 or py >= height or table[previous, _STAMP] < base:
                 continue
             diagonal = dx != 0 and dy != 0
             if table[previous, _COUNTS] != counts - (_DIAGONAL if diagonal else _STRAIGHT):
                 continue
-            if diagonal and not (free[previous + dx] and free[previous + dy * width]):
+            if not _opens(free, open_moves, previous, cell, move, dx, dy, width):
                 continue
             cell, counts = previous, table[previous, _COUNTS]
             break
@@ -389,11 +399,49 @@ def shortest_path(passable: np.ndarray, start: Pos, goal: Pos, *, moves: int = 8
     work = _workspace(grid.size)
     cost, path, expanded = _astar(
         grid.reshape(-1),
+        _NO_MODEL,
         width,
         height,
         start_cell,
         goal_cell,
         moves,
+        _MOVE_DX,
+        _MOVE_DY,
+        work.table,
+        work.take_base(),
+        work.heap,
+    )
+    return PathResult(float(cost), path, int(expanded))
+
+
+_NO_MODEL = np.zeros((0, 0), dtype=bool)
+"""No learned move model: moves are read off the passable grid."""
+
+
+def shortest_path_over(open_moves: np.ndarray, start: Pos, goal: Pos) -> PathResult:
+    """A shortest path over a move model: ``open_moves`` (M, height, width) bool says which of the M (4 or 8)
+    moves leave each cell, where the rest bump. This is what a map-conditioned run plans on: the moves its
+    network believes open (`steerable.subgoals.maps_net`), not the true walls. Costs and order as
+    `shortest_path`'s; start and goal need only be on the map."""
+    model = np.ascontiguousarray(open_moves, dtype=bool)
+    if model.ndim != 3 or model.shape[0] not in (4, 8) or model.shape[1] * model.shape[2] == 0:
+        raise InputError(f"a move model is (4 or 8, height, width), got shape {model.shape}")
+    num_moves, height, width = model.shape
+    cells = []
+    for label, pos in (("start", start), ("goal", goal)):
+        x, y = int(pos[0]), int(pos[1])
+        if not (0 <= x < width and 0 <= y < height):
+            raise InputError(f"the {label} {[x, y]} is off the {width} x {height} map")
+        cells.append(y * width + x)
+    work = _workspace(height * width)
+    cost, path, expanded = _astar(
+        np.ones(0, dtype=bool),
+        model.reshape(num_moves, -1),
+        width,
+        height,
+        cells[0],
+        cells[1],
+        num_moves,
         _MOVE_DX,
         _MOVE_DY,
         work.table,

@@ -40,6 +40,12 @@ def _bfs(walls: np.ndarray, x: int, y: int) -> np.ndarray:  # pragma: no cover  
     return dist
 
 
+def bfs_distances(walls: np.ndarray, source: Pos) -> np.ndarray:
+    """BFS distances (H, W) over the four moves from ``source`` on a wall mask, uncached (`distance_field`
+    caches per map); `UNREACHABLE` on walls and other regions."""
+    return _bfs(np.ascontiguousarray(walls, dtype=bool), int(source[0]), int(source[1]))
+
+
 @lru_cache(maxsize=8192)
 def _field(grid_map: GridMap, source: Pos) -> np.ndarray:
     if not grid_map.is_free(source):

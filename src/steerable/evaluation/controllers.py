@@ -12,10 +12,11 @@ import numpy as np
 import torch
 
 from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
+from steerable.envs.astar import shortest_path_over
 from steerable.envs.distances import next_action
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.keydoor import Stage
-from steerable.envs.maps import GridMap, Pos
+from steerable.envs.maps import MOVES, Actions, GridMap, Pos
 from steerable.errors import InputError
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet, patch_q
 
@@ -114,29 +115,79 @@ def oracle_stages(stages: Sequence[Stage]) -> StageControllers:
     return lambda k: OracleController(stages[k].grid_map)
 
 
-STEER_MAX_SIDE = 2 * MAX_SIDE
-"""The largest map a train-maps run steers on: twice the generators' largest (planning cost grows with area
-times path length; 32 x 32 is what we measure)."""
+@dataclass(frozen=True)
+class _Plan:
+    path: list[Pos]
+    index: dict[Pos, int]
+    """Each cell's place on the path."""
 
 
-def check_map_size(grid_map: GridMap) -> None:
-    if grid_map.width > STEER_MAX_SIDE or grid_map.height > STEER_MAX_SIDE:
-        raise InputError(
-            f"a train-maps run steers on maps up to {STEER_MAX_SIDE} x {STEER_MAX_SIDE}, got a {grid_map.describe()}"
-        )
+STEER_MAX_SIDE = 4096
+"""The largest side of a map a train-maps run steers on with its A* planner (a 4096 x 4096 move model is 64 MB)."""
+VALUE_ITERATION_MAX_SIDE = 2 * MAX_SIDE
+"""The largest with value iteration, the planner that learns: its cost grows with cells x path length."""
+PLANNERS = ("astar", "value_iteration")
+
+
+def check_map_size(grid_map: GridMap, planner: str = "astar") -> None:
+    side = STEER_MAX_SIDE if planner == "astar" else VALUE_ITERATION_MAX_SIDE
+    if grid_map.width > side or grid_map.height > side:
+        raise InputError(f"a train-maps run steers on maps up to {side} x {side}, got a {grid_map.describe()}")
 
 
 @dataclass
 class MapController:
-    """The map-conditioned sub-goal network steering greedily on ``grid_map``: one plan per given goal."""
+    """The map-conditioned sub-goal network steering on ``grid_map``.
+
+    What is learned is the move model: which moves leave each cell, read by a 3 x 3 convolution from the map
+    (`MapsSubgoalNet.believed_moves`, once per map). The planner searches it: ``astar`` (the default) finds a
+    shortest path over the believed moves (`steerable.envs.astar.shortest_path_over`) and follows it,
+    planning again from wherever it stands off the path; ``value_iteration`` runs the network's own value
+    iteration to its fixed point, once per goal, and acts greedily on Q (what it trains with; up to
+    `VALUE_ITERATION_MAX_SIDE`). Over the same model both walk shortest believed paths; ties may differ.
+    Neither reads the true walls: those are the env's.
+    """
 
     net: MapsSubgoalNet | PatchNet
     grid_map: GridMap
+    planner: str = "astar"
     _plans: dict[Pos, np.ndarray] = field(default_factory=dict, repr=False)
+    _paths: dict[Pos, _Plan] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
-        check_map_size(self.grid_map)
+        if self.planner not in PLANNERS:
+            raise InputError(f"planner is one of {', '.join(PLANNERS)}, got {self.planner!r}")
+        if isinstance(self.net, PatchNet):
+            self.planner = "value_iteration"  # it has no move model to search: it acts on its own Q
+        check_map_size(self.grid_map, self.planner if isinstance(self.net, MapsSubgoalNet) else "value_iteration")
         self._walls = self.grid_map.wall_mask
+        self._model: np.ndarray | None = None
+
+    @property
+    def model(self) -> np.ndarray:
+        """The moves the network believes open on this map (4, H, W)."""
+        if self._model is None:
+            assert isinstance(self.net, MapsSubgoalNet)
+            self._model = self.net.believed_moves(self._walls)
+        return self._model
+
+    def planned_path(self, position: Pos, goal: Pos) -> list[Pos]:
+        """The A* path over the believed moves from ``position`` to ``goal`` ([] when none is believed)."""
+        result = shortest_path_over(self.model, position, goal)
+        return [(int(x), int(y)) for x, y in result.path]
+
+    def _next_move(self, position: Pos, goal: Pos) -> int:
+        plan = self._paths.get(goal)
+        if plan is None or position not in plan.index:  # a new goal, or off the path (a bump): plan again
+            if len(self._paths) > 64:  # a long session of many goals: start the cache again
+                self._paths.clear()
+            path = self.planned_path(position, goal)
+            plan = self._paths[goal] = _Plan(path, {cell: i for i, cell in enumerate(path)})
+        i = plan.index.get(position)
+        if i is None or i + 1 >= len(plan.path):
+            return int(Actions.UP)  # at the goal, or no believed path: nothing to follow
+        (x, y), (nx, ny) = plan.path[i], plan.path[i + 1]
+        return MOVES.index((nx - x, ny - y))
 
     def q_map(self, goal: Pos) -> np.ndarray:
         """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""
@@ -153,4 +204,6 @@ class MapController:
     def act(self, position: Pos, goal: Pos) -> int:
         if isinstance(self.net, PatchNet):
             return int(np.argmax(patch_q(self.net, self._walls, position, goal)))
+        if self.planner == "astar":
+            return self._next_move(position, goal)
         return int(np.argmax(self.q_map(goal)[:, position[1], position[0]]))

@@ -110,7 +110,10 @@ def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
     sets = held_out_sets(budget)
     out: dict[str, Any] = {"train": result.summary, "sets": []}
     for family, name, scenario_set in sets:
-        controller = MapController(result.net, scenario_set.grid_map)
+        # the network's own value iteration, as each variant trained with: a variant whose move model is wrong
+        # is measured by what it learned, and the committed results stay comparable (A* over a wrong model
+        # moves their numbers both ways; over ours it walks paths as short)
+        controller = MapController(result.net, scenario_set.grid_map, planner="value_iteration")
         started = time.perf_counter()
         report = evaluate(controller, scenario_set, controller_name="subgoal")
         seconds = (time.perf_counter() - started) / len(scenario_set)

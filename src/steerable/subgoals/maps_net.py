@@ -54,6 +54,17 @@ class MapsSubgoalNet(nn.Module):
         """Logits (B, 4, H, W) that each move leaves its cell (rather than bumping into a wall)."""
         return self.model(map_planes(walls))
 
+    def believed_moves(self, walls: np.ndarray, *, band: int = 256) -> np.ndarray:
+        """The move model on one map (H, W): which of the four moves the network believes leave each cell
+        (4, H, W) bool, thresholded as `plan` does. Computed once per map, in bands of ``band`` rows (the model
+        reads a 3 x 3 patch, so bands meet exactly), so a 2048 x 2048 map needs no more than a band's
+        activations."""
+        planes = map_planes(torch.from_numpy(np.ascontiguousarray(walls))[None])
+        height = walls.shape[0]
+        with torch.no_grad():
+            parts = [self.model(planes[:, :, top : top + band + 2]) > 0 for top in range(0, height, band)]
+        return torch.cat(parts, dim=2)[0].numpy()
+
     @staticmethod
     def moves_for_learning(logits: torch.Tensor) -> torch.Tensor:
         """Move probabilities whose gradient is linear in the logits (a straight-through estimator).

@@ -49,7 +49,8 @@ STARTING_MAP = ("rooms", 16, 16, 1)
 
 @dataclass
 class MapsRun:
-    """A loaded ``train maps`` run: it steers on any map up to 64 x 64 (32 x 32 measured). It implements
+    """A loaded ``train maps`` run: it steers on any map up to 4096 x 4096 (the benchmark's 1491 x 656
+    measured). It implements
     `steerable.training.runs.SteerableRun`, as the paper's `Run` does."""
 
     path: Path
