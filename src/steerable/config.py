@@ -289,6 +289,9 @@ class MapsConfig:
     """Width of the inverse module."""
     inverse_updates: int = 4
     """Inverse module updates after each training map's walk."""
+    moves: int = 4
+    """4 (the paper's) or 8, the Moving AI benchmark's: diagonals cost sqrt 2 and may not cut a corner (the
+    ``planner`` network with the ``td`` loss only)."""
     seed: int = 0
     """Seeds torch, the numpy generator and the training maps (`steerable.seeding`)."""
 
@@ -305,6 +308,10 @@ class MapsConfig:
         for name in (*positive, "subgoals_per_step", "inverse_hidden", "updates_per_episode"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be 1 or more, got {getattr(self, name)}")
+        if self.moves not in (4, 8) or isinstance(self.moves, bool):
+            raise InputError(f"moves are 4 or 8, got {self.moves}")
+        if self.moves == 8 and (self.network != "planner" or self.loss != "td"):
+            raise InputError("8 moves are learned by the planner network with the td loss")
         if self.inverse_updates < 0 or self.seed < 0:
             raise InputError(f"inverse_updates and seed must be 0 or more, got {self.inverse_updates}, {self.seed}")
         for name, low, high in (("walk_factor", 0.0, 100.0), ("learning_rate", 0.0, 1.0)):

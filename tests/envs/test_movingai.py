@@ -323,3 +323,31 @@ def test_one_real_query_read_by_hand():
     assert room.queries[0] == Query(1, "maps/rooms/32room_000.map", 512, 512, (479, 146), (477, 142), 4.82843)
     assert scen_map_path(room) == SHARED / "32room_000.map"
     assert room.tolerance_of(4.82843) == pytest.approx(1e-4)
+
+
+def test_eight_moves_never_cut_a_corner():
+    """A diagonal needs both cells beside it free, even where cutting the corner would be shorter."""
+    grid_map = GridMap.from_rows(
+        [
+            "...",
+            ".#.",
+            "...",
+        ]
+    )
+    down_right, up_left, down_left = 7, 4, 6  # MOVES_8's order: up, down, left, right, then the diagonals
+    assert grid_map.step((0, 0), down_right) == ((0, 0), False)  # [1, 1] is the wall itself
+    assert grid_map.step((1, 0), down_right) == ((1, 0), False)  # [1, 1] beside it: no cutting
+    assert grid_map.step((2, 1), down_left) == ((2, 1), False)
+    assert grid_map.step((2, 2), up_left) == ((2, 2), False)
+    assert grid_map.step((0, 0), 5) == ((0, 0), True)  # up-right off the map: the run ends there
+    open_map = GridMap.open(3, 3)
+    assert open_map.step((1, 1), down_right) == ((2, 2), False)
+    from steerable.envs.astar import shortest_path
+
+    # from the top middle to the bottom middle around the wall: cutting both corners would cost 2 sqrt 2 (2.83);
+    # every diagonal here has the wall beside it, so the path is four straight moves round a side
+    result = shortest_path(~grid_map.wall_mask, (1, 0), (1, 2), moves=8)
+    assert result.cost == 4.0 and len(result.path) == 5
+    for (x, y), (nx, ny) in zip(result.path.tolist(), result.path.tolist()[1:], strict=False):
+        action = [(0, -1), (0, 1), (-1, 0), (1, 0), (-1, -1), (1, -1), (-1, 1), (1, 1)].index((nx - x, ny - y))
+        assert grid_map.step((x, y), action) == ((nx, ny), False)  # every move of the path is legal

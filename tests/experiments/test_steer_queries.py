@@ -88,3 +88,58 @@ def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_
     for row in data["scenarios"]:  # every move legal: one step to a free cell
         for (x, y), (nx, ny) in zip(row["path"], row["path"][1:], strict=False):
             assert abs(nx - x) + abs(ny - y) == 1
+
+
+@needs_shared
+def test_the_eight_move_oracle_walks_the_files_optimal_lengths(cli, tmp_path):
+    from steerable.envs.movingai import read_scen
+
+    out = tmp_path / "q.json"
+    scen_path = SHARED / "den312d-random-1.scen"
+    code, _, _ = cli("evaluate", "--oracle", "--scen", scen_path, "--moves", "8", "--limit", "60", "--json", out)
+    assert code == 0
+    data = json.loads(out.read_text())
+    scen = read_scen(scen_path)
+    assert data["meta"]["moves"] == 8
+    for row, query in zip(data["scenarios"], scen.queries, strict=False):
+        assert row["optimal_cost"] == query.optimal
+        assert abs(row["cost"] - query.optimal) <= scen.tolerance_of(query.optimal)
+
+
+@needs_shared
+@pytest.mark.slow
+def test_an_eight_move_run_steers_a_real_map_at_the_files_optimum(cli, tmp_path):
+    """`train maps --moves 8` (its default 1,500 maps, about 45 s here), then 30 queries of maze-32-32-2: the
+    benchmark's move rules, its optimal lengths."""
+    run = tmp_path / "run8"
+    code, _, _ = cli("train", "maps", "--moves", "8", "--out", run)
+    assert code == 0
+    out = tmp_path / "q.json"
+    code, _, _ = cli("evaluate", run, "--scen", SHARED / "maze-32-32-2-random-1.scen", "--limit", "30", "--json", out)
+    data = json.loads(out.read_text())
+    assert code == 0 and data["meta"]["moves"] == 8
+    assert data["summary"]["success_rate"] >= 0.95 and data["summary"]["mean_optimal_ratio"] <= 1.05
+    from steerable.envs.maps import MOVES_8, GridMap
+
+    grid_map = GridMap.from_file(SHARED / "maze-32-32-2.map")
+    for row in data["scenarios"]:  # every move legal: one of the eight, no corner cut
+        for (x, y), (nx, ny) in zip(row["path"], row["path"][1:], strict=False):
+            assert grid_map.step((x, y), MOVES_8.index((nx - x, ny - y))) == ((nx, ny), False)
+
+
+def test_moves_are_the_runs_or_the_oracles(cli_exit_2, small_maps_run, tmp_path):
+    (tmp_path / "pocket.map").write_text(POCKET_MAP)
+    scen = tmp_path / "pocket.scen"
+    scen.write_text(POCKET_SCEN)
+    cli_exit_2(["evaluate", str(small_maps_run), "--scen", str(scen), "--moves", "8"], "moves it learned")
+    cli_exit_2(["evaluate", "--oracle", "--scenarios", "grid-26", "--moves", "8"], "are for --scen")
+    cli_exit_2(["train", "grid", "--out", str(tmp_path / "g"), "--moves", "8"], "--moves is for train maps")
+    cli_exit_2(
+        ["train", "maps", "--out", str(tmp_path / "m"), "--moves", "8", "--config", str(_sil(tmp_path))], "td loss"
+    )
+
+
+def _sil(tmp_path):
+    path = tmp_path / "sil.json"
+    path.write_text('{"loss": "sil"}')
+    return path

@@ -34,3 +34,19 @@ def test_planning_with_the_true_move_model_is_bfs():
     bfs = distance_field(grid_map, goal)
     free = ~grid_map.wall_mask
     assert np.array_equal(-values[0].numpy()[free], bfs[free].astype(np.float32))
+
+
+def test_the_true_eight_move_model_forbids_cutting_corners():
+    import torch
+
+    from steerable.subgoals.maps_net import true_moves
+
+    walls = torch.tensor([[[0, 0, 0], [0, 1, 0], [0, 0, 0]]], dtype=torch.bool)  # one wall in the middle
+    leaves = true_moves(walls, 8)[0]
+    up_left, up_right, down_left, down_right = 4, 5, 6, 7
+    assert not leaves[down_right, 0, 0] and not leaves[down_left, 0, 2]  # into the wall's corners: cut
+    assert not leaves[down_right, 0, 1] and not leaves[up_left, 2, 2]  # beside the wall: cut
+    assert leaves[up_left, 0, 0] and leaves[up_right, 0, 2]  # off the map: leaves (the run ends)
+    assert not leaves[down_right, 1, 0]  # [0, 1] to [1, 2]: the wall beside it
+    assert not leaves[up_right, 2, 0] and leaves[down_right, 2, 0]  # [0, 2]: into the wall; off the map
+    assert (true_moves(walls, 8)[:, :4] == true_moves(walls, 4)).all()  # the straight four as before

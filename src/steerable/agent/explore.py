@@ -24,14 +24,17 @@ class Walk:
     """(H, W) visit counts."""
 
 
-def novelty_walk(grid_map: GridMap, steps: int, rng: np.random.Generator, epsilon: float) -> Walk:
-    """A novelty-seeking walk. Each move is scored by the visits of the cell it led to last time (a move never
-    tried scores 0, one that stayed put or left the map scores high), and the least-scored is taken, ties at
-    random; ``epsilon`` of the moves are drawn at random. The walk only remembers what it saw: no map."""
+def novelty_walk(
+    grid_map: GridMap, steps: int, rng: np.random.Generator, epsilon: float, *, num_moves: int = 4
+) -> Walk:
+    """A novelty-seeking walk over ``num_moves`` moves (4, or the 8 of `MOVES_8`). Each move is scored by the
+    visits of the cell it led to last time (a move never tried scores 0, one that stayed put or left the map
+    scores high), and the least-scored is taken, ties at random; ``epsilon`` of the moves are drawn at random.
+    The walk only remembers what it saw: no map."""
     free = grid_map.free_cells
     pos = free[int(rng.integers(len(free)))]
     width = grid_map.width
-    outcome = np.full((grid_map.height * width, 4), -1, dtype=np.int64)  # cell a move led to; -1 untried
+    outcome = np.full((grid_map.height * width, num_moves), -1, dtype=np.int64)  # cell a move led to; -1 untried
     visits = np.zeros((grid_map.height, grid_map.width), dtype=np.int64)
     flat = visits.reshape(-1)
     visits[pos[1], pos[0]] += 1
@@ -41,7 +44,7 @@ def novelty_walk(grid_map: GridMap, steps: int, rng: np.random.Generator, epsilo
     for t in range(steps):
         cell = pos[1] * width + pos[0]
         if rng.random() < epsilon:
-            action = int(rng.integers(4))
+            action = int(rng.integers(num_moves))
         else:
             led = outcome[cell]
             score = np.where(led < 0, 0, np.where(led == cell, stuck, flat[np.maximum(led, 0)]))

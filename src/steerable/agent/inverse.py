@@ -112,8 +112,8 @@ class CrossMapInverseLearner:
     """The inverse module on positions in cells across maps, trained online on every real move of each map's
     walk (a tenth held out); it names the actions of reversed moves (`steerable.subgoals.transitions`)."""
 
-    def __init__(self, hidden: int, learning_rate: float = 3e-3) -> None:
-        self.net = InverseModule(2, hidden, diff_scale=float(MAX_SIDE))
+    def __init__(self, hidden: int, learning_rate: float = 3e-3, *, num_moves: int = 4) -> None:
+        self.net = InverseModule(2, hidden, diff_scale=float(MAX_SIDE), num_actions=num_moves)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=learning_rate)
         self.train_rows: list[np.ndarray] = []
         self.holdout: list[np.ndarray] = []

@@ -103,9 +103,11 @@ class InverseModule(nn.Module):
 
     diff_scale: torch.Tensor
 
-    def __init__(self, obs_dim: int, hidden: int, diff_scale: float = 1.0, *, pair: bool = False) -> None:
+    def __init__(
+        self, obs_dim: int, hidden: int, diff_scale: float = 1.0, *, pair: bool = False, num_actions: int = NUM_ACTIONS
+    ) -> None:
         super().__init__()
-        self.net = mlp([2 * obs_dim, hidden, hidden, NUM_ACTIONS])
+        self.net = mlp([2 * obs_dim, hidden, hidden, num_actions])
         self.register_buffer("diff_scale", torch.tensor(float(diff_scale)))
         self.pair = pair
 

@@ -33,6 +33,8 @@ def train_command(args: argparse.Namespace) -> int:
     from steerable.training.loop import train
     from steerable.training.runs import refuse_taken_run_dir, save_run
 
+    if args.moves:
+        raise InputError(f"train {args.task}: --moves is for train maps (the paper's tasks have four)")
     config = load_config(args.config, task=args.task) if args.config else default_config(args.task)
     overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
     config = config.replace(**overrides) if overrides else config
@@ -64,7 +66,9 @@ def _train_maps(args: argparse.Namespace) -> int:
     if args.map:
         raise InputError("train maps: trains on generated maps; --map is for grid and keydoor")
     data = read_settings_file(Path(args.config)) if args.config else {}
-    overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
+    overrides = {
+        k: v for k, v in (("episodes", args.episodes), ("seed", args.seed), ("moves", args.moves)) if v is not None
+    }
     config = maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
     refuse_taken_run_dir(args.out)  # before training, not after
     with ProgressBar(config.episodes, "train maps", shown="coverage", shown_as="coverage") as bar:
@@ -117,10 +121,14 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if args.scen:
         if args.order:
             raise InputError("evaluate: --order is for --scenarios; a .scen query has no sub-goals to order")
-        report = steer_queries(args.scen, run=run, controller=controller, map_file=args.map, limit=args.limit)
+        if args.moves and run is not None:
+            raise InputError("evaluate: a run steers with the moves it learned; --moves is for --oracle")
+        report = steer_queries(
+            args.scen, run=run, controller=controller, map_file=args.map, limit=args.limit, moves=args.moves or 4
+        )
     else:
-        if args.limit:
-            raise InputError("evaluate: --limit is for --scen")
+        if args.limit or args.moves:
+            raise InputError("evaluate: --limit and --moves are for --scen")
         report = steer_scenarios(
             args.scenarios,
             run=run,

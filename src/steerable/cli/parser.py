@@ -100,6 +100,12 @@ def add_train_parser(sub: Subparsers) -> None:
     )
     tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
     tr.add_argument(
+        "--moves",
+        type=int,
+        choices=[4, 8],
+        help="maps: 4 (the paper's, default) or 8, the Moving AI benchmark's (diagonal sqrt 2, no corner cutting)",
+    )
+    tr.add_argument(
         "--config",
         metavar="FILE",
         help="JSON or TOML file with any of the task's settings (TrainConfig's or MapsConfig's, listed below)",
@@ -126,6 +132,12 @@ def add_evaluate_parser(sub: Subparsers) -> None:
         "one it names, beside it)",
     )
     ev.add_argument("--limit", type=_int_at_least(1), metavar="N", help="with --scen: the first N queries only")
+    ev.add_argument(
+        "--moves",
+        type=int,
+        choices=[4, 8],
+        help="with --oracle --scen: the oracle's moves (default 4; 8: the benchmark's); a run steers with its own",
+    )
     ev.add_argument(
         "--map",
         metavar="FILE",

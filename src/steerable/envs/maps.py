@@ -168,15 +168,18 @@ class GridMap:
         return (self.width, self.height, self.walls) == (other.width, other.height, other.walls)
 
     def step(self, pos: Pos, action: int) -> tuple[Pos, bool]:
-        """One move: returns ``(next_pos, left_grid)``.
+        """One move of `MOVES_8` (0-3 are the four of `MOVES`): returns ``(next_pos, left_grid)``.
 
-        A move off the grid returns the old position with ``left_grid=True``; a move into a wall stays put.
+        A move off the grid returns the old position with ``left_grid=True``; a move into a wall stays put, and
+        so does a diagonal that would cut a corner (a wall beside it).
         """
-        dx, dy = MOVES[action]
+        dx, dy = MOVES_8[action]
         nxt = (pos[0] + dx, pos[1] + dy)
         if not self.in_bounds(nxt):
             return pos, True
         if nxt in self.walls:
+            return pos, False
+        if dx and dy and ((pos[0] + dx, pos[1]) in self.walls or (pos[0], pos[1] + dy) in self.walls):
             return pos, False
         return nxt, False
 

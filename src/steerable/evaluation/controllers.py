@@ -6,17 +6,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
 import torch
 
 from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
+from steerable.envs.astar import distance_field as octile_distance_field
 from steerable.envs.astar import shortest_path_over
 from steerable.envs.distances import next_action
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.keydoor import Stage
-from steerable.envs.maps import MOVES, Actions, GridMap, Pos
+from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos, move_cost, moves_of
 from steerable.errors import InputError
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet, patch_q
 
@@ -31,12 +33,30 @@ class Controller(Protocol):
 
 @dataclass(frozen=True)
 class OracleController:
-    """Follows a BFS shortest path to the given goal: the physical limit every learned controller is held to."""
+    """Follows a shortest path to the given goal: the physical limit every learned controller is held to. With
+    4 moves BFS's (`steerable.envs.distances.next_action`); with the benchmark's 8, the first move of `MOVES_8`
+    that descends the goal's compiled Dijkstra field by its own cost."""
 
     grid_map: GridMap
+    num_moves: int = 4
 
     def act(self, position: Pos, goal: Pos) -> int:
-        return next_action(self.grid_map, position, goal)
+        if self.num_moves == 4:
+            return next_action(self.grid_map, position, goal)
+        field = _octile_field(self.grid_map, goal)
+        here = field[position[1], position[0]]
+        if not np.isfinite(here):
+            raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
+        for action in range(len(MOVES_8)):
+            nxt, left = self.grid_map.step(position, action)
+            if not left and nxt != position and abs(field[nxt[1], nxt[0]] + move_cost(action) - here) < 1e-9:
+                return action
+        return int(Actions.UP)  # at the goal
+
+
+@lru_cache(maxsize=64)
+def _octile_field(grid_map: GridMap, goal: Pos) -> np.ndarray:
+    return octile_distance_field(~grid_map.wall_mask, goal, moves=8)
 
 
 @dataclass
@@ -162,6 +182,7 @@ class MapController:
         check_map_size(self.grid_map, self.planner if isinstance(self.net, MapsSubgoalNet) else "value_iteration")
         self._walls = self.grid_map.wall_mask
         self._model: np.ndarray | None = None
+        self.num_moves = self.net.num_moves if isinstance(self.net, MapsSubgoalNet) else 4
 
     @property
     def model(self) -> np.ndarray:
@@ -187,7 +208,7 @@ class MapController:
         if i is None or i + 1 >= len(plan.path):
             return int(Actions.UP)  # at the goal, or no believed path: nothing to follow
         (x, y), (nx, ny) = plan.path[i], plan.path[i + 1]
-        return MOVES.index((nx - x, ny - y))
+        return moves_of(self.num_moves).index((nx - x, ny - y))
 
     def q_map(self, goal: Pos) -> np.ndarray:
         """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""

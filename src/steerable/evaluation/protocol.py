@@ -12,15 +12,16 @@ pockets) is not steered: its result says so (`ScenarioResult.reason`), it is no 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from steerable.envs.distances import distance, regions
 from steerable.envs.keydoor import Stage
-from steerable.envs.maps import GridMap, Pos
+from steerable.envs.maps import DIAGONAL_COST, GridMap, Pos
 from steerable.evaluation.controllers import Controller, OracleController, StageControllers
 from steerable.evaluation.planning import Order, optimal_order, tour_steps
 from steerable.evaluation.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
@@ -215,11 +216,31 @@ def run_scenario(
             reason=unanswered,
         )
     walk = _steer(controller, scenario, grid_map, order, budget_per_subgoal)
-    # The physical limit through the same order: the BFS oracle under the same protocol, with a budget no
-    # shortest path can exhaust (so it also counts pending sub-goals it happens to pass).
-    limit = _steer(OracleController(grid_map), scenario, grid_map, order, grid_map.width * grid_map.height)
+    # The physical limit through the same order: the oracle under the same protocol, with the controller's
+    # moves and a budget no shortest path can exhaust (so it also counts pending sub-goals it happens to pass).
+    num_moves = getattr(controller, "num_moves", 4)
+    oracle = OracleController(grid_map, num_moves)
+    limit = _steer(oracle, scenario, grid_map, order, grid_map.width * grid_map.height)
     best = [scenario.subgoals[i] for i in optimal_order(grid_map, scenario.start, scenario.subgoals, scenario.target)]
-    return _result(scenario, walk, limit, tour_steps(grid_map, scenario.start, best, scenario.target), visit_counts)
+    result = _result(scenario, walk, limit, tour_steps(grid_map, scenario.start, best, scenario.target), visit_counts)
+    if num_moves == 4:
+        return result
+    # Moves differ in cost: the ratio is of costs (orders of sub-goals are still chosen by BFS distance)
+    cost, optimal = path_cost(walk.path), path_cost(limit.path)
+    return replace(result, cost=cost, optimal_cost=optimal, optimal_ratio=_ratio(cost, optimal))
+
+
+def path_cost(path: Sequence[Pos]) -> float:
+    """Every move's cost along ``path`` added: 1 straight, sqrt 2 diagonal (staying put costs nothing here:
+    the protocol counts steps for that)."""
+    straight = diagonal = 0
+    for (x, y), (nx, ny) in itertools.pairwise(path):
+        if (nx, ny) != (x, y):
+            if nx != x and ny != y:
+                diagonal += 1
+            else:
+                straight += 1
+    return straight + diagonal * DIAGONAL_COST
 
 
 def no_path(grid_map: GridMap, scenario: Scenario) -> str | None:
@@ -261,8 +282,8 @@ def _result(
     )
 
 
-def _ratio(steps: int, optimal_steps: int) -> float:
-    """Steps over the physical limit; a scenario with nothing to walk (0 optimal steps) counts steps + 1."""
+def _ratio(steps: float, optimal_steps: float) -> float:
+    """Steps (or costs) over the physical limit; a scenario with nothing to walk (0 optimal) counts steps + 1."""
     return steps / optimal_steps if optimal_steps else float(steps + 1)
 
 

@@ -140,13 +140,15 @@ def steer_queries(
     controller: str = "subgoal",
     map_file: str | Path | None = None,
     limit: int | None = None,
+    moves: int = 4,
 ) -> EvalReport:
     """Steer every query of a Moving AI ``.scen`` file, in the file's order (the first ``limit``), each a
     scenario from start to goal with no sub-goals, on ``map_file`` or the map the file names (found beside it).
 
-    Each row keeps its path and adds ``cost`` (every move's cost), ``optimal_cost`` (BFS for the four moves of
-    today's runs; the file's length is for eight) and ``optimal_ratio`` = cost / optimal_cost. A query no path
-    answers is no success with ``optimal_cost`` null and its reason."""
+    Each row keeps its path and adds ``cost`` (every move's cost), ``optimal_cost`` (with the benchmark's 8
+    moves the file's length, with 4 BFS's) and ``optimal_ratio`` = cost / optimal_cost. A run steers with its
+    own moves; the oracle with ``moves``. A query no path answers is no success with ``optimal_cost`` null and
+    its reason."""
     from steerable.envs.movingai import check_queries_fit, read_scen, scen_map_path
     from steerable.evaluation.scenarios import Scenario, ScenarioSet
 
@@ -167,19 +169,29 @@ def steer_queries(
     scenarios = tuple(Scenario(f"line-{scen.line_of(i)}", q.start, (), q.goal) for i, q in enumerate(queries))
     budget = run.default_budget(grid_map) if run is not None else max(DEFAULT_BUDGET, len(grid_map.free_cells))
     scenario_set = ScenarioSet(scenarios, grid_map, Order.GIVEN, budget, source=str(scen_file))
-    steerer = run.controller(controller, grid_map) if run is not None else OracleController(grid_map)
+    if moves not in (4, 8):
+        raise InputError(f"moves are 4 or 8, got {moves}")
+    steerer = run.controller(controller, grid_map) if run is not None else OracleController(grid_map, moves)
+    num_moves = getattr(steerer, "num_moves", 4)
     report = evaluate(steerer, scenario_set, controller_name=controller)
-    rows = [
-        replace(
-            r,
-            cost=float(r.steps),
-            optimal_cost=None if r.optimal_steps is None else float(r.optimal_steps),
-            optimal_ratio=None if r.optimal_steps is None else _cost_ratio(r.steps, r.optimal_steps),
-        )
-        for r in report.scenarios
-    ]
-    return replace(report, scenarios=rows, meta={"moves": 4, "map": grid_map.describe(), "queries": len(rows)})
+    rows = []
+    for query, r in zip(queries, report.scenarios, strict=True):
+        if r.optimal_steps is None:  # no path
+            rows.append(replace(r, cost=float(r.steps), optimal_cost=None, optimal_ratio=None))
+            continue
+        cost = float(r.steps) if num_moves == 4 else float(r.cost or 0.0)
+        optimal = float(r.optimal_steps) if num_moves == 4 else query.optimal
+        rows.append(replace(r, cost=cost, optimal_cost=optimal, optimal_ratio=_cost_ratio(cost, optimal)))
+    summary = replace(report.summary, mean_optimal_ratio=_mean([r.optimal_ratio for r in rows if r.success]))
+    meta = {"moves": num_moves, "map": grid_map.describe(), "queries": len(rows)}
+    return replace(report, scenarios=rows, summary=summary, meta=meta)
+
+
+def _mean(values: list[float | None]) -> float | None:
+    known = [v for v in values if v is not None]
+    return sum(known) / len(known) if known else None
 
 
 def _cost_ratio(cost: float, optimal: float) -> float:
+    """Cost over the optimum (a query from a cell to itself: cost + 1, as `protocol._ratio`)."""
     return cost / optimal if optimal else float(cost + 1)

@@ -17,7 +17,7 @@ from torch import nn
 from torch.nn import functional
 
 from steerable.envs.generate import MAX_SIDE
-from steerable.envs.maps import MOVES
+from steerable.envs.maps import move_cost, moves_of
 
 NUM_ACTIONS = 4
 
@@ -30,33 +30,38 @@ def map_planes(walls: torch.Tensor, pad: int = 1) -> torch.Tensor:
     return torch.stack([wall, outside], dim=1)
 
 
-def neighbour_values(values: torch.Tensor, floor: float) -> torch.Tensor:
-    """Values (B, H, W) of the cell each move leads to (B, 4, H, W); ``floor`` beyond the map's edge."""
+def neighbour_values(values: torch.Tensor, floor: float, num_moves: int = 4) -> torch.Tensor:
+    """Values (B, H, W) of the cell each of ``num_moves`` moves leads to (B, M, H, W); ``floor`` beyond the edge."""
     padded = functional.pad(values, (1, 1, 1, 1), value=floor)
     height, width = values.shape[1:]
-    return torch.stack([padded[:, 1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width] for dx, dy in MOVES], dim=1)
+    offsets = moves_of(num_moves)
+    return torch.stack([padded[:, 1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width] for dx, dy in offsets], dim=1)
 
 
 class MapsSubgoalNet(nn.Module):
     """Q(s, a; g, map) by value iteration over a learned local move model (see the module's doc)."""
 
-    def __init__(self, hidden: int = 16) -> None:
+    def __init__(self, hidden: int = 16, num_moves: int = NUM_ACTIONS) -> None:
         super().__init__()
+        self.num_moves = num_moves
+        """4 (`MOVES`) or the benchmark's 8 (`MOVES_8`: diagonals cost sqrt 2 and may not cut a corner)."""
         self.model = nn.Sequential(
             nn.Conv2d(2, hidden, 3),
             nn.ReLU(),
             nn.Conv2d(hidden, hidden, 1),
             nn.ReLU(),
-            nn.Conv2d(hidden, NUM_ACTIONS, 1),
+            nn.Conv2d(hidden, num_moves, 1),
         )
+        self.step_costs = torch.tensor([move_cost(a) for a in range(num_moves)]).view(1, num_moves, 1, 1)
+        """Each move's cost (1, M, 1, 1): 1, or sqrt 2 for a diagonal (not weights: not in the checkpoint)."""
 
     def move_logits(self, walls: torch.Tensor) -> torch.Tensor:
-        """Logits (B, 4, H, W) that each move leaves its cell (rather than bumping into a wall)."""
+        """Logits (B, M, H, W) that each move leaves its cell (rather than bumping into a wall)."""
         return self.model(map_planes(walls))
 
     def believed_moves(self, walls: np.ndarray, *, band: int = 256) -> np.ndarray:
-        """The move model on one map (H, W): which of the four moves the network believes leave each cell
-        (4, H, W) bool, thresholded as `plan` does. Computed once per map, in bands of ``band`` rows (the model
+        """The move model on one map (H, W): which of its moves the network believes leave each cell
+        (M, H, W) bool, thresholded as `plan` does. Computed once per map, in bands of ``band`` rows (the model
         reads a 3 x 3 patch, so bands meet exactly), so a 2048 x 2048 map needs no more than a band's
         activations."""
         planes = map_planes(torch.from_numpy(np.ascontiguousarray(walls))[None])
@@ -82,8 +87,11 @@ class MapsSubgoalNet(nn.Module):
         return -2.0 * walls.shape[1] * walls.shape[2]
 
     def q_values(self, moves: torch.Tensor, values: torch.Tensor, floor: float) -> torch.Tensor:
-        """One Bellman backup: Q (B, 4, H, W) from move probabilities and the values (B, H, W)."""
-        return -1.0 + moves * neighbour_values(values, floor) + (1.0 - moves) * values.unsqueeze(1)
+        """One Bellman backup: Q (B, M, H, W) from move probabilities and the values (B, H, W); a move costs 1,
+        a diagonal sqrt 2."""
+        step = -1.0 if self.num_moves == 4 else -self.step_costs
+        # added in this order (float addition does not associate: a tie in Q must break as it always did)
+        return step + moves * neighbour_values(values, floor, self.num_moves) + (1.0 - moves) * values.unsqueeze(1)
 
     def plan(
         self,
@@ -158,17 +166,23 @@ class PatchNet(nn.Module):
         return self.net(features)
 
 
-def true_moves(walls: torch.Tensor) -> torch.Tensor:
-    """Whether each move leaves its cell (B, 4, H, W), from the walls themselves: what `MapsSubgoalNet.move_logits`
-    learns. Off the map counts as leaving (the run ends there)."""
-    return neighbour_values(walls.float(), floor=0.0) < 0.5  # the cell a move points at is no wall
+def true_moves(walls: torch.Tensor, num_moves: int = 4) -> torch.Tensor:
+    """Whether each move leaves its cell (B, M, H, W), from the walls themselves: what `MapsSubgoalNet.move_logits`
+    learns. Off the map counts as leaving (the run ends there); a diagonal needs both cells beside it free."""
+    leaves = neighbour_values(walls.float(), 0.0, num_moves) < 0.5  # the cell a move points at is no wall
+    if num_moves == 8:
+        offsets = moves_of(8)
+        for a, (dx, dy) in enumerate(offsets[4:], start=4):
+            beside = (offsets.index((dx, 0)), offsets.index((0, dy)))
+            leaves[:, a] &= leaves[:, beside[0]] & leaves[:, beside[1]]  # no corner cutting
+    return leaves
 
 
 def move_model_errors(net: MapsSubgoalNet, walls: torch.Tensor) -> dict[str, int]:
     """Moves from free cells the network's model gets wrong, split by what the move really does."""
     with torch.no_grad():
         believed = net.move_logits(walls) > 0
-    truth = true_moves(walls)
+    truth = true_moves(walls, net.num_moves)
     free = ~walls.bool().unsqueeze(1).expand_as(truth)
     wrong = believed != truth
     return {

@@ -67,10 +67,12 @@ def train_maps(config: MapsConfig, *, progress: ProgressFn | None = None) -> Tra
     """Train the map-conditioned sub-goal network (and the inverse module) on ``config.episodes`` maps."""
     rng = seed_everything(config.seed)
     torch.manual_seed(derive_seed(config.seed, "maps-net"))
-    net: MapsSubgoalNet | PatchNet = MapsSubgoalNet(config.hidden) if config.network == "planner" else PatchNet()
+    net: MapsSubgoalNet | PatchNet = (
+        MapsSubgoalNet(config.hidden, config.moves) if config.network == "planner" else PatchNet()
+    )
     target = copy.deepcopy(net)
     optimizer = torch.optim.Adam(net.parameters(), lr=config.learning_rate)
-    inverse = CrossMapInverseLearner(config.inverse_hidden)
+    inverse = CrossMapInverseLearner(config.inverse_hidden, num_moves=config.moves)
     buffer: list[MapSamples] = []
     metrics: list[dict[str, float]] = []
     started = time.perf_counter()
@@ -80,7 +82,9 @@ def train_maps(config: MapsConfig, *, progress: ProgressFn | None = None) -> Tra
     for episode in range(config.episodes):
         grid_map = training_map(config, episode)
         free = len(grid_map.free_cells)
-        walk = novelty_walk(grid_map, int(config.walk_factor * free), rng, config.explore_epsilon)
+        walk = novelty_walk(
+            grid_map, int(config.walk_factor * free), rng, config.explore_epsilon, num_moves=config.moves
+        )
         env_steps += len(walk.rows)
         coverage.append(float((walk.visits > 0).sum()) / free)
         moved = walk.rows[(walk.rows[:, :2] != walk.rows[:, 3:5]).any(1)]
@@ -211,7 +215,8 @@ def _planner_loss(
         return functional.smooth_l1_loss(torch.relu(returns - picked), torch.zeros_like(picked))
     nx, ny = torch.from_numpy(rows[:, 3]), torch.from_numpy(rows[:, 4])
     next_values = values[b, ny, nx]
-    targets = torch.where(torch.from_numpy(off), torch.full_like(next_values, floor), next_values) - 1.0
+    ahead = torch.where(torch.from_numpy(off), torch.full_like(next_values, floor), next_values)
+    targets = ahead - 1.0 if net.num_moves == 4 else ahead - net.step_costs.view(-1)[a]
     return functional.smooth_l1_loss(picked, targets)
 
 

@@ -113,7 +113,7 @@ class MapsRun:
 
 
 def build_net(config: MapsConfig) -> MapsSubgoalNet | PatchNet:
-    return MapsSubgoalNet(config.hidden) if config.network == "planner" else PatchNet()
+    return MapsSubgoalNet(config.hidden, config.moves) if config.network == "planner" else PatchNet()
 
 
 def save_maps_run(result: TrainMapsResult, out: str | Path) -> Path:
@@ -148,7 +148,11 @@ def load_maps_run(path: str | Path) -> MapsRun:
     config = maps_config_from_dict(config_data, source=str(path / CONFIG_FILE))
     net = build_net(config)
     load_module(path / "subgoal.safetensors", "subgoal", net)
-    load_module(path / "inverse.safetensors", "inverse", CrossMapInverseLearner(config.inverse_hidden).net)
+    load_module(
+        path / "inverse.safetensors",
+        "inverse",
+        CrossMapInverseLearner(config.inverse_hidden, num_moves=config.moves).net,
+    )
     try:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
