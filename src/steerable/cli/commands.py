@@ -156,6 +156,10 @@ def _runner(args: argparse.Namespace) -> Runner:
 def reproduce_command(args: argparse.Namespace) -> int:
     if args.task == "keydoor":
         return _reproduce_keydoor(args)
+    if args.task == "movingai":
+        from steerable.cli.movingai_command import reproduce_movingai_command
+
+        return reproduce_movingai_command(args)
     if args.trials or args.resume:
         raise InputError(f"reproduce {args.task}: --trials and --resume are for keydoor (this one takes --seeds)")
     if (args.out / "results.json").exists() and not args.force:

@@ -152,8 +152,9 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
     rp.add_argument(
         "task",
-        choices=["grid", "keydoor", "walls", "unseen"],
-        help="the 2D grid, the key-door experiment, walled maps (ours), or steering on maps never seen (ours)",
+        choices=["grid", "keydoor", "walls", "unseen", "movingai"],
+        help="the 2D grid, the key-door experiment, walled maps (ours), steering on maps never seen (ours), or "
+        "the Moving AI benchmark's real maps (ours)",
     )
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
@@ -168,6 +169,9 @@ def add_reproduce_parser(sub: Subparsers) -> None:
         "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
     )
     rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
+    rp.add_argument(
+        "--maps", metavar="DIR", help="movingai: the folder of .map and .scen files (default ../shared/maps/movingai)"
+    )
     rp.add_argument(
         "--config",
         type=Path,

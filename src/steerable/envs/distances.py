@@ -7,13 +7,12 @@ right), that brings the agent one step closer to the goal.
 
 from __future__ import annotations
 
-from collections import deque
 from functools import lru_cache
 
 import numba
 import numpy as np
 
-from steerable.envs.maps import MOVES, Actions, GridMap, Pos
+from steerable.envs.maps import Actions, GridMap, Pos
 from steerable.envs.vector import tabulate
 from steerable.errors import InputError
 
@@ -96,28 +95,37 @@ def regions(grid_map: GridMap) -> tuple[np.ndarray, np.ndarray]:
     """The map's joined regions: labels (H, W) int64, ``-1`` on walls, regions numbered in the order of their
     first cell row by row; and each region's size. Real maps have pockets no path joins. With 8 moves and no
     corner cutting the regions are the same (a diagonal move needs both straight ones free)."""
-    labels = np.full((grid_map.height, grid_map.width), -1, dtype=np.int64)
-    labels[grid_map.wall_mask] = -2  # not yet a region's
-    free = ~grid_map.wall_mask
-    sizes: list[int] = []
-    for y, x in np.argwhere(free):
-        if labels[y, x] != -1:
-            continue
-        label, size = len(sizes), 1
-        labels[y, x] = label
-        queue = deque([(int(x), int(y))])
-        while queue:
-            cx, cy = queue.popleft()
-            for dx, dy in MOVES:
-                nx, ny = cx + dx, cy + dy
-                if 0 <= nx < grid_map.width and 0 <= ny < grid_map.height and labels[ny, nx] == -1:
-                    labels[ny, nx] = label
-                    size += 1
-                    queue.append((nx, ny))
-        sizes.append(size)
-    labels[labels == -2] = -1
+    labels, sizes, count = _flood(grid_map.wall_mask)
     labels.setflags(write=False)
-    return labels, np.array(sizes, dtype=np.int64)
+    return labels, sizes[:count].copy()
+
+
+@numba.njit(cache=True)
+def _flood(walls: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:  # pragma: no cover  (compiled)
+    """Region labels (-1 on walls) by one BFS per region over the four moves, regions numbered row by row."""
+    height, width = walls.shape
+    labels = np.full((height, width), -1, dtype=np.int64)
+    sizes = np.zeros(height * width, dtype=np.int64)
+    queue = np.empty(height * width, dtype=np.int64)
+    count = 0
+    for start in range(height * width):
+        sy, sx = divmod(start, width)
+        if walls[sy, sx] or labels[sy, sx] != -1:
+            continue
+        labels[sy, sx] = count
+        queue[0], head, tail = start, 0, 1
+        while head < tail:
+            cy, cx = divmod(queue[head], width)
+            head += 1
+            for dx, dy in ((0, -1), (0, 1), (-1, 0), (1, 0)):  # MOVES
+                nx, ny = cx + dx, cy + dy
+                if 0 <= nx < width and 0 <= ny < height and labels[ny, nx] == -1 and not walls[ny, nx]:
+                    labels[ny, nx] = count
+                    queue[tail] = ny * width + nx
+                    tail += 1
+        sizes[count] = tail
+        count += 1
+    return labels, sizes, count
 
 
 def distance(grid_map: GridMap, a: Pos, b: Pos) -> int:
@@ -130,7 +138,11 @@ def next_action(grid_map: GridMap, pos: Pos, goal: Pos) -> int:
 
     At the goal it returns `Actions.UP` by convention; raises `InputError` if the goal is unreachable.
     """
-    field = distance_field(grid_map, goal)
+    return descend(grid_map, distance_field(grid_map, goal), pos, goal)
+
+
+def descend(grid_map: GridMap, field: np.ndarray, pos: Pos, goal: Pos) -> int:
+    """`next_action` on ``goal``'s BFS ``field`` already in hand (an oracle walking many steps to one goal)."""
     here = field[pos[1], pos[0]]
     if here == UNREACHABLE:
         raise InputError(f"{list(goal)} cannot be reached from {list(pos)}")

@@ -6,19 +6,17 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
 import torch
 
 from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
-from steerable.envs.astar import distance_field as octile_distance_field
-from steerable.envs.astar import shortest_path_over
-from steerable.envs.distances import next_action
+from steerable.envs.astar import shortest_path, shortest_path_over
+from steerable.envs.distances import descend, distance_field
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.keydoor import Stage
-from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos, move_cost, moves_of
+from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos, moves_of
 from steerable.errors import InputError
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet, patch_q
 
@@ -31,32 +29,36 @@ class Controller(Protocol):
         ...
 
 
-@dataclass(frozen=True)
+@dataclass
 class OracleController:
     """Follows a shortest path to the given goal: the physical limit every learned controller is held to. With
-    4 moves BFS's (`steerable.envs.distances.next_action`); with the benchmark's 8, the first move of `MOVES_8`
-    that descends the goal's compiled Dijkstra field by its own cost."""
+    4 moves BFS's (`steerable.envs.distances.next_action`); with the benchmark's 8, the path the compiled A*
+    finds on the true walls (`steerable.envs.astar.shortest_path`), planned once per goal and again from off it."""
 
     grid_map: GridMap
     num_moves: int = 4
+    _fields: dict[Pos, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
+    """Each goal's BFS field, looked up once per goal (a map's cache lookup compares maps)."""
+    _paths: dict[Pos, _Plan] = field(default_factory=dict, repr=False, compare=False)
 
     def act(self, position: Pos, goal: Pos) -> int:
         if self.num_moves == 4:
-            return next_action(self.grid_map, position, goal)
-        field = _octile_field(self.grid_map, goal)
-        here = field[position[1], position[0]]
-        if not np.isfinite(here):
-            raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
-        for action in range(len(MOVES_8)):
-            nxt, left = self.grid_map.step(position, action)
-            if not left and nxt != position and abs(field[nxt[1], nxt[0]] + move_cost(action) - here) < 1e-9:
-                return action
-        return int(Actions.UP)  # at the goal
-
-
-@lru_cache(maxsize=64)
-def _octile_field(grid_map: GridMap, goal: Pos) -> np.ndarray:
-    return octile_distance_field(~grid_map.wall_mask, goal, moves=8)
+            known = self._fields.get(goal)
+            if known is None:
+                if len(self._fields) > 64:
+                    self._fields.clear()
+                known = self._fields[goal] = distance_field(self.grid_map, goal)
+            return descend(self.grid_map, known, position, goal)
+        plan = self._paths.get(goal)
+        if plan is None or position not in plan.index:
+            if len(self._paths) > 64:
+                self._paths.clear()
+            found = shortest_path(~self.grid_map.wall_mask, position, goal, moves=8)
+            if not np.isfinite(found.cost):
+                raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
+            path = [(int(x), int(y)) for x, y in found.path]
+            plan = self._paths[goal] = _Plan(path, {cell: i for i, cell in enumerate(path)})
+        return plan.next_move(position, MOVES_8)
 
 
 @dataclass
@@ -141,6 +143,14 @@ class _Plan:
     index: dict[Pos, int]
     """Each cell's place on the path."""
 
+    def next_move(self, position: Pos, moves: Sequence[Pos]) -> int:
+        """The move from ``position`` to the next cell of the path (up at the goal, or with no path)."""
+        i = self.index.get(position)
+        if i is None or i + 1 >= len(self.path):
+            return int(Actions.UP)
+        (x, y), (nx, ny) = self.path[i], self.path[i + 1]
+        return list(moves).index((nx - x, ny - y))
+
 
 STEER_MAX_SIDE = 4096
 """The largest side of a map a train-maps run steers on with its A* planner (a 4096 x 4096 move model is 64 MB)."""
@@ -204,11 +214,7 @@ class MapController:
                 self._paths.clear()
             path = self.planned_path(position, goal)
             plan = self._paths[goal] = _Plan(path, {cell: i for i, cell in enumerate(path)})
-        i = plan.index.get(position)
-        if i is None or i + 1 >= len(plan.path):
-            return int(Actions.UP)  # at the goal, or no believed path: nothing to follow
-        (x, y), (nx, ny) = plan.path[i], plan.path[i + 1]
-        return moves_of(self.num_moves).index((nx - x, ny - y))
+        return plan.next_move(position, moves_of(self.num_moves))  # at the goal, or none believed: up
 
     def q_map(self, goal: Pos) -> np.ndarray:
         """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""

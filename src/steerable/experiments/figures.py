@@ -58,7 +58,7 @@ def format_eval_table(report: EvalReport) -> str:
         lines.append(
             f"{r.name:<{name_width}}  {'yes' if r.success else 'NO':>7}  {r.subgoals_reached:>4}/{r.subgoals_total:<3}"
             f"  {r.steps:>5}  {format_value(r.optimal_steps, 'd'):>7}  {format_value(r.optimal_ratio, '.2f'):>5}"
-            + (f"  {r.reason}" if r.reason else "")
+            + (f"  {r.reason}" if getattr(r, "reason", None) else "")  # key-door results have none
         )
     s = report.summary
     lines.append("-" * len(header))

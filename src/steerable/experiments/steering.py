@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -141,6 +142,7 @@ def steer_queries(
     map_file: str | Path | None = None,
     limit: int | None = None,
     moves: int = 4,
+    select: Sequence[int] | None = None,
 ) -> EvalReport:
     """Steer every query of a Moving AI ``.scen`` file, in the file's order (the first ``limit``), each a
     scenario from start to goal with no sub-goals, on ``map_file`` or the map the file names (found beside it).
@@ -165,9 +167,12 @@ def steer_queries(
     if run is not None:
         grid_map = run.steering_map(map_file or scen_map_path(scen)) or grid_map
     check_queries_fit(scen, grid_map)
-    queries = scen.queries[:limit]
-    scenarios = tuple(Scenario(f"line-{scen.line_of(i)}", q.start, (), q.goal) for i, q in enumerate(queries))
-    budget = run.default_budget(grid_map) if run is not None else max(DEFAULT_BUDGET, len(grid_map.free_cells))
+    picked = list(select) if select is not None else list(range(len(scen.queries)))[:limit]
+    queries = [scen.queries[i] for i in picked]
+    scenarios = tuple(
+        Scenario(f"line-{scen.line_of(i)}", q.start, (), q.goal) for i, q in zip(picked, queries, strict=True)
+    )
+    budget = run.default_budget(grid_map) if run is not None else max(DEFAULT_BUDGET, int((~grid_map.wall_mask).sum()))
     scenario_set = ScenarioSet(scenarios, grid_map, Order.GIVEN, budget, source=str(scen_file))
     if moves not in (4, 8):
         raise InputError(f"moves are 4 or 8, got {moves}")

@@ -163,4 +163,4 @@ def load_maps_run(path: str | Path) -> MapsRun:
 def default_budget(grid_map: GridMap) -> int:
     """The sub-goal budget a train-maps run steers with when none is given: the default 100, or the map's free
     cells when they are more (a leg of a 32 x 32 maze can be 300 steps)."""
-    return max(DEFAULT_BUDGET, len(grid_map.free_cells))
+    return max(DEFAULT_BUDGET, int((~grid_map.wall_mask).sum()))

@@ -1,0 +1,162 @@
+"""`steerable reproduce movingai`: the Moving AI benchmark steered by the map-conditioned method.
+
+Two ``train maps`` runs, one with the paper's 4 moves and one with the benchmark's 8, learn on generated maps
+of 7 to 12 cells a side and never see a benchmark map. Each then steers queries of every ``.scen`` file in
+the folder (spread over the file, its longest bucket included), by A* over the move model it learned. A query
+is optimal when its cost equals the optimum: the file's length to its tolerance with 8 moves, BFS's with 4.
+Every path is checked move by move (`illegal_moves`). Time per query: `steerable evaluate --scen` as a whole
+(the yardstick's walk included), and pyastar2d on the same query (the `bench` extra; 4 moves, the
+problem it solves: its diagonals cut corners).
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.config import MapsConfig
+from steerable.envs.maps import MOVES_8, GridMap
+from steerable.envs.movingai import read_scen, scen_map_path
+from steerable.errors import InputError
+from steerable.experiments.parallel import machine_info
+from steerable.training.maps import train_maps
+from steerable.training.maps_run import MapsRun
+
+FAMILIES = ("game", "street", "maze", "room", "random", "warehouse", "empty")
+FIGURE_MAPS = ("den312d", "Berlin_1_256", "maze-128-128-2")
+
+
+@dataclass(frozen=True)
+class MovingAIBudget:
+    """How much of the benchmark: training maps per run and queries per scenario file."""
+
+    episodes: int
+    queries: int
+
+    @classmethod
+    def of(cls, *, quick: bool) -> MovingAIBudget:
+        return cls(episodes=700, queries=20) if quick else cls(episodes=1500, queries=100)
+
+
+def family_of(map_name: str) -> str:
+    """The benchmark family of a map, from its name."""
+    name = map_name.lower()
+    for prefix, family in (
+        ("berlin", "street"),
+        ("boston", "street"),
+        ("paris", "street"),
+        ("maze", "maze"),
+        ("room", "room"),
+        ("32room", "room"),
+        ("random", "random"),
+        ("warehouse", "warehouse"),
+        ("empty", "empty"),
+    ):
+        if name.startswith(prefix):
+            return family
+    return "game"
+
+
+def spread_queries(count: int, wanted: int) -> list[int]:
+    """``wanted`` query indices spread evenly over a file of ``count`` (sorted by bucket, so the last, the
+    longest bucket's, is always among them)."""
+    return sorted({int(i) for i in np.linspace(0, count - 1, min(wanted, count))})
+
+
+def illegal_moves(grid_map: GridMap, path: list[list[int]], num_moves: int) -> int:
+    """Steps of ``path`` that are not one legal move (of the first ``num_moves`` of `MOVES_8`) to a new cell."""
+    bad = 0
+    for (x, y), (nx, ny) in itertools.pairwise(path):
+        offset = (nx - x, ny - y)
+        if offset == (0, 0):
+            continue  # a bump stays put: legal, and counted in the cost as nothing
+        if offset not in MOVES_8[:num_moves] or grid_map.step((x, y), MOVES_8.index(offset)) != ((nx, ny), False):
+            bad += 1
+    return bad
+
+
+def reproduce_movingai(
+    maps_dir: str | Path, *, budget: MovingAIBudget, log: Callable[[str], None] = lambda line: None
+) -> dict[str, Any]:
+    """Train the two runs, steer every scenario file of ``maps_dir``; returns the ``results.json`` data."""
+    from steerable.experiments.steering import steer_queries
+
+    maps_dir = Path(maps_dir)
+    scens = sorted(maps_dir.glob("*.scen"))
+    if not scens:
+        raise InputError(f"{maps_dir}: no .scen files (the Moving AI maps and their scenario files)")
+    started = time.perf_counter()
+    runs = {}
+    for moves in (8, 4):
+        config = MapsConfig(episodes=budget.episodes, moves=moves, seed=0)
+        result = train_maps(config)
+        runs[moves] = MapsRun(Path(f"<{moves} moves>"), config, result.net, result.summary)
+        log(f"trained {moves} moves on {budget.episodes} maps in {result.summary['train_seconds']:.0f} s")
+    files = []
+    for scen_path in scens:
+        scen = read_scen(scen_path)
+        map_path = scen_map_path(scen)
+        grid_map = GridMap.from_file(map_path)
+        picked = spread_queries(len(scen.queries), budget.queries)
+        entry: dict[str, Any] = {
+            "scen": scen_path.name,
+            "map": map_path.stem,
+            "family": family_of(map_path.stem),
+            "size": [grid_map.width, grid_map.height],
+            "queries": len(picked),
+        }
+        for moves, run in runs.items():
+            began = time.perf_counter()
+            report = steer_queries(scen_path, run=run, select=picked)
+            seconds = time.perf_counter() - began
+            rows = [r.to_json() for r in report.scenarios]
+            entry[f"moves_{moves}"] = {
+                "optimal": sum(_optimal(r, scen.tolerance_of(q.optimal)) for r, q in _with_queries(rows, scen, picked)),
+                "success": sum(r["success"] for r in rows),
+                "illegal_moves": sum(illegal_moves(grid_map, r["path"], moves) for r in rows),
+                "seconds_per_query": seconds / len(rows),
+                "paths": [r["path"] for r in rows[-3:]] if map_path.stem in FIGURE_MAPS else [],
+            }
+        entry["pyastar2d_seconds_per_query"] = _pyastar_seconds(grid_map, [scen.queries[i] for i in picked])
+        files.append(entry)
+        log(
+            f"{scen_path.name}: 8 moves {entry['moves_8']['optimal']}/{len(picked)} optimal, "
+            f"4 moves {entry['moves_4']['optimal']}/{len(picked)}"
+        )
+    return {
+        "experiment": "movingai",
+        "budget": {"episodes": budget.episodes, "queries": budget.queries},
+        "files": files,
+        "train": {str(m): run.summary for m, run in runs.items()},
+        "wall_seconds": time.perf_counter() - started,
+        "machine": machine_info(),
+    }
+
+
+def _with_queries(rows: list[dict[str, Any]], scen: Any, picked: list[int]) -> list[tuple[dict[str, Any], Any]]:
+    return [(row, scen.queries[i]) for row, i in zip(rows, picked, strict=True)]
+
+
+def _optimal(row: dict[str, Any], tolerance: float) -> bool:
+    """Cost equal to the optimum (the file's with 8 moves, to its tolerance; BFS's with 4, exactly)."""
+    if not row["success"] or row.get("optimal_cost") is None:
+        return False
+    return abs(row["cost"] - row["optimal_cost"]) <= tolerance
+
+
+def _pyastar_seconds(grid_map: GridMap, queries: list[Any]) -> float | None:
+    try:
+        import pyastar2d
+    except ImportError:
+        return None
+    weights = np.where(grid_map.wall_mask, np.inf, 1.0).astype(np.float32)
+    began = time.perf_counter()
+    for q in queries:
+        pyastar2d.astar_path(weights, (q.start[1], q.start[0]), (q.goal[1], q.goal[0]), allow_diagonal=False)
+    return (time.perf_counter() - began) / len(queries)
