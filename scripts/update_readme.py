@@ -21,6 +21,7 @@ KEYDOOR_RESULTS = ROOT / "results" / "keydoor" / "results.json"
 KEYDOOR_RND_ONLY = ROOT / "results" / "keydoor-rnd-only" / "results.json"
 WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
 UNSEEN_RESULTS = ROOT / "results" / "unseen" / "results.json"
+MOVINGAI_RESULTS = ROOT / "results" / "movingai" / "results.json"
 BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
 
 
@@ -80,6 +81,8 @@ def headline_block(
     where = f"maps never seen, {ours['scenarios'][0]} scenarios per seed ({unseen['budget']['seeds']} seeds)"
     label = "ours, map-conditioned: value iteration over a learned move model"
     rows.append(f"| {where} | {label} | {cells(mean_of(ours['success_rate']), mean_of(ours['mean_optimal_ratio']))} |")
+    if MOVINGAI_RESULTS.is_file():
+        rows.extend(movingai_rows(json.loads(MOVINGAI_RESULTS.read_text())))
     head = [
         "| experiment | sub-goal network | success | steps/optimal |",
         "|---|---|---|---|",
@@ -90,6 +93,28 @@ def headline_block(
         "paper's own claims are in the reports."
     )
     return "\n".join([*head, *rows, "", note])
+
+
+def movingai_rows(results: dict[str, Any]) -> list[str]:
+    """The headline's rows of the Moving AI reproduction: per move set, steered and at the optimum."""
+    from steerable.experiments.movingai_report import overall
+
+    total = overall(results)
+    files = results["files"]
+    rows = []
+    for moves in (8, 4):
+        steered = sum(f[f"moves_{moves}"]["success"] for f in files) / total["queries"]
+        where = f"Moving AI benchmark, {len(files)} real maps, {total['queries']:,} queries, {moves} moves"
+        label = "ours, map-conditioned: A* over its learned move model"
+        rows.append(f"| {where} | {label} | {steered:.1%} | cost at the optimum on {total[f'optimal_{moves}']:.1%} |")
+    return rows
+
+
+def movingai_block(results: dict[str, Any] | None = None) -> str:
+    """docs/results.md's table of the Moving AI reproduction, per family."""
+    from steerable.experiments.movingai_report import movingai_markdown
+
+    return movingai_markdown(_load(MOVINGAI_RESULTS, results))
 
 
 def keydoor_exploration_block(results: dict[str, Any] | None = None, rnd_only: dict[str, Any] | None = None) -> str:
@@ -137,6 +162,7 @@ BLOCKS = {
     "keydoor-exploration": keydoor_exploration_block,
     "oracle": oracle_block,
     "keydoor-stages": keydoor_stages_block,
+    "movingai": movingai_block,
 }
 
 

@@ -271,3 +271,15 @@ def test_the_shipped_sweep_example_report_is_its_spec_run_whole():
     assert results["spec"]["grid"] == spec.to_json()["grid"] and results["spec"]["map"] == spec.to_json()["map"]
     assert len(results["trials"]) == len(spec.settings()) * len(spec.seeds) == 20
     assert sweep_markdown(results) in (folder / "report.md").read_text()
+
+
+def test_committed_movingai_results_match_their_report():
+    import json
+
+    from steerable.experiments.movingai_report import movingai_markdown, overall
+
+    results = json.loads((ROOT / "results" / "movingai" / "results.json").read_text())
+    report = (ROOT / "results" / "movingai" / "report.md").read_text()
+    assert movingai_markdown(results) in report
+    assert f"All {overall(results)['queries']} queries" in report
+    assert (ROOT / "results" / "movingai" / "figures" / "movingai_paths.png").is_file()

@@ -93,3 +93,21 @@ def test_the_agent_acts_on_its_learned_move_model_not_the_walls(trained):
     assert any(grid_map.wall_mask[y, x] for x, y in corrupt_path)  # it plans through walls it cannot see
     assert corrupt_path != honest_path and len(corrupt_path) - 1 == 30  # Manhattan: it believes the map open
     assert np.array_equal(grid_map.wall_mask, generate_map("rooms", 16, 16, 1).wall_mask)
+
+
+def test_a_bump_corrects_the_belief_and_the_agent_goes_round(trained):
+    """A model that takes a wall for open plans through it; the bump tells the agent, which plans again."""
+    import copy
+
+    from steerable.envs.maps import GridMap
+    from steerable.evaluation.scenarios import Scenario, ScenarioSet
+
+    grid_map = GridMap.from_rows([".....", ".###.", "....."])
+    controller = MapController(copy.deepcopy(trained.net), grid_map)
+    model = controller.model
+    model[1, 0, 2] = True  # believe the move down from [2, 0] into the wall [2, 1] open
+    assert controller.planned_path((2, 0), (2, 2))[1] == (2, 1)  # through the wall it cannot see
+    scenario_set = ScenarioSet((Scenario("through", (2, 0), (), (2, 2)),), grid_map, budget_per_subgoal=30)
+    result = evaluate(controller, scenario_set).scenarios[0]
+    assert result.success and not model[1, 0, 2]  # it felt the wall, and believes it now
+    assert result.steps == 1 + 6  # one bump, then round the wall: 2 + 2 + 2 moves

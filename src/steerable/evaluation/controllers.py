@@ -192,6 +192,8 @@ class MapController:
         check_map_size(self.grid_map, self.planner if isinstance(self.net, MapsSubgoalNet) else "value_iteration")
         self._walls = self.grid_map.wall_mask
         self._model: np.ndarray | None = None
+        self._last: tuple[Pos, int, Pos] | None = None
+        """The position, move and goal of the last step along a path, to tell a bump."""
         self.num_moves = self.net.num_moves if isinstance(self.net, MapsSubgoalNet) else 4
 
     @property
@@ -208,8 +210,20 @@ class MapController:
         return [(int(x), int(y)) for x, y in result.path]
 
     def _next_move(self, position: Pos, goal: Pos) -> int:
+        if self._last is not None and self._last[0] == position and self._last[2] == goal:
+            # the last move, towards the same goal, left the agent where it stood: it bumped into a wall its model
+            # took for open, and it believes the bump from now on (a move off the map would have ended the run)
+            self.model[self._last[1], position[1], position[0]] = False
+            self._paths.clear()
+        action = self._follow(position, goal)
         plan = self._paths.get(goal)
-        if plan is None or position not in plan.index:  # a new goal, or off the path (a bump): plan again
+        moving = plan is not None and position in plan.index and plan.index[position] + 1 < len(plan.path)
+        self._last = (position, action, goal) if moving else None
+        return action
+
+    def _follow(self, position: Pos, goal: Pos) -> int:
+        plan = self._paths.get(goal)
+        if plan is None or position not in plan.index:  # a new goal, or off the path: plan again
             if len(self._paths) > 64:  # a long session of many goals: start the cache again
                 self._paths.clear()
             path = self.planned_path(position, goal)
