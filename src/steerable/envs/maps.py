@@ -6,6 +6,7 @@ Map rows use ``.`` for a free cell, ``#`` for a wall, ``S`` for the start and ``
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from enum import IntEnum
@@ -91,6 +92,29 @@ class GridMap:
     walls: frozenset[Pos] = frozenset()
     start: Pos | None = None
     target: Pos | None = None
+
+    def __eq__(self, other: object) -> bool:
+        """Same size, walls and marks. The walls are compared by a digest of their mask, computed once per map:
+        caches keyed by maps compare them on every hit, and two equal sets of 881,493 walls took 0.23 s."""
+        if self is other:
+            return True
+        if not isinstance(other, GridMap):
+            return NotImplemented
+        same = (self.width, self.height, self.start, self.target) == (
+            other.width,
+            other.height,
+            other.start,
+            other.target,
+        )
+        return same and self.walls_digest == other.walls_digest
+
+    def __hash__(self) -> int:
+        return hash((self.width, self.height, self.walls_digest, self.start, self.target))
+
+    @cached_property
+    def walls_digest(self) -> bytes:
+        """A 16-byte digest of the wall mask (BLAKE2b): what equality and hashing read of the walls."""
+        return hashlib.blake2b(np.packbits(self.wall_mask).tobytes(), digest_size=16).digest()
 
     def __post_init__(self) -> None:
         if self.width < 1 or self.height < 1:
