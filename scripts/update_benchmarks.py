@@ -12,6 +12,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SOURCE = ROOT / "results" / "bench" / "bench.json"
 WEB = ROOT / "results" / "bench" / "web.json"
 SWEEP = ROOT / "results" / "bench" / "sweep.json"
+PLANNING = ROOT / "results" / "bench" / "planning.json"
 
 HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stable-Baselines3), then
 `steerable bench --out DIR` (about {minutes} minutes here; `--quick` about 5), then copy
@@ -25,7 +26,41 @@ def render(source: Path = SOURCE) -> str:
     header = HEADER.format(minutes=round(results["seconds"] / 60))
     text = bench_markdown(results, command="steerable bench --out DIR").replace("\n\n", "\n\n" + header, 1)
     text += web_markdown(json.loads(WEB.read_text())) if WEB.exists() else ""
-    return text + (sweep_markdown(json.loads(SWEEP.read_text())) if SWEEP.exists() else "")
+    text += sweep_markdown(json.loads(SWEEP.read_text())) if SWEEP.exists() else ""
+    return text + (planning_markdown(json.loads(PLANNING.read_text())) if PLANNING.exists() else "")
+
+
+def planning_markdown(planning: dict) -> str:
+    """A query's cost per map family (results/bench/planning.json, from `python scripts/planning_bench.py`)."""
+    first = next(iter(planning["maps"].values()))
+    m = first["machine"]
+    lines = [
+        "",
+        "## Planning a query on real maps",
+        "",
+        f"Command: `{planning['command']}` (a `steerable train maps` run with its defaults, 4 moves; "
+        f"`steerable bench planning` on one Moving AI map of each family, the first {planning['queries']} queries "
+        f"of its scenario file; {m['cpus']} CPUs, Python {m['python']}). Mean ms a query, each planner on the "
+        "same queries one after the other: ours is A* over the move model the run learned (its one pass over the "
+        "map, once per map, in the last column); A* the same search on the true walls; pyastar2d compiled A* "
+        "(4 moves); BFS a whole-map BFS from the goal; value iteration the run's own, to its fixed point (every "
+        "query up to 64 x 64, the first 10 up to 256 x 256, none beyond). Every planner's cost equals A*'s on "
+        "every query it ran, where the column says so.",
+        "",
+        "| family | map | ours | A* | pyastar2d | ours / pyastar2d | BFS | value iteration | costs = A* (ours) | "
+        "model pass |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for family, entry in planning["maps"].items():
+        s = entry["summary"]
+        iteration = f"{s['value_iteration']['mean_ms']:.1f}" if "value_iteration" in s else "-"
+        lines.append(
+            f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) | {s['ours']['mean_ms']:.3f} | "
+            f"{s['astar']['mean_ms']:.3f} | {s['pyastar2d']['mean_ms']:.3f} | {s['ours_over_pyastar2d']:.2f} x | "
+            f"{s['bfs']['mean_ms']:.3f} | {iteration} | {s['ours']['costs_equal_astar']}/{s['ours']['queries']} | "
+            f"{1000 * entry['model_seconds']:.0f} ms |"
+        )
+    return "\n".join([*lines, ""])
 
 
 def web_markdown(web: dict) -> str:

@@ -283,3 +283,17 @@ def test_committed_movingai_results_match_their_report():
     assert movingai_markdown(results) in report
     assert f"All {overall(results)['queries']} queries" in report
     assert (ROOT / "results" / "movingai" / "figures" / "movingai_paths.png").is_file()
+
+
+def test_benchmarks_md_has_a_planning_row_per_family_from_the_committed_json():
+    import json
+
+    import update_benchmarks
+
+    planning = json.loads((ROOT / "results" / "bench" / "planning.json").read_text())
+    text = update_benchmarks.planning_markdown(planning)
+    for family, entry in planning["maps"].items():
+        s = entry["summary"]
+        assert f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) |" in text
+        assert f"| {s['ours_over_pyastar2d']:.2f} x |" in text
+        assert s["ours"]["costs_equal_astar"] == s["ours"]["queries"] == planning["queries"]

@@ -1,0 +1,69 @@
+"""A query's cost on the benchmark's real maps, one map per family: ours beside A*, pyastar2d, BFS and value
+iteration (`steerable bench planning`), into results/bench/planning.json for BENCHMARKS.md.
+
+Usage: python scripts/planning_bench.py [--run RUN] [--maps DIR] [--queries N] [--out FILE]
+Without --run it trains `steerable train maps` (its defaults, seed 0, 4 moves) into a temporary folder first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+MAPS = {
+    "game": "orz900d",
+    "street": "Berlin_1_256",
+    "maze": "maze-128-128-2",
+    "room": "room-64-64-8",
+    "random": "random512-10-0",
+    "warehouse": "warehouse-20-40-10-2-2",
+    "empty": "empty-48-48",
+}
+"""One map of each family: the largest game map, a city, a maze, rooms, random obstacles, a warehouse."""
+
+
+def scen_of(maps: Path, name: str) -> Path:
+    for candidate in (maps / f"{name}-random-1.scen", maps / f"{name}.map.scen"):
+        if candidate.is_file():
+            return candidate
+    raise SystemExit(f"{maps}: no scenario file for {name}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", type=Path, help="a train-maps run (default: train one)")
+    parser.add_argument("--maps", type=Path, default=ROOT.parent / "shared" / "maps" / "movingai")
+    parser.add_argument("--queries", type=int, default=100)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "planning.json")
+    args = parser.parse_args()
+
+    from steerable.cli import main as steerable
+
+    run = args.run
+    if run is None:
+        run = Path(tempfile.mkdtemp()) / "maps"
+        if steerable(["train", "maps", "--out", str(run), "--seed", "0"]) != 0:
+            sys.exit("training failed")
+    maps = {}
+    for family, name in MAPS.items():
+        out = Path(tempfile.mkdtemp()) / f"{name}.json"
+        argv = ["bench", "planning", str(run), "--map", str(args.maps / f"{name}.map")]
+        argv += ["--scen", str(scen_of(args.maps, name)), "--queries", str(args.queries), "--json", str(out)]
+        if steerable(argv) != 0:
+            sys.exit(f"bench planning failed on {name}")
+        data = json.loads(out.read_text())
+        maps[family] = {key: data[key] for key in ("map", "width", "height", "model_seconds", "value_iteration")}
+        maps[family] |= {"name": name, "summary": data["summary"], "machine": data["machine"]}
+    args.out.write_text(
+        json.dumps({"queries": args.queries, "command": "python scripts/planning_bench.py", "maps": maps}, indent=1)
+        + "\n"
+    )
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
