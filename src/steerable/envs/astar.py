@@ -396,20 +396,16 @@ def shortest_path(passable: np.ndarray, start: Pos, goal: Pos, *, moves: int = 8
     height, width = grid.shape
     start_cell = _checked_cell(grid, start, "start")
     goal_cell = _checked_cell(grid, goal, "goal")
-    work = _workspace(grid.size)
+    return _search(grid.reshape(-1), _NO_MODEL, width, height, start_cell, goal_cell, moves)
+
+
+def _search(
+    free: np.ndarray, model: np.ndarray, width: int, height: int, start: int, goal: int, moves: int
+) -> PathResult:
+    """One A* search on this thread's workspace: over ``free`` cells, or over ``model``'s moves if it has any."""
+    work = _workspace(width * height)
     cost, path, expanded = _astar(
-        grid.reshape(-1),
-        _NO_MODEL,
-        width,
-        height,
-        start_cell,
-        goal_cell,
-        moves,
-        _MOVE_DX,
-        _MOVE_DY,
-        work.table,
-        work.take_base(),
-        work.heap,
+        free, model, width, height, start, goal, moves, _MOVE_DX, _MOVE_DY, work.table, work.take_base(), work.heap
     )
     return PathResult(float(cost), path, int(expanded))
 
@@ -433,22 +429,7 @@ def shortest_path_over(open_moves: np.ndarray, start: Pos, goal: Pos) -> PathRes
         if not (0 <= x < width and 0 <= y < height):
             raise InputError(f"the {label} {[x, y]} is off the {width} x {height} map")
         cells.append(y * width + x)
-    work = _workspace(height * width)
-    cost, path, expanded = _astar(
-        np.ones(0, dtype=bool),
-        model.reshape(num_moves, -1),
-        width,
-        height,
-        cells[0],
-        cells[1],
-        num_moves,
-        _MOVE_DX,
-        _MOVE_DY,
-        work.table,
-        work.take_base(),
-        work.heap,
-    )
-    return PathResult(float(cost), path, int(expanded))
+    return _search(np.ones(0, dtype=bool), model.reshape(num_moves, -1), width, height, cells[0], cells[1], num_moves)
 
 
 def distance_field(passable: np.ndarray, goal: Pos, *, moves: int = 8) -> np.ndarray:

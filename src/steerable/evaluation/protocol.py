@@ -227,7 +227,7 @@ def run_scenario(
         return result
     # Moves differ in cost: the ratio is of costs (orders of sub-goals are still chosen by BFS distance)
     cost, optimal = path_cost(walk.path), path_cost(limit.path)
-    return replace(result, cost=cost, optimal_cost=optimal, optimal_ratio=_ratio(cost, optimal))
+    return replace(result, cost=cost, optimal_cost=optimal, optimal_ratio=ratio_to_optimum(cost, optimal))
 
 
 def path_cost(path: Sequence[Pos]) -> float:
@@ -272,7 +272,7 @@ def _result(
         subgoals_total=len(scenario.subgoals),
         steps=steps,
         optimal_steps=optimal_steps,
-        optimal_ratio=_ratio(steps, optimal_steps),
+        optimal_ratio=ratio_to_optimum(steps, optimal_steps),
         optimal_tour_steps=optimal_tour_steps,
         path=walk.path,
         left_grid=walk.left_grid,
@@ -282,7 +282,7 @@ def _result(
     )
 
 
-def _ratio(steps: float, optimal_steps: float) -> float:
+def ratio_to_optimum(steps: float, optimal_steps: float) -> float:
     """Steps (or costs) over the physical limit; a scenario with nothing to walk (0 optimal) counts steps + 1."""
     return steps / optimal_steps if optimal_steps else float(steps + 1)
 
@@ -378,7 +378,7 @@ def run_keydoor_scenario(
         subgoals_total=sum(len(s.subgoals) for s in scenario.stages),
         steps=steps,
         optimal_steps=oracle,
-        optimal_ratio=_ratio(steps, oracle),
+        optimal_ratio=ratio_to_optimum(steps, oracle),
         stages=played,
     )
 

@@ -51,6 +51,20 @@ def _pos(yx: np.ndarray) -> Pos:
     return int(yx[1]), int(yx[0])
 
 
+def pyastar_planner(grid_map: GridMap) -> Callable[[Pos, Pos], float]:
+    """pyastar2d on ``grid_map`` with 4 moves, weight 1 on free cells: a query's cost (inf with no path).
+    `ImportError` without the `bench` extra."""
+    import pyastar2d
+
+    weights = np.where(grid_map.wall_mask, np.inf, 1.0).astype(np.float32)
+
+    def plan(start: Pos, goal: Pos) -> float:
+        path = pyastar2d.astar_path(weights, (start[1], start[0]), (goal[1], goal[0]), allow_diagonal=False)
+        return float("inf") if path is None else float(len(path) - 1)
+
+    return plan
+
+
 def _timed(planner: Callable[[Pos, Pos], float], start: Pos, goal: Pos) -> tuple[float, float]:
     began = time.perf_counter()
     cost = planner(start, goal)
@@ -61,12 +75,10 @@ def bench_planning(net: MapsSubgoalNet, grid_map: GridMap, queries: Sequence[tup
     """Time every planner of `PLANNERS` on each query (after one warm-up query each: numba compiles once per
     environment). Returns the ``--json`` data: per query the seconds and cost of each, and a summary."""
     require_extra("pyastar2d", "bench", "steerable bench planning (pyastar2d is its yardstick)")
-    import pyastar2d
 
     torch.set_num_threads(1)
     walls = grid_map.wall_mask
     passable = ~walls
-    weights = np.where(passable, 1.0, np.inf).astype(np.float32)
     started = time.perf_counter()
     model = net.believed_moves(walls)
     model_seconds = time.perf_counter() - started
@@ -75,10 +87,6 @@ def bench_planning(net: MapsSubgoalNet, grid_map: GridMap, queries: Sequence[tup
         len(queries) if side <= VALUE_ITERATION_MAX_SIDE else ITERATION_QUERIES if side <= ITERATION_MAX_SIDE else 0
     )
     walls_t = torch.from_numpy(walls[None])
-
-    def pyastar(start: Pos, goal: Pos) -> float:
-        path = pyastar2d.astar_path(weights, (start[1], start[0]), (goal[1], goal[0]), allow_diagonal=False)
-        return float("inf") if path is None else float(len(path) - 1)
 
     def iterate(start: Pos, goal: Pos) -> float:
         values, _, _ = net.plan(walls_t, torch.tensor([goal]))
@@ -92,7 +100,7 @@ def bench_planning(net: MapsSubgoalNet, grid_map: GridMap, queries: Sequence[tup
     planners: dict[str, Callable[[Pos, Pos], float]] = {
         "ours": lambda s, g: shortest_path_over(model, s, g).cost,
         "astar": lambda s, g: shortest_path(passable, s, g, moves=4).cost,
-        "pyastar2d": pyastar,
+        "pyastar2d": pyastar_planner(grid_map),
         "bfs": bfs,
     }
     if iterated:

@@ -151,12 +151,13 @@ def _optimal(row: dict[str, Any], tolerance: float) -> bool:
 
 
 def _pyastar_seconds(grid_map: GridMap, queries: list[Any]) -> float | None:
+    from steerable.experiments.bench_planning import pyastar_planner
+
     try:
-        import pyastar2d
+        plan = pyastar_planner(grid_map)
     except ImportError:
         return None
-    weights = np.where(grid_map.wall_mask, np.inf, 1.0).astype(np.float32)
     began = time.perf_counter()
     for q in queries:
-        pyastar2d.astar_path(weights, (q.start[1], q.start[0]), (q.goal[1], q.goal[0]), allow_diagonal=False)
+        plan(q.start, q.goal)
     return (time.perf_counter() - began) / len(queries)

@@ -13,15 +13,15 @@ from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
-from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor
+from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor, ratio_to_optimum
 from steerable.evaluation.scenarios import (
-    DEFAULT_BUDGET,
     load_keydoor_scenarios,
     load_scenarios,
     parse_keydoor_scenarios,
     parse_scenarios,
     scenario_env,
 )
+from steerable.experiments.figures import mean_of
 
 if TYPE_CHECKING:
     from steerable.training.runs import SteerableRun
@@ -153,6 +153,7 @@ def steer_queries(
     its reason."""
     from steerable.envs.movingai import check_queries_fit, read_scen, scen_map_path
     from steerable.evaluation.scenarios import Scenario, ScenarioSet
+    from steerable.training.maps_run import default_budget as maps_budget
 
     if controller not in CONTROLLERS:
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
@@ -163,16 +164,16 @@ def steer_queries(
     scen = read_scen(scen_file)
     if run is not None:
         refuse_controller(run, controller)
-    grid_map = GridMap.from_file(map_file or scen_map_path(scen))
-    if run is not None:
-        grid_map = run.steering_map(map_file or scen_map_path(scen)) or grid_map
+    map_path = map_file or scen_map_path(scen)
+    grid_map = (run.steering_map(map_path) if run is not None else None) or GridMap.from_file(map_path)
     check_queries_fit(scen, grid_map)
     picked = list(select) if select is not None else list(range(len(scen.queries)))[:limit]
     queries = [scen.queries[i] for i in picked]
     scenarios = tuple(
         Scenario(f"line-{scen.line_of(i)}", q.start, (), q.goal) for i, q in zip(picked, queries, strict=True)
     )
-    budget = run.default_budget(grid_map) if run is not None else max(DEFAULT_BUDGET, int((~grid_map.wall_mask).sum()))
+    # the oracle gets the budget a map-conditioned run would: the map's free cells, at least the default
+    budget = run.default_budget(grid_map) if run is not None else maps_budget(grid_map)
     scenario_set = ScenarioSet(scenarios, grid_map, Order.GIVEN, budget, source=str(scen_file))
     if moves not in (4, 8):
         raise InputError(f"moves are 4 or 8, got {moves}")
@@ -186,17 +187,7 @@ def steer_queries(
             continue
         cost = float(r.steps) if num_moves == 4 else float(r.cost or 0.0)
         optimal = float(r.optimal_steps) if num_moves == 4 else query.optimal
-        rows.append(replace(r, cost=cost, optimal_cost=optimal, optimal_ratio=_cost_ratio(cost, optimal)))
-    summary = replace(report.summary, mean_optimal_ratio=_mean([r.optimal_ratio for r in rows if r.success]))
+        rows.append(replace(r, cost=cost, optimal_cost=optimal, optimal_ratio=ratio_to_optimum(cost, optimal)))
+    summary = replace(report.summary, mean_optimal_ratio=mean_of([r.optimal_ratio for r in rows if r.success]))
     meta = {"moves": num_moves, "map": grid_map.describe(), "queries": len(rows)}
     return replace(report, scenarios=rows, summary=summary, meta=meta)
-
-
-def _mean(values: list[float | None]) -> float | None:
-    known = [v for v in values if v is not None]
-    return sum(known) / len(known) if known else None
-
-
-def _cost_ratio(cost: float, optimal: float) -> float:
-    """Cost over the optimum (a query from a cell to itself: cost + 1, as `protocol._ratio`)."""
-    return cost / optimal if optimal else float(cost + 1)
