@@ -13,6 +13,7 @@ SOURCE = ROOT / "results" / "bench" / "bench.json"
 WEB = ROOT / "results" / "bench" / "web.json"
 SWEEP = ROOT / "results" / "bench" / "sweep.json"
 PLANNING = ROOT / "results" / "bench" / "planning.json"
+EVALUATE = ROOT / "results" / "bench" / "evaluate.json"
 
 HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stable-Baselines3), then
 `steerable bench --out DIR` (about {minutes} minutes here; `--quick` about 5), then copy
@@ -27,7 +28,40 @@ def render(source: Path = SOURCE) -> str:
     text = bench_markdown(results, command="steerable bench --out DIR").replace("\n\n", "\n\n" + header, 1)
     text += web_markdown(json.loads(WEB.read_text())) if WEB.exists() else ""
     text += sweep_markdown(json.loads(SWEEP.read_text())) if SWEEP.exists() else ""
-    return text + (planning_markdown(json.loads(PLANNING.read_text())) if PLANNING.exists() else "")
+    text += planning_markdown(json.loads(PLANNING.read_text())) if PLANNING.exists() else ""
+    return text + (evaluate_markdown(json.loads(EVALUATE.read_text())) if EVALUATE.exists() else "")
+
+
+def evaluate_markdown(bench: dict) -> str:
+    """`steerable evaluate --scen` as a whole on 1024 x 1024 maps (results/bench/evaluate.json, from
+    `python scripts/evaluate_bench.py`)."""
+    m = bench["machine"]
+    side = bench["side"]
+    lines = [
+        "",
+        f"## `steerable evaluate --scen` as a whole, {side} x {side}",
+        "",
+        f"Command: `{bench['command']}` ({m['cpus']} CPUs, Python {m['python']}). Four {side} x {side} maps built "
+        "by the script (random obstacles at 20%; maze512-32-0, 32room_000 and Berlin_1_256 tiled), 100 random "
+        "queries each with their 8-move optimum from our A*. Each `train maps` run (seed 0) steers a whole file "
+        "in a fresh process: ms a query is the process's wall time over the queries (start-up, map, move model, "
+        "queries, yardstick, JSON); start-up is a one-query process's; a further query is the difference over "
+        "the other 99. pyastar2d plans the same queries in one process, its weights made once per map (its 8 "
+        "moves cut corners and cost 1 a diagonal: not the benchmark's).",
+        "",
+        "| map | moves | ms a query, whole | start-up s | ms a further query | pyastar2d ms a query | whole / "
+        "pyastar2d | further / pyastar2d |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for family, e in bench["maps"].items():
+        for moves in (4, 8):
+            theirs = e[f"pyastar2d_ms_{moves}"]
+            lines.append(
+                f"| {family} | {moves} | {e[f'whole_ms_{moves}']:.1f} | {e[f'start_up_s_{moves}']:.2f} | "
+                f"{e[f'marginal_ms_{moves}']:.1f} | {theirs:.1f} | {e[f'whole_ms_{moves}'] / theirs:.1f} x | "
+                f"{e[f'marginal_ms_{moves}'] / theirs:.1f} x |"
+            )
+    return "\n".join([*lines, ""])
 
 
 def planning_markdown(planning: dict) -> str:

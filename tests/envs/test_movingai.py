@@ -166,8 +166,8 @@ def test_the_layout_says_which_cells_are_free():
     layout = parse_map(SMALL_MAP, source="small.map")
     assert (layout.width, layout.height, len(layout.walls)) == (5, 4, 13) and isinstance(layout, MapLayout)
     assert (
-        layout.wall_mask.shape == (4, 5)
-        and {(int(x), int(y)) for y, x in zip(*layout.wall_mask.nonzero(), strict=True)} == layout.walls
+        layout.walls.mask.shape == (4, 5)
+        and {(int(x), int(y)) for y, x in zip(*layout.walls.mask.nonzero(), strict=True)} == layout.walls
     )
     assert layout.is_free((1, 2)) and not layout.is_free((2, 2)) and not layout.is_free((5, 0))
 

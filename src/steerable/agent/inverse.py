@@ -13,6 +13,7 @@ One module (`steerable.agent.networks.InverseModule`, on ``[s, s' - s]``), train
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -114,9 +115,15 @@ class CrossMapInverseLearner:
 
     def __init__(self, hidden: int, learning_rate: float = 3e-3, *, num_moves: int = 4) -> None:
         self.net = InverseModule(2, hidden, diff_scale=float(MAX_SIDE), num_actions=num_moves)
-        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=learning_rate)
+        self.learning_rate = learning_rate
         self.train_rows: list[np.ndarray] = []
         self.holdout: list[np.ndarray] = []
+
+    @cached_property
+    def optimizer(self) -> torch.optim.Optimizer:
+        """Made at the first update: a run loaded to steer never trains it (and Adam's first construction
+        imports torch's compiler, 1.4 s)."""
+        return torch.optim.Adam(self.net.parameters(), lr=self.learning_rate)
 
     def logits(self, here: np.ndarray, there: np.ndarray) -> torch.Tensor:
         scale = float(MAX_SIDE)

@@ -138,7 +138,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
             label=str(args.scenarios),
         )
     if args.json:
-        write_json_atomic(args.json, report.to_json())
+        # a benchmark file's paths run to thousands of cells: one line each, not one line a coordinate
+        write_json_atomic(args.json, report.to_json(), indent=None if args.scen else 2)
     print(format_eval_table(report))
     if args.json:
         print(f"wrote {args.json}")
@@ -391,7 +392,8 @@ def serve_command(args: argparse.Namespace) -> int:
     if args.port > 65535:
         raise InputError(f"--port must be at most 65535, got {args.port}")
     torch.set_num_threads(1)  # the networks are small: one thread per request is fastest
-    app = create_app(args.runs)
-    print(f"steerable: serving {args.runs} at http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
+    app = create_app(args.runs, args.maps)
+    served = f"{args.runs} and the maps in {args.maps}" if args.maps else f"{args.runs}"
+    print(f"steerable: serving {served} at http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
     uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
     return EXIT_OK

@@ -152,6 +152,30 @@ def _opens(
     return True
 
 
+@numba.njit(cache=True, inline="always")
+def _step_to(
+    free: np.ndarray,
+    open_moves: np.ndarray,
+    cell: int,
+    x: int,
+    y: int,
+    move: int,
+    move_dx: np.ndarray,
+    move_dy: np.ndarray,
+    width: int,
+    height: int,
+) -> int:
+    """The cell that ``move`` takes ``cell`` (at ``x``, ``y``) to, or -1: off the map, or a move that bumps."""
+    dx, dy = move_dx[move], move_dy[move]
+    nx, ny = x + dx, y + dy
+    if nx < 0 or nx >= width or ny < 0 or ny >= height:
+        return -1
+    nxt = cell + dy * width + dx
+    if not _opens(free, open_moves, cell, nxt, move, dx, dy, width):
+        return -1
+    return nxt
+
+
 @numba.njit(cache=True, nogil=True)
 def _astar(
     free: np.ndarray,
@@ -198,17 +222,14 @@ def _astar(
         here = table[cell, _COUNTS]
         f_here = _f_cost(here, x, y, goal_x, goal_y, octile)
         for move in range(num_moves):
-            dx, dy = move_dx[move], move_dy[move]
-            nx, ny = x + dx, y + dy
-            if nx < 0 or nx >= width or ny < 0 or ny >= height:
-                continue
-            nxt = cell + dy * width + dx
-            if not _opens(free, open_moves, cell, nxt, move, dx, dy, width):
+            nxt = _step_to(free, open_moves, cell, x, y, move, move_dx, move_dy, width, height)
+            if nxt < 0:
                 continue
             stamp = table[nxt, _STAMP]
             if stamp == base:
                 continue
-            counts = here + (_DIAGONAL if dx != 0 and dy != 0 else _STRAIGHT)
+            nx, ny = x + move_dx[move], y + move_dy[move]
+            counts = here + (_DIAGONAL if move >= 4 else _STRAIGHT)  # MOVES_8: the diagonals come last
             new_g = _cost(counts)
             if stamp > base:
                 if new_g >= _cost(table[nxt, _COUNTS]):
@@ -232,6 +253,100 @@ def _astar(
     return (
         _cost(table[goal, _COUNTS]),
         _trace(free, open_moves, width, height, goal, num_moves, move_dx, move_dy, table, base),
+        expanded,
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _unlink(cell: int, bucket: int, links: np.ndarray, heads: np.ndarray) -> None:
+    """Take ``cell`` out of ``bucket``'s list (``links[c]`` is c's previous and next entry, -1 at the ends)."""
+    before, after = links[cell, 0], links[cell, 1]
+    if before >= 0:
+        links[before, 1] = after
+    else:
+        heads[bucket] = after
+    if after >= 0:
+        links[after, 0] = before
+
+
+@numba.njit(cache=True, nogil=True)
+def _astar4(
+    free: np.ndarray,
+    open_moves: np.ndarray,
+    width: int,
+    height: int,
+    start: int,
+    goal: int,
+    move_dx: np.ndarray,
+    move_dy: np.ndarray,
+    table: np.ndarray,
+    base: int,
+    links: np.ndarray,
+    heads: np.ndarray,
+) -> tuple[float, np.ndarray, int]:
+    """`_astar` with the 4 moves, on a bucket queue instead of a heap: every move costs 1 and changes the
+    Manhattan h by one, so f = g + h only takes the values h(start) + 2k, and the open list is one list of
+    cells per k, taken in order (f never falls below the cell being expanded, h being consistent). Within a
+    list the cell added last comes first (on open ground, the one straight ahead). A cell whose g improves
+    moves to its new list. Stamps as in `_astar`, with ``base + 1`` for a cell on a list."""
+    goal_x, goal_y = goal % width, goal // width
+    h_start = abs(start % width - goal_x) + abs(start // width - goal_y)
+    table[start, _COUNTS] = 0
+    table[start, _STAMP] = base + 1
+    links[start, 0] = -1
+    links[start, 1] = -1
+    heads[0] = start
+    used = 1  # lists 0 .. used - 1 exist
+    level = 0
+    expanded = 0
+    found = False
+    while level < used:
+        cell = heads[level]
+        if cell < 0:
+            level += 1
+            continue
+        after = links[cell, 1]
+        heads[level] = after
+        if after >= 0:
+            links[after, 0] = -1
+        table[cell, _STAMP] = base
+        expanded += 1
+        if cell == goal:
+            found = True
+            break
+        y = cell // width
+        x = cell - y * width
+        g = table[cell, _COUNTS] >> 32
+        for move in range(4):
+            nxt = _step_to(free, open_moves, cell, x, y, move, move_dx, move_dy, width, height)
+            if nxt < 0:
+                continue
+            stamp = table[nxt, _STAMP]
+            if stamp == base:
+                continue
+            h = abs(x + move_dx[move] - goal_x) + abs(y + move_dy[move] - goal_y)
+            if stamp == base + 1:
+                old_g = table[nxt, _COUNTS] >> 32
+                if g + 1 >= old_g:
+                    continue
+                _unlink(nxt, (old_g + h - h_start) >> 1, links, heads)
+            table[nxt, _COUNTS] = (g + 1) << 32
+            table[nxt, _STAMP] = base + 1
+            bucket = (g + 1 + h - h_start) >> 1
+            while used <= bucket:
+                heads[used] = -1
+                used += 1
+            first = heads[bucket]
+            links[nxt, 0] = -1
+            links[nxt, 1] = first
+            if first >= 0:
+                links[first, 0] = nxt
+            heads[bucket] = nxt
+    if not found:
+        return math.inf, np.empty((0, 2), dtype=np.int64), expanded
+    return (
+        _cost(table[goal, _COUNTS]),
+        _trace(free, open_moves, width, height, goal, 4, move_dx, move_dy, table, base),
         expanded,
     )
 
@@ -341,6 +456,8 @@ class _Workspace:
         self.capacity = capacity
         self.table = np.zeros((capacity, 2), dtype=np.int64)  # stamps start below every base
         self.heap = np.empty((capacity, 3), dtype=np.float64)
+        self.links = np.empty((capacity, 2), dtype=np.int32)  # the 4-move search's lists
+        self.heads = np.empty(capacity + 1, dtype=np.int32)
         self.next_base = 1
 
     def take_base(self) -> int:
@@ -404,9 +521,25 @@ def _search(
 ) -> PathResult:
     """One A* search on this thread's workspace: over ``free`` cells, or over ``model``'s moves if it has any."""
     work = _workspace(width * height)
-    cost, path, expanded = _astar(
-        free, model, width, height, start, goal, moves, _MOVE_DX, _MOVE_DY, work.table, work.take_base(), work.heap
-    )
+    if moves == 4:
+        cost, path, expanded = _astar4(
+            free,
+            model,
+            width,
+            height,
+            start,
+            goal,
+            _MOVE_DX,
+            _MOVE_DY,
+            work.table,
+            work.take_base(),
+            work.links,
+            work.heads,
+        )
+    else:
+        cost, path, expanded = _astar(
+            free, model, width, height, start, goal, moves, _MOVE_DX, _MOVE_DY, work.table, work.take_base(), work.heap
+        )
     return PathResult(float(cost), path, int(expanded))
 
 

@@ -7,6 +7,8 @@ right), that brings the agent one step closer to the goal.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from functools import lru_cache
 
 import numba
@@ -45,12 +47,31 @@ def bfs_distances(walls: np.ndarray, source: Pos) -> np.ndarray:
     return _bfs(np.ascontiguousarray(walls, dtype=bool), int(source[0]), int(source[1]))
 
 
-@lru_cache(maxsize=8192)
+FIELD_CACHE_BYTES = 256 * 2**20
+"""What the cache of BFS fields may hold: 256 MB, the fields of most recent use first. A 20 x 20 map's field
+is 3.2 KB, so a reproduction keeps every one it asks for; a 1024 x 1024 map's is 8 MB, so 32 of them."""
+
+_fields: OrderedDict[tuple[GridMap, Pos], np.ndarray] = OrderedDict()
+_fields_held = [0]  # their bytes
+_fields_lock = threading.Lock()
+
+
 def _field(grid_map: GridMap, source: Pos) -> np.ndarray:
+    key = (grid_map, source)
+    with _fields_lock:
+        if key in _fields:
+            _fields.move_to_end(key)
+            return _fields[key]
     if not grid_map.is_free(source):
         raise InputError(f"position {list(source)} is off the map or on a wall")
     dist = _bfs(grid_map.wall_mask, source[0], source[1])
     dist.setflags(write=False)
+    with _fields_lock:
+        if key not in _fields:
+            _fields[key] = dist
+            _fields_held[0] += dist.nbytes
+        while _fields_held[0] > FIELD_CACHE_BYTES and len(_fields) > 1:
+            _fields_held[0] -= _fields.popitem(last=False)[1].nbytes
     return dist
 
 
@@ -90,7 +111,7 @@ def all_pairs_distances(grid_map: GridMap) -> np.ndarray:
     return table
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=16)
 def regions(grid_map: GridMap) -> tuple[np.ndarray, np.ndarray]:
     """The map's joined regions: labels (H, W) int64, ``-1`` on walls, regions numbered in the order of their
     first cell row by row; and each region's size. Real maps have pockets no path joins. With 8 moves and no

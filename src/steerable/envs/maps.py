@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Iterable, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 from enum import IntEnum
 from functools import cached_property
@@ -17,6 +18,7 @@ import numpy as np
 
 from steerable.envs.movingai import is_movingai_map
 from steerable.envs.movingai import parse_map as parse_movingai_map
+from steerable.envs.wallset import WallSet
 from steerable.errors import InputError
 from steerable.files import read_text_file
 
@@ -89,7 +91,8 @@ class GridMap:
 
     width: int
     height: int
-    walls: frozenset[Pos] = frozenset()
+    walls: AbstractSet[Pos] = frozenset()
+    """A `frozenset`, or for a map read from a Moving AI file a `WallSet` (its mask: one byte a cell)."""
     start: Pos | None = None
     target: Pos | None = None
 
@@ -148,9 +151,7 @@ class GridMap:
         text = read_text_file(path, "map file")
         if is_movingai_map(text):
             layout = parse_movingai_map(text, source=path)
-            grid_map = cls(layout.width, layout.height, layout.walls)
-            grid_map.__dict__["wall_mask"] = layout.wall_mask  # the cached property, already known
-            return grid_map
+            return cls(layout.width, layout.height, layout.walls)
         rows = [line.rstrip("\r") for line in text.strip("\n").split("\n")]
         try:
             return cls.from_rows(rows)
@@ -159,16 +160,18 @@ class GridMap:
 
     def to_rows(self, *, marks: bool = True) -> list[str]:
         """The map as ASCII rows; ``marks=False`` leaves out ``S`` and ``G``."""
-        grid = [["#" if (x, y) in self.walls else "." for x in range(self.width)] for y in range(self.height)]
+        grid = np.where(self.wall_mask, ord("#"), ord(".")).astype(np.uint8)  # 1024 x 1024 in milliseconds
         if marks:
             for char, pos in (("S", self.start), ("G", self.target)):
                 if pos is not None:
-                    grid[pos[1]][pos[0]] = char
-        return ["".join(row) for row in grid]
+                    grid[pos[1], pos[0]] = ord(char)
+        return [row.tobytes().decode("ascii") for row in grid]
 
     @cached_property
     def wall_mask(self) -> np.ndarray:
         """Boolean array of shape (height, width), True on walls."""
+        if isinstance(self.walls, WallSet):
+            return self.walls.mask
         mask = np.zeros((self.height, self.width), dtype=bool)
         if self.walls:
             xy = np.fromiter((c for pos in self.walls for c in pos), dtype=np.int64, count=2 * len(self.walls))
@@ -189,7 +192,7 @@ class GridMap:
 
     def same_layout(self, other: GridMap) -> bool:
         """Same size and walls; start and target marks do not count."""
-        return (self.width, self.height, self.walls) == (other.width, other.height, other.walls)
+        return (self.width, self.height, self.walls_digest) == (other.width, other.height, other.walls_digest)
 
     def step(self, pos: Pos, action: int) -> tuple[Pos, bool]:
         """One move of `MOVES_8` (0-3 are the four of `MOVES`): returns ``(next_pos, left_grid)``.

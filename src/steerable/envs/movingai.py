@@ -21,6 +21,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from steerable.envs.wallset import WallSet
 from steerable.errors import InputError
 from steerable.files import read_text_file
 
@@ -49,9 +50,8 @@ class MapLayout(NamedTuple):
 
     width: int
     height: int
-    walls: frozenset[Pos]
-    wall_mask: np.ndarray | None = None
-    """(height, width) bool, True on blocked cells: what `GridMap.wall_mask` would compute again."""
+    walls: WallSet
+    """The blocked cells, held as their (height, width) mask."""
 
     def is_free(self, pos: Pos) -> bool:
         """On the map and passable."""
@@ -134,10 +134,7 @@ def parse_map(text: str, *, source: str | Path) -> MapLayout:
             body + y,
             f"{rows[y][x]!r} at column {x} is not a map character (passable {PASSABLE_CHARS}, blocked {BLOCKED_CHARS})",
         )
-    blocked = kinds == _BLOCKED
-    ys, xs = np.nonzero(blocked)
-    walls = frozenset(zip(xs.tolist(), ys.tolist(), strict=True))
-    return MapLayout(width, height, walls, blocked.reshape(height, width))
+    return MapLayout(width, height, WallSet(kinds == _BLOCKED))
 
 
 class Query(NamedTuple):

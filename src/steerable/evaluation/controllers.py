@@ -16,13 +16,20 @@ from steerable.envs.astar import shortest_path, shortest_path_over
 from steerable.envs.distances import descend, distance_field
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.keydoor import Stage
-from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos, moves_of
+from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos
 from steerable.errors import InputError
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet, patch_q
 
 
 class Controller(Protocol):
-    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle."""
+    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle.
+
+    A controller that plans a path may also offer ``plan_ahead(position, goal)``: the actions `act` would
+    return from ``position`` on, one a step, as long as each move lands where it expects (None or empty: ask
+    `act`). The evaluator then plays them in compiled code (`steerable.envs.walk`) and calls ``act`` or
+    ``plan_ahead`` again at the first surprise. A controller that learns from a move that stayed put offers
+    ``bumped(position, action)``, which the evaluator calls after every move into a wall.
+    """
 
     def act(self, position: Pos, goal: Pos) -> int:
         """The action to take at ``position`` while ``goal`` is the given goal."""
@@ -56,9 +63,15 @@ class OracleController:
             found = shortest_path(~self.grid_map.wall_mask, position, goal, moves=8)
             if not np.isfinite(found.cost):
                 raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
-            path = [(int(x), int(y)) for x, y in found.path]
-            plan = self._paths[goal] = _Plan(path, {cell: i for i, cell in enumerate(path)})
-        return plan.next_move(position, MOVES_8)
+            plan = self._paths[goal] = _Plan.of(found.path, 8)
+        return plan.next_move(position)
+
+    def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
+        """With 8 moves, the rest of the A* path's moves from ``position`` (see `Controller`)."""
+        if self.num_moves == 4:
+            return None
+        self.act(position, goal)  # plans, if the goal is new or the position off its path
+        return self._paths[goal].actions_from(position)
 
 
 @dataclass
@@ -137,19 +150,40 @@ def oracle_stages(stages: Sequence[Stage]) -> StageControllers:
     return lambda k: OracleController(stages[k].grid_map)
 
 
+_MOVE_INDEX = np.full((3, 3), -1, dtype=np.int64)
+for _a, (_dx, _dy) in enumerate(MOVES_8):
+    _MOVE_INDEX[_dy + 1, _dx + 1] = _a
+
+
 @dataclass(frozen=True)
 class _Plan:
     path: list[Pos]
     index: dict[Pos, int]
     """Each cell's place on the path."""
+    actions: np.ndarray
+    """The move (of `MOVES_8`, whose first four are `MOVES`) from each cell of the path to the next."""
 
-    def next_move(self, position: Pos, moves: Sequence[Pos]) -> int:
+    @classmethod
+    def of(cls, cells: np.ndarray, num_moves: int) -> _Plan:
+        """The plan along ``cells`` (N, 2) ``[x, y]``, each one move of ``num_moves`` from the one before."""
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        steps = np.diff(cells, axis=0)
+        actions = _MOVE_INDEX[steps[:, 1] + 1, steps[:, 0] + 1]
+        assert (actions >= 0).all() and (actions < num_moves).all(), "a path's steps are single moves"
+        path = [(int(x), int(y)) for x, y in cells.tolist()]
+        return cls(path, {cell: i for i, cell in enumerate(path)}, actions)
+
+    def next_move(self, position: Pos) -> int:
         """The move from ``position`` to the next cell of the path (up at the goal, or with no path)."""
         i = self.index.get(position)
         if i is None or i + 1 >= len(self.path):
             return int(Actions.UP)
-        (x, y), (nx, ny) = self.path[i], self.path[i + 1]
-        return list(moves).index((nx - x, ny - y))
+        return int(self.actions[i])
+
+    def actions_from(self, position: Pos) -> np.ndarray:
+        """The moves from ``position`` to the path's end (none off the path)."""
+        i = self.index.get(position)
+        return self.actions[i:] if i is not None else self.actions[:0]
 
 
 STEER_MAX_SIDE = 4096
@@ -190,10 +224,8 @@ class MapController:
         if isinstance(self.net, PatchNet):
             self.planner = "value_iteration"  # it has no move model to search: it acts on its own Q
         check_map_size(self.grid_map, self.planner if isinstance(self.net, MapsSubgoalNet) else "value_iteration")
-        self._walls = self.grid_map.wall_mask
+        self._walls = np.array(self.grid_map.wall_mask)  # its own copy: torch reads it (a map's mask is read-only)
         self._model: np.ndarray | None = None
-        self._last: tuple[Pos, int, Pos] | None = None
-        """The position, move and goal of the last step along a path, to tell a bump."""
         self.num_moves = self.net.num_moves if isinstance(self.net, MapsSubgoalNet) else 4
 
     @property
@@ -209,26 +241,28 @@ class MapController:
         result = shortest_path_over(self.model, position, goal)
         return [(int(x), int(y)) for x, y in result.path]
 
-    def _next_move(self, position: Pos, goal: Pos) -> int:
-        if self._last is not None and self._last[0] == position and self._last[2] == goal:
-            # the last move, towards the same goal, left the agent where it stood: it bumped into a wall its model
-            # took for open, and it believes the bump from now on (a move off the map would have ended the run)
-            self.model[self._last[1], position[1], position[0]] = False
+    def bumped(self, position: Pos, action: int) -> None:
+        """A move from ``position`` stayed put: it bumped into a wall the model took for open, and the agent
+        believes the bump from now on (a move off the map would have ended the run). A* plans anew."""
+        believed = self.planner == "astar" and isinstance(self.net, MapsSubgoalNet)
+        if believed and self.model[action, position[1], position[0]]:
+            self.model[action, position[1], position[0]] = False
             self._paths.clear()
-        action = self._follow(position, goal)
-        plan = self._paths.get(goal)
-        moving = plan is not None and position in plan.index and plan.index[position] + 1 < len(plan.path)
-        self._last = (position, action, goal) if moving else None
-        return action
 
-    def _follow(self, position: Pos, goal: Pos) -> int:
+    def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
+        """With the ``astar`` planner, the moves of the believed path from ``position`` (see `Controller`)."""
+        if self.planner != "astar" or isinstance(self.net, PatchNet):
+            return None
+        return self._plan(position, goal).actions_from(position)
+
+    def _plan(self, position: Pos, goal: Pos) -> _Plan:
         plan = self._paths.get(goal)
         if plan is None or position not in plan.index:  # a new goal, or off the path: plan again
             if len(self._paths) > 64:  # a long session of many goals: start the cache again
                 self._paths.clear()
-            path = self.planned_path(position, goal)
-            plan = self._paths[goal] = _Plan(path, {cell: i for i, cell in enumerate(path)})
-        return plan.next_move(position, moves_of(self.num_moves))  # at the goal, or none believed: up
+            found = shortest_path_over(self.model, position, goal)
+            plan = self._paths[goal] = _Plan.of(found.path, self.num_moves)
+        return plan
 
     def q_map(self, goal: Pos) -> np.ndarray:
         """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""
@@ -246,5 +280,5 @@ class MapController:
         if isinstance(self.net, PatchNet):
             return int(np.argmax(patch_q(self.net, self._walls, position, goal)))
         if self.planner == "astar":
-            return self._next_move(position, goal)
+            return self._plan(position, goal).next_move(position)  # at the goal, or none believed: up
         return int(np.argmax(self.q_map(goal)[:, position[1], position[0]]))

@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 
+from steerable.envs.astar import shortest_path
 from steerable.envs.distances import distance, regions
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import DIAGONAL_COST, GridMap, Pos
+from steerable.envs.walk import play_moves
 from steerable.evaluation.controllers import Controller, OracleController, StageControllers
 from steerable.evaluation.planning import Order, optimal_order, tour_steps
 from steerable.evaluation.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
@@ -43,7 +45,8 @@ class ScenarioResult:
     optimal_ratio: float | None
     """``steps / optimal_steps``; with 0 optimal steps, ``steps + 1``."""
     optimal_tour_steps: int | None
-    """BFS length through the best order of sub-goals."""
+    """BFS length through the best order of sub-goals (with none, the oracle's steps: with 8 moves, those of
+    its least-cost path)."""
     path: list[Pos]
     left_grid: bool
     reached: list[bool]
@@ -60,9 +63,13 @@ class ScenarioResult:
     """A benchmark query's optimum: the scenario file's for 8 moves, BFS for 4 (None: no path)."""
 
     def to_json(self) -> dict[str, Any]:
-        data = asdict(self)
+        # field by field (asdict deep-copies every cell of a path: 0.4 s for 100 long benchmark paths)
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
         data["path"] = [list(p) for p in self.path]
         data["goals_given"] = [list(p) for p in self.goals_given]
+        data["reached"] = list(self.reached)
+        if self.subgoals_visited_in_training is not None:
+            data["subgoals_visited_in_training"] = list(self.subgoals_visited_in_training)
         for key in ("reason", "cost", "optimal_cost"):
             if data[key] is None and not (key == "optimal_cost" and self.cost is not None):
                 del data[key]  # only where they say something: other files stay as they were
@@ -88,13 +95,20 @@ class EvalSummary:
         wins = [r for r in results if r.success]
         total_subgoals = sum(r.subgoals_total for r in results)
         hits = sum(r.subgoals_reached for r in results)
+        ratios = [r.optimal_ratio for r in wins if r.optimal_ratio is not None]  # none without the yardstick
         return cls(
             n=len(results),
             success_rate=len(wins) / len(results) if results else 0.0,
             subgoal_hit_rate=hits / total_subgoals if total_subgoals else 1.0,
             mean_steps=float(np.mean([r.steps for r in wins])) if wins else None,
-            mean_optimal_ratio=float(np.mean([r.optimal_ratio for r in wins])) if wins else None,
+            mean_optimal_ratio=float(np.mean(ratios)) if ratios else None,
         )
+
+
+def mean_of(values: Sequence[float | None]) -> float | None:
+    """The mean of the values that are there (None when none is: a seed that steered no scenario)."""
+    known = [v for v in values if v is not None]
+    return sum(known) / len(known) if known else None
 
 
 @dataclass(frozen=True)
@@ -148,6 +162,8 @@ def _steer(
     walk = _Walk(path=[pos], reached=[g == pos for g in subgoals], goals_given=[])
     planned = optimal_order(grid_map, pos, subgoals, scenario.target) if order is Order.OPTIMAL else []
     pending = [i for i in range(len(subgoals)) if not walk.reached[i]]
+    plan_ahead = getattr(controller, "plan_ahead", None)
+    bumped = getattr(controller, "bumped", None)
 
     def next_goal() -> int | None:
         if not pending:
@@ -165,11 +181,28 @@ def _steer(
         if index is None and pos == scenario.target and door_needs is None:
             walk.target_reached = True  # given while already standing on it
             break
-        for _ in range(budget):
-            pos, walk.left_grid = grid_map.step(pos, controller.act(pos, goal))
-            walk.path.append(pos)
+        steps_left = budget
+        while steps_left > 0:
+            before = pos
+            ahead = plan_ahead(pos, goal) if plan_ahead is not None else None
+            if ahead is not None and len(ahead):
+                # the controller's moves until one surprises it, played in compiled code: it stops on a cell
+                # where something happens (a sub-goal not yet reached, the target), so nothing is skipped
+                stops = [g for i, g in enumerate(subgoals) if not walk.reached[i]] + [scenario.target]
+                cells, walk.left_grid = play_moves(grid_map.wall_mask, pos, ahead[:steps_left], stops)
+                before = cells[-2] if len(cells) > 1 else pos
+                action, pos = int(ahead[len(cells) - 1]), cells[-1]
+                walk.path.extend(cells)
+                steps_left -= len(cells)
+            else:
+                action = controller.act(pos, goal)
+                pos, walk.left_grid = grid_map.step(pos, action)
+                walk.path.append(pos)
+                steps_left -= 1
             if walk.left_grid:
                 break
+            if pos == before and bumped is not None:
+                bumped(pos, action)
             for i, g in enumerate(subgoals):
                 if g == pos and not walk.reached[i]:  # given up on before still counts when stood on
                     walk.reached[i] = True
@@ -196,8 +229,12 @@ def run_scenario(
     order: Order = Order.NEAREST,
     budget_per_subgoal: int = 100,
     visit_counts: np.ndarray | None = None,
+    yardstick: bool = True,
 ) -> ScenarioResult:
-    """Steer ``controller`` through one scenario by the test protocol and measure it against BFS."""
+    """Steer ``controller`` through one scenario by the test protocol and measure it against BFS.
+
+    ``yardstick=False`` leaves the oracle out (``optimal_steps``, ``optimal_ratio`` and ``optimal_tour_steps``
+    None): for a caller that knows the optimum already (a benchmark query's, from its scenario file)."""
     unanswered = no_path(grid_map, scenario)
     if unanswered is not None:
         return ScenarioResult(
@@ -216,13 +253,24 @@ def run_scenario(
             reason=unanswered,
         )
     walk = _steer(controller, scenario, grid_map, order, budget_per_subgoal)
+    num_moves = getattr(controller, "num_moves", 4)
+    if not yardstick:
+        unmeasured = _result(scenario, walk, None, None, visit_counts)
+        return unmeasured if num_moves == 4 else replace(unmeasured, cost=path_cost(walk.path))
     # The physical limit through the same order: the oracle under the same protocol, with the controller's
     # moves and a budget no shortest path can exhaust (so it also counts pending sub-goals it happens to pass).
-    num_moves = getattr(controller, "num_moves", 4)
-    oracle = OracleController(grid_map, num_moves)
-    limit = _steer(oracle, scenario, grid_map, order, grid_map.width * grid_map.height)
-    best = [scenario.subgoals[i] for i in optimal_order(grid_map, scenario.start, scenario.subgoals, scenario.target)]
-    result = _result(scenario, walk, limit, tour_steps(grid_map, scenario.start, best, scenario.target), visit_counts)
+    if scenario.subgoals:
+        oracle = OracleController(grid_map, num_moves)
+        limit = _steer(oracle, scenario, grid_map, order, grid_map.width * grid_map.height)
+        best_order = optimal_order(grid_map, scenario.start, scenario.subgoals, scenario.target)
+        best = [scenario.subgoals[i] for i in best_order]
+        tour = tour_steps(grid_map, scenario.start, best, scenario.target)
+    else:  # the oracle's walk is a shortest path to the target, found at A*'s speed (a benchmark query's case)
+        found = shortest_path(~grid_map.wall_mask, scenario.start, scenario.target, moves=num_moves)
+        path = [(int(x), int(y)) for x, y in found.path.tolist()]
+        limit = _Walk(path=path, reached=[], goals_given=[scenario.target], target_reached=True)
+        tour = len(path) - 1
+    result = _result(scenario, walk, limit, tour, visit_counts)
     if num_moves == 4:
         return result
     # Moves differ in cost: the ratio is of costs (orders of sub-goals are still chosen by BFS distance)
@@ -257,11 +305,16 @@ def no_path(grid_map: GridMap, scenario: Scenario) -> str | None:
 
 
 def _result(
-    scenario: Scenario, walk: _Walk, limit: _Walk, optimal_tour_steps: int, visit_counts: np.ndarray | None
+    scenario: Scenario,
+    walk: _Walk,
+    limit: _Walk | None,
+    optimal_tour_steps: int | None,
+    visit_counts: np.ndarray | None,
 ) -> ScenarioResult:
-    """A scenario's walk measured against the oracle's walk ``limit`` under the same protocol; ``visit_counts``
-    (H, W) of the trajectories the controller learned from, if known."""
-    steps, optimal_steps = len(walk.path) - 1, len(limit.path) - 1
+    """A scenario's walk measured against the oracle's walk ``limit`` under the same protocol (None: not
+    measured); ``visit_counts`` (H, W) of the trajectories the controller learned from, if known."""
+    steps = len(walk.path) - 1
+    optimal_steps = len(limit.path) - 1 if limit is not None else None
     visited = None
     if visit_counts is not None:
         visited = [bool(visit_counts[g[1], g[0]] > 0) for g in scenario.subgoals]
@@ -272,7 +325,7 @@ def _result(
         subgoals_total=len(scenario.subgoals),
         steps=steps,
         optimal_steps=optimal_steps,
-        optimal_ratio=ratio_to_optimum(steps, optimal_steps),
+        optimal_ratio=ratio_to_optimum(steps, optimal_steps) if optimal_steps is not None else None,
         optimal_tour_steps=optimal_tour_steps,
         path=walk.path,
         left_grid=walk.left_grid,
@@ -294,8 +347,10 @@ def evaluate(
     order: Order | None = None,
     visit_counts: np.ndarray | None = None,
     controller_name: str = "",
+    yardstick: bool = True,
 ) -> EvalReport:
-    """Run every scenario of ``scenario_set``; ``order`` overrides the file's order."""
+    """Run every scenario of ``scenario_set``; ``order`` overrides the file's order (``yardstick``: see
+    `run_scenario`)."""
     order = order or scenario_set.order
     results = [
         run_scenario(
@@ -305,6 +360,7 @@ def evaluate(
             order=order,
             budget_per_subgoal=scenario_set.budget_per_subgoal,
             visit_counts=visit_counts,
+            yardstick=yardstick,
         )
         for s in scenario_set.scenarios
     ]

@@ -4,27 +4,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure  # the object API: no pyplot state, no GUI backend
 
 from steerable.envs.maps import GridMap, Pos
 from steerable.evaluation.diagnostics import StageDiagnosis
-from steerable.evaluation.protocol import EvalReport, ScenarioResult
+from steerable.evaluation.protocol import EvalReport, ScenarioResult, mean_of
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, Scenario, ScenarioSet
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 
 def format_value(value: float | None, spec: str) -> str:
     """``value`` formatted by ``spec``, or ``-`` when there is none (a mean over no successes)."""
     return "-" if value is None else format(value, spec)
-
-
-def mean_of(values: Sequence[float | None]) -> float | None:
-    """The mean of the values that are there (None when none is: a seed that steered no scenario)."""
-    known = [v for v in values if v is not None]
-    return sum(known) / len(known) if known else None
 
 
 def format_spread(values: Sequence[float | None], spec: str) -> str:
@@ -50,15 +46,22 @@ def shaping_verdict(with_shaping: float, without: float) -> str:
 
 
 def format_eval_table(report: EvalReport) -> str:
-    """A readable table of an evaluation: one row a scenario, then the summary."""
+    """A readable table of an evaluation: one row a scenario, then the summary. Benchmark queries (rows with a
+    cost: `steerable evaluate --scen`) show the cost and the optimal cost rather than steps."""
     name_width = max([len("scenario"), *(len(r.name) for r in report.scenarios)])
-    header = f"{'scenario':<{name_width}}  success  subgoals  steps  optimal  ratio"
+    costs = any(getattr(r, "cost", None) is not None for r in report.scenarios)  # key-door results have none
+    measure = "     cost   optimal" if costs else "  steps  optimal"
+    header = f"{'scenario':<{name_width}}  success  subgoals{measure}  ratio"
     lines = [header, "-" * len(header)]
     for r in report.scenarios:
+        if costs:
+            amounts = f"  {format_value(r.cost, '.2f'):>7}  {format_value(r.optimal_cost, '.2f'):>8}"
+        else:
+            amounts = f"  {r.steps:>5}  {format_value(r.optimal_steps, 'd'):>7}"
         lines.append(
             f"{r.name:<{name_width}}  {'yes' if r.success else 'NO':>7}  {r.subgoals_reached:>4}/{r.subgoals_total:<3}"
-            f"  {r.steps:>5}  {format_value(r.optimal_steps, 'd'):>7}  {format_value(r.optimal_ratio, '.2f'):>5}"
-            + (f"  {r.reason}" if getattr(r, "reason", None) else "")  # key-door results have none
+            f"{amounts}  {format_value(r.optimal_ratio, '.2f'):>5}"
+            + (f"  {r.reason}" if getattr(r, "reason", None) else "")
         )
     s = report.summary
     lines.append("-" * len(header))
@@ -66,7 +69,7 @@ def format_eval_table(report: EvalReport) -> str:
         f"{report.source} ({report.controller or 'controller'}, order {report.order}): {s.n} scenarios, "
         f"success {s.success_rate:.0%}, sub-goals hit {s.subgoal_hit_rate:.0%}, "
         f"mean steps {format_value(s.mean_steps, '.2f')}, "
-        f"mean steps/optimal {format_value(s.mean_optimal_ratio, '.3f')}"
+        f"mean {'cost' if costs else 'steps'}/optimal {format_value(s.mean_optimal_ratio, '.3f')}"
     )
     return "\n".join(lines)
 
@@ -139,7 +142,7 @@ def draw_scenario(ax: Axes, grid_map: GridMap, scenario: Scenario, *, path: Sequ
 
 def draw_steered(grid_map: GridMap, scenario: Scenario, result: ScenarioResult, out: str | Path) -> Path:
     """One steered scenario and its path, titled with its steps against the optimum (`steerable steer --png`)."""
-    fig = Figure(figsize=(4, 4.2))
+    fig = new_figure(figsize=(4, 4.2))
     ax = fig.subplots()
     draw_scenario(ax, grid_map, scenario, path=result.path)
     ax.set_title(f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
@@ -160,7 +163,7 @@ def draw_scenario_set(
     n = len(scenario_set.scenarios)
     columns = min(columns, n)
     rows = -(-n // columns)
-    fig = Figure(figsize=(2.3 * columns, 2.5 * rows))
+    fig = new_figure(figsize=(2.3 * columns, 2.5 * rows))
     axes = fig.subplots(rows, columns, squeeze=False)
     for k, ax in enumerate(axes.flat):
         if k >= n:
@@ -178,7 +181,7 @@ def draw_scenario_set(
 
 def draw_heatmaps(panels: Sequence[tuple[str, GridMap, np.ndarray]], out: str | Path) -> Path:
     """Visit-count heat maps side by side, blue (rarely) to red (often), log-scaled (the paper's Fig. 4)."""
-    fig = Figure(figsize=(3.6 * len(panels), 3.8))
+    fig = new_figure(figsize=(3.6 * len(panels), 3.8))
     axes = fig.subplots(1, len(panels), squeeze=False)[0]
     for ax, (title, grid_map, counts) in zip(axes, panels, strict=True):
         draw_map(ax, grid_map, heat=np.log1p(np.asarray(counts, dtype=float)))
@@ -189,7 +192,7 @@ def draw_heatmaps(panels: Sequence[tuple[str, GridMap, np.ndarray]], out: str | 
 
 def draw_training_curves(runs: Sequence[Sequence[dict[str, float]]], out: str | Path) -> Path:
     """Success rate, episode length and inverse-module accuracy against episodes, one line per seed."""
-    fig = Figure(figsize=(11, 3.2))
+    fig = new_figure(figsize=(11, 3.2))
     axes = fig.subplots(1, 3)
     keys = (
         ("charts/success_rate", "success rate (last 100 episodes)"),
@@ -205,6 +208,14 @@ def draw_training_curves(runs: Sequence[Sequence[dict[str, float]]], out: str | 
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, out)
+
+
+def new_figure(figsize: tuple[float, float]) -> Figure:
+    """A matplotlib figure by the object API (no pyplot state, no GUI backend); matplotlib is imported here,
+    the first time a figure is drawn, so that the text tables above need none of it."""
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=figsize)
 
 
 def save_figure(fig: Figure, out: str | Path) -> Path:
@@ -225,7 +236,7 @@ def draw_keydoor_stages(
     Each of ``rows`` is a row of panels: a label, a path per stage (None or missing: not played) and the user's
     sub-goals per stage (numbered, orange), as in the paper's Fig. 8.
     """
-    fig = Figure(figsize=(2.6 * len(stages), 2.8 * len(rows) + 0.2))
+    fig = new_figure(figsize=(2.6 * len(stages), 2.8 * len(rows) + 0.2))
     grid = fig.subplots(len(rows), len(stages), squeeze=False)
     for r, (label, paths, subgoals) in enumerate(rows):
         for k, (ax, stage) in enumerate(zip(grid[r], stages, strict=True)):

@@ -13,7 +13,7 @@ from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
-from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor, ratio_to_optimum
+from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor, mean_of, ratio_to_optimum
 from steerable.evaluation.scenarios import (
     load_keydoor_scenarios,
     load_scenarios,
@@ -21,7 +21,6 @@ from steerable.evaluation.scenarios import (
     parse_scenarios,
     scenario_env,
 )
-from steerable.experiments.figures import mean_of
 
 if TYPE_CHECKING:
     from steerable.training.runs import SteerableRun
@@ -179,14 +178,16 @@ def steer_queries(
         raise InputError(f"moves are 4 or 8, got {moves}")
     steerer = run.controller(controller, grid_map) if run is not None else OracleController(grid_map, moves)
     num_moves = getattr(steerer, "num_moves", 4)
-    report = evaluate(steerer, scenario_set, controller_name=controller)
+    # with 8 moves the file's lengths are the yardstick; with 4, the oracle's (BFS) walk
+    report = evaluate(steerer, scenario_set, controller_name=controller, yardstick=num_moves == 4)
     rows = []
     for query, r in zip(queries, report.scenarios, strict=True):
-        if r.optimal_steps is None:  # no path
+        if r.reason is not None:  # no path
             rows.append(replace(r, cost=float(r.steps), optimal_cost=None, optimal_ratio=None))
             continue
         cost = float(r.steps) if num_moves == 4 else float(r.cost or 0.0)
-        optimal = float(r.optimal_steps) if num_moves == 4 else query.optimal
+        assert num_moves == 8 or r.optimal_steps is not None
+        optimal = float(r.optimal_steps or 0) if num_moves == 4 else query.optimal
         rows.append(replace(r, cost=cost, optimal_cost=optimal, optimal_ratio=ratio_to_optimum(cost, optimal)))
     summary = replace(report.summary, mean_optimal_ratio=mean_of([r.optimal_ratio for r in rows if r.success]))
     meta = {"moves": num_moves, "map": grid_map.describe(), "queries": len(rows)}

@@ -126,7 +126,7 @@ def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
             **report.to_json(),
         }
         if isinstance(result.net, MapsSubgoalNet):
-            walls = torch.from_numpy(scenario_set.grid_map.wall_mask[None])
+            walls = torch.from_numpy(np.array(scenario_set.grid_map.wall_mask[None]))
             entry["move_model"] = move_model_errors(result.net, walls)
         out["sets"].append(entry)
     return out

@@ -64,7 +64,7 @@ class MapsSubgoalNet(nn.Module):
         (M, H, W) bool, thresholded as `plan` does. Computed once per map, in bands of ``band`` rows (the model
         reads a 3 x 3 patch, so bands meet exactly), so a 2048 x 2048 map needs no more than a band's
         activations."""
-        planes = map_planes(torch.from_numpy(np.ascontiguousarray(walls))[None])
+        planes = map_planes(torch.from_numpy(np.array(walls, dtype=bool))[None])
         height = walls.shape[0]
         with torch.no_grad():
             parts = [self.model(planes[:, :, top : top + band + 2]) > 0 for top in range(0, height, band)]
