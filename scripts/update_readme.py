@@ -106,7 +106,8 @@ def movingai_rows(results: dict[str, Any]) -> list[str]:
         steered = sum(f[f"moves_{moves}"]["success"] for f in files) / total["queries"]
         where = f"Moving AI benchmark, {len(files)} real maps, {total['queries']:,} queries, {moves} moves"
         label = "ours, map-conditioned: A* over its learned move model"
-        rows.append(f"| {where} | {label} | {steered:.1%} | cost at the optimum on {total[f'optimal_{moves}']:.1%} |")
+        at_optimum = total[f"optimal_moves_{moves}"]
+        rows.append(f"| {where} | {label} | {steered:.1%} | cost at the optimum on {at_optimum:.1%} |")
     return rows
 
 

@@ -269,6 +269,9 @@ class MapsConfig:
     BFS shortest path on the training map (``td`` needs none, and no BFS enters its training)."""
     bidirectional: bool = True
     """Add the reverse of every move (from the inverse module) to D_s."""
+    move_supervision: float = 1.0
+    """``planner`` with ``td``: weight of the move model's own loss, on what each move of D_s did (left its cell
+    or bumped; binary cross-entropy). 0 learns the move model from the Bellman error alone."""
     move_gradient: Literal["straight_through", "sigmoid"] = "straight_through"
     """``planner``: the move model's gradient, ``straight_through`` (linear in the logits: ours) or ``sigmoid``."""
     hidden: int = 16

@@ -58,12 +58,15 @@ def test_the_reproduction_end_to_end_on_two_small_maps(tmp_path):
     assert [f["map"] for f in results["files"]] == ["empty-32-32", "maze-32-32-2"]
     rows = {r["family"]: r for r in family_rows(results)}
     assert set(rows) == {"empty", "maze"} and rows["empty"]["queries"] == 6
-    for moves in (4, 8):
-        assert rows["empty"][f"optimal_{moves}"] == 1.0  # open ground: nothing to learn but the edges
-        assert rows["empty"][f"illegal_{moves}"] == rows["maze"][f"illegal_{moves}"] == 0
+    for key in ("moves_4", "moves_8"):
+        assert rows["empty"][f"optimal_{key}"] == 1.0  # open ground: nothing to learn but the edges
+        assert rows["empty"][f"illegal_{key}"] == rows["maze"][f"illegal_{key}"] == 0
+    # what is learned, counted: our 8-move model gets fewer moves wrong than the Bellman error's alone
+    assert rows["maze"]["wrong_moves_8"] < rows["maze"]["wrong_moves_8_bellman"]
     assert overall(results)["queries"] == 12
     report = write_movingai_report(results, tmp_path / "out", command="test", maps_dir=maps)
     assert "| empty | 1 | 6 | 100.0% | 100.0% |" in report.read_text()
+    assert "## Why the ablation falls short: the move model" in report.read_text()
 
 
 def test_the_command_refuses_what_it_cannot_use(cli_exit_2, tmp_path):

@@ -111,3 +111,61 @@ def test_a_bump_corrects_the_belief_and_the_agent_goes_round(trained):
     result = evaluate(controller, scenario_set).scenarios[0]
     assert result.success and not model[1, 0, 2]  # it felt the wall, and believes it now
     assert result.steps == 1 + 6  # one bump, then round the wall: 2 + 2 + 2 moves
+
+
+def test_the_protocol_plays_a_planned_path_as_it_would_step_it(trained):
+    """`plan_ahead` (the moves of a believed path, played in compiled code until one surprises the agent) walks
+    exactly what `act` one step at a time walks, bumps and corrections included."""
+    import copy
+
+    from steerable.evaluation.scenarios import ScenarioSet
+
+    class OneStepAtATime:
+        def __init__(self, controller):
+            self.inner, self.num_moves = controller, controller.num_moves
+
+        def act(self, position, goal):
+            return self.inner.act(position, goal)
+
+        def bumped(self, position, action):
+            self.inner.bumped(position, action)
+
+    for _family, scenario_set in _held_out():
+        scenario_set = ScenarioSet(scenario_set.scenarios, scenario_set.grid_map, budget_per_subgoal=400)
+        wrong = copy.deepcopy(trained.net)
+        with torch.no_grad():
+            wrong.model[-1].bias[1] += 8.0  # "down" believed open almost everywhere: many bumps to learn from
+        for net in (trained.net, wrong):
+            played = evaluate(MapController(net, scenario_set.grid_map), scenario_set)
+            stepped = evaluate(OneStepAtATime(MapController(net, scenario_set.grid_map)), scenario_set)
+            assert played.to_json() == stepped.to_json()
+        assert any(r.steps > r.optimal_steps for r in played.scenarios)  # the bumps were there to be felt
+
+
+def test_the_move_models_own_loss_learns_every_arrangement_of_eight_moves():
+    """With 8 moves a diagonal reads three cells. Taught by what each experienced move did (it left its cell or
+    bumped), the model gets far fewer of the 240 arrangements around a free cell wrong than taught by the
+    Bellman error alone (200 maps, seed 0: 55 against 197 on this machine)."""
+    import itertools
+
+    import numpy as np
+
+    from steerable.subgoals.maps_net import true_moves
+
+    around = [(dy, dx) for dy, dx in itertools.product((-1, 0, 1), repeat=2) if (dy, dx) != (0, 0)]
+    patterns = []
+    for bits in itertools.product((0, 1), repeat=8):
+        walls = np.zeros((5, 5), dtype=bool)
+        for (dy, dx), bit in zip(around, bits, strict=True):
+            walls[2 + dy, 2 + dx] = bool(bit)
+        if not (walls[1, 2] and walls[3, 2] and walls[2, 1] and walls[2, 3]):  # no move leaves a walled-in cell
+            patterns.append(walls)
+    batch = torch.from_numpy(np.stack(patterns))
+    wrong = {}
+    for supervision in (1.0, 0.0):
+        net = train_maps(MapsConfig(episodes=200, moves=8, seed=0, move_supervision=supervision)).net
+        with torch.no_grad():
+            believed = net.move_logits(batch)[:, :, 2, 2] > 0
+        wrong[supervision] = int((believed != true_moves(batch, 8)[:, :, 2, 2]).any(1).sum())
+    assert len(patterns) == 240
+    assert wrong[1.0] <= 90 and wrong[0.0] >= 150, wrong

@@ -51,15 +51,16 @@ def _pos(yx: np.ndarray) -> Pos:
     return int(yx[1]), int(yx[0])
 
 
-def pyastar_planner(grid_map: GridMap) -> Callable[[Pos, Pos], float]:
-    """pyastar2d on ``grid_map`` with 4 moves, weight 1 on free cells: a query's cost (inf with no path).
-    `ImportError` without the `bench` extra."""
+def pyastar_planner(grid_map: GridMap, *, diagonal: bool = False) -> Callable[[Pos, Pos], float]:
+    """pyastar2d on ``grid_map`` with 4 moves, weight 1 on free cells: a query's steps (inf with no path).
+    ``diagonal``: its 8 moves, which are not the benchmark's (a diagonal costs 1 and may cut a corner), timed
+    only beside our 8. `ImportError` without the `bench` extra."""
     import pyastar2d
 
     weights = np.where(grid_map.wall_mask, np.inf, 1.0).astype(np.float32)
 
     def plan(start: Pos, goal: Pos) -> float:
-        path = pyastar2d.astar_path(weights, (start[1], start[0]), (goal[1], goal[0]), allow_diagonal=False)
+        path = pyastar2d.astar_path(weights, (start[1], start[0]), (goal[1], goal[0]), allow_diagonal=diagonal)
         return float("inf") if path is None else float(len(path) - 1)
 
     return plan
@@ -86,7 +87,7 @@ def bench_planning(net: MapsSubgoalNet, grid_map: GridMap, queries: Sequence[tup
     iterated = (
         len(queries) if side <= VALUE_ITERATION_MAX_SIDE else ITERATION_QUERIES if side <= ITERATION_MAX_SIDE else 0
     )
-    walls_t = torch.from_numpy(walls[None])
+    walls_t = torch.from_numpy(np.array(walls[None]))
 
     def iterate(start: Pos, goal: Pos) -> float:
         values, _, _ = net.plan(walls_t, torch.tensor([goal]))

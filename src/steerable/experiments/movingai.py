@@ -1,7 +1,10 @@
 """`steerable reproduce movingai`: the Moving AI benchmark steered by the map-conditioned method.
 
 Two ``train maps`` runs, one with the paper's 4 moves and one with the benchmark's 8, learn on generated maps
-of 7 to 12 cells a side and never see a benchmark map. Each then steers queries of every ``.scen`` file in
+of 7 to 12 cells a side and never see a benchmark map. A third, the ablation, learns 8 moves with the move
+model taught by the Bellman error alone (``MapsConfig.move_supervision = 0``, as it was before the move model
+had a loss of its own): on every map the report counts the moves each model gets wrong, which is why it
+falls short. Each then steers queries of every ``.scen`` file in
 the folder (spread over the file, its longest bucket included), by A* over the move model it learned. A query
 is optimal when its cost equals the optimum: the file's length to its tolerance with 8 moves, BFS's with 4.
 Every path is checked move by move (`illegal_moves`). Time per query: `steerable evaluate --scen` as a whole
@@ -19,16 +22,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from steerable.config import MapsConfig
 from steerable.envs.maps import MOVES_8, GridMap
 from steerable.envs.movingai import read_scen, scen_map_path
 from steerable.errors import InputError
 from steerable.experiments.parallel import machine_info
+from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
 from steerable.training.maps import train_maps
 from steerable.training.maps_run import MapsRun
 
 FAMILIES = ("game", "street", "maze", "room", "random", "warehouse", "empty")
+VARIANTS = {"moves_8": (8, 1.0), "moves_4": (4, 1.0), "moves_8_bellman": (8, 0.0)}
+"""Each run of the reproduction: its moves and its ``move_supervision`` (the last is the ablation)."""
 FIGURE_MAPS = ("den312d", "Berlin_1_256", "maze-128-128-2")
 
 
@@ -93,11 +100,11 @@ def reproduce_movingai(
         raise InputError(f"{maps_dir}: no .scen files (the Moving AI maps and their scenario files)")
     started = time.perf_counter()
     runs = {}
-    for moves in (8, 4):
-        config = MapsConfig(episodes=budget.episodes, moves=moves, seed=0)
+    for key, (moves, supervision) in VARIANTS.items():
+        config = MapsConfig(episodes=budget.episodes, moves=moves, seed=0, move_supervision=supervision)
         result = train_maps(config)
-        runs[moves] = MapsRun(Path(f"<{moves} moves>"), config, result.net, result.summary)
-        log(f"trained {moves} moves on {budget.episodes} maps in {result.summary['train_seconds']:.0f} s")
+        runs[key] = MapsRun(Path(f"<{key}>"), config, result.net, result.summary)
+        log(f"trained {key} on {budget.episodes} maps in {result.summary['train_seconds']:.0f} s")
     files = []
     for scen_path in scens:
         scen = read_scen(scen_path)
@@ -111,29 +118,35 @@ def reproduce_movingai(
             "size": [grid_map.width, grid_map.height],
             "queries": len(picked),
         }
-        for moves, run in runs.items():
+        for key, run in runs.items():
+            moves = run.config.moves
             began = time.perf_counter()
             report = steer_queries(scen_path, run=run, select=picked)
             seconds = time.perf_counter() - began
             rows = [r.to_json() for r in report.scenarios]
-            entry[f"moves_{moves}"] = {
+            assert isinstance(run.net, MapsSubgoalNet)
+            entry[key] = {
                 "optimal": sum(_optimal(r, scen.tolerance_of(q.optimal)) for r, q in _with_queries(rows, scen, picked)),
                 "success": sum(r["success"] for r in rows),
                 "illegal_moves": sum(illegal_moves(grid_map, r["path"], moves) for r in rows),
                 "seconds_per_query": seconds / len(rows),
-                "paths": [r["path"] for r in rows[-3:]] if map_path.stem in FIGURE_MAPS else [],
+                "paths": [r["path"] for r in rows[-3:]] if map_path.stem in FIGURE_MAPS and key == "moves_8" else [],
+                "model_errors": move_model_errors(run.net, torch.from_numpy(np.array(grid_map.wall_mask[None]))),
             }
-        entry["pyastar2d_seconds_per_query"] = _pyastar_seconds(grid_map, [scen.queries[i] for i in picked])
+        chosen = [scen.queries[i] for i in picked]
+        entry["pyastar2d_seconds_per_query"] = _pyastar_seconds(grid_map, chosen)
+        entry["pyastar2d_diagonal_seconds_per_query"] = _pyastar_seconds(grid_map, chosen, diagonal=True)
         files.append(entry)
         log(
             f"{scen_path.name}: 8 moves {entry['moves_8']['optimal']}/{len(picked)} optimal, "
-            f"4 moves {entry['moves_4']['optimal']}/{len(picked)}"
+            f"4 moves {entry['moves_4']['optimal']}/{len(picked)}, "
+            f"8 moves by the Bellman error alone {entry['moves_8_bellman']['optimal']}/{len(picked)}"
         )
     return {
         "experiment": "movingai",
         "budget": {"episodes": budget.episodes, "queries": budget.queries},
         "files": files,
-        "train": {str(m): run.summary for m, run in runs.items()},
+        "train": {key: run.summary for key, run in runs.items()},
         "wall_seconds": time.perf_counter() - started,
         "machine": machine_info(),
     }
@@ -150,11 +163,11 @@ def _optimal(row: dict[str, Any], tolerance: float) -> bool:
     return abs(row["cost"] - row["optimal_cost"]) <= tolerance
 
 
-def _pyastar_seconds(grid_map: GridMap, queries: list[Any]) -> float | None:
+def _pyastar_seconds(grid_map: GridMap, queries: list[Any], *, diagonal: bool = False) -> float | None:
     from steerable.experiments.bench_planning import pyastar_planner
 
     try:
-        plan = pyastar_planner(grid_map)
+        plan = pyastar_planner(grid_map, diagonal=diagonal)
     except ImportError:
         return None
     began = time.perf_counter()

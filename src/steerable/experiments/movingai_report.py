@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from steerable.envs.maps import GridMap
 from steerable.experiments.figures import save_figure
-from steerable.experiments.movingai import FAMILIES
+from steerable.experiments.movingai import FAMILIES, VARIANTS
 from steerable.files import write_json_atomic, write_text_atomic
 
 BAR = 0.999
@@ -26,17 +26,21 @@ def family_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
             continue
         queries = sum(f["queries"] for f in files)
         row: dict[str, Any] = {"family": family, "maps": len(files), "queries": queries}
-        for moves in (8, 4):
-            key = f"moves_{moves}"
-            row[f"optimal_{moves}"] = sum(f[key]["optimal"] for f in files) / queries
-            row[f"illegal_{moves}"] = sum(f[key]["illegal_moves"] for f in files)
-            row[f"ms_{moves}"] = 1000 * sum(f[key]["seconds_per_query"] * f["queries"] for f in files) / queries
-        pyastar = [f["pyastar2d_seconds_per_query"] for f in files]
-        row["ms_pyastar2d"] = (
-            None
-            if None in pyastar
-            else 1000 * sum(p * f["queries"] for p, f in zip(pyastar, files, strict=True)) / queries
-        )
+        for key in VARIANTS:
+            row[f"optimal_{key}"] = sum(f[key]["optimal"] for f in files) / queries
+            row[f"illegal_{key}"] = sum(f[key]["illegal_moves"] for f in files)
+            row[f"ms_{key}"] = 1000 * sum(f[key]["seconds_per_query"] * f["queries"] for f in files) / queries
+            errors = [f[key]["model_errors"] for f in files]
+            row[f"wrong_{key}"] = sum(e["wall_moves_wrong"] + e["open_moves_wrong"] for e in errors)
+            row[f"closed_wrongly_{key}"] = sum(e["open_moves_wrong"] for e in errors)
+            row[f"moves_{key}"] = sum(e["wall_moves"] + e["open_moves"] for e in errors)
+        for name in ("pyastar2d", "pyastar2d_diagonal"):
+            timed = [f[f"{name}_seconds_per_query"] for f in files]
+            row[f"ms_{name}"] = (
+                None
+                if None in timed
+                else 1000 * sum(p * f["queries"] for p, f in zip(timed, files, strict=True)) / queries
+            )
         rows.append(row)
     return rows
 
@@ -44,15 +48,36 @@ def family_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
 def movingai_markdown(results: dict[str, Any]) -> str:
     """The family table."""
     lines = [
-        "| family | maps | queries | 8 moves: optimal | 4 moves: optimal | illegal moves | ms a query, 8 / 4 moves "
-        "(evaluate, yardstick included) | pyastar2d ms a query (4 moves) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| family | maps | queries | 8 moves: optimal | 4 moves: optimal | 8 moves, Bellman error alone "
+        "(ablation): optimal | illegal moves | ms a query, 8 / 4 moves (evaluate, yardstick included) | "
+        "pyastar2d ms a query, 8 / 4 moves |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in family_rows(results):
-        pyastar = "-" if r["ms_pyastar2d"] is None else f"{r['ms_pyastar2d']:.2f}"
+        pyastar = " / ".join(
+            "-" if r[f"ms_{name}"] is None else f"{r[f'ms_{name}']:.2f}" for name in ("pyastar2d_diagonal", "pyastar2d")
+        )
+        illegal = sum(r[f"illegal_{key}"] for key in VARIANTS)
         lines.append(
-            f"| {r['family']} | {r['maps']} | {r['queries']} | {r['optimal_8']:.1%} | {r['optimal_4']:.1%} | "
-            f"{r['illegal_8'] + r['illegal_4']} | {r['ms_8']:.1f} / {r['ms_4']:.1f} | {pyastar} |"
+            f"| {r['family']} | {r['maps']} | {r['queries']} | {r['optimal_moves_8']:.1%} | "
+            f"{r['optimal_moves_4']:.1%} | {r['optimal_moves_8_bellman']:.1%} | {illegal} | "
+            f"{r['ms_moves_8']:.1f} / {r['ms_moves_4']:.1f} | {pyastar} |"
+        )
+    return "\n".join(lines)
+
+
+def model_errors_markdown(results: dict[str, Any]) -> str:
+    """Per family, the moves (from free cells) each 8-move model gets wrong, and of those the open moves it
+    believes blocked (those lengthen paths; a wall it believes open costs a bump, and the agent learns it)."""
+    lines = [
+        "| family | moves of free cells | wrong: ours | of them open moves believed blocked | wrong: Bellman "
+        "error alone | of them open moves believed blocked |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in family_rows(results):
+        lines.append(
+            f"| {r['family']} | {r['moves_moves_8']:,} | {r['wrong_moves_8']:,} | {r['closed_wrongly_moves_8']:,} | "
+            f"{r['wrong_moves_8_bellman']:,} | {r['closed_wrongly_moves_8_bellman']:,} |"
         )
     return "\n".join(lines)
 
@@ -62,10 +87,10 @@ def overall(results: dict[str, Any]) -> dict[str, Any]:
     files = results["files"]
     queries = sum(f["queries"] for f in files)
     out: dict[str, Any] = {"queries": queries}
-    for moves in (8, 4):
-        out[f"optimal_{moves}"] = sum(f[f"moves_{moves}"]["optimal"] for f in files) / queries
-        out[f"illegal_{moves}"] = sum(f[f"moves_{moves}"]["illegal_moves"] for f in files)
-    out["bar_met"] = all(out[f"optimal_{m}"] >= BAR and out[f"illegal_{m}"] == 0 for m in (8, 4))
+    for key in VARIANTS:
+        out[f"optimal_{key}"] = sum(f[key]["optimal"] for f in files) / queries
+        out[f"illegal_{key}"] = sum(f[key]["illegal_moves"] for f in files)
+    out["bar_met"] = all(out[f"optimal_{k}"] >= BAR and out[f"illegal_{k}"] == 0 for k in ("moves_8", "moves_4"))
     return out
 
 
@@ -101,7 +126,8 @@ def write_movingai_report(results: dict[str, Any], out_dir: str | Path, *, comma
         "# Reproduction: the Moving AI benchmark",
         "",
         f"Command: `{command}`. Two `train maps` runs ({budget['episodes']} generated maps of 7-12 cells a side "
-        "each, seed 0; one with 4 moves, one with the benchmark's 8), never shown a benchmark map, steer up to "
+        "each, seed 0; one with 4 moves, one with the benchmark's 8) and the ablation (8 moves, the move model "
+        "learned from the Bellman error alone), never shown a benchmark map, steer up to "
         f"{budget['queries']} queries of each of the {len(results['files'])} scenario files (spread over each "
         "file, its longest bucket included) by A* over the move model they learned. Optimal: the cost equals "
         "the file's length to its tolerance (8 moves) or BFS's (4 moves). Wall time "
@@ -109,13 +135,31 @@ def write_movingai_report(results: dict[str, Any], out_dir: str | Path, *, comma
         "",
         movingai_markdown(results),
         "",
-        f"All {total['queries']} queries: {total['optimal_8']:.1%} optimal with 8 moves, {total['optimal_4']:.1%} "
-        f"with 4; {total['illegal_8'] + total['illegal_4']} illegal moves. The bar (99.9% optimal, no illegal "
-        f"move) is {'met' if total['bar_met'] else 'NOT met'}.",
+        f"All {total['queries']} queries: {total['optimal_moves_8']:.1%} optimal with 8 moves, "
+        f"{total['optimal_moves_4']:.1%} with 4; {total['illegal_moves_8'] + total['illegal_moves_4']} illegal "
+        f"moves. The bar (99.9% optimal, no illegal move) is {'met' if total['bar_met'] else 'NOT met'}. The "
+        f"ablation: {total['optimal_moves_8_bellman']:.1%} optimal with 8 moves.",
         "",
-        "The time per query is `steerable evaluate --scen`'s (the oracle's walk under the same protocol "
-        "included, and the learned model's one pass over each map spread over the queries); pyastar2d plans 4 "
-        "moves (its 8 cut corners).",
+        "The time per query is `steerable evaluate --scen`'s in this process (the yardstick included: with 4 "
+        "moves the oracle's A* on the true walls, with 8 the file's length; and the learned model's one pass "
+        "over each map spread over the queries; not the process's start-up); pyastar2d's on the same queries, "
+        "with its 8 moves (a diagonal costs 1 and cuts corners: not the benchmark's, timed only beside ours) "
+        "and its 4.",
+        "",
+        "## Why the ablation falls short: the move model",
+        "",
+        "What is learned is the move model: from the 3 x 3 cells around a cell, which moves leave it. With 8 "
+        "moves a diagonal's outcome reads three cells, and some arrangements are rare on the training maps. "
+        "Taught only through the Bellman error, a wrong belief about a diagonal moves a value by 2 - sqrt 2 at "
+        "most, and rare arrangements stay wrong; taught also by what each experienced move did (left its cell "
+        "or bumped: `MapsConfig.move_supervision`), every arrangement that occurs is learned. Moves from the "
+        "free cells of every benchmark map, that each model gets wrong:",
+        "",
+        model_errors_markdown(results),
+        "",
+        "A wall believed open costs one bump, after which the agent believes the wall (`MapController.bumped`) "
+        "and plans again; only an open move believed blocked can lengthen a path for good, and those are what "
+        "kept the ablation from the optimum.",
         "",
     ]
     if figure is not None:

@@ -217,7 +217,12 @@ def _planner_loss(
     next_values = values[b, ny, nx]
     ahead = torch.where(torch.from_numpy(off), torch.full_like(next_values, floor), next_values)
     targets = ahead - 1.0 if net.num_moves == 4 else ahead - net.step_costs.view(-1)[a]
-    return functional.smooth_l1_loss(picked, targets)
+    loss = functional.smooth_l1_loss(picked, targets)
+    if config.move_supervision:
+        # what each experienced move did: it left its cell (to a new one, or off the map) or bumped
+        left = torch.from_numpy(off | (rows[:, 3:5] != rows[:, :2]).any(1)).float()
+        loss = loss + config.move_supervision * functional.binary_cross_entropy_with_logits(logits[b, a, y, x], left)
+    return loss
 
 
 PATCH_DISCOUNT = 0.98
