@@ -29,10 +29,11 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def serving(root: Path) -> Iterator[str]:
-    """``steerable serve root`` in a thread; yields the page's URL, and stops the server after."""
+def serving(root: Path, maps: Path | None = None) -> Iterator[str]:
+    """``steerable serve root [--maps maps]`` in a thread; yields the page's URL, and stops the server after."""
     port = free_port()
-    server = uvicorn.Server(uvicorn.Config(create_app(root), host="127.0.0.1", port=port, log_level="warning"))
+    app = create_app(root, maps)
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     for _ in range(200):

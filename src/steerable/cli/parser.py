@@ -197,6 +197,12 @@ def add_serve_parser(sub: Subparsers) -> None:
     sv.add_argument("runs", type=Path, metavar="RUN|RUNS_DIR", help="a run directory, or a folder of runs")
     sv.add_argument("--host", default="127.0.0.1", help="the address to bind (default 127.0.0.1: this machine only)")
     sv.add_argument("--port", type=_int_at_least(1), default=8765, metavar="N", help="default 8765")
+    sv.add_argument(
+        "--maps",
+        type=Path,
+        metavar="DIR",
+        help="a folder of maps (Moving AI .map, or ASCII rows in .txt) the page lists by name, for a train-maps run",
+    )
     sv.set_defaults(handler=commands.serve_command)
 
 

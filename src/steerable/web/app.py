@@ -6,10 +6,14 @@ The API (the page and the tests both use it):
 - ``GET /api/runs/{id}``: a run's map (or key-door stages), visit counts and metadata; a ``train maps`` run
   steers on any map, and comes with a generated one to start from;
 - ``GET /api/maps/generate?kind=rooms|maze|obstacles&size=W[xH]&seed=S[&loops=P]``: a generated map's rows;
+- ``GET /api/maps`` and ``GET /api/maps/{name}``: with ``steerable serve --maps DIR``, the maps in DIR (Moving AI
+  ``.map`` files and our ASCII ones) by name and size, and one map's rows (``.`` free, ``#`` not);
 - ``GET /api/scenarios`` and ``GET /api/scenarios/{name}``: the shipped scenario sets, as the files the CLI reads;
 - ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "oracle", "order": ...,
-  "scenarios": {a scenario file}}``; the answer is what ``steerable evaluate --json`` writes for the same
-  scenarios (`steerable.experiments.steering.steer_scenarios`, the same code).
+  "scenarios": {a scenario file}, "map_name": a name from /api/maps (optional)}``; the answer is what
+  ``steerable evaluate --json`` writes for the same scenarios (`steerable.experiments.steering.steer_scenarios`,
+  the same code). With ``map_name`` the scenarios are steered on that map of the folder, which the server reads
+  itself: a 1024 x 1024 map never travels in a request body.
 
 Bad input is a 4xx with ``{"error": one line}``, never a 500: a malformed scenario or position off the map
 (400), an unknown run (404, also for any id that resolves outside the served directory), a body over
@@ -39,7 +43,66 @@ from steerable.training.runs import CONFIG_FILE, SteerableRun
 
 MAX_BODY = 256 * 1024
 """The largest request body accepted (a scenario file of thousands of scenarios fits)."""
-STEER_KEYS = frozenset({"run", "controller", "order", "scenarios"})
+STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name"})
+MAP_SUFFIXES = (".map", ".txt")
+"""The files `Maps` lists: Moving AI maps and our ASCII rows."""
+
+
+class Maps:
+    """The maps of ``steerable serve --maps DIR``, by name (the file's stem); read on first use and kept."""
+
+    def __init__(self, folder: Path | None) -> None:
+        self.folder = folder.resolve() if folder is not None else None
+        if self.folder is not None and not self.folder.is_dir():
+            raise InputError(f"--maps {folder}: no such folder")
+        self._files = (
+            {p.stem: p for p in sorted(self.folder.iterdir()) if p.suffix in MAP_SUFFIXES and p.is_file()}
+            if self.folder is not None
+            else {}
+        )
+        self._read: dict[str, GridMap] = {}
+        self._lock = threading.Lock()
+
+    def names(self) -> list[str]:
+        return sorted(self._files)
+
+    def path_of(self, name: str) -> Path:
+        """The file of a listed name; `LookupError` for any other (nothing a client types reaches elsewhere)."""
+        if name not in self._files:
+            listed = ", ".join(self.names()) or "none: serve with --maps DIR"
+            raise LookupError(f"no map {name!r} here (maps: {listed})")
+        return self._files[name]
+
+    def get(self, name: str) -> GridMap:
+        path = self.path_of(name)
+        with self._lock:
+            if name not in self._read:
+                self._read[name] = GridMap.from_file(path)
+            return self._read[name]
+
+    def listing(self) -> list[dict[str, Any]]:
+        """Each map's name and size (read from its header; an ASCII map is read whole)."""
+        out: list[dict[str, Any]] = []
+        for name in self.names():
+            try:
+                width, height = _map_size(self._files[name])
+            except InputError as err:  # a broken file is listed with its reason, not hidden
+                out.append({"name": name, "error": str(err)})
+                continue
+            out.append({"name": name, "width": width, "height": height})
+        return out
+
+
+def _map_size(path: Path) -> tuple[int, int]:
+    """A map file's width and height: a Moving AI header's, else the rows'."""
+    with path.open("rb") as handle:
+        head = handle.read(256).decode("ascii", errors="replace")
+    words = head.split()
+    header = words[:1] == ["type"] and len(words) >= 6 and words[2] == "height" and words[4] == "width"
+    if header and words[3].isdigit() and words[5].isdigit():
+        return int(words[5]), int(words[3])
+    grid_map = GridMap.from_file(path)
+    return grid_map.width, grid_map.height
 
 
 class Runs:
@@ -103,7 +166,7 @@ class BodyTooLargeError(Exception):
     """A request body over `MAX_BODY` bytes (answered 413)."""
 
 
-def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
+def steer_request(runs: Runs, data: Any, maps: Maps | None = None) -> dict[str, Any]:
     """The answer to a ``POST /api/steer`` body: `steer_scenarios`'s report as JSON."""
     if not isinstance(data, dict):
         raise InputError("request body: a JSON object with 'scenarios' (and 'run', 'controller', 'order')")
@@ -118,9 +181,19 @@ def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
     scenarios = data.get("scenarios")
     if not isinstance(scenarios, dict):
         raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
+    map_name = data.get("map_name")
+    map_file = None
+    if map_name is not None:
+        if not isinstance(map_name, str):
+            raise InputError("map_name: a map's name from /api/maps")
+        if "map" in scenarios:
+            raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
+        map_file = (maps or Maps(None)).path_of(map_name)
     run = runs.get(run_id) if run_id is not None else None
+    if map_file is not None and run is not None and run.kind != "maps":
+        raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
     stages = None
-    if controller == "oracle" and run is not None:  # BFS where the run steers: its map or stages, or any map
+    if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers
         layout = run.layout
         if isinstance(layout, GridMap):
             if scenarios.get("env", "grid") == "grid":  # key-door scenarios: the oracle on their own stages
@@ -128,7 +201,11 @@ def steer_request(runs: Runs, data: Any) -> dict[str, Any]:
         elif layout is not None:
             stages = layout
         run = None
-    report = steer_scenarios(scenarios, run=run, controller=controller, order=order, stages=stages, label="scenarios")
+    if controller == "oracle":
+        run = None
+    report = steer_scenarios(
+        scenarios, run=run, controller=controller, order=order, stages=stages, map_file=map_file, label="scenarios"
+    )
     return report.to_json()
 
 
@@ -161,13 +238,15 @@ def answer_errors_in_one_line(app: FastAPI) -> None:
         return _error(500, f"internal error: {type(err).__name__}")
 
 
-def create_app(root: str | Path) -> FastAPI:
-    """The API and page over the runs in ``root``. Sets torch to one thread: the networks are small, and
-    requests steered side by side in the server's threads otherwise contend for the cores."""
+def create_app(root: str | Path, maps_dir: str | Path | None = None) -> FastAPI:
+    """The API and page over the runs in ``root`` (and the maps in ``maps_dir``). Sets torch to one thread: the
+    networks are small, and requests steered side by side in the server's threads otherwise contend for the
+    cores."""
     import torch
 
     torch.set_num_threads(1)
     runs = Runs(Path(root))
+    maps = Maps(Path(maps_dir) if maps_dir is not None else None)
     app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None)
     static = resources.files("steerable") / "web" / "static"
 
@@ -199,6 +278,15 @@ def create_app(root: str | Path) -> FastAPI:
         grid_map = generate_map(kind, width, height, seed_value, loops=loops_value)
         return {"map": grid_map.to_rows(), "width": width, "height": height}
 
+    @app.get("/api/maps")
+    def list_maps() -> list[dict[str, Any]]:
+        return maps.listing()
+
+    @app.get("/api/maps/{name}")
+    def get_map(name: str) -> dict[str, Any]:
+        grid_map = maps.get(name)
+        return {"name": name, "width": grid_map.width, "height": grid_map.height, "map": grid_map.to_rows()}
+
     @app.get("/api/runs/{run_id:path}")
     def get_run(run_id: str) -> dict[str, Any]:
         return run_info(run_id, runs.get(run_id))
@@ -219,7 +307,7 @@ def create_app(root: str | Path) -> FastAPI:
 
     def steer_serially(data: Any) -> dict[str, Any]:
         with one_at_a_time:
-            return steer_request(runs, data)
+            return steer_request(runs, data, maps)
 
     @app.post("/api/steer")
     async def steer(request: Request) -> dict[str, Any]:

@@ -8,8 +8,12 @@ const state = {
   start: null, subgoals: [], target: null,
   kd: [],  // key-door: the user's sub-goals of each stage (the start, key and door are the stage's own)
   result: null, oracle: null, path: null, optimal: null, shown: 0, timer: null,
-  set: null, setIndex: 0, hashMap: null,
+  set: null, setIndex: 0, hashMap: null, hashMapName: null,
+  zoom: 1, maps: [], mapName: null,  // the zoom factor; the maps the server lists (serve --maps), the one shown
+  layer: null, layerRows: null,      // a big map's walls drawn once, a pixel a cell
 };
+const SMALL_CELLS = 64 * 64;  // up to this many cells a map is drawn cell by cell, with grid lines and heat
+const MAX_CANVAS = 8192;      // the largest side the zoomed canvas may take, in pixels
 
 async function api(path, body) {
   const response = await fetch(path, body === undefined ? {} : {
@@ -23,9 +27,31 @@ async function api(path, body) {
 function showError(message) { $("error").textContent = message || ""; }
 
 // --- drawing
-function cellSize() {
+function cellSize() {  // pixels a cell: whole ones where a cell fits 600 px at least once, at the zoom chosen
   const info = state.info;
-  return Math.floor(Math.min(600 / info.width, 600 / info.height));
+  const fit = Math.min(600 / info.width, 600 / info.height);
+  return (fit >= 1 ? Math.floor(fit) : fit) * state.zoom;
+}
+
+function wallLayer(rows) {  // a canvas a pixel a cell, white free and dark walls: drawn scaled, without smoothing
+  if (state.layerRows === rows) return state.layer;
+  const layer = document.createElement("canvas");
+  layer.width = rows[0].length;
+  layer.height = rows.length;
+  const ctx = layer.getContext("2d");
+  const image = ctx.createImageData(layer.width, layer.height);
+  for (let y = 0; y < layer.height; y++) {
+    const row = rows[y];
+    for (let x = 0; x < layer.width; x++) {
+      const shade = row[x] === "#" ? 0x33 : 0xff, at = 4 * (y * layer.width + x);
+      image.data[at] = image.data[at + 1] = image.data[at + 2] = shade;
+      image.data[at + 3] = 255;
+    }
+  }
+  ctx.putImageData(image, 0, 0);
+  state.layer = layer;
+  state.layerRows = rows;
+  return layer;
 }
 
 function stageRows() {
@@ -38,13 +64,19 @@ function draw() {
   const info = state.info;
   if (!info) return;
   const size = cellSize();
-  canvas.width = info.width * size;
-  canvas.height = info.height * size;
+  canvas.width = Math.ceil(info.width * size);
+  canvas.height = Math.ceil(info.height * size);
+  $("zoom-at").textContent = `${Math.round(state.zoom * 100)}%`;
   const rows = stageRows();
   const visits = info.task === "keydoor" ? info.visits[state.stage] : info.visits;
   let most = 1;
-  if ($("heat").checked) for (const row of visits) for (const v of row) most = Math.max(most, v);
-  for (let y = 0; y < info.height; y++) {
+  const small = info.width * info.height <= SMALL_CELLS;
+  if (small && $("heat").checked) for (const row of visits) for (const v of row) most = Math.max(most, v);
+  if (!small) {
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(wallLayer(rows), 0, 0, info.width * size, info.height * size);
+  }
+  for (let y = 0; small && y < info.height; y++) {
     for (let x = 0; x < info.width; x++) {
       const wall = rows[y][x] === "#";
       let fill = wall ? "#333" : "#fff";
@@ -66,13 +98,13 @@ function draw() {
     mark(stage.door, "#7a4b1f", "D");
     mark(stage.penalty, "#c0392b", "P");
   }
-  if (state.optimal) line(state.optimal, "rgba(0, 120, 255, 0.45)", size * 0.45);
-  if (state.path) line(state.path.slice(0, state.shown + 1), "#2c9a2c", size * 0.22);
+  if (state.optimal) line(state.optimal, "rgba(0, 120, 255, 0.45)", Math.max(3, size * 0.45));
+  if (state.path) line(state.path.slice(0, state.shown + 1), "#2c9a2c", Math.max(1.5, size * 0.22));
   if (state.path && state.shown < state.path.length) {
     const [ax, ay] = state.path[state.shown];
     ctx.fillStyle = "#2c9a2c";
     ctx.beginPath();
-    ctx.arc((ax + 0.5) * size, (ay + 0.5) * size, size * 0.35, 0, 2 * Math.PI);
+    ctx.arc((ax + 0.5) * size, (ay + 0.5) * size, Math.max(3, size * 0.35), 0, 2 * Math.PI);
     ctx.fill();
   }
   if (info.task === "keydoor") {
@@ -86,6 +118,12 @@ function draw() {
 
   function mark([x, y], color, text) {
     ctx.fillStyle = color;
+    if (size < 8) {  // a cell too small for a letter: a dot that stays visible
+      ctx.beginPath();
+      ctx.arc((x + 0.5) * size, (y + 0.5) * size, 5, 0, 2 * Math.PI);
+      ctx.fill();
+      return;
+    }
     ctx.fillRect(x * size + 2, y * size + 2, size - 4, size - 4);
     ctx.fillStyle = "#fff";
     ctx.font = `bold ${Math.floor(size * 0.55)}px sans-serif`;
@@ -139,7 +177,7 @@ function renderPoints() {
   });
 }
 
-function scenarioFile() {
+function scenarioFile(forExport = false) {
   if (state.info && state.info.task === "keydoor") {
     return {
       env: "keydoor",
@@ -149,7 +187,8 @@ function scenarioFile() {
   }
   const scenario = {name: "page", start: state.start, subgoals: state.subgoals, target: state.target};
   const file = {order: $("order").value, budget_per_subgoal: Number($("budget").value), scenarios: [scenario]};
-  if (state.info && state.info.task !== "keydoor") file.map = state.info.map;
+  // a served map goes by its name (map_name in the request): its rows never travel in a request body
+  if (state.info && state.info.task !== "keydoor" && (!state.mapName || forExport)) file.map = state.info.map;
   return file;
 }
 
@@ -167,7 +206,8 @@ function writeHash() {
   if (state.subgoals.length) parts.set("via", state.subgoals.map((p) => p.join(",")).join(";"));
   if (state.kd.some((s) => s.length)) parts.set("kd", state.kd.map((s) => s.map((p) => p.join(",")).join(";")).join("|"));
   if (state.target) parts.set("target", state.target.join(","));
-  if (state.info && state.info.task === "maps") parts.set("map", state.info.map.join("/"));
+  if (state.info && state.info.task === "maps" && state.mapName) parts.set("mapname", state.mapName);
+  else if (state.info && state.info.task === "maps") parts.set("map", state.info.map.join("/"));
   parts.set("order", $("order").value);
   parts.set("controller", $("controller").value);
   parts.set("budget", $("budget").value);
@@ -186,12 +226,17 @@ function readHash() {
   state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos).filter(Boolean) : [])) : [];
   for (const key of ["order", "controller", "budget"]) if (parts.get(key)) $(key).value = parts.get(key);
   state.hashMap = parts.get("map") ? parts.get("map").split("/") : null;
+  state.hashMapName = parts.get("mapname");
   return parts.get("run");
 }
 
 // --- a map of one's own (a train-maps run steers on any map)
-function setMap(rows, {keepBudget = false} = {}) {
+function setMap(rows, {keepBudget = false, name = null} = {}) {
   const info = state.info;
+  state.mapName = name;
+  $("map-name").textContent = name ? `${name} (${rows[0].length} x ${rows.length})` : "";
+  if (!name) $("real-map").value = "";
+  if (!info.map || rows.length !== info.map.length || rows[0].length !== info.map[0].length) state.zoom = 1;
   info.map = rows;
   info.height = rows.length;
   info.width = rows[0].length;
@@ -221,6 +266,27 @@ $("generate").addEventListener("click", async () => {
   try { setMap((await api(`/api/maps/generate?${query}`)).map); } catch (err) { showError(err.message); }
 });
 $("no-walls").addEventListener("click", () => setMap(state.info.map.map((row) => row.replace(/#/g, "."))));
+
+async function loadServedMap(name) {  // a map of `steerable serve --maps DIR`, by name
+  const data = await api(`/api/maps/${encodeURIComponent(name)}`);
+  setMap(data.map, {name});
+  $("real-map").value = name;
+}
+$("real-map").addEventListener("change", () => {
+  showError("");
+  if ($("real-map").value) loadServedMap($("real-map").value).catch((e) => showError(e.message));
+});
+
+// --- zoom: the canvas grows, and the viewport around it scrolls
+function zoomTo(factor) {
+  if (!state.info) return;
+  const side = Math.max(state.info.width, state.info.height) * cellSize() / state.zoom;
+  state.zoom = Math.max(1, Math.min(factor, MAX_CANVAS / side));
+  draw();
+}
+$("zoom-in").addEventListener("click", () => zoomTo(state.zoom * 2));
+$("zoom-out").addEventListener("click", () => zoomTo(state.zoom / 2));
+$("zoom-fit").addEventListener("click", () => zoomTo(1));
 
 // --- clicks
 $("map").addEventListener("click", (event) => {
@@ -268,6 +334,7 @@ async function steer() {
   showError("");
   clearInterval(state.timer);
   const body = {run: state.run, controller: $("controller").value, order: $("order").value};
+  if (state.mapName && state.info.task === "maps") body.map_name = state.mapName;
   if (state.info.task === "keydoor") delete body.order;  // key-door goes through each stage in the given order
   else if (!state.start || !state.target) { showError("place a start and a target first"); return; }
   const file = scenarioFile();
@@ -307,10 +374,14 @@ function show(result, oracle) {
     panel.className = result.success ? "ok" : "failed";
     panel.dataset.steps = String(result.steps);
     panel.dataset.success = String(result.success);
+    const costs = typeof result.cost === "number" && typeof result.optimal_cost === "number";
+    panel.dataset.cost = costs ? result.cost.toFixed(4) : "";
     panel.textContent = [
       result.success ? "success" : "FAILED",
       `sub-goals reached: ${result.subgoals_reached}/${result.subgoals_total}`,
-      `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
+      costs
+        ? `cost: ${result.cost.toFixed(2)} (optimal ${result.optimal_cost.toFixed(2)}, ratio ${ratio}), ${result.steps} steps`
+        : `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
       state.info.task === "maps"
         ? "on a map this run never trained on"
         : `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
@@ -318,9 +389,10 @@ function show(result, oracle) {
     document.body.dataset.steered = "done";
   };
   document.body.dataset.steered = "running";
+  const stride = Math.max(1, Math.ceil(state.path.length / 300));  // a path of thousands of steps plays in seconds
   state.timer = setInterval(() => {
     if (state.shown >= state.path.length - 1) { clearInterval(state.timer); draw(); finish(); return; }
-    state.shown += 1;
+    state.shown = Math.min(state.path.length - 1, state.shown + stride);
     draw();
   }, 1000 / Number($("speed").value));
   draw();
@@ -367,7 +439,7 @@ $("import").addEventListener("change", async () => {
   } catch (err) { showError(`${file.name}: ${err.message}`); }
 });
 $("export").addEventListener("click", () => {
-  const blob = new Blob([JSON.stringify(scenarioFile(), null, 2)], {type: "application/json"});
+  const blob = new Blob([JSON.stringify(scenarioFile(true), null, 2)], {type: "application/json"});
   const link = document.createElement("a");
   link.href = URL.createObjectURL(blob);
   link.download = "scenario.json";
@@ -383,6 +455,7 @@ async function pickRun(id) {
   $("stage-pick").hidden = !keydoor;
   const anyMap = state.info.task === "maps";
   $("map-tools").hidden = $("wall-mode").hidden = !anyMap;
+  $("real-maps").hidden = !anyMap || !state.maps.length;
   document.querySelector("#controller option[value=policy]").hidden = anyMap;
   if (anyMap && $("controller").value === "policy") $("controller").value = "subgoal";
   if (!anyMap && document.querySelector("input[name=mode]:checked").value === "wall") {
@@ -404,6 +477,8 @@ async function boot() {
   state.runs = await api("/api/runs");
   const option = (value, text) => { const o = document.createElement("option"); o.value = value; o.textContent = text; return o; };
   $("run").replaceChildren(...state.runs.map((r) => option(r.id, `${r.id} (${r.task || r.error})`)));
+  state.maps = (await api("/api/maps")).filter((m) => !m.error);
+  $("real-map").replaceChildren(option("", "-"), ...state.maps.map((m) => option(m.name, `${m.name} (${m.width} x ${m.height})`)));
   const sets = await api("/api/scenarios");
   $("sets").replaceChildren(option("", "-"), ...sets.map((s) => option(s.name, `${s.name} (${s.env})`)));
   const first = state.runs.find((r) => r.id === wanted) || state.runs.find((r) => !r.error);
@@ -414,7 +489,10 @@ async function boot() {
     Object.assign(state, keep);
     const rows = state.hashMap;
     const fits = rows && rows.length >= 1 && rows.length <= 64 && rows[0].length <= 64;  // as the server steers
-    if (state.info.task === "maps" && fits && rows.every((r) => r.length === rows[0].length && /^[.#SG]+$/.test(r))) {
+    if (state.info.task === "maps" && state.maps.some((m) => m.name === state.hashMapName)) {
+      await loadServedMap(state.hashMapName);
+      Object.assign(state, keep);
+    } else if (state.info.task === "maps" && fits && rows.every((r) => r.length === rows[0].length && /^[.#SG]+$/.test(r))) {
       setMap(rows, {keepBudget: true});
     }
     if (state.info.task === "keydoor" && state.kd.length !== state.info.stages.length) {
