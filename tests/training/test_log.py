@@ -10,7 +10,13 @@ def test_rows_have_the_documented_columns_and_recent_means():
     for k in range(150):
         log.episode(success=k >= 100, length=k, stage=k % 2)
     log.global_step = 1000
-    log.record({name: 0.5 for name in METRICS if name.startswith(("losses/", "values/", "inverse/", "charts/int"))})
+    log.record(
+        {
+            name: 0.5
+            for name in METRICS
+            if name.startswith(("losses/", "values/", "inverse/", "charts/int", "charts/cov"))
+        }
+    )
     row = log.metrics[-1]
     assert tuple(row) == METRICS
     assert row["episodes"] == 150 and row["global_step"] == 1000

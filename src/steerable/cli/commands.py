@@ -26,6 +26,8 @@ EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
 
 def train_command(args: argparse.Namespace) -> int:
+    if args.task != "grid" and (args.start is not None or args.target is not None):
+        raise InputError(f"train {args.task}: --start and --target are for train grid")
     if args.task == "maps":
         return _train_maps(args)
     from steerable.envs.vector import grid_task, keydoor_task
@@ -44,8 +46,10 @@ def train_command(args: argparse.Namespace) -> int:
         task = keydoor_task(stages)
     else:
         grid_map = GridMap.from_file(args.map) if args.map else default_map()
-        if grid_map.start is None or grid_map.target is None:
-            raise InputError(f"{args.map}: the training map needs a start S and a target G")
+        if args.start is not None or args.target is not None:
+            grid_map = _marked(grid_map, args.start, args.target, args.map)
+        if grid_map.start is None:
+            raise InputError(f"{args.map}: the training map needs a start: an S in it, or --start X,Y")
         task = grid_task(grid_map, GRID.goal_reward)
     refuse_taken_run_dir(args.out)  # before training, not after
     with ProgressBar(config.episodes, "train") as bar:
@@ -54,6 +58,22 @@ def train_command(args: argparse.Namespace) -> int:
     print(summary_line(result.summary, num_stages=task.num_stages))
     print(f"wrote {args.out}")
     return EXIT_OK
+
+
+def _marked(grid_map: GridMap, start: str | None, target: str | None, where: object) -> GridMap:
+    """``grid_map`` with ``--start``/``--target`` (``X,Y``) as its start and target."""
+    marks = {"start": grid_map.start, "target": grid_map.target}
+    for label, text in (("start", start), ("target", target)):
+        if text is None:
+            continue
+        parts = text.split(",")
+        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+            raise InputError(f"--{label} is X,Y (two whole numbers), got {text!r}")
+        marks[label] = (int(parts[0]), int(parts[1]))
+    try:
+        return GridMap(grid_map.width, grid_map.height, grid_map.walls, marks["start"], marks["target"])
+    except InputError as err:
+        raise InputError(f"{where}: {err}") from None
 
 
 def _train_maps(args: argparse.Namespace) -> int:

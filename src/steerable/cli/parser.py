@@ -89,8 +89,19 @@ def add_train_parser(sub: Subparsers) -> None:
     tr.add_argument(
         "--map",
         metavar="FILE",
-        help="grid: ASCII map with S and G (default: the 20 x 20 grid); keydoor: stages with S K P D, separated "
-        "by blank lines (default: the shipped four)",
+        help="grid: ASCII rows (S start, G target) or a Moving AI .map (default: the 20 x 20 grid); keydoor: "
+        "stages with S K P D, separated by blank lines (default: the shipped four)",
+    )
+    tr.add_argument(
+        "--start",
+        metavar="X,Y",
+        help="grid: the start, where the map has no S (or another); the agent is put there at every episode",
+    )
+    tr.add_argument(
+        "--target",
+        metavar="X,Y",
+        help="grid: the training target, where the map has no G; with none, the map is a place to explore (no "
+        "goal reward: the agent learns from its intrinsic reward and its walks)",
     )
     tr.add_argument(
         "--episodes",

@@ -124,12 +124,17 @@ class Task:
 
 
 def grid_task(grid_map: GridMap, goal_reward: float) -> Task:
-    """The grid task (`steerable/Grid-v0`): reaching the target ends the episode with ``goal_reward``."""
-    if grid_map.start is None or grid_map.target is None:
-        raise ValueError("the map needs a start and a target")
+    """The grid task (`steerable/Grid-v0`): reaching the target ends the episode with ``goal_reward``. A map
+    with no target is a place to explore: no move ends an episode but one off the map (or the step limit), and
+    no move is rewarded (what the agent learns then, it learns from its intrinsic reward and its walks)."""
+    if grid_map.start is None:
+        raise ValueError("the map needs a start")
     table = tabulate(grid_map)
-    target = grid_map.cells_of(np.asarray(grid_map.target))
-    success = (table.next_cell == target) & ~table.leaves
+    if grid_map.target is None:
+        success = np.zeros_like(table.leaves)
+    else:
+        target = grid_map.cells_of(np.asarray(grid_map.target))
+        success = (table.next_cell == target) & ~table.leaves
     reward = np.where(success, np.float32(goal_reward), np.float32(0.0)).astype(np.float32)
     _freeze(success, reward)
     return Task(

@@ -30,6 +30,7 @@ METRICS = (
     "values/ext",
     "values/int",
     "inverse/accuracy",
+    "charts/coverage",
 )
 """The metrics row's columns, in order."""
 

@@ -122,7 +122,8 @@ def train(
         log.update += 1
         if logs:
             losses = {"losses/inverse": inverse_loss, "losses/sil_value": sil_value}
-            log.record({**step.metrics, **losses, "inverse/accuracy": inverse.accuracy()})
+            coverage = memory.coverage()  # of the cells the start joins: exploration, as the frontier yardstick's
+            log.record({**step.metrics, **losses, "inverse/accuracy": inverse.accuracy(), "charts/coverage": coverage})
         if checkpoint is not None and next_checkpoint <= log.num_episodes < config.episodes:
             save_checkpoint(checkpoint.path, config, state)
             next_checkpoint = checkpoint.next_after(log.num_episodes)

@@ -21,6 +21,8 @@ class EpisodeMemory:
 
     def __init__(self, task: Task, *, stride: int, keep_episodes: int, keep_last: int) -> None:
         self.task, self.stride, self.keep_last = task, stride, keep_last
+        self._reachable: np.ndarray | None = None
+        """(stages, cells) bool: the cells each stage's start joins (found at the first `coverage`)."""
         self.kept: deque[list[Trajectory]] = deque(maxlen=keep_episodes or None)
         self.last: deque[list[Trajectory]] = deque(maxlen=keep_last or 1)
         self.visits = np.zeros((task.num_stages, task.grid_map.width * task.grid_map.height), dtype=np.int64)
@@ -38,6 +40,20 @@ class EpisodeMemory:
             self.kept.append(walks)
         if self.keep_last:
             self.last.append(walks)
+
+    def coverage(self) -> float:
+        """The share of the cells that every stage's start joins, visited by some episode so far."""
+        if self._reachable is None:
+            from steerable.envs.distances import regions
+
+            reach = []
+            for stage_map in self.task.maps:
+                labels, _ = regions(stage_map)
+                start = stage_map.start or stage_map.free_cells[0]
+                reach.append(labels.reshape(-1) == labels[start[1], start[0]])
+            self._reachable = np.stack(reach)
+        visited = (self.visits > 0) & self._reachable
+        return float(visited.sum() / self._reachable.sum())
 
     @property
     def subgoal_walks(self) -> list[Trajectory]:

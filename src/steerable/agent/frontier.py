@@ -1,0 +1,159 @@
+"""The frontier explorer: the classical yardstick for exploring a map one cannot see (issue 26).
+
+It senses what the paper's agent senses: its position, and where each move took it (another cell, or the same
+cell after a bump). Its position comes as the paper's observation does, scaled by the map's size, so it knows
+the map's edges and never tries a move off them (the paper's agent learns them by leaving, which ends an
+episode; ``edges=False`` makes the explorer learn them so too: back to the start each time). It keeps what it
+learned: per cell and move, untried, the cell it led to, or blocked. Its rule: try an untried move where it
+stands; when none is left there, walk by BFS over the moves it knows to the nearest known cell that still has
+one (Yamauchi's frontier exploration, 1997, on a grid with a sensor of range zero). Moves are reversible on a
+grid, so a move from a to b also tells it the reverse move from b to a, as the paper's inverse module does.
+It stops when no known cell has an untried move: every cell it can reach is visited.
+
+The env and the explorer are two functions: `_env_step` reads the walls, `_explore` only what `_env_step`
+answered. Compiled (numba): a 256 x 256 map is explored in well under a second.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from steerable.envs.maps import MOVES, GridMap, Pos
+
+_DX = np.array([dx for dx, _ in MOVES], dtype=np.int64)
+_DY = np.array([dy for _, dy in MOVES], dtype=np.int64)
+_REVERSE = np.array([1, 0, 3, 2], dtype=np.int64)  # up <-> down, left <-> right
+_UNTRIED, _BLOCKED = -1, -2
+
+
+class Exploration(NamedTuple):
+    """A frontier exploration: when each cell was first visited, and the steps it took in all."""
+
+    first_visit: np.ndarray
+    """(H, W) int64: the step (moves and bumps counted, from 0 at the start) a cell was first stood on; -1 never."""
+    steps: int
+    """Moves made, bumps and moves off the map included."""
+    resets: int
+    """Moves off the map: each ended an episode and put the explorer back at the start."""
+    done: bool
+    """No known cell has an untried move left (every reachable cell visited), within the step budget."""
+
+    def coverage(self, steps: np.ndarray, reachable: int) -> np.ndarray:
+        """The share of ``reachable`` cells visited after each number of ``steps``."""
+        times = np.sort(self.first_visit[self.first_visit >= 0])
+        return np.searchsorted(times, np.asarray(steps), side="right") / reachable
+
+
+@numba.njit(cache=True)
+def _env_step(walls: np.ndarray, x: int, y: int, move: int) -> tuple[int, int, bool]:  # pragma: no cover
+    """The env's answer to a move (`GridMap.step` with 4 moves): the new position, and whether it left the map."""
+    height, width = walls.shape
+    nx, ny = x + _DX[move], y + _DY[move]
+    if nx < 0 or nx >= width or ny < 0 or ny >= height:
+        return x, y, True
+    if walls[ny, nx]:
+        return x, y, False
+    return nx, ny, False
+
+
+@numba.njit(cache=True)
+def _explore(
+    walls: np.ndarray, start_x: int, start_y: int, max_steps: int, edges: bool
+) -> tuple[np.ndarray, int, int, bool]:  # pragma: no cover  (compiled)
+    height, width = walls.shape
+    cells = height * width
+    known = np.full((cells, 4), _UNTRIED, dtype=np.int64)  # what the explorer learned: all it decides on
+    if edges:  # its position tells it where the map ends
+        for x in range(width):
+            known[x, 0] = _BLOCKED
+            known[(height - 1) * width + x, 1] = _BLOCKED
+        for y in range(height):
+            known[y * width, 2] = _BLOCKED
+            known[y * width + width - 1, 3] = _BLOCKED
+    first = np.full(cells, -1, dtype=np.int64)
+    parent = np.empty(cells, dtype=np.int64)
+    seen = np.zeros(cells, dtype=np.int64)  # BFS stamps
+    queue = np.empty(cells, dtype=np.int64)
+    route = np.empty(cells, dtype=np.int64)
+    x, y = start_x, start_y
+    first[y * width + x] = 0
+    steps = resets = 0
+    stamp = 0
+    while steps < max_steps:
+        cell = y * width + x
+        move = -1
+        for m in range(4):
+            if known[cell, m] == _UNTRIED:
+                move = m
+                break
+        if move >= 0:  # try it
+            nx, ny, left = _env_step(walls, x, y, move)
+            steps += 1
+            if left:
+                known[cell, move] = _BLOCKED
+                resets += 1
+                x, y = start_x, start_y
+                continue
+            if nx == x and ny == y:
+                known[cell, move] = _BLOCKED
+                continue
+            there = ny * width + nx
+            known[cell, move] = there
+            known[there, _REVERSE[move]] = cell
+            if first[there] < 0:
+                first[there] = steps
+            x, y = nx, ny
+            continue
+        # no untried move here: BFS over known moves to the nearest known cell with one
+        stamp += 1
+        seen[cell] = stamp
+        queue[0] = cell
+        head, tail, goal = 0, 1, -1
+        while head < tail and goal < 0:
+            c = queue[head]
+            head += 1
+            for m in range(4):
+                n = known[c, m]
+                if n < 0 or seen[n] == stamp:
+                    continue
+                seen[n] = stamp
+                parent[n] = c
+                queue[tail] = n
+                tail += 1
+                for k in range(4):
+                    if known[n, k] == _UNTRIED:
+                        goal = n
+                        break
+                if goal >= 0:
+                    break
+        if goal < 0:
+            return first, steps, resets, True  # nothing left to try
+        length = 0
+        c = goal
+        while c != cell:
+            route[length] = c
+            length += 1
+            c = parent[c]
+        for i in range(length - 1, -1, -1):  # walk it: every move is known to lead there
+            if steps >= max_steps:
+                break
+            target = route[i]
+            here = y * width + x
+            for m in range(4):
+                if known[here, m] == target:
+                    x, y, _ = _env_step(walls, x, y, m)
+                    steps += 1
+                    break
+    return first, steps, resets, False
+
+
+def frontier_explore(grid_map: GridMap, start: Pos, *, max_steps: int | None = None, edges: bool = True) -> Exploration:
+    """Explore ``grid_map`` from ``start`` by the frontier rule (see the module's doc), for at most
+    ``max_steps`` moves (default: until nothing is left to try); ``edges``: it knows where the map ends."""
+    walls = np.ascontiguousarray(grid_map.wall_mask, dtype=bool)
+    budget = max_steps if max_steps is not None else 16 * grid_map.width * grid_map.height + 16
+    first, steps, resets, done = _explore(walls, int(start[0]), int(start[1]), int(budget), bool(edges))
+    return Exploration(first.reshape(grid_map.height, grid_map.width), int(steps), int(resets), bool(done))
