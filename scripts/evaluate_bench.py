@@ -6,9 +6,9 @@ of shared maps tiled to 1024 x 1024 (maze512-32-0 2 x 2, 32room_000 2 x 2, Berli
 random queries (seed 1) between joined cells, their 8-move optimal lengths from our A* on the true walls, in
 a `.scen` file. Each run (`train maps`, seed 0, 4 moves and 8) steers every file in a fresh process, timed
 whole (start-up, reading the map and the file, the move model's pass, the queries, the yardstick, writing the
-JSON), and again with ``--limit 1`` for the start-up alone. pyastar2d (the `bench` extra) plans the same
-queries in this process, its weights made once per map: 4 moves, and its 8 (a diagonal costs 1 and cuts
-corners: not the benchmark's rule, the nearest it has).
+JSON), and again with ``--limit 1`` for the start-up alone; with each, the process's peak resident memory.
+pyastar2d (the `bench` extra) plans the same queries in this process, its weights made once per map: 4
+moves, and its 8 (a diagonal costs 1 and cuts corners: not the benchmark's rule, the nearest it has).
 
 Usage: python scripts/evaluate_bench.py [--run4 RUN] [--run8 RUN] [--maps DIR] [--queries N] [--out FILE]
 """
@@ -59,13 +59,24 @@ def build_maps(shared: Path, out: Path, queries: int) -> dict[str, Path]:
     return scens
 
 
-def timed_evaluate(run: Path, scen: Path, *, limit: int | None = None) -> float:
-    """Seconds of one `steerable evaluate RUN --scen FILE --json` process, start to end."""
+GNU_TIME = Path("/usr/bin/time")
+"""GNU time measures a process's peak resident memory (a child forked from this script would count the
+script's own pages as its peak); without it, no peak is recorded."""
+
+
+def timed_evaluate(run: Path, scen: Path, *, limit: int | None = None) -> tuple[float, float | None]:
+    """Seconds of one `steerable evaluate RUN --scen FILE --json` process, start to end, and its peak resident
+    memory in MB (None without GNU time)."""
     argv = [sys.executable, "-m", "steerable.cli", "evaluate", str(run), "--scen", str(scen)]
-    argv += ["--json", str(scen.with_suffix(".json"))] + (["--limit", str(limit)] if limit else [])
+    out = Path(tempfile.gettempdir()) / f"{scen.stem}.evaluate.json"
+    argv += ["--json", str(out)] + (["--limit", str(limit)] if limit else [])
+    peak = Path(tempfile.gettempdir()) / "evaluate-bench.peak"
+    if GNU_TIME.is_file():
+        argv = [str(GNU_TIME), "-f", "%M", "-o", str(peak), *argv]
     began = time.perf_counter()
     subprocess.run(argv, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - began
+    seconds = time.perf_counter() - began
+    return seconds, int(peak.read_text().split()[-1]) / 1024 if GNU_TIME.is_file() else None
 
 
 def pyastar_ms(scen: Path, *, diagonal: bool) -> float:
@@ -110,8 +121,8 @@ def main() -> None:
     for family, scen in scens.items():
         entry: dict[str, float | int] = {"queries": args.queries}
         for moves, run in runs.items():
-            whole = timed_evaluate(run, scen)
-            start_up = timed_evaluate(run, scen, limit=1)
+            whole, entry[f"peak_mb_{moves}"] = timed_evaluate(run, scen)
+            start_up, entry[f"start_up_peak_mb_{moves}"] = timed_evaluate(run, scen, limit=1)
             entry[f"whole_ms_{moves}"] = 1000 * whole / args.queries
             entry[f"start_up_s_{moves}"] = start_up
             entry[f"marginal_ms_{moves}"] = 1000 * (whole - start_up) / (args.queries - 1)
@@ -119,7 +130,18 @@ def main() -> None:
         entry["pyastar2d_ms_8"] = pyastar_ms(scen, diagonal=True)
         maps[family] = entry
         print(family, json.dumps({k: round(v, 2) for k, v in entry.items()}), flush=True)
-    data = {"command": "python scripts/evaluate_bench.py", "side": SIDE, "maps": maps, "machine": machine_info()}
+    # the process itself, on a map of almost nothing: what the rows' peaks hold beside the map
+    tiny = args.maps / "empty-32-32-random-1.scen"
+    baseline = (
+        {str(moves): timed_evaluate(run, tiny, limit=5)[1] for moves, run in runs.items()} if tiny.is_file() else {}
+    )
+    data = {
+        "command": "python scripts/evaluate_bench.py",
+        "side": SIDE,
+        "maps": maps,
+        "baseline_peak_mb": baseline,
+        "machine": machine_info(),
+    }
     args.out.write_text(json.dumps(data, indent=1) + "\n")
     print(f"wrote {args.out}")
 

@@ -32,6 +32,10 @@ def render(source: Path = SOURCE) -> str:
     return text + (evaluate_markdown(json.loads(EVALUATE.read_text())) if EVALUATE.exists() else "")
 
 
+def _mb(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}"
+
+
 def evaluate_markdown(bench: dict) -> str:
     """`steerable evaluate --scen` as a whole on 1024 x 1024 maps (results/bench/evaluate.json, from
     `python scripts/evaluate_bench.py`)."""
@@ -47,11 +51,19 @@ def evaluate_markdown(bench: dict) -> str:
         "in a fresh process: ms a query is the process's wall time over the queries (start-up, map, move model, "
         "queries, yardstick, JSON); start-up is a one-query process's; a further query is the difference over "
         "the other 99. pyastar2d plans the same queries in one process, its weights made once per map (its 8 "
-        "moves cut corners and cost 1 a diagonal: not the benchmark's).",
+        "moves cut corners and cost 1 a diagonal: not the benchmark's). Peak memory: the whole process's "
+        "resident peak, and a one-query process's on the same map"
+        + (
+            f"; on a 32 x 32 map the process peaks at {max(bench['baseline_peak_mb'].values()):.0f} MB (Python, torch, "
+            "numba), so the rest is the map's"
+            if bench.get("baseline_peak_mb") and None not in bench["baseline_peak_mb"].values()
+            else ""
+        )
+        + ".",
         "",
         "| map | moves | ms a query, whole | start-up s | ms a further query | pyastar2d ms a query | whole / "
-        "pyastar2d | further / pyastar2d |",
-        "|---|---|---|---|---|---|---|---|",
+        "pyastar2d | further / pyastar2d | peak MB (one query) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for family, e in bench["maps"].items():
         for moves in (4, 8):
@@ -59,7 +71,8 @@ def evaluate_markdown(bench: dict) -> str:
             lines.append(
                 f"| {family} | {moves} | {e[f'whole_ms_{moves}']:.1f} | {e[f'start_up_s_{moves}']:.2f} | "
                 f"{e[f'marginal_ms_{moves}']:.1f} | {theirs:.1f} | {e[f'whole_ms_{moves}'] / theirs:.1f} x | "
-                f"{e[f'marginal_ms_{moves}'] / theirs:.1f} x |"
+                f"{e[f'marginal_ms_{moves}'] / theirs:.1f} x | {_mb(e[f'peak_mb_{moves}'])} "
+                f"({_mb(e[f'start_up_peak_mb_{moves}'])}) |"
             )
     return "\n".join([*lines, ""])
 

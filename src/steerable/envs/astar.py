@@ -25,10 +25,11 @@ between queries, sized for the largest map it has searched, so that a query neit
 
 - the cell's state: int64 search stamp (open at a heap position, closed, or not reached in this search) and
   int64 move counts, side by side (16 bytes);
-- the open list: float64 f, g and cell (24 bytes, for cells on it only; at most one entry a cell);
+- the open list: float64 f, g and cell (24 bytes, for cells on it only; at most one entry a cell), or with 4
+  moves the bucket queue's lists: int32 previous and next a cell, and an int32 head a bucket (12 bytes);
 - the caller's ``passable`` (1 byte; copied only if it is not a C-ordered bool array).
 
-That is at most 41 bytes a cell, 172 MB for 2048 x 2048, of which a query writes only what it reaches (the
+That is at most 53 bytes a cell, 222 MB for 2048 x 2048, of which a query writes only what it reaches (the
 workspace keeps what its queries touched); `distance_field` adds its float64 answer (8 bytes a cell).
 """
 
