@@ -22,6 +22,7 @@ KEYDOOR_RND_ONLY = ROOT / "results" / "keydoor-rnd-only" / "results.json"
 WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
 UNSEEN_RESULTS = ROOT / "results" / "unseen" / "results.json"
 MOVINGAI_RESULTS = ROOT / "results" / "movingai" / "results.json"
+PLACES_COVERAGE = ROOT / "results" / "places" / "coverage.json"
 BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
 
 
@@ -158,12 +159,44 @@ def keydoor_stages_block() -> str:
     return f"A stage's shortest clear (start, key, door; BFS, walls count) is {each} steps; all four, {sum(steps)}."
 
 
+def _settings(settings: dict[str, Any] | None) -> str:
+    return ", ".join(f"`{k} = {v}`" for k, v in (settings or {}).items()) or "-"
+
+
+def places_coverage_block(results: dict[str, Any] | None = None) -> str:
+    """docs/places-diagnosis.md's table: the paper's agent's coverage of real maps beside the frontier's."""
+    data = _load(PLACES_COVERAGE, results)
+    lines = [
+        "Commands: "
+        + ", then ".join(f"`{c}`" for c in data["commands"])
+        + f" ({data['machine'].get('cpus', '?')} CPUs).",
+        "",
+        "| map | reachable cells | farthest (BFS steps) | free edge cells | episode step limit | other settings | "
+        "episodes | "
+        "env steps | mean steps an episode | coverage: today's method at the end | frontier at the same steps | "
+        "frontier: steps to 95% | all its steps |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for m in data["maps"]:
+        steps = m["ours"]["steps"][-1]
+        lines.append(
+            f"| {m['map']} ({m['size'][0]} x {m['size'][1]}) | {m['reachable']:,} | {m['farthest']} | "
+            f"{m['free_edge_cells']} | {m['max_steps']} | {_settings(m.get('settings'))} | {m['episodes']:,} | "
+            f"{steps:,} | "
+            f"{m['episode_mean_steps']:.0f} | "
+            f"{m['ours']['coverage'][-1]:.1%} | {m['frontier']['coverage_at_ours'][-1]:.1%} | "
+            f"{m['frontier']['steps_to']['0.95']:,} | {m['frontier']['steps']:,} |"
+        )
+    return "\n".join(lines)
+
+
 BLOCKS = {
     "headline": headline_block,
     "keydoor-exploration": keydoor_exploration_block,
     "oracle": oracle_block,
     "keydoor-stages": keydoor_stages_block,
     "movingai": movingai_block,
+    "places-coverage": places_coverage_block,
 }
 
 
