@@ -10,7 +10,8 @@ share of the start's region some episode visited) is read against its env steps.
 the episode step limit, and how many free cells lie on the map's edge (a move off it ends an episode).
 
 ``--max-steps N`` trains with another episode step limit (the default's is 200), ``--settings JSON`` with
-other `TrainConfig` settings; ``--append`` adds the rows to those already in the file.
+other `TrainConfig` settings, ``--edge-bumps`` with a move off the map played as a bump rather than the end
+of the episode (`edge_bumps`); ``--append`` adds the rows to those already in the file.
 
 Usage: python scripts/places_coverage.py [--maps DIR] [--episodes N] [--max-steps N] [--settings JSON] [--append]
        [--out FILE] NAME...
@@ -21,14 +22,28 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def measure(map_path: Path, episodes: int, max_steps: int | None = None, settings: dict | None = None) -> dict:
+def edge_bumps(task: Any) -> Any:
+    """The task with a move off the map played as a bump (the agent stays, the episode goes on), as a wall is:
+    a variant measured here only (the paper's env ends the episode, and steering follows the env)."""
+    cells = np.arange(task.num_states)[:, None]
+    stay = np.where(task.leaves, cells, task.next_state)
+    return replace(
+        task, next_state=stay, entered=np.where(task.leaves, cells, task.entered), leaves=np.zeros_like(task.leaves)
+    )
+
+
+def measure(
+    map_path: Path, episodes: int, max_steps: int | None = None, settings: dict | None = None, *, bump: bool = False
+) -> dict:
     from steerable.agent.frontier import frontier_explore
     from steerable.config import TrainConfig
     from steerable.envs.distances import bfs_distances, regions
@@ -49,7 +64,8 @@ def measure(map_path: Path, episodes: int, max_steps: int | None = None, setting
     limit = {} if max_steps is None else {"max_steps": max_steps}
     config = TrainConfig(episodes=episodes, editing="none", **limit, **(settings or {}))
     began = time.perf_counter()
-    result = train(config, grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, target), 30.0))
+    task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, target), 30.0)
+    result = train(config, edge_bumps(task) if bump else task)
     seconds = time.perf_counter() - began
     steps = [int(row["global_step"]) for row in result.metrics]
     ours = [float(row["charts/coverage"]) for row in result.metrics]
@@ -69,7 +85,7 @@ def measure(map_path: Path, episodes: int, max_steps: int | None = None, setting
         "max_steps": config.max_steps,
         "free_edge_cells": int((~edge).sum()),
         "episodes": episodes,
-        "settings": settings or {},
+        "settings": {**(settings or {}), **({"edge": "bump"} if bump else {})},
         "train_seconds": seconds,
         "ours": {"steps": steps, "coverage": ours},
         "frontier": {
@@ -89,6 +105,7 @@ def main() -> None:
     parser.add_argument("--max-steps", type=int)
     parser.add_argument("--append", action="store_true")
     parser.add_argument("--settings", type=json.loads, default={}, help="other TrainConfig settings, as JSON")
+    parser.add_argument("--edge-bumps", action="store_true", help="a move off the map is a bump, not an end")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "places" / "coverage.json")
     args = parser.parse_args()
     from steerable.experiments.parallel import machine_info
@@ -98,10 +115,13 @@ def main() -> None:
     command = f"python scripts/places_coverage.py --episodes {args.episodes}"
     command += (f" --max-steps {args.max_steps}" if args.max_steps else "") + (" --append" if args.append else "")
     command += f" --settings '{json.dumps(args.settings)}'" if args.settings else ""
+    command += " --edge-bumps" if args.edge_bumps else ""
     commands = [*before["commands"], f"{command} {' '.join(args.names)}"]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for name in args.names:  # the file is written after each map: a long run keeps what it measured
-        maps.append(measure(args.maps / f"{name}.map", args.episodes, args.max_steps, args.settings))
+        maps.append(
+            measure(args.maps / f"{name}.map", args.episodes, args.max_steps, args.settings, bump=args.edge_bumps)
+        )
         print(name, json.dumps({k: v for k, v in maps[-1].items() if k not in ("ours", "frontier")}), flush=True)
         data = {"commands": commands, "maps": maps, "machine": machine_info()}
         args.out.write_text(json.dumps(data, indent=1) + "\n")
