@@ -55,7 +55,7 @@ def test_the_start_and_target_flags_refuse_in_one_line(cli_exit_2, tmp_path):
     out = str(tmp_path / "out")
     cli_exit_2(["train", "grid", "--map", grid, "--out", out], "needs a start: an S in it, or --start X,Y")
     cli_exit_2(["train", "grid", "--map", grid, "--start", "2,1", "--out", out], "[2, 1] is off the map or on a wall")
-    cli_exit_2(["train", "grid", "--map", grid, "--start", "a,1", "--out", out], "--start is X,Y")
+    cli_exit_2(["train", "grid", "--map", grid, "--start", "a,1", "--out", out], "argument --start: a position is X,Y")
     cli_exit_2(["train", "grid", "--map", grid, "--start", "0,0", "--target", "9,9", "--out", out], "target [9, 9]")
     cli_exit_2(["train", "keydoor", "--start", "1,1", "--out", out], "--start and --target are for train grid")
     assert not (tmp_path / "out").exists()

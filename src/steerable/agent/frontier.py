@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from steerable.envs.maps import MOVES, GridMap, Pos
+from steerable.envs.walk import step_on
 
 _DX = np.array([dx for dx, _ in MOVES], dtype=np.int64)
 _DY = np.array([dy for _, dy in MOVES], dtype=np.int64)
@@ -49,14 +50,9 @@ class Exploration(NamedTuple):
 
 @numba.njit(cache=True)
 def _env_step(walls: np.ndarray, x: int, y: int, move: int) -> tuple[int, int, bool]:  # pragma: no cover
-    """The env's answer to a move (`GridMap.step` with 4 moves): the new position, and whether it left the map."""
-    height, width = walls.shape
-    nx, ny = x + _DX[move], y + _DY[move]
-    if nx < 0 or nx >= width or ny < 0 or ny >= height:
-        return x, y, True
-    if walls[ny, nx]:
-        return x, y, False
-    return nx, ny, False
+    """The env's answer to one of the 4 moves (`steerable.envs.walk.step_on`, which is `GridMap.step`): the new
+    position, and whether it left the map."""
+    return step_on(walls, x, y, _DX[move], _DY[move])
 
 
 @numba.njit(cache=True)

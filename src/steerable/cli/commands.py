@@ -13,7 +13,7 @@ from typing import Any
 
 from steerable.config import default_config, load_config
 from steerable.envs.keydoor import stages_or_default
-from steerable.envs.maps import GridMap
+from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller
@@ -60,18 +60,12 @@ def train_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _marked(grid_map: GridMap, start: str | None, target: str | None, where: object) -> GridMap:
-    """``grid_map`` with ``--start``/``--target`` (``X,Y``) as its start and target."""
-    marks = {"start": grid_map.start, "target": grid_map.target}
-    for label, text in (("start", start), ("target", target)):
-        if text is None:
-            continue
-        parts = text.split(",")
-        if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
-            raise InputError(f"--{label} is X,Y (two whole numbers), got {text!r}")
-        marks[label] = (int(parts[0]), int(parts[1]))
+def _marked(grid_map: GridMap, start: Pos | None, target: Pos | None, where: object) -> GridMap:
+    """``grid_map`` with ``--start`` and ``--target``, where given, as its start and target."""
     try:
-        return GridMap(grid_map.width, grid_map.height, grid_map.walls, marks["start"], marks["target"])
+        start = start if start is not None else grid_map.start
+        target = target if target is not None else grid_map.target
+        return GridMap(grid_map.width, grid_map.height, grid_map.walls, start, target)
     except InputError as err:
         raise InputError(f"{where}: {err}") from None
 

@@ -94,11 +94,13 @@ def add_train_parser(sub: Subparsers) -> None:
     )
     tr.add_argument(
         "--start",
+        type=_position,
         metavar="X,Y",
         help="grid: the start, where the map has no S (or another); the agent is put there at every episode",
     )
     tr.add_argument(
         "--target",
+        type=_position,
         metavar="X,Y",
         help="grid: the training target, where the map has no G; with none, the map is a place to explore (no "
         "goal reward: the agent learns from its intrinsic reward and its walks)",

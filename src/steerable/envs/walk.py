@@ -20,24 +20,30 @@ _DX = np.array([dx for dx, _ in MOVES_8], dtype=np.int64)
 _DY = np.array([dy for _, dy in MOVES_8], dtype=np.int64)
 
 
+@numba.njit(cache=True, inline="always")
+def step_on(walls: np.ndarray, x: int, y: int, dx: int, dy: int) -> tuple[int, int, bool]:  # pragma: no cover
+    """`GridMap.step`, compiled: the position after the move ``(dx, dy)`` from ``(x, y)`` on the wall mask, and
+    whether it left the grid (the position then stays, as it does into a wall or across a corner)."""
+    height, width = walls.shape
+    nx, ny = x + dx, y + dy
+    if nx < 0 or nx >= width or ny < 0 or ny >= height:
+        return x, y, True
+    if walls[ny, nx] or (dx != 0 and dy != 0 and (walls[y, nx] or walls[ny, x])):
+        return x, y, False
+    return nx, ny, False
+
+
 @numba.njit(cache=True, nogil=True)
 def _play(
     walls: np.ndarray, x: int, y: int, actions: np.ndarray, stops: np.ndarray, dx: np.ndarray, dy: np.ndarray
 ) -> tuple[np.ndarray, bool]:  # pragma: no cover  (compiled)
-    height, width = walls.shape
     cells = np.empty((len(actions), 2), dtype=np.int64)
     for i in range(len(actions)):
-        mx, my = dx[actions[i]], dy[actions[i]]
-        nx, ny = x + mx, y + my
-        if nx < 0 or nx >= width or ny < 0 or ny >= height:
-            cells[i, 0], cells[i, 1] = x, y
-            return cells[: i + 1], True
-        blocked = walls[ny, nx] or (mx != 0 and my != 0 and (walls[y, nx] or walls[ny, x]))
-        if blocked:
-            cells[i, 0], cells[i, 1] = x, y
-            return cells[: i + 1], False
+        nx, ny, left = step_on(walls, x, y, dx[actions[i]], dy[actions[i]])
+        cells[i, 0], cells[i, 1] = nx, ny
+        if left or (nx == x and ny == y):
+            return cells[: i + 1], left
         x, y = nx, ny
-        cells[i, 0], cells[i, 1] = x, y
         for k in range(len(stops)):
             if stops[k, 0] == x and stops[k, 1] == y:
                 return cells[: i + 1], False

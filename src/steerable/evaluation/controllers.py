@@ -56,22 +56,22 @@ class OracleController:
                     self._fields.clear()
                 known = self._fields[goal] = distance_field(self.grid_map, goal)
             return descend(self.grid_map, known, position, goal)
-        plan = self._paths.get(goal)
-        if plan is None or position not in plan.index:
-            if len(self._paths) > 64:
-                self._paths.clear()
-            found = shortest_path(~self.grid_map.wall_mask, position, goal, moves=8)
-            if not np.isfinite(found.cost):
-                raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
-            plan = self._paths[goal] = _Plan.of(found.path, 8)
-        return plan.next_move(position)
+        return self._plan(position, goal).next_move(position)
 
     def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
         """With 8 moves, the rest of the A* path's moves from ``position`` (see `Controller`)."""
         if self.num_moves == 4:
             return None
-        self.act(position, goal)  # plans, if the goal is new or the position off its path
-        return self._paths[goal].actions_from(position)
+        return self._plan(position, goal).actions_from(position)
+
+    def _plan(self, position: Pos, goal: Pos) -> _Plan:
+        def search() -> np.ndarray:
+            found = shortest_path(~self.grid_map.wall_mask, position, goal, moves=8)
+            if not np.isfinite(found.cost):
+                raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
+            return found.path
+
+        return _plan_towards(self._paths, position, goal, 8, search)
 
 
 @dataclass
@@ -186,6 +186,19 @@ class _Plan:
         return self.actions[i:] if i is not None else self.actions[:0]
 
 
+def _plan_towards(
+    paths: dict[Pos, _Plan], position: Pos, goal: Pos, num_moves: int, search: Callable[[], np.ndarray]
+) -> _Plan:
+    """The plan towards ``goal`` kept in ``paths``, made anew from ``search()`` (a path (N, 2) from ``position``)
+    for a new goal or a position off its path; ``paths`` starts again past 64 goals (a long session)."""
+    plan = paths.get(goal)
+    if plan is None or position not in plan.index:
+        if len(paths) > 64:
+            paths.clear()
+        plan = paths[goal] = _Plan.of(search(), num_moves)
+    return plan
+
+
 STEER_MAX_SIDE = 4096
 """The largest side of a map a train-maps run steers on with its A* planner (a 4096 x 4096 move model is 64 MB)."""
 VALUE_ITERATION_MAX_SIDE = 2 * MAX_SIDE
@@ -256,13 +269,9 @@ class MapController:
         return self._plan(position, goal).actions_from(position)
 
     def _plan(self, position: Pos, goal: Pos) -> _Plan:
-        plan = self._paths.get(goal)
-        if plan is None or position not in plan.index:  # a new goal, or off the path: plan again
-            if len(self._paths) > 64:  # a long session of many goals: start the cache again
-                self._paths.clear()
-            found = shortest_path_over(self.model, position, goal)
-            plan = self._paths[goal] = _Plan.of(found.path, self.num_moves)
-        return plan
+        return _plan_towards(
+            self._paths, position, goal, self.num_moves, lambda: shortest_path_over(self.model, position, goal).path
+        )
 
     def q_map(self, goal: Pos) -> np.ndarray:
         """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""

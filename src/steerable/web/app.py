@@ -81,28 +81,17 @@ class Maps:
             return self._read[name]
 
     def listing(self) -> list[dict[str, Any]]:
-        """Each map's name and size (read from its header; an ASCII map is read whole)."""
+        """Each map's name and size, every map read (and kept) by the reader that steering uses, so that a
+        map listed is a map that steers."""
         out: list[dict[str, Any]] = []
         for name in self.names():
             try:
-                width, height = _map_size(self._files[name])
+                grid_map = self.get(name)
             except InputError as err:  # a broken file is listed with its reason, not hidden
                 out.append({"name": name, "error": str(err)})
                 continue
-            out.append({"name": name, "width": width, "height": height})
+            out.append({"name": name, "width": grid_map.width, "height": grid_map.height})
         return out
-
-
-def _map_size(path: Path) -> tuple[int, int]:
-    """A map file's width and height: a Moving AI header's, else the rows'."""
-    with path.open("rb") as handle:
-        head = handle.read(256).decode("ascii", errors="replace")
-    words = head.split()
-    header = words[:1] == ["type"] and len(words) >= 6 and words[2] == "height" and words[4] == "width"
-    if header and words[3].isdigit() and words[5].isdigit():
-        return int(words[5]), int(words[3])
-    grid_map = GridMap.from_file(path)
-    return grid_map.width, grid_map.height
 
 
 class Runs:
