@@ -218,6 +218,47 @@ def test_workspace_is_reused_across_map_sizes_and_stamp_resets():
     assert work.next_base == 1 + work.capacity + 2
 
 
+def test_the_four_move_stamps_start_over_when_int32_runs_out():
+    big = passable_of(generate_map("maze", 32, 32, 1))
+    start, goal = random_pairs(big, 1, 4)[0]
+    first = shortest_path(big, start, goal, moves=4)
+    work = astar._workspace(big.size)
+    work.next_base4 = 2**31 - 3  # the next 4-move search clears its int32 stamps and starts over
+    again = shortest_path(big, start, goal, moves=4)
+    assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
+    assert work.next_base4 == 3
+
+
+@pytest.mark.parametrize("moves", [4, 8])
+def test_a_search_that_runs_out_of_list_rows_grows_them_and_answers_the_same(moves):
+    passable = passable_of(generate_map("maze", 32, 32, 3, loops=0.3))
+    pairs = random_pairs(passable, 5, 7)
+    expected = [shortest_path(passable, s, g, moves=moves) for s, g in pairs]
+    work = astar._workspace(passable.size)
+    work.entries4, work.entries8 = work.entries4[:4], work.entries8[:4]  # far too few: every search runs out
+    work.band_f, work.band_top = work.band_f[:1], work.band_top[:1]
+    again = [shortest_path(passable, s, g, moves=moves) for s, g in pairs]
+    assert [r.cost for r in again] == [r.cost for r in expected]
+    assert [r.path.tolist() for r in again] == [r.path.tolist() for r in expected]
+    assert len(work.entries4) > 4 and len(work.band_f) > 1
+
+
+def test_a_packed_move_model_plans_as_the_unpacked_one():
+    from steerable.envs.astar import pack_moves, shortest_path_over
+
+    rng = np.random.default_rng(5)
+    model = rng.random((8, 30, 40)) < 0.8
+    packed = pack_moves(model)
+    assert packed.shape == (30, 40) and packed.dtype == np.uint8
+    for m in range(8):
+        assert np.array_equal((packed >> m) & 1 == 1, model[m])
+    for start, goal in [((0, 0), (39, 29)), ((5, 20), (30, 3)), ((12, 12), (12, 12))]:
+        a, b = shortest_path_over(model, start, goal), shortest_path_over(packed, start, goal, num_moves=8)
+        assert a.cost == b.cost and a.path.tolist() == b.path.tolist()
+    with pytest.raises(InputError, match="packed move model"):
+        shortest_path_over(packed, (0, 0), (1, 1))  # a packed model needs its number of moves
+
+
 def test_any_array_like_grid_is_read():
     passable = grid(
         "....",

@@ -7,12 +7,16 @@ corner, so it needs both cells beside it passable, as in the Moving AI benchmark
 
 The search loops are compiled with numba (``cache=True``: the first call in a fresh environment compiles
 for about two seconds and writes the machine code to numba's cache; later processes load it in about 0.15 s;
-``nogil``, so threads search at once, each in its own workspace). The open list is a binary heap over one
-flat array with decrease-key, so a cell is on it at most once. Heuristics: Manhattan for 4 moves, octile for
-8; both are admissible and consistent, so no cell is expanded twice and a cell's cost is final when it is
-expanded. Ties on f go to the larger g (the cell nearer the goal), which on open ground keeps the search on
-one path: 211 cells expanded for a 211-cell path across an empty 512 x 512 map. A new neighbour whose f
-equals its cell's is expanded next without the heap (f never falls below its cell's, so it is a least one).
+``nogil``, so threads search at once, each in its own workspace). Heuristics: Manhattan for 4 moves, octile
+for 8; both are admissible and consistent, so f never falls along a search and a cell's cost is final when it
+is expanded. The open list is therefore a list of stacks, one per value of f, taken in order (`_astar4`: with
+4 moves f takes the values h(start) + 2k), or one per unit of f with the band being expanded split by exact
+f (`_astar8`). Within one f the cell added last comes first, which on open ground keeps the search on one
+path: 286 cells expanded for a 286-cell path across an empty 300 x 200 map. A cell whose cost improves is
+pushed again and its old entry skipped when it comes up, so nothing is unlinked or sifted; and with 8 moves
+a new neighbour whose f equals its cell's is expanded next without the list (it is a least one). On 1024 x
+1024 mazes this measured 7 x (4 moves) and 3 x (8) faster than the binary heap with decrease-key it
+replaced, over the same cells (BENCHMARKS.md).
 
 A cost is kept as whole counts of straight and diagonal moves and read as ``straight + sqrt 2 * diagonal``
 in float64, so that equal costs are equal floats whatever order their moves were added in (float sums of
@@ -23,14 +27,18 @@ Memory, per cell of the map (nothing holds a cells x cells table), in a workspac
 between queries, sized for the largest map it has searched, so that a query neither allocates nor clears
 (first touches of fresh pages cost a fault each: about half a query's time on a 1491 x 656 map):
 
-- the cell's state: int64 search stamp (open at a heap position, closed, or not reached in this search) and
-  int64 move counts, side by side (16 bytes);
-- the open list: float64 f, g and cell (24 bytes, for cells on it only; at most one entry a cell), or with 4
-  moves the bucket queue's lists: int32 previous and next a cell, and an int32 head a bucket (12 bytes);
-- the caller's ``passable`` (1 byte; copied only if it is not a C-ordered bool array).
+- the cell's state: with 4 moves an int32 search stamp (open, closed, or not reached in this search) and
+  int32 g (8 bytes); with 8, an int64 stamp and int64 move counts (16 bytes);
+- the open list: an int32 stack top per value (or unit) of f, twice the cells at most (8 bytes), and a row
+  per push (8 bytes with 4 moves, 24 with 8; about one a cell reached), grown by doubling from 65,536 rows
+  (so up to twice what a search needs);
+- Dijkstra's heap (`distance_field` only): float64 f, g and cell (24 bytes);
+- the caller's ``passable`` (1 byte; copied only if it is not a C-ordered bool array), or the move model,
+  packed one byte a cell (`pack_moves`).
 
-That is at most 53 bytes a cell, 222 MB for 2048 x 2048, of which a query writes only what it reaches (the
-workspace keeps what its queries touched); `distance_field` adds its float64 answer (8 bytes a cell).
+That is about 49 bytes a cell for A* with 8 moves and 25 with 4 (up to 73 and 33 with the rows doubled),
+206 MB for 2048 x 2048 at 8 moves, of which a query writes only what it reaches (the workspace keeps what its
+queries touched); `distance_field` adds its heap and its float64 answer (32 bytes a cell).
 """
 
 from __future__ import annotations
@@ -54,6 +62,10 @@ _MOVE_DY = np.array([dy for _, dy in MOVES_8], dtype=np.int64)
 _STRAIGHT = 1 << 32
 _DIAGONAL = 1
 _LOW = (1 << 32) - 1
+
+# A search's ``expanded`` when its open list ran out of rows, or of stack tops (the caller gives it more and
+# searches again).
+_FULL, _NO_HEADS = -1, -2
 
 # Columns of the workspace's cell table and heap.
 _STAMP, _COUNTS = 0, 1
@@ -145,7 +157,7 @@ def _opens(
     """Whether ``move`` takes ``cell`` to ``nxt`` (on the map): as ``open_moves`` says where it is given (a
     learned move model), else by ``free`` and the corner rule."""
     if open_moves.shape[0] > 0:
-        return open_moves[move, cell]
+        return (open_moves[cell] >> move) & 1 != 0
     if not free[nxt]:
         return False
     if dx != 0 and dy != 0:
@@ -153,67 +165,101 @@ def _opens(
     return True
 
 
-@numba.njit(cache=True, inline="always")
-def _step_to(
-    free: np.ndarray,
-    open_moves: np.ndarray,
-    cell: int,
-    x: int,
-    y: int,
-    move: int,
-    move_dx: np.ndarray,
-    move_dy: np.ndarray,
-    width: int,
-    height: int,
+@numba.njit(cache=True)
+def _band_insert(
+    f: float, row: int, entries: np.ndarray, band_f: np.ndarray, band_top: np.ndarray, lo: int, hi: int
 ) -> int:
-    """The cell that ``move`` takes ``cell`` (at ``x``, ``y``) to, or -1: off the map, or a move that bumps."""
-    dx, dy = move_dx[move], move_dy[move]
-    nx, ny = x + dx, y + dy
-    if nx < 0 or nx >= width or ny < 0 or ny >= height:
+    """Put ``entries`` row ``row`` (f ``f``) on the band: on the stack of its f, made where f has none, keeping
+    ``band_f[lo:hi]`` ascending. Returns the new ``hi``, or -1 when ``band_f`` is full."""
+    i = hi - 1
+    while i >= lo and band_f[i] > f:
+        i -= 1
+    if i >= lo and band_f[i] == f:
+        entries[row, 1] = band_top[i]
+        band_top[i] = row
+        return hi
+    if hi == band_f.shape[0]:
         return -1
-    nxt = cell + dy * width + dx
-    if not _opens(free, open_moves, cell, nxt, move, dx, dy, width):
-        return -1
-    return nxt
+    for k in range(hi, i + 1, -1):
+        band_f[k] = band_f[k - 1]
+        band_top[k] = band_top[k - 1]
+    band_f[i + 1] = f
+    entries[row, 1] = -1
+    band_top[i + 1] = row
+    return hi + 1
 
 
 @numba.njit(cache=True, nogil=True)
-def _astar(
+def _astar8(
     free: np.ndarray,
     open_moves: np.ndarray,
     width: int,
     height: int,
     start: int,
     goal: int,
-    num_moves: int,
-    move_dx: np.ndarray,
-    move_dy: np.ndarray,
     table: np.ndarray,
     base: int,
-    heap: np.ndarray,
+    heads: np.ndarray,
+    entries: np.ndarray,
+    band_f: np.ndarray,
+    band_top: np.ndarray,
 ) -> tuple[float, np.ndarray, int]:
-    """A* from cell ``start`` to cell ``goal`` (numbered ``y * width + x``) over the flat bool ``free``.
+    """A* from cell ``start`` to cell ``goal`` (numbered ``y * width + x``) with the benchmark's 8 moves, over
+    the flat bool ``free``, or over ``open_moves`` where it has cells (a packed move model). Returns (cost, path
+    (N, 2) of [x, y], expanded).
 
-    ``table[c]`` is cell c's (stamp, packed move counts). Stamps count from ``base``, which is larger than every
-    stamp on entry: below ``base`` not reached in this search, ``base`` closed, ``base + k + 1`` on the heap at
-    k; counts are read only where the stamp says reached. Returns (cost, path (N, 2) of [x, y], expanded).
-    """
-    octile = num_moves == 8
+    The open list has two levels of stacks. f only grows (h is consistent), so open cells wait on one stack per
+    unit of f above the start's (``heads[k]``: the top of a chain of ``entries`` rows, each a cell, the next
+    row and the cell's counts then), and only the band being expanded is ordered: one stack per exact f in it,
+    their f ascending in ``band_f[lo:hi]`` (tops in ``band_top``). Within one f the cell added last comes first.
+    A cell whose g improves is pushed again and its old row skipped (stale: the cell closed, or its counts
+    changed), so nothing is ever unlinked. ``table[c]`` is (stamp, counts): below ``base`` not reached, ``base``
+    closed, ``base + 1`` open. ``expanded`` is `_FULL` if ``entries`` or ``band_f`` ran out, `_NO_HEADS` if
+    ``heads`` did."""
     goal_x, goal_y = goal % width, goal // width
+    f_start = _f_cost(0, start % width, start // width, goal_x, goal_y, True)
+    table[start, _STAMP] = base + 1
     table[start, _COUNTS] = 0
-    size = 1
-    _sift_up(0, _f_cost(0, start % width, start // width, goal_x, goal_y, octile), 0.0, start, heap, table, base)
+    entries[0, 0] = start
+    entries[0, 2] = 0
+    lo, hi = 0, _band_insert(f_start, 0, entries, band_f, band_top, 0, 0)
+    num_entries = 1
+    used = 1  # stacks 0 .. used - 1 exist
+    heads[0] = -1
+    level = 0
     expanded = 0
     found = False
-    bypass = -1  # a cell to expand next without the heap
+    bypass = -1  # a cell to expand next without the open list
     while True:
         if bypass >= 0:
             cell, bypass = bypass, -1
-        elif size > 0:
-            cell = _pop(heap, table, base, size)
-            size -= 1
-        else:
-            break
+        elif lo < hi:
+            row = band_top[lo]
+            band_top[lo] = entries[row, 1]
+            if band_top[lo] < 0:
+                lo += 1
+            cell = entries[row, 0]
+            if table[cell, _STAMP] == base or table[cell, _COUNTS] != entries[row, 2]:
+                continue  # stale
+        else:  # the band is done: the next unit of f that holds cells becomes the band
+            level += 1
+            while level < used and heads[level] < 0:
+                level += 1
+            if level >= used:
+                break
+            row = heads[level]
+            lo = hi = 0
+            while row >= 0:
+                cell, counts, after = entries[row, 0], entries[row, 2], entries[row, 1]
+                if table[cell, _STAMP] != base and table[cell, _COUNTS] == counts:
+                    y = cell // width
+                    f = _f_cost(counts, cell - y * width, y, goal_x, goal_y, True)
+                    hi = _band_insert(f, row, entries, band_f, band_top, lo, hi)
+                    if hi < 0:
+                        return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
+                row = after
+            continue
+        table[cell, _STAMP] = base
         expanded += 1
         if cell == goal:
             found = True
@@ -221,53 +267,69 @@ def _astar(
         y = cell // width
         x = cell - y * width
         here = table[cell, _COUNTS]
-        f_here = _f_cost(here, x, y, goal_x, goal_y, octile)
-        for move in range(num_moves):
-            nxt = _step_to(free, open_moves, cell, x, y, move, move_dx, move_dy, width, height)
-            if nxt < 0:
+        f_here = _f_cost(here, x, y, goal_x, goal_y, True)
+        for move in range(8):  # MOVES_8: up, down, left, right, then up-left, up-right, down-left, down-right
+            if move < 4:
+                dx = -1 if move == 2 else (1 if move == 3 else 0)
+                dy = -1 if move == 0 else (1 if move == 1 else 0)
+            else:
+                dx = -1 if move == 4 or move == 6 else 1
+                dy = -1 if move < 6 else 1
+            nx, ny = x + dx, y + dy
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+                continue
+            nxt = cell + dy * width + dx
+            # the rule of `_opens`, written out: called here, it took four times as long a cell (numba)
+            if open_moves.shape[0] > 0:
+                if not (open_moves[cell] >> move) & 1:
+                    continue
+            elif not free[nxt] or (move >= 4 and not (free[cell + dx] and free[cell + dy * width])):
                 continue
             stamp = table[nxt, _STAMP]
             if stamp == base:
                 continue
-            nx, ny = x + move_dx[move], y + move_dy[move]
-            counts = here + (_DIAGONAL if move >= 4 else _STRAIGHT)  # MOVES_8: the diagonals come last
-            new_g = _cost(counts)
-            if stamp > base:
-                if new_g >= _cost(table[nxt, _COUNTS]):
-                    continue
-                pos = stamp - base - 1
-            else:
-                pos = size
-            f = _f_cost(counts, nx, ny, goal_x, goal_y, octile)
+            counts = here + (_DIAGONAL if move >= 4 else _STRAIGHT)
+            if stamp == base + 1 and _cost(counts) >= _cost(table[nxt, _COUNTS]):
+                continue
+            f = _f_cost(counts, nx, ny, goal_x, goal_y, True)
             table[nxt, _COUNTS] = counts
             if bypass < 0 and stamp < base and f == f_here:
                 # f never falls below the cell's own (h is consistent), so this new cell is a least one on the
-                # open list and its cost is final: it is expanded next, and closed now, without a heap push/pop.
+                # open list and its cost is final: it is expanded next, and closed now, without the open list.
                 table[nxt, _STAMP] = base
                 bypass = nxt
                 continue
-            if stamp < base:
-                size += 1
-            _sift_up(pos, f, new_g, nxt, heap, table, base)
+            table[nxt, _STAMP] = base + 1
+            bucket = int(f - f_start)  # float subtraction is monotone: a larger f never lands lower
+            if bucket >= heads.shape[0]:
+                return math.inf, np.empty((0, 2), dtype=np.int64), _NO_HEADS
+            if num_entries == entries.shape[0]:
+                return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
+            entries[num_entries, 0] = nxt
+            entries[num_entries, 2] = counts
+            if bucket <= level:
+                if lo == hi:
+                    lo = hi = 0
+                hi = _band_insert(f, num_entries, entries, band_f, band_top, lo, hi)
+                if hi < 0:
+                    return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
+            else:
+                while used <= bucket:
+                    heads[used] = -1
+                    used += 1
+                entries[num_entries, 1] = heads[bucket]
+                heads[bucket] = num_entries
+            num_entries += 1
     if not found:
         return math.inf, np.empty((0, 2), dtype=np.int64), expanded
-    return (
-        _cost(table[goal, _COUNTS]),
-        _trace(free, open_moves, width, height, goal, num_moves, move_dx, move_dy, table, base),
-        expanded,
-    )
+    counts = table[goal, _COUNTS]
+    moves = (counts >> 32) + (counts & _LOW)
+    path = _trace(free, open_moves, width, height, goal, 8, table[:, _STAMP], table[:, _COUNTS], base, moves, _STRAIGHT)
+    return _cost(table[goal, _COUNTS]), path, expanded
 
 
-@numba.njit(cache=True, inline="always")
-def _unlink(cell: int, bucket: int, links: np.ndarray, heads: np.ndarray) -> None:
-    """Take ``cell`` out of ``bucket``'s list (``links[c]`` is c's previous and next entry, -1 at the ends)."""
-    before, after = links[cell, 0], links[cell, 1]
-    if before >= 0:
-        links[before, 1] = after
-    else:
-        heads[bucket] = after
-    if after >= 0:
-        links[after, 0] = before
+# Columns of the 4-move search's node table: int32 stamp and g, side by side.
+_N_STAMP, _N_G = 0, 1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -278,78 +340,97 @@ def _astar4(
     height: int,
     start: int,
     goal: int,
-    move_dx: np.ndarray,
-    move_dy: np.ndarray,
-    table: np.ndarray,
+    nodes: np.ndarray,
     base: int,
-    links: np.ndarray,
     heads: np.ndarray,
+    entries: np.ndarray,
 ) -> tuple[float, np.ndarray, int]:
-    """`_astar` with the 4 moves, on a bucket queue instead of a heap: every move costs 1 and changes the
-    Manhattan h by one, so f = g + h only takes the values h(start) + 2k, and the open list is one list of
+    """`_astar8` with the 4 moves, on a bucket queue: every move costs 1 and changes the
+    Manhattan h by one, so f = g + h only takes the values h(start) + 2k, and the open list is one stack of
     cells per k, taken in order (f never falls below the cell being expanded, h being consistent). Within a
-    list the cell added last comes first (on open ground, the one straight ahead). A cell whose g improves
-    moves to its new list. Stamps as in `_astar`, with ``base + 1`` for a cell on a list."""
+    stack the cell added last comes first (on open ground, the one straight ahead).
+
+    ``nodes[c]`` is cell c's int32 (stamp, g): the stamp below ``base`` for a cell not reached in this search,
+    ``base`` closed, ``base + 1`` open. A stack is a chain of ``entries`` rows (cell, next row), its top
+    ``heads[k]``. A cell whose g improves is pushed again on its new stack and its old entry left behind: an
+    entry is stale when its cell is closed or its f now belongs to a lower stack, and is skipped. (Lists that
+    unlinked such a cell instead cost six times as long a cell, measured on a 1024 x 1024 maze.) ``expanded``
+    is `_FULL` if ``entries`` ran out."""
     goal_x, goal_y = goal % width, goal // width
     h_start = abs(start % width - goal_x) + abs(start // width - goal_y)
-    table[start, _COUNTS] = 0
-    table[start, _STAMP] = base + 1
-    links[start, 0] = -1
-    links[start, 1] = -1
-    heads[0] = start
-    used = 1  # lists 0 .. used - 1 exist
+    nodes[start, _N_G] = 0
+    nodes[start, _N_STAMP] = base + 1
+    entries[0, 0] = start
+    entries[0, 1] = -1
+    heads[0] = 0
+    num_entries = 1
+    used = 1  # stacks 0 .. used - 1 exist
     level = 0
     expanded = 0
     found = False
     while level < used:
-        cell = heads[level]
-        if cell < 0:
+        top = heads[level]
+        if top < 0:
             level += 1
             continue
-        after = links[cell, 1]
-        heads[level] = after
-        if after >= 0:
-            links[after, 0] = -1
-        table[cell, _STAMP] = base
+        heads[level] = entries[top, 1]
+        cell = entries[top, 0]
+        if nodes[cell, _N_STAMP] == base:
+            continue  # closed already: a stale entry
+        y = cell // width
+        x = cell - y * width
+        g = nodes[cell, _N_G]
+        if (g + abs(x - goal_x) + abs(y - goal_y) - h_start) >> 1 != level:
+            continue  # its g improved since: it waits on a lower stack too (expanded from there)
+        nodes[cell, _N_STAMP] = base
         expanded += 1
         if cell == goal:
             found = True
             break
-        y = cell // width
-        x = cell - y * width
-        g = table[cell, _COUNTS] >> 32
-        for move in range(4):
-            nxt = _step_to(free, open_moves, cell, x, y, move, move_dx, move_dy, width, height)
-            if nxt < 0:
-                continue
-            stamp = table[nxt, _STAMP]
-            if stamp == base:
-                continue
-            h = abs(x + move_dx[move] - goal_x) + abs(y + move_dy[move] - goal_y)
-            if stamp == base + 1:
-                old_g = table[nxt, _COUNTS] >> 32
-                if g + 1 >= old_g:
+        g += 1  # every neighbour's g through this cell
+        for move in range(4):  # MOVES: up, down, left, right
+            if move == 0:
+                if y == 0:
                     continue
-                _unlink(nxt, (old_g + h - h_start) >> 1, links, heads)
-            table[nxt, _COUNTS] = (g + 1) << 32
-            table[nxt, _STAMP] = base + 1
-            bucket = (g + 1 + h - h_start) >> 1
+                dx, dy = 0, -1
+            elif move == 1:
+                if y == height - 1:
+                    continue
+                dx, dy = 0, 1
+            elif move == 2:
+                if x == 0:
+                    continue
+                dx, dy = -1, 0
+            else:
+                if x == width - 1:
+                    continue
+                dx, dy = 1, 0
+            nxt = cell + dy * width + dx
+            if open_moves.shape[0] > 0:  # as `_astar8` does
+                if not (open_moves[cell] >> move) & 1:
+                    continue
+            elif not free[nxt]:
+                continue
+            stamp = nodes[nxt, _N_STAMP]
+            if stamp == base or (stamp == base + 1 and g >= nodes[nxt, _N_G]):
+                continue
+            if num_entries == entries.shape[0]:
+                return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
+            nodes[nxt, _N_G] = g
+            nodes[nxt, _N_STAMP] = base + 1
+            bucket = (g + abs(x + dx - goal_x) + abs(y + dy - goal_y) - h_start) >> 1
             while used <= bucket:
                 heads[used] = -1
                 used += 1
-            first = heads[bucket]
-            links[nxt, 0] = -1
-            links[nxt, 1] = first
-            if first >= 0:
-                links[first, 0] = nxt
-            heads[bucket] = nxt
+            entries[num_entries, 0] = nxt
+            entries[num_entries, 1] = heads[bucket]
+            heads[bucket] = num_entries
+            num_entries += 1
     if not found:
         return math.inf, np.empty((0, 2), dtype=np.int64), expanded
-    return (
-        _cost(table[goal, _COUNTS]),
-        _trace(free, open_moves, width, height, goal, 4, move_dx, move_dy, table, base),
-        expanded,
-    )
+    moves = nodes[goal, _N_G]
+    path = _trace(free, open_moves, width, height, goal, 4, nodes[:, _N_STAMP], nodes[:, _N_G], base, moves, 1)
+    return float(nodes[goal, _N_G]), path, expanded
 
 
 @numba.njit(cache=True, nogil=True)
@@ -360,19 +441,20 @@ def _trace(
     height: int,
     goal: int,
     num_moves: int,
-    move_dx: np.ndarray,
-    move_dy: np.ndarray,
-    table: np.ndarray,
+    stamps: np.ndarray,
+    costs: np.ndarray,
     base: int,
+    moves: int,
+    straight: int,
 ) -> np.ndarray:
-    """The path to ``goal`` as (N, 2) [x, y], walked back through cells reached in this search whose counts
-    are one move fewer (the cell that set a cell's counts was closed then, and closed counts never change; the
-    start is the only reached cell with no moves). N is the number of moves + 1, known from the counts."""
-    counts = table[goal, _COUNTS]
-    length = (counts >> 32) + (counts & _LOW) + 1
-    path = np.empty((length, 2), dtype=np.int64)
+    """The path to ``goal`` as (N, 2) [x, y], N = ``moves`` + 1, walked back through cells reached in this
+    search (``stamps`` at least ``base``) whose cost is one move fewer: ``costs`` are whole numbers (`_astar4`'s
+    g, `_astar8`'s packed counts, where a straight move adds ``straight`` and a diagonal 1). The cell that set
+    a cell's cost was closed then, and closed costs never change; the start is the only reached cell at 0."""
+    path = np.empty((moves + 1, 2), dtype=np.int64)
     cell = goal
-    for i in range(length - 1, -1, -1):
+    cost = costs[goal]
+    for i in range(moves, -1, -1):
         y = cell // width
         x = cell - y * width
         path[i, 0] = x
@@ -380,17 +462,16 @@ def _trace(
         if i == 0:
             break
         for move in range(num_moves):
-            dx, dy = move_dx[move], move_dy[move]
+            dx, dy = _MOVE_DX[move], _MOVE_DY[move]
             previous = cell - dy * width - dx  # the cell from which ``move`` leads here
             px, py = x - dx, y - dy
-            if px < 0 or px >= width or py < 0 or py >= height or table[previous, _STAMP] < base:
+            if px < 0 or px >= width or py < 0 or py >= height or stamps[previous] < base:
                 continue
-            diagonal = dx != 0 and dy != 0
-            if table[previous, _COUNTS] != counts - (_DIAGONAL if diagonal else _STRAIGHT):
+            if costs[previous] != cost - (1 if dx != 0 and dy != 0 else straight):
                 continue
             if not _opens(free, open_moves, previous, cell, move, dx, dy, width):
                 continue
-            cell, counts = previous, table[previous, _COUNTS]
+            cell, cost = previous, costs[previous]
             break
     return path
 
@@ -409,7 +490,9 @@ def _dijkstra(
     base: int,
     heap: np.ndarray,
 ) -> None:
-    """Fill ``dist`` (flat, all inf on entry) with costs from ``source``; the rest as in `_astar`."""
+    """Fill ``dist`` (flat, all inf on entry) with costs from ``source``, on a binary heap with decrease-key
+    (``table[c]``: stamp and counts; stamps below ``base`` not reached, ``base`` closed, ``base + k + 1`` on the
+    heap at k)."""
     table[source, _COUNTS] = 0
     dist[source] = 0.0
     size = 1
@@ -451,15 +534,50 @@ def _dijkstra(
 
 
 class _Workspace:
-    """One thread's search arrays for maps of up to ``capacity`` cells, kept between queries."""
+    """One thread's search arrays for maps of up to ``capacity`` cells, kept between queries. The per-cell ones
+    are made on a search's first need; the open lists' rows start small and double when a search runs out."""
 
     def __init__(self, capacity: int) -> None:
         self.capacity = capacity
-        self.table = np.zeros((capacity, 2), dtype=np.int64)  # stamps start below every base
-        self.heap = np.empty((capacity, 3), dtype=np.float64)
-        self.links = np.empty((capacity, 2), dtype=np.int32)  # the 4-move search's lists
-        self.heads = np.empty(capacity + 1, dtype=np.int32)
+        self._table: np.ndarray | None = None
+        self._heap: np.ndarray | None = None
+        self._nodes: np.ndarray | None = None
+        self.heads = np.empty(2 * capacity + 4, dtype=np.int32)
+        rows = min(capacity + 16, 1 << 16)
+        self.entries4 = np.empty((rows, 2), dtype=np.int32)
+        self.entries8 = np.empty((rows, 3), dtype=np.int64)
+        self.band_f = np.empty(1024, dtype=np.float64)
+        self.band_top = np.empty(1024, dtype=np.int64)
         self.next_base = 1
+        self.next_base4 = 1
+
+    @property
+    def table(self) -> np.ndarray:
+        """(stamp, packed move counts) int64 a cell: the 8-move search's and Dijkstra's."""
+        if self._table is None:
+            self._table = np.zeros((self.capacity, 2), dtype=np.int64)  # stamps start below every base
+        return self._table
+
+    @property
+    def heap(self) -> np.ndarray:
+        """Dijkstra's heap: (f, g, cell) float64, at most one entry a cell."""
+        if self._heap is None:
+            self._heap = np.empty((self.capacity, 3), dtype=np.float64)
+        return self._heap
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """(stamp, g) int32 a cell: the 4-move search's."""
+        if self._nodes is None:
+            self._nodes = np.zeros((self.capacity, 2), dtype=np.int32)
+        return self._nodes
+
+    def grow(self) -> None:
+        """Double the open lists' rows (a search ran out of them)."""
+        self.entries4 = np.empty((2 * len(self.entries4), 2), dtype=np.int32)
+        self.entries8 = np.empty((2 * len(self.entries8), 3), dtype=np.int64)
+        self.band_f = np.empty(2 * len(self.band_f), dtype=np.float64)
+        self.band_top = np.empty(2 * len(self.band_top), dtype=np.int64)
 
     def take_base(self) -> int:
         """A stamp base above every stamp so far: a search stamps its cells from its own base up."""
@@ -468,6 +586,15 @@ class _Workspace:
             self.next_base = 1
         base = self.next_base
         self.next_base += self.capacity + 2
+        return base
+
+    def take_base4(self) -> int:
+        """The same for the 4-move search, whose stamps are int32 and take two values a search."""
+        if self.next_base4 > 2**31 - 4:
+            self.nodes[:, _N_STAMP] = 0
+            self.next_base4 = 1
+        base = self.next_base4
+        self.next_base4 += 2
         return base
 
 
@@ -522,48 +649,71 @@ def _search(
 ) -> PathResult:
     """One A* search on this thread's workspace: over ``free`` cells, or over ``model``'s moves if it has any."""
     work = _workspace(width * height)
-    if moves == 4:
-        cost, path, expanded = _astar4(
-            free,
-            model,
-            width,
-            height,
-            start,
-            goal,
-            _MOVE_DX,
-            _MOVE_DY,
-            work.table,
-            work.take_base(),
-            work.links,
-            work.heads,
-        )
-    else:
-        cost, path, expanded = _astar(
-            free, model, width, height, start, goal, moves, _MOVE_DX, _MOVE_DY, work.table, work.take_base(), work.heap
-        )
+    while True:
+        if moves == 4:
+            cost, path, expanded = _astar4(
+                free, model, width, height, start, goal, work.nodes, work.take_base4(), work.heads, work.entries4
+            )
+        else:
+            cost, path, expanded = _astar8(
+                free,
+                model,
+                width,
+                height,
+                start,
+                goal,
+                work.table,
+                work.take_base(),
+                work.heads,
+                work.entries8,
+                work.band_f,
+                work.band_top,
+            )
+        if expanded == _NO_HEADS:
+            work.heads = np.empty(2 * len(work.heads), dtype=np.int32)
+        elif expanded == _FULL:
+            work.grow()
+        else:
+            break
     return PathResult(float(cost), path, int(expanded))
 
 
-_NO_MODEL = np.zeros((0, 0), dtype=bool)
+_NO_MODEL = np.zeros(0, dtype=np.uint8)
 """No learned move model: moves are read off the passable grid."""
 
 
-def shortest_path_over(open_moves: np.ndarray, start: Pos, goal: Pos) -> PathResult:
-    """A shortest path over a move model: ``open_moves`` (M, height, width) bool says which of the M (4 or 8)
-    moves leave each cell, where the rest bump. This is what a map-conditioned run plans on: the moves its
-    network believes open (`steerable.subgoals.maps_net`), not the true walls. Costs and order as
-    `shortest_path`'s; start and goal need only be on the map."""
-    model = np.ascontiguousarray(open_moves, dtype=bool)
+def pack_moves(open_moves: np.ndarray) -> np.ndarray:
+    """A move model (M, height, width) bool as one byte a cell (height, width) uint8: bit m says move m leaves
+    the cell. What `shortest_path_over` searches: one load a cell expanded, not M."""
+    model = np.asarray(open_moves, dtype=bool)
     if model.ndim != 3 or model.shape[0] not in (4, 8) or model.shape[1] * model.shape[2] == 0:
         raise InputError(f"a move model is (4 or 8, height, width), got shape {model.shape}")
-    num_moves, height, width = model.shape
+    packed = np.zeros(model.shape[1:], dtype=np.uint8)
+    for move in range(model.shape[0]):
+        packed |= model[move].astype(np.uint8) << move
+    return packed
+
+
+def shortest_path_over(open_moves: np.ndarray, start: Pos, goal: Pos, *, num_moves: int | None = None) -> PathResult:
+    """A shortest path over a move model: ``open_moves`` (M, height, width) bool says which of the M (4 or 8)
+    moves leave each cell, where the rest bump; or the same packed by `pack_moves` (height, width) uint8, with
+    ``num_moves``. This is what a map-conditioned run plans on: the moves its network believes open
+    (`steerable.subgoals.maps_net`), not the true walls. Costs and order as `shortest_path`'s; start and goal
+    need only be on the map."""
+    if np.asarray(open_moves).ndim == 3:
+        packed, num_moves = pack_moves(open_moves), np.asarray(open_moves).shape[0]
+    else:
+        packed = np.ascontiguousarray(open_moves, dtype=np.uint8)
+        if packed.ndim != 2 or packed.size == 0 or num_moves not in (4, 8):
+            raise InputError(f"a packed move model is (height, width) with num_moves 4 or 8, got {packed.shape}")
+    height, width = packed.shape
     cells = []
     for label, pos in (("start", start), ("goal", goal)):
         x, y = int(pos[0]), int(pos[1])
         if not (0 <= x < width and 0 <= y < height):
             raise InputError(f"the {label} {[x, y]} is off the {width} x {height} map")
         cells.append(y * width + x)
-    return _search(np.ones(0, dtype=bool), model.reshape(num_moves, -1), width, height, cells[0], cells[1], num_moves)
+    return _search(np.ones(0, dtype=bool), packed.reshape(-1), width, height, cells[0], cells[1], num_moves)
 
 
 def distance_field(passable: np.ndarray, goal: Pos, *, moves: int = 8) -> np.ndarray:
