@@ -292,8 +292,10 @@ def test_benchmarks_md_has_a_planning_row_per_family_from_the_committed_json():
 
     planning = json.loads((ROOT / "results" / "bench" / "planning.json").read_text())
     text = update_benchmarks.planning_markdown(planning)
-    for family, entry in planning["maps"].items():
-        s = entry["summary"]
-        assert f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) |" in text
-        assert f"| {s['ours_over_pyastar2d']:.2f} x |" in text
-        assert s["ours"]["costs_equal_astar"] == s["ours"]["queries"] == planning["queries"]
+    assert set(planning["moves"]) == {"4", "8"}
+    for moves, maps in planning["moves"].items():
+        for family, entry in maps.items():
+            s = entry["summary"]
+            assert f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) | {moves} |" in text
+            assert f"| {s['ours_over_pyastar2d']:.2f} x |" in text
+            assert s["ours"]["costs_equal_astar"] == s["ours"]["queries"] == planning["queries"]

@@ -31,8 +31,8 @@ _PUBLIC = {
     "evaluate": "steerable.evaluation.protocol",
     "evaluate_keydoor": "steerable.evaluation.protocol",
     "Controller": "steerable.evaluation.controllers",
-    "SubgoalController": "steerable.evaluation.controllers",
-    "PolicyController": "steerable.evaluation.controllers",
+    "SubgoalController": "steerable.evaluation.network_controllers",
+    "PolicyController": "steerable.evaluation.network_controllers",
     "OracleController": "steerable.evaluation.controllers",
     "load_scenarios": "steerable.evaluation.scenarios",
     "load_keydoor_scenarios": "steerable.evaluation.scenarios",
@@ -77,13 +77,8 @@ if TYPE_CHECKING:
     from steerable.config import MapsConfig, TrainConfig, default_config
     from steerable.envs import GridMap, default_map
     from steerable.envs.generate import generate_map
-    from steerable.evaluation.controllers import (
-        Controller,
-        MapController,
-        OracleController,
-        PolicyController,
-        SubgoalController,
-    )
+    from steerable.evaluation.controllers import Controller, MapController, OracleController
+    from steerable.evaluation.network_controllers import PolicyController, SubgoalController
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
     from steerable.subgoals.learn import learn_subgoals

@@ -5,7 +5,6 @@ from __future__ import annotations
 import zlib
 
 import numpy as np
-import torch
 from threadpoolctl import threadpool_limits
 
 
@@ -16,6 +15,8 @@ def seed_everything(seed: int, *, torch_threads: int = 1) -> np.random.Generator
     for networks this small one thread is the fastest on CPU (two BLAS threads measured 6% slower here, on
     twice the CPU time).
     """
+    import torch  # here, not at the top: `derive_seed` serves code that steers without torch
+
     torch.manual_seed(seed)
     torch.set_num_threads(torch_threads)
     threadpool_limits(limits=torch_threads, user_api="blas")

@@ -229,7 +229,7 @@ def test_keydoor_learning_clears_the_first_stage():
     result = train(config, TASK)
     assert result.summary["max_stage_reached"] >= 1
     assert result.metrics[-1]["charts/last_stage"] >= 0.9, "late episodes end in stage 2 or later"
-    from steerable.evaluation.controllers import subgoal_stages
+    from steerable.evaluation.network_controllers import subgoal_stages
 
     scenario_set = load_keydoor_scenarios("keydoor")
     report = evaluate_keydoor(subgoal_stages(result.nets.subgoal, STAGES), scenario_set)
@@ -353,7 +353,7 @@ def test_reproduce_keydoor_refuses_an_existing_folder_without_resume_or_force(tm
 
 
 def test_the_wall_mask_never_chooses_a_move_into_a_wall():
-    from steerable.evaluation.controllers import SubgoalController
+    from steerable.evaluation.network_controllers import SubgoalController
 
     class PrefersUp(torch.nn.Module):  # logits: up strongly, then down, left, right
         def forward(self, features):

@@ -8,7 +8,7 @@ import steerable.subgoals.learner as learner_module
 from steerable.config import TrainConfig
 from steerable.envs import GridMap
 from steerable.envs.vector import tabulate
-from steerable.evaluation.controllers import PolicyController, SubgoalController
+from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import parse_scenarios
 from steerable.subgoals.editing import edit_walks, wrong_moves

@@ -104,12 +104,12 @@ def test_a_bump_corrects_the_belief_and_the_agent_goes_round(trained):
 
     grid_map = GridMap.from_rows([".....", ".###.", "....."])
     controller = MapController(copy.deepcopy(trained.net), grid_map)
-    model = controller.model
-    model[1, 0, 2] = True  # believe the move down from [2, 0] into the wall [2, 1] open
+    controller.believe((2, 0), 1, True)  # believe the move down from [2, 0] into the wall [2, 1] open
+    assert controller.model[1, 0, 2]
     assert controller.planned_path((2, 0), (2, 2))[1] == (2, 1)  # through the wall it cannot see
     scenario_set = ScenarioSet((Scenario("through", (2, 0), (), (2, 2)),), grid_map, budget_per_subgoal=30)
     result = evaluate(controller, scenario_set).scenarios[0]
-    assert result.success and not model[1, 0, 2]  # it felt the wall, and believes it now
+    assert result.success and not controller.model[1, 0, 2]  # it felt the wall, and believes it now
     assert result.steps == 1 + 6  # one bump, then round the wall: 2 + 2 + 2 moves
 
 

@@ -33,7 +33,8 @@ def train_command(args: argparse.Namespace) -> int:
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.training.log import ProgressBar, summary_line
     from steerable.training.loop import train
-    from steerable.training.runs import refuse_taken_run_dir, save_run
+    from steerable.training.run_files import refuse_taken_run_dir
+    from steerable.training.runs import save_run
 
     if args.moves:
         raise InputError(f"train {args.task}: --moves is for train maps (the paper's tasks have four)")
@@ -75,7 +76,7 @@ def _train_maps(args: argparse.Namespace) -> int:
     from steerable.training.log import ProgressBar
     from steerable.training.maps import train_maps
     from steerable.training.maps_run import save_maps_run
-    from steerable.training.runs import refuse_taken_run_dir
+    from steerable.training.run_files import refuse_taken_run_dir
 
     if args.map:
         raise InputError("train maps: trains on generated maps; --map is for grid and keydoor")
@@ -340,6 +341,8 @@ def bench_planning_command(args: argparse.Namespace) -> int:
     net = getattr(run, "net", None)
     if run.kind != "maps" or net is None or not hasattr(net, "believed_moves"):
         raise InputError(f"bench planning: {args.run} is not a train-maps run with a move model")
+    if args.moves is not None and args.moves != net.num_moves:
+        raise InputError(f"bench planning: {args.run} plans with {net.num_moves} moves, not --moves {args.moves}")
     grid_map = GridMap.from_file(args.map)
     if args.scen:
         scen = read_scen(args.scen)
@@ -348,8 +351,10 @@ def bench_planning_command(args: argparse.Namespace) -> int:
     else:
         queries = random_queries(grid_map, args.queries, args.seed)
     data = bench_planning(net, grid_map, queries)
-    data["command"] = f"steerable bench planning {args.run} --map {args.map}" + (
-        f" --scen {args.scen}" if args.scen else ""
+    data["command"] = (
+        f"steerable bench planning {args.run} --map {args.map}"
+        + (f" --scen {args.scen}" if args.scen else "")
+        + (f" --moves {args.moves}" if args.moves else "")
     )
     write_json_atomic(args.json, data)
     print(planning_table(data))

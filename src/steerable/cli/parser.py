@@ -267,7 +267,7 @@ def add_bench_parser(sub: Subparsers) -> None:
     pl.add_argument("--scen", metavar="FILE", help="a Moving AI .scen file for the map: its queries (else random ones)")
     pl.add_argument("--queries", type=_int_at_least(1), default=100, metavar="N", help="queries (default 100)")
     pl.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="random queries' seed (default 0)")
-    pl.add_argument("--moves", type=int, choices=[4], default=4, help="moves (4: what runs plan with today)")
+    pl.add_argument("--moves", type=int, choices=[4, 8], help="the run's moves, checked (4 or 8; default: the run's)")
     pl.add_argument("--json", required=True, type=Path, metavar="OUT", help="write every query's numbers to OUT")
     pl.set_defaults(handler=commands.bench_planning_command)
 

@@ -1,24 +1,26 @@
-"""Controllers the evaluator steers: the `Controller` protocol, the learned networks as policies (the paper's on
-the map they were trained on, the map-conditioned one on any map), and the BFS oracle every learned controller
-is held to."""
+"""Controllers the evaluator steers: the `Controller` protocol, the map-conditioned run's `MapController` (which
+plans over its learned move model, on any map), and the oracle every learned controller is held to. None of
+them needs torch to steer, so steering a real map starts in a fraction of a second; the paper's networks acting
+step by step are `steerable.evaluation.network_controllers`."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol, cast
 
 import numpy as np
-import torch
 
-from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
 from steerable.envs.astar import shortest_path, shortest_path_over
 from steerable.envs.distances import descend, distance_field
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos
 from steerable.errors import InputError
-from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet, patch_q
+from steerable.subgoals.move_table import MoveTable, unpack_moves
+
+if TYPE_CHECKING:
+    from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
 
 
 class Controller(Protocol):
@@ -72,73 +74,6 @@ class OracleController:
             return found.path
 
         return _plan_towards(self._paths, position, goal, 8, search)
-
-
-@dataclass
-class SubgoalController:
-    """A goal-conditioned network, acting greedily (argmax) towards the given goal by default.
-
-    The sub-goal network, or the shared ablation's policy network: anything whose first output is the logits
-    over goal features ``[s, g, g - s]``.
-    """
-
-    net: SubgoalNet | SubgoalCellNet | ActorCritic
-    grid_map: GridMap
-    greedy: bool = True
-    rng: np.random.Generator | None = None
-    stage: int = 0
-    """On a task of several stages (key-door): the stage the agent is on, and how many there are."""
-    num_stages: int = 1
-    mask_walls: bool = False
-    """Never choose a move into a wall or off the map (the map is known when a user steers on it). Without
-    it a greedy agent that mistakes a wall for a passage pushes against it until the budget runs out."""
-
-    def act(self, position: Pos, goal: Pos) -> int:
-        features = goal_features(
-            np.array([position]),
-            np.array([goal]),
-            self.grid_map.width,
-            self.grid_map.height,
-            stages=np.array([self.stage]),
-            num_stages=self.num_stages,
-            cells=takes_cells(self.net),
-        )
-        with torch.inference_mode():
-            logits = self.net(torch.from_numpy(features))[0][0]
-        if self.mask_walls:
-            blocked = [self.grid_map.step(position, a)[0] == position for a in range(len(logits))]
-            if not all(blocked):
-                logits = logits.masked_fill(torch.tensor(blocked), float("-inf"))
-        return _choose(logits, self.greedy, self.rng)
-
-
-@dataclass
-class PolicyController:
-    """The policy network: it only knows the training target, so the given goal is ignored."""
-
-    net: ActorCritic
-    grid_map: GridMap
-    greedy: bool = True
-    rng: np.random.Generator | None = None
-
-    def act(self, position: Pos, goal: Pos) -> int:
-        with torch.inference_mode():
-            logits, _, _ = self.net(torch.from_numpy(self.grid_map.normalise(position))[None])
-        return _choose(logits[0], self.greedy, self.rng)
-
-
-def _choose(logits: torch.Tensor, greedy: bool, rng: np.random.Generator | None) -> int:
-    if greedy:
-        return int(logits.argmax())
-    probs = torch.softmax(logits.double(), -1).numpy()
-    return int((rng or np.random.default_rng()).choice(len(probs), p=probs / probs.sum()))
-
-
-def subgoal_stages(
-    net: SubgoalNet | SubgoalCellNet, stages: Sequence[Stage], *, mask_walls: bool = False
-) -> Callable[[int], SubgoalController]:
-    """The sub-goal network of a key-door run as a controller per stage (`StageControllers`)."""
-    return lambda k: SubgoalController(net, stages[k].grid_map, stage=k, num_stages=len(stages), mask_walls=mask_walls)
 
 
 StageControllers = Callable[[int], Controller]
@@ -217,15 +152,16 @@ class MapController:
     """The map-conditioned sub-goal network steering on ``grid_map``.
 
     What is learned is the move model: which moves leave each cell, read by a 3 x 3 convolution from the map
-    (`MapsSubgoalNet.believed_moves`, once per map). The planner searches it: ``astar`` (the default) finds a
-    shortest path over the believed moves (`steerable.envs.astar.shortest_path_over`) and follows it,
-    planning again from wherever it stands off the path; ``value_iteration`` runs the network's own value
-    iteration to its fixed point, once per goal, and acts greedily on Q (what it trains with; up to
-    `VALUE_ITERATION_MAX_SIDE`). Over the same model both walk shortest believed paths; ties may differ.
-    Neither reads the true walls: those are the env's.
+    and looked up in its table (`steerable.subgoals.move_table.MoveTable`, once per map). The planner searches
+    it: ``astar`` (the default) finds a shortest path over the believed moves
+    (`steerable.envs.astar.shortest_path_over`) and follows it, planning again from wherever it stands off the
+    path; ``value_iteration`` runs the network's own value iteration to its fixed point, once per goal, and acts
+    greedily on Q (what it trains with; up to `VALUE_ITERATION_MAX_SIDE`; it needs the network, and torch).
+    Over the same model both walk shortest believed paths; ties may differ. Neither reads the true walls: those
+    are the env's. ``net`` is the network, or only its move table (all the ``astar`` planner reads).
     """
 
-    net: MapsSubgoalNet | PatchNet
+    net: MapsSubgoalNet | PatchNet | MoveTable
     grid_map: GridMap
     planner: str = "astar"
     _plans: dict[Pos, np.ndarray] = field(default_factory=dict, repr=False)
@@ -234,60 +170,80 @@ class MapController:
     def __post_init__(self) -> None:
         if self.planner not in PLANNERS:
             raise InputError(f"planner is one of {', '.join(PLANNERS)}, got {self.planner!r}")
-        if isinstance(self.net, PatchNet):
-            self.planner = "value_iteration"  # it has no move model to search: it acts on its own Q
-        check_map_size(self.grid_map, self.planner if isinstance(self.net, MapsSubgoalNet) else "value_iteration")
+        self._table = self.net if isinstance(self.net, MoveTable) else getattr(self.net, "move_table", lambda: None)()
+        """The move model's table; None for the patch network, which has no move model and acts on its Q."""
+        if self._table is None:
+            self.planner = "value_iteration"
+        elif self.planner == "value_iteration" and isinstance(self.net, MoveTable):
+            raise InputError("the value_iteration planner needs the network, not only its move table")
+        check_map_size(self.grid_map, self.planner if self._table is not None else "value_iteration")
         self._walls = np.array(self.grid_map.wall_mask)  # its own copy: torch reads it (a map's mask is read-only)
-        self._model: np.ndarray | None = None
-        self.num_moves = self.net.num_moves if isinstance(self.net, MapsSubgoalNet) else 4
+        self._packed: np.ndarray | None = None
+        self.num_moves = self._table.num_moves if self._table is not None else 4
+
+    @property
+    def packed_model(self) -> np.ndarray:
+        """The moves the network believes open on this map, one byte a cell (H, W) uint8, bit m for move m:
+        looked up once per map, then corrected by bumps; what A* searches."""
+        if self._packed is None:
+            assert self._table is not None
+            self._packed = self._table.packed(self._walls)
+        return self._packed
 
     @property
     def model(self) -> np.ndarray:
-        """The moves the network believes open on this map (4, H, W)."""
-        if self._model is None:
-            assert isinstance(self.net, MapsSubgoalNet)
-            self._model = self.net.believed_moves(self._walls)
-        return self._model
+        """The same, unpacked (M, H, W) bool: a copy to read (`believe` changes a belief)."""
+        return unpack_moves(self.packed_model, self.num_moves)
+
+    def believe(self, position: Pos, action: int, is_open: bool) -> None:
+        """From now on, believe that ``action`` from ``position`` leaves the cell (``is_open``) or bumps."""
+        bit = np.uint8(1 << action)
+        cell = self.packed_model[position[1], position[0]]
+        self.packed_model[position[1], position[0]] = cell | bit if is_open else cell & ~bit
+        self._paths.clear()
 
     def planned_path(self, position: Pos, goal: Pos) -> list[Pos]:
         """The A* path over the believed moves from ``position`` to ``goal`` ([] when none is believed)."""
-        result = shortest_path_over(self.model, position, goal)
+        result = shortest_path_over(self.packed_model, position, goal, num_moves=self.num_moves)
         return [(int(x), int(y)) for x, y in result.path]
 
     def bumped(self, position: Pos, action: int) -> None:
         """A move from ``position`` stayed put: it bumped into a wall the model took for open, and the agent
         believes the bump from now on (a move off the map would have ended the run). A* plans anew."""
-        believed = self.planner == "astar" and isinstance(self.net, MapsSubgoalNet)
-        if believed and self.model[action, position[1], position[0]]:
-            self.model[action, position[1], position[0]] = False
-            self._paths.clear()
+        if self.planner == "astar" and self.packed_model[position[1], position[0]] >> action & 1:
+            self.believe(position, action, False)
 
     def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
         """With the ``astar`` planner, the moves of the believed path from ``position`` (see `Controller`)."""
-        if self.planner != "astar" or isinstance(self.net, PatchNet):
+        if self.planner != "astar":
             return None
         return self._plan(position, goal).actions_from(position)
 
     def _plan(self, position: Pos, goal: Pos) -> _Plan:
-        return _plan_towards(
-            self._paths, position, goal, self.num_moves, lambda: shortest_path_over(self.model, position, goal).path
-        )
+        def search() -> np.ndarray:
+            return shortest_path_over(self.packed_model, position, goal, num_moves=self.num_moves).path
+
+        return _plan_towards(self._paths, position, goal, self.num_moves, search)
 
     def q_map(self, goal: Pos) -> np.ndarray:
         """Q (4, H, W) of every cell for ``goal``: minus the steps the network expects to need."""
+        import torch  # value iteration is the network's own: only this planner needs torch
+
         if goal not in self._plans:
-            assert isinstance(self.net, MapsSubgoalNet)
+            net = cast("MapsSubgoalNet", self.net)  # a table alone was refused this planner
             walls = torch.from_numpy(self._walls[None])
-            values, moves, _ = self.net.plan(walls, torch.tensor([goal]))
-            q = self.net.q_values(moves, values, self.net.floor(walls))[0].numpy()
+            values, moves, _ = net.plan(walls, torch.tensor([goal]))
+            q = net.q_values(moves, values, net.floor(walls))[0].numpy()
             if len(self._plans) > 64:  # a long session of many goals: start the cache again
                 self._plans.clear()
             self._plans[goal] = q
         return self._plans[goal]
 
     def act(self, position: Pos, goal: Pos) -> int:
-        if isinstance(self.net, PatchNet):
-            return int(np.argmax(patch_q(self.net, self._walls, position, goal)))
+        if self._table is None:
+            from steerable.subgoals.maps_net import patch_q
+
+            return int(np.argmax(patch_q(cast("PatchNet", self.net), self._walls, position, goal)))
         if self.planner == "astar":
             return self._plan(position, goal).next_move(position)  # at the goal, or none believed: up
         return int(np.argmax(self.q_map(goal)[:, position[1], position[0]]))

@@ -89,7 +89,7 @@ class SteerChecks:
 
 def time_to_steer_ours(*, seed: int, threshold: float, cap_seconds: float, sets: dict[str, Any]) -> dict[str, Any]:
     """Train (the sub-goal network interleaved) until it steers every set at ``threshold``, or the cap."""
-    from steerable.evaluation.controllers import SubgoalController
+    from steerable.evaluation.network_controllers import SubgoalController
 
     checks = SteerChecks(sets, threshold=threshold, cap_seconds=cap_seconds)
     config = TrainConfig(

@@ -9,13 +9,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from steerable.envs.maps import GridMap, Pos
-from steerable.evaluation.diagnostics import StageDiagnosis
 from steerable.evaluation.protocol import EvalReport, ScenarioResult, mean_of
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, Scenario, ScenarioSet
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+    from steerable.evaluation.diagnostics import StageDiagnosis
 
 
 def format_value(value: float | None, spec: str) -> str:

@@ -17,7 +17,8 @@ import numpy as np
 
 from steerable.config import TrainConfig
 from steerable.envs.maps import GridMap
-from steerable.evaluation.controllers import Controller, PolicyController, SubgoalController
+from steerable.evaluation.controllers import Controller
+from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import Runner, machine_info, run_jobs

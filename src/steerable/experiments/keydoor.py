@@ -24,8 +24,8 @@ from steerable.agent.networks import Networks
 from steerable.config import TrainConfig, default_config
 from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.vector import Task, keydoor_task
-from steerable.evaluation.controllers import subgoal_stages
 from steerable.evaluation.diagnostics import diagnose
+from steerable.evaluation.network_controllers import subgoal_stages
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
@@ -139,7 +139,8 @@ def _trial_policy(
     log: Callable[[str], None],
 ) -> tuple[Networks, dict[str, Any], dict[str, list[Trajectory]], bool]:
     """A trial's policy run: its networks, summary and walks (`WALK_FILES`), and whether it was on disk."""
-    from steerable.training.runs import CONFIG_FILE, load_run, save_run
+    from steerable.training.run_files import CONFIG_FILE
+    from steerable.training.runs import load_run, save_run
 
     run_dir = folder / POLICY_RUN
     files = {name: folder / file for name, file in WALK_FILES.items()}

@@ -103,7 +103,7 @@ def reproduce_movingai(
     for key, (moves, supervision) in VARIANTS.items():
         config = MapsConfig(episodes=budget.episodes, moves=moves, seed=0, move_supervision=supervision)
         result = train_maps(config)
-        runs[key] = MapsRun(Path(f"<{key}>"), config, result.net, result.summary)
+        runs[key] = MapsRun.of_net(Path(f"<{key}>"), config, result.net, result.summary)
         log(f"trained {key} on {budget.episodes} maps in {result.summary['train_seconds']:.0f} s")
     files = []
     for scen_path in scens:

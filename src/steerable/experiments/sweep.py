@@ -191,7 +191,7 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
 
         maps_config = maps_config_from_dict(config_data)
         result = train_maps(maps_config)
-        run = MapsRun(Path("."), maps_config, result.net, result.summary)
+        run = MapsRun.of_net(Path("."), maps_config, result.net, result.summary)
         train_seconds = time.perf_counter() - clock
         for name in spec.scenarios:
             sets[name] = asdict(steer_scenarios(name, run=run).summary)
@@ -218,7 +218,7 @@ def _train_and_steer(spec: SweepSpec, config: TrainConfig) -> tuple[float, dict[
     from steerable.envs.keydoor import default_stages
     from steerable.envs.registry import GRID, default_map
     from steerable.envs.vector import grid_task, keydoor_task
-    from steerable.evaluation.controllers import SubgoalController, subgoal_stages
+    from steerable.evaluation.network_controllers import SubgoalController, subgoal_stages
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
     from steerable.training.loop import train

@@ -19,8 +19,8 @@ from typing import Any
 
 from steerable.config import TrainConfig
 from steerable.envs.maps import GridMap
-from steerable.evaluation.controllers import SubgoalController
 from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
+from steerable.evaluation.network_controllers import SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import load_scenarios

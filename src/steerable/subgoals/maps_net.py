@@ -18,6 +18,7 @@ from torch.nn import functional
 
 from steerable.envs.generate import MAX_SIDE
 from steerable.envs.maps import move_cost, moves_of
+from steerable.subgoals.move_table import MoveTable
 
 NUM_ACTIONS = 4
 
@@ -59,16 +60,16 @@ class MapsSubgoalNet(nn.Module):
         """Logits (B, M, H, W) that each move leaves its cell (rather than bumping into a wall)."""
         return self.model(map_planes(walls))
 
-    def believed_moves(self, walls: np.ndarray, *, band: int = 256) -> np.ndarray:
+    def believed_moves(self, walls: np.ndarray) -> np.ndarray:
         """The move model on one map (H, W): which of its moves the network believes leave each cell
-        (M, H, W) bool, thresholded as `plan` does. Computed once per map, in bands of ``band`` rows (the model
-        reads a 3 x 3 patch, so bands meet exactly), so a 2048 x 2048 map needs no more than a band's
-        activations."""
-        planes = map_planes(torch.from_numpy(np.array(walls, dtype=bool))[None])
-        height = walls.shape[0]
-        with torch.no_grad():
-            parts = [self.model(planes[:, :, top : top + band + 2]) > 0 for top in range(0, height, band)]
-        return torch.cat(parts, dim=2)[0].numpy()
+        (M, H, W) bool, logit > 0 as `plan` thresholds. Looked up in the network's `MoveTable` (its answer for
+        each of the 8,192 inputs its 3 x 3 convolution can see), so a 2048 x 2048 map costs one lookup a cell
+        and no activations."""
+        return self.move_table().believed(walls)
+
+    def move_table(self) -> MoveTable:
+        """The move model tabulated over its every input, from the current weights (`MoveTable`)."""
+        return MoveTable.of_weights({k: v.detach().numpy() for k, v in self.state_dict().items()})
 
     @staticmethod
     def moves_for_learning(logits: torch.Tensor) -> torch.Tensor:

@@ -12,35 +12,35 @@ A maps run holds::
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from steerable import __version__
-from steerable.agent.inverse import CrossMapInverseLearner
 from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import DEFAULT_BUDGET
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
-from steerable.training.maps import TrainMapsResult
-from steerable.training.runs import (
+from steerable.subgoals.move_table import MoveTable, expected_shapes
+from steerable.training.run_files import (
     CONFIG_FILE,
     MAPS_TASK,
     RUN_FORMAT,
     RUN_VERSION,
-    load_module,
     new_run_dir,
     read_header,
-    save_module,
+    read_weights,
 )
 
 if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller, StageControllers
+    from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
+    from steerable.training.maps import TrainMapsResult
 
 
 STARTING_MAP = ("rooms", 16, 16, 1)
@@ -50,18 +50,49 @@ STARTING_MAP = ("rooms", 16, 16, 1)
 @dataclass
 class MapsRun:
     """A loaded ``train maps`` run: it steers on any map up to 4096 x 4096 (the benchmark's 1491 x 656
-    measured). It implements
-    `steerable.training.runs.SteerableRun`, as the paper's `Run` does."""
+    measured). It implements `steerable.training.runs.SteerableRun`, as the paper's `Run` does.
+
+    It holds the sub-goal network's weights as read; steering with the A* planner reads only the move model's
+    table made from them (`move_table`), and the network itself (torch) is built on first use (`net`)."""
 
     path: Path
     config: MapsConfig
-    net: MapsSubgoalNet | PatchNet
+    weights: dict[str, np.ndarray]
+    """The sub-goal network's state dict, as numpy arrays."""
     summary: dict[str, Any]
+    _net: MapsSubgoalNet | PatchNet | None = field(default=None, repr=False, compare=False)
 
     kind = MAPS_TASK
     where = "any map"
     layout = None
     """No map of its own: it steers on the scenarios' map, whichever it is."""
+
+    @classmethod
+    def of_net(cls, path: Path, config: MapsConfig, net: MapsSubgoalNet | PatchNet, summary: dict[str, Any]) -> MapsRun:
+        """A run of a network in memory (one just trained)."""
+        weights = {key: value.detach().numpy().copy() for key, value in net.state_dict().items()}
+        return cls(path, config, weights, summary, net)
+
+    @property
+    def net(self) -> MapsSubgoalNet | PatchNet:
+        """The sub-goal network, built from `weights` on first use."""
+        if self._net is None:
+            import torch
+
+            net = build_net(self.config)
+            try:
+                net.load_state_dict({key: torch.from_numpy(value) for key, value in self.weights.items()})
+            except RuntimeError:
+                raise InputError(
+                    f"{self.path / 'subgoal.safetensors'}: does not fit the network its run's config describes"
+                ) from None
+            self._net = net
+        return self._net
+
+    @cached_property
+    def move_table(self) -> MoveTable | None:
+        """The learned move model as a table (`MoveTable`); None for the patch network, which has none."""
+        return MoveTable.of_weights(self.weights) if self.config.network == "planner" else None
 
     @property
     def seed(self) -> int:
@@ -79,7 +110,7 @@ class MapsRun:
             raise InputError("a train-maps run steers its sub-goal network (controller subgoal)")
         from steerable.evaluation.controllers import MapController
 
-        return MapController(self.net, grid_map)
+        return MapController(self.move_table or self.net, grid_map)
 
     def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
         raise InputError("a train-maps run steers on grid maps, not key-door stages")
@@ -113,11 +144,15 @@ class MapsRun:
 
 
 def build_net(config: MapsConfig) -> MapsSubgoalNet | PatchNet:
+    from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
+
     return MapsSubgoalNet(config.hidden, config.moves) if config.network == "planner" else PatchNet()
 
 
 def save_maps_run(result: TrainMapsResult, out: str | Path) -> Path:
     """Write ``result`` to a new run directory ``out``."""
+    from steerable.training.runs import save_module
+
     out = new_run_dir(out)
     save_module(out / "subgoal.safetensors", "subgoal", result.net)
     save_module(out / "inverse.safetensors", "inverse", result.inverse)
@@ -146,18 +181,18 @@ def load_maps_run(path: str | Path) -> MapsRun:
     if not isinstance(config_data, dict):
         raise InputError(f"{path / CONFIG_FILE}: corrupt (no config)")
     config = maps_config_from_dict(config_data, source=str(path / CONFIG_FILE))
-    net = build_net(config)
-    load_module(path / "subgoal.safetensors", "subgoal", net)
-    load_module(
-        path / "inverse.safetensors",
-        "inverse",
-        CrossMapInverseLearner(config.inverse_hidden, num_moves=config.moves).net,
-    )
+    planner = config.network == "planner"
+    shapes = expected_shapes(config.hidden, config.moves) if planner else None
+    weights = read_weights(path / "subgoal.safetensors", "subgoal", shapes)
+    read_weights(path / "inverse.safetensors", "inverse")  # present and whole; steering never reads it
     try:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
         summary = {}
-    return MapsRun(path, config, net, summary)
+    run = MapsRun(path, config, weights, summary)
+    if not planner:
+        _ = run.net  # the patch network steers with torch: its weights are checked against it now
+    return run
 
 
 def default_budget(grid_map: GridMap) -> int:

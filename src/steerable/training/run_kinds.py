@@ -4,9 +4,13 @@ map-conditioned method's (`MapsRun`), both a `SteerableRun`."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from steerable.training.maps_run import load_maps_run
-from steerable.training.runs import MAPS_TASK, SteerableRun, load_run, read_header
+from steerable.training.run_files import MAPS_TASK, read_header
+
+if TYPE_CHECKING:
+    from steerable.training.runs import SteerableRun
 
 
 def open_run(path: str | Path) -> SteerableRun:
@@ -15,4 +19,6 @@ def open_run(path: str | Path) -> SteerableRun:
     path = Path(path)
     if read_header(path).get("task") == MAPS_TASK:
         return load_maps_run(path)
+    from steerable.training.runs import load_run  # the paper's networks: torch, imported only for such a run
+
     return load_run(path)

@@ -29,7 +29,6 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import torch
-from safetensors import SafetensorError, safe_open
 from safetensors.torch import save_file
 
 from steerable import __version__
@@ -41,17 +40,21 @@ from steerable.envs.vector import Task, as_task, keydoor_task
 from steerable.errors import InputError
 from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
 from steerable.training.loop import TrainResult
+from steerable.training.run_files import (
+    CONFIG_FILE,
+    MAPS_TASK,
+    RUN_FORMAT,
+    RUN_VERSION,
+    new_run_dir,
+    read_header,
+    read_weights,
+)
 
 if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller, StageControllers
 
-RUN_FORMAT = "steerable-run"
-RUN_VERSION = 1
-CONFIG_FILE = "config.json"
 PAIRS_FILE = "subgoal_pairs.safetensors"
 PAIRS_FORMAT = "steerable-subgoal-pairs"
-MAPS_TASK = "maps"
-"""The ``task`` of a run header written by `steerable train maps`."""
 
 
 class SteerableRun(Protocol):
@@ -166,7 +169,7 @@ class Run:
 
     def controller(self, which: str, grid_map: GridMap) -> Controller:
         """Its sub-goal network (steerable) or policy network (goal-blind), on the map it was trained on."""
-        from steerable.evaluation.controllers import PolicyController, SubgoalController
+        from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 
         if self.config.task == "keydoor":
             raise InputError("a key-door run steers stage by stage: give it key-door scenarios (`evaluate`)")
@@ -175,7 +178,7 @@ class Run:
         return SubgoalController(self.nets.subgoal, self.grid_map)
 
     def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
-        from steerable.evaluation.controllers import subgoal_stages
+        from steerable.evaluation.network_controllers import subgoal_stages
 
         self.stages  # noqa: B018  (refuses a grid run)
         return subgoal_stages(self.nets.subgoal, stages)
@@ -224,23 +227,6 @@ def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
     if stages is None:
         return {"map": task.grid_map.to_rows()}
     return {"stages": [stage_rows(stage) for stage in stages]}
-
-
-def refuse_taken_run_dir(out: str | Path) -> Path:
-    """``out`` as a path, refused when it already holds a run or is a file: the CLI asks before training."""
-    out = Path(out)
-    if (out / CONFIG_FILE).exists():
-        raise InputError(f"{out}: already holds a run; choose another --out or remove it first")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"{out}: exists and is not a directory")
-    return out
-
-
-def new_run_dir(out: str | Path) -> Path:
-    """Create the run directory ``out``, refusing one that already holds a run."""
-    out = refuse_taken_run_dir(out)
-    out.mkdir(parents=True, exist_ok=True)
-    return out
 
 
 def save_module(file: Path, name: str, module: torch.nn.Module) -> None:
@@ -302,26 +288,6 @@ def _write_tensorboard(folder: Path, rows: list[dict[str, float]]) -> None:
     writer.close()
 
 
-def read_header(path: Path) -> dict[str, Any]:
-    """A run directory's config.json, checked for format and version."""
-    if not path.is_dir():
-        raise InputError(f"{path}: no such run directory")
-    config_path = path / CONFIG_FILE
-    try:
-        header = json.loads(config_path.read_text("utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: not a run directory (no {CONFIG_FILE}; was training interrupted?)") from None
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        raise InputError(f"{config_path}: corrupt (not JSON)") from None
-    if not isinstance(header, dict) or header.get("format") != RUN_FORMAT:
-        raise InputError(f"{config_path}: not a steerable run")
-    if header.get("version") != RUN_VERSION:
-        raise InputError(
-            f"{config_path}: run format version {header.get('version')}, this steerable reads {RUN_VERSION}"
-        )
-    return header
-
-
 def load_run(path: str | Path) -> Run:
     """Read a run directory; any missing, foreign or corrupt part is an `InputError` naming the file."""
     path = Path(path)
@@ -375,17 +341,9 @@ def load_run(path: str | Path) -> Run:
 
 
 def load_module(file: Path, name: str, module: torch.nn.Module) -> None:
-    if not file.exists():
-        raise InputError(f"{file}: missing checkpoint")
+    """Load ``module``'s weights from ``file`` (`steerable.training.run_files.read_weights`)."""
+    weights = read_weights(file, name)
     try:
-        with safe_open(str(file), framework="pt") as handle:
-            meta = handle.metadata() or {}
-            tensors = {key: handle.get_tensor(key) for key in handle.keys()}  # noqa: SIM118  (not a dict)
-    except (SafetensorError, OSError, ValueError) as err:
-        raise InputError(f"{file}: corrupt checkpoint ({str(err).splitlines()[0][:80]})") from None
-    if meta.get("format") != RUN_FORMAT or meta.get("network") != name:
-        raise InputError(f"{file}: not a steerable {name} checkpoint")
-    try:
-        module.load_state_dict(tensors)
+        module.load_state_dict({key: torch.from_numpy(value) for key, value in weights.items()})
     except RuntimeError:
         raise InputError(f"{file}: does not fit the network its run's config describes") from None

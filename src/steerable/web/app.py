@@ -38,8 +38,9 @@ from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
 from steerable.experiments.steering import steer_scenarios
+from steerable.training.run_files import CONFIG_FILE
 from steerable.training.run_kinds import open_run
-from steerable.training.runs import CONFIG_FILE, SteerableRun
+from steerable.training.runs import SteerableRun
 
 MAX_BODY = 256 * 1024
 """The largest request body accepted (a scenario file of thousands of scenarios fits)."""
