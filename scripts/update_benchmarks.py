@@ -51,11 +51,12 @@ def evaluate_markdown(bench: dict) -> str:
         "in a fresh process: ms a query is the process's wall time over the queries (start-up, map, move model, "
         "queries, yardstick, JSON); start-up is a one-query process's; a further query is the difference over "
         "the other 99. pyastar2d plans the same queries in one process, its weights made once per map (its 8 "
-        "moves cut corners and cost 1 a diagonal: not the benchmark's). Peak memory: the whole process's "
+        "moves cut corners and cost 1 a diagonal: not the benchmark's, so with 8 moves the ratio sets our problem "
+        "against an easier one; its 4 are the same problem). Peak memory: the whole process's "
         "resident peak, and a one-query process's on the same map"
         + (
-            f"; on a 32 x 32 map the process peaks at {max(bench['baseline_peak_mb'].values()):.0f} MB (Python, torch, "
-            "numba), so the rest is the map's"
+            f"; on a 32 x 32 map the process peaks at {max(bench['baseline_peak_mb'].values()):.0f} MB (Python, numpy, "
+            "numba: steering a `train maps` run imports no torch), so the rest is the map's"
             if bench.get("baseline_peak_mb") and None not in bench["baseline_peak_mb"].values()
             else ""
         )
@@ -79,34 +80,38 @@ def evaluate_markdown(bench: dict) -> str:
 
 def planning_markdown(planning: dict) -> str:
     """A query's cost per map family (results/bench/planning.json, from `python scripts/planning_bench.py`)."""
-    first = next(iter(planning["maps"].values()))
+    first = next(iter(planning["moves"]["4"].values()))
     m = first["machine"]
     lines = [
         "",
         "## Planning a query on real maps",
         "",
-        f"Command: `{planning['command']}` (a `steerable train maps` run with its defaults, 4 moves; "
-        f"`steerable bench planning` on one Moving AI map of each family, the first {planning['queries']} queries "
-        f"of its scenario file; {m['cpus']} CPUs, Python {m['python']}). Mean ms a query, each planner on the "
-        "same queries one after the other: ours is A* over the move model the run learned (its one pass over the "
-        "map, once per map, in the last column); A* the same search on the true walls; pyastar2d compiled A* "
-        "(4 moves); BFS a whole-map BFS from the goal; value iteration the run's own, to its fixed point (every "
-        "query up to 64 x 64, the first 10 up to 256 x 256, none beyond). Every planner's cost equals A*'s on "
-        "every query it ran, where the column says so.",
+        f"Command: `{planning['command']}` (`steerable train maps` runs with their defaults, seed 0, with 4 moves "
+        f"and with the benchmark's 8; `steerable bench planning` on one Moving AI map of each family, the first "
+        f"{planning['queries']} queries of its scenario file; {m['cpus']} CPUs, Python {m['python']}). Mean ms a "
+        "query, each planner over the same queries in turn (as a process that runs one): ours is A* over the "
+        "move model the run learned (its lookup over the map, once per map, in the last column); A* the same "
+        "search on the true walls; pyastar2d compiled A* (with 8 moves its own rule: a diagonal costs 1 and "
+        "cuts corners, so its costs differ and only its time is comparable); BFS a whole-map BFS from the "
+        "goal (Dijkstra with 8 moves); value iteration the run's own, to its fixed point (every query up to "
+        "64 x 64, the first 10 up to 256 x 256, none beyond). The costs column counts the queries where ours "
+        "equals A* on the true walls.",
         "",
-        "| family | map | ours | A* | pyastar2d | ours / pyastar2d | BFS | value iteration | costs = A* (ours) | "
-        "model pass |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| family | map | moves | ours | A* | pyastar2d | ours / pyastar2d | BFS | value iteration | "
+        "costs = A* (ours) | model lookup |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for family, entry in planning["maps"].items():
-        s = entry["summary"]
-        iteration = f"{s['value_iteration']['mean_ms']:.1f}" if "value_iteration" in s else "-"
-        lines.append(
-            f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) | {s['ours']['mean_ms']:.3f} | "
-            f"{s['astar']['mean_ms']:.3f} | {s['pyastar2d']['mean_ms']:.3f} | {s['ours_over_pyastar2d']:.2f} x | "
-            f"{s['bfs']['mean_ms']:.3f} | {iteration} | {s['ours']['costs_equal_astar']}/{s['ours']['queries']} | "
-            f"{1000 * entry['model_seconds']:.0f} ms |"
-        )
+    for family in planning["moves"]["4"]:
+        for moves in ("4", "8"):
+            entry = planning["moves"][moves][family]
+            s = entry["summary"]
+            iteration = f"{s['value_iteration']['mean_ms']:.1f}" if "value_iteration" in s else "-"
+            lines.append(
+                f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) | {moves} | "
+                f"{s['ours']['mean_ms']:.3f} | {s['astar']['mean_ms']:.3f} | {s['pyastar2d']['mean_ms']:.3f} | "
+                f"{s['ours_over_pyastar2d']:.2f} x | {s['bfs']['mean_ms']:.3f} | {iteration} | "
+                f"{s['ours']['costs_equal_astar']}/{s['ours']['queries']} | {1000 * entry['model_seconds']:.0f} ms |"
+            )
     return "\n".join([*lines, ""])
 
 
