@@ -75,3 +75,13 @@ def test_all_pairs_distances_are_each_sources_bfs(grid_map):
             else:
                 assert row.tolist() == distance_field(grid_map, (x, y)).ravel().tolist()
     assert (table == UNREACHABLE).any() and table.max() > 4
+
+
+@pytest.mark.parametrize(
+    "grid_map",
+    [WALLED, GridMap.from_rows(["..#..", "..#..", "##.##", "..#..", "....."]), GridMap.from_rows(["#"]), default_map()],
+)
+def test_the_longest_shortest_path_is_the_all_pairs_tables_largest(grid_map):
+    from steerable.envs.distances import longest_shortest_path
+
+    assert longest_shortest_path(grid_map) == max(0, int(all_pairs_distances(grid_map).max()))

@@ -68,14 +68,13 @@ def fitting_budget(grid_map: GridMap) -> int:
     """The default sub-goal budget, or twice the longest shortest path of the map when that is more: a leg
     across a big maze can be longer than 100 steps (the default is kept on every map up to 50 steps across).
 
-    On a map of more than `EXACT_BUDGET_CELLS` free cells, where the longest path of all pairs would need a
-    table of cells x cells, four times the farthest cell from each region's first: at least twice any shortest
+    Up to `EXACT_BUDGET_CELLS` free cells the longest is exact (a BFS from every cell: time cells squared,
+    memory linear); beyond, four times the farthest cell from each region's first: at least twice any shortest
     path (a cell's farthest is at least half the longest)."""
-    from steerable.envs.distances import all_pairs_distances
+    from steerable.envs.distances import longest_shortest_path
 
     if len(grid_map.free_cells) <= EXACT_BUDGET_CELLS:
-        longest = int(all_pairs_distances(grid_map).max())
-        return max(DEFAULT_BUDGET, 2 * longest)
+        return max(DEFAULT_BUDGET, 2 * longest_shortest_path(grid_map))
     labels, sizes = regions(grid_map)
     firsts = [np.argwhere(labels == r)[0] for r in range(len(sizes))]
     farthest = max(int(distance_field(grid_map, (int(x), int(y))).max()) for y, x in firsts)
