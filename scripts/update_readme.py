@@ -23,6 +23,7 @@ WALLS_RESULTS = ROOT / "results" / "walls" / "results.json"
 UNSEEN_RESULTS = ROOT / "results" / "unseen" / "results.json"
 MOVINGAI_RESULTS = ROOT / "results" / "movingai" / "results.json"
 PLACES_COVERAGE = ROOT / "results" / "places" / "coverage.json"
+PLACES_STEERING = ROOT / "results" / "places" / "steering.json"
 BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
 
 
@@ -190,6 +191,34 @@ def places_coverage_block(results: dict[str, Any] | None = None) -> str:
     return "\n".join(lines)
 
 
+def places_steering_block(results: dict[str, Any] | None = None) -> str:
+    """docs/places-diagnosis.md's steering table: a train-maps run steering on the belief a walk wrote."""
+    data = _load(PLACES_STEERING, results)
+
+    def cell(entry: dict[str, Any]) -> str:
+        ratio = entry["mean_steps_over_optimal"]
+        return f"{entry['success']:.0%} at {ratio:.3f}" if ratio is not None else f"{entry['success']:.0%}"
+
+    lines = [
+        f"Command: `{data['command']}` ({data['machine'].get('cpus', '?')} CPUs; a `train maps` run with its "
+        f"defaults, seed 0, 4 moves; {data['scenarios']} held-out scenarios a row and column). Each cell: the share "
+        "of scenarios steered to the end, at mean steps over the optimum on the true map (bumps count as steps).",
+        "",
+        "| map | walk | its steps | region visited | walls sensed | explored targets: ours | explored targets: "
+        "known-map route | any targets: ours | any targets: known-map route | move model = belief |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for m in data["maps"]:
+        for label, w in m["walks"].items():
+            lines.append(
+                f"| {m['map']} ({m['size'][0]} x {m['size'][1]}) | frontier, {label} | {w['steps']:,} | "
+                f"{w['visited']:.0%} | {w['walls_sensed']:,} | {cell(w['explored']['ours'])} | "
+                f"{cell(w['explored']['known_map_route'])} | {cell(w['anywhere']['ours'])} | "
+                f"{cell(w['anywhere']['known_map_route'])} | {'yes' if w['model_equals_belief'] else 'no'} |"
+            )
+    return "\n".join(lines)
+
+
 BLOCKS = {
     "headline": headline_block,
     "keydoor-exploration": keydoor_exploration_block,
@@ -197,6 +226,7 @@ BLOCKS = {
     "keydoor-stages": keydoor_stages_block,
     "movingai": movingai_block,
     "places-coverage": places_coverage_block,
+    "places-steering": places_steering_block,
 }
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from steerable.envs.maps import MOVES, GridMap, Pos
 from steerable.envs.walk import step_on
+from steerable.errors import InputError
 
 _DX = np.array([dx for dx, _ in MOVES], dtype=np.int64)
 _DY = np.array([dy for _, dy in MOVES], dtype=np.int64)
@@ -41,6 +42,10 @@ class Exploration(NamedTuple):
     """Moves off the map: each ended an episode and put the explorer back at the start."""
     done: bool
     """No known cell has an untried move left (every reachable cell visited), within the step budget."""
+    path: np.ndarray | None = None
+    """With ``record``: (steps + 1, 2) int64 ``[x, y]``, where it stood before its first move and after each."""
+    actions: np.ndarray | None = None
+    """With ``record``: (steps,) int64, each move (`MOVES`); one that left it where it stood was a bump."""
 
     def coverage(self, steps: np.ndarray, reachable: int) -> np.ndarray:
         """The share of ``reachable`` cells visited after each number of ``steps``."""
@@ -56,9 +61,20 @@ def _env_step(walls: np.ndarray, x: int, y: int, move: int) -> tuple[int, int, b
 
 
 @numba.njit(cache=True)
+def _record(walk: np.ndarray, steps: int, x: int, y: int, move: int) -> np.ndarray:  # pragma: no cover
+    """Row ``steps`` of the walk (x, y after the move, the move), the array doubled when full."""
+    if steps >= len(walk):
+        grown = np.empty((2 * len(walk), 3), dtype=np.int64)
+        grown[: len(walk)] = walk
+        walk = grown
+    walk[steps, 0], walk[steps, 1], walk[steps, 2] = x, y, move
+    return walk
+
+
+@numba.njit(cache=True)
 def _explore(
-    walls: np.ndarray, start_x: int, start_y: int, max_steps: int, edges: bool
-) -> tuple[np.ndarray, int, int, bool]:  # pragma: no cover  (compiled)
+    walls: np.ndarray, start_x: int, start_y: int, max_steps: int, edges: bool, record: bool
+) -> tuple[np.ndarray, int, int, bool, np.ndarray]:  # pragma: no cover  (compiled)
     height, width = walls.shape
     cells = height * width
     known = np.full((cells, 4), _UNTRIED, dtype=np.int64)  # what the explorer learned: all it decides on
@@ -76,6 +92,9 @@ def _explore(
     route = np.empty(cells, dtype=np.int64)
     x, y = start_x, start_y
     first[y * width + x] = 0
+    walk = np.empty((1024 if record else 1, 3), dtype=np.int64)  # row k: where step k left it, and the move
+    if record:
+        walk = _record(walk, 0, x, y, -1)
     steps = resets = 0
     stamp = 0
     while steps < max_steps:
@@ -88,6 +107,8 @@ def _explore(
         if move >= 0:  # try it
             nx, ny, left = _env_step(walls, x, y, move)
             steps += 1
+            if record:
+                walk = _record(walk, steps, nx, ny, move)
             if left:
                 known[cell, move] = _BLOCKED
                 resets += 1
@@ -126,7 +147,7 @@ def _explore(
                 if goal >= 0:
                     break
         if goal < 0:
-            return first, steps, resets, True  # nothing left to try
+            return first, steps, resets, True, walk[: steps + 1]  # nothing left to try
         length = 0
         c = goal
         while c != cell:
@@ -142,14 +163,28 @@ def _explore(
                 if known[here, m] == target:
                     x, y, _ = _env_step(walls, x, y, m)
                     steps += 1
+                    if record:
+                        walk = _record(walk, steps, x, y, m)
                     break
-    return first, steps, resets, False
+    return first, steps, resets, False, walk[: steps + 1]
 
 
-def frontier_explore(grid_map: GridMap, start: Pos, *, max_steps: int | None = None, edges: bool = True) -> Exploration:
+def frontier_explore(
+    grid_map: GridMap, start: Pos, *, max_steps: int | None = None, edges: bool = True, record: bool = False
+) -> Exploration:
     """Explore ``grid_map`` from ``start`` by the frontier rule (see the module's doc), for at most
-    ``max_steps`` moves (default: until nothing is left to try); ``edges``: it knows where the map ends."""
+    ``max_steps`` moves (default: until nothing is left to try); ``edges``: it knows where the map ends;
+    ``record``: keep the walk (`Exploration.path` and ``actions``, 24 bytes a step), which writes a belief
+    (`steerable.agent.belief.Belief.of_walk`). A walk that leaves the map jumps back to the start, so
+    ``record`` needs ``edges``."""
+    if record and not edges:
+        raise InputError("frontier_explore: a recorded walk needs edges (a move off the map restarts it)")
     walls = np.ascontiguousarray(grid_map.wall_mask, dtype=bool)
     budget = max_steps if max_steps is not None else 16 * grid_map.width * grid_map.height + 16
-    first, steps, resets, done = _explore(walls, int(start[0]), int(start[1]), int(budget), bool(edges))
-    return Exploration(first.reshape(grid_map.height, grid_map.width), int(steps), int(resets), bool(done))
+    first, steps, resets, done, walk = _explore(
+        walls, int(start[0]), int(start[1]), int(budget), bool(edges), bool(record)
+    )
+    found = Exploration(first.reshape(grid_map.height, grid_map.width), int(steps), int(resets), bool(done))
+    if not record:
+        return found
+    return found._replace(path=walk[:, :2].copy(), actions=walk[1:, 2].copy())
