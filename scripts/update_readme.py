@@ -174,19 +174,23 @@ def places_coverage_block(results: dict[str, Any] | None = None) -> str:
         "",
         "| map | reachable cells | farthest (BFS steps) | free edge cells | episode step limit | other settings | "
         "episodes | "
-        "env steps | mean steps an episode | coverage: today's method at the end | frontier at the same steps | "
-        "frontier: steps to 95% | all its steps |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "env steps | mean steps an episode | coverage at the end | frontier at the same steps | "
+        "steps to 95% | frontier: steps to 95% | over the frontier's | all its steps |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m in data["maps"]:
         steps = m["ours"]["steps"][-1]
+        reached = [s for s, c in zip(m["ours"]["steps"], m["ours"]["coverage"], strict=True) if c >= 0.95]
+        frontier_95 = m["frontier"]["steps_to"]["0.95"]
+        ours_95 = f"{reached[0]:,}" if reached else "-"
+        over = f"{reached[0] / frontier_95:.1f} x" if reached else "-"
         lines.append(
             f"| {m['map']} ({m['size'][0]} x {m['size'][1]}) | {m['reachable']:,} | {m['farthest']} | "
             f"{m['free_edge_cells']} | {m['max_steps']} | {_settings(m.get('settings'))} | {m['episodes']:,} | "
             f"{steps:,} | "
             f"{m['episode_mean_steps']:.0f} | "
             f"{m['ours']['coverage'][-1]:.1%} | {m['frontier']['coverage_at_ours'][-1]:.1%} | "
-            f"{m['frontier']['steps_to']['0.95']:,} | {m['frontier']['steps']:,} |"
+            f"{ours_95} | {frontier_95:,} | {over} | {m['frontier']['steps']:,} |"
         )
     return "\n".join(lines)
 

@@ -75,3 +75,54 @@ def test_the_agent_acts_on_what_it_sensed_not_on_the_walls(small_grid_run):
     meet = before.index(block)
     assert after[:meet] == before[:meet] and after[meet] == before[meet - 1]  # the same, then a bump
     assert np.array_equal(run.grid_map.wall_mask, grid_map.wall_mask)
+
+
+def test_a_route_to_the_frontier_goes_by_known_moves_to_the_nearest_untried_one():
+    from steerable.agent.belief import BLOCKED, UNTRIED, route_to_frontier
+
+    # states 0 - 1 - 2 in a row (moves: 0 up, 1 down, 2 left, 3 right); 2's "down" is the only one untried
+    known = np.full((3, 4), BLOCKED)
+    known[0, 3], known[1, 2], known[1, 3], known[2, 2] = 1, 0, 2, 1
+    known[2, 1] = UNTRIED
+    assert route_to_frontier(known, 0).tolist() == [3, 3, 1]  # right, right, then try down
+    assert route_to_frontier(known, 2).tolist() == [1]
+    known[2, 1] = BLOCKED
+    assert route_to_frontier(known, 0).tolist() == []  # nothing left to try
+
+
+def test_exploring_with_memory_covers_a_maze_that_the_paper_s_agent_does_not():
+    """On a 32 x 32 maze with a fixed seed: the memory visits 95% of the region (the frontier rule on the agent's
+    own moves and their reverses, episodes starting over at the start) within twice the frontier explorer's
+    steps to 95%, where the paper's agent, in at least as many steps, covers a small part."""
+    from steerable.agent.frontier import frontier_explore
+    from steerable.config import TrainConfig
+    from steerable.envs.distances import regions
+    from steerable.envs.generate import generate_map
+    from steerable.envs.vector import grid_task
+    from steerable.training.loop import train
+
+    grid_map = generate_map("maze", 32, 32, 4)
+    labels, sizes = regions(grid_map)
+    ys, xs = np.nonzero(labels == int(np.argmax(sizes)))
+    start = (int(xs[0]), int(ys[0]))
+    task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
+    found = frontier_explore(grid_map, start)
+    frontier_95 = int(np.sort(found.first_visit[found.first_visit >= 0])[int(np.ceil(0.95 * sizes.max())) - 1])
+    budget = dict(max_steps=1000, num_envs=1, editing="none", log_every=1)
+    ours = train(TrainConfig(explore_memory=True, episodes=6, **budget), task)
+    ours_95 = next(row["global_step"] for row in ours.metrics if row["charts/coverage"] >= 0.95)
+    assert ours_95 <= 2 * frontier_95
+    paper = train(TrainConfig(episodes=400, **budget), task)
+    assert paper.metrics[-1]["global_step"] >= ours_95
+    at_same_steps = next(row for row in paper.metrics if row["global_step"] >= ours_95)
+    assert at_same_steps["charts/coverage"] < 0.5
+
+
+def test_a_move_remembered_tells_its_reverse_and_a_bump_blocks():
+    from steerable.agent.belief import BLOCKED, UNTRIED, remember
+
+    known = np.full((3, 4), UNTRIED)
+    remember(known, np.array([0, 1]), np.array([3, 0]), np.array([1, 1]), np.array([False, True]))
+    assert known[0, 3] == 1 and known[1, 2] == 0  # right from 0 reached 1, so left from 1 reaches 0
+    assert known[1, 0] == BLOCKED  # up from 1 stayed put
+    assert (known[2] == UNTRIED).all()

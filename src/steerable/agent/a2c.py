@@ -31,6 +31,9 @@ class RolloutBatch(NamedTuple):
     """(T, N) float32: 1 where the episode ended with the step."""
     last_states: np.ndarray
     """(N,) int64: the states after the last step, that the returns bootstrap from."""
+    planned: np.ndarray | None = None
+    """(T, N) bool: steps whose action a planner chose, not the policy (`TrainConfig.explore_memory`): the
+    policy gradient leaves them out (they were not its samples); the values still learn from them."""
 
 
 class A2CStep(NamedTuple):
@@ -126,6 +129,8 @@ class A2C:
             if logs:
                 value_loss += 0.5 * float((int_error**2).mean())
             g_int = sum_rows(index, -config.vf_coef * int_error / n, num_rows)
+        if batch.planned is not None:
+            advantages = np.where(batch.planned.reshape(-1), 0.0, advantages)
         g_logits, pg_loss, entropy = policy_gradient_grads(
             logits,
             batch.actions.reshape(-1),

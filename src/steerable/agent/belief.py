@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from steerable.envs.maps import MOVES, GridMap, Pos
@@ -68,3 +69,65 @@ class Belief:
         can use, and where held-out scenarios "in the explored part" are drawn."""
         height, width = self.visited.shape
         return GridMap(width, height, WallSet(~self.visited), None, None)
+
+
+UNTRIED, BLOCKED = -1, -2
+"""A transitions table's entries (`route_to_frontier`): a move not tried yet, and one that went nowhere (a
+bump, or off the map); else the state it led to."""
+
+
+REVERSE = np.array([1, 0, 3, 2], dtype=np.int64)
+"""The move back of each of `MOVES`: up and down, left and right."""
+
+
+def remember(
+    known: np.ndarray, states: np.ndarray, actions: np.ndarray, entered: np.ndarray, stayed: np.ndarray
+) -> None:
+    """Write moves into the transitions table ``known`` (S, A) of a grid's cells: from ``states`` by ``actions``
+    into ``entered``, or `BLOCKED` where ``stayed`` (a bump, or a move off the map). A move that went somewhere
+    also tells the move back (moves on a grid reverse, what the paper's inverse module learns), so that is
+    written too."""
+    known[states, actions] = np.where(stayed, BLOCKED, entered)
+    moved = ~stayed
+    known[entered[moved], REVERSE[actions[moved]]] = states[moved]
+
+
+@numba.njit(cache=True)
+def _route(known: np.ndarray, start: int) -> np.ndarray:  # pragma: no cover  (compiled)
+    num_states, num_actions = known.shape
+    parent = np.full(num_states, -1, dtype=np.int64)
+    via = np.zeros(num_states, dtype=np.int64)
+    queue = np.empty(num_states, dtype=np.int64)
+    parent[start] = start
+    queue[0], head, tail = start, 0, 1
+    while head < tail:
+        state = queue[head]
+        head += 1
+        for action in range(num_actions):
+            if known[state, action] == UNTRIED:  # the nearest state with a move not tried: go there, try it
+                length = 0
+                s = state
+                while s != start:
+                    length += 1
+                    s = parent[s]
+                route = np.empty(length + 1, dtype=np.int64)
+                route[length] = action
+                s = state
+                for i in range(length - 1, -1, -1):
+                    route[i] = via[s]
+                    s = parent[s]
+                return route
+        for action in range(num_actions):
+            nxt = known[state, action]
+            if nxt >= 0 and parent[nxt] < 0:
+                parent[nxt], via[nxt] = state, action
+                queue[tail] = nxt
+                tail += 1
+    return np.empty(0, dtype=np.int64)
+
+
+def route_to_frontier(known: np.ndarray, state: int) -> np.ndarray:
+    """The moves from ``state`` to the nearest state (by moves known to lead there) that has a move not tried
+    yet, and that move last: the frontier explorer's rule (`steerable.agent.frontier`) on a transitions table
+    ``known`` (S, A) of what the agent's own moves told it. Empty when no state it can reach has one."""
+    return _route(np.ascontiguousarray(known, dtype=np.int64), int(state))

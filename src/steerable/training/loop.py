@@ -79,6 +79,8 @@ def train(
     task = as_task(task)
     if config.shared and task.num_stages > 1:
         raise ValueError("the shared ablation is defined on the grid only")
+    if config.explore_memory and task.num_stages > 1:
+        raise ValueError("exploring with memory is defined on the grid only")
     if checkpoint is not None and edits_during(config):
         raise ValueError("checkpoints need the 'after' sub-goal schedule")
     rng = seed_everything(config.seed, torch_threads=config.torch_threads)

@@ -108,6 +108,7 @@ def build_pieces(
         num_steps=config.num_steps,
         max_steps=config.max_steps,
         reward_scale=config.reward_scale,
+        memory=config.explore_memory,
     )
     state: dict[str, Stateful] = {
         "net": Modules(nets.modules()),

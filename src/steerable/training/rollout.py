@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from steerable.agent.a2c import RolloutBatch
+from steerable.agent.belief import BLOCKED, UNTRIED, remember, route_to_frontier
 from steerable.agent.networks import ActorCritic
 from steerable.envs.vector import Task, VectorTask
 from steerable.subgoals.walks import Trajectory
@@ -57,8 +58,16 @@ class Rollout:
         num_steps: int,
         max_steps: int,
         reward_scale: float,
+        memory: bool = False,
     ) -> None:
         self.venv = VectorTask(task, num_envs=num_envs, max_steps=max_steps)
+        self.known = np.full((task.num_states, 4), UNTRIED, dtype=np.int64) if memory else None
+        if self.known is not None:  # it knows where the map ends (its position comes scaled by the map's size)
+            self.known[task.leaves] = BLOCKED
+        """With ``memory``: what every move so far told the agent (`steerable.agent.belief.remember`), shared by
+        the copies; each copy walks its `route_to_frontier`, and again when it is done, and the policy acts
+        where no route is left."""
+        self.routes: list[list[int]] = [[] for _ in range(num_envs)]
         self.policy_logits, self.policy_in = policy_logits, policy_in
         self.num_steps, self.reward_scale = num_steps, reward_scale
         self.history: dict[str, np.ndarray] = {
@@ -76,6 +85,7 @@ class Rollout:
             rewards=np.zeros(shape, dtype=np.float32),
             dones=np.zeros(shape, dtype=np.float32),
             last_states=self.venv.reset(),
+            planned=np.zeros(shape, dtype=bool) if memory else None,
         )
 
     def collect(self, rng: np.random.Generator, *, budget: int) -> Iterator[Episode]:
@@ -91,7 +101,11 @@ class Rollout:
         for step in range(self.num_steps):
             states = self.venv.states  # `step` replaces it, never writes into it
             actions = sample_actions(self.policy_logits(self.policy_in[states]), rng)
+            if self.known is not None and batch.planned is not None:
+                batch.planned[step] = self._planned(states, actions)
             out = self.venv.step(actions)
+            if self.known is not None:
+                remember(self.known, states, actions, out.states, out.left_grid | (out.states == states))
             batch.states[step], batch.next_states[step], batch.actions[step] = states, out.states, actions
             rewards = out.rewards * self.reward_scale
             batch.rewards[step] = rewards
@@ -114,7 +128,21 @@ class Rollout:
                     )
                     finished += 1
                 lengths[i] = 0
+                self.routes[i] = []
         self.batch = batch._replace(last_states=self.venv.states)
+
+    def _planned(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Put each copy's next planned move into ``actions`` (planning a new route where the last is done);
+        returns which copies moved by plan."""
+        assert self.known is not None
+        planned = np.zeros(len(states), dtype=bool)
+        for i, state in enumerate(states):
+            if not self.routes[i]:
+                self.routes[i] = route_to_frontier(self.known, int(state)).tolist()
+            if self.routes[i]:
+                actions[i] = self.routes[i].pop(0)
+                planned[i] = True
+        return planned
 
     @property
     def steps_per_rollout(self) -> int:
@@ -123,6 +151,8 @@ class Rollout:
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays: dict[str, np.ndarray] = {f"history/{name}": h for name, h in self.history.items()}
         arrays.update({"lengths": self.lengths, "venv_num_steps": self.venv.num_steps, "venv_states": self.venv.states})
+        if self.known is not None:  # the routes under way are not kept: a resumed copy lets its policy act
+            arrays["known"] = self.known
         return arrays, {}
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
@@ -131,6 +161,9 @@ class Rollout:
         self.lengths[...] = arrays["lengths"]
         self.venv.num_steps[...] = arrays["venv_num_steps"]
         self.venv.states = arrays["venv_states"].copy()
+        if self.known is not None:
+            self.known[...] = arrays["known"]
+            self.routes = [[] for _ in self.routes]
 
 
 def split_stages(task: Task, episode: Episode) -> list[Trajectory]:
