@@ -4,7 +4,8 @@ results/places/steering.json, rendered into docs/places-diagnosis.md.
 For each Moving AI map, from the same start as `places_coverage.py` (the first cell of the largest region):
 
 1. a walk explores it: the frontier explorer's (`steerable.agent.frontier`), whole, and cut where it had
-   visited half the region (``--share``), so that part of the map stays unknown;
+   visited half the region (``--share``), so that part of the map stays unknown; and ours, `train grid`
+   exploring with memory (`MEMORY`), whose memory is the belief;
 2. the walk writes a belief (`steerable.agent.belief.Belief`): the cells stood on, the walls bumped into;
 3. a `train maps` run (4 moves; trained here unless ``--run``) steers held-out scenarios (1-3 sub-goals, a
    quarter round trips, `steerable scenarios random`'s draw) on the true map with its planner over the belief
@@ -43,6 +44,26 @@ def walk_of_frontier(grid_map, start, max_steps=None):
 
     found = frontier_explore(grid_map, start, max_steps=max_steps, record=True)
     return found
+
+
+MEMORY = {"explore_memory": True, "num_envs": 1, "max_steps": 4000, "episodes": 80, "editing": "none"}
+"""Ours: `train grid` exploring with memory (the settings of docs/places-diagnosis.md's coverage rows), on
+the map with no target, so that the whole budget explores."""
+
+
+def explore_with_memory(grid_map, start):
+    """The env steps of a `train grid` run exploring with memory from ``start``, and the belief its memory
+    wrote (`Belief.of_transitions`)."""
+    from steerable.agent.belief import Belief
+    from steerable.config import TrainConfig
+    from steerable.envs.maps import GridMap
+    from steerable.envs.vector import grid_task
+    from steerable.training.loop import train
+
+    task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
+    result = train(TrainConfig(**MEMORY), task)
+    belief = Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, start)
+    return int(result.metrics[-1]["global_step"]), belief
 
 
 def scenarios_in(grid_map, region_map, count, seed, keep):
@@ -92,13 +113,21 @@ def measure(map_path: Path, run, count: int, share: float) -> dict:
     anywhere = scenarios_in(grid_map, grid_map, count, seed=2000, keep=lambda c: bool(in_region[c[1], c[0]]))
     entry: dict = {"map": map_path.stem, "size": [grid_map.width, grid_map.height], "reachable": int(sizes[region])}
     entry["walks"] = {}
-    for label, found in (("whole", whole), (f"{round(100 * share)}%", walk_of_frontier(grid_map, start, cut))):
-        belief = Belief.of_walk(grid_map.width, grid_map.height, found.path, found.actions)
+    half = walk_of_frontier(grid_map, start, cut)
+    walks = {
+        "frontier, whole": (whole.steps, Belief.of_walk(grid_map.width, grid_map.height, whole.path, whole.actions)),
+        f"frontier, {round(100 * share)}%": (
+            half.steps,
+            Belief.of_walk(grid_map.width, grid_map.height, half.path, half.actions),
+        ),
+        "ours: memory": explore_with_memory(grid_map, start),
+    }
+    for label, (steps, belief) in walks.items():
         believed, visited = belief.grid_map(), belief.visited
         # what the learned part says on the belief, against the belief's own moves
         expected = true_moves(torch.from_numpy(np.array(believed.wall_mask))[None])[0].numpy()
         row: dict = {
-            "steps": int(found.steps),
+            "steps": int(steps),
             "visited": float(visited[in_region].mean()),
             "walls_sensed": int(belief.sensed_walls.sum()),
             "model_equals_belief": bool(np.array_equal(run.move_table.believed(believed.wall_mask), expected)),

@@ -215,7 +215,7 @@ def places_steering_block(results: dict[str, Any] | None = None) -> str:
     for m in data["maps"]:
         for label, w in m["walks"].items():
             lines.append(
-                f"| {m['map']} ({m['size'][0]} x {m['size'][1]}) | frontier, {label} | {w['steps']:,} | "
+                f"| {m['map']} ({m['size'][0]} x {m['size'][1]}) | {label} | {w['steps']:,} | "
                 f"{w['visited']:.0%} | {w['walls_sensed']:,} | {cell(w['explored']['ours'])} | "
                 f"{cell(w['explored']['known_map_route'])} | {cell(w['anywhere']['ours'])} | "
                 f"{cell(w['anywhere']['known_map_route'])} | {'yes' if w['model_equals_belief'] else 'no'} |"

@@ -93,3 +93,19 @@ def test_steering_on_a_belief_plans_through_the_unknown_and_again_after_each_bum
     for i in bumps:  # and believes every wall it felt from then on
         x, y = result.path[i]
         assert not controller.model[:, y, x].all()
+
+
+def test_a_memory_of_transitions_writes_the_same_belief_as_the_walk_behind_it():
+    from steerable.agent.belief import UNTRIED, remember
+
+    grid_map = generate_map("maze", 15, 11, 2)
+    start = grid_map.free_cells[0]
+    found = frontier_explore(grid_map, start, record=True)
+    width = grid_map.width
+    known = np.full((width * grid_map.height, 4), UNTRIED)
+    cells = found.path[:, 1] * width + found.path[:, 0]
+    remember(known, cells[:-1], found.actions, cells[1:], cells[1:] == cells[:-1])
+    by_walk = Belief.of_walk(width, grid_map.height, found.path, found.actions)
+    by_memory = Belief.of_transitions(width, grid_map.height, known, start)
+    assert np.array_equal(by_memory.visited, by_walk.visited)
+    assert np.array_equal(by_memory.sensed_walls, by_walk.sensed_walls)

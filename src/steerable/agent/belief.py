@@ -54,6 +54,23 @@ class Belief:
             raise InputError("a walk bumped into a cell it also stood on: not a walk on one map")
         return cls(visited, sensed)
 
+    @classmethod
+    def of_transitions(cls, width: int, height: int, known: np.ndarray, start: Pos) -> Belief:
+        """The belief of a transitions table (cells, 4) that `remember` wrote (a grid's cells numbered
+        ``y * width + x``): the start and every cell a move led to, stood on; the cell each blocked move pointed
+        at, a wall (a move off the map points at no cell)."""
+        cells = np.arange(width * height)
+        visited = np.zeros(width * height, dtype=bool)
+        visited[known[known >= 0]] = True
+        visited[start[1] * width + start[0]] = True
+        sensed = np.zeros((height, width), dtype=bool)
+        for action, (dx, dy) in enumerate(MOVES):
+            x, y = cells % width + dx, cells // width + dy
+            inside = (x >= 0) & (x < width) & (y >= 0) & (y < height)
+            bumped = (known[:, action] == BLOCKED) & inside & visited
+            sensed[y[bumped], x[bumped]] = True
+        return cls(visited.reshape(height, width), sensed)
+
     @property
     def known(self) -> np.ndarray:
         """(H, W) bool: cells whose kind the walks sensed."""

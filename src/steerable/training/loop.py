@@ -50,6 +50,9 @@ class TrainResult:
     """With ``train(keep_last=N)``: the walks of the last N episodes."""
     subgoal_pairs: np.ndarray | None = None
     """The (cell, goal) pairs D_s held (`SubgoalLearner.pair_coverage`); None without D_s."""
+    transitions: np.ndarray | None = None
+    """With `TrainConfig.explore_memory`: the memory's table (cells, 4) of where each move led
+    (`steerable.agent.belief`), which writes a belief (`Belief.of_transitions`)."""
 
     @property
     def grid_map(self) -> GridMap:
@@ -162,6 +165,7 @@ def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, 
         memory.subgoal_walks,
         memory.last_walks,
         learner.pair_coverage() if learner is not None else None,
+        pieces.rollout.known,
     )
 
 
