@@ -3,8 +3,10 @@
 place its walks have covered, and the agent it trains acts on what it sensed, never on the walls."""
 
 import json
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from steerable.cli import main
 from steerable.envs.maps import GridMap
@@ -126,3 +128,42 @@ def test_a_move_remembered_tells_its_reverse_and_a_bump_blocks():
     assert known[0, 3] == 1 and known[1, 2] == 0  # right from 0 reached 1, so left from 1 reaches 0
     assert known[1, 0] == BLOCKED  # up from 1 stayed put
     assert (known[2] == UNTRIED).all()
+
+
+MAZE_32 = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai" / "maze-32-32-2.map"
+
+
+@pytest.mark.skipif(not MAZE_32.is_file(), reason="needs ../shared's Moving AI maps")
+def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(small_maps_run):
+    """End to end on the benchmark's maze-32-32-2, seeded: `train grid` exploring with memory, from a start and
+    with no target, visits the whole region; its memory's belief, steered on by a `train maps` run's planner,
+    takes held-out scenarios (1-3 sub-goals, round trips) to the end at the optimum, bumps counted."""
+    from dataclasses import replace
+
+    from steerable.agent.belief import Belief
+    from steerable.config import TrainConfig
+    from steerable.envs.distances import regions
+    from steerable.envs.vector import grid_task
+    from steerable.evaluation.controllers import MapController
+    from steerable.evaluation.protocol import evaluate
+    from steerable.evaluation.random_scenarios import random_scenarios
+    from steerable.training.loop import train
+
+    grid_map = GridMap.from_file(MAZE_32)
+    labels, sizes = regions(grid_map)
+    region = labels == int(np.argmax(sizes))
+    ys, xs = np.nonzero(region)
+    start = (int(xs[0]), int(ys[0]))
+    task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
+    config = TrainConfig(explore_memory=True, episodes=4, max_steps=2000, num_envs=1, editing="none", seed=0)
+    result = train(config, task)
+    belief = Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, start)
+    assert belief.visited[region].all() and not belief.visited[~region].any()
+    assert np.array_equal(belief.sensed_walls, belief.sensed_walls & grid_map.wall_mask)  # nothing sensed wrong
+    drawn = random_scenarios(grid_map, count=60, seed=26)
+    held_out = [s for s in drawn.scenarios if all(region[c[1], c[0]] for c in (s.start, *s.subgoals, s.target))]
+    assert len(held_out) >= 20
+    controller = MapController(open_run(small_maps_run).move_table, belief.grid_map())
+    report = evaluate(controller, replace(drawn, scenarios=tuple(held_out[:30])))
+    assert report.summary.success_rate >= 0.99
+    assert report.summary.mean_optimal_ratio <= 1.05
