@@ -39,11 +39,10 @@ MAPS = ("room-64-64-8", "maze-128-128-2", "den312d", "lak303d", "Berlin_1_256")
 
 
 def walk_of_frontier(grid_map, start, max_steps=None):
-    """The frontier explorer's walk from ``start`` (its cells and moves) and its exploration."""
+    """The frontier explorer's exploration from ``start``, its walk recorded (cells and moves)."""
     from steerable.agent.frontier import frontier_explore
 
-    found = frontier_explore(grid_map, start, max_steps=max_steps, record=True)
-    return found
+    return frontier_explore(grid_map, start, max_steps=max_steps, record=True)
 
 
 MEMORY = {"explore_memory": True, "num_envs": 1, "max_steps": 4000, "episodes": 80, "editing": "none"}
