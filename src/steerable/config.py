@@ -86,7 +86,7 @@ class TrainConfig:
     explore_memory: bool = False
     """Explore with memory (issue 26; off: the paper's agent). The agent keeps what every move told it (where it
     led, or that it bumped), and walks by BFS over that to the nearest state with a move not tried yet, tries
-    it, and again (the frontier explorer's rule, on its own moves: `steerable.agent.belief.route_to_frontier`;
+    it, and again (the frontier explorer's rule, on its own moves: `steerable.agent.belief.route_into`;
     like the explorer it knows where the map ends, its position coming scaled by the map's size);
     the policy acts where no such state is left. Planned steps are left out of the policy gradient, and kept
     everywhere else (SIL's D, D_s, the inverse module, the values)."""

@@ -80,16 +80,17 @@ def test_the_agent_acts_on_what_it_sensed_not_on_the_walls(small_grid_run):
 
 
 def test_a_route_to_the_frontier_goes_by_known_moves_to_the_nearest_untried_one():
-    from steerable.agent.belief import BLOCKED, UNTRIED, route_to_frontier
+    from steerable.agent.belief import BLOCKED, UNTRIED, FrontierRoutes
 
     # states 0 - 1 - 2 in a row (moves: 0 up, 1 down, 2 left, 3 right); 2's "down" is the only one untried
     known = np.full((3, 4), BLOCKED)
     known[0, 3], known[1, 2], known[1, 3], known[2, 2] = 1, 0, 2, 1
     known[2, 1] = UNTRIED
-    assert route_to_frontier(known, 0).tolist() == [3, 3, 1]  # right, right, then try down
-    assert route_to_frontier(known, 2).tolist() == [1]
+    routes = FrontierRoutes(3)  # its workspaces serve one route after another
+    assert routes.route_to_frontier(known, 0) == [3, 3, 1]  # right, right, then try down
+    assert routes.route_to_frontier(known, 2) == [1]
     known[2, 1] = BLOCKED
-    assert route_to_frontier(known, 0).tolist() == []  # nothing left to try
+    assert routes.route_to_frontier(known, 0) == []  # nothing left to try
 
 
 def test_exploring_with_memory_covers_a_maze_that_the_paper_s_agent_does_not():

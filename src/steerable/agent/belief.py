@@ -89,7 +89,7 @@ class Belief:
 
 
 UNTRIED, BLOCKED = -1, -2
-"""A transitions table's entries (`route_to_frontier`): a move not tried yet, and one that went nowhere (a
+"""A transitions table's entries (`route_into`): a move not tried yet, and one that went nowhere (a
 bump, or off the map); else the state it led to."""
 
 
@@ -110,12 +110,22 @@ def remember(
 
 
 @numba.njit(cache=True)
-def _route(known: np.ndarray, start: int) -> np.ndarray:  # pragma: no cover  (compiled)
-    num_states, num_actions = known.shape
-    parent = np.full(num_states, -1, dtype=np.int64)
-    via = np.zeros(num_states, dtype=np.int64)
-    queue = np.empty(num_states, dtype=np.int64)
-    parent[start] = start
+def route_into(
+    known: np.ndarray,
+    start: int,
+    seen: np.ndarray,
+    stamp: int,
+    parent: np.ndarray,
+    via: np.ndarray,
+    queue: np.ndarray,
+    route: np.ndarray,
+) -> int:  # pragma: no cover  (compiled)
+    """The frontier rule's next route, written into ``route``: the moves from ``start`` to the nearest state (by
+    moves known to lead there, in BFS order) that has a move not tried yet, and that move last. Returns its
+    length, 0 when no state it can reach has one. ``seen`` (S,) holds BFS stamps, below ``stamp`` for a state
+    not reached in this search; ``parent``, ``via``, ``queue`` and ``route`` are (S,) workspaces."""
+    num_actions = known.shape[1]
+    seen[start] = stamp
     queue[0], head, tail = start, 0, 1
     while head < tail:
         state = queue[head]
@@ -127,24 +137,36 @@ def _route(known: np.ndarray, start: int) -> np.ndarray:  # pragma: no cover  (c
                 while s != start:
                     length += 1
                     s = parent[s]
-                route = np.empty(length + 1, dtype=np.int64)
                 route[length] = action
                 s = state
                 for i in range(length - 1, -1, -1):
                     route[i] = via[s]
                     s = parent[s]
-                return route
+                return length + 1
         for action in range(num_actions):
             nxt = known[state, action]
-            if nxt >= 0 and parent[nxt] < 0:
-                parent[nxt], via[nxt] = state, action
+            if nxt >= 0 and seen[nxt] != stamp:
+                seen[nxt], parent[nxt], via[nxt] = stamp, state, action
                 queue[tail] = nxt
                 tail += 1
-    return np.empty(0, dtype=np.int64)
+    return 0
 
 
-def route_to_frontier(known: np.ndarray, state: int) -> np.ndarray:
-    """The moves from ``state`` to the nearest state (by moves known to lead there) that has a move not tried
-    yet, and that move last: the frontier explorer's rule (`steerable.agent.frontier`) on a transitions table
-    ``known`` (S, A) of what the agent's own moves told it. Empty when no state it can reach has one."""
-    return _route(np.ascontiguousarray(known, dtype=np.int64), int(state))
+class FrontierRoutes:
+    """`route_into` for the copies of a rollout, on workspaces of ``num_states`` kept between routes."""
+
+    def __init__(self, num_states: int) -> None:
+        self.seen = np.zeros(num_states, dtype=np.int64)
+        self.parent = np.empty(num_states, dtype=np.int64)
+        self.via = np.empty(num_states, dtype=np.int64)
+        self.queue = np.empty(num_states, dtype=np.int64)
+        self.route = np.empty(num_states, dtype=np.int64)
+        self.stamp = 0
+
+    def route_to_frontier(self, known: np.ndarray, state: int) -> list[int]:
+        """The moves from ``state`` to the nearest state with a move not tried yet, and that move last (the
+        frontier explorer's rule, `steerable.agent.frontier`, on a transitions table ``known`` (S, A) of what
+        the agent's own moves told it); empty when no state it can reach has one."""
+        self.stamp += 1
+        length = route_into(known, int(state), self.seen, self.stamp, self.parent, self.via, self.queue, self.route)
+        return self.route[:length].tolist()

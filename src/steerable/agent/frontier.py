@@ -21,14 +21,16 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from steerable.agent.belief import BLOCKED as _BLOCKED
+from steerable.agent.belief import REVERSE as _REVERSE
+from steerable.agent.belief import UNTRIED as _UNTRIED
+from steerable.agent.belief import route_into
 from steerable.envs.maps import MOVES, GridMap, Pos
 from steerable.envs.walk import step_on
 from steerable.errors import InputError
 
 _DX = np.array([dx for dx, _ in MOVES], dtype=np.int64)
 _DY = np.array([dy for _, dy in MOVES], dtype=np.int64)
-_REVERSE = np.array([1, 0, 3, 2], dtype=np.int64)  # up <-> down, left <-> right
-_UNTRIED, _BLOCKED = -1, -2
 
 
 class Exploration(NamedTuple):
@@ -86,8 +88,9 @@ def _explore(
             known[y * width, 2] = _BLOCKED
             known[y * width + width - 1, 3] = _BLOCKED
     first = np.full(cells, -1, dtype=np.int64)
-    parent = np.empty(cells, dtype=np.int64)
     seen = np.zeros(cells, dtype=np.int64)  # BFS stamps
+    parent = np.empty(cells, dtype=np.int64)
+    via = np.empty(cells, dtype=np.int64)
     queue = np.empty(cells, dtype=np.int64)
     route = np.empty(cells, dtype=np.int64)
     x, y = start_x, start_y
@@ -98,74 +101,37 @@ def _explore(
     steps = resets = 0
     stamp = 0
     while steps < max_steps:
-        cell = y * width + x
-        move = -1
-        for m in range(4):
-            if known[cell, m] == _UNTRIED:
-                move = m
+        stamp += 1
+        length = route_into(known, y * width + x, seen, stamp, parent, via, queue, route)
+        if length == 0:
+            return first, steps, resets, True, walk[: steps + 1]  # nothing left to try
+        for i in range(length - 1):  # walk to it: every move is known to lead where it is planned to
+            if steps >= max_steps:
                 break
-        if move >= 0:  # try it
-            nx, ny, left = _env_step(walls, x, y, move)
+            x, y, _ = _env_step(walls, x, y, route[i])
             steps += 1
             if record:
-                walk = _record(walk, steps, nx, ny, move)
-            if left:
-                known[cell, move] = _BLOCKED
-                resets += 1
-                x, y = start_x, start_y
-                continue
-            if nx == x and ny == y:
-                known[cell, move] = _BLOCKED
-                continue
+                walk = _record(walk, steps, x, y, route[i])
+        if steps >= max_steps:
+            break
+        cell, move = y * width + x, route[length - 1]  # try the untried move
+        nx, ny, left = _env_step(walls, x, y, move)
+        steps += 1
+        if record:
+            walk = _record(walk, steps, nx, ny, move)
+        if left:
+            known[cell, move] = _BLOCKED
+            resets += 1
+            x, y = start_x, start_y
+        elif nx == x and ny == y:
+            known[cell, move] = _BLOCKED
+        else:
             there = ny * width + nx
             known[cell, move] = there
             known[there, _REVERSE[move]] = cell
             if first[there] < 0:
                 first[there] = steps
             x, y = nx, ny
-            continue
-        # no untried move here: BFS over known moves to the nearest known cell with one
-        stamp += 1
-        seen[cell] = stamp
-        queue[0] = cell
-        head, tail, goal = 0, 1, -1
-        while head < tail and goal < 0:
-            c = queue[head]
-            head += 1
-            for m in range(4):
-                n = known[c, m]
-                if n < 0 or seen[n] == stamp:
-                    continue
-                seen[n] = stamp
-                parent[n] = c
-                queue[tail] = n
-                tail += 1
-                for k in range(4):
-                    if known[n, k] == _UNTRIED:
-                        goal = n
-                        break
-                if goal >= 0:
-                    break
-        if goal < 0:
-            return first, steps, resets, True, walk[: steps + 1]  # nothing left to try
-        length = 0
-        c = goal
-        while c != cell:
-            route[length] = c
-            length += 1
-            c = parent[c]
-        for i in range(length - 1, -1, -1):  # walk it: every move is known to lead there
-            if steps >= max_steps:
-                break
-            target = route[i]
-            here = y * width + x
-            for m in range(4):
-                if known[here, m] == target:
-                    x, y, _ = _env_step(walls, x, y, m)
-                    steps += 1
-                    if record:
-                        walk = _record(walk, steps, x, y, m)
-                    break
     return first, steps, resets, False, walk[: steps + 1]
 
 

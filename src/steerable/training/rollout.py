@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from steerable.agent.a2c import RolloutBatch
-from steerable.agent.belief import BLOCKED, UNTRIED, remember, route_to_frontier
+from steerable.agent.belief import BLOCKED, UNTRIED, FrontierRoutes, remember
 from steerable.agent.networks import ActorCritic
 from steerable.envs.vector import Task, VectorTask
 from steerable.subgoals.walks import Trajectory
@@ -62,11 +62,12 @@ class Rollout:
     ) -> None:
         self.venv = VectorTask(task, num_envs=num_envs, max_steps=max_steps)
         self.known = np.full((task.num_states, 4), UNTRIED, dtype=np.int64) if memory else None
+        """With ``memory``: what every move so far told the agent (`steerable.agent.belief.remember`), shared by
+        the copies; each copy walks its route to the frontier, and again when it is done, and the policy acts
+        where no route is left."""
         if self.known is not None:  # it knows where the map ends (its position comes scaled by the map's size)
             self.known[task.leaves] = BLOCKED
-        """With ``memory``: what every move so far told the agent (`steerable.agent.belief.remember`), shared by
-        the copies; each copy walks its `route_to_frontier`, and again when it is done, and the policy acts
-        where no route is left."""
+        self.frontier = FrontierRoutes(task.num_states)
         self.routes: list[list[int]] = [[] for _ in range(num_envs)]
         self.policy_logits, self.policy_in = policy_logits, policy_in
         self.num_steps, self.reward_scale = num_steps, reward_scale
@@ -138,7 +139,7 @@ class Rollout:
         planned = np.zeros(len(states), dtype=bool)
         for i, state in enumerate(states):
             if not self.routes[i]:
-                self.routes[i] = route_to_frontier(self.known, int(state)).tolist()
+                self.routes[i] = self.frontier.route_to_frontier(self.known, int(state))
             if self.routes[i]:
                 actions[i] = self.routes[i].pop(0)
                 planned[i] = True
