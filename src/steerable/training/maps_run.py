@@ -77,15 +77,10 @@ class MapsRun:
     def net(self) -> MapsSubgoalNet | PatchNet:
         """The sub-goal network, built from `weights` on first use."""
         if self._net is None:
-            import torch
+            from steerable.training.runs import load_weights  # torch: only a caller of the network needs it
 
             net = build_net(self.config)
-            try:
-                net.load_state_dict({key: torch.from_numpy(value) for key, value in self.weights.items()})
-            except RuntimeError:
-                raise InputError(
-                    f"{self.path / 'subgoal.safetensors'}: does not fit the network its run's config describes"
-                ) from None
+            load_weights(net, self.weights, self.path / "subgoal.safetensors")
             self._net = net
         return self._net
 

@@ -342,7 +342,12 @@ def load_run(path: str | Path) -> Run:
 
 def load_module(file: Path, name: str, module: torch.nn.Module) -> None:
     """Load ``module``'s weights from ``file`` (`steerable.training.run_files.read_weights`)."""
-    weights = read_weights(file, name)
+    load_weights(module, read_weights(file, name), file)
+
+
+def load_weights(module: torch.nn.Module, weights: dict[str, np.ndarray], file: Path) -> None:
+    """Put ``weights`` (numpy arrays, as `read_weights` reads them from ``file``) into ``module``; weights that
+    do not fit it are an `InputError` naming the file."""
     try:
         module.load_state_dict({key: torch.from_numpy(value) for key, value in weights.items()})
     except RuntimeError:
