@@ -240,7 +240,10 @@ def test_a_search_that_runs_out_of_list_rows_grows_them_and_answers_the_same(mov
     again = [shortest_path(passable, s, g, moves=moves) for s, g in pairs]
     assert [r.cost for r in again] == [r.cost for r in expected]
     assert [r.path.tolist() for r in again] == [r.path.tolist() for r in expected]
-    assert len(work.entries4) > 4 and len(work.band_f) > 1
+    if moves == 4:  # the search's own rows grew, and only those
+        assert len(work.entries4) > 4 and len(work.entries8) == 4 and len(work.band_f) == 1
+    else:
+        assert len(work.entries8) > 4 and len(work.band_f) > 1 and len(work.entries4) == 4
 
 
 def test_a_packed_move_model_plans_as_the_unpacked_one():

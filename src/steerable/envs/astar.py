@@ -572,9 +572,11 @@ class _Workspace:
             self._nodes = np.zeros((self.capacity, 2), dtype=np.int32)
         return self._nodes
 
-    def grow(self) -> None:
-        """Double the open lists' rows (a search ran out of them)."""
-        self.entries4 = np.empty((2 * len(self.entries4), 2), dtype=np.int32)
+    def grow(self, moves: int) -> None:
+        """Double the open list's rows of the search with ``moves`` (it ran out of them); the other's stay."""
+        if moves == 4:
+            self.entries4 = np.empty((2 * len(self.entries4), 2), dtype=np.int32)
+            return
         self.entries8 = np.empty((2 * len(self.entries8), 3), dtype=np.int64)
         self.band_f = np.empty(2 * len(self.band_f), dtype=np.float64)
         self.band_top = np.empty(2 * len(self.band_top), dtype=np.int64)
@@ -672,7 +674,7 @@ def _search(
         if expanded == _NO_HEADS:
             work.heads = np.empty(2 * len(work.heads), dtype=np.int32)
         elif expanded == _FULL:
-            work.grow()
+            work.grow(moves)
         else:
             break
     return PathResult(float(cost), path, int(expanded))
