@@ -161,6 +161,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from steerable.cli import main as steerable
+    from steerable.experiments.parallel import machine_info
     from steerable.training.run_kinds import open_run
 
     run_dir = args.run
@@ -174,8 +175,6 @@ def main() -> None:
         rows.append(measure(args.maps / f"{name}.map", run, args.scenarios, args.share))
         print(json.dumps(rows[-1]), flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    from steerable.experiments.parallel import machine_info
-
     data = {
         "command": "python scripts/places_steering.py",
         "scenarios": args.scenarios,
