@@ -90,6 +90,9 @@ class TrainConfig:
     like the explorer it knows where the map ends, its position coming scaled by the map's size);
     the policy acts where no such state is left. Planned steps are left out of the policy gradient, and kept
     everywhere else (SIL's D, D_s, the inverse module, the values)."""
+    stop_when_explored: bool = False
+    """With ``explore_memory``: end training after the first update at which no move is left to try (all the
+    start's region explored); ``episodes`` is then the most it plays."""
     rnd_hidden: int = 64
     """Width of RND's target and predictor."""
     rnd_out: int = 32
@@ -195,6 +198,8 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise InputError(f"config: {name} must be at least 1, got {getattr(self, name)}")
+        if self.stop_when_explored and not self.explore_memory:
+            raise InputError("config: stop_when_explored needs explore_memory (it is the memory that knows)")
         if self.count_bonus < 0:
             raise InputError(f"config: count_bonus must be at least 0, got {self.count_bonus}")
         check_choices(self, "config: ")

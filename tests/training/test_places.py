@@ -121,6 +121,39 @@ def test_exploring_with_memory_covers_a_maze_that_the_paper_s_agent_does_not():
     assert at_same_steps["charts/coverage"] < 0.5
 
 
+def test_exploring_with_memory_stops_when_nothing_is_left_and_keeps_each_cell_s_first_visit():
+    """``stop_when_explored`` ends training at the update where no move is left to try: long before the
+    episodes' cap, with every cell of the region visited, and each cell's first visit a step of the walk (the
+    start's 0; a later step than the cell's BFS distance, a walk being no shorter than a shortest path)."""
+    from steerable.agent.belief import Belief
+    from steerable.config import TrainConfig
+    from steerable.envs.distances import bfs_distances, regions
+    from steerable.envs.generate import generate_map
+    from steerable.envs.vector import grid_task
+    from steerable.training.loop import train
+
+    grid_map = generate_map("rooms", 24, 24, 2)
+    labels, sizes = regions(grid_map)
+    in_region = labels == int(np.argmax(sizes))
+    ys, xs = np.nonzero(in_region)
+    start = (int(xs[0]), int(ys[0]))
+    task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
+    config = TrainConfig(
+        explore_memory=True, stop_when_explored=True, num_envs=1, max_steps=1000, episodes=50, editing="none"
+    )
+    result = train(config, task)
+    steps = result.metrics[-1]["global_step"]
+    assert steps < 50 * 1000 / 4
+    first = result.first_visit.reshape(grid_map.height, grid_map.width)
+    assert ((first >= 0) == in_region).all()
+    assert first[start[1], start[0]] == 0 and first.max() <= steps
+    distances = bfs_distances(grid_map.wall_mask, start)
+    assert (first[in_region] >= distances[in_region]).all()
+    belief = Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, start)
+    assert (belief.visited == in_region).all()
+    assert result.metrics[-1]["charts/coverage"] <= 1.0
+
+
 def test_a_move_remembered_tells_its_reverse_and_a_bump_blocks():
     from steerable.agent.belief import BLOCKED, UNTRIED, remember
 

@@ -53,6 +53,9 @@ class TrainResult:
     transitions: np.ndarray | None = None
     """With `TrainConfig.explore_memory`: the memory's table (cells, 4) of where each move led
     (`steerable.agent.belief`), which writes a belief (`Belief.of_transitions`)."""
+    first_visit: np.ndarray | None = None
+    """With `TrainConfig.explore_memory`: (cells,) the env steps (all copies') before each cell was first
+    stood on, -1 never: the exploration's coverage, step by step."""
 
     @property
     def grid_map(self) -> GridMap:
@@ -107,7 +110,7 @@ def train(
             memory.store(log.num_episodes, walks)
             log.episode(success=episode.success, length=len(episode.actions), stage=walks[-1].stage)
         log.global_step += rollout.steps_per_rollout
-        logs = log.logs_now()
+        logs = log.logs_now() or (config.stop_when_explored and rollout.explored)  # the last update logs too
         sil.flush()
         inverse.flush()
 
@@ -134,6 +137,8 @@ def train(
             next_checkpoint = checkpoint.next_after(log.num_episodes)
         if callback is not None and log.update % callback_every == 0:
             stopped = bool(callback(log.global_step, nets))
+        if config.stop_when_explored and rollout.explored:
+            stopped = True
         if progress is not None:
             progress(log.progress())
     return _finish(config, task, nets, pieces, policy_seconds=log.elapsed())
@@ -166,6 +171,7 @@ def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, 
         memory.last_walks,
         learner.pair_coverage() if learner is not None else None,
         pieces.rollout.known,
+        pieces.rollout.first_visit,
     )
 
 

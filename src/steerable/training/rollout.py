@@ -69,6 +69,12 @@ class Rollout:
             self.known[task.leaves] = BLOCKED
         self.frontier = FrontierRoutes(task.num_states)
         self.routes: list[list[int]] = [[] for _ in range(num_envs)]
+        self.first_visit = np.full(task.num_states, -1, dtype=np.int64) if memory else None
+        """With ``memory``: the env steps (all copies' together) before each state was first stood on; -1 never."""
+        self.env_steps = 0
+        self.explored = False
+        """With ``memory``: a route search found no move left to try (the copies start in one region and
+        share the memory, so nothing they can reach is left): exploration is done."""
         self.policy_logits, self.policy_in = policy_logits, policy_in
         self.num_steps, self.reward_scale = num_steps, reward_scale
         self.history: dict[str, np.ndarray] = {
@@ -88,6 +94,8 @@ class Rollout:
             last_states=self.venv.reset(),
             planned=np.zeros(shape, dtype=bool) if memory else None,
         )
+        if self.first_visit is not None:
+            self.first_visit[self.batch.last_states] = 0
 
     def collect(self, rng: np.random.Generator, *, budget: int) -> Iterator[Episode]:
         """Step every copy ``num_steps`` times with actions drawn from the policy, yielding each episode as it
@@ -105,8 +113,11 @@ class Rollout:
             if self.known is not None and batch.planned is not None:
                 batch.planned[step] = self._planned(states, actions)
             out = self.venv.step(actions)
-            if self.known is not None:
+            self.env_steps += len(states)
+            if self.known is not None and self.first_visit is not None:
                 remember(self.known, states, actions, out.states, out.left_grid | (out.states == states))
+                new = self.first_visit[out.states] < 0
+                self.first_visit[out.states[new]] = self.env_steps
             batch.states[step], batch.next_states[step], batch.actions[step] = states, out.states, actions
             rewards = out.rewards * self.reward_scale
             batch.rewards[step] = rewards
@@ -140,6 +151,7 @@ class Rollout:
         for i, state in enumerate(states):
             if not self.routes[i]:
                 self.routes[i] = self.frontier.route_to_frontier(self.known, int(state))
+                self.explored = self.explored or not self.routes[i]
             if self.routes[i]:
                 actions[i] = self.routes[i].pop(0)
                 planned[i] = True
@@ -152,9 +164,10 @@ class Rollout:
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays: dict[str, np.ndarray] = {f"history/{name}": h for name, h in self.history.items()}
         arrays.update({"lengths": self.lengths, "venv_num_steps": self.venv.num_steps, "venv_states": self.venv.states})
-        if self.known is not None:  # the routes under way are not kept: a resumed copy lets its policy act
-            arrays["known"] = self.known
-        return arrays, {}
+        if self.known is not None and self.first_visit is not None:
+            # the routes under way are not kept: a resumed copy lets its policy act
+            arrays["known"], arrays["first_visit"] = self.known, self.first_visit
+        return arrays, {"env_steps": self.env_steps}
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         for name, h in self.history.items():
@@ -162,8 +175,10 @@ class Rollout:
         self.lengths[...] = arrays["lengths"]
         self.venv.num_steps[...] = arrays["venv_num_steps"]
         self.venv.states = arrays["venv_states"].copy()
-        if self.known is not None:
+        self.env_steps = int(meta.get("env_steps", 0))
+        if self.known is not None and self.first_visit is not None:
             self.known[...] = arrays["known"]
+            self.first_visit[...] = arrays.get("first_visit", -1)
             self.routes = [[] for _ in self.routes]
 
 
