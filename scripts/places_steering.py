@@ -65,29 +65,6 @@ def explore_with_memory(grid_map, start):
     return int(result.metrics[-1]["global_step"]), belief
 
 
-def scenarios_in(grid_map, region_map, count, seed, keep):
-    """``count`` random scenarios on ``region_map`` whose every cell ``keep`` accepts, with ``grid_map``'s walls."""
-    from steerable.evaluation.random_scenarios import random_scenarios
-
-    drawn = random_scenarios(region_map, count=4 * count, seed=seed)
-    chosen = [s for s in drawn.scenarios if all(keep(c) for c in (s.start, *s.subgoals, s.target))][:count]
-    return replace(drawn, scenarios=tuple(chosen), grid_map=grid_map)
-
-
-def steer(controller, scenario_set):
-    from steerable.evaluation.protocol import evaluate
-
-    report = evaluate(controller, scenario_set)
-    rows = report.scenarios
-    ratios = [r.optimal_ratio for r in rows if r.success and r.optimal_ratio is not None]
-    return {
-        "scenarios": len(rows),
-        "success": sum(r.success for r in rows) / max(1, len(rows)),
-        "mean_steps_over_optimal": float(np.mean(ratios)) if ratios else None,
-        "subgoals_reached": sum(r.subgoals_reached for r in rows) / max(1, sum(r.subgoals_total for r in rows)),
-    }
-
-
 def measure(map_path: Path, run, count: int, share: float) -> dict:
     import torch
 
@@ -96,6 +73,8 @@ def measure(map_path: Path, run, count: int, share: float) -> dict:
     from steerable.envs.maps import GridMap
     from steerable.evaluation.controllers import MapController
     from steerable.evaluation.scenarios import ScenarioSet
+    from steerable.experiments.places import scenarios_in
+    from steerable.experiments.places import steer_summary as steer
     from steerable.subgoals.maps_net import true_moves
     from steerable.training.maps_run import default_budget
 

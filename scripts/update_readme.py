@@ -24,6 +24,7 @@ UNSEEN_RESULTS = ROOT / "results" / "unseen" / "results.json"
 MOVINGAI_RESULTS = ROOT / "results" / "movingai" / "results.json"
 PLACES_COVERAGE = ROOT / "results" / "places" / "coverage.json"
 PLACES_STEERING = ROOT / "results" / "places" / "steering.json"
+PLACES_RESULTS = ROOT / "results" / "places" / "results.json"
 BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
 
 
@@ -85,6 +86,8 @@ def headline_block(
     rows.append(f"| {where} | {label} | {cells(mean_of(ours['success_rate']), mean_of(ours['mean_optimal_ratio']))} |")
     if MOVINGAI_RESULTS.is_file():
         rows.extend(movingai_rows(json.loads(MOVINGAI_RESULTS.read_text())))
+    if PLACES_RESULTS.is_file():
+        rows.extend(places_rows(json.loads(PLACES_RESULTS.read_text())))
     head = [
         "| experiment | sub-goal network | success | steps/optimal |",
         "|---|---|---|---|",
@@ -111,6 +114,40 @@ def movingai_rows(results: dict[str, Any]) -> list[str]:
         at_optimum = total[f"optimal_moves_{moves}"]
         rows.append(f"| {where} | {label} | {steered:.1%} | cost at the optimum on {at_optimum:.1%} |")
     return rows
+
+
+def places_rows(results: dict[str, Any]) -> list[str]:
+    """The headline's rows of the places reproduction: ours on its belief, explored part and anywhere, over
+    every map and seed; and the paper's agent whole, on the variant map."""
+    from steerable.experiments.figures import format_value
+
+    places = results["places"]
+    where = (
+        f"real maps not given, learned by moving through them: {len(results['budget']['maps'])} Moving AI maps "
+        f"({results['budget']['seeds']} seeds), {results['budget']['scenarios']} held-out scenarios a set"
+    )
+    label = "ours: exploring with memory, A* over the learned move model on the belief"
+    rows = []
+    for key, part in (("explored", "in the explored part"), ("anywhere", "anywhere")):
+        summaries = [p["steering"][key] for p in places]
+        success = sum(s["success"] * s["scenarios"] for s in summaries) / sum(s["scenarios"] for s in summaries)
+        ratios = [s["mean_steps_over_optimal"] for s in summaries if s["mean_steps_over_optimal"] is not None]
+        ratio = sum(ratios) / len(ratios) if ratios else None
+        rows.append(f"| {where}, {part} | {label} | {format_value(success, '.0%')} | {format_value(ratio, '.3f')} |")
+    for place in places:
+        for variant, row in place.get("variants", {}).items():
+            at = f"{place['map']} (seed {place['seed']}), not given, anywhere"
+            ratio = format_value(row["mean_steps_over_optimal"], ".3f")
+            rows.append(f"| {at} | {variant} | {format_value(row['success'], '.0%')} | {ratio} |")
+    return rows
+
+
+def places_block(results: dict[str, Any] | None = None) -> str:
+    """The README's and docs/results.md's tables of the places reproduction."""
+    from steerable.experiments.places_report import coverage_markdown, steering_markdown
+
+    data = _load(PLACES_RESULTS, results)
+    return "\n".join([coverage_markdown(data), "", steering_markdown(data)])
 
 
 def movingai_block(results: dict[str, Any] | None = None) -> str:
@@ -231,6 +268,7 @@ BLOCKS = {
     "movingai": movingai_block,
     "places-coverage": places_coverage_block,
     "places-steering": places_steering_block,
+    "places": places_block,
 }
 
 

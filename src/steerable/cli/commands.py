@@ -163,10 +163,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def _runner(args: argparse.Namespace) -> Runner:
     """Where an experiment's jobs run, from ``--backend``, ``--workers`` and ``--address``."""
-    runner = Runner(args.backend, args.workers, args.address)
-    if runner.backend == "ray":
-        require_extra("ray", "ray", "--backend ray")
-    return runner
+    return Runner.of_flags(args.backend, args.workers, args.address)
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
@@ -176,6 +173,10 @@ def reproduce_command(args: argparse.Namespace) -> int:
         from steerable.cli.movingai_command import reproduce_movingai_command
 
         return reproduce_movingai_command(args)
+    if args.task == "places":
+        from steerable.cli.movingai_command import reproduce_places_command
+
+        return reproduce_places_command(args)
     if args.trials or args.resume:
         raise InputError(f"reproduce {args.task}: --trials and --resume are for keydoor (this one takes --seeds)")
     if (args.out / "results.json").exists() and not args.force:

@@ -165,9 +165,10 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
     rp.add_argument(
         "task",
-        choices=["grid", "keydoor", "walls", "unseen", "movingai"],
-        help="the 2D grid, the key-door experiment, walled maps (ours), steering on maps never seen (ours), or "
-        "the Moving AI benchmark's real maps (ours)",
+        choices=["grid", "keydoor", "walls", "unseen", "movingai", "places"],
+        help="the 2D grid, the key-door experiment, walled maps (ours), steering on maps never seen (ours), "
+        "the Moving AI benchmark's real maps (ours), or real maps learned by moving through them (the paper's "
+        "setting, ours)",
     )
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
@@ -175,7 +176,7 @@ def add_reproduce_parser(sub: Subparsers) -> None:
         "--seeds",
         type=_int_at_least(1),
         metavar="N",
-        help="seeds (grid and walls: default 3, 1 with --quick; keydoor: = --trials)",
+        help="seeds (grid, walls and places: default 3, 1 with --quick; keydoor: = --trials)",
     )
     rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
     rp.add_argument(
@@ -183,7 +184,9 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     )
     rp.add_argument("--force", action="store_true", help="replace the report already in --out (when done)")
     rp.add_argument(
-        "--maps", metavar="DIR", help="movingai: the folder of .map and .scen files (default ../shared/maps/movingai)"
+        "--maps",
+        metavar="DIR",
+        help="movingai and places: the folder of .map (and .scen) files (default ../shared/maps/movingai)",
     )
     rp.add_argument(
         "--config",

@@ -226,6 +226,27 @@ def save_figure(fig: Figure, out: str | Path) -> Path:
     return out
 
 
+MapPaths = tuple[GridMap, str, Sequence[Sequence[Sequence[int]]]]
+"""A map, its title, and paths of ``[x, y]`` cells over it."""
+
+
+def draw_paths_on_maps(panels: Sequence[MapPaths], out: str | Path) -> Path:
+    """One panel a map: its walls, and paths of ``[x, y]`` cells over them (a green start, a red end)."""
+    fig = new_figure((4 * len(panels), 4.3))
+    for ax, (grid_map, title, paths) in zip(fig.subplots(1, len(panels), squeeze=False)[0], panels, strict=True):
+        ax.imshow(grid_map.wall_mask, cmap="Greys", interpolation="nearest")
+        for path in paths:
+            xs, ys = zip(*path, strict=True)
+            ax.plot(xs, ys, linewidth=1.2)
+            ax.plot([xs[0]], [ys[0]], "o", markersize=3, color="green")
+            ax.plot([xs[-1]], [ys[-1]], "s", markersize=3, color="red")
+        ax.set_title(f"{title} ({grid_map.width} x {grid_map.height})", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
 def draw_keydoor_stages(
     stages: Sequence[Any],
     out: str | Path,

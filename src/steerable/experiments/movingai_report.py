@@ -6,10 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from matplotlib.figure import Figure
-
 from steerable.envs.maps import GridMap
-from steerable.experiments.figures import save_figure
+from steerable.experiments.figures import draw_paths_on_maps
 from steerable.experiments.movingai import FAMILIES, VARIANTS
 from steerable.files import write_json_atomic, write_text_atomic
 
@@ -99,20 +97,8 @@ def draw_movingai_paths(results: dict[str, Any], maps_dir: Path, out: Path) -> P
     shown = [f for f in results["files"] if f["moves_8"]["paths"]]
     if not shown:
         return None
-    fig = Figure(figsize=(4 * len(shown), 4.3))
-    for ax, entry in zip(fig.subplots(1, len(shown), squeeze=False)[0], shown, strict=True):
-        grid_map = GridMap.from_file(maps_dir / f"{entry['map']}.map")
-        ax.imshow(grid_map.wall_mask, cmap="Greys", interpolation="nearest")
-        for path in entry["moves_8"]["paths"]:
-            xs, ys = zip(*path, strict=True)
-            ax.plot(xs, ys, linewidth=1.2)
-            ax.plot([xs[0]], [ys[0]], "o", markersize=3, color="green")
-            ax.plot([xs[-1]], [ys[-1]], "s", markersize=3, color="red")
-        ax.set_title(f"{entry['map']} ({entry['size'][0]} x {entry['size'][1]})", fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    fig.tight_layout()
-    return save_figure(fig, out)
+    panels = [(GridMap.from_file(maps_dir / f"{e['map']}.map"), e["map"], e["moves_8"]["paths"]) for e in shown]
+    return draw_paths_on_maps(panels, out)
 
 
 def write_movingai_report(results: dict[str, Any], out_dir: str | Path, *, command: str, maps_dir: Path) -> Path:

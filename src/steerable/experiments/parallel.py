@@ -40,6 +40,14 @@ class Runner:
         if self.address and self.backend != "ray":
             raise InputError("--address names a Ray cluster: it needs --backend ray")
 
+    @classmethod
+    def of_flags(cls, backend: str, workers: int, address: str | None) -> Runner:
+        """The runner of ``--backend``, ``--workers`` and ``--address``; Ray's extra is checked here."""
+        runner = cls(backend, workers, address)
+        if runner.backend == "ray":
+            require_extra("ray", "ray", "--backend ray")
+        return runner
+
 
 def run_jobs(
     fn: Callable[[Any], T],
@@ -48,10 +56,12 @@ def run_jobs(
     workers: int = 2,
     on_done: Callable[[int, T], None] = lambda key, result: None,
     runner: Runner | None = None,
+    fresh_processes: bool = False,
 ) -> None:
     """Run ``fn(payload)`` for every ``(key, payload)`` on ``runner`` (default: ``workers`` fresh local worker
     processes), ``on_done(key, result)`` as each finishes (in the order they finish). ``fn`` must be importable
-    and its payloads plain data."""
+    and its payloads plain data. ``fresh_processes``: a local worker runs one job and is replaced, so that
+    what a job measures of its process (its peak memory) is its own."""
     if not jobs:
         return
     runner = runner or Runner(workers=workers)
@@ -63,7 +73,9 @@ def run_jobs(
 
     context = multiprocessing.get_context("spawn")  # fresh interpreters: no torch state shared through fork
     failure: BaseException | None = None
-    with ProcessPoolExecutor(max_workers=max(1, min(runner.workers, len(jobs))), mp_context=context) as pool:
+    workers = max(1, min(runner.workers, len(jobs)))
+    per_child = 1 if fresh_processes else None
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=per_child) as pool:
         futures = {pool.submit(fn, payload): key for key, payload in jobs}
         for future in as_completed(futures):
             try:

@@ -1,0 +1,415 @@
+"""`steerable reproduce places`: the paper's own setting on real maps (issue 26). Dropped into a Moving AI map
+it is not given, the agent learns the place by moving through it, then is steered anywhere.
+
+Per map and seed, from a start in the map's largest region (seed 0: its first cell, row by row; other seeds a
+cell of it drawn from the seed; a real map has no S or G, so there is no training target and every step
+explores):
+
+1. **Coverage** (the share of the start's region visited) against env steps, for three walkers that sense the
+   same things (their position, where each move took them):
+   - ours: `train grid` exploring with memory (`MEMORY`: `TrainConfig.explore_memory`, one copy of the env,
+     4,000-step episodes; docs/places-diagnosis.md measured why);
+   - the paper's ASIL + RND as it is (the defaults, no memory editing: the policy alone explores), given
+     twice the frontier explorer's steps to 95%, the issue's budget for ours;
+   - the frontier explorer (`steerable.agent.frontier`), the classical tool and the yardstick.
+2. **Steering** on what the walks sensed (`steerable.agent.belief.Belief`): a `train maps` run (4 moves, the
+   seed's, trained on generated maps and never shown these) steers held-out scenarios (1-3 sub-goals, a
+   quarter round trips) with its planner over the belief, unknown cells taken for free and each bump believed
+   from then on. Scenarios are drawn inside the part ours explored (seed 1000 + seed) and anywhere in the
+   region (2000 + seed). Beside it, on the frontier explorer's walk cut at half the region, the same planner
+   over the belief, against the known-map route (the planner over the explored part alone, which cannot reach
+   what it never saw). Steps count bumps; the optimum is the oracle's on the true map.
+3. **The paper's sub-goal network**, on one map (`VARIANT_MAP`, seed 0): the paper's agent whole (ASIL + RND,
+   bidirectional memory editing, SIL sub-goal network) and its SIL sub-goal network learned from our memory's
+   walks, steered on the same scenarios as ours: the variants beside ours, as the issue asks.
+
+What is learned, plainly: in ours the exploration is a rule on the agent's own memory (nothing learned), and
+the steering's learned part is the move model of the `train maps` run, which on a 4-move belief says what the
+belief says (the rows' ``model_equals_belief``). Memory and time are linear in cells; nothing holds a
+cells x cells table.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import resource
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.agent.belief import Belief
+from steerable.agent.frontier import frontier_explore
+from steerable.config import MapsConfig, TrainConfig
+from steerable.envs.distances import regions
+from steerable.envs.maps import GridMap, Pos
+from steerable.envs.vector import grid_task
+from steerable.errors import InputError
+from steerable.evaluation.scenarios import ScenarioSet
+from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.seeding import derive_seed
+
+MAPS = ("room-64-64-8", "den312d", "maze-128-128-2", "lak303d", "Berlin_1_256")
+"""The issue's five maps, smallest first (the bar is the first four; Berlin_1_256 is the aim)."""
+VARIANT_MAP = "room-64-64-8"
+"""Where the paper's own agent and sub-goal network are steered beside ours (its `paths` table of cells x
+cells pairs fits here, and its walks are short enough)."""
+FIGURE_MAPS = ("den312d", "maze-128-128-2", "Berlin_1_256")
+MEMORY: dict[str, Any] = {
+    "explore_memory": True,
+    "stop_when_explored": True,
+    "num_envs": 1,
+    "max_steps": 4000,
+    "episodes": 80,
+    "editing": "none",
+}
+"""Ours: `train grid` exploring with memory, one copy, 4,000-step episodes (docs/places-diagnosis.md's rows),
+ended when nothing is left to try."""
+PAPER_BUDGET = 2.0
+"""The paper's agent gets this many times the frontier explorer's steps to 95% coverage: the issue's goal."""
+SHARES = (0.5, 0.9, 0.95)
+TARGET_SHARE = 0.95
+
+
+@dataclass(frozen=True)
+class PlacesBudget:
+    """How much: which maps, seeds per map, held-out scenarios per set, and the `train maps` run's maps."""
+
+    maps: tuple[str, ...]
+    seeds: int
+    scenarios: int
+    maps_episodes: int
+    variants: bool = True
+    """Steer the paper's agent and its sub-goal network on `VARIANT_MAP` (when it is among the maps)."""
+
+    @classmethod
+    def of(cls, *, quick: bool, seeds: int | None = None) -> PlacesBudget:
+        if quick:
+            return cls(("room-64-64-8", "den312d"), seeds or 1, 20, 700)
+        return cls(MAPS, seeds or 3, 100, MapsConfig().episodes)
+
+
+def start_of(labels: np.ndarray, region: int, seed: int) -> Pos:
+    """Seed 0: the first cell (row by row) of ``region``; another seed: a cell of it drawn from the seed."""
+    ys, xs = np.nonzero(labels == region)
+    i = 0 if seed == 0 else int(np.random.default_rng(derive_seed(seed, "places-start")).integers(len(xs)))
+    return int(xs[i]), int(ys[i])
+
+
+def place_task(grid_map: GridMap, start: Pos) -> Any:
+    """The training task of a place: ``grid_map``'s walls, ``start``, no target (no move is rewarded)."""
+    return grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
+
+
+def explore_with_memory(grid_map: GridMap, start: Pos, seed: int) -> tuple[Any, Belief, float]:
+    """Ours: `train grid` exploring with memory from ``start``; its result, the belief its memory wrote
+    (`Belief.of_transitions`), and the training seconds."""
+    from steerable.training.loop import train
+
+    began = time.perf_counter()
+    result = train(TrainConfig(**MEMORY, seed=seed), place_task(grid_map, start))
+    seconds = time.perf_counter() - began
+    assert result.transitions is not None
+    return result, Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, start), seconds
+
+
+def coverage_curve(metrics: Sequence[dict[str, float]]) -> dict[str, list[float]]:
+    """A run's coverage (``charts/coverage``: of its finished episodes) against its env steps, from its metrics."""
+    return {
+        "steps": [int(row["global_step"]) for row in metrics],
+        "coverage": [float(row["charts/coverage"]) for row in metrics],
+    }
+
+
+def first_visit_curve(first_visit: np.ndarray, reachable: int, points: int = 200) -> dict[str, list[float]]:
+    """Coverage against steps from each cell's first-visit step (-1 never), at ``points`` steps up to the last
+    first visit."""
+    times = np.sort(first_visit[first_visit >= 0])
+    steps = np.unique(np.linspace(0, int(times[-1]), points).astype(np.int64))
+    return {"steps": steps.tolist(), "coverage": (np.searchsorted(times, steps, side="right") / reachable).tolist()}
+
+
+def steps_to(curve: dict[str, list[float]], share: float) -> int | None:
+    """The first logged env step at which ``curve`` had ``share`` coverage (None: never)."""
+    for steps, coverage in zip(curve["steps"], curve["coverage"], strict=True):
+        if coverage >= share:
+            return int(steps)
+    return None
+
+
+def steps_to_shares(first_visit: np.ndarray, reachable: int) -> dict[str, int | None]:
+    """The steps until each share of `SHARES` of ``reachable`` cells was first visited (None: never)."""
+    times = np.sort(first_visit[first_visit >= 0])
+    needed = {share: math.ceil(share * reachable) for share in SHARES}
+    return {str(share): int(times[n - 1]) if n <= len(times) else None for share, n in needed.items()}
+
+
+def scenarios_in(
+    grid_map: GridMap, region_map: GridMap, count: int, seed: int, keep: Callable[[Pos], bool]
+) -> ScenarioSet:
+    """``count`` random scenarios drawn on ``region_map`` (of four times as many) whose every cell ``keep``
+    accepts, steered on ``grid_map`` (the true walls)."""
+    from steerable.evaluation.random_scenarios import random_scenarios
+    from steerable.training.maps_run import default_budget
+
+    drawn = random_scenarios(region_map, count=4 * count, seed=seed)
+    chosen = [s for s in drawn.scenarios if all(keep(c) for c in (s.start, *s.subgoals, s.target))][:count]
+    return ScenarioSet(tuple(chosen), grid_map, drawn.order, default_budget(grid_map), source=f"seed {seed}")
+
+
+def steer_summary(controller: Any, scenario_set: ScenarioSet, *, paths: int = 0) -> dict[str, Any]:
+    """Success, sub-goals reached and mean steps over the optimum (bumps counted) of ``controller`` on
+    ``scenario_set``, with the first ``paths`` steered paths."""
+    from steerable.evaluation.protocol import evaluate
+
+    rows = evaluate(controller, scenario_set).scenarios
+    ratios = [r.optimal_ratio for r in rows if r.success and r.optimal_ratio is not None]
+    return {
+        "scenarios": len(rows),
+        "success": sum(r.success for r in rows) / max(1, len(rows)),
+        "mean_steps_over_optimal": float(np.mean(ratios)) if ratios else None,
+        "subgoals_reached": sum(r.subgoals_reached for r in rows) / max(1, sum(r.subgoals_total for r in rows)),
+        "paths": [[list(p) for p in r.path] for r in rows[:paths]],
+    }
+
+
+def known_route_summary(run: Any, belief: Belief, scenario_set: ScenarioSet) -> dict[str, Any]:
+    """The known-map route: ``run``'s planner over ``belief``'s explored part alone. A scenario with a cell the
+    walk never stood on has no such route and counts as a failure, not steered."""
+    from steerable.evaluation.controllers import MapController
+
+    visited = belief.visited
+    seen = [s for s in scenario_set.scenarios if all(visited[c[1], c[0]] for c in (s.start, *s.subgoals, s.target))]
+    known = steer_summary(
+        MapController(run.move_table, belief.explored_map()), replace(scenario_set, scenarios=tuple(seen))
+    )
+    known["success"] *= len(seen) / max(1, len(scenario_set))
+    known["scenarios"] = len(scenario_set)
+    return known
+
+
+def model_equals_belief(run: Any, belief: Belief) -> bool:
+    """Whether ``run``'s move model, over ``belief``'s map, says exactly the moves the belief's walls do."""
+    import torch
+
+    from steerable.subgoals.maps_net import true_moves
+
+    believed = belief.grid_map().wall_mask
+    expected = true_moves(torch.from_numpy(np.array(believed))[None], run.config.moves)[0].numpy()
+    return bool(np.array_equal(run.move_table.believed(believed), expected))
+
+
+def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: int) -> Any:
+    """`train grid` with ``config`` (the paper's agent) from ``start``, stopped after ``env_steps`` env steps
+    (its episodes end off the map or after 200 steps, so a budget in episodes would not say how many steps),
+    its coverage logged at every update."""
+    from steerable.training.loop import train
+
+    config = config.replace(episodes=10**9, log_every=1)
+    return train(config, place_task(grid_map, start), callback=lambda steps, nets: steps >= env_steps, callback_every=1)
+
+
+def measure_place(
+    grid_map: GridMap, name: str, seed: int, run: Any, budget: PlacesBudget, log: Callable[[str], None]
+) -> dict[str, Any]:
+    """One map and seed: coverage of the three walkers, and steering on the beliefs (the module's doc)."""
+    from steerable.evaluation.controllers import MapController
+
+    labels, sizes = regions(grid_map)
+    region = int(np.argmax(sizes))
+    reachable = int(sizes[region])
+    in_region = labels == region
+    start = start_of(labels, region, seed)
+    entry: dict[str, Any] = {
+        "map": name,
+        "seed": seed,
+        "size": [grid_map.width, grid_map.height],
+        "reachable": reachable,
+        "start": list(start),
+    }
+    found = frontier_explore(grid_map, start, record=True)
+    entry["frontier"] = {
+        **first_visit_curve(found.first_visit[in_region], reachable),
+        "total_steps": found.steps,
+        "steps_to": steps_to_shares(found.first_visit, reachable),
+    }
+    result, belief, seconds = explore_with_memory(grid_map, start, seed)
+    first_visit = result.first_visit.reshape(grid_map.height, grid_map.width)
+    curve = first_visit_curve(first_visit[in_region], reachable)
+    entry["ours"] = {
+        **curve,
+        "env_steps": int(result.metrics[-1]["global_step"]),
+        "steps_to": steps_to_shares(first_visit[in_region], reachable),
+        "train_seconds": seconds,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "visited": float(belief.visited[in_region].mean()),
+        "walls_sensed": int(belief.sensed_walls.sum()),
+        "model_equals_belief": model_equals_belief(run, belief),
+    }
+    log(
+        f"{name} seed {seed}: ours {entry['ours']['visited']:.1%} of {reachable:,} cells in {curve['steps'][-1]:,} "
+        f"steps ({seconds:.0f} s), the frontier explorer's 95% at {entry['frontier']['steps_to']['0.95']:,}"
+    )
+    paper_steps = int(PAPER_BUDGET * entry["frontier"]["steps_to"][str(TARGET_SHARE)])
+    began = time.perf_counter()
+    paper = paper_agent(grid_map, start, TrainConfig(seed=seed, editing="none"), paper_steps)
+    paper_curve = coverage_curve(paper.metrics)
+    entry["paper"] = {
+        **paper_curve,
+        "budget_steps": paper_steps,
+        "steps_to": {str(share): steps_to(paper_curve, share) for share in SHARES},
+        "train_seconds": time.perf_counter() - began,
+    }
+    log(f"{name} seed {seed}: the paper's ASIL + RND {paper_curve['coverage'][-1]:.1%} in {paper_curve['steps'][-1]:,}")
+    explored = scenarios_in(
+        grid_map, belief.explored_map(), budget.scenarios, 1000 + seed, lambda c: bool(belief.visited[c[1], c[0]])
+    )
+    anywhere = scenarios_in(grid_map, grid_map, budget.scenarios, 2000 + seed, lambda c: bool(in_region[c[1], c[0]]))
+    shown = 3 if name in FIGURE_MAPS and seed == 0 else 0
+    believed = belief.grid_map()
+    entry["steering"] = {
+        "explored": steer_summary(MapController(run.move_table, believed), explored),
+        "anywhere": steer_summary(MapController(run.move_table, believed), anywhere, paths=shown),
+    }
+    half = frontier_explore(grid_map, start, max_steps=entry["frontier"]["steps_to"]["0.5"] + 1, record=True)
+    assert half.path is not None and half.actions is not None
+    half_belief = Belief.of_walk(grid_map.width, grid_map.height, half.path, half.actions)
+    entry["half_walk"] = {
+        "steps": half.steps,
+        "visited": float(half_belief.visited[in_region].mean()),
+        "belief": steer_summary(MapController(run.move_table, half_belief.grid_map()), anywhere),
+        "known_map_route": known_route_summary(run, half_belief, anywhere),
+    }
+    s, h = entry["steering"], entry["half_walk"]
+    log(
+        f"{name} seed {seed}: steered on ours' belief {s['explored']['success']:.0%} explored / "
+        f"{s['anywhere']['success']:.0%} anywhere; on half the frontier's walk {h['belief']['success']:.0%}, its "
+        f"known-map route {h['known_map_route']['success']:.0%}"
+    )
+    if budget.variants and name == VARIANT_MAP and seed == 0:
+        entry["variants"] = paper_variants(grid_map, start, seed, paper_steps, anywhere, log)
+    return entry
+
+
+def paper_variants(
+    grid_map: GridMap, start: Pos, seed: int, paper_steps: int, scenario_set: ScenarioSet, log: Callable[[str], None]
+) -> dict[str, Any]:
+    """The paper's sub-goal network (SIL on bidirectionally edited walks) steered on ``scenario_set``: learned
+    from the paper's own agent (ASIL + RND, ``paper_steps`` env steps) and from our memory's walks."""
+    from steerable.evaluation.network_controllers import SubgoalController
+    from steerable.training.loop import train
+
+    configs = {
+        "paper: ASIL + RND, SIL sub-goal network": TrainConfig(seed=seed, subgoal_objective="sil"),
+        "ours' walks, SIL sub-goal network": TrainConfig(
+            **{**MEMORY, "editing": "bidirectional"}, seed=seed, subgoal_objective="sil"
+        ),
+    }
+    out = {}
+    for label, config in configs.items():
+        began = time.perf_counter()
+        if config.explore_memory:
+            result = train(config, place_task(grid_map, start))
+        else:
+            result = paper_agent(grid_map, start, config, paper_steps)
+        labels, sizes = regions(grid_map)
+        in_region = labels == int(np.argmax(sizes))
+        row = steer_summary(SubgoalController(result.nets.subgoal, grid_map), scenario_set)
+        visited = result.visits_all > 0 if result.first_visit is None else result.first_visit >= 0
+        row["visited"] = float(visited.reshape(grid_map.height, grid_map.width)[in_region].mean())
+        row["env_steps"] = int(result.metrics[-1]["global_step"])
+        row["train_seconds"] = time.perf_counter() - began
+        out[label] = row
+        log(f"{label}: {row['success']:.0%} of {row['scenarios']} scenarios anywhere ({row['train_seconds']:.0f} s)")
+    return out
+
+
+def check_maps(maps_dir: Path, budget: PlacesBudget) -> None:
+    """`InputError` naming the first map of ``budget`` that ``maps_dir`` lacks."""
+    missing = [name for name in budget.maps if not (maps_dir / f"{name}.map").is_file()]
+    if missing:
+        raise InputError(f"{maps_dir}: no {missing[0]}.map (the places reproduction steers {', '.join(budget.maps)})")
+
+
+def place_job(payload: dict[str, Any]) -> dict[str, Any]:
+    """One map and seed in a worker process of its own (so its peak memory is its own): `measure_place` with
+    the seed's `train maps` run, read from ``payload["run"]``; its log lines go to stderr."""
+    import sys
+
+    from steerable.training.run_kinds import open_run
+
+    grid_map = GridMap.from_file(payload["map_path"])
+    budget = PlacesBudget(**payload["budget"])
+    run = open_run(payload["run"])
+    return measure_place(
+        grid_map, payload["name"], payload["seed"], run, budget, lambda line: print(line, file=sys.stderr, flush=True)
+    )
+
+
+def reproduce_places(
+    maps_dir: str | Path,
+    *,
+    budget: PlacesBudget,
+    runner: Runner | None = None,
+    runs: Mapping[int, str | Path] | None = None,
+    log: Callable[[str], None] = lambda line: None,
+) -> dict[str, Any]:
+    """Every map of ``budget`` over its seeds (the module's doc), each map and seed a job on ``runner`` (default:
+    two local worker processes); returns the ``results.json`` data. ``runs``: the `train maps` run (4 moves)
+    that steers each seed, where one is given; the others are trained here."""
+    import tempfile
+
+    from steerable.training.maps import train_maps
+    from steerable.training.maps_run import save_maps_run
+
+    maps_dir = Path(maps_dir)
+    check_maps(maps_dir, budget)
+    started = time.perf_counter()
+    summaries, places = {}, {}
+    with tempfile.TemporaryDirectory(prefix="steerable-places-") as scratch:
+        paths = {seed: str(path) for seed, path in (runs or {}).items()}
+        for seed in range(budget.seeds):
+            if seed in paths:
+                continue
+            trained = train_maps(MapsConfig(episodes=budget.maps_episodes, seed=seed))
+            paths[seed] = str(save_maps_run(trained, Path(scratch) / f"maps-{seed}"))
+            summaries[str(seed)] = trained.summary
+            log(f"trained the map-conditioned run, seed {seed}: {budget.maps_episodes} maps")
+        jobs = [
+            (
+                i,
+                {
+                    "map_path": str(maps_dir / f"{name}.map"),
+                    "name": name,
+                    "seed": seed,
+                    "run": paths[seed],
+                    "budget": asdict(budget),
+                },
+            )
+            for i, (name, seed) in enumerate(itertools.product(budget.maps, range(budget.seeds)))
+        ]
+
+        def done(key: int, entry: dict[str, Any]) -> None:
+            places[key] = entry
+            log(f"done: {entry['map']} seed {entry['seed']} ({len(places)} of {len(jobs)})")
+
+        run_jobs(place_job, jobs, on_done=done, runner=runner, fresh_processes=True)
+    return {
+        "experiment": "places",
+        "budget": {
+            "maps": list(budget.maps),
+            "seeds": budget.seeds,
+            "scenarios": budget.scenarios,
+            "maps_episodes": budget.maps_episodes,
+            "memory": MEMORY,
+            "paper_budget": PAPER_BUDGET,
+        },
+        "places": [places[key] for key in sorted(places)],
+        "train": summaries,
+        "wall_seconds": time.perf_counter() - started,
+        "machine": machine_info(),
+    }

@@ -1,0 +1,237 @@
+"""The places reproduction's report: per map over its seeds, coverage against the frontier explorer, steering
+on the beliefs, the paper's variants, and figures of coverage curves and steered paths."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.envs.maps import GridMap
+from steerable.experiments.figures import draw_paths_on_maps, new_figure, save_figure
+from steerable.experiments.places import TARGET_SHARE
+from steerable.files import write_json_atomic, write_text_atomic
+
+COVERAGE_GOAL = 2.0
+"""Issue 26's goal: 95% coverage in at most twice the frontier explorer's steps."""
+SUCCESS_BAR, RATIO_BAR = 0.99, 1.05
+"""Issue 26's bar for targets in the explored part: 99% of scenarios, mean steps / optimal at most 1.05."""
+
+
+def _spread(values: list[float], spec: str) -> str:
+    """``mean`` over one value, else ``mean (min-max)``."""
+    if not values:
+        return "-"
+    if len(values) == 1:
+        return format(values[0], spec)
+    return f"{format(float(np.mean(values)), spec)} ({format(min(values), spec)}-{format(max(values), spec)})"
+
+
+def _by_map(results: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    grouped: dict[str, list[dict[str, Any]]] = {}
+    for place in results["places"]:
+        grouped.setdefault(place["map"], []).append(place)
+    return grouped
+
+
+def _over_frontier(place: dict[str, Any]) -> float | None:
+    ours = place["ours"]["steps_to"][str(TARGET_SHARE)]
+    return None if ours is None else ours / place["frontier"]["steps_to"][str(TARGET_SHARE)]
+
+
+def coverage_markdown(results: dict[str, Any]) -> str:
+    """Per map: steps to 95% coverage, ours over the frontier explorer's, and the paper's coverage given
+    twice the frontier's steps."""
+    lines = [
+        "| map | reachable cells | seeds | frontier: steps to 95% | ours: steps to 95% | ours / frontier | "
+        "ours: coverage at the end | the paper's ASIL + RND: coverage in 2 x the frontier's steps | "
+        "ours: training s | peak resident MB |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, places in _by_map(results).items():
+        ratios = [r for r in map(_over_frontier, places) if r is not None]
+        reached = [p["ours"]["steps_to"][str(TARGET_SHARE)] for p in places]
+        ours_steps = _spread([float(s) for s in reached if s is not None], ",.0f")
+        if None in reached:
+            ours_steps += f" ({reached.count(None)} never)"
+        p0 = places[0]
+        lines.append(
+            f"| {name} ({p0['size'][0]} x {p0['size'][1]}) | {p0['reachable']:,} | {len(places)} | "
+            f"{_spread([float(p['frontier']['steps_to'][str(TARGET_SHARE)]) for p in places], ',.0f')} | "
+            f"{ours_steps} | {_spread(ratios, '.2f')} x | "
+            f"{_spread([p['ours']['coverage'][-1] for p in places], '.1%')} | "
+            f"{_spread([p['paper']['coverage'][-1] for p in places], '.1%')} | "
+            f"{_spread([p['ours']['train_seconds'] for p in places], '.0f')} | "
+            f"{max(p['ours']['peak_rss_mb'] for p in places):.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def _steered(summaries: list[dict[str, Any]]) -> str:
+    ratios = [s["mean_steps_over_optimal"] for s in summaries if s["mean_steps_over_optimal"] is not None]
+    return f"{_spread([s['success'] for s in summaries], '.0%')}, {_spread(ratios, '.3f')} x"
+
+
+def steering_markdown(results: dict[str, Any]) -> str:
+    """Per map: success and mean steps over the optimum of ours on its belief (explored part, anywhere), and on
+    half the frontier explorer's walk, beside that walk's known-map route."""
+    lines = [
+        "| map | scenarios a set | ours' belief: explored part | ours' belief: anywhere | half the frontier's "
+        "walk: belief, anywhere | half the frontier's walk: known-map route, anywhere | move model = belief |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, places in _by_map(results).items():
+        equal = all(p["ours"]["model_equals_belief"] for p in places)
+        lines.append(
+            f"| {name} | {places[0]['steering']['explored']['scenarios']} | "
+            f"{_steered([p['steering']['explored'] for p in places])} | "
+            f"{_steered([p['steering']['anywhere'] for p in places])} | "
+            f"{_steered([p['half_walk']['belief'] for p in places])} | "
+            f"{_steered([p['half_walk']['known_map_route'] for p in places])} | {'yes' if equal else 'no'} |"
+        )
+    return "\n".join(lines)
+
+
+def variants_markdown(results: dict[str, Any]) -> str | None:
+    """The paper's agent and sub-goal network beside ours on the variant map (None: not measured)."""
+    place = next((p for p in results["places"] if "variants" in p), None)
+    if place is None:
+        return None
+    lines = [
+        f"| {place['map']}, seed {place['seed']}: steered anywhere | env steps | visited | success | "
+        "sub-goals reached | mean steps / optimal | training s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    ours = place["steering"]["anywhere"]
+    rows = [("ours: memory, the planner on its belief", place["ours"]["env_steps"], place["ours"]["visited"], ours)]
+    rows += [(label, v["env_steps"], v["visited"], v) for label, v in place["variants"].items()]
+    for label, steps, visited, row in rows:
+        ratio = "-" if row["mean_steps_over_optimal"] is None else f"{row['mean_steps_over_optimal']:.3f}"
+        seconds = row.get("train_seconds", place["ours"]["train_seconds"])
+        lines.append(
+            f"| {label} | {steps:,} | {visited:.1%} | {row['success']:.0%} | {row['subgoals_reached']:.0%} | "
+            f"{ratio} | {seconds:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def bars(results: dict[str, Any]) -> dict[str, bool]:
+    """Whether each of the issue's bars holds on every map and seed measured."""
+    places = results["places"]
+    explored = [p["steering"]["explored"] for p in places]
+    return {
+        "coverage": all((r := _over_frontier(p)) is not None and r <= COVERAGE_GOAL for p in places),
+        "explored_steering": all(
+            s["success"] >= SUCCESS_BAR and (s["mean_steps_over_optimal"] or np.inf) <= RATIO_BAR for s in explored
+        ),
+    }
+
+
+def places_markdown(results: dict[str, Any]) -> str:
+    """The report's tables, for the terminal and the README block."""
+    parts = [coverage_markdown(results), "", steering_markdown(results)]
+    variants = variants_markdown(results)
+    if variants:
+        parts += ["", variants]
+    return "\n".join(parts)
+
+
+def draw_coverage(results: dict[str, Any], out: Path) -> Path:
+    """Coverage against env steps per map: ours, the paper's ASIL + RND and the frontier explorer, each seed."""
+    grouped = _by_map(results)
+    fig = new_figure((3.6 * len(grouped), 3.2))
+    for ax, (name, places) in zip(fig.subplots(1, len(grouped), squeeze=False)[0], grouped.items(), strict=True):
+        for i, place in enumerate(places):
+            label = (lambda text: text) if i == 0 else (lambda text: None)
+            ax.plot(place["ours"]["steps"], place["ours"]["coverage"], color="C0", label=label("ours"))
+            ax.plot(place["paper"]["steps"], place["paper"]["coverage"], color="C3", label=label("paper: ASIL + RND"))
+            ax.plot(place["frontier"]["steps"], place["frontier"]["coverage"], "k:", label=label("frontier explorer"))
+        ax.axhline(TARGET_SHARE, color="grey", linewidth=0.5)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("env steps", fontsize=8)
+        ax.set_ylim(0, 1.02)
+        ax.tick_params(labelsize=7)
+    fig.axes[0].set_ylabel("share of the region visited", fontsize=8)
+    fig.axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def draw_places_paths(results: dict[str, Any], maps_dir: Path, out: Path) -> Path | None:
+    """Steered paths on the figure maps, over the true walls."""
+    shown = [p for p in results["places"] if p["steering"]["anywhere"]["paths"]]
+    if not shown:
+        return None
+    panels = [
+        (GridMap.from_file(maps_dir / f"{p['map']}.map"), p["map"], p["steering"]["anywhere"]["paths"]) for p in shown
+    ]
+    return draw_paths_on_maps(panels, out)
+
+
+def write_places_report(results: dict[str, Any], out_dir: str | Path, *, command: str, maps_dir: Path) -> Path:
+    """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
+    out_dir = Path(out_dir)
+    write_json_atomic(out_dir / "results.json", results, indent=None)
+    coverage_figure = draw_coverage(results, out_dir / "figures" / "places_coverage.png")
+    paths_figure = draw_places_paths(results, maps_dir, out_dir / "figures" / "places_paths.png")
+    budget, met = results["budget"], bars(results)
+    variants = variants_markdown(results)
+    lines = [
+        "# Reproduction: the paper's setting on real maps",
+        "",
+        f"Command: `{command}`. {len(budget['maps'])} Moving AI maps x {budget['seeds']} seed(s), the map never "
+        "given: each walker senses its position and where each move took it. The start is a cell of the map's "
+        "largest region (seed 0 its first, row by row; other seeds one drawn from the seed), and there is no "
+        "training target. Wall time "
+        f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores.",
+        "",
+        "## Coverage",
+        "",
+        "Ours is `train grid` exploring with memory (`TrainConfig.explore_memory`, one copy of the env, "
+        "4,000-step episodes): the rollout remembers where each move led and the move back, and walks to the "
+        "nearest untried move by BFS over that memory. That rule is not learned; it is the frontier explorer's, "
+        "run on the agent's own moves inside the paper's training loop. The paper's ASIL + RND (its defaults, "
+        "the policy alone exploring) is given twice the frontier explorer's steps to 95%, the issue's budget "
+        "for ours. Peak resident memory is this process's high-water mark after the map (it never falls, so a "
+        "map's is an upper bound).",
+        "",
+        coverage_markdown(results),
+        "",
+        f"Ours within {COVERAGE_GOAL:g} x the frontier's steps to 95% on every map and seed: "
+        f"{'met' if met['coverage'] else 'NOT met'}.",
+        "",
+        f"![coverage against env steps](figures/{coverage_figure.name})",
+        "",
+        "## Steering on what the walks sensed",
+        "",
+        f"A `train maps` run (4 moves, {budget['maps_episodes']} generated maps, the seed's; never shown these "
+        "maps) steers on a belief: the cells a walk stood on and the walls it bumped into, unknown cells taken "
+        "for free, each bump believed from then on and the path planned again. Held-out scenarios (1-3 "
+        "sub-goals, a quarter round trips; seeds 1000 + seed inside the part ours explored, 2000 + seed anywhere "
+        "in the region): success, and mean steps over the true map's optimum with bumps counted. Beside it the "
+        "frontier explorer's walk cut at half the region: the same planner on its belief, and its known-map "
+        "route (the planner over the explored part alone; a scenario with a cell it never stood on fails).",
+        "",
+        steering_markdown(results),
+        "",
+        f"Explored part at {SUCCESS_BAR:.0%} success and at most {RATIO_BAR} x optimal on every map and seed: "
+        f"{'met' if met['explored_steering'] else 'NOT met'}. The last column says whether the learned move "
+        "model, over ours' belief, gives exactly the moves the belief's walls give: where it does, the network "
+        "adds nothing over the belief, and the table measures the belief and the replanning.",
+        "",
+    ]
+    if paths_figure is not None:
+        lines += [f"![steered paths on ours' belief](figures/{paths_figure.name})", ""]
+    if variants:
+        lines += [
+            "## The paper's sub-goal network, beside ours",
+            "",
+            "The paper's agent whole (ASIL + RND with bidirectional memory editing, its SIL sub-goal network "
+            "steered), and the paper's SIL sub-goal network learned from our memory's walks, on the same "
+            "scenarios as ours' belief planner:",
+            "",
+            variants,
+            "",
+        ]
+    return write_text_atomic(out_dir / "report.md", "\n".join(lines))
