@@ -55,7 +55,7 @@ def test_a_run_for_one_map_still_refuses_another(small_grid_run, maze, cli):
         (["train", "maps", "--out", "{tmp}/x", "--config", "{bad_config}"], "unknown setting 'walkers'"),
         (
             ["steer", "{run}", "--map", "{map}", "--start", "0,0", "--target", "1,1", "--controller", "policy"],
-            "steer: a maps run steers only its sub-goal network (--controller subgoal)",
+            "steer: a maps run steers only by its sub-goal network (--controller subgoal)",
         ),
         (["steer", "{run}", "--map", "{big}", "--start", "0,0", "--target", "1,0"], "up to 4096 x 4096"),
         (["steer", "{run}", "--map", "{map}", "--start", "1,1", "--target", "0,0"], "--start"),

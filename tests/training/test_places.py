@@ -15,6 +15,8 @@ from steerable.evaluation.protocol import _steer
 from steerable.evaluation.scenarios import Scenario
 from steerable.training.run_kinds import open_run
 
+ROOT = Path(__file__).resolve().parents[2]
+
 ROWS = ["........", ".@@@@@..", "........", "..@.....", "..@..@@.", "........"]
 
 
@@ -201,3 +203,44 @@ def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(s
     report = evaluate(controller, replace(drawn, scenarios=tuple(held_out[:30])))
     assert report.summary.success_rate >= 0.99
     assert report.summary.mean_optimal_ratio <= 1.05
+
+
+def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_path, cli, cli_exit_2):
+    """`train grid --config configs/places.json` on a Moving AI map with a start and no target: the run keeps
+    what its walks sensed, `steer` plans on that by default (the belief controller) to the optimum, the paper's
+    sub-goal network is still there to compare, and a damaged belief file is one line, exit 2."""
+    import shutil
+
+    from steerable.envs.generate import generate_map
+    from steerable.experiments.places import MEMORY
+    from steerable.training.runs import BELIEF_FILE
+
+    assert json.loads((ROOT / "configs" / "places.json").read_text()) == MEMORY
+    grid_map = generate_map("maze", 24, 24, 5)
+    rows = ["".join("@" if wall else "." for wall in row) for row in grid_map.wall_mask]
+    (tmp_path / "m.map").write_text("type octile\nheight 24\nwidth 24\nmap\n" + "\n".join(rows) + "\n")
+    run = tmp_path / "run"
+    code, _, err = cli(
+        "train",
+        "grid",
+        "--map",
+        str(tmp_path / "m.map"),
+        "--start",
+        "0,0",
+        "--config",
+        str(ROOT / "configs" / "places.json"),
+        "--out",
+        str(run),
+    )
+    assert code == 0, err
+    assert (run / BELIEF_FILE).is_file()
+    code, out, _ = cli("steer", str(run), "--start", "0,0", "--via", "22,0", "--target", "22,23")
+    assert code == 0 and "success" in out and "ratio 1.00" in out
+    code, out, _ = cli(
+        "steer", str(run), "--start", "0,0", "--via", "22,0", "--target", "22,23", "--controller", "subgoal"
+    )
+    assert code == 0 and "FAILED" in out  # the sub-goal network was never trained (editing none)
+    broken = tmp_path / "broken"
+    shutil.copytree(run, broken)
+    (broken / BELIEF_FILE).write_bytes(b"not a belief")
+    cli_exit_2(["steer", str(broken), "--start", "0,0", "--target", "22,23"], BELIEF_FILE)

@@ -132,7 +132,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
         from steerable.training.run_kinds import open_run
 
         run = open_run(args.run)
-    controller = "oracle" if args.oracle else args.controller
+    default = run.controllers[0] if run is not None else "subgoal"  # a run steers with its first by default
+    controller = "oracle" if args.oracle else args.controller or default
     if args.scen:
         if args.order:
             raise InputError("evaluate: --order is for --scenarios; a .scen query has no sub-goals to order")
@@ -262,13 +263,14 @@ def steer_command(args: argparse.Namespace) -> int:
     from steerable.training.run_kinds import open_run
 
     run = open_run(args.run)
+    controller = args.controller or run.controllers[0]
     try:
-        refuse_controller(run, args.controller, flag="--controller")
+        refuse_controller(run, controller, flag="--controller")
     except InputError as err:
         raise InputError(f"steer: {err}") from None
     grid_map = run.steering_map(args.map) or default_map()
-    steerer: Controller = run.controller(args.controller, grid_map)
-    budget, visits = args.budget or run.default_budget(grid_map), run.visit_counts(args.controller)
+    steerer: Controller = run.controller(controller, grid_map)
+    budget, visits = args.budget or run.default_budget(grid_map), run.visit_counts(controller)
     data = {
         "scenarios": [
             {

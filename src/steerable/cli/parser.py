@@ -132,9 +132,9 @@ def add_evaluate_parser(sub: Subparsers) -> None:
     ev.add_argument("--oracle", action="store_true", help="the BFS shortest-path controller (no training)")
     ev.add_argument(
         "--controller",
-        choices=["subgoal", "policy"],
-        default="subgoal",
-        help="with RUN: which network to steer (default: subgoal)",
+        choices=["subgoal", "policy", "belief"],
+        help="with RUN: what steers: the sub-goal network, the policy network, or A* over what the walks sensed "
+        "(a run that explored with memory; its default); default: subgoal",
     )
     which = ev.add_mutually_exclusive_group(required=True)
     which.add_argument("--scenarios", metavar="FILE|NAME", help="scenario file, or a shipped set")
@@ -234,7 +234,11 @@ def add_steer_parser(sub: Subparsers) -> None:
     st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
     st.add_argument("--target", required=True, type=_position, metavar="X,Y")
     st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
-    st.add_argument("--controller", choices=["subgoal", "policy"], default="subgoal")
+    st.add_argument(
+        "--controller",
+        choices=["subgoal", "policy", "belief"],
+        help="what steers (default: subgoal; belief for a run that explored with memory)",
+    )
     st.add_argument(
         "--budget",
         type=_int_at_least(1),

@@ -333,3 +333,9 @@ def scenario_set_to_json(scenario_set: ScenarioSet, *, include_map: bool = True)
         for s in scenario_set.scenarios
     ]
     return data
+
+
+def map_budget(grid_map: GridMap) -> int:
+    """The sub-goal budget for steering across a whole map when none is given: the default 100, or the map's
+    free cells when they are more (a leg of a 32 x 32 maze can be 300 steps, of a real map thousands)."""
+    return max(DEFAULT_BUDGET, int((~grid_map.wall_mask).sum()))

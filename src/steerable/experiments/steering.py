@@ -25,8 +25,9 @@ from steerable.evaluation.scenarios import (
 if TYPE_CHECKING:
     from steerable.training.runs import SteerableRun
 
-CONTROLLERS = ("subgoal", "policy", "oracle")
-"""Who steers: the sub-goal network, the policy network (goal-blind), or BFS."""
+CONTROLLERS = ("subgoal", "policy", "belief", "oracle")
+"""Who steers: the sub-goal network, the policy network (goal-blind), A* over what a run's walks sensed (one
+that explored with memory), or BFS."""
 
 ScenarioSource = str | Path | dict[str, Any]
 """A scenario file's path, a shipped set's name, or the file's parsed JSON."""
@@ -42,8 +43,9 @@ def source_env(source: ScenarioSource) -> str:
 def refuse_controller(run: SteerableRun, which: str, *, flag: str = "controller") -> None:
     """Refuse a controller ``run`` does not have (a map-conditioned run has no policy network)."""
     if which not in run.controllers:
-        networks = " and ".join("sub-goal" if name == "subgoal" else name for name in run.controllers)
-        raise InputError(f"a {run.kind} run steers only its {networks} network ({flag} {'|'.join(run.controllers)})")
+        names = {"subgoal": "sub-goal network", "policy": "policy network", "belief": "belief"}
+        networks = " and ".join(names.get(name, name) for name in run.controllers)
+        raise InputError(f"a {run.kind} run steers only by its {networks} ({flag} {'|'.join(run.controllers)})")
 
 
 def steer_scenarios(

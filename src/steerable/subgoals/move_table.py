@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from steerable.envs.maps import MOVES_8
 from steerable.errors import InputError
 
 WEIGHT_NAMES = ("model.0.weight", "model.0.bias", "model.2.weight", "model.2.bias", "model.4.weight", "model.4.bias")
@@ -73,6 +74,21 @@ class MoveTable:
         hidden = np.maximum(hidden @ w["model.2.weight"][:, :, 0, 0].T + w["model.2.bias"], 0)
         logits = hidden @ w["model.4.weight"][:, :, 0, 0].T + w["model.4.bias"]
         return cls(logits > 0)
+
+    @classmethod
+    def rule(cls, num_moves: int = 4) -> MoveTable:
+        """The grid's own rule, learned by nothing: a move leaves its cell unless it points at a wall (off the
+        map counts as leaving, as the true moves do), and a diagonal needs both cells beside it free. What a run
+        that sensed its map by walking plans with (`steerable.agent.belief`)."""
+        if num_moves not in (4, 8):
+            raise InputError(f"moves are 4 or 8, got {num_moves}")
+        walls = _planes_of_patterns()[:, 0] > 0  # (patterns, 3, 3): row dy + 1, column dx + 1
+        opens = np.zeros((NUM_PATTERNS, num_moves), dtype=bool)
+        for m, (dx, dy) in enumerate(MOVES_8[:num_moves]):
+            opens[:, m] = ~walls[:, 1 + dy, 1 + dx]
+            if dx and dy:
+                opens[:, m] &= ~walls[:, 1, 1 + dx] & ~walls[:, 1 + dy, 1]
+        return cls(opens)
 
     def packed(self, walls: np.ndarray) -> np.ndarray:
         """The move model on one map, one byte a cell (H, W) uint8, bit m for move m (what

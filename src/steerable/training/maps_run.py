@@ -24,7 +24,7 @@ from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap
 from steerable.errors import InputError
-from steerable.evaluation.scenarios import DEFAULT_BUDGET
+from steerable.evaluation.scenarios import map_budget
 from steerable.files import write_json_atomic, write_text_atomic
 from steerable.subgoals.move_table import MoveTable, expected_shapes
 from steerable.training.run_files import (
@@ -191,6 +191,5 @@ def load_maps_run(path: str | Path) -> MapsRun:
 
 
 def default_budget(grid_map: GridMap) -> int:
-    """The sub-goal budget a train-maps run steers with when none is given: the default 100, or the map's free
-    cells when they are more (a leg of a 32 x 32 maze can be 300 steps)."""
-    return max(DEFAULT_BUDGET, int((~grid_map.wall_mask).sum()))
+    """The sub-goal budget a train-maps run steers with when none is given (`map_budget`)."""
+    return map_budget(grid_map)

@@ -32,6 +32,7 @@ import torch
 from safetensors.torch import save_file
 
 from steerable import __version__
+from steerable.agent.belief import Belief
 from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig, config_from_dict
 from steerable.envs.keydoor import Stage, parse_stages, stage_rows
@@ -55,6 +56,9 @@ if TYPE_CHECKING:
 
 PAIRS_FILE = "subgoal_pairs.safetensors"
 PAIRS_FORMAT = "steerable-subgoal-pairs"
+BELIEF_FILE = "belief.safetensors"
+BELIEF_FORMAT = "steerable-belief"
+"""A run that explored with memory (`TrainConfig.explore_memory`) keeps what its walks sensed here."""
 
 
 class SteerableRun(Protocol):
@@ -134,6 +138,9 @@ class Run:
     subgoal_pairs: np.ndarray | None = None
     """The (cell, goal) pairs D_s held (`SubgoalLearner.pair_coverage`); None for a run without D_s, or one
     written before steerable saved them."""
+    belief: Belief | None = None
+    """What its walks sensed, for a run that explored with memory (`TrainConfig.explore_memory`): it steers
+    on that (the ``belief`` controller)."""
 
     @property
     def stages(self) -> tuple[Stage, ...]:
@@ -160,7 +167,9 @@ class Run:
 
     @property
     def controllers(self) -> tuple[str, ...]:
-        return ("subgoal", "policy")
+        """Its controllers, the one it steers with by default first: a run that explored with memory steers
+        on its belief (its sub-goal network, where it trained one, stays the paper's to compare)."""
+        return ("belief", "subgoal", "policy") if self.belief is not None else ("subgoal", "policy")
 
     def steering_map(self, map_file: str | Path | None) -> GridMap:
         if map_file and not GridMap.from_file(map_file).same_layout(self.grid_map):
@@ -175,6 +184,14 @@ class Run:
             raise InputError("a key-door run steers stage by stage: give it key-door scenarios (`evaluate`)")
         if which == "policy":
             return PolicyController(self.nets.policy, self.grid_map)
+        if which == "belief":
+            from steerable.evaluation.controllers import MapController
+            from steerable.subgoals.move_table import MoveTable
+
+            if self.belief is None:
+                raise InputError(f"{self.path}: no belief (the run did not explore with memory)")
+            # A* over what the walks sensed, unknown cells taken for free, each bump believed from then on
+            return MapController(MoveTable.rule(4), self.belief.grid_map())
         return SubgoalController(self.nets.subgoal, self.grid_map)
 
     def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
@@ -184,9 +201,10 @@ class Run:
         return subgoal_stages(self.nets.subgoal, stages)
 
     def default_budget(self, grid_map: GridMap) -> int:
-        from steerable.evaluation.scenarios import DEFAULT_BUDGET
+        from steerable.evaluation.scenarios import DEFAULT_BUDGET, map_budget
 
-        return DEFAULT_BUDGET
+        # on a belief a leg may cross a real map: as many steps as the map has free cells
+        return map_budget(grid_map) if self.belief is not None else DEFAULT_BUDGET
 
     def visit_counts(self, which: str) -> np.ndarray | None:
         return self.visits_subgoal if which == "subgoal" else None
@@ -259,6 +277,11 @@ def save_run(
     )
     if result.subgoal_pairs is not None:
         write_arrays(out / PAIRS_FILE, {"pairs": result.subgoal_pairs}, {}, kind=PAIRS_FORMAT)
+    grid_map = result.grid_map
+    if result.transitions is not None and result.task.num_stages == 1 and grid_map.start is not None:
+        belief = Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, grid_map.start)
+        arrays = {"visited": belief.visited.astype(np.uint8), "sensed_walls": belief.sensed_walls.astype(np.uint8)}
+        write_arrays(out / BELIEF_FILE, arrays, {}, kind=BELIEF_FORMAT)
     write_json_atomic(out / "summary.json", {**result.summary, **(extra_summary or {})})
     # config.json last: its presence marks a complete run.
     write_json_atomic(
@@ -337,7 +360,15 @@ def load_run(path: str | Path) -> Run:
         num_cells = grid_map.width * grid_map.height
         if pairs is None or pairs.shape != (task.num_stages, num_cells, num_cells):
             raise InputError(f"{path / PAIRS_FILE}: does not fit the {grid_map.describe()}")
-    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages, pairs)
+    belief = None
+    if (path / BELIEF_FILE).exists():
+        arrays, _ = read_arrays(path / BELIEF_FILE, kind=BELIEF_FORMAT)
+        visited, sensed = arrays.get("visited"), arrays.get("sensed_walls")
+        shape = (grid_map.height, grid_map.width)
+        if visited is None or sensed is None or visited.shape != shape or sensed.shape != shape:
+            raise InputError(f"{path / BELIEF_FILE}: does not fit the {grid_map.describe()}")
+        belief = Belief(visited.astype(bool), sensed.astype(bool))
+    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages, pairs, belief)
 
 
 def load_module(file: Path, name: str, module: torch.nn.Module) -> None:
