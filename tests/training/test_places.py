@@ -244,3 +244,12 @@ def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_p
     shutil.copytree(run, broken)
     (broken / BELIEF_FILE).write_bytes(b"not a belief")
     cli_exit_2(["steer", str(broken), "--start", "0,0", "--target", "22,23"], BELIEF_FILE)
+
+
+def test_a_map_too_large_for_the_paths_tables_is_refused_before_training(tmp_path, cli_exit_2):
+    rows = ["S" + "." * 149] + ["." * 150] * 149
+    (tmp_path / "big.txt").write_text("\n".join(rows) + "\n")
+    argv = ["train", "grid", "--map", str(tmp_path / "big.txt"), "--out", str(tmp_path / "run")]
+    line = cli_exit_2(argv, "cells x cells tables, 2.4 GB on this 150 x 150 map")
+    assert "--config configs/places.json" in line
+    assert not (tmp_path / "run").exists()

@@ -63,6 +63,16 @@ def assume_free(moves: np.ndarray, width: int, height: int) -> np.ndarray:
     return out
 
 
+PATHS_MEMORY_LIMIT = 2 * 1024**3
+"""Bytes the ``paths`` objective may hold in its cells x cells tables before `train` refuses the map."""
+
+
+def paths_memory(num_cells: int, num_stages: int = 1) -> int:
+    """Bytes the ``paths`` objective's cells x cells tables take: int32 distances and a uint8 pair table a
+    stage."""
+    return num_cells * num_cells * (4 + num_stages)
+
+
 def graph_distances(moves: np.ndarray) -> np.ndarray:
     """(C, C) steps from each cell to each cell along the graph's moves (`UNREACHED` where none lead): BFS
     from every goal at once, a wave of boolean products over the cells the graph touches."""

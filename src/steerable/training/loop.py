@@ -20,6 +20,7 @@ from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig
 from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
+from steerable.errors import InputError
 from steerable.seeding import seed_everything
 from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals
 from steerable.subgoals.learner import stage_visits
@@ -87,6 +88,7 @@ def train(
         raise ValueError("the shared ablation is defined on the grid only")
     if config.explore_memory and task.num_stages > 1:
         raise ValueError("exploring with memory is defined on the grid only")
+    refuse_paths_on_large_maps(config, task)
     if checkpoint is not None and edits_during(config):
         raise ValueError("checkpoints need the 'after' sub-goal schedule")
     rng = seed_everything(config.seed, torch_threads=config.torch_threads)
@@ -142,6 +144,23 @@ def train(
         if progress is not None:
             progress(log.progress())
     return _finish(config, task, nets, pieces, policy_seconds=log.elapsed())
+
+
+def refuse_paths_on_large_maps(config: TrainConfig, task: Task) -> None:
+    """`InputError` before training where the ``paths`` objective's cells x cells tables would not fit."""
+    from steerable.subgoals.paths import PATHS_MEMORY_LIMIT, paths_memory
+
+    if config.editing == "none" or config.subgoal_objective != "paths":
+        return
+    grid_map = task.grid_map
+    needed = paths_memory(grid_map.width * grid_map.height, task.num_stages)
+    if needed > PATHS_MEMORY_LIMIT:
+        raise InputError(
+            f"the paths sub-goal objective holds cells x cells tables, {needed / 1024**3:.1f} GB on this "
+            f"{grid_map.width} x {grid_map.height} map (limit {PATHS_MEMORY_LIMIT / 1024**3:.0f} GB): on a map this "
+            "large explore with memory and steer on the belief (--config configs/places.json), or set "
+            "subgoal_objective 'sil' or editing 'none'"
+        )
 
 
 def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, policy_seconds: float) -> TrainResult:
