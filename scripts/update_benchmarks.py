@@ -116,29 +116,46 @@ def planning_markdown(planning: dict) -> str:
 
 
 def web_markdown(web: dict) -> str:
-    """The web API's latency and load (results/bench/web.json, from `python scripts/web_bench.py`)."""
+    """The web API's latency, fairness and soak (results/bench/web.json, from `python scripts/web_bench.py`)."""
     seq, burst, m = web["sequential"], web["concurrent"], web["machine"]
-    return "\n".join(
-        [
-            "",
-            "## The web API",
-            "",
-            f"Command: `python scripts/web_bench.py` (a `steerable train grid` run with its defaults, served by "
-            f"`steerable serve` in a process of its own; {m['cpus']} CPUs, Python {m['python']}). The request "
-            f"steers one scenario of 3 sub-goals on the 20 x 20 grid ({web['steps_per_request']} steps); every "
-            "answer is checked against the first. The server steers one request at a time (side by side, its "
-            "threads only contend for Python's lock), so a burst queues: its p50 is the queue's.",
-            "",
-            "| measurement | value |",
-            "|---|---|",
-            f"| `POST /api/steer`, one request at a time ({seq['requests']}) | p50 {seq['p50_ms']:.1f} ms, "
-            f"p99 {seq['p99_ms']:.1f} ms |",
-            f"| {burst['requests']} requests at once | {burst['answered_correctly']} of {burst['requests']} "
-            f"answered correctly in {burst['wall_seconds']:.2f} s; p50 {burst['p50_ms']:.0f} ms, "
-            f"p99 {burst['p99_ms']:.0f} ms |",
-            "",
-        ]
-    )
+    lines = [
+        "",
+        "## The web API",
+        "",
+        f"Command: `python scripts/web_bench.py --soak` (a `steerable train grid` run with its defaults, served by "
+        f"`steerable serve` in a process of its own with its default workers, one a core; {m['cpus']} CPUs, "
+        f"Python {m['python']}; the clients run on the same machine). A one-scenario request steers 3 sub-goals on "
+        f"the 20 x 20 grid ({web['steps_per_request']} steps); every such answer is checked against the first.",
+        "",
+        "| measurement | value |",
+        "|---|---|",
+        f"| `POST /api/steer`, one request at a time ({seq['requests']}) | p50 {seq['p50_ms']:.1f} ms, "
+        f"p99 {seq['p99_ms']:.1f} ms |",
+        f"| {burst['requests']} one-scenario requests at once | {burst['answered_correctly']} of "
+        f"{burst['requests']} answered correctly in {burst['wall_seconds']:.2f} s; p50 {burst['p50_ms']:.0f} ms, "
+        f"p99 {burst['p99_ms']:.0f} ms |",
+    ]
+    fair = web.get("fairness")
+    if fair:
+        lines.append(
+            f"| fairness: for {fair['seconds']:.0f} s one client sends {fair['largest_scenarios']}-scenario requests "
+            f"(the limit) back to back ({fair['large_requests']}, {fair['large_mean_seconds']:.2f} s each), another "
+            f"a one-scenario request every 50 ms ({fair['small_requests']}) | the small ones' p50 "
+            f"{fair['small']['p50_ms']:.0f} ms, p99 {fair['small']['p99_ms']:.0f} ms (goal: p99 at most 100 ms); "
+            f"{fair['not_200_or_wrong']} answers not a correct 200 |"
+        )
+    soak = web.get("soak")
+    if soak:
+        requests = sum(soak["requests"].values())
+        grown = soak["resident_mb_at_the_end"] / soak["resident_mb_after_a_minute"] - 1
+        lines.append(
+            f"| soak: {soak['seconds'] / 60:.0f} minutes of mixed requests from 4 clients ({requests:,}: steering "
+            f"1, 5 and 50 scenarios, the run listing and page data) | resident memory of the server and its "
+            f"workers {soak['resident_mb_after_a_minute']:.0f} MB after the first minute, "
+            f"{soak['resident_mb_at_the_end']:.0f} MB at the end ({grown:+.1%}; goal: within 10%); "
+            f"{sum(soak['errors'].values())} answers not a 200 |"
+        )
+    return "\n".join([*lines, ""])
 
 
 def sweep_markdown(sweep: dict) -> str:

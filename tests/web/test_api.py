@@ -4,11 +4,11 @@ import json
 from urllib.parse import quote
 
 import pytest
-from fastapi.testclient import TestClient
 
 from steerable.cli import main
-from steerable.web.app import MAX_BODY, create_app
+from steerable.web.app import MAX_BODY
 from tests.helpers import one_line_error
+from tests.web.serving import client_of
 
 SCENARIO = {
     "order": "given",
@@ -24,7 +24,8 @@ def runs_dir(small_grid_run):
 
 @pytest.fixture(scope="module")
 def client(runs_dir):
-    return TestClient(create_app(runs_dir), raise_server_exceptions=False)
+    with client_of(runs_dir) as client:
+        yield client
 
 
 def test_runs_and_a_run(client):
@@ -36,15 +37,12 @@ def test_runs_and_a_run(client):
     assert info["start"] == [19, 19] and info["target"] == [0, 0]
 
 
-def test_one_run_served_alone(runs_dir):
-    alone = TestClient(create_app(runs_dir / "small"))
-    assert [r["id"] for r in alone.get("/api/runs").json()] == ["small"]  # named by its folder
-    assert alone.get("/api/runs/small").json()["width"] == 20
-    body = {"run": "small", "scenarios": SCENARIO}
-    assert (
-        alone.post("/api/steer", json=body).json()
-        == TestClient(create_app(runs_dir)).post("/api/steer", json=body).json()
-    )
+def test_one_run_served_alone(runs_dir, client):
+    with client_of(runs_dir / "small") as alone:
+        assert [r["id"] for r in alone.get("/api/runs").json()] == ["small"]  # named by its folder
+        assert alone.get("/api/runs/small").json()["width"] == 20
+        body = {"run": "small", "scenarios": SCENARIO}
+        assert alone.post("/api/steer", json=body).json() == client.post("/api/steer", json=body).json()
 
 
 @pytest.mark.parametrize("controller", ["subgoal", "policy"])

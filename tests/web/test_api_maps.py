@@ -2,13 +2,12 @@
 (the same answer as `steerable evaluate` on that file), generates maps, and refuses bad ones in one line."""
 
 import pytest
-from fastapi.testclient import TestClient
 
 from steerable.envs.generate import generate_map
 from steerable.experiments.steering import steer_scenarios
 from steerable.training.run_kinds import open_run
-from steerable.web.app import create_app
 from tests.helpers import one_line_error
+from tests.web.serving import client_of
 
 MAZE = generate_map("maze", 17, 13, 8)
 FILE = {
@@ -22,7 +21,8 @@ FILE = {
 @pytest.fixture(scope="module")
 def served(small_maps_run):
     root = small_maps_run.parent
-    return root, TestClient(create_app(root), raise_server_exceptions=False)
+    with client_of(root) as client:
+        yield root, client
 
 
 def test_a_maps_run_lists_and_opens_with_a_map_to_start_from(served):

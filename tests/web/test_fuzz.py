@@ -4,12 +4,11 @@ API (2xx or 4xx), from the one parser both use."""
 import json
 
 import pytest
-from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from steerable.cli import main
-from steerable.web.app import create_app
+from tests.web.serving import client_of
 
 junk = st.one_of(
     st.none(), st.booleans(), st.integers(-3, 30), st.text(max_size=4), st.floats(allow_nan=False, allow_infinity=False)
@@ -40,7 +39,8 @@ FUZZ = settings(
 
 @pytest.fixture(scope="module")
 def client(small_grid_run):
-    return TestClient(create_app(small_grid_run.parent), raise_server_exceptions=False)
+    with client_of(small_grid_run.parent) as client:
+        yield client
 
 
 @FUZZ

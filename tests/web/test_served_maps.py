@@ -7,13 +7,11 @@ import shutil
 
 import numpy as np
 import pytest
-from fastapi.testclient import TestClient
 
 from steerable.experiments.steering import steer_scenarios
 from steerable.training.run_kinds import open_run
-from steerable.web.app import create_app
 from tests.helpers import one_line_error
-from tests.web.serving import CHROMIUM_FLAGS, serving
+from tests.web.serving import CHROMIUM_FLAGS, client_of, serving
 
 SIDE = 96  # past 64 x 64: the page draws it as an image, a pixel a cell
 
@@ -40,7 +38,8 @@ def maps_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def served(small_maps_run, maps_dir):
     root = small_maps_run.parent
-    return root, TestClient(create_app(root, maps_dir), raise_server_exceptions=False)
+    with client_of(root, maps_dir) as client:
+        yield root, client
 
 
 START, TARGET = [5, 90], [90, 5]
@@ -94,10 +93,10 @@ def test_a_bad_map_name_is_one_line(served, body, status, words):
 
 
 def test_without_maps_the_listing_is_empty_and_a_name_is_refused(small_maps_run):
-    client = TestClient(create_app(small_maps_run.parent), raise_server_exceptions=False)
-    assert client.get("/api/maps").json() == []
-    answer = client.get("/api/maps/blocks")
-    assert "serve with --maps DIR" in one_line_error(answer, 404)
+    with client_of(small_maps_run.parent) as client:
+        assert client.get("/api/maps").json() == []
+        answer = client.get("/api/maps/blocks")
+        assert "serve with --maps DIR" in one_line_error(answer, 404)
 
 
 def test_serve_refuses_a_missing_maps_folder(small_maps_run, tmp_path, capsys):

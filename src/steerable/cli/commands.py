@@ -5,6 +5,7 @@ writes. Parsing is `steerable.cli` alone.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 from collections.abc import Callable
@@ -409,13 +410,25 @@ def serve_command(args: argparse.Namespace) -> int:
     import torch
     import uvicorn
 
-    from steerable.web.app import create_app
+    from steerable.web.app import LOOPBACK, create_app
 
     if args.port > 65535:
         raise InputError(f"--port must be at most 65535, got {args.port}")
+    token = args.token if args.token is not None else os.environ.get("STEERABLE_TOKEN") or None
+    if args.host not in LOOPBACK and not token:
+        raise InputError(
+            f"--host {args.host} lets other machines in: give --token TOKEN (or set STEERABLE_TOKEN) so that every "
+            "API call must carry it"
+        )
     torch.set_num_threads(1)  # the networks are small: one thread per request is fastest
-    app = create_app(args.runs, args.maps)
+    app = create_app(args.runs, args.maps, workers=args.workers, token=token)
     served = f"{args.runs} and the maps in {args.maps}" if args.maps else f"{args.runs}"
-    print(f"steerable: serving {served} at http://{args.host}:{args.port}/ (Ctrl-C stops)", flush=True)
-    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")
+    workers = args.workers or os.cpu_count() or 1
+    print(
+        f"steerable: serving {served} at http://{args.host}:{args.port}/ with {workers} steering worker(s)"
+        + (", token required" if token else "")
+        + " (Ctrl-C stops)",
+        flush=True,
+    )
+    uvicorn.run(app, host=args.host, port=args.port, log_level="warning")  # SIGTERM: drains, then exits
     return EXIT_OK

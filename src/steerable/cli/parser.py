@@ -219,6 +219,18 @@ def add_serve_parser(sub: Subparsers) -> None:
         metavar="DIR",
         help="a folder of maps (Moving AI .map, or ASCII rows in .txt) the page lists by name, for a train-maps run",
     )
+    sv.add_argument(
+        "--workers",
+        type=_int_at_least(1),
+        metavar="N",
+        help="worker processes that steer (default: one a core); each keeps its runs and maps loaded",
+    )
+    sv.add_argument(
+        "--token",
+        metavar="TOKEN",
+        help="every API call must carry 'Authorization: Bearer TOKEN' (default: $STEERABLE_TOKEN); needed to bind "
+        "any address but this machine's",
+    )
     sv.set_defaults(handler=commands.serve_command)
 
 

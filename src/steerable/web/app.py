@@ -15,15 +15,23 @@ The API (the page and the tests both use it):
   the same code). With ``map_name`` the scenarios are steered on that map of the folder, which the server reads
   itself: a 1024 x 1024 map never travels in a request body.
 
-Bad input is a 4xx with ``{"error": one line}``, never a 500: a malformed scenario or position off the map
-(400), an unknown run (404, also for any id that resolves outside the served directory), a body over
-`MAX_BODY` bytes (413).
+Steering runs in worker processes (`steerable.web.pool`: a request cut into scenarios, queued round robin),
+within `Limits`. Bad input is a 4xx with ``{"error": one line}``, never a 500: a malformed scenario or position
+off the map (400), no token or a wrong one where the server has one (401), an unknown run (404, also for any id
+that resolves outside the served directory, or a run folder deleted while served), a body over `MAX_BODY`
+bytes or a request over a limit (413), a run that no longer reads or a request over its time budget (422); a
+full queue, or a worker that died on the request, is a 503 with ``Retry-After``.
 """
 
 from __future__ import annotations
 
+import contextlib
+import hmac
 import json
+import os
 import threading
+from collections.abc import AsyncIterator
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -34,98 +42,14 @@ from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from steerable import __version__
-from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
-from steerable.experiments.steering import steer_scenarios
-from steerable.training.run_files import CONFIG_FILE
-from steerable.training.run_kinds import open_run
 from steerable.training.runs import SteerableRun
+from steerable.web.pool import ChunkError, OverBudgetError, QueueFullError, SteerPool, WorkerDiedError
+from steerable.web.served import Maps, Runs, RunUnreadableError
 
 MAX_BODY = 256 * 1024
 """The largest request body accepted (a scenario file of thousands of scenarios fits)."""
-STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name"})
-MAP_SUFFIXES = (".map", ".txt")
-"""The files `Maps` lists: Moving AI maps and our ASCII rows."""
-
-
-class Maps:
-    """The maps of ``steerable serve --maps DIR``, by name (the file's stem); read on first use and kept."""
-
-    def __init__(self, folder: Path | None) -> None:
-        self.folder = folder.resolve() if folder is not None else None
-        if self.folder is not None and not self.folder.is_dir():
-            raise InputError(f"--maps {folder}: no such folder")
-        self._files = (
-            {p.stem: p for p in sorted(self.folder.iterdir()) if p.suffix in MAP_SUFFIXES and p.is_file()}
-            if self.folder is not None
-            else {}
-        )
-        self._read: dict[str, GridMap] = {}
-        self._lock = threading.Lock()
-
-    def names(self) -> list[str]:
-        return sorted(self._files)
-
-    def path_of(self, name: str) -> Path:
-        """The file of a listed name; `LookupError` for any other (nothing a client types reaches elsewhere)."""
-        if name not in self._files:
-            listed = ", ".join(self.names()) or "none: serve with --maps DIR"
-            raise LookupError(f"no map {name!r} here (maps: {listed})")
-        return self._files[name]
-
-    def get(self, name: str) -> GridMap:
-        path = self.path_of(name)
-        with self._lock:
-            if name not in self._read:
-                self._read[name] = GridMap.from_file(path)
-            return self._read[name]
-
-    def listing(self) -> list[dict[str, Any]]:
-        """Each map's name and size, every map read (and kept) by the reader that steering uses, so that a
-        map listed is a map that steers."""
-        out: list[dict[str, Any]] = []
-        for name in self.names():
-            try:
-                grid_map = self.get(name)
-            except InputError as err:  # a broken file is listed with its reason, not hidden
-                out.append({"name": name, "error": str(err)})
-                continue
-            out.append({"name": name, "width": grid_map.width, "height": grid_map.height})
-        return out
-
-
-class Runs:
-    """The runs under ``root`` (itself a run, or a folder of runs), loaded once each and kept."""
-
-    def __init__(self, root: Path) -> None:
-        self.root = root.resolve()
-        if not self.root.is_dir():
-            raise InputError(f"{root}: no such run directory or folder of runs")
-        self._loaded: dict[str, SteerableRun] = {}
-        self._lock = threading.Lock()
-        if not self.ids():
-            raise InputError(f"{root}: holds no run (no {CONFIG_FILE} in it or below it)")
-
-    def ids(self) -> list[str]:
-        """Each run's id: its path relative to ``root``, or the folder's name when ``root`` is the run."""
-        if (self.root / CONFIG_FILE).is_file():
-            return [self.root.name or "run"]
-        found = [p.parent for p in self.root.rglob(CONFIG_FILE) if "tb" not in p.relative_to(self.root).parts]
-        return sorted(p.relative_to(self.root).as_posix() for p in found)
-
-    def path_of(self, run_id: str) -> Path:
-        """The run's folder; `LookupError` for an id that names no run under ``root`` (``..`` included)."""
-        if run_id not in self.ids():  # only ids found under root: nothing a client types reaches elsewhere
-            raise LookupError(f"no run {run_id!r} here (runs: {', '.join(self.ids())})")
-        return self.root if (self.root / CONFIG_FILE).is_file() else (self.root / run_id).resolve()
-
-    def get(self, run_id: str) -> SteerableRun:
-        """The run, loaded on its first request (the folder is searched only then)."""
-        with self._lock:
-            if run_id not in self._loaded:
-                self._loaded[run_id] = open_run(self.path_of(run_id))
-            return self._loaded[run_id]
 
 
 def run_info(run_id: str, run: SteerableRun) -> dict[str, Any]:
@@ -135,6 +59,31 @@ def run_info(run_id: str, run: SteerableRun) -> dict[str, Any]:
 
 def _error(status: int, message: str) -> JSONResponse:
     return JSONResponse({"error": message}, status_code=status)
+
+
+RETRY_AFTER = 1
+"""Seconds a 503 asks a client to wait (``Retry-After``)."""
+
+
+def _busy(message: str) -> JSONResponse:
+    return JSONResponse({"error": message}, status_code=503, headers={"Retry-After": str(RETRY_AFTER)})
+
+
+def require_token(app: FastAPI, token: str) -> None:
+    """Every ``/api/`` call must carry ``Authorization: Bearer TOKEN``: 401 without it or with another."""
+    if not token:
+        raise InputError("--token: give a non-empty token")
+    expected = f"Bearer {token}".encode()
+
+    @app.middleware("http")
+    async def check_token(request: Request, call_next: Any) -> Response:
+        if request.url.path.startswith("/api/"):
+            given = request.headers.get("authorization", "").encode()
+            if not hmac.compare_digest(given, expected):
+                message = "missing or wrong token: this server needs 'Authorization: Bearer TOKEN' on every API call"
+                return JSONResponse({"error": message}, status_code=401, headers={"WWW-Authenticate": "Bearer"})
+        response: Response = await call_next(request)
+        return response
 
 
 async def _json_body(request: Request) -> Any:
@@ -154,49 +103,6 @@ async def _json_body(request: Request) -> Any:
 
 class BodyTooLargeError(Exception):
     """A request body over `MAX_BODY` bytes (answered 413)."""
-
-
-def steer_request(runs: Runs, data: Any, maps: Maps | None = None) -> dict[str, Any]:
-    """The answer to a ``POST /api/steer`` body: `steer_scenarios`'s report as JSON."""
-    if not isinstance(data, dict):
-        raise InputError("request body: a JSON object with 'scenarios' (and 'run', 'controller', 'order')")
-    unknown = sorted(set(data) - STEER_KEYS)
-    if unknown:
-        raise InputError(f"request body: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(STEER_KEYS))})")
-    controller = data.get("controller", "subgoal")  # steer_scenarios checks it, and the order
-    run_id = data.get("run")
-    if run_id is not None and not isinstance(run_id, str):
-        raise InputError("run: a run id from /api/runs, or null for the oracle")
-    order = data.get("order")
-    scenarios = data.get("scenarios")
-    if not isinstance(scenarios, dict):
-        raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
-    map_name = data.get("map_name")
-    map_file = None
-    if map_name is not None:
-        if not isinstance(map_name, str):
-            raise InputError("map_name: a map's name from /api/maps")
-        if "map" in scenarios:
-            raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
-        map_file = (maps or Maps(None)).path_of(map_name)
-    run = runs.get(run_id) if run_id is not None else None
-    if map_file is not None and run is not None and run.kind != "maps":
-        raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
-    stages = None
-    if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers
-        layout = run.layout
-        if isinstance(layout, GridMap):
-            if scenarios.get("env", "grid") == "grid":  # key-door scenarios: the oracle on their own stages
-                scenarios = {**scenarios, "map": list(layout.to_rows(marks=False))}
-        elif layout is not None:
-            stages = layout
-        run = None
-    if controller == "oracle":
-        run = None
-    report = steer_scenarios(
-        scenarios, run=run, controller=controller, order=order, stages=stages, map_file=map_file, label="scenarios"
-    )
-    return report.to_json()
 
 
 def answer_errors_in_one_line(app: FastAPI) -> None:
@@ -223,22 +129,131 @@ def answer_errors_in_one_line(app: FastAPI) -> None:
     async def bad_method(request: Request, err: Exception) -> JSONResponse:
         return _error(405, f"{request.method} is not allowed on {request.url.path}")
 
+    @app.exception_handler(OverLimitError)
+    async def over_limit(request: Request, err: OverLimitError) -> JSONResponse:
+        return _error(413, str(err))
+
+    @app.exception_handler(OverBudgetError)
+    async def over_budget(request: Request, err: OverBudgetError) -> JSONResponse:
+        return _error(422, str(err))
+
+    @app.exception_handler(RunUnreadableError)
+    async def unreadable(request: Request, err: RunUnreadableError) -> JSONResponse:
+        return _error(422, str(err))
+
+    @app.exception_handler(QueueFullError)
+    async def queue_full(request: Request, err: QueueFullError) -> JSONResponse:
+        return _busy(f"the server is busy: {err}; try again in {RETRY_AFTER} s")
+
+    @app.exception_handler(WorkerDiedError)
+    async def worker_died(request: Request, err: WorkerDiedError) -> JSONResponse:
+        return _busy(f"{err}; a new worker has taken its place: try again")
+
+    @app.exception_handler(ChunkError)
+    async def chunk_error(request: Request, err: ChunkError) -> JSONResponse:
+        return _error(err.status, str(err))
+
     @app.exception_handler(Exception)
     async def internal(request: Request, err: Exception) -> JSONResponse:
         return _error(500, f"internal error: {type(err).__name__}")
 
 
-def create_app(root: str | Path, maps_dir: str | Path | None = None) -> FastAPI:
-    """The API and page over the runs in ``root`` (and the maps in ``maps_dir``). Sets torch to one thread: the
-    networks are small, and requests steered side by side in the server's threads otherwise contend for the
-    cores."""
+@dataclass(frozen=True)
+class Limits:
+    """What one steer request may ask (each named in the answer that refuses it)."""
+
+    max_scenarios: int = 200
+    """Scenarios in one request (413 past it)."""
+    max_cells: int = 2048 * 2048
+    """Cells of the map a request steers on, in its body or by ``map_name`` (413 past it)."""
+    time_budget: float = 30.0
+    """Seconds a request may take from its arrival, waiting included (422 past it)."""
+    max_waiting: int = 1024
+    """Requests waiting at once (503 with Retry-After past it)."""
+
+
+def check_limits(data: Any, maps: Maps, limits: Limits) -> None:
+    """Refuse a steer body over `Limits` (`OverLimitError`); what is malformed is the worker's to answer."""
+    if not isinstance(data, dict) or not isinstance(data.get("scenarios"), dict):
+        return
+    listed = data["scenarios"].get("scenarios")
+    if isinstance(listed, list) and len(listed) > limits.max_scenarios:
+        raise OverLimitError(
+            f"{len(listed)} scenarios in one request: the limit is {limits.max_scenarios}; send them in parts"
+        )
+    rows = data["scenarios"].get("map")
+    cells = (
+        len(rows) * max(map(len, rows))
+        if isinstance(rows, list) and rows and all(isinstance(r, str) for r in rows)
+        else 0
+    )
+    name = data.get("map_name")
+    if isinstance(name, str) and name in maps.names():
+        grid_map = maps.get(name)
+        cells = grid_map.width * grid_map.height
+    if cells > limits.max_cells:
+        raise OverLimitError(f"a map of {cells:,} cells: the limit is {limits.max_cells:,} cells a request")
+
+
+class OverLimitError(Exception):
+    """A steer request over one of `Limits` (413)."""
+
+
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+def create_app(
+    root: str | Path,
+    maps_dir: str | Path | None = None,
+    *,
+    workers: int | None = None,
+    token: str | None = None,
+    limits: Limits = Limits(),
+) -> FastAPI:
+    """The API and page over the runs in ``root`` (and the maps in ``maps_dir``). Steering runs in ``workers``
+    worker processes (default: one a core; `steerable.web.pool`), started on the first steer request and
+    stopped with the app. With ``token``, every API call must carry ``Authorization: Bearer TOKEN`` (401
+    otherwise). Sets torch to one thread here too: the runs' pages are read in this process."""
     import torch
 
     torch.set_num_threads(1)
     runs = Runs(Path(root))
     maps = Maps(Path(maps_dir) if maps_dir is not None else None)
-    app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None)
+    pool_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if pool_workers < 1:
+        raise InputError(f"--workers must be 1 or more, got {pool_workers}")
+    pools: list[SteerPool] = []
+    pool_lock = threading.Lock()
+
+    def steer_pool() -> SteerPool:
+        with pool_lock:
+            if not pools:
+                pools.append(
+                    SteerPool(
+                        runs.root,
+                        maps.folder,
+                        workers=pool_workers,
+                        max_waiting=limits.max_waiting,
+                        time_budget=limits.time_budget,
+                    )
+                )
+            return pools[0]
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        await run_in_threadpool(steer_pool().wait_ready)  # the workers up before the first request
+        yield
+        with pool_lock:  # after uvicorn has drained the requests in flight
+            for pool in pools:
+                pool.close()
+            pools.clear()
+
+    app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None, lifespan=lifespan)
+    app.state.steer_pool = steer_pool
+    app.state.limits = limits
     static = resources.files("steerable") / "web" / "static"
+    if token is not None:
+        require_token(app, token)
 
     answer_errors_in_one_line(app)
 
@@ -291,19 +306,11 @@ def create_app(root: str | Path, maps_dir: str | Path | None = None) -> FastAPI:
             raise LookupError(f"no shipped scenario set {name!r} (shipped: {', '.join(shipped_sets())})")
         return Response(shipped_set_text(name), media_type="application/json")
 
-    # Steering is CPU-bound Python: side by side the server's threads only fight for the GIL (200 requests at
-    # once took 12.8 s in all that way, 3.0 s one after another; scripts/web_bench.py)
-    one_at_a_time = threading.Lock()
-
-    def steer_serially(data: Any) -> dict[str, Any]:
-        with one_at_a_time:
-            return steer_request(runs, data, maps)
-
     @app.post("/api/steer")
     async def steer(request: Request) -> dict[str, Any]:
         data = await _json_body(request)
-        result: dict[str, Any] = await run_in_threadpool(steer_serially, data)
-        return result
+        check_limits(data, maps, limits)
+        return await steer_pool().steer(data)
 
     @app.get("/favicon.ico")
     def no_icon() -> Response:

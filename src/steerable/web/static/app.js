@@ -15,13 +15,40 @@ const state = {
 const SMALL_CELLS = 64 * 64;  // up to this many cells a map is drawn cell by cell, with grid lines and heat
 const MAX_CANVAS = 8192;      // the largest side the zoomed canvas may take, in pixels
 
-async function api(path, body) {
-  const response = await fetch(path, body === undefined ? {} : {
-    method: "POST", headers: {"Content-Type": "application/json"}, body: JSON.stringify(body),
+let token = sessionStorage.getItem("steerable-token");  // a server bound beyond this machine asks for one
+
+async function api(path, body, retried = false) {
+  const headers = body === undefined ? {} : {"Content-Type": "application/json"};
+  if (token) headers.Authorization = `Bearer ${token}`;
+  const response = await fetch(path, body === undefined ? {headers} : {
+    method: "POST", headers, body: JSON.stringify(body),
   });
-  const data = await response.json();
-  if (!response.ok) throw new Error(data.error || response.statusText);
+  if (response.status === 401 && !retried) {  // asked once; the answer is kept for this tab
+    const given = window.prompt("This server needs its token (steerable serve --token):");
+    if (given) {
+      token = given;
+      sessionStorage.setItem("steerable-token", given);
+      return api(path, body, true);
+    }
+  }
+  let data = {};
+  try { data = await response.json(); } catch (err) { data = {}; }
+  if (!response.ok) throw new Error(errorMessage(response, data));
   return data;
+}
+
+function errorMessage(response, data) {  // one line a person can act on, for each refusal the server states
+  const why = data.error || response.statusText;
+  switch (response.status) {
+    case 401: return `Not allowed (401): ${why}. Reload the page to give the token again.`;
+    case 413: return `Too large for this server (413): ${why}.`;
+    case 422: return `Not steered (422): ${why}.`;
+    case 503: {
+      const wait = response.headers.get("Retry-After");
+      return `The server is busy (503): ${why}.${wait ? ` Try again in ${wait} s.` : ""}`;
+    }
+    default: return why;
+  }
 }
 
 function showError(message) { $("error").textContent = message || ""; }

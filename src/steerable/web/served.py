@@ -1,0 +1,173 @@
+"""What ``steerable serve`` serves, read the same way in the server and in each of its steering workers
+(`steerable.web.pool`): the runs under a folder and the maps of ``--maps DIR``, each loaded on first use and
+kept, and the report a steer request's body asks for."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+from steerable.envs.maps import GridMap
+from steerable.errors import InputError
+from steerable.experiments.steering import steer_scenarios
+from steerable.training.run_files import CONFIG_FILE
+from steerable.training.run_kinds import open_run
+from steerable.training.runs import SteerableRun
+
+STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name"})
+MAP_SUFFIXES = (".map", ".txt")
+"""The files `Maps` lists: Moving AI maps and our ASCII rows."""
+
+
+class Maps:
+    """The maps of ``steerable serve --maps DIR``, by name (the file's stem); read on first use and kept."""
+
+    def __init__(self, folder: Path | None) -> None:
+        self.folder = folder.resolve() if folder is not None else None
+        if self.folder is not None and not self.folder.is_dir():
+            raise InputError(f"--maps {folder}: no such folder")
+        self._files = (
+            {p.stem: p for p in sorted(self.folder.iterdir()) if p.suffix in MAP_SUFFIXES and p.is_file()}
+            if self.folder is not None
+            else {}
+        )
+        self._read: dict[str, GridMap] = {}
+        self._lock = threading.Lock()
+
+    def names(self) -> list[str]:
+        return sorted(self._files)
+
+    def path_of(self, name: str) -> Path:
+        """The file of a listed name; `LookupError` for any other (nothing a client types reaches elsewhere)."""
+        if name not in self._files:
+            listed = ", ".join(self.names()) or "none: serve with --maps DIR"
+            raise LookupError(f"no map {name!r} here (maps: {listed})")
+        return self._files[name]
+
+    def get(self, name: str) -> GridMap:
+        path = self.path_of(name)
+        with self._lock:
+            if name not in self._read:
+                self._read[name] = GridMap.from_file(path)
+            return self._read[name]
+
+    def listing(self) -> list[dict[str, Any]]:
+        """Each map's name and size, every map read (and kept) by the reader that steering uses, so that a
+        map listed is a map that steers."""
+        out: list[dict[str, Any]] = []
+        for name in self.names():
+            try:
+                grid_map = self.get(name)
+            except InputError as err:  # a broken file is listed with its reason, not hidden
+                out.append({"name": name, "error": str(err)})
+                continue
+            out.append({"name": name, "width": grid_map.width, "height": grid_map.height})
+        return out
+
+
+class Runs:
+    """The runs under ``root`` (itself a run, or a folder of runs), loaded once each and kept."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root.resolve()
+        if not self.root.is_dir():
+            raise InputError(f"{root}: no such run directory or folder of runs")
+        self._loaded: dict[str, SteerableRun] = {}
+        self._stamps: dict[str, tuple[tuple[str, int, int], ...]] = {}
+        self._lock = threading.Lock()
+        if not self.ids():
+            raise InputError(f"{root}: holds no run (no {CONFIG_FILE} in it or below it)")
+
+    def ids(self) -> list[str]:
+        """Each run's id: its path relative to ``root``, or the folder's name when ``root`` is the run."""
+        if (self.root / CONFIG_FILE).is_file():
+            return [self.root.name or "run"]
+        found = [p.parent for p in self.root.rglob(CONFIG_FILE) if "tb" not in p.relative_to(self.root).parts]
+        return sorted(p.relative_to(self.root).as_posix() for p in found)
+
+    def path_of(self, run_id: str) -> Path:
+        """The run's folder; `LookupError` for an id that names no run under ``root`` (``..`` included)."""
+        if run_id not in self.ids():  # only ids found under root: nothing a client types reaches elsewhere
+            raise LookupError(f"no run {run_id!r} here (runs: {', '.join(self.ids())})")
+        return self.root if (self.root / CONFIG_FILE).is_file() else (self.root / run_id).resolve()
+
+    def get(self, run_id: str) -> SteerableRun:
+        """The run, loaded on its first request (the folder is searched only then) and kept while its files
+        stay as they were: a run folder deleted while served is a `LookupError` (404), one changed is read
+        again, and one that no longer reads is a `RunUnreadableError` (422)."""
+        with self._lock:
+            path = self.path_of(run_id)
+            stamp = _files_stamp(path)
+            if stamp is None:
+                self._loaded.pop(run_id, None)
+                raise LookupError(f"run {run_id!r} is gone from the served folder")
+            if run_id not in self._loaded or self._stamps.get(run_id) != stamp:
+                self._loaded.pop(run_id, None)
+                try:
+                    self._loaded[run_id] = open_run(path)
+                except InputError as err:
+                    raise RunUnreadableError(f"run {run_id!r} cannot be read now: {err}") from None
+                self._stamps[run_id] = stamp
+            return self._loaded[run_id]
+
+
+class RunUnreadableError(Exception):
+    """A served run whose files no longer read (changed or corrupted while served): answered 422."""
+
+
+def _files_stamp(folder: Path) -> tuple[tuple[str, int, int], ...] | None:
+    """Each file's name, modification time and size in ``folder`` (None: the folder or its config is gone)."""
+    try:
+        if not (folder / CONFIG_FILE).is_file():
+            return None
+        return tuple(sorted((p.name, p.stat().st_mtime_ns, p.stat().st_size) for p in folder.iterdir() if p.is_file()))
+    except OSError:
+        return None
+
+
+def steer_request(runs: Runs, data: Any, maps: Maps | None = None) -> dict[str, Any]:
+    """The answer to a ``POST /api/steer`` body: `steer_scenarios`'s report as JSON."""
+    return dict(steer_report(runs, data, maps).to_json())
+
+
+def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
+    """`steer_scenarios`'s `EvalReport` for a ``POST /api/steer`` body (what a worker steers)."""
+    if not isinstance(data, dict):
+        raise InputError("request body: a JSON object with 'scenarios' (and 'run', 'controller', 'order')")
+    unknown = sorted(set(data) - STEER_KEYS)
+    if unknown:
+        raise InputError(f"request body: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(STEER_KEYS))})")
+    controller = data.get("controller", "subgoal")  # steer_scenarios checks it, and the order
+    run_id = data.get("run")
+    if run_id is not None and not isinstance(run_id, str):
+        raise InputError("run: a run id from /api/runs, or null for the oracle")
+    order = data.get("order")
+    scenarios = data.get("scenarios")
+    if not isinstance(scenarios, dict):
+        raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
+    map_name = data.get("map_name")
+    map_file = None
+    if map_name is not None:
+        if not isinstance(map_name, str):
+            raise InputError("map_name: a map's name from /api/maps")
+        if "map" in scenarios:
+            raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
+        map_file = (maps or Maps(None)).path_of(map_name)
+    run = runs.get(run_id) if run_id is not None else None
+    if map_file is not None and run is not None and run.kind != "maps":
+        raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
+    stages = None
+    if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers
+        layout = run.layout
+        if isinstance(layout, GridMap):
+            if scenarios.get("env", "grid") == "grid":  # key-door scenarios: the oracle on their own stages
+                scenarios = {**scenarios, "map": list(layout.to_rows(marks=False))}
+        elif layout is not None:
+            stages = layout
+        run = None
+    if controller == "oracle":
+        run = None
+    return steer_scenarios(
+        scenarios, run=run, controller=controller, order=order, stages=stages, map_file=map_file, label="scenarios"
+    )
