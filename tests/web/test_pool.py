@@ -12,8 +12,10 @@ import sys
 import threading
 import time
 from collections import deque
+from pathlib import Path
 
 import httpx
+import numpy as np
 import pytest
 
 from steerable.evaluation.scenarios import shipped_set_text
@@ -269,3 +271,29 @@ def test_the_page_names_each_refusal(small_grid_run, tmp_path):
                 assert "Try again in 1 s" in text
         assert len(asked) == 1  # asked once
         context.close()
+
+
+def test_a_run_that_explored_with_memory_is_served_with_its_belief_first(tmp_path, cli):
+    """The page offers what a run steers with (`controllers`, its default first): a run that explored with
+    memory steers by its belief, through the API as through the CLI."""
+    from steerable.envs.generate import generate_map
+
+    grid_map = generate_map("maze", 16, 16, 3)
+    rows = ["".join("@" if wall else "." for wall in row) for row in grid_map.wall_mask]
+    (tmp_path / "m.map").write_text("type octile\nheight 16\nwidth 16\nmap\n" + "\n".join(rows) + "\n")
+    config = Path(__file__).resolve().parents[2] / "configs" / "places.json"
+    run = tmp_path / "runs" / "walked"
+    code, _, err = cli("train", "grid", "--map", tmp_path / "m.map", "--start", "0,0", "--config", config, "--out", run)
+    assert code == 0, err
+    with client_of(tmp_path / "runs") as client:
+        assert client.get("/api/runs/walked").json()["controllers"] == ["belief", "subgoal", "policy"]
+        target = [int(v) for v in reversed(np.argwhere(~grid_map.wall_mask)[-1])]
+        body = {
+            "run": "walked",
+            "controller": "belief",
+            "scenarios": {"scenarios": [{**ONE, "start": [0, 0], "subgoals": [], "target": target}]},
+        }
+        answer = client.post("/api/steer", json=body)
+        assert answer.status_code == 200
+        row = answer.json()["scenarios"][0]
+        assert row["success"] and row["optimal_ratio"] == 1.0

@@ -132,6 +132,7 @@ class MapsRun:
             "visits": zeros,
             "visits_subgoal": zeros,
             "reaches_target": False,
+            "controllers": list(self.controllers),
             "map": grid_map.to_rows(),
             "start": None,
             "target": None,

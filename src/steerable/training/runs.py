@@ -221,6 +221,7 @@ class Run:
             "visits": self.visits_all.tolist(),
             "visits_subgoal": self.visits_subgoal.tolist(),
             "reaches_target": bool(self.summary.get("policy_reaches_target", False)),
+            "controllers": list(self.controllers),
         }
         if self.config.task == "keydoor":
             info["stages"] = [

@@ -483,8 +483,9 @@ async function pickRun(id) {
   const anyMap = state.info.task === "maps";
   $("map-tools").hidden = $("wall-mode").hidden = !anyMap;
   $("real-maps").hidden = !anyMap || !state.maps.length;
-  document.querySelector("#controller option[value=policy]").hidden = anyMap;
-  if (anyMap && $("controller").value === "policy") $("controller").value = "subgoal";
+  const offered = state.info.controllers || ["subgoal", "policy"];  // the run's own, its default first
+  for (const option of $("controller").options) option.hidden = option.value !== "oracle" && !offered.includes(option.value);
+  if ($("controller").selectedOptions[0].hidden || offered[0] === "belief") $("controller").value = offered[0];
   if (!anyMap && document.querySelector("input[name=mode]:checked").value === "wall") {
     document.querySelector("input[name=mode][value=start]").checked = true;
   }
