@@ -66,16 +66,14 @@ def explore_with_memory(grid_map, start):
 
 
 def measure(map_path: Path, run, count: int, share: float) -> dict:
-    import torch
 
     from steerable.agent.belief import Belief
     from steerable.envs.distances import regions
     from steerable.envs.maps import GridMap
     from steerable.evaluation.controllers import MapController
     from steerable.evaluation.scenarios import ScenarioSet
-    from steerable.experiments.places import scenarios_in
+    from steerable.experiments.places import model_equals_belief, scenarios_in
     from steerable.experiments.places import steer_summary as steer
-    from steerable.subgoals.maps_net import true_moves
     from steerable.training.maps_run import default_budget
 
     grid_map = GridMap.from_file(map_path)
@@ -102,13 +100,11 @@ def measure(map_path: Path, run, count: int, share: float) -> dict:
     }
     for label, (steps, belief) in walks.items():
         believed, visited = belief.grid_map(), belief.visited
-        # what the learned part says on the belief, against the belief's own moves
-        expected = true_moves(torch.from_numpy(np.array(believed.wall_mask))[None])[0].numpy()
         row: dict = {
             "steps": int(steps),
             "visited": float(visited[in_region].mean()),
             "walls_sensed": int(belief.sensed_walls.sum()),
-            "model_equals_belief": bool(np.array_equal(run.move_table.believed(believed.wall_mask), expected)),
+            "model_equals_belief": model_equals_belief(run, belief),  # the learned part against the belief's moves
         }
         explored = scenarios_in(
             grid_map, belief.explored_map(), count, seed=1000, keep=lambda c, v=visited: bool(v[c[1], c[0]])

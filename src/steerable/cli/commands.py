@@ -423,9 +423,8 @@ def serve_command(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)  # the networks are small: one thread per request is fastest
     app = create_app(args.runs, args.maps, workers=args.workers, token=token)
     served = f"{args.runs} and the maps in {args.maps}" if args.maps else f"{args.runs}"
-    workers = args.workers or os.cpu_count() or 1
     print(
-        f"steerable: serving {served} at http://{args.host}:{args.port}/ with {workers} steering worker(s)"
+        f"steerable: serving {served} at http://{args.host}:{args.port}/ with {app.state.workers} steering worker(s)"
         + (", token required" if token else "")
         + " (Ctrl-C stops)",
         flush=True,

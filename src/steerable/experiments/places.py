@@ -194,13 +194,10 @@ def known_route_summary(run: Any, belief: Belief, scenario_set: ScenarioSet) -> 
 
 def model_equals_belief(run: Any, belief: Belief) -> bool:
     """Whether ``run``'s move model, over ``belief``'s map, says exactly the moves the belief's walls do."""
-    import torch
-
-    from steerable.subgoals.maps_net import true_moves
+    from steerable.subgoals.move_table import MoveTable
 
     believed = belief.grid_map().wall_mask
-    expected = true_moves(torch.from_numpy(np.array(believed))[None], run.config.moves)[0].numpy()
-    return bool(np.array_equal(run.move_table.believed(believed), expected))
+    return bool(np.array_equal(run.move_table.believed(believed), MoveTable.rule(run.config.moves).believed(believed)))
 
 
 def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: int) -> Any:
@@ -291,15 +288,22 @@ def measure_place(
         f"known-map route {h['known_map_route']['success']:.0%}"
     )
     if budget.variants and name == VARIANT_MAP and seed == 0:
-        entry["variants"] = paper_variants(grid_map, start, seed, paper_steps, anywhere, log)
+        entry["variants"] = paper_variants(grid_map, start, in_region, seed, paper_steps, anywhere, log)
     return entry
 
 
 def paper_variants(
-    grid_map: GridMap, start: Pos, seed: int, paper_steps: int, scenario_set: ScenarioSet, log: Callable[[str], None]
+    grid_map: GridMap,
+    start: Pos,
+    in_region: np.ndarray,
+    seed: int,
+    paper_steps: int,
+    scenario_set: ScenarioSet,
+    log: Callable[[str], None],
 ) -> dict[str, Any]:
     """The paper's sub-goal network (SIL on bidirectionally edited walks) steered on ``scenario_set``: learned
-    from the paper's own agent (ASIL + RND, ``paper_steps`` env steps) and from our memory's walks."""
+    from the paper's own agent (ASIL + RND, ``paper_steps`` env steps) and from our memory's walks; visited
+    shares are of the start's region ``in_region``."""
     from steerable.evaluation.network_controllers import SubgoalController
     from steerable.training.loop import train
 
@@ -316,8 +320,6 @@ def paper_variants(
             result = train(config, place_task(grid_map, start))
         else:
             result = paper_agent(grid_map, start, config, paper_steps)
-        labels, sizes = regions(grid_map)
-        in_region = labels == int(np.argmax(sizes))
         row = steer_summary(SubgoalController(result.nets.subgoal, grid_map), scenario_set)
         visited = result.visits_all > 0 if result.first_visit is None else result.first_visit >= 0
         row["visited"] = float(visited.reshape(grid_map.height, grid_map.width)[in_region].mean())

@@ -211,9 +211,10 @@ def create_app(
     limits: Limits = Limits(),
 ) -> FastAPI:
     """The API and page over the runs in ``root`` (and the maps in ``maps_dir``). Steering runs in ``workers``
-    worker processes (default: one a core; `steerable.web.pool`), started on the first steer request and
-    stopped with the app. With ``token``, every API call must carry ``Authorization: Bearer TOKEN`` (401
-    otherwise). Sets torch to one thread here too: the runs' pages are read in this process."""
+    worker processes (default: one a core; `steerable.web.pool`, ``app.state.workers``), started with the app
+    (or on the first steer request, where the app is not started) and stopped with it. With ``token``, every
+    API call must carry ``Authorization: Bearer TOKEN`` (401 otherwise). Sets torch to one thread here too:
+    the runs' pages are read in this process."""
     import torch
 
     torch.set_num_threads(1)
@@ -250,6 +251,7 @@ def create_app(
 
     app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None, lifespan=lifespan)
     app.state.steer_pool = steer_pool
+    app.state.workers = pool_workers
     app.state.limits = limits
     static = resources.files("steerable") / "web" / "static"
     if token is not None:
