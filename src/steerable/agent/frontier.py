@@ -51,8 +51,14 @@ class Exploration(NamedTuple):
 
     def coverage(self, steps: np.ndarray, reachable: int) -> np.ndarray:
         """The share of ``reachable`` cells visited after each number of ``steps``."""
-        times = np.sort(self.first_visit[self.first_visit >= 0])
-        return np.searchsorted(times, np.asarray(steps), side="right") / reachable
+        return coverage_of(self.first_visit, steps, reachable)
+
+
+def coverage_of(first_visit: np.ndarray, steps: np.ndarray, reachable: int) -> np.ndarray:
+    """The share of ``reachable`` cells visited after each number of ``steps``, from each cell's first-visit
+    step (-1 never): a frontier exploration's, or a training run's (`TrainResult.first_visit`)."""
+    times = np.sort(first_visit[first_visit >= 0])
+    return np.searchsorted(times, np.asarray(steps), side="right") / reachable
 
 
 @numba.njit(cache=True)

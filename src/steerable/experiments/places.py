@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from steerable.agent.belief import Belief
-from steerable.agent.frontier import frontier_explore
+from steerable.agent.frontier import coverage_of, frontier_explore
 from steerable.config import MapsConfig, TrainConfig
 from steerable.envs.distances import regions
 from steerable.envs.maps import GridMap, Pos
@@ -128,9 +128,8 @@ def coverage_curve(metrics: Sequence[dict[str, float]]) -> dict[str, list[float]
 def first_visit_curve(first_visit: np.ndarray, reachable: int, points: int = 200) -> dict[str, list[float]]:
     """Coverage against steps from each cell's first-visit step (-1 never), at ``points`` steps up to the last
     first visit."""
-    times = np.sort(first_visit[first_visit >= 0])
-    steps = np.unique(np.linspace(0, int(times[-1]), points).astype(np.int64))
-    return {"steps": steps.tolist(), "coverage": (np.searchsorted(times, steps, side="right") / reachable).tolist()}
+    steps = np.unique(np.linspace(0, int(first_visit.max()), points).astype(np.int64))
+    return {"steps": steps.tolist(), "coverage": coverage_of(first_visit, steps, reachable).tolist()}
 
 
 def steps_to(curve: dict[str, list[float]], share: float) -> int | None:
