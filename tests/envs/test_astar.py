@@ -212,9 +212,13 @@ def test_workspace_is_reused_across_map_sizes_and_stamp_resets():
     assert shortest_path(small, (0, 0), (2, 2), moves=8).cost == 4.0  # every diagonal would cut the middle
     assert shortest_path(big, start, goal, moves=8).cost == first.cost
     work = astar._workspace(big.size)
-    work.next_base = 2**62 + 1  # the next search clears the stamps and starts over
+    work.next_base8 = 2**31 - 3  # the next search clears its int32 stamps and starts over
     again = shortest_path(big, start, goal, moves=8)
     assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
+    assert work.next_base8 == 3
+    field = distance_field(big, goal, moves=8)
+    work.next_base = 2**62 + 1  # Dijkstra's int64 stamps start over the same way
+    np.testing.assert_array_equal(distance_field(big, goal, moves=8), field)
     assert work.next_base == 1 + work.capacity + 2
 
 

@@ -9,14 +9,17 @@ The search loops are compiled with numba (``cache=True``: the first call in a fr
 for about two seconds and writes the machine code to numba's cache; later processes load it in about 0.15 s;
 ``nogil``, so threads search at once, each in its own workspace). Heuristics: Manhattan for 4 moves, octile
 for 8; both are admissible and consistent, so f never falls along a search and a cell's cost is final when it
-is expanded. The open list is therefore a list of stacks, one per value of f, taken in order (`_astar4`: with
-4 moves f takes the values h(start) + 2k), or one per unit of f with the band being expanded split by exact
-f (`_astar8`). Within one f the cell added last comes first, which on open ground keeps the search on one
-path: 286 cells expanded for a 286-cell path across an empty 300 x 200 map. A cell whose cost improves is
-pushed again and its old entry skipped when it comes up, so nothing is unlinked or sifted; and with 8 moves
-a new neighbour whose f equals its cell's is expanded next without the list (it is a least one). On 1024 x
-1024 mazes this measured 7 x (4 moves) and 3 x (8) faster than the binary heap with decrease-key it
-replaced, over the same cells (BENCHMARKS.md).
+is expanded. The open list is therefore a list of stacks taken in order: one per value of f (`_astar4`: with
+4 moves f takes the values h(start) + 2k), or one per 1/16 of f on a ring of 64 (an open cell's f lies within
+2 sqrt 2 of the one being expanded) with the band being expanded split by exact f (`_astar8`). Within one f
+the cell added last comes first, which on open ground keeps the search on one path: 286 cells expanded for a
+286-cell path across an empty 300 x 200 map. A cell whose cost improves is pushed again and its old entry
+skipped when it comes up, so nothing is unlinked or sifted; and with 8 moves a new neighbour whose f equals
+its cell's is expanded next without the list (it is a least one). On 1024 x 1024 mazes this measured 7 x (4
+moves) and 3 x (8) faster than the binary heap with decrease-key it replaced, over the same cells; and the
+8-move search's ring of sixteenths, its int32 stamps apart from its counts, and its moves read as one byte a
+cell measured 1.45 to 1.7 x faster again than the stacks per unit of f and int64 (stamp, counts) rows before
+them, on the four 1024 x 1024 maps of `scripts/evaluate_bench.py` (BENCHMARKS.md).
 
 A cost is kept as whole counts of straight and diagonal moves and read as ``straight + sqrt 2 * diagonal``
 in float64, so that equal costs are equal floats whatever order their moves were added in (float sums of
@@ -28,17 +31,17 @@ between queries, sized for the largest map it has searched, so that a query neit
 (first touches of fresh pages cost a fault each: about half a query's time on a 1491 x 656 map):
 
 - the cell's state: with 4 moves an int32 search stamp (open, closed, or not reached in this search) and
-  int32 g (8 bytes); with 8, an int64 stamp and int64 move counts (16 bytes);
-- the open list: an int32 stack top per value (or unit) of f, twice the cells at most (8 bytes), and a row
-  per push (8 bytes with 4 moves, 24 with 8; about one a cell reached), grown by doubling from 65,536 rows
-  (so up to twice what a search needs);
-- Dijkstra's heap (`distance_field` only): float64 f, g and cell (24 bytes);
+  int32 g (8 bytes); with 8, an int32 stamp and int64 move counts (12 bytes);
+- the open list: with 4 moves an int32 stack top per value of f, twice the cells at most (8 bytes); with 8,
+  a ring of 64; and a row per push (8 bytes with 4 moves, 24 with 8; about one a cell reached), grown by
+  doubling from 65,536 rows (so up to twice what a search needs);
 - the caller's ``passable`` (1 byte; copied only if it is not a C-ordered bool array), or the move model,
   packed one byte a cell (`pack_moves`).
 
-That is about 49 bytes a cell for A* with 8 moves and 25 with 4 (up to 73 and 33 with the rows doubled),
-206 MB for 2048 x 2048 at 8 moves, of which a query writes only what it reaches (the workspace keeps what its
-queries touched); `distance_field` adds its heap and its float64 answer (32 bytes a cell).
+That is about 37 bytes a cell for A* with 8 moves and 25 with 4 (up to 61 and 33 with the rows doubled),
+155 MB for 2048 x 2048 at 8 moves, of which a query writes only what it reaches (the workspace keeps what its
+queries touched). `distance_field` (Dijkstra) keeps its own: an int64 stamp and counts, and a binary heap of
+float64 f, g and cell (40 bytes a cell), and returns a float64 answer (8 bytes).
 """
 
 from __future__ import annotations
@@ -189,6 +192,17 @@ def _band_insert(
     return hi + 1
 
 
+_RING = 64
+"""The 8-move search's ring of waiting stacks: one per 1/`_STEPS_PER_UNIT` of f. Every cell waiting has f below
+the band's f + 2 sqrt 2 (a move adds at most sqrt 2 to g, and, h being consistent, at most as much to h), so
+its stack lies fewer than 2 sqrt 2 * 16 + 1 < 47 stacks past the band's, and 64 of them wrap around safely."""
+_STEPS_PER_UNIT = 16.0
+
+# The moves (bits of a packed cell) that leave the map from a cell in its left column, right column, top row
+# and bottom row (`MOVES_8`: up, down, left, right, up-left, up-right, down-left, down-right).
+_OFF_LEFT, _OFF_RIGHT, _OFF_TOP, _OFF_BOTTOM = 0b01010100, 0b10101000, 0b00110001, 0b11000010
+
+
 @numba.njit(cache=True, nogil=True)
 def _astar8(
     free: np.ndarray,
@@ -197,9 +211,10 @@ def _astar8(
     height: int,
     start: int,
     goal: int,
-    table: np.ndarray,
+    stamps: np.ndarray,
+    counts: np.ndarray,
     base: int,
-    heads: np.ndarray,
+    ring: np.ndarray,
     entries: np.ndarray,
     band_f: np.ndarray,
     band_top: np.ndarray,
@@ -209,27 +224,33 @@ def _astar8(
     (N, 2) of [x, y], expanded).
 
     The open list has two levels of stacks. f only grows (h is consistent), so open cells wait on one stack per
-    unit of f above the start's (``heads[k]``: the top of a chain of ``entries`` rows, each a cell, the next
-    row and the cell's counts then), and only the band being expanded is ordered: one stack per exact f in it,
-    their f ascending in ``band_f[lo:hi]`` (tops in ``band_top``). Within one f the cell added last comes first.
-    A cell whose g improves is pushed again and its old row skipped (stale: the cell closed, or its counts
-    changed), so nothing is ever unlinked. ``table[c]`` is (stamp, counts): below ``base`` not reached, ``base``
-    closed, ``base + 1`` open. ``expanded`` is `_FULL` if ``entries`` or ``band_f`` ran out, `_NO_HEADS` if
-    ``heads`` did."""
+    1/16 of f above the start's (a ring of `_RING` tops, ``ring[k % _RING]``, each the top of a chain of
+    ``entries`` rows: a cell, the next row, the cell's counts then), and only the band being expanded is
+    ordered: one stack per exact f in it, their f ascending in ``band_f[lo:hi]`` (tops in ``band_top``). Within
+    one f the cell added last comes first. A cell whose g improves is pushed again and its old row skipped
+    (stale: the cell closed, or its counts changed), so nothing is ever unlinked. ``stamps[c]`` (int32) below
+    ``base`` is a cell not reached in this search, ``base`` closed, ``base + 1`` open; ``counts[c]`` its packed
+    move counts. A cell's open moves are read as a byte, off the model or off ``free`` by the corner rule, and
+    only a cell on the map's edge checks its moves against the edge. ``expanded`` is `_FULL` if ``entries`` or
+    ``band_f`` ran out."""
     goal_x, goal_y = goal % width, goal // width
+    offsets = np.empty(8, dtype=np.int64)
+    for move in range(8):
+        offsets[move] = _MOVE_DY[move] * width + _MOVE_DX[move]
     f_start = _f_cost(0, start % width, start // width, goal_x, goal_y, True)
-    table[start, _STAMP] = base + 1
-    table[start, _COUNTS] = 0
+    stamps[start] = base + 1
+    counts[start] = 0
+    ring[:] = -1
     entries[0, 0] = start
     entries[0, 2] = 0
     lo, hi = 0, _band_insert(f_start, 0, entries, band_f, band_top, 0, 0)
     num_entries = 1
-    used = 1  # stacks 0 .. used - 1 exist
-    heads[0] = -1
-    level = 0
+    waiting = 0  # rows on the ring
+    level = 0  # the band's stack: f - f_start in [level / 16, (level + 1) / 16)
     expanded = 0
     found = False
     bypass = -1  # a cell to expand next without the open list
+    model = open_moves.shape[0] > 0
     while True:
         if bypass >= 0:
             cell, bypass = bypass, -1
@@ -239,93 +260,101 @@ def _astar8(
             if band_top[lo] < 0:
                 lo += 1
             cell = entries[row, 0]
-            if table[cell, _STAMP] == base or table[cell, _COUNTS] != entries[row, 2]:
+            if stamps[cell] == base or counts[cell] != entries[row, 2]:
                 continue  # stale
-        else:  # the band is done: the next unit of f that holds cells becomes the band
-            level += 1
-            while level < used and heads[level] < 0:
-                level += 1
-            if level >= used:
+        else:  # the band is done: the next stack on the ring that holds rows becomes the band
+            if waiting == 0:
                 break
-            row = heads[level]
+            level += 1
+            while ring[level % _RING] < 0:
+                level += 1
+            row = ring[level % _RING]
+            ring[level % _RING] = -1
             lo = hi = 0
             while row >= 0:
-                cell, counts, after = entries[row, 0], entries[row, 2], entries[row, 1]
-                if table[cell, _STAMP] != base and table[cell, _COUNTS] == counts:
+                waiting -= 1
+                cell, c, after = entries[row, 0], entries[row, 2], entries[row, 1]
+                if stamps[cell] != base and counts[cell] == c:
                     y = cell // width
-                    f = _f_cost(counts, cell - y * width, y, goal_x, goal_y, True)
+                    f = _f_cost(c, cell - y * width, y, goal_x, goal_y, True)
                     hi = _band_insert(f, row, entries, band_f, band_top, lo, hi)
                     if hi < 0:
                         return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
                 row = after
             continue
-        table[cell, _STAMP] = base
+        stamps[cell] = base
         expanded += 1
         if cell == goal:
             found = True
             break
         y = cell // width
         x = cell - y * width
-        here = table[cell, _COUNTS]
+        if model:
+            bits = np.int64(open_moves[cell])
+            if x == 0:
+                bits &= ~_OFF_LEFT
+            elif x == width - 1:
+                bits &= ~_OFF_RIGHT
+            if y == 0:
+                bits &= ~_OFF_TOP
+            elif y == height - 1:
+                bits &= ~_OFF_BOTTOM
+        else:  # the same byte from the grid: a diagonal needs both cells beside it free (no corner cutting)
+            up = y > 0 and free[cell - width]
+            down = y < height - 1 and free[cell + width]
+            left = x > 0 and free[cell - 1]
+            right = x < width - 1 and free[cell + 1]
+            bits = np.int64(up) | np.int64(down) << 1 | np.int64(left) << 2 | np.int64(right) << 3
+            if up and left and free[cell - width - 1]:
+                bits |= 16
+            if up and right and free[cell - width + 1]:
+                bits |= 32
+            if down and left and free[cell + width - 1]:
+                bits |= 64
+            if down and right and free[cell + width + 1]:
+                bits |= 128
+        here = counts[cell]
         f_here = _f_cost(here, x, y, goal_x, goal_y, True)
-        for move in range(8):  # MOVES_8: up, down, left, right, then up-left, up-right, down-left, down-right
-            if move < 4:
-                dx = -1 if move == 2 else (1 if move == 3 else 0)
-                dy = -1 if move == 0 else (1 if move == 1 else 0)
-            else:
-                dx = -1 if move == 4 or move == 6 else 1
-                dy = -1 if move < 6 else 1
-            nx, ny = x + dx, y + dy
-            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+        for move in range(8):
+            if not (bits >> move) & 1:
                 continue
-            nxt = cell + dy * width + dx
-            # the rule of `_opens`, written out: called here, it took four times as long a cell (numba)
-            if open_moves.shape[0] > 0:
-                if not (open_moves[cell] >> move) & 1:
-                    continue
-            elif not free[nxt] or (move >= 4 and not (free[cell + dx] and free[cell + dy * width])):
-                continue
-            stamp = table[nxt, _STAMP]
+            nxt = cell + offsets[move]
+            stamp = stamps[nxt]
             if stamp == base:
                 continue
-            counts = here + (_DIAGONAL if move >= 4 else _STRAIGHT)
-            if stamp == base + 1 and _cost(counts) >= _cost(table[nxt, _COUNTS]):
+            c = here + (_DIAGONAL if move >= 4 else _STRAIGHT)
+            if stamp == base + 1 and _cost(c) >= _cost(counts[nxt]):
                 continue
-            f = _f_cost(counts, nx, ny, goal_x, goal_y, True)
-            table[nxt, _COUNTS] = counts
-            if bypass < 0 and stamp < base and f == f_here:
+            f = _f_cost(c, x + _MOVE_DX[move], y + _MOVE_DY[move], goal_x, goal_y, True)
+            counts[nxt] = c
+            if bypass < 0 and stamp != base + 1 and f == f_here:
                 # f never falls below the cell's own (h is consistent), so this new cell is a least one on the
                 # open list and its cost is final: it is expanded next, and closed now, without the open list.
-                table[nxt, _STAMP] = base
+                stamps[nxt] = base
                 bypass = nxt
                 continue
-            table[nxt, _STAMP] = base + 1
-            bucket = int(f - f_start)  # float subtraction is monotone: a larger f never lands lower
-            if bucket >= heads.shape[0]:
-                return math.inf, np.empty((0, 2), dtype=np.int64), _NO_HEADS
+            stamps[nxt] = base + 1
             if num_entries == entries.shape[0]:
                 return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
             entries[num_entries, 0] = nxt
-            entries[num_entries, 2] = counts
-            if bucket <= level:
+            entries[num_entries, 2] = c
+            step = int((f - f_start) * _STEPS_PER_UNIT)  # float arithmetic is monotone: a larger f never lands lower
+            if step <= level:
                 if lo == hi:
                     lo = hi = 0
                 hi = _band_insert(f, num_entries, entries, band_f, band_top, lo, hi)
                 if hi < 0:
                     return math.inf, np.empty((0, 2), dtype=np.int64), _FULL
             else:
-                while used <= bucket:
-                    heads[used] = -1
-                    used += 1
-                entries[num_entries, 1] = heads[bucket]
-                heads[bucket] = num_entries
+                entries[num_entries, 1] = ring[step % _RING]
+                ring[step % _RING] = num_entries
+                waiting += 1
             num_entries += 1
     if not found:
         return math.inf, np.empty((0, 2), dtype=np.int64), expanded
-    counts = table[goal, _COUNTS]
-    moves = (counts >> 32) + (counts & _LOW)
-    path = _trace(free, open_moves, width, height, goal, 8, table[:, _STAMP], table[:, _COUNTS], base, moves, _STRAIGHT)
-    return _cost(table[goal, _COUNTS]), path, expanded
+    c = counts[goal]
+    path = _trace(free, open_moves, width, height, goal, 8, stamps, counts, base, (c >> 32) + (c & _LOW), _STRAIGHT)
+    return _cost(c), path, expanded
 
 
 # Columns of the 4-move search's node table: int32 stamp and g, side by side.
@@ -406,7 +435,7 @@ def _astar4(
                     continue
                 dx, dy = 1, 0
             nxt = cell + dy * width + dx
-            if open_moves.shape[0] > 0:  # as `_astar8` does
+            if open_moves.shape[0] > 0:  # a learned model's bit, else the grid
                 if not (open_moves[cell] >> move) & 1:
                     continue
             elif not free[nxt]:
@@ -542,18 +571,22 @@ class _Workspace:
         self._table: np.ndarray | None = None
         self._heap: np.ndarray | None = None
         self._nodes: np.ndarray | None = None
-        self.heads = np.empty(2 * capacity + 4, dtype=np.int32)
+        self._stamps8: np.ndarray | None = None
+        self._counts8: np.ndarray | None = None
+        self._heads: np.ndarray | None = None
         rows = min(capacity + 16, 1 << 16)
         self.entries4 = np.empty((rows, 2), dtype=np.int32)
         self.entries8 = np.empty((rows, 3), dtype=np.int64)
+        self.ring = np.empty(_RING, dtype=np.int32)
         self.band_f = np.empty(1024, dtype=np.float64)
         self.band_top = np.empty(1024, dtype=np.int64)
         self.next_base = 1
         self.next_base4 = 1
+        self.next_base8 = 1
 
     @property
     def table(self) -> np.ndarray:
-        """(stamp, packed move counts) int64 a cell: the 8-move search's and Dijkstra's."""
+        """(stamp, packed move counts) int64 a cell: Dijkstra's (a stamp also places its cell on the heap)."""
         if self._table is None:
             self._table = np.zeros((self.capacity, 2), dtype=np.int64)  # stamps start below every base
         return self._table
@@ -572,6 +605,27 @@ class _Workspace:
             self._nodes = np.zeros((self.capacity, 2), dtype=np.int32)
         return self._nodes
 
+    @property
+    def heads(self) -> np.ndarray:
+        """The 4-move search's stack tops, one per value of f: at most twice the cells."""
+        if self._heads is None:
+            self._heads = np.empty(2 * self.capacity + 4, dtype=np.int32)
+        return self._heads
+
+    @property
+    def stamps8(self) -> np.ndarray:
+        """The 8-move search's int32 stamps, apart from its counts: the one array every neighbour reads."""
+        if self._stamps8 is None:
+            self._stamps8 = np.zeros(self.capacity, dtype=np.int32)
+        return self._stamps8
+
+    @property
+    def counts8(self) -> np.ndarray:
+        """The 8-move search's packed move counts, int64 a cell."""
+        if self._counts8 is None:
+            self._counts8 = np.zeros(self.capacity, dtype=np.int64)
+        return self._counts8
+
     def grow(self, moves: int) -> None:
         """Double the open list's rows of the search with ``moves`` (it ran out of them); the other's stay."""
         if moves == 4:
@@ -581,8 +635,12 @@ class _Workspace:
         self.band_f = np.empty(2 * len(self.band_f), dtype=np.float64)
         self.band_top = np.empty(2 * len(self.band_top), dtype=np.int64)
 
+    def grow_heads(self) -> None:
+        """Double the 4-move search's stack tops (a search ran out of them)."""
+        self._heads = np.empty(2 * len(self.heads), dtype=np.int32)
+
     def take_base(self) -> int:
-        """A stamp base above every stamp so far: a search stamps its cells from its own base up."""
+        """A stamp base above every stamp so far, for Dijkstra: it stamps its cells from its own base up."""
         if self.next_base > 2**62:
             self.table[:, _STAMP] = 0
             self.next_base = 1
@@ -597,6 +655,15 @@ class _Workspace:
             self.next_base4 = 1
         base = self.next_base4
         self.next_base4 += 2
+        return base
+
+    def take_base8(self) -> int:
+        """The same for the 8-move search's int32 stamps."""
+        if self.next_base8 > 2**31 - 4:
+            self.stamps8[:] = 0
+            self.next_base8 = 1
+        base = self.next_base8
+        self.next_base8 += 2
         return base
 
 
@@ -664,15 +731,16 @@ def _search(
                 height,
                 start,
                 goal,
-                work.table,
-                work.take_base(),
-                work.heads,
+                work.stamps8,
+                work.counts8,
+                work.take_base8(),
+                work.ring,
                 work.entries8,
                 work.band_f,
                 work.band_top,
             )
         if expanded == _NO_HEADS:
-            work.heads = np.empty(2 * len(work.heads), dtype=np.int32)
+            work.grow_heads()
         elif expanded == _FULL:
             work.grow(moves)
         else:
