@@ -32,6 +32,39 @@ def test_regions_label_every_pocket():
     assert int(sizes.sum()) == len(POCKETS.free_cells)
 
 
+def bfs_regions(walls: np.ndarray) -> np.ndarray:
+    """Labels by one BFS a region over the four moves, regions numbered by their first cell row by row."""
+    height, width = walls.shape
+    labels = np.full(walls.shape, -1)
+    count = 0
+    for y, x in np.argwhere(~walls):
+        if labels[y, x] >= 0:
+            continue
+        labels[y, x], queue = count, [(y, x)]
+        while queue:
+            cy, cx = queue.pop()
+            for ny, nx in ((cy - 1, cx), (cy + 1, cx), (cy, cx - 1), (cy, cx + 1)):
+                if 0 <= ny < height and 0 <= nx < width and not walls[ny, nx] and labels[ny, nx] < 0:
+                    labels[ny, nx] = count
+                    queue.append((ny, nx))
+        count += 1
+    return labels
+
+
+def test_regions_are_the_four_move_components_on_random_and_checkerboard_maps():
+    rng = np.random.default_rng(11)
+    checkerboard = (np.add.outer(np.arange(9), np.arange(3)) % 2).astype(bool)  # tall: most labels a row
+    masks = [checkerboard, ~checkerboard, np.zeros((1, 7), bool), np.ones((3, 3), bool) ^ np.eye(3, dtype=bool)]
+    masks += [rng.random(rng.integers(1, 15, size=2)) < rng.random() for _ in range(150)]
+    for walls in masks:
+        if walls.all():
+            continue
+        labels, sizes = regions(GridMap.from_rows(["".join("#" if w else "." for w in row) for row in walls]))
+        expected = bfs_regions(walls)
+        np.testing.assert_array_equal(labels, expected)
+        assert sizes.tolist() == [int((expected == k).sum()) for k in range(expected.max() + 1)]
+
+
 def test_random_scenarios_stay_inside_one_region():
     labels, _ = regions(POCKETS)
     scenario_set = random_scenarios(POCKETS, count=200, seed=3, subgoals=(1, 2))
