@@ -1,5 +1,6 @@
 """The command line's contract: exit codes, one-line errors, JSON output; in-process and through the script."""
 
+import io
 import json
 import shutil
 import subprocess
@@ -106,6 +107,25 @@ def test_console_script_exit_codes_and_no_traceback(tmp_path):
     assert "Traceback" not in proc.stderr
     proc = subprocess.run([exe, "evaluate", "--oracle", "--scenarios", "grid-20"], capture_output=True, text=True)
     assert proc.returncode == 0 and "success 100%" in proc.stdout
+
+
+def test_python_m_writes_everything_before_it_ends(tmp_path):
+    """``python -m steerable.cli`` ends by os._exit (no interpreter teardown): what it printed and wrote is whole."""
+    out = tmp_path / "report.json"
+    argv = [sys.executable, "-m", "steerable.cli", "evaluate", "--oracle", "--scenarios", "grid-20", "--json", str(out)]
+    proc = subprocess.run(argv, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.splitlines()[-1] == f"wrote {out}"
+    assert len(json.loads(out.read_text())["scenarios"]) == 20
+
+
+def test_a_reader_that_left_ends_the_command_quietly(monkeypatch, capsys):
+    class LeftPipe(io.StringIO):
+        def write(self, text: str) -> int:
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", LeftPipe())
+    assert main(["scenarios", "list"]) == 141
+    assert capsys.readouterr().err == ""
 
 
 def test_version_is_the_installed_package_version(capsys):

@@ -7,10 +7,15 @@ Exit status: 0 ok, 2 bad input (one line on stderr, no traceback), 1 internal er
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import gc
 import os
 import sys
+import threading
 import traceback
 from collections.abc import Sequence
+from typing import NoReturn
 
 from steerable.cli.commands import EXIT_INPUT, EXIT_INTERNAL
 from steerable.cli.parser import build_parser
@@ -28,6 +33,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("steerable: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader left (``steerable ... | head``): nothing more can be said to it
+        return 141  # as a shell reports SIGPIPE
     except Exception as err:  # an internal error: say so in one line, the traceback only on request
         if os.environ.get("STEERABLE_DEBUG"):
             traceback.print_exc()
@@ -36,3 +43,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERNAL
+
+
+def run() -> NoReturn:
+    """The ``steerable`` console script and ``python -m steerable.cli``: `main`, then the process ends.
+
+    With no other thread left, it ends without tearing the interpreter down: the exit handlers run (atexit:
+    logging, multiprocessing, temporary files), the output is flushed, and then ``os._exit``. The teardown it
+    skips (freeing every module's objects, numba's typing registries and LLVM among them) took 0.12 s, a
+    fifth of a short ``steerable evaluate``'s whole time. Called in-process (tests, scripts), `main` returns
+    and ends nothing.
+
+    The garbage collector's youngest generation is collected every 10,000 new objects instead of 700 (mypy
+    does the same, at 200,000): numba and LLVM leave about a million long-lived objects, which each full
+    collection walks, and a 100-query ``evaluate`` on a 1024 x 1024 map spent 0.1 s of its 1.0 s in three
+    of them. Fewer young collections mean fewer full ones; cycles are still freed."""
+    gc.set_threshold(10_000, 10, 10)
+    status = main()
+    if threading.active_count() > 1:  # a thread that the normal exit would wait for
+        sys.exit(status)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing more to say, the status stands
+            stream.flush()
+    os._exit(status)

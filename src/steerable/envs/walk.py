@@ -56,4 +56,4 @@ def play_moves(walls: np.ndarray, start: Pos, actions: np.ndarray, stops: Sequen
     grid."""
     stop_cells = np.array(stops, dtype=np.int64).reshape(-1, 2)
     played, left = _play(walls, start[0], start[1], np.asarray(actions, dtype=np.int64), stop_cells, _DX, _DY)
-    return [(int(x), int(y)) for x, y in played.tolist()], bool(left)
+    return [(x, y) for x, y in played.tolist()], bool(left)

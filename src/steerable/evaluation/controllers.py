@@ -90,13 +90,18 @@ for _a, (_dx, _dy) in enumerate(MOVES_8):
     _MOVE_INDEX[_dy + 1, _dx + 1] = _a
 
 
-@dataclass(frozen=True)
 class _Plan:
-    path: list[Pos]
-    index: dict[Pos, int]
-    """Each cell's place on the path."""
-    actions: np.ndarray
-    """The move (of `MOVES_8`, whose first four are `MOVES`) from each cell of the path to the next."""
+    """A planned path and its moves. A cell's place on it is looked up in an index made on first need: a
+    benchmark query plays its whole plan from the start, and for it the index of thousands of cells was a
+    tenth of its time."""
+
+    def __init__(self, cells: np.ndarray, actions: np.ndarray) -> None:
+        self.cells = cells
+        """(N, 2) ``[x, y]`` int64, start to end; (0, 2) for no path."""
+        self.actions = actions
+        """The move (of `MOVES_8`, whose first four are `MOVES`) from each cell of the path to the next."""
+        self.start: Pos | None = (int(cells[0, 0]), int(cells[0, 1])) if len(cells) else None
+        self._index: dict[Pos, int] | None = None
 
     @classmethod
     def of(cls, cells: np.ndarray, num_moves: int) -> _Plan:
@@ -105,19 +110,26 @@ class _Plan:
         steps = np.diff(cells, axis=0)
         actions = _MOVE_INDEX[steps[:, 1] + 1, steps[:, 0] + 1]
         assert (actions >= 0).all() and (actions < num_moves).all(), "a path's steps are single moves"
-        path = [(int(x), int(y)) for x, y in cells.tolist()]
-        return cls(path, {cell: i for i, cell in enumerate(path)}, actions)
+        return cls(cells, actions)
+
+    def place(self, position: Pos) -> int | None:
+        """Where ``position`` lies on the path (None: off it)."""
+        if position == self.start:
+            return 0
+        if self._index is None:
+            self._index = {(x, y): i for i, (x, y) in enumerate(self.cells.tolist())}
+        return self._index.get(position)
 
     def next_move(self, position: Pos) -> int:
         """The move from ``position`` to the next cell of the path (up at the goal, or with no path)."""
-        i = self.index.get(position)
-        if i is None or i + 1 >= len(self.path):
+        i = self.place(position)
+        if i is None or i + 1 >= len(self.cells):
             return int(Actions.UP)
         return int(self.actions[i])
 
     def actions_from(self, position: Pos) -> np.ndarray:
         """The moves from ``position`` to the path's end (none off the path)."""
-        i = self.index.get(position)
+        i = self.place(position)
         return self.actions[i:] if i is not None else self.actions[:0]
 
 
@@ -127,7 +139,7 @@ def _plan_towards(
     """The plan towards ``goal`` kept in ``paths``, made anew from ``search()`` (a path (N, 2) from ``position``)
     for a new goal or a position off its path; ``paths`` starts again past 64 goals (a long session)."""
     plan = paths.get(goal)
-    if plan is None or position not in plan.index:
+    if plan is None or plan.place(position) is None:
         if len(paths) > 64:
             paths.clear()
         plan = paths[goal] = _Plan.of(search(), num_moves)

@@ -283,11 +283,13 @@ def path_cost(path: Sequence[Pos]) -> float:
     the protocol counts steps for that)."""
     straight = diagonal = 0
     for (x, y), (nx, ny) in itertools.pairwise(path):
-        if (nx, ny) != (x, y):
-            if nx != x and ny != y:
+        if nx != x:
+            if ny != y:
                 diagonal += 1
             else:
                 straight += 1
+        elif ny != y:
+            straight += 1
     return straight + diagonal * DIAGONAL_COST
 
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from steerable import __version__
+import steerable
 from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap
@@ -159,7 +159,7 @@ def save_maps_run(result: TrainMapsResult, out: str | Path) -> Path:
         {
             "format": RUN_FORMAT,
             "version": RUN_VERSION,
-            "steerable": __version__,
+            "steerable": steerable.__version__,
             "task": MAPS_TASK,
             "config": result.config.to_dict(),
         },
