@@ -56,7 +56,7 @@ def _draw_scenarios(name: str) -> Callable[[Path], None]:
 
 
 def _draw_keydoor(out: Path) -> None:
-    from steerable.envs.keydoor import default_stages
+    from steerable.envs.stages import default_stages
     from steerable.experiments.figures import draw_keydoor_stages
 
     draw_keydoor_stages(default_stages(), out)

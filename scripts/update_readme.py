@@ -190,7 +190,7 @@ def oracle_block() -> str:
 def keydoor_stages_block() -> str:
     """The shipped key-door stages' shortest clear (start, key, door), by BFS: what the episode length is set by."""
     from steerable.envs.distances import distance
-    from steerable.envs.keydoor import default_stages
+    from steerable.envs.stages import default_stages
 
     steps = [distance(s.grid_map, s.start, s.key) + distance(s.grid_map, s.key, s.door) for s in default_stages()]
     each = ", ".join(str(n) for n in steps[:-1]) + f" and {steps[-1]}"

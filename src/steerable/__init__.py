@@ -7,6 +7,8 @@ modules on first use, so ``import steerable`` (which registers the envs with Gym
 from __future__ import annotations
 
 import importlib
+import sys
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from steerable.envs import register_envs
@@ -112,4 +114,51 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_PUBLIC) | {"__version__"})
 
 
-register_envs()
+class _RegisterAfterLoading:
+    """Gymnasium's own loader, and `register_envs` once the package has run. (A loader and a finder need only
+    their methods: importlib.abc's classes would import importlib.resources, 20 ms.)"""
+
+    def __init__(self, loader: Any) -> None:
+        self._loader = loader
+
+    def create_module(self, spec: Any) -> ModuleType | None:
+        return self._loader.create_module(spec)
+
+    def exec_module(self, module: ModuleType) -> None:
+        self._loader.exec_module(module)
+        register_envs()
+
+    def __getattr__(self, name: str) -> Any:  # resources, source, file names: as Gymnasium's loader has them
+        return getattr(self._loader, name)
+
+
+class _GymnasiumWatch:
+    """Finds nothing itself: when Gymnasium is first imported, it hands the other finders' spec back with a
+    loader that registers the envs after the package has run. It then leaves ``sys.meta_path``."""
+
+    def find_spec(self, name: str, path: Any = None, target: ModuleType | None = None) -> Any:
+        if name != "gymnasium":
+            return None
+        sys.meta_path.remove(self)
+        spec = None
+        for finder in list(sys.meta_path):  # as the import system asks them, in order
+            find = getattr(finder, "find_spec", None)
+            spec = find(name, path, target) if find is not None else None
+            if spec is not None:
+                break
+        if spec is not None and spec.loader is not None:
+            spec.loader = _RegisterAfterLoading(spec.loader)
+        return spec
+
+
+def _register_with_gymnasium() -> None:
+    """Register the envs with Gymnasium: now if it is loaded, else the moment it is imported (`gym.make`
+    needs it imported first, so either way the ids are there by then). Importing Gymnasium takes 40 ms that a
+    command which steers on a map, and never makes an env, has no use for."""
+    if "gymnasium" in sys.modules:
+        register_envs()
+    elif not any(isinstance(finder, _GymnasiumWatch) for finder in sys.meta_path):
+        sys.meta_path.insert(0, _GymnasiumWatch())
+
+
+_register_with_gymnasium()

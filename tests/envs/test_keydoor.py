@@ -5,7 +5,8 @@ import pytest
 
 from steerable.envs import Actions
 from steerable.envs.distances import UNREACHABLE, distance_field
-from steerable.envs.keydoor import KeyDoorEnv, default_stages, parse_stages
+from steerable.envs.keydoor import KeyDoorEnv
+from steerable.envs.stages import default_stages, parse_stages
 from steerable.errors import InputError
 
 U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT

@@ -73,3 +73,22 @@ def test_pickle_round_trip_keeps_state(env_id):
         a = env.step(action)
         b = clone.step(action)
         assert _flatten([a]) == _flatten([b])
+
+
+def test_import_steerable_first_registers_when_gymnasium_is_imported():
+    """``import steerable`` loads no Gymnasium (the CLI's steering never makes an env), and the ids are there
+    the moment Gymnasium is imported after it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, steerable, steerable.cli, steerable.experiments.steering\n"
+        "assert 'gymnasium' not in sys.modules, 'steering imported gymnasium'\n"
+        "import gymnasium as gym\n"
+        "env = gym.make('steerable/KeyDoor-v0')\n"
+        "print(sorted(k for k in gym.registry if k.startswith('steerable/')), env.reset(seed=0)[0].shape)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    ids = sorted(entry.id for entry in ENVS)
+    assert done.stdout.startswith(str(ids))

@@ -5,7 +5,7 @@ import pytest
 
 from steerable.cli import main
 from steerable.envs import GridMap, default_map
-from steerable.envs.keydoor import default_stages
+from steerable.envs.stages import default_stages
 from steerable.errors import InputError
 from steerable.evaluation.controllers import oracle_stages
 from steerable.evaluation.protocol import evaluate_keydoor

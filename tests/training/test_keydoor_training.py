@@ -10,7 +10,7 @@ import torch
 from steerable.cli import main
 from steerable.config import default_config
 from steerable.envs.distances import next_action
-from steerable.envs.keydoor import default_stages
+from steerable.envs.stages import default_stages
 from steerable.envs.vector import keydoor_task
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController, oracle_stages

@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from steerable.config import default_config, load_config
-from steerable.envs.keydoor import stages_or_default
 from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID, default_map
+from steerable.envs.stages import stages_or_default
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller
 from steerable.evaluation.planning import Order

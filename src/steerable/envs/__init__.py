@@ -1,8 +1,27 @@
-"""The environments of steerable (registered with Gymnasium on ``import steerable``)."""
+"""The environments of steerable (registered with Gymnasium by ``import steerable``).
 
-from steerable.envs.goal_grid import GoalGridEnv
-from steerable.envs.grid import GridEnv
+The env classes are loaded on first use, with Gymnasium: steering and evaluating import this package's maps
+and planners, and never an env.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from steerable.envs.maps import Actions, GridMap, Pos
 from steerable.envs.registry import ENVS, GRID, default_map, register_envs
 
+if TYPE_CHECKING:
+    from steerable.envs.goal_grid import GoalGridEnv
+    from steerable.envs.grid import GridEnv
+
+_ENV_CLASSES = {"GoalGridEnv": "steerable.envs.goal_grid", "GridEnv": "steerable.envs.grid"}
+
 __all__ = ["ENVS", "GRID", "Actions", "GoalGridEnv", "GridEnv", "GridMap", "Pos", "default_map", "register_envs"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _ENV_CLASSES:
+        raise AttributeError(f"module 'steerable.envs' has no attribute {name!r}")
+    return getattr(importlib.import_module(_ENV_CLASSES[name]), name)

@@ -1,10 +1,9 @@
-"""Every env id of steerable and its defaults, in one table; ``register_envs`` runs on ``import steerable``."""
+"""Every env id of steerable and its defaults, in one table; ``register_envs`` runs on ``import steerable``, or
+as soon as Gymnasium is imported after it (`steerable._register_with_gymnasium`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import gymnasium as gym
 
 from steerable.envs.maps import GridMap, Pos
 from steerable.errors import InputError
@@ -68,6 +67,8 @@ def check_env_args(render_mode: str | None, max_steps: int, render_modes: list[s
 
 def register_envs() -> None:
     """Register every env of `ENVS` with Gymnasium (idempotent)."""
+    import gymnasium as gym
+
     for entry in ENVS:
         if entry.id not in gym.registry:
             # Episodes are truncated by the envs themselves (``max_steps``), so no TimeLimit wrapper.

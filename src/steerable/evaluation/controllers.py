@@ -14,8 +14,8 @@ import numpy as np
 from steerable.envs.astar import shortest_path, shortest_path_over
 from steerable.envs.distances import descend, distance_field
 from steerable.envs.generate import MAX_SIDE
-from steerable.envs.keydoor import Stage
 from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos
+from steerable.envs.stages import Stage
 from steerable.errors import InputError
 from steerable.subgoals.move_table import MoveTable, unpack_moves
 

@@ -11,8 +11,8 @@ import numpy as np
 import torch
 
 from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
-from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap, Pos
+from steerable.envs.stages import Stage
 
 
 @dataclass

@@ -21,8 +21,8 @@ import numpy as np
 
 from steerable.envs.astar import shortest_path
 from steerable.envs.distances import distance, regions
-from steerable.envs.keydoor import Stage
 from steerable.envs.maps import DIAGONAL_COST, GridMap, Pos
+from steerable.envs.stages import Stage
 from steerable.envs.walk import play_moves
 from steerable.evaluation.controllers import Controller, OracleController, StageControllers
 from steerable.evaluation.planning import Order, optimal_order, tour_steps

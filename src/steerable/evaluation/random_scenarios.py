@@ -9,8 +9,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from steerable.envs.distances import UNREACHABLE, distance_field, regions
-from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap
+from steerable.envs.stages import Stage, default_stages
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import (
     DEFAULT_BUDGET,

@@ -24,9 +24,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.keydoor import Stage, default_stages
 from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
+from steerable.envs.stages import Stage, default_stages
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
 

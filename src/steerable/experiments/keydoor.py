@@ -22,7 +22,7 @@ import numpy as np
 
 from steerable.agent.networks import Networks
 from steerable.config import TrainConfig, default_config
-from steerable.envs.keydoor import Stage, default_stages
+from steerable.envs.stages import Stage, default_stages
 from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.network_controllers import subgoal_stages

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.keydoor import Stage, default_stages
+from steerable.envs.stages import Stage, default_stages
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.figures import draw_keydoor_stages, format_spread, format_value, mean_of, shaping_verdict
 from steerable.experiments.keydoor import HELD_OUT, VARIANT_LABELS, keydoor_summary

@@ -8,8 +8,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from steerable.envs.keydoor import Stage, stages_or_default
 from steerable.envs.maps import GridMap
+from steerable.envs.stages import Stage, stages_or_default
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order

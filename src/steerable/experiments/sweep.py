@@ -215,8 +215,8 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
 
 
 def _train_and_steer(spec: SweepSpec, config: TrainConfig) -> tuple[float, dict[str, Any]]:
-    from steerable.envs.keydoor import default_stages
     from steerable.envs.registry import GRID, default_map
+    from steerable.envs.stages import default_stages
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.evaluation.network_controllers import SubgoalController, subgoal_stages
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor

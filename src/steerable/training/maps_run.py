@@ -21,8 +21,8 @@ import numpy as np
 
 import steerable
 from steerable.config import MapsConfig, maps_config_from_dict
-from steerable.envs.keydoor import Stage
 from steerable.envs.maps import GridMap
+from steerable.envs.stages import Stage
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import map_budget
 from steerable.files import write_json_atomic, write_text_atomic

@@ -35,8 +35,8 @@ from steerable import __version__
 from steerable.agent.belief import Belief
 from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig, config_from_dict
-from steerable.envs.keydoor import Stage, parse_stages, stage_rows
 from steerable.envs.maps import GridMap
+from steerable.envs.stages import Stage, parse_stages, stage_rows
 from steerable.envs.vector import Task, as_task, keydoor_task
 from steerable.errors import InputError
 from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
