@@ -161,6 +161,8 @@ def test_a_run_deleted_or_corrupted_while_served_is_a_404_or_a_422(small_grid_ru
         config = root / "other" / "config.json"
         config.write_text(config.read_text()[:40])
         assert "cannot be read now" in one_line_error(client.post("/api/steer", json=_body("other", 1)), 422)
+        listed = {run["id"]: run for run in client.get("/api/runs").json()}  # the broken run listed, not hiding
+        assert listed["small"]["task"] == "grid" and "cannot be read now" in listed["other"]["error"]
         shutil.rmtree(root / "small")
         assert "no run 'small'" in one_line_error(client.post("/api/steer", json=_body("small", 1)), 404)
         assert client.get("/api/runs/small").status_code == 404

@@ -261,15 +261,7 @@ def create_app(
 
     @app.get("/api/runs")
     def list_runs() -> list[dict[str, Any]]:
-        out: list[dict[str, Any]] = []
-        for run_id in runs.ids():
-            try:
-                run = runs.get(run_id)
-            except InputError as err:  # a broken run is listed with its reason, not hidden
-                out.append({"id": run_id, "error": str(err)})
-                continue
-            out.append({"id": run_id, "task": run.kind, "map": run.where, "seed": run.seed})
-        return out
+        return runs.listing()
 
     @app.get("/api/maps/generate")
     def generate(kind: str = "rooms", size: str = "16", seed: str = "0", loops: str = "0") -> dict[str, Any]:

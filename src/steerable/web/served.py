@@ -5,6 +5,7 @@ kept, and the report a steer request's body asks for."""
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -55,15 +56,12 @@ class Maps:
     def listing(self) -> list[dict[str, Any]]:
         """Each map's name and size, every map read (and kept) by the reader that steering uses, so that a
         map listed is a map that steers."""
-        out: list[dict[str, Any]] = []
-        for name in self.names():
-            try:
-                grid_map = self.get(name)
-            except InputError as err:  # a broken file is listed with its reason, not hidden
-                out.append({"name": name, "error": str(err)})
-                continue
-            out.append({"name": name, "width": grid_map.width, "height": grid_map.height})
-        return out
+
+        def size(name: str) -> dict[str, Any]:
+            grid_map = self.get(name)
+            return {"width": grid_map.width, "height": grid_map.height}
+
+        return _listing(self.names(), "name", size, InputError)
 
 
 class Runs:
@@ -110,6 +108,29 @@ class Runs:
                     raise RunUnreadableError(f"run {run_id!r} cannot be read now: {err}") from None
                 self._stamps[run_id] = stamp
             return self._loaded[run_id]
+
+    def listing(self) -> list[dict[str, Any]]:
+        """Each run's id, task, map and seed, each run loaded (and kept) as a steer request loads it."""
+
+        def about(run_id: str) -> dict[str, Any]:
+            run = self.get(run_id)
+            return {"task": run.kind, "map": run.where, "seed": run.seed}
+
+        return _listing(self.ids(), "id", about, RunUnreadableError, LookupError)
+
+
+def _listing(
+    names: list[str], key: str, describe: Callable[[str], dict[str, Any]], *broken: type[Exception]
+) -> list[dict[str, Any]]:
+    """``{key: name, **describe(name)}`` for each name; one that raises ``broken`` (a file that does not read,
+    a run gone since it was found) is listed with its reason, not hidden."""
+    out: list[dict[str, Any]] = []
+    for name in names:
+        try:
+            out.append({key: name, **describe(name)})
+        except broken as err:
+            out.append({key: name, "error": str(err)})
+    return out
 
 
 class RunUnreadableError(Exception):
