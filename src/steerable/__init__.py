@@ -7,24 +7,17 @@ modules on first use, so ``import steerable`` (which registers the envs with Gym
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import sys
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from steerable.envs import register_envs
 
-
-def _version() -> str:
-    """The installed version: it lives in pyproject.toml alone, and the installed metadata carries it here
-    (read on first use of ``__version__``: importing importlib.metadata takes 40 ms, a tenth of the CLI's
-    start-up)."""
-    import importlib.metadata
-
-    try:
-        return importlib.metadata.version("steerable")
-    except importlib.metadata.PackageNotFoundError:  # a source tree that was never installed
-        return "0.0.0+unknown"
-
+try:  # the version lives in pyproject.toml alone; the installed metadata carries it here
+    __version__ = importlib.metadata.version("steerable")
+except importlib.metadata.PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0.0.0+unknown"
 
 _PUBLIC = {
     "TrainConfig": "steerable.config",
@@ -100,18 +93,15 @@ if TYPE_CHECKING:
 
 
 def __getattr__(name: str) -> Any:
-    if name == "__version__":
-        value: Any = _version()
-    elif name in _PUBLIC:
-        value = getattr(importlib.import_module(_PUBLIC[name]), name)
-    else:
+    if name not in _PUBLIC:
         raise AttributeError(f"module 'steerable' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_PUBLIC[name]), name)
     globals()[name] = value  # looked up once
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_PUBLIC) | {"__version__"})
+    return sorted(set(globals()) | set(_PUBLIC))
 
 
 class _RegisterAfterLoading:

@@ -8,11 +8,11 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
-import steerable
 import steerable.cli.commands as commands
 import steerable.cli.scenarios_commands as scenarios_commands
+from steerable import __version__
 from steerable.config import MapsConfig, TrainConfig
 from steerable.envs.generate import KINDS
 from steerable.errors import InputError
@@ -21,8 +21,8 @@ from steerable.evaluation.planning import Order
 
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line and exit status 2, and an epilog may be made when help is
-    asked for (``epilog_of``): `settings_help` reads the config classes' source, a twentieth of a second that
-    every command would pay."""
+    asked for (``epilog_of``): `settings_help` reads the config classes' source, 20 ms that every command
+    would pay."""
 
     epilog_of: Callable[[], str] | None = None
 
@@ -33,17 +33,6 @@ class _Parser(argparse.ArgumentParser):
         if self.epilog_of is not None:
             self.epilog, self.epilog_of = self.epilog_of(), None
         return super().format_help()
-
-
-class _Version(argparse.Action):
-    """``--version``: the installed version, read when asked for (`steerable._version`)."""
-
-    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS, **kwargs: Any) -> None:
-        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
-
-    def __call__(self, parser: argparse.ArgumentParser, *_: Any) -> NoReturn:
-        print(f"steerable {steerable.__version__}")
-        parser.exit()
 
 
 if TYPE_CHECKING:
@@ -356,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="steerable",
         description="Train a path-planning agent once, then steer it through any waypoints you choose.",
     )
-    parser.add_argument("--version", action=_Version, help="print the version and exit")
+    parser.add_argument("--version", action="version", version=f"steerable {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     add_train_parser(sub)
     add_evaluate_parser(sub)

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-import steerable
+from steerable import __version__
 from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.envs.maps import GridMap
 from steerable.envs.stages import Stage
@@ -159,7 +159,7 @@ def save_maps_run(result: TrainMapsResult, out: str | Path) -> Path:
         {
             "format": RUN_FORMAT,
             "version": RUN_VERSION,
-            "steerable": steerable.__version__,
+            "steerable": __version__,
             "task": MAPS_TASK,
             "config": result.config.to_dict(),
         },
