@@ -650,21 +650,22 @@ class _Workspace:
 
     def take_base4(self) -> int:
         """The same for the 4-move search, whose stamps are int32 and take two values a search."""
-        if self.next_base4 > 2**31 - 4:
-            self.nodes[:, _N_STAMP] = 0
-            self.next_base4 = 1
-        base = self.next_base4
-        self.next_base4 += 2
+        base, self.next_base4 = _int32_base(self.nodes[:, _N_STAMP], self.next_base4)
         return base
 
     def take_base8(self) -> int:
         """The same for the 8-move search's int32 stamps."""
-        if self.next_base8 > 2**31 - 4:
-            self.stamps8[:] = 0
-            self.next_base8 = 1
-        base = self.next_base8
-        self.next_base8 += 2
+        base, self.next_base8 = _int32_base(self.stamps8, self.next_base8)
         return base
+
+
+def _int32_base(stamps: np.ndarray, next_base: int) -> tuple[int, int]:
+    """A search's base for int32 ``stamps`` that take two values a search, and the next search's: ``next_base``,
+    or 1 with the stamps cleared where int32 would run out."""
+    if next_base > 2**31 - 4:
+        stamps[:] = 0
+        next_base = 1
+    return next_base, next_base + 2
 
 
 _local = threading.local()

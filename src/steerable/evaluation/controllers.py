@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Protocol, cast
 
 import numpy as np
@@ -101,7 +102,6 @@ class _Plan:
         self.actions = actions
         """The move (of `MOVES_8`, whose first four are `MOVES`) from each cell of the path to the next."""
         self.start: Pos | None = (int(cells[0, 0]), int(cells[0, 1])) if len(cells) else None
-        self._index: dict[Pos, int] | None = None
 
     @classmethod
     def of(cls, cells: np.ndarray, num_moves: int) -> _Plan:
@@ -114,11 +114,11 @@ class _Plan:
 
     def place(self, position: Pos) -> int | None:
         """Where ``position`` lies on the path (None: off it)."""
-        if position == self.start:
-            return 0
-        if self._index is None:
-            self._index = {(x, y): i for i, (x, y) in enumerate(self.cells.tolist())}
-        return self._index.get(position)
+        return 0 if position == self.start else self._index.get(position)
+
+    @cached_property
+    def _index(self) -> dict[Pos, int]:
+        return {(x, y): i for i, (x, y) in enumerate(self.cells.tolist())}
 
     def next_move(self, position: Pos) -> int:
         """The move from ``position`` to the next cell of the path (up at the goal, or with no path)."""
