@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from steerable.envs.maps import GridMap
-from steerable.experiments.figures import draw_paths_on_maps, new_figure, save_figure
+from steerable.experiments.figures import draw_paths_on_maps, format_spread, new_figure, save_figure
 from steerable.experiments.places import TARGET_SHARE
 from steerable.files import write_json_atomic, write_text_atomic
 
@@ -17,15 +17,6 @@ COVERAGE_GOAL = 2.0
 """Issue 26's goal: 95% coverage in at most twice the frontier explorer's steps."""
 SUCCESS_BAR, RATIO_BAR = 0.99, 1.05
 """Issue 26's bar for targets in the explored part: 99% of scenarios, mean steps / optimal at most 1.05."""
-
-
-def _spread(values: list[float], spec: str) -> str:
-    """``mean`` over one value, else ``mean (min-max)``."""
-    if not values:
-        return "-"
-    if len(values) == 1:
-        return format(values[0], spec)
-    return f"{format(float(np.mean(values)), spec)} ({format(min(values), spec)}-{format(max(values), spec)})"
 
 
 def _by_map(results: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:
@@ -52,17 +43,17 @@ def coverage_markdown(results: dict[str, Any]) -> str:
     for name, places in _by_map(results).items():
         ratios = [r for r in map(_over_frontier, places) if r is not None]
         reached = [p["ours"]["steps_to"][str(TARGET_SHARE)] for p in places]
-        ours_steps = _spread([float(s) for s in reached if s is not None], ",.0f")
+        ours_steps = format_spread([float(s) for s in reached if s is not None], ",.0f")
         if None in reached:
             ours_steps += f" ({reached.count(None)} never)"
         p0 = places[0]
         lines.append(
             f"| {name} ({p0['size'][0]} x {p0['size'][1]}) | {p0['reachable']:,} | {len(places)} | "
-            f"{_spread([float(p['frontier']['steps_to'][str(TARGET_SHARE)]) for p in places], ',.0f')} | "
-            f"{ours_steps} | {_spread(ratios, '.2f')} x | "
-            f"{_spread([p['ours']['coverage'][-1] for p in places], '.1%')} | "
-            f"{_spread([p['paper']['coverage'][-1] for p in places], '.1%')} | "
-            f"{_spread([p['ours']['train_seconds'] for p in places], '.0f')} | "
+            f"{format_spread([float(p['frontier']['steps_to'][str(TARGET_SHARE)]) for p in places], ',.0f')} | "
+            f"{ours_steps} | {format_spread(ratios, '.2f')} x | "
+            f"{format_spread([p['ours']['coverage'][-1] for p in places], '.1%')} | "
+            f"{format_spread([p['paper']['coverage'][-1] for p in places], '.1%')} | "
+            f"{format_spread([p['ours']['train_seconds'] for p in places], '.0f')} | "
             f"{max(p['ours']['peak_rss_mb'] for p in places):.0f} |"
         )
     return "\n".join(lines)
@@ -70,7 +61,7 @@ def coverage_markdown(results: dict[str, Any]) -> str:
 
 def _steered(summaries: list[dict[str, Any]]) -> str:
     ratios = [s["mean_steps_over_optimal"] for s in summaries if s["mean_steps_over_optimal"] is not None]
-    return f"{_spread([s['success'] for s in summaries], '.0%')}, {_spread(ratios, '.3f')} x"
+    return f"{format_spread([s['success'] for s in summaries], '.0%')}, {format_spread(ratios, '.3f')} x"
 
 
 def steering_markdown(results: dict[str, Any]) -> str:
