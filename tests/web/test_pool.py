@@ -168,6 +168,23 @@ def test_a_run_deleted_or_corrupted_while_served_is_a_404_or_a_422(small_grid_ru
         assert client.get("/api/runs/small").status_code == 404
 
 
+def test_a_worker_that_cannot_start_answers_at_once_with_why_and_a_mended_folder_serves_again(small_grid_run, tmp_path):
+    root = tmp_path / "runs"
+    shutil.copytree(small_grid_run, root / "small")
+    with client_of(root, workers=1) as client:
+        pool = client.app.state.steer_pool()
+        assert client.post("/api/steer", json=_body("small", 1)).status_code == 200
+        shutil.move(root / "small", tmp_path / "away")  # the folder holds no run now: a new worker cannot start
+        os.kill(pool.pids()[0], signal.SIGKILL)
+        assert "died" in one_line_error(client.post("/api/steer", json=_body("small", 1)), 503)
+        began = time.monotonic()
+        refused = client.post("/api/steer", json=_body("small", 1))
+        assert "no steering worker could start" in one_line_error(refused, 503) and "holds no run" in refused.text
+        assert time.monotonic() - began < Limits().time_budget  # not held until the budget runs out
+        shutil.move(tmp_path / "away", root / "small")
+        assert client.post("/api/steer", json=_body("small", 1)).status_code == 200
+
+
 def test_a_served_run_is_read_again_when_its_files_change(small_grid_run, tmp_path):
     from steerable.web.served import Runs
 

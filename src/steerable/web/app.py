@@ -252,7 +252,6 @@ def create_app(
     app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None, lifespan=lifespan)
     app.state.steer_pool = steer_pool
     app.state.workers = pool_workers
-    app.state.limits = limits
     static = resources.files("steerable") / "web" / "static"
     if token is not None:
         require_token(app, token)

@@ -135,10 +135,6 @@ class FairQueue:
                     return None
                 self._ready.wait()
 
-    def waiting(self) -> int:
-        with self._ready:
-            return sum(1 for r in self._waiting if not r.done)
-
     def close(self) -> None:
         with self._ready:
             self._closed = True
@@ -155,8 +151,12 @@ def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # 
         torch.set_num_threads(1)  # the networks are small; the workers are the parallelism
     except ImportError:
         pass
-    runs = Runs(Path(root))
-    maps = Maps(Path(maps_dir) if maps_dir else None)
+    try:
+        runs = Runs(Path(root))
+        maps = Maps(Path(maps_dir) if maps_dir else None)
+    except InputError as err:  # the served folder changed since the server read it (its runs gone)
+        conn.send(("failed", str(err)))
+        return
     conn.send(("ready", os.getpid()))
     while True:
         try:
@@ -190,12 +190,16 @@ class _Worker:
         self.process.start()
         child.close()
         if not self.conn.poll(self.STARTUP_SECONDS):
-            self.stop()
+            self.stop(busy=True)
             raise WorkerDiedError("a steering worker did not start")
         try:
-            _, self.pid = self.conn.recv()
+            status, said = self.conn.recv()
         except (EOFError, OSError):
-            raise WorkerDiedError("a steering worker died as it started") from None
+            status, said = "died", "it died as it started"
+        if status != "ready":
+            self.stop(busy=True)
+            raise WorkerDiedError(f"no steering worker could start: {said}")
+        self.pid = said
 
     def steer(self, body: Any, deadline: float) -> Any:
         """The worker's reply to ``body``; `WorkerDiedError` if it dies, `OverBudgetError` past ``deadline``."""
@@ -210,10 +214,12 @@ class _Worker:
         except (EOFError, OSError, BrokenPipeError):
             raise WorkerDiedError("the worker steering this request died") from None
 
-    def stop(self) -> None:
-        with contextlib.suppress(OSError, BrokenPipeError):
-            self.conn.send(None)
-        self.process.join(timeout=2)
+    def stop(self, *, busy: bool = False) -> None:
+        """Ask it to end (or, ``busy`` on a chunk or never started, end it at once), and reap it."""
+        if not busy:
+            with contextlib.suppress(OSError, BrokenPipeError):
+                self.conn.send(None)
+            self.process.join(timeout=2)
         if self.process.is_alive():
             self.process.kill()
             self.process.join(timeout=2)
@@ -249,7 +255,8 @@ class SteerPool:
             thread.start()
 
     def wait_ready(self, timeout: float = 120.0) -> bool:
-        """Wait until every worker has started once (a server is ready to answer at once then)."""
+        """Wait until every worker has made its first start, or failed it (a server is ready to answer at once
+        then: with no worker, each chunk is a 503 naming why)."""
         deadline = time.monotonic() + timeout
         for _ in self._threads:
             if not self._started.acquire(timeout=max(0.0, deadline - time.monotonic())):
@@ -283,28 +290,27 @@ class SteerPool:
         finally:
             request.done = True  # a client gone away: its chunks not yet taken are dropped
 
-    def _worker(self, slot: int) -> _Worker:
-        while True:
-            with self._lock:
-                worker = self._workers.get(slot)
-            if worker is not None:
-                return worker
-            try:
-                worker = _Worker(self._context, self.root, self.maps_dir)
-            except Exception:
-                time.sleep(0.5)
-                continue
-            with self._lock:
-                self._workers[slot] = worker
+    def _start(self, slot: int) -> _Worker | WorkerDiedError:
+        """A new worker in ``slot``, or why none started (each chunk tries again, so a mended folder serves)."""
+        try:
+            worker = _Worker(self._context, self.root, self.maps_dir)
+        except WorkerDiedError as err:
+            return err
+        except Exception as err:  # no process could be made (out of memory, or of processes)
+            return WorkerDiedError(f"no steering worker could start: {type(err).__name__}: {err}")
+        with self._lock:
+            self._workers[slot] = worker
+        return worker
 
-    def _replace(self, slot: int) -> None:
+    def _replace(self, slot: int, *, busy: bool = False) -> _Worker | WorkerDiedError:
         with self._lock:
             worker = self._workers.pop(slot, None)
         if worker is not None:
-            worker.stop()
+            worker.stop(busy=busy)
+        return self._start(slot)
 
     def _serve_slot(self, slot: int) -> None:
-        worker = self._worker(slot)
+        worker = self._start(slot)
         self._started.release()
         while True:
             item = self.queue.take()
@@ -316,19 +322,22 @@ class SteerPool:
             if time.monotonic() > request.deadline:
                 request.settle(error=self._over_budget(request))
                 continue
+            if isinstance(worker, WorkerDiedError):
+                worker = self._start(slot)
+                if isinstance(worker, WorkerDiedError):
+                    request.settle(error=worker)
+                    continue
             with self._lock:
                 self._busy[slot] = True
             try:
                 reply = worker.steer(body, request.deadline)
             except WorkerDiedError as err:
                 request.settle(error=err)
-                self._replace(slot)
-                worker = self._worker(slot)
+                worker = self._replace(slot)
                 continue
             except OverBudgetError:
                 request.settle(error=self._over_budget(request))
-                self._replace(slot)  # it is still on the chunk: a fresh one takes its place
-                worker = self._worker(slot)
+                worker = self._replace(slot, busy=True)  # it is still on the chunk: a fresh one takes its place
                 continue
             finally:
                 with self._lock:
