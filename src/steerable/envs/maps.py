@@ -144,6 +144,12 @@ class GridMap:
         return cls(len(rows[0]), len(rows), frozenset(cells.get("#", [])), marks["start"], marks["target"])
 
     @classmethod
+    def of(cls, source: str | Path | GridMap) -> GridMap:
+        """``source`` itself, or the map in its file (`from_file`): a server that keeps its maps read passes
+        them, a command line passes their files."""
+        return source if isinstance(source, GridMap) else cls.from_file(source)
+
+    @classmethod
     def from_file(cls, path: str | Path) -> GridMap:
         """Read a map from a text file: a Moving AI ``.map`` (it starts with ``type``; `steerable.envs.movingai`),
         else ASCII rows (blank lines at the ends are ignored)."""

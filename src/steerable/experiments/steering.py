@@ -54,13 +54,14 @@ def steer_scenarios(
     run: SteerableRun | None = None,
     controller: str = "subgoal",
     order: str | None = None,
-    map_file: str | Path | None = None,
+    map_file: str | Path | GridMap | None = None,
     stages: tuple[Stage, ...] | None = None,
     label: str = "<request>",
 ) -> EvalReport:
     """Steer every scenario of ``source`` with ``run``'s ``controller`` (or BFS with ``controller="oracle"``
-    and no run, on ``map_file`` or the scenarios' own map, or key-door ``stages``); ``order`` overrides the
-    file's. Bad input raises `InputError` with one line naming the file, scenario and field."""
+    and no run, on ``map_file`` (a file, or a map already read) or the scenarios' own map, or key-door
+    ``stages``); ``order`` overrides the file's. Bad input raises `InputError` with one line naming the file,
+    scenario and field."""
     if controller not in CONTROLLERS:
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if (controller == "oracle") == (run is not None):
@@ -76,11 +77,13 @@ def steer_scenarios(
                 f"maps, not key-door stages ({run.where})"
             )
         if stages is None and run is None:
+            if isinstance(map_file, GridMap):
+                raise InputError(f"{label}: key-door scenarios steer on key-door stages, not on a grid map")
             stages = stages_or_default(map_file)
         return _steer_keydoor(source, run=run, order=order, stages=stages, label=label, controller=controller)
     if run is not None and run.kind == "keydoor":
         raise InputError(f"{label}: grid scenarios, but the run was trained on key-door")
-    grid_map = run.steering_map(map_file) if run is not None else GridMap.from_file(map_file) if map_file else None
+    grid_map = run.steering_map(map_file) if run is not None else GridMap.of(map_file) if map_file else None
     if isinstance(source, dict):
         scenario_set = parse_scenarios(source, source=label, grid_map=grid_map)
     else:

@@ -93,9 +93,9 @@ class MapsRun:
     def seed(self) -> int:
         return self.config.seed
 
-    def steering_map(self, map_file: str | Path | None) -> GridMap | None:
-        """The map to steer on: ``map_file``'s, or None for the scenarios' own."""
-        return GridMap.from_file(map_file) if map_file else None
+    def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap | None:
+        """The map to steer on: ``map_file``'s (a file, or a map already read), or None for the scenarios' own."""
+        return GridMap.of(map_file) if map_file else None
 
     controllers = ("subgoal",)
     """It has no policy network: the sub-goal network is what steers."""

@@ -91,9 +91,9 @@ class SteerableRun(Protocol):
         """The networks it can steer with: ``subgoal``, and ``policy`` where it has one."""
         ...
 
-    def steering_map(self, map_file: str | Path | None) -> GridMap | None:
+    def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap | None:
         """The map a scenario set is steered on: the run's own (``map_file`` refused unless it is the same), or
-        ``map_file``'s, or None for the scenarios' own."""
+        ``map_file``'s (a file, or a map already read), or None for the scenarios' own."""
         ...
 
     def controller(self, which: str, grid_map: GridMap) -> Controller:
@@ -171,9 +171,10 @@ class Run:
         on its belief (its sub-goal network, where it trained one, stays the paper's to compare)."""
         return ("belief", "subgoal", "policy") if self.belief is not None else ("subgoal", "policy")
 
-    def steering_map(self, map_file: str | Path | None) -> GridMap:
-        if map_file and not GridMap.from_file(map_file).same_layout(self.grid_map):
-            raise InputError(f"{map_file}: not the map the run was trained on ({self.where})")
+    def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap:
+        if map_file and not GridMap.of(map_file).same_layout(self.grid_map):
+            named = map_file.describe() if isinstance(map_file, GridMap) else map_file
+            raise InputError(f"{named}: not the map the run was trained on ({self.where})")
         return self.grid_map
 
     def controller(self, which: str, grid_map: GridMap) -> Controller:

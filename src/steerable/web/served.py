@@ -147,11 +147,6 @@ def _files_stamp(folder: Path) -> tuple[tuple[str, int, int], ...] | None:
         return None
 
 
-def steer_request(runs: Runs, data: Any, maps: Maps | None = None) -> dict[str, Any]:
-    """The answer to a ``POST /api/steer`` body: `steer_scenarios`'s report as JSON."""
-    return dict(steer_report(runs, data, maps).to_json())
-
-
 def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
     """`steer_scenarios`'s `EvalReport` for a ``POST /api/steer`` body (what a worker steers)."""
     if not isinstance(data, dict):
@@ -168,13 +163,13 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
     if not isinstance(scenarios, dict):
         raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
     map_name = data.get("map_name")
-    map_file = None
+    map_file: GridMap | None = None
     if map_name is not None:
         if not isinstance(map_name, str):
             raise InputError("map_name: a map's name from /api/maps")
         if "map" in scenarios:
             raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
-        map_file = (maps or Maps(None)).path_of(map_name)
+        map_file = (maps or Maps(None)).get(map_name)  # read once a worker, not once a scenario
     run = runs.get(run_id) if run_id is not None else None
     if map_file is not None and run is not None and run.kind != "maps":
         raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
