@@ -302,7 +302,7 @@ def create_app(
     @app.post("/api/steer")
     async def steer(request: Request) -> dict[str, Any]:
         data = await _json_body(request)
-        check_limits(data, maps, limits)
+        await run_in_threadpool(check_limits, data, maps, limits)  # it may read a map: not on the event loop
         return await steer_pool().steer(data)
 
     @app.get("/favicon.ico")
