@@ -143,6 +143,8 @@ class FairQueue:
 
 def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # pragma: no cover  (a subprocess)
     """A worker: load runs and maps on first use, answer each chunk with its report or its error."""
+    from steerable.envs.distances import regions
+    from steerable.envs.maps import GridMap
     from steerable.web.served import Maps, Runs, RunUnreadableError, steer_report
 
     try:
@@ -157,6 +159,9 @@ def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # 
     except InputError as err:  # the served folder changed since the server read it (its runs gone)
         conn.send(("failed", str(err)))
         return
+    # numba's first load of its compiled code (0.15 s) is paid before the worker says it is ready, not by the
+    # first chunk it steers (a fresh worker's first chunk measured 0.2 s; after this, 0.04 s)
+    regions(GridMap.open(2, 2))
     conn.send(("ready", os.getpid()))
     while True:
         try:
