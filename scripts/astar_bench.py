@@ -1,4 +1,4 @@
-"""Our compiled A* (`steerable.envs.astar`) against pyastar2d (compiled C++ A*) on the same random queries
+"""Our compiled A* (`steerable.planning.astar`) against pyastar2d (compiled C++ A*) on the same random queries
 (issue 25): per map, 4 and 8 moves, the per-query median and mean milliseconds, and the 4-move costs of both
 side by side. Before timing, a fresh process measures numba's compile time (cold cache) and a second one its
 start with the cache that the first wrote.
@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import pyastar2d
 
-from steerable.envs.astar import distance_field, shortest_path
-from steerable.envs.generate import MAX_SIDE, generate_map
+from steerable.maps.generate import MAX_SIDE, generate_map
+from steerable.planning.astar import astar_path, cost_field
 
 ROOT = Path(__file__).resolve().parent.parent
 MOVINGAI = ROOT.parent / "shared" / "maps" / "movingai"
@@ -40,20 +40,20 @@ COMPILE_SNIPPET = """
 import time
 started = time.perf_counter()
 import numpy as np
-from steerable.envs.astar import distance_field, shortest_path
+from steerable.planning.astar import cost_field, astar_path
 imported = time.perf_counter()
 grid = np.ones((8, 8), dtype=bool)
-shortest_path(grid, (0, 0), (7, 7), moves=8)
-distance_field(grid, (0, 0), moves=8)
+astar_path(grid, (0, 0), (7, 7), moves=8)
+cost_field(grid, (0, 0), moves=8)
 print(imported - started, time.perf_counter() - imported)
 """
 
 
 def read_movingai_map(path: Path) -> np.ndarray:
     """A Moving AI ``.map`` as a (height, width) bool array, True on ``.``, ``G`` and ``S``: by
-    `steerable.envs.movingai` where it is there, else by a few lines here."""
+    `steerable.maps.movingai` where it is there, else by a few lines here."""
     try:
-        from steerable.envs.movingai import parse_map
+        from steerable.maps.movingai import parse_map
     except ImportError:
         return read_map_here(path)
     layout = parse_map(path.read_text(), source=path)
@@ -98,7 +98,7 @@ def draw_queries(passable: np.ndarray, num_queries: int, rng: np.random.Generato
     free_y, free_x = np.nonzero(passable)
     while True:
         k = rng.integers(len(free_x))
-        region = np.isfinite(distance_field(passable, (int(free_x[k]), int(free_y[k])), moves=4))
+        region = np.isfinite(cost_field(passable, (int(free_x[k]), int(free_y[k])), moves=4))
         if region.sum() * 2 >= len(free_x):
             break
     region_y, region_x = np.nonzero(region)
@@ -141,7 +141,7 @@ def bench_map(name: str, passable: np.ndarray, num_queries: int, seed: int) -> d
     weights = np.where(passable, 1.0, np.inf).astype(np.float32)
     sx, sy, gx, gy = queries[0]
     for moves in (4, 8):  # warm-up: numba loads (or compiles) and the workspace's pages are touched once
-        shortest_path(passable, (sx, sy), (gx, gy), moves=moves)
+        astar_path(passable, (sx, sy), (gx, gy), moves=moves)
         pyastar2d.astar_path(weights, (sy, sx), (gy, gx), allow_diagonal=moves == 8)
     times: dict[str, list[float]] = {"ours_4": [], "ours_8": [], "pyastar2d_4": [], "pyastar2d_8": []}
     expanded: dict[int, list[int]] = {4: [], 8: []}
@@ -151,7 +151,7 @@ def bench_map(name: str, passable: np.ndarray, num_queries: int, seed: int) -> d
     for sx, sy, gx, gy in queries:
         for moves in (4, 8):
             started = time.perf_counter()
-            ours = shortest_path(passable, (sx, sy), (gx, gy), moves=moves)
+            ours = astar_path(passable, (sx, sy), (gx, gy), moves=moves)
             times[f"ours_{moves}"].append((time.perf_counter() - started) * 1000.0)
             expanded[moves].append(ours.expanded)
             costs[moves] = ours.cost

@@ -32,9 +32,9 @@ TILES = {"maze": ("maze512-32-0", 2), "room": ("32room_000", 2), "street": ("Ber
 
 def build_maps(shared: Path, out: Path, queries: int) -> dict[str, Path]:
     """Write the four maps and their query files into ``out``; returns each family's .scen path."""
-    from steerable.envs.astar import shortest_path
-    from steerable.envs.distances import regions
-    from steerable.envs.maps import GridMap
+    from steerable.maps.grid_map import GridMap
+    from steerable.planning.astar import astar_path
+    from steerable.planning.bfs import regions
 
     masks = {"random": np.random.default_rng(0).random((SIDE, SIDE)) < 0.2}
     for family, (name, times) in TILES.items():
@@ -52,7 +52,7 @@ def build_maps(shared: Path, out: Path, queries: int) -> dict[str, Path]:
             (ay, ax), (by, bx) = free[rng.integers(len(free), size=2)]
             if labels[ay, ax] != labels[by, bx]:
                 continue
-            cost = shortest_path(~walls, (int(ax), int(ay)), (int(bx), int(by)), moves=8).cost
+            cost = astar_path(~walls, (int(ax), int(ay)), (int(bx), int(by)), moves=8).cost
             lines.append(f"0\t{name}.map\t{SIDE}\t{SIDE}\t{ax}\t{ay}\t{bx}\t{by}\t{cost:.8f}")
         scens[family] = out / f"{name}.map.scen"
         scens[family].write_text("\n".join(lines) + "\n")
@@ -81,9 +81,9 @@ def timed_evaluate(run: Path, scen: Path, *, limit: int | None = None) -> tuple[
 
 def pyastar_ms(scen: Path, *, diagonal: bool) -> float:
     """Mean ms a query of pyastar2d on the file's queries (its weights made once per map, counted)."""
-    from steerable.envs.maps import GridMap
-    from steerable.envs.movingai import read_scen
     from steerable.experiments.bench_planning import pyastar_planner
+    from steerable.maps.grid_map import GridMap
+    from steerable.maps.movingai import read_scen
 
     queries = read_scen(scen).queries
     began = time.perf_counter()

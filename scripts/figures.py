@@ -56,8 +56,8 @@ def _draw_scenarios(name: str) -> Callable[[Path], None]:
 
 
 def _draw_keydoor(out: Path) -> None:
-    from steerable.envs.stages import default_stages
-    from steerable.experiments.figures import draw_keydoor_stages
+    from steerable.evaluation.drawing import draw_keydoor_stages
+    from steerable.maps.stages import default_stages
 
     draw_keydoor_stages(default_stages(), out)
 

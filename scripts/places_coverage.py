@@ -46,9 +46,9 @@ def measure(
 ) -> dict:
     from steerable.agent.frontier import frontier_explore
     from steerable.config import TrainConfig
-    from steerable.envs.distances import bfs_distances, regions
-    from steerable.envs.maps import GridMap
     from steerable.envs.vector import grid_task
+    from steerable.maps.grid_map import GridMap
+    from steerable.planning.bfs import bfs_distances, regions
     from steerable.training.loop import train
 
     grid_map = GridMap.from_file(map_path)

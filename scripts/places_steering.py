@@ -55,8 +55,8 @@ def explore_with_memory(grid_map, start):
     wrote (`Belief.of_transitions`)."""
     from steerable.agent.belief import Belief
     from steerable.config import TrainConfig
-    from steerable.envs.maps import GridMap
     from steerable.envs.vector import grid_task
+    from steerable.maps.grid_map import GridMap
     from steerable.training.loop import train
 
     task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
@@ -68,13 +68,12 @@ def explore_with_memory(grid_map, start):
 def measure(map_path: Path, run, count: int, share: float) -> dict:
 
     from steerable.agent.belief import Belief
-    from steerable.envs.distances import regions
-    from steerable.envs.maps import GridMap
     from steerable.evaluation.controllers import MapController
-    from steerable.evaluation.scenarios import ScenarioSet
+    from steerable.evaluation.scenarios import ScenarioSet, map_budget
     from steerable.experiments.places import model_equals_belief, scenarios_in
     from steerable.experiments.places import steer_summary as steer
-    from steerable.training.maps_run import default_budget
+    from steerable.maps.grid_map import GridMap
+    from steerable.planning.bfs import regions
 
     grid_map = GridMap.from_file(map_path)
     labels, sizes = regions(grid_map)
@@ -85,7 +84,7 @@ def measure(map_path: Path, run, count: int, share: float) -> dict:
     whole = walk_of_frontier(grid_map, start)
     times = np.sort(whole.first_visit[whole.first_visit >= 0])
     cut = int(times[int(share * sizes[region]) - 1])  # the step at which the share was visited
-    budget = default_budget(grid_map)
+    budget = map_budget(grid_map)
     anywhere = scenarios_in(grid_map, grid_map, count, seed=2000, keep=lambda c: bool(in_region[c[1], c[0]]))
     entry: dict = {"map": map_path.stem, "size": [grid_map.width, grid_map.height], "reachable": int(sizes[region])}
     entry["walks"] = {}

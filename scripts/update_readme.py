@@ -40,7 +40,8 @@ def headline_block(
 ) -> str:
     """The README's table: ours against the paper's sub-goal network in each committed reproduction (default:
     the committed results). Success rates and steps/optimal only, no timings, so a rerun leaves it current."""
-    from steerable.experiments.figures import format_value, mean_of
+    from steerable.evaluation.drawing import format_value
+    from steerable.evaluation.protocol import mean_of
     from steerable.experiments.keydoor import keydoor_summary
 
     grid, walls = _load(GRID_RESULTS, grid), _load(WALLS_RESULTS, walls)
@@ -119,7 +120,7 @@ def movingai_rows(results: dict[str, Any]) -> list[str]:
 def places_rows(results: dict[str, Any]) -> list[str]:
     """The headline's rows of the places reproduction: ours on its belief, explored part and anywhere, over
     every map and seed; and the paper's agent whole, on the variant map."""
-    from steerable.experiments.figures import format_value
+    from steerable.evaluation.drawing import format_value
 
     places = results["places"]
     where = (
@@ -144,10 +145,10 @@ def places_rows(results: dict[str, Any]) -> list[str]:
 
 def places_block(results: dict[str, Any] | None = None) -> str:
     """The README's and docs/results.md's tables of the places reproduction."""
-    from steerable.experiments.places_report import coverage_markdown, steering_markdown
+    from steerable.experiments.places_report import coverage_markdown, places_steering_markdown
 
     data = _load(PLACES_RESULTS, results)
-    return "\n".join([coverage_markdown(data), "", steering_markdown(data)])
+    return "\n".join([coverage_markdown(data), "", places_steering_markdown(data)])
 
 
 def movingai_block(results: dict[str, Any] | None = None) -> str:
@@ -175,9 +176,9 @@ def keydoor_exploration_block(results: dict[str, Any] | None = None, rnd_only: d
 def oracle_block() -> str:
     """The closing summary line of ``steerable evaluate --oracle`` for every shipped grid set."""
     from steerable.evaluation.controllers import OracleController
+    from steerable.evaluation.drawing import format_eval_table
     from steerable.evaluation.protocol import evaluate
     from steerable.evaluation.scenarios import load_scenarios
-    from steerable.experiments.figures import format_eval_table
 
     lines = []
     for name in ("grid-26", "grid-20", "four-rooms"):
@@ -189,8 +190,8 @@ def oracle_block() -> str:
 
 def keydoor_stages_block() -> str:
     """The shipped key-door stages' shortest clear (start, key, door), by BFS: what the episode length is set by."""
-    from steerable.envs.distances import distance
-    from steerable.envs.stages import default_stages
+    from steerable.maps.stages import default_stages
+    from steerable.planning.bfs import distance
 
     steps = [distance(s.grid_map, s.start, s.key) + distance(s.grid_map, s.key, s.door) for s in default_stages()]
     each = ", ".join(str(n) for n in steps[:-1]) + f" and {steps[-1]}"

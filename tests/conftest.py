@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from steerable.cli import main
-from steerable.envs.generate import generate_map
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import generate_map
+from steerable.maps.grid_map import GridMap
 from tests.helpers import all_moves
 
 

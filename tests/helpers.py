@@ -3,8 +3,8 @@ a map, and the web API's one-line errors. Fixtures live in `tests/conftest.py`."
 
 import numpy as np
 
-from steerable.envs.distances import UNREACHABLE, distance_field
-from steerable.envs.maps import GridMap
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import UNREACHABLE, distance_field
 
 # S at (0, 0); the wall column x = 2 has one gap at y = 3.
 WALLED = GridMap.from_rows(

@@ -1,6 +1,8 @@
-"""The package's floors run one way (the CLI uses experiments, experiments use training, training uses
-evaluation (a run steers through the controllers), the agent and sub-goals, everything uses envs), no modules
-import each other in a cycle, and the public API is importable from the top."""
+"""The package's floors run one way (the CLI on top; the experiments, a leaf only the CLI uses, and the web
+server beside them; training; evaluation, steering among it; the sub-goals and the agent; the config; the
+Gymnasium envs; the planners; the maps; files and seeds; errors at the bottom), no modules import each other
+in a cycle, no caller asks which kind of run or controller it holds, and the public API is importable from the
+top."""
 
 import ast
 import subprocess
@@ -17,17 +19,25 @@ FLOORS = {
     "errors": 0,
     "files": 1,
     "seeding": 1,
-    "envs": 2,
-    "config": 3,
-    "agent": 4,
-    "subgoals": 5,
-    "evaluation": 6,
-    "training": 7,
-    "experiments": 8,
-    "web": 9,
-    "cli": 10,
+    "maps": 2,
+    "planning": 3,
+    "envs": 4,
+    "config": 5,
+    "agent": 6,
+    "subgoals": 7,
+    "evaluation": 8,
+    "training": 9,
+    "experiments": 10,
+    "web": 10,
+    "cli": 11,
 }
-"""A package (or top-level module) imports only from floors below its own, and from itself."""
+"""A package (or top-level module) imports only from floors below its own, and from itself: two packages on one
+floor (the experiments and the web server) never import each other."""
+
+RUN_READERS = {"training/runs.py", "training/maps_run.py", "training/run_kinds.py", "training/run_files.py"}
+"""The modules that read run directories: the only ones that may ask what kind of run they hold."""
+
+RUN_CLASSES = {"Run", "MapsRun"}
 
 
 def _module_name(path: Path) -> str:
@@ -50,6 +60,10 @@ def _imports() -> dict[str, set[str]]:
 
 def _floor_of(module: str) -> str:
     return module.split(".")[1] if "." in module else "steerable"
+
+
+def _trees() -> dict[str, ast.Module]:
+    return {str(path.relative_to(SRC)): ast.parse(path.read_text()) for path in SRC.rglob("*.py")}
 
 
 def test_every_module_sits_on_a_floor():
@@ -121,3 +135,86 @@ def test_every_module_is_imported_by_some_test():
     assert "steerable.envs.render" in modules and "steerable.cli.parser" in modules  # the walk finds them
     untested = sorted(modules - _imported_by_tests())
     assert not untested, f"no test imports {', '.join(untested)}"
+
+
+def test_only_the_cli_imports_the_experiments():
+    importers = sorted(
+        module
+        for module, names in _imports().items()
+        if _floor_of(module) not in ("experiments", "cli") and any(_floor_of(n) == "experiments" for n in names)
+    )
+    assert not importers, importers
+
+
+def _asks_which_run(node: ast.AST) -> bool:
+    """``isinstance(x, Run)`` (or ``MapsRun``, or a tuple naming one), or ``x.kind == ...`` / ``!=`` / ``in``."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "isinstance":
+        classes = node.args[1] if len(node.args) == 2 else None
+        named = classes.elts if isinstance(classes, ast.Tuple) else [classes]
+        return any(
+            isinstance(c, ast.Name | ast.Attribute) and getattr(c, "id", getattr(c, "attr", None)) in RUN_CLASSES
+            for c in named
+        )
+    if isinstance(node, ast.Compare):
+        sides = [node.left, *node.comparators]
+        return any(
+            isinstance(side, ast.Attribute) and side.attr == "kind" and not _is_args(side.value) for side in sides
+        )
+    return False
+
+
+def _is_args(node: ast.AST) -> bool:
+    """``args.kind``: the command line's own ``--kind`` flag (a kind of generated map), not a run's."""
+    return isinstance(node, ast.Name) and node.id == "args"
+
+
+def test_no_caller_asks_which_kind_of_run_it_holds():
+    asking = [
+        f"{name}:{node.lineno}"
+        for name, tree in _trees().items()
+        if name not in RUN_READERS
+        for node in ast.walk(tree)
+        if _asks_which_run(node)
+    ]
+    assert not asking, asking
+
+
+def test_the_check_for_asking_which_run_would_catch_it():
+    caught = [
+        "isinstance(run, MapsRun)",
+        "isinstance(run, (Run, MapsRun))",
+        "run.kind != 'maps'",
+        "self.run.kind == 'keydoor'",
+        "run.kind in ('grid', 'keydoor')",
+    ]
+    for code in caught:
+        assert any(_asks_which_run(node) for node in ast.walk(ast.parse(code))), code
+    for code in ("isinstance(x, GridMap)", "args.kind == 'rooms'", "run.steers_stages"):
+        assert not any(_asks_which_run(node) for node in ast.walk(ast.parse(code))), code
+
+
+def test_nothing_reads_a_controller_or_a_run_by_getattr():
+    """The protocols (`Controller`, `SteerableRun`) declare every member their callers read."""
+    reading = [
+        f"{name}:{node.lineno}"
+        for name, tree in _trees().items()
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id in ("getattr", "hasattr")
+        and isinstance(node.args[0], ast.Name)
+        and node.args[0].id in ("controller", "steerer", "run")
+    ]
+    assert not reading, reading
+
+
+def test_one_public_name_means_one_thing():
+    """No two modules define a public function of the same name (two ``shortest_path`` with different
+    arguments and answers once lived in the BFS and the A* modules)."""
+    where: dict[str, list[str]] = {}
+    for name, tree in _trees().items():
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
+                where.setdefault(node.name, []).append(name)
+    twice = {fn: files for fn, files in where.items() if len(files) > 1 and fn not in ("main",)}
+    assert not twice, twice

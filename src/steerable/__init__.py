@@ -22,8 +22,8 @@ except importlib.metadata.PackageNotFoundError:  # a source tree that was never 
 _PUBLIC = {
     "TrainConfig": "steerable.config",
     "default_config": "steerable.config",
-    "GridMap": "steerable.envs",
-    "default_map": "steerable.envs",
+    "GridMap": "steerable.maps.grid_map",
+    "default_map": "steerable.envs.registry",
     "train": "steerable.training.loop",
     "TrainResult": "steerable.training.loop",
     "Checkpointing": "steerable.training.checkpoint",
@@ -33,12 +33,15 @@ _PUBLIC = {
     "evaluate": "steerable.evaluation.protocol",
     "evaluate_keydoor": "steerable.evaluation.protocol",
     "Controller": "steerable.evaluation.controllers",
+    "StepByStep": "steerable.evaluation.controllers",
+    "steer_scenarios": "steerable.evaluation.steering",
+    "steer_queries": "steerable.evaluation.steering",
     "SubgoalController": "steerable.evaluation.network_controllers",
     "PolicyController": "steerable.evaluation.network_controllers",
     "OracleController": "steerable.evaluation.controllers",
     "load_scenarios": "steerable.evaluation.scenarios",
     "load_keydoor_scenarios": "steerable.evaluation.scenarios",
-    "generate_map": "steerable.envs.generate",
+    "generate_map": "steerable.maps.generate",
     "MapsConfig": "steerable.config",
     "train_maps": "steerable.training.maps",
     "MapController": "steerable.evaluation.controllers",
@@ -55,6 +58,7 @@ __all__ = [
     "MapsConfig",
     "OracleController",
     "PolicyController",
+    "StepByStep",
     "SubgoalController",
     "TrainConfig",
     "TrainResult",
@@ -71,18 +75,22 @@ __all__ = [
     "open_run",
     "save_maps_run",
     "save_run",
+    "steer_queries",
+    "steer_scenarios",
     "train",
     "train_maps",
 ]
 
 if TYPE_CHECKING:
     from steerable.config import MapsConfig, TrainConfig, default_config
-    from steerable.envs import GridMap, default_map
-    from steerable.envs.generate import generate_map
-    from steerable.evaluation.controllers import Controller, MapController, OracleController
+    from steerable.envs.registry import default_map
+    from steerable.evaluation.controllers import Controller, MapController, OracleController, StepByStep
     from steerable.evaluation.network_controllers import PolicyController, SubgoalController
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
+    from steerable.evaluation.steering import steer_queries, steer_scenarios
+    from steerable.maps.generate import generate_map
+    from steerable.maps.grid_map import GridMap
     from steerable.subgoals.learn import learn_subgoals
     from steerable.training.checkpoint import Checkpointing
     from steerable.training.loop import TrainResult, train

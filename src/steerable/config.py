@@ -189,7 +189,12 @@ class TrainConfig:
     subgoal_alpha: float = 0.0
     """Priority exponent of D_s (0: uniform sampling, which is cheap on a D_s this large)."""
 
+    def __post_init__(self) -> None:
+        self.validate()
+
     def validate(self) -> TrainConfig:
+        """Refuse, in one line, any setting out of range or any two that do not go together; the config itself
+        when all is well. Called on construction: a `TrainConfig` that exists is valid."""
         positive = (  # noqa: SIM905  (the names read better as one sentence than as 17 lines)
             "episodes num_envs num_steps max_steps hidden sil_batch sil_capacity inverse_batch inverse_capacity "
             "goals_per_step subgoal_batch subgoal_capacity subgoal_hidden torch_threads log_every near_window "
@@ -227,11 +232,12 @@ class TrainConfig:
         ``max_grad_norm``."""
         return self.max_grad_norm * 10
 
-    def to_json(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
+        """Every setting by name, as a config file and a run's config.json hold them."""
         return dataclasses.asdict(self)
 
     def replace(self, **changes: Any) -> TrainConfig:
-        return config_from_dict({**self.to_json(), **changes}, source="overrides")
+        return config_from_dict({**self.to_dict(), **changes}, source="overrides")
 
 
 KEYDOOR_DEFAULTS: dict[str, Any] = {
@@ -266,7 +272,7 @@ class MapsConfig:
     max_side: int = 12
     """The largest side of a training map."""
     families: tuple[str, ...] = ("rooms", "maze", "maze-loops", "obstacles")
-    """Map families the training maps take in turn (`steerable.envs.generate.FAMILIES`)."""
+    """Map families the training maps take in turn (`steerable.maps.generate.FAMILIES`)."""
     walk_factor: float = 2.0
     """Exploration steps per free cell of the map."""
     explore_epsilon: float = 0.1
@@ -311,7 +317,12 @@ class MapsConfig:
     """Seeds torch, the numpy generator and the training maps (`steerable.seeding`)."""
 
     def __post_init__(self) -> None:
-        from steerable.envs.generate import FAMILIES, MAX_SIDE, MIN_SIDE
+        self.validate()
+
+    def validate(self) -> MapsConfig:
+        """Refuse, in one line, any setting out of range or any two that do not go together; the config itself
+        when all is well. Called on construction, as `TrainConfig.validate`."""
+        from steerable.maps.generate import FAMILIES, MAX_SIDE, MIN_SIDE
 
         check_choices(self)
         if not MIN_SIDE <= self.min_side <= self.max_side <= MAX_SIDE:
@@ -335,8 +346,10 @@ class MapsConfig:
                 raise InputError(f"{name} must be above {low} and at most {high}, got {value}")
         if not (math.isfinite(self.explore_epsilon) and 0.0 <= self.explore_epsilon <= 1.0):
             raise InputError(f"explore_epsilon is a share from 0 to 1, got {self.explore_epsilon}")
+        return self
 
     def to_dict(self) -> dict[str, Any]:
+        """Every setting by name, as a config file and a run's config.json hold them."""
         data = dataclasses.asdict(self)
         data["families"] = list(self.families)
         return data
@@ -408,7 +421,7 @@ def config_from_dict(data: dict[str, Any], *, source: str = "config") -> TrainCo
     """A validated `TrainConfig` from a mapping of field names; unknown keys and wrong types are refused."""
     values = settings_from_dict(TrainConfig, data, source=source, command="steerable train")
     try:
-        return TrainConfig(**values).validate()
+        return TrainConfig(**values)
     except InputError as err:
         raise InputError(f"{source}: {err}") from None
 
@@ -419,7 +432,7 @@ def load_config(path: str | Path, *, task: str = "grid") -> TrainConfig:
     data = read_settings_file(path)
     if data.get("task", task) != task:
         raise InputError(f"{path}: a config for task {data['task']!r}, but training {task!r}")
-    return config_from_dict({**default_config(task).to_json(), **data}, source=str(path))
+    return config_from_dict({**default_config(task).to_dict(), **data}, source=str(path))
 
 
 def read_settings_file(path: Path) -> dict[str, Any]:

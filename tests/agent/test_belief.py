@@ -6,12 +6,12 @@ import pytest
 
 from steerable.agent.belief import Belief
 from steerable.agent.frontier import frontier_explore
-from steerable.envs.generate import generate_map
-from steerable.envs.maps import MOVES, GridMap
 from steerable.errors import InputError
 from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
+from steerable.maps.generate import generate_map
+from steerable.maps.grid_map import MOVES, GridMap
 from steerable.subgoals.move_table import NUM_PATTERNS, MoveTable
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from steerable.agent.explore import novelty_walk
-from steerable.envs.generate import family_map
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import family_map
+from steerable.maps.grid_map import GridMap
 
 
 def test_the_explorer_remembers_only_what_it_saw_and_covers_most_of_a_room():

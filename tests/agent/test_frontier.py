@@ -4,9 +4,9 @@ joins and no other, in few steps, decides only on what its moves told it, and gi
 import numpy as np
 
 from steerable.agent.frontier import frontier_explore
-from steerable.envs.distances import regions
-from steerable.envs.generate import generate_map
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import generate_map
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import regions
 
 
 def test_it_visits_every_cell_its_start_joins_and_stops():

@@ -9,8 +9,7 @@ import torch
 from steerable.agent.inverse import CrossMapInverseLearner, InverseLearner, TransitionBuffer, holdout_accuracy
 from steerable.agent.networks import InverseModule
 from steerable.agent.numpy_nets import Adam, flat, flatten_parameters
-from steerable.envs.maps import Actions, GridMap
-from steerable.envs.vector import tabulate
+from steerable.maps.grid_map import Actions, GridMap, tabulate
 from tests.helpers import REVERSE, all_moves
 
 R, L, D, U = Actions.RIGHT, Actions.LEFT, Actions.DOWN, Actions.UP

@@ -7,9 +7,9 @@ import pytest
 
 from steerable.cli import commands, main
 from steerable.cli.parser import build_parser
-from steerable.envs.generate import generate_map
-from steerable.envs.maps import GridMap
 from steerable.errors import InputError
+from steerable.maps.generate import generate_map
+from steerable.maps.grid_map import GridMap
 
 
 @pytest.mark.parametrize(

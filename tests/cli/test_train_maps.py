@@ -5,8 +5,8 @@ import json
 import pytest
 
 from steerable.cli import main
-from steerable.envs.distances import distance
-from steerable.envs.generate import generate_map
+from steerable.maps.generate import generate_map
+from steerable.planning.bfs import distance
 
 
 @pytest.fixture()

@@ -3,9 +3,10 @@ import numpy as np
 import pytest
 
 import steerable  # noqa: F401
-from steerable.envs import GRID, Actions, GridMap
+from steerable.envs import GRID
 from steerable.envs.grid import GridEnv
 from steerable.errors import InputError
+from steerable.maps.grid_map import Actions, GridMap
 
 
 def test_defaults_match_spec():

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from steerable.envs import Actions
-from steerable.envs.distances import UNREACHABLE, distance_field
 from steerable.envs.keydoor import KeyDoorEnv
-from steerable.envs.stages import default_stages, parse_stages
 from steerable.errors import InputError
+from steerable.maps.grid_map import Actions
+from steerable.maps.stages import default_stages, parse_stages
+from steerable.planning.bfs import UNREACHABLE, distance_field
 
 U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT
 # Stage 1: S K P D in a row. Stage 2: start at the left, door first, key last.

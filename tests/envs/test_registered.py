@@ -82,7 +82,7 @@ def test_import_steerable_first_registers_when_gymnasium_is_imported():
     import sys
 
     code = (
-        "import sys, steerable, steerable.cli, steerable.experiments.steering\n"
+        "import sys, steerable, steerable.cli, steerable.evaluation.steering\n"
         "assert 'gymnasium' not in sys.modules, 'steering imported gymnasium'\n"
         "import gymnasium as gym\n"
         "env = gym.make('steerable/KeyDoor-v0')\n"

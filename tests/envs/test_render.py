@@ -4,8 +4,8 @@ hand on a 3 x 2 map; and the grid env's ``render()`` draws them."""
 import numpy as np
 
 from steerable.envs.grid import GridEnv
-from steerable.envs.maps import GridMap
 from steerable.envs.render import CELL_PX, COLOURS, render_ansi, render_rgb
+from steerable.maps.grid_map import GridMap
 
 # (1, 0) is a wall; S and G marks are not drawn by themselves.
 SMALL = GridMap.from_rows(["S#.", "..G"])

@@ -6,10 +6,10 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import steerable  # noqa: F401  (registers the envs)
-from steerable.envs.maps import GridMap
 from steerable.envs.registry import GRID, default_map
 from steerable.envs.sb3 import TaskVecEnv
 from steerable.envs.vector import grid_task
+from steerable.maps.grid_map import GridMap
 
 
 def _pair(grid_map: GridMap, num_envs: int, max_steps: int) -> tuple[TaskVecEnv, DummyVecEnv]:

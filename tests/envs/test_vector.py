@@ -1,9 +1,10 @@
 import numpy as np
 import pytest
 
-from steerable.envs import GridEnv, GridMap
+from steerable.envs import GridEnv
 from steerable.envs.keydoor import KeyDoorEnv
 from steerable.envs.vector import VectorTask, grid_task, keydoor_task
+from steerable.maps.grid_map import GridMap
 
 
 def _position(task, state):

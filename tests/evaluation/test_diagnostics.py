@@ -10,9 +10,9 @@ import torch
 from steerable.agent.networks import SubgoalNet
 from steerable.cli import main
 from steerable.config import TrainConfig
-from steerable.envs import GridMap
-from steerable.envs.distances import distance
 from steerable.evaluation.diagnostics import Pairs, diagnose, ds_coverage, supervised_upper_bound
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import distance
 from steerable.subgoals.learner import HELD, SHORTEST, SubgoalLearner
 from steerable.training.runs import load_run
 from tests.helpers import WALLED

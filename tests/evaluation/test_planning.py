@@ -3,9 +3,10 @@ import random
 
 import pytest
 
-from steerable.envs import GridMap, default_map
+from steerable.envs import default_map
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order, nearest_order, optimal_order, schedule, tour_steps
+from steerable.maps.grid_map import GridMap
 from tests.helpers import WALLED
 
 

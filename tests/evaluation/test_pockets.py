@@ -3,12 +3,12 @@ one region, and a query no path answers reported as such while the others are st
 
 import numpy as np
 
-from steerable.envs.distances import regions
-from steerable.envs.maps import GridMap
 from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import parse_scenarios
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import regions
 from steerable.seeding import derive_seed
 
 POCKETS = GridMap.from_rows(

@@ -1,16 +1,17 @@
 import numpy as np
 import pytest
 
-from steerable.envs import Actions, GridMap, default_map
-from steerable.evaluation.controllers import OracleController
+from steerable.envs import default_map
+from steerable.evaluation.controllers import OracleController, StepByStep
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalSummary, evaluate, run_scenario
 from steerable.evaluation.scenarios import Scenario, load_scenarios, shipped_sets
+from steerable.maps.grid_map import Actions, GridMap
 
 U, D, L, R = Actions.UP, Actions.DOWN, Actions.LEFT, Actions.RIGHT
 
 
-class Scripted:
+class Scripted(StepByStep):
     """Plays a fixed list of actions whatever the goal, and records the goals it was given."""
 
     def __init__(self, actions):

@@ -4,13 +4,14 @@
 import pytest
 
 from steerable.cli import main
-from steerable.envs import GridMap, default_map
-from steerable.envs.stages import default_stages
+from steerable.envs import default_map
 from steerable.errors import InputError
 from steerable.evaluation.controllers import oracle_stages
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.random_scenarios import fitting_budget, random_keydoor_scenarios, random_scenarios
 from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
+from steerable.maps.grid_map import GridMap
+from steerable.maps.stages import default_stages
 
 
 def test_random_scenarios_are_valid_seeded_and_hold_round_trips(tmp_path, capsys, map_file):

@@ -2,10 +2,11 @@ import json
 
 import pytest
 
-from steerable.envs import GridMap, default_map
+from steerable.envs import default_map
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
 from steerable.evaluation.scenarios import load_scenarios, parse_scenarios, scenario_set_to_json, shipped_sets
+from steerable.maps.grid_map import GridMap
 
 GOOD = {
     "map": ["....", "....", "....", "...."],

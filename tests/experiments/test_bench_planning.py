@@ -3,7 +3,7 @@ timed; the learned move model's pass over the map is reported apart; bad input i
 
 import json
 
-from steerable.envs.generate import generate_map
+from steerable.maps.generate import generate_map
 
 
 def test_every_planner_agrees_on_every_query(small_maps_run, cli, map_file, tmp_path):

@@ -3,12 +3,12 @@ summary over seeds, against numbers worked out by hand."""
 
 import pytest
 
-from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.controllers import OracleController, StepByStep
 from steerable.evaluation.scenarios import load_scenarios
 from steerable.experiments.bench_steer import CHECK_EVERY, STEER_THRESHOLD, SteerChecks, seeds_summary
 
 
-class StandStill:
+class StandStill(StepByStep):
     """Always the same move: it reaches no scenario of grid-26."""
 
     def act(self, position, goal):

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from steerable.envs.maps import GridMap
 from steerable.experiments.movingai import MovingAIBudget, family_of, illegal_moves, reproduce_movingai, spread_queries
 from steerable.experiments.movingai_report import family_rows, overall, write_movingai_report
+from steerable.maps.grid_map import GridMap
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
 

@@ -6,8 +6,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from steerable.envs.distances import regions
-from steerable.envs.generate import generate_map
 from steerable.experiments.parallel import Runner
 from steerable.experiments.places import (
     PlacesBudget,
@@ -17,6 +15,8 @@ from steerable.experiments.places import (
     steps_to_shares,
 )
 from steerable.experiments.places_report import bars, places_markdown, write_places_report
+from steerable.maps.generate import generate_map
+from steerable.planning.bfs import regions
 
 
 def _write_movingai(grid_map, path: Path) -> Path:

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from steerable.envs import Actions, GridMap
-from steerable.envs.distances import all_pairs_distances
-from steerable.envs.vector import tabulate
+from steerable.maps.grid_map import Actions, GridMap, tabulate
+from steerable.planning.bfs import all_pairs_distances
 from steerable.subgoals.editing import (
     EditSettings,
     Segments,

@@ -4,9 +4,9 @@ over it, which is BFS."""
 import numpy as np
 import torch
 
-from steerable.envs.distances import distance_field
-from steerable.envs.generate import family_map
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import family_map
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import distance_field
 from steerable.subgoals.maps_net import MapsSubgoalNet, true_moves
 
 

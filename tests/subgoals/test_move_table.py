@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
-from steerable.envs.generate import generate_map
 from steerable.errors import InputError
+from steerable.maps.generate import generate_map
 from steerable.subgoals.maps_net import MapsSubgoalNet
 from steerable.subgoals.move_table import NUM_PATTERNS, MoveTable, expected_shapes, unpack_moves
 

@@ -6,10 +6,9 @@ import pytest
 
 from steerable.agent.networks import InverseModule, SubgoalCellNet
 from steerable.config import TrainConfig
-from steerable.envs import GridMap
-from steerable.envs.distances import all_pairs_distances
-from steerable.envs.vector import tabulate
 from steerable.evaluation.diagnostics import diagnose
+from steerable.maps.grid_map import GridMap, tabulate
+from steerable.planning.bfs import all_pairs_distances
 from steerable.subgoals.paths import (
     UNREACHED,
     PathsSubgoalLearner,
@@ -58,7 +57,7 @@ def test_forward_walks_keep_their_bumps_and_reversed_ones_undo_each_move():
     assert backward[0].tolist() == [5, 1, 1] and backward[2].tolist() == [1, 1, 0]
     assert backward[1].tolist() == [0, 3, 2], "up, the bump as it was, left"
     assert learner.stats["reverse_steps"] == 2 and learner.stats["wrong_reverse"] == 0
-    assert len(learner.replay) == 6
+    assert len(learner) == 6
 
 
 def test_a_reversed_walk_is_cut_at_its_first_step_the_env_contradicts():

@@ -3,7 +3,7 @@ shaping, reversed moves named by the inverse module, and the count of reverses t
 
 import numpy as np
 
-from steerable.envs.maps import Actions, GridMap
+from steerable.maps.grid_map import Actions, GridMap
 from steerable.subgoals.transitions import hindsight_returns, reversed_moves, shaped_returns, wrong_reverse_moves
 from tests.helpers import REVERSE
 

@@ -9,11 +9,9 @@ import torch
 
 from steerable.cli import main
 from steerable.config import default_config
-from steerable.envs.distances import next_action
-from steerable.envs.stages import default_stages
 from steerable.envs.vector import keydoor_task
 from steerable.errors import InputError
-from steerable.evaluation.controllers import OracleController, oracle_stages
+from steerable.evaluation.controllers import OracleController, StepByStep, oracle_stages
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
 from steerable.experiments.keydoor import (
@@ -22,6 +20,8 @@ from steerable.experiments.keydoor import (
     reproduce_keydoor,
     trial_training,
 )
+from steerable.maps.stages import default_stages
+from steerable.planning.bfs import next_action
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import read_walks, write_walks
 from steerable.training.loop import train
@@ -124,7 +124,7 @@ def test_oracle_steers_both_shipped_scenarios_in_optimal_steps():
         assert [stage.goals_given[-2:] for stage in result.stages] == [[s.key, s.door] for s in STAGES]
 
 
-class _Scripted:
+class _Scripted(StepByStep):
     def __init__(self, grid_map, legs):
         self.grid_map, self.legs = grid_map, list(legs)
 
@@ -156,7 +156,7 @@ def test_without_the_key_the_door_is_floor_and_the_run_stops_at_that_stage():
     stage = STAGES[0]
     scenario_set = parse_keydoor_scenarios({"env": "keydoor", "scenarios": [{"name": "x", "stages": [{}] * 4}]})
 
-    class DoorOnly:  # straight to the door, never the key, then pushes against the wall beside it
+    class DoorOnly(StepByStep):  # straight to the door, never the key, then pushes against the wall beside it
         def act(self, position, goal):
             return 3 if position == stage.door else next_action(stage.grid_map, position, stage.door)
 

@@ -6,11 +6,10 @@ import torch
 
 import steerable.subgoals.learner as learner_module
 from steerable.config import TrainConfig
-from steerable.envs import GridMap
-from steerable.envs.vector import tabulate
 from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import parse_scenarios
+from steerable.maps.grid_map import GridMap, tabulate
 from steerable.subgoals.editing import edit_walks, wrong_moves
 from steerable.training.loop import train
 from steerable.training.runs import load_run, save_run

@@ -5,10 +5,10 @@ import pytest
 import torch
 
 from steerable.config import MapsConfig
-from steerable.envs.generate import family_map
-from steerable.evaluation.controllers import MapController
+from steerable.evaluation.controllers import MapController, StepByStep
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.maps.generate import family_map
 from steerable.subgoals.maps_net import move_model_errors
 from steerable.training.maps import train_maps
 
@@ -77,7 +77,7 @@ def test_the_agent_acts_on_its_learned_move_model_not_the_walls(trained):
 
     import numpy as np
 
-    from steerable.envs.generate import generate_map
+    from steerable.maps.generate import generate_map
 
     grid_map = generate_map("rooms", 16, 16, 1)
     start, goal = (0, 0), (15, 15)
@@ -99,8 +99,8 @@ def test_a_bump_corrects_the_belief_and_the_agent_goes_round(trained):
     """A model that takes a wall for open plans through it; the bump tells the agent, which plans again."""
     import copy
 
-    from steerable.envs.maps import GridMap
     from steerable.evaluation.scenarios import Scenario, ScenarioSet
+    from steerable.maps.grid_map import GridMap
 
     grid_map = GridMap.from_rows([".....", ".###.", "....."])
     controller = MapController(copy.deepcopy(trained.net), grid_map)
@@ -120,7 +120,7 @@ def test_the_protocol_plays_a_planned_path_as_it_would_step_it(trained):
 
     from steerable.evaluation.scenarios import ScenarioSet
 
-    class OneStepAtATime:
+    class OneStepAtATime(StepByStep):
         def __init__(self, controller):
             self.inner, self.num_moves = controller, controller.num_moves
 

@@ -4,8 +4,8 @@ last episodes' walks, visit counts once per distinct cell a walk passed, and a c
 import numpy as np
 import pytest
 
-from steerable.envs.maps import GridMap
 from steerable.envs.vector import grid_task
+from steerable.maps.grid_map import GridMap
 from steerable.subgoals.walks import Trajectory
 from steerable.training.memory import EpisodeMemory
 

@@ -8,8 +8,8 @@ import torch
 from steerable.agent.networks import build_networks
 from steerable.agent.optimizer import PolicyOptimizer, SharedSubgoalSteps
 from steerable.config import TrainConfig
-from steerable.envs.maps import GridMap
 from steerable.envs.vector import grid_task
+from steerable.maps.grid_map import GridMap
 from steerable.subgoals.learner import SubgoalLearner
 from steerable.training.pieces import build_pieces, edits_during
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from steerable.cli import main
-from steerable.envs.maps import GridMap
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import _steer
 from steerable.evaluation.scenarios import Scenario
+from steerable.maps.grid_map import GridMap
 from steerable.training.run_kinds import open_run
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -101,9 +101,9 @@ def test_exploring_with_memory_covers_a_maze_that_the_paper_s_agent_does_not():
     steps to 95%, where the paper's agent, in at least as many steps, covers a small part."""
     from steerable.agent.frontier import frontier_explore
     from steerable.config import TrainConfig
-    from steerable.envs.distances import regions
-    from steerable.envs.generate import generate_map
     from steerable.envs.vector import grid_task
+    from steerable.maps.generate import generate_map
+    from steerable.planning.bfs import regions
     from steerable.training.loop import train
 
     grid_map = generate_map("maze", 32, 32, 4)
@@ -129,9 +129,9 @@ def test_exploring_with_memory_stops_when_nothing_is_left_and_keeps_each_cell_s_
     start's 0; a later step than the cell's BFS distance, a walk being no shorter than a shortest path)."""
     from steerable.agent.belief import Belief
     from steerable.config import TrainConfig
-    from steerable.envs.distances import bfs_distances, regions
-    from steerable.envs.generate import generate_map
     from steerable.envs.vector import grid_task
+    from steerable.maps.generate import generate_map
+    from steerable.planning.bfs import bfs_distances, regions
     from steerable.training.loop import train
 
     grid_map = generate_map("rooms", 24, 24, 2)
@@ -178,11 +178,11 @@ def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(s
 
     from steerable.agent.belief import Belief
     from steerable.config import TrainConfig
-    from steerable.envs.distances import regions
     from steerable.envs.vector import grid_task
     from steerable.evaluation.controllers import MapController
     from steerable.evaluation.protocol import evaluate
     from steerable.evaluation.random_scenarios import random_scenarios
+    from steerable.planning.bfs import regions
     from steerable.training.loop import train
 
     grid_map = GridMap.from_file(MAZE_32)
@@ -211,8 +211,8 @@ def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_p
     sub-goal network is still there to compare, and a damaged belief file is one line, exit 2."""
     import shutil
 
-    from steerable.envs.generate import generate_map
     from steerable.experiments.places import MEMORY
+    from steerable.maps.generate import generate_map
     from steerable.training.runs import BELIEF_FILE
 
     assert json.loads((ROOT / "configs" / "places.json").read_text()) == MEMORY

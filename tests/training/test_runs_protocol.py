@@ -10,12 +10,13 @@ from steerable.config import MapsConfig, TrainConfig
 from steerable.envs.registry import default_map
 from steerable.envs.vector import as_task
 from steerable.errors import InputError
-from steerable.experiments.steering import steer_scenarios
+from steerable.evaluation.steerable_run import SteerableRun
+from steerable.evaluation.steering import steer_scenarios
 from steerable.training.loop import train
 from steerable.training.maps import train_maps
 from steerable.training.maps_run import MapsRun, save_maps_run
 from steerable.training.run_kinds import open_run
-from steerable.training.runs import Run, SteerableRun, save_run
+from steerable.training.runs import Run, save_run
 
 PROTOCOL = [name for name in vars(SteerableRun) if not name.startswith("_")] + ["path"]
 

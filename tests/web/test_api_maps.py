@@ -3,8 +3,8 @@
 
 import pytest
 
-from steerable.envs.generate import generate_map
-from steerable.experiments.steering import steer_scenarios
+from steerable.evaluation.steering import steer_scenarios
+from steerable.maps.generate import generate_map
 from steerable.training.run_kinds import open_run
 from tests.helpers import one_line_error
 from tests.web.serving import client_of

@@ -9,8 +9,8 @@ import shutil
 import pytest
 
 from steerable.cli import main
+from steerable.evaluation.drawing import path_ascii
 from steerable.evaluation.scenarios import Scenario
-from steerable.experiments.figures import path_ascii
 from steerable.training.runs import load_run
 from tests.web.serving import CHROMIUM_FLAGS, serving
 

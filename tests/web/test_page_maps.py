@@ -8,10 +8,10 @@ import shutil
 import pytest
 
 from steerable.cli import main
-from steerable.envs.generate import generate_map
-from steerable.envs.maps import GridMap
+from steerable.evaluation.drawing import path_ascii
 from steerable.evaluation.scenarios import Scenario
-from steerable.experiments.figures import path_ascii
+from steerable.maps.generate import generate_map
+from steerable.maps.grid_map import GridMap
 from tests.web.serving import CHROMIUM_FLAGS, serving
 
 SIZE, SEED = 15, 4

@@ -65,7 +65,7 @@ def test_a_request_is_cut_into_one_scenario_each_with_its_settings():
 
 
 def test_a_whole_shipped_set_in_chunks_answers_what_steering_it_whole_does(small_grid_run):
-    from steerable.experiments.steering import steer_scenarios
+    from steerable.evaluation.steering import steer_scenarios
     from steerable.training.run_kinds import open_run
 
     scenarios = json.loads(shipped_set_text("grid-26"))
@@ -295,7 +295,7 @@ def test_the_page_names_each_refusal(small_grid_run, tmp_path):
 def test_a_run_that_explored_with_memory_is_served_with_its_belief_first(tmp_path, cli):
     """The page offers what a run steers with (`controllers`, its default first): a run that explored with
     memory steers by its belief, through the API as through the CLI."""
-    from steerable.envs.generate import generate_map
+    from steerable.maps.generate import generate_map
 
     grid_map = generate_map("maze", 16, 16, 3)
     rows = ["".join("@" if wall else "." for wall in row) for row in grid_map.wall_mask]

@@ -8,7 +8,7 @@ import shutil
 import numpy as np
 import pytest
 
-from steerable.experiments.steering import steer_scenarios
+from steerable.evaluation.steering import steer_scenarios
 from steerable.training.run_kinds import open_run
 from tests.helpers import one_line_error
 from tests.web.serving import CHROMIUM_FLAGS, client_of, serving

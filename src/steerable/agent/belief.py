@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from steerable.envs.maps import MOVES, GridMap, Pos
-from steerable.envs.wallset import WallSet
 from steerable.errors import InputError
+from steerable.maps.grid_map import MOVES, GridMap, Pos
+from steerable.maps.wallset import WallSet
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from steerable.envs.maps import GridMap
+from steerable.maps.grid_map import GridMap
 
 
 @dataclass

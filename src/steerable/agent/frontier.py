@@ -25,9 +25,9 @@ from steerable.agent.belief import BLOCKED as _BLOCKED
 from steerable.agent.belief import REVERSE as _REVERSE
 from steerable.agent.belief import UNTRIED as _UNTRIED
 from steerable.agent.belief import route_into
-from steerable.envs.maps import MOVES, GridMap, Pos
-from steerable.envs.walk import step_on
 from steerable.errors import InputError
+from steerable.maps.grid_map import MOVES, GridMap, Pos
+from steerable.planning.walk import step_on
 
 _DX = np.array([dx for dx, _ in MOVES], dtype=np.int64)
 _DY = np.array([dy for _, dy in MOVES], dtype=np.int64)
@@ -63,7 +63,7 @@ def coverage_of(first_visit: np.ndarray, steps: np.ndarray, reachable: int) -> n
 
 @numba.njit(cache=True)
 def _env_step(walls: np.ndarray, x: int, y: int, move: int) -> tuple[int, int, bool]:  # pragma: no cover
-    """The env's answer to one of the 4 moves (`steerable.envs.walk.step_on`, which is `GridMap.step`): the new
+    """The env's answer to one of the 4 moves (`steerable.planning.walk.step_on`, which is `GridMap.step`): the new
     position, and whether it left the map."""
     return step_on(walls, x, y, _DX[move], _DY[move])
 

@@ -22,8 +22,8 @@ from torch.nn import functional
 
 from steerable.agent.networks import InverseModule
 from steerable.agent.numpy_nets import NumpyInverse
-from steerable.envs.generate import MAX_SIDE
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import MAX_SIDE
+from steerable.maps.grid_map import GridMap
 
 HOLDOUT_CAPACITY = 10_000
 

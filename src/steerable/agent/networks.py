@@ -11,8 +11,8 @@ import torch
 from torch import nn
 
 from steerable.config import TrainConfig
-from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
+from steerable.maps.grid_map import GridMap
 
 NUM_ACTIONS = 4
 

@@ -13,15 +13,15 @@ from pathlib import Path
 from typing import Any
 
 from steerable.config import default_config, load_config
-from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID, default_map
-from steerable.envs.stages import stages_or_default
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller
+from steerable.evaluation.drawing import format_eval_table
 from steerable.evaluation.planning import Order
-from steerable.experiments.figures import format_eval_table
 from steerable.experiments.parallel import Runner
 from steerable.files import write_json_atomic
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.maps.stages import stages_or_default
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
@@ -101,7 +101,7 @@ def _train_maps(args: argparse.Namespace) -> int:
 
 
 def maps_generate_command(args: argparse.Namespace) -> int:
-    from steerable.envs.generate import generate_map, parse_size
+    from steerable.maps.generate import generate_map, parse_size
 
     width, height = parse_size(args.size)
     grid_map = generate_map(args.kind, width, height, args.seed, loops=args.loops)
@@ -109,7 +109,7 @@ def maps_generate_command(args: argparse.Namespace) -> int:
 
 
 def maps_minigrid_command(args: argparse.Namespace) -> int:
-    from steerable.envs.minigrid_import import from_minigrid
+    from steerable.maps.minigrid_import import from_minigrid
 
     return _write_map(from_minigrid(args.env_id, args.seed), args.out)
 
@@ -124,7 +124,7 @@ def _write_map(grid_map: GridMap, out: Path) -> int:
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
-    from steerable.experiments.steering import steer_queries, steer_scenarios
+    from steerable.evaluation.steering import steer_queries, steer_scenarios
 
     if args.oracle == bool(args.run):
         raise InputError("evaluate: give either a run directory or --oracle")
@@ -257,10 +257,10 @@ def _reproduce_keydoor(args: argparse.Namespace) -> int:
 
 
 def steer_command(args: argparse.Namespace) -> int:
+    from steerable.evaluation.drawing import draw_steered, path_ascii
     from steerable.evaluation.protocol import run_scenario
     from steerable.evaluation.scenarios import parse_scenarios
-    from steerable.experiments.figures import draw_steered, path_ascii
-    from steerable.experiments.steering import refuse_controller
+    from steerable.evaluation.steering import refuse_controller
     from steerable.training.run_kinds import open_run
 
     run = open_run(args.run)
@@ -317,11 +317,11 @@ def steer_command(args: argparse.Namespace) -> int:
 
 def diagnose_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.diagnostics import diagnose
-    from steerable.experiments.figures import format_diagnosis_table
+    from steerable.evaluation.drawing import format_diagnosis_table
     from steerable.training.runs import load_run
 
     run = load_run(args.run)
-    maps = [stage.grid_map for stage in run.stages] if run.config.task == "keydoor" else [run.grid_map]
+    maps = list(run.task.maps)  # one a key-door stage
     epochs = args.upper_bound_epochs if args.upper_bound else 0
     diagnoses = diagnose(
         run.nets.subgoal, maps, subgoal_pairs=run.subgoal_pairs, upper_bound_epochs=epochs, mask_walls=args.mask_walls
@@ -337,13 +337,12 @@ def diagnose_command(args: argparse.Namespace) -> int:
 
 
 def bench_planning_command(args: argparse.Namespace) -> int:
-    from steerable.envs.movingai import check_queries_fit, read_scen
     from steerable.experiments.bench_planning import bench_planning, planning_table, random_queries
+    from steerable.maps.movingai import check_queries_fit, read_scen
     from steerable.training.run_kinds import open_run
 
-    run = open_run(args.run)
-    net = getattr(run, "net", None)
-    if run.kind != "maps" or net is None or not hasattr(net, "believed_moves"):
+    net = open_run(args.run).move_model
+    if net is None:
         raise InputError(f"bench planning: {args.run} is not a train-maps run with a move model")
     if args.moves is not None and args.moves != net.num_moves:
         raise InputError(f"bench planning: {args.run} plans with {net.num_moves} moves, not --moves {args.moves}")

@@ -14,9 +14,9 @@ import steerable.cli.commands as commands
 import steerable.cli.scenarios_commands as scenarios_commands
 from steerable import __version__
 from steerable.config import MapsConfig, TrainConfig
-from steerable.envs.generate import KINDS
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
+from steerable.maps.generate import KINDS
 
 
 class _Parser(argparse.ArgumentParser):

@@ -6,10 +6,10 @@ from __future__ import annotations
 import argparse
 
 from steerable.cli.commands import EXIT_OK
-from steerable.envs.maps import GridMap
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.drawing import draw_scenario_set
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios, random_scenarios
 from steerable.evaluation.scenarios import (
@@ -20,8 +20,8 @@ from steerable.evaluation.scenarios import (
     scenario_set_to_json,
     shipped_sets,
 )
-from steerable.experiments.figures import draw_scenario_set
 from steerable.files import write_json_atomic
+from steerable.maps.grid_map import GridMap
 
 
 def scenarios_list_command(args: argparse.Namespace) -> int:
@@ -73,8 +73,8 @@ def scenarios_draw_command(args: argparse.Namespace) -> int:
 
 def _draw_keydoor_scenarios(args: argparse.Namespace) -> int:
     from steerable.evaluation.controllers import oracle_stages
+    from steerable.evaluation.drawing import draw_keydoor_scenarios
     from steerable.evaluation.protocol import evaluate_keydoor
-    from steerable.experiments.figures import draw_keydoor_scenarios
 
     scenario_set = load_keydoor_scenarios(args.source)
     report = evaluate_keydoor(oracle_stages(scenario_set.stages), scenario_set) if args.oracle else None

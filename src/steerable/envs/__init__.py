@@ -1,7 +1,7 @@
 """The environments of steerable (registered with Gymnasium by ``import steerable``).
 
-The env classes are loaded on first use, with Gymnasium: steering and evaluating import this package's maps
-and planners, and never an env.
+The env classes are loaded on first use, with Gymnasium: steering and evaluating read maps and planners
+(`steerable.maps`, `steerable.planning`), and never an env.
 """
 
 from __future__ import annotations
@@ -9,7 +9,6 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from steerable.envs.maps import Actions, GridMap, Pos
 from steerable.envs.registry import ENVS, GRID, default_map, register_envs
 
 if TYPE_CHECKING:
@@ -18,7 +17,7 @@ if TYPE_CHECKING:
 
 _ENV_CLASSES = {"GoalGridEnv": "steerable.envs.goal_grid", "GridEnv": "steerable.envs.grid"}
 
-__all__ = ["ENVS", "GRID", "Actions", "GoalGridEnv", "GridEnv", "GridMap", "Pos", "default_map", "register_envs"]
+__all__ = ["ENVS", "GRID", "GoalGridEnv", "GridEnv", "default_map", "register_envs"]
 
 
 def __getattr__(name: str) -> Any:

@@ -10,8 +10,8 @@ import numpy as np
 from gymnasium import spaces
 
 from steerable.envs.grid import GridEnv
-from steerable.envs.maps import GridMap, Pos
 from steerable.envs.registry import GRID
+from steerable.maps.grid_map import GridMap, Pos
 
 # Goals are compared in normalised coordinates, where neighbouring cells differ by 1 / (W - 1) >> 1e-4.
 _GOAL_TOLERANCE = 1e-4

@@ -9,10 +9,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from steerable.envs.maps import Actions, GridMap, Pos, as_pos
 from steerable.envs.registry import GRID, check_env_args, default_map
 from steerable.envs.render import render_ansi, render_rgb
 from steerable.errors import InputError
+from steerable.maps.grid_map import Actions, GridMap, Pos, as_pos
 
 
 def resolve_map(grid_map: GridMap | Sequence[str] | None, start: Pos | None, target: Pos | None) -> GridMap:

@@ -1,5 +1,5 @@
 """``steerable/KeyDoor-v0``: the paper's key-door domain, four walled stages played in order (the stages
-themselves: `steerable.envs.stages`)."""
+themselves: `steerable.maps.stages`)."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from steerable.envs.maps import Actions, Pos
 from steerable.envs.registry import check_env_args
 from steerable.envs.render import render_ansi, render_rgb
-from steerable.envs.stages import Stage, default_stages, parse_stages
 from steerable.errors import InputError
+from steerable.maps.grid_map import Actions, Pos
+from steerable.maps.stages import Stage, default_stages, parse_stages
 
 KEY_REWARD = 10.0
 PENALTY_REWARD = -10.0

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from steerable.envs.maps import GridMap, Pos
 from steerable.errors import InputError
+from steerable.maps.grid_map import GridMap, Pos
 
 
 @dataclass(frozen=True)

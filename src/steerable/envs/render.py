@@ -6,7 +6,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from steerable.envs.maps import GridMap, Pos
+from steerable.maps.grid_map import GridMap, Pos
 
 CELL_PX = 16
 

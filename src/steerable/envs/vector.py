@@ -11,48 +11,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
 
-from steerable.envs.maps import Actions, GridMap
 from steerable.envs.registry import GRID
-
-
-class Transitions(NamedTuple):
-    """The tabulated dynamics of a map; cells are numbered ``y * width + x``."""
-
-    next_cell: np.ndarray
-    """(num_cells, 4) int64: the cell after each action (the same cell for a wall bump or leaving)."""
-    leaves: np.ndarray
-    """(num_cells, 4) bool: the action leaves the grid."""
-    obs: np.ndarray
-    """(num_cells, 2) float32: the observation of each cell."""
-
-
-@lru_cache(maxsize=64)
-def tabulate(grid_map: GridMap) -> Transitions:
-    """`Transitions` of ``grid_map``, from `GridMap.step` (cached per map, read-only)."""
-    num_cells = grid_map.width * grid_map.height
-    next_cell = np.zeros((num_cells, len(Actions)), dtype=np.int64)
-    leaves = np.zeros((num_cells, len(Actions)), dtype=bool)
-    obs = np.zeros((num_cells, 2), dtype=np.float32)
-    for y in range(grid_map.height):
-        for x in range(grid_map.width):
-            cell = y * grid_map.width + x
-            obs[cell] = grid_map.normalise((x, y))
-            for action in Actions:
-                (nx, ny), left = grid_map.step((x, y), action)
-                next_cell[cell, action] = ny * grid_map.width + nx
-                leaves[cell, action] = left
-    _freeze(next_cell, leaves, obs)
-    return Transitions(next_cell, leaves, obs)
-
-
-def _freeze(*arrays: np.ndarray) -> None:
-    for array in arrays:
-        array.setflags(write=False)
+from steerable.maps.grid_map import Actions, GridMap, freeze_arrays, tabulate
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,7 +100,7 @@ def grid_task(grid_map: GridMap, goal_reward: float) -> Task:
         target = grid_map.cells_of(np.asarray(grid_map.target))
         success = (table.next_cell == target) & ~table.leaves
     reward = np.where(success, np.float32(goal_reward), np.float32(0.0)).astype(np.float32)
-    _freeze(success, reward)
+    freeze_arrays(success, reward)
     return Task(
         maps=(grid_map,),
         group_stage=np.zeros(1, dtype=np.int64),
@@ -186,7 +150,7 @@ def keydoor_task(stages: Sequence[object] | None = None) -> Task:
                 reward[state, action] = r
                 success[state, action] = info["is_success"]
                 leaves[state, action] = info["left_grid"]
-    _freeze(next_state, entered, reward, success, leaves, obs)
+    freeze_arrays(next_state, entered, reward, success, leaves, obs)
     return Task(
         maps=maps,
         group_stage=np.arange(groups, dtype=np.int64) // 2,

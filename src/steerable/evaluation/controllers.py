@@ -12,12 +12,12 @@ from typing import TYPE_CHECKING, Protocol, cast
 
 import numpy as np
 
-from steerable.envs.astar import shortest_path, shortest_path_over
-from steerable.envs.distances import descend, distance_field
-from steerable.envs.generate import MAX_SIDE
-from steerable.envs.maps import MOVES_8, Actions, GridMap, Pos
-from steerable.envs.stages import Stage
 from steerable.errors import InputError
+from steerable.maps.generate import MAX_SIDE
+from steerable.maps.grid_map import MOVES_8, Actions, GridMap, Pos
+from steerable.maps.stages import Stage
+from steerable.planning.astar import astar_path, astar_path_over
+from steerable.planning.bfs import descend, distance_field
 from steerable.subgoals.move_table import MoveTable, unpack_moves
 
 if TYPE_CHECKING:
@@ -25,25 +25,47 @@ if TYPE_CHECKING:
 
 
 class Controller(Protocol):
-    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle.
+    """Anything the evaluator can steer: the sub-goal network, the policy network, the BFS oracle, a planner over
+    a learned move model. Every member is read by the evaluator; `StepByStep` gives a controller that only acts
+    the other three."""
 
-    A controller that plans a path may also offer ``plan_ahead(position, goal)``: the actions `act` would
-    return from ``position`` on, one a step, as long as each move lands where it expects (None or empty: ask
-    `act`). The evaluator then plays them in compiled code (`steerable.envs.walk`) and calls ``act`` or
-    ``plan_ahead`` again at the first surprise. A controller that learns from a move that stayed put offers
-    ``bumped(position, action)``, which the evaluator calls after every move into a wall.
-    """
+    num_moves: int
+    """Its move set: 4 (up, down, left, right) or 8 (and the diagonals)."""
 
     def act(self, position: Pos, goal: Pos) -> int:
         """The action to take at ``position`` while ``goal`` is the given goal."""
         ...
 
+    def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
+        """The actions `act` would return from ``position`` on, one a step, as long as each move lands where it
+        expects; None or empty: ask `act`. The evaluator plays them in compiled code (`steerable.planning.walk`)
+        and asks again at the first surprise."""
+        ...
+
+    def bumped(self, position: Pos, action: int) -> None:
+        """Told after every move from ``position`` that stayed put (into a wall): a controller that learns from
+        it does so here."""
+        ...
+
+
+class StepByStep:
+    """The members of a `Controller` that acts one step at a time: four moves, no plan ahead, nothing learned
+    from a bump. A subclass defines ``act``."""
+
+    num_moves = 4
+
+    def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
+        return None
+
+    def bumped(self, position: Pos, action: int) -> None:
+        return None
+
 
 @dataclass
 class OracleController:
     """Follows a shortest path to the given goal: the physical limit every learned controller is held to. With
-    4 moves BFS's (`steerable.envs.distances.next_action`); with the benchmark's 8, the path the compiled A*
-    finds on the true walls (`steerable.envs.astar.shortest_path`), planned once per goal and again from off it."""
+    4 moves BFS's (`steerable.planning.bfs.next_action`); with the benchmark's 8, the path the compiled A*
+    finds on the true walls (`steerable.planning.astar.astar_path`), planned once per goal and again from off it."""
 
     grid_map: GridMap
     num_moves: int = 4
@@ -61,6 +83,9 @@ class OracleController:
             return descend(self.grid_map, known, position, goal)
         return self._plan(position, goal).next_move(position)
 
+    def bumped(self, position: Pos, action: int) -> None:
+        return None  # it plans on the true walls: a bump teaches it nothing
+
     def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
         """With 8 moves, the rest of the A* path's moves from ``position`` (see `Controller`)."""
         if self.num_moves == 4:
@@ -69,7 +94,7 @@ class OracleController:
 
     def _plan(self, position: Pos, goal: Pos) -> _Plan:
         def search() -> np.ndarray:
-            found = shortest_path(~self.grid_map.wall_mask, position, goal, moves=8)
+            found = astar_path(~self.grid_map.wall_mask, position, goal, moves=8)
             if not np.isfinite(found.cost):
                 raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
             return found.path
@@ -166,7 +191,7 @@ class MapController:
     What is learned is the move model: which moves leave each cell, read by a 3 x 3 convolution from the map
     and looked up in its table (`steerable.subgoals.move_table.MoveTable`, once per map). The planner searches
     it: ``astar`` (the default) finds a shortest path over the believed moves
-    (`steerable.envs.astar.shortest_path_over`) and follows it, planning again from wherever it stands off the
+    (`steerable.planning.astar.astar_path_over`) and follows it, planning again from wherever it stands off the
     path; ``value_iteration`` runs the network's own value iteration to its fixed point, once per goal, and acts
     greedily on Q (what it trains with; up to `VALUE_ITERATION_MAX_SIDE`; it needs the network, and torch).
     Over the same model both walk shortest believed paths; ties may differ. Neither reads the true walls: those
@@ -216,7 +241,7 @@ class MapController:
 
     def planned_path(self, position: Pos, goal: Pos) -> list[Pos]:
         """The A* path over the believed moves from ``position`` to ``goal`` ([] when none is believed)."""
-        result = shortest_path_over(self.packed_model, position, goal, num_moves=self.num_moves)
+        result = astar_path_over(self.packed_model, position, goal, num_moves=self.num_moves)
         return [(int(x), int(y)) for x, y in result.path]
 
     def bumped(self, position: Pos, action: int) -> None:
@@ -233,7 +258,7 @@ class MapController:
 
     def _plan(self, position: Pos, goal: Pos) -> _Plan:
         def search() -> np.ndarray:
-            return shortest_path_over(self.packed_model, position, goal, num_moves=self.num_moves).path
+            return astar_path_over(self.packed_model, position, goal, num_moves=self.num_moves).path
 
         return _plan_towards(self._paths, position, goal, self.num_moves, search)
 

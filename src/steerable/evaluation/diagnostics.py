@@ -21,10 +21,9 @@ import numpy as np
 import torch
 
 from steerable.agent.networks import SubgoalCellNet, SubgoalNet, goal_feature_dim, goal_features, takes_cells
-from steerable.envs.distances import all_pairs_distances, shortest_moves
-from steerable.envs.maps import GridMap
-from steerable.envs.vector import tabulate
 from steerable.evaluation.scenarios import DEFAULT_BUDGET
+from steerable.maps.grid_map import GridMap, tabulate
+from steerable.planning.bfs import all_pairs_distances, shortest_moves
 from steerable.seeding import derive_seed
 from steerable.subgoals.learner import HELD, SHORTEST
 

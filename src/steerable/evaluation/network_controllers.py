@@ -11,12 +11,13 @@ import numpy as np
 import torch
 
 from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
-from steerable.envs.maps import GridMap, Pos
-from steerable.envs.stages import Stage
+from steerable.evaluation.controllers import StepByStep
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.maps.stages import Stage
 
 
 @dataclass
-class SubgoalController:
+class SubgoalController(StepByStep):
     """A goal-conditioned network, acting greedily (argmax) towards the given goal by default.
 
     The sub-goal network, or the shared ablation's policy network: anything whose first output is the logits
@@ -54,7 +55,7 @@ class SubgoalController:
 
 
 @dataclass
-class PolicyController:
+class PolicyController(StepByStep):
     """The policy network: it only knows the training target, so the given goal is ignored."""
 
     net: ActorCritic

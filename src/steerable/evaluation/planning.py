@@ -1,5 +1,5 @@
 """The orders in which a scenario's sub-goals are given, and the shortest tours they are measured against
-(distances are BFS, `steerable.envs.distances`).
+(distances are BFS, `steerable.planning.bfs`).
 
 Tie-breaks are deterministic: `nearest_order` takes, among the nearest remaining sub-goals, the one listed
 first; `optimal_order` returns the lexicographically smallest order (by listed index) among all shortest tours.
@@ -13,9 +13,9 @@ from enum import StrEnum
 
 import numpy as np
 
-from steerable.envs.distances import UNREACHABLE, distance, distance_field
-from steerable.envs.maps import GridMap, Pos
 from steerable.errors import InputError
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.planning.bfs import UNREACHABLE, distance, distance_field
 
 MAX_OPTIMAL_SUBGOALS = 12
 """`optimal_order` is exact (Held-Karp, O(2^n n^2)); beyond this many sub-goals it refuses."""

@@ -19,14 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from steerable.envs.astar import shortest_path
-from steerable.envs.distances import distance, regions
-from steerable.envs.maps import DIAGONAL_COST, GridMap, Pos
-from steerable.envs.stages import Stage
-from steerable.envs.walk import play_moves
 from steerable.evaluation.controllers import Controller, OracleController, StageControllers
 from steerable.evaluation.planning import Order, optimal_order, tour_steps
 from steerable.evaluation.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
+from steerable.maps.grid_map import DIAGONAL_COST, GridMap, Pos
+from steerable.maps.stages import Stage
+from steerable.planning.astar import astar_path
+from steerable.planning.bfs import distance, regions
+from steerable.planning.walk import play_moves
 
 
 @dataclass(frozen=True)
@@ -162,8 +162,6 @@ def _steer(
     walk = _Walk(path=[pos], reached=[g == pos for g in subgoals], goals_given=[])
     planned = optimal_order(grid_map, pos, subgoals, scenario.target) if order is Order.OPTIMAL else []
     pending = [i for i in range(len(subgoals)) if not walk.reached[i]]
-    plan_ahead = getattr(controller, "plan_ahead", None)
-    bumped = getattr(controller, "bumped", None)
 
     def next_goal() -> int | None:
         if not pending:
@@ -184,7 +182,7 @@ def _steer(
         steps_left = budget
         while steps_left > 0:
             before = pos
-            ahead = plan_ahead(pos, goal) if plan_ahead is not None else None
+            ahead = controller.plan_ahead(pos, goal)
             if ahead is not None and len(ahead):
                 # the controller's moves until one surprises it, played in compiled code: it stops on a cell
                 # where something happens (a sub-goal not yet reached, the target), so nothing is skipped
@@ -201,8 +199,8 @@ def _steer(
                 steps_left -= 1
             if walk.left_grid:
                 break
-            if pos == before and bumped is not None:
-                bumped(pos, action)
+            if pos == before:
+                controller.bumped(pos, action)
             for i, g in enumerate(subgoals):
                 if g == pos and not walk.reached[i]:  # given up on before still counts when stood on
                     walk.reached[i] = True
@@ -253,7 +251,7 @@ def run_scenario(
             reason=unanswered,
         )
     walk = _steer(controller, scenario, grid_map, order, budget_per_subgoal)
-    num_moves = getattr(controller, "num_moves", 4)
+    num_moves = controller.num_moves
     if not yardstick:
         unmeasured = _result(scenario, walk, None, None, visit_counts)
         return unmeasured if num_moves == 4 else replace(unmeasured, cost=path_cost(walk.path))
@@ -266,7 +264,7 @@ def run_scenario(
         best = [scenario.subgoals[i] for i in best_order]
         tour = tour_steps(grid_map, scenario.start, best, scenario.target)
     else:  # the oracle's walk is a shortest path to the target, found at A*'s speed (a benchmark query's case)
-        found = shortest_path(~grid_map.wall_mask, scenario.start, scenario.target, moves=num_moves)
+        found = astar_path(~grid_map.wall_mask, scenario.start, scenario.target, moves=num_moves)
         path = [(int(x), int(y)) for x, y in found.path.tolist()]
         limit = _Walk(path=path, reached=[], goals_given=[scenario.target], target_reached=True)
         tour = len(path) - 1

@@ -8,9 +8,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from steerable.envs.distances import UNREACHABLE, distance_field, regions
-from steerable.envs.maps import GridMap
-from steerable.envs.stages import Stage, default_stages
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import (
     DEFAULT_BUDGET,
@@ -19,6 +16,9 @@ from steerable.evaluation.scenarios import (
     ScenarioSet,
     parse_keydoor_scenarios,
 )
+from steerable.maps.grid_map import GridMap
+from steerable.maps.stages import Stage, default_stages
+from steerable.planning.bfs import UNREACHABLE, distance_field, regions
 from steerable.seeding import derive_seed
 
 
@@ -71,7 +71,7 @@ def fitting_budget(grid_map: GridMap) -> int:
     Up to `EXACT_BUDGET_CELLS` free cells the longest is exact (a BFS from every cell: time cells squared,
     memory linear); beyond, four times the farthest cell from each region's first: at least twice any shortest
     path (a cell's farthest is at least half the longest)."""
-    from steerable.envs.distances import longest_shortest_path
+    from steerable.planning.bfs import longest_shortest_path
 
     if len(grid_map.free_cells) <= EXACT_BUDGET_CELLS:
         return max(DEFAULT_BUDGET, 2 * longest_shortest_path(grid_map))

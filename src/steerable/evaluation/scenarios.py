@@ -24,11 +24,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.maps import GridMap, Pos, as_pos
 from steerable.envs.registry import default_map
-from steerable.envs.stages import Stage, default_stages
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
+from steerable.maps.grid_map import GridMap, Pos, as_pos
+from steerable.maps.stages import Stage, default_stages
 
 DEFAULT_ORDER = Order.NEAREST
 DEFAULT_BUDGET = 100

@@ -4,11 +4,11 @@ Per query, on the same start and goal, each planner timed over all the queries i
 
 - ``ours``: A* over the move model a ``train maps`` run learned (`MapsSubgoalNet.move_table`, looked up once
   per map and reported apart as ``model_seconds``: it is amortised over every query on the map);
-- ``astar``: the same A* over the true walls (`steerable.envs.astar.shortest_path`), the planner alone;
+- ``astar``: the same A* over the true walls (`steerable.planning.astar.astar_path`), the planner alone;
 - ``pyastar2d``: compiled A* (the `bench` extra), weight 1 on free cells: with 4 moves the same problem; with
   8 its own (a diagonal costs 1 and may cut a corner), so its costs are not compared, only its time;
-- ``bfs``: a whole-map BFS from the goal with 4 moves (`steerable.envs.distances.bfs_distances`), Dijkstra
-  with 8 (`steerable.envs.astar.distance_field`): what a yardstick for every cell costs;
+- ``bfs``: a whole-map BFS from the goal with 4 moves (`steerable.planning.bfs.bfs_distances`), Dijkstra
+  with 8 (`steerable.planning.astar.cost_field`): what a yardstick for every cell costs;
 - ``value_iteration``: the run's value iteration to its fixed point, the planner of `reproduce unseen`: every
   query on maps up to `VALUE_ITERATION_MAX_SIDE` a side, the first `ITERATION_QUERIES` up to
   `ITERATION_MAX_SIDE`, none beyond (it grows with cells x path length: 0.5 s a goal at 256 x 256).
@@ -25,12 +25,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.envs.astar import distance_field, shortest_path, shortest_path_over
-from steerable.envs.distances import UNREACHABLE, bfs_distances, regions
-from steerable.envs.maps import GridMap, Pos
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import VALUE_ITERATION_MAX_SIDE
 from steerable.experiments.machine import machine
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.planning.astar import astar_path, astar_path_over, cost_field
+from steerable.planning.bfs import UNREACHABLE, bfs_distances, regions
 from steerable.subgoals.maps_net import MapsSubgoalNet
 
 PLANNERS = ("ours", "astar", "pyastar2d", "bfs", "value_iteration")
@@ -98,13 +98,13 @@ def bench_planning(net: MapsSubgoalNet, grid_map: GridMap, queries: Sequence[tup
 
     def bfs(start: Pos, goal: Pos) -> float:
         if moves == 8:
-            return float(distance_field(passable, goal, moves=8)[start[1], start[0]])
+            return float(cost_field(passable, goal, moves=8)[start[1], start[0]])
         step = int(bfs_distances(walls, goal)[start[1], start[0]])  # uncached: each query pays its BFS
         return float("inf") if step == UNREACHABLE else float(step)
 
     planners: dict[str, Callable[[Pos, Pos], float]] = {
-        "ours": lambda s, g: shortest_path_over(model, s, g, num_moves=moves).cost,
-        "astar": lambda s, g: shortest_path(passable, s, g, moves=moves).cost,
+        "ours": lambda s, g: astar_path_over(model, s, g, num_moves=moves).cost,
+        "astar": lambda s, g: astar_path(passable, s, g, moves=moves).cost,
         "pyastar2d": pyastar_planner(grid_map, diagonal=moves == 8),
         "bfs": bfs,
     }

@@ -12,6 +12,7 @@ import torch
 
 from steerable.config import TrainConfig
 from steerable.envs.registry import default_map
+from steerable.evaluation.controllers import StepByStep
 from steerable.training.loop import train
 
 STEER_THRESHOLD = 0.95
@@ -105,7 +106,7 @@ def time_to_steer_ours(*, seed: int, threshold: float, cap_seconds: float, sets:
 
 
 @dataclass
-class SB3GoalController:
+class SB3GoalController(StepByStep):
     """An SB3 model trained on GoalGrid-v0 as a controller of the evaluator (same protocol, same scenarios)."""
 
     model: Any

@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 
 from steerable.config import TrainConfig
-from steerable.envs.maps import GridMap
 from steerable.evaluation.controllers import Controller
 from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.maps.grid_map import GridMap
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
 from steerable.training.loop import TrainResult, train
@@ -261,7 +261,7 @@ def reproduce_grid(
     """
     started = time.perf_counter()
     base = (base or TrainConfig()).replace(episodes=budget.episodes, subgoal_updates_after=budget.subgoal_updates)
-    payloads = [(base.replace(seed=seed).to_json(), list(SET_KEYS), LATE_EPISODES) for seed in range(budget.seeds)]
+    payloads = [(base.replace(seed=seed).to_dict(), list(SET_KEYS), LATE_EPISODES) for seed in range(budget.seeds)]
     seed_results: list[dict[str, Any]] = [{} for _ in payloads]
 
     def finished(k: int, result: dict[str, Any]) -> None:
@@ -283,7 +283,7 @@ def reproduce_grid(
             "seeds": budget.seeds,
             "late_episodes": LATE_EPISODES,
         },
-        "config": base.to_json(),
+        "config": base.to_dict(),
         "wall_seconds": time.perf_counter() - started,
         "ablations": ablation_table(seed_results),
         "late": late_table(seed_results),

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.experiments.figures import format_value
+from steerable.evaluation.drawing import format_value
 from steerable.experiments.grid import LABELS, LATE_EPISODES
 
 

@@ -12,8 +12,9 @@ from typing import Any
 import numpy as np
 
 from steerable.envs.registry import default_map
+from steerable.evaluation.drawing import draw_scenario_set, format_value
 from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
-from steerable.experiments.figures import draw_heatmaps, draw_scenario_set, draw_training_curves, format_value
+from steerable.experiments.figures import draw_heatmaps, draw_training_curves
 from steerable.experiments.grid import ABLATIONS, LABELS, PAPER_GRID, SET_KEYS
 from steerable.experiments.grid_contrasts import contrasts, spread_section
 from steerable.files import write_json_atomic, write_text_atomic

@@ -22,7 +22,6 @@ import numpy as np
 
 from steerable.agent.networks import Networks
 from steerable.config import TrainConfig, default_config
-from steerable.envs.stages import Stage, default_stages
 from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.network_controllers import subgoal_stages
@@ -31,7 +30,8 @@ from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
-from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals
+from steerable.maps.stages import Stage, default_stages
+from steerable.subgoals.learn import SubgoalLearning, learn_subgoals
 from steerable.subgoals.walks import Trajectory, read_walks, write_walks
 from steerable.training.checkpoint import Checkpointing
 from steerable.training.loop import train
@@ -191,7 +191,7 @@ def _trial_variants(
     held-out ones, and diagnosed over every pair of each stage."""
     held_out = held_out_scenarios(stages)
     scenario_sets = {"shipped": load_keydoor_scenarios(SCENARIOS, stages=stages), **held_out}
-    learners: dict[tuple[str, bool, str], tuple[AnySubgoalLearner, np.ndarray]] = {}  # with its pair coverage
+    learners: dict[tuple[str, bool, str], tuple[SubgoalLearning, np.ndarray]] = {}  # with its pair coverage
     variants = {}
     for name, (objective, shaping, data, mask) in VARIANTS.items():
         key = (objective, shaping, data)
@@ -268,7 +268,7 @@ def reproduce_keydoor(
         folder.mkdir(parents=True, exist_ok=True)
         if not resume:
             _clear_trial(folder)
-        jobs.append((k, (base.replace(seed=k).to_json(), str(folder))))
+        jobs.append((k, (base.replace(seed=k).to_dict(), str(folder))))
 
     def finished(k: int, result: dict[str, Any]) -> None:
         results[k] = result
@@ -287,7 +287,7 @@ def reproduce_keydoor(
         "experiment": "keydoor",
         "machine": machine_info(),
         "budget": {"trials": budget.trials, "episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates},
-        "config": base.to_json(),
+        "config": base.to_dict(),
         "wall_seconds": time.perf_counter() - started,
         "resumed_trials": budget.trials - len(jobs),
         "reused_policy_runs": sum(1 for t in trials if t.get("policy_reused")),

@@ -9,11 +9,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.stages import Stage, default_stages
+from steerable.evaluation.drawing import draw_keydoor_stages, format_value
+from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.scenarios import load_keydoor_scenarios
-from steerable.experiments.figures import draw_keydoor_stages, format_spread, format_value, mean_of, shaping_verdict
+from steerable.experiments.figures import format_spread, shaping_verdict
 from steerable.experiments.keydoor import HELD_OUT, VARIANT_LABELS, keydoor_summary
 from steerable.files import write_json_atomic, write_text_atomic
+from steerable.maps.stages import Stage, default_stages
 
 
 def _policy_paths(trial: dict[str, Any], stages: Sequence[Stage]) -> list[list[tuple[int, int]] | None]:
@@ -106,7 +108,7 @@ def exploration_markdown(runs: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def diagnosis_markdown(results: dict[str, Any]) -> str:
+def keydoor_diagnosis_markdown(results: dict[str, Any]) -> str:
     """Per sub-goal network and stage, over every (cell, goal) pair: pairs steered to, and D_s's coverage."""
     s = keydoor_summary(results["trials"])
     variants = {n: v for n, v in s["variants"].items() if "diagnosis" in v}
@@ -246,7 +248,7 @@ def keydoor_report_markdown(results: dict[str, Any], *, command: str) -> str:
         "walks' graph, unknown moves assumed free, is a BFS-shortest move; the rest is where the walks' belief "
         "about the walls misleads).",
         "",
-        diagnosis_markdown(results),
+        keydoor_diagnosis_markdown(results),
         "",
         shaping_line(results),
         "",

@@ -25,10 +25,10 @@ import numpy as np
 import torch
 
 from steerable.config import MapsConfig
-from steerable.envs.maps import MOVES_8, GridMap
-from steerable.envs.movingai import read_scen, scen_map_path
 from steerable.errors import InputError
 from steerable.experiments.parallel import machine_info
+from steerable.maps.grid_map import MOVES_8, GridMap
+from steerable.maps.movingai import read_scen, scen_map_path
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
 from steerable.training.maps import train_maps
 from steerable.training.maps_run import MapsRun
@@ -92,7 +92,7 @@ def reproduce_movingai(
     maps_dir: str | Path, *, budget: MovingAIBudget, log: Callable[[str], None] = lambda line: None
 ) -> dict[str, Any]:
     """Train the two runs, steer every scenario file of ``maps_dir``; returns the ``results.json`` data."""
-    from steerable.experiments.steering import steer_queries
+    from steerable.evaluation.steering import steer_queries
 
     maps_dir = Path(maps_dir)
     scens = sorted(maps_dir.glob("*.scen"))

@@ -6,10 +6,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.maps import GridMap
 from steerable.experiments.figures import draw_paths_on_maps
 from steerable.experiments.movingai import FAMILIES, VARIANTS
 from steerable.files import write_json_atomic, write_text_atomic
+from steerable.maps.grid_map import GridMap
 
 BAR = 0.999
 """The issue's bar: at least 99.9% of queries optimal, no illegal move."""

@@ -45,12 +45,12 @@ import numpy as np
 from steerable.agent.belief import Belief
 from steerable.agent.frontier import coverage_of, frontier_explore
 from steerable.config import MapsConfig, TrainConfig
-from steerable.envs.distances import regions
-from steerable.envs.maps import GridMap, Pos
 from steerable.envs.vector import grid_task
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.planning.bfs import regions
 from steerable.seeding import derive_seed
 
 MAPS = ("room-64-64-8", "den312d", "maze-128-128-2", "lak303d", "Berlin_1_256")
@@ -153,11 +153,11 @@ def scenarios_in(
     """``count`` random scenarios drawn on ``region_map`` (of four times as many) whose every cell ``keep``
     accepts, steered on ``grid_map`` (the true walls)."""
     from steerable.evaluation.random_scenarios import random_scenarios
-    from steerable.training.maps_run import default_budget
+    from steerable.evaluation.scenarios import map_budget
 
     drawn = random_scenarios(region_map, count=4 * count, seed=seed)
     chosen = [s for s in drawn.scenarios if all(keep(c) for c in (s.start, *s.subgoals, s.target))][:count]
-    return ScenarioSet(tuple(chosen), grid_map, drawn.order, default_budget(grid_map), source=f"seed {seed}")
+    return ScenarioSet(tuple(chosen), grid_map, drawn.order, map_budget(grid_map), source=f"seed {seed}")
 
 
 def steer_summary(controller: Any, scenario_set: ScenarioSet, *, paths: int = 0) -> dict[str, Any]:

@@ -8,10 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from steerable.envs.maps import GridMap
-from steerable.experiments.figures import draw_paths_on_maps, format_spread, new_figure, save_figure
+from steerable.evaluation.drawing import new_figure, save_figure
+from steerable.experiments.figures import draw_paths_on_maps, format_spread
 from steerable.experiments.places import TARGET_SHARE
 from steerable.files import write_json_atomic, write_text_atomic
+from steerable.maps.grid_map import GridMap
 
 COVERAGE_GOAL = 2.0
 """Issue 26's goal: 95% coverage in at most twice the frontier explorer's steps."""
@@ -64,7 +65,7 @@ def _steered(summaries: list[dict[str, Any]]) -> str:
     return f"{format_spread([s['success'] for s in summaries], '.0%')}, {format_spread(ratios, '.3f')} x"
 
 
-def steering_markdown(results: dict[str, Any]) -> str:
+def places_steering_markdown(results: dict[str, Any]) -> str:
     """Per map: success and mean steps over the optimum of ours on its belief (explored part, anywhere), and on
     half the frontier explorer's walk, beside that walk's known-map route."""
     lines = [
@@ -84,7 +85,7 @@ def steering_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def variants_markdown(results: dict[str, Any]) -> str | None:
+def places_variants_markdown(results: dict[str, Any]) -> str | None:
     """The paper's agent and sub-goal network beside ours on the variant map (None: not measured)."""
     place = next((p for p in results["places"] if "variants" in p), None)
     if place is None:
@@ -121,8 +122,8 @@ def bars(results: dict[str, Any]) -> dict[str, bool]:
 
 def places_markdown(results: dict[str, Any]) -> str:
     """The report's tables, for the terminal and the README block."""
-    parts = [coverage_markdown(results), "", steering_markdown(results)]
-    variants = variants_markdown(results)
+    parts = [coverage_markdown(results), "", places_steering_markdown(results)]
+    variants = places_variants_markdown(results)
     if variants:
         parts += ["", variants]
     return "\n".join(parts)
@@ -167,7 +168,7 @@ def write_places_report(results: dict[str, Any], out_dir: str | Path, *, command
     coverage_figure = draw_coverage(results, out_dir / "figures" / "places_coverage.png")
     paths_figure = draw_places_paths(results, maps_dir, out_dir / "figures" / "places_paths.png")
     budget, met = results["budget"], bars(results)
-    variants = variants_markdown(results)
+    variants = places_variants_markdown(results)
     lines = [
         "# Reproduction: the paper's setting on real maps",
         "",
@@ -204,7 +205,7 @@ def write_places_report(results: dict[str, Any], out_dir: str | Path, *, command
         "frontier explorer's walk cut at half the region: the same planner on its belief, and its known-map "
         "route (the planner over the explored part alone; a scenario with a cell it never stood on fails).",
         "",
-        steering_markdown(results),
+        places_steering_markdown(results),
         "",
         f"Explored part at {SUCCESS_BAR:.0%} success and at most {RATIO_BAR} x optimal on every map and seed: "
         f"{'met' if met['explored_steering'] else 'NOT met'}. The last column says whether the learned move "

@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from steerable.config import TrainConfig, config_from_dict, default_config, read_settings_file
-from steerable.envs.maps import GridMap
 from steerable.errors import InputError
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
+from steerable.maps.grid_map import GridMap
 
 SPEC_KEYS = {"task", "seeds", "scenarios", "base", "grid"}
 TASKS = ("grid", "keydoor", "maps")
@@ -68,8 +68,8 @@ class SweepSpec:
             from steerable.config import maps_config_from_dict
 
             return maps_config_from_dict(data, source=self.source).to_dict()
-        defaults = default_config(self.task).to_json()
-        return config_from_dict({**defaults, **data}, source=self.source).to_json()
+        defaults = default_config(self.task).to_dict()
+        return config_from_dict({**defaults, **data}, source=self.source).to_dict()
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -185,7 +185,7 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
     sets: dict[str, Any] = {}
     if spec.task == "maps":
         from steerable.config import maps_config_from_dict
-        from steerable.experiments.steering import steer_scenarios
+        from steerable.evaluation.steering import steer_scenarios
         from steerable.training.maps import train_maps
         from steerable.training.maps_run import MapsRun
 
@@ -216,11 +216,11 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
 
 def _train_and_steer(spec: SweepSpec, config: TrainConfig) -> tuple[float, dict[str, Any]]:
     from steerable.envs.registry import GRID, default_map
-    from steerable.envs.stages import default_stages
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.evaluation.network_controllers import SubgoalController, subgoal_stages
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
+    from steerable.maps.stages import default_stages
     from steerable.training.loop import train
 
     clock = time.perf_counter()

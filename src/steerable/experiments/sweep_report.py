@@ -7,7 +7,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from steerable.experiments.figures import save_figure
+from steerable.evaluation.drawing import save_figure
 from steerable.files import write_json_atomic, write_text_atomic
 
 
@@ -22,7 +22,7 @@ def _cell(stat: dict[str, Any], spec: str) -> str:
 def _on_map(spec: dict[str, Any]) -> str:
     if not spec["map"]:
         return ""
-    from steerable.envs.maps import GridMap
+    from steerable.maps.grid_map import GridMap
 
     return f" on a {GridMap.from_rows(spec['map']).describe()}"
 

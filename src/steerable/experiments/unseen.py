@@ -20,16 +20,15 @@ import numpy as np
 import torch
 
 from steerable.config import MapsConfig, maps_config_from_dict
-from steerable.envs.generate import family_map
-from steerable.envs.maps import GridMap
 from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
-from steerable.evaluation.scenarios import ScenarioSet, scenario_set_to_json
+from steerable.evaluation.scenarios import ScenarioSet, map_budget, scenario_set_to_json
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.maps.generate import family_map
+from steerable.maps.grid_map import GridMap
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
 from steerable.training.maps import train_maps
-from steerable.training.maps_run import default_budget
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "ours": {},
@@ -89,7 +88,7 @@ def held_out_sets(budget: UnseenBudget) -> list[tuple[str, str, ScenarioSet]]:
                 grid_map = family_map(family, width, height, seed, stream="heldout")
                 out.append((family, f"{family}-{width}x{height}-{seed}", _scenarios(grid_map, budget, seed)))
     if find_spec("minigrid") is not None:
-        from steerable.envs.minigrid_import import from_minigrid
+        from steerable.maps.minigrid_import import from_minigrid
 
         for env_id in MINIGRID:
             for k in range(budget.minigrid_maps):
@@ -101,7 +100,7 @@ def held_out_sets(budget: UnseenBudget) -> list[tuple[str, str, ScenarioSet]]:
 
 def _scenarios(grid_map: GridMap, budget: UnseenBudget, seed: int) -> ScenarioSet:
     drawn = random_scenarios(grid_map, count=budget.scenarios_per_map, seed=seed)
-    return replace(drawn, budget_per_subgoal=default_budget(grid_map))
+    return replace(drawn, budget_per_subgoal=map_budget(grid_map))
 
 
 def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:

@@ -8,8 +8,9 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
+from steerable.evaluation.drawing import draw_scenario, save_figure
 from steerable.evaluation.scenarios import parse_scenarios
-from steerable.experiments.figures import draw_scenario, format_spread, save_figure
+from steerable.experiments.figures import format_spread
 from steerable.experiments.unseen import FAMILY_LABELS, VARIANT_LABELS, VARIANTS
 from steerable.files import write_json_atomic, write_text_atomic
 

@@ -26,7 +26,7 @@ from steerable.agent.optimizer import PolicyOptimizer
 from steerable.agent.sil import sil_grads, sil_loss
 from steerable.config import TrainConfig
 from steerable.envs.registry import default_map
-from steerable.envs.vector import tabulate
+from steerable.maps.grid_map import tabulate
 from steerable.seeding import seed_everything
 
 IMPLEMENTATIONS = ("numpy", "torch_eager", "torch_compile", "torch_func")

@@ -18,13 +18,13 @@ from importlib import resources
 from typing import Any
 
 from steerable.config import TrainConfig
-from steerable.envs.maps import GridMap
 from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
 from steerable.evaluation.network_controllers import SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import load_scenarios
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.maps.grid_map import GridMap
 from steerable.subgoals.learn import learn_subgoals
 from steerable.training.loop import train
 
@@ -135,8 +135,8 @@ def reproduce_walls(
     every seed's measurements."""
     started = time.perf_counter()
     base = (base or TrainConfig()).replace(episodes=budget.episodes)
-    payloads = [("bound", name, base.to_json()) for name in MAPS]
-    payloads += [("seed", name, base.replace(seed=seed).to_json()) for name in MAPS for seed in range(budget.seeds)]
+    payloads = [("bound", name, base.to_dict()) for name in MAPS]
+    payloads += [("seed", name, base.replace(seed=seed).to_dict()) for name in MAPS for seed in range(budget.seeds)]
     done: list[dict[str, Any]] = [{} for _ in payloads]
 
     def finished(k: int, result: dict[str, Any]) -> None:
@@ -155,7 +155,7 @@ def reproduce_walls(
         "experiment": "walls",
         "machine": machine_info(),
         "budget": {"episodes": budget.episodes, "seeds": budget.seeds},
-        "config": base.to_json(),
+        "config": base.to_dict(),
         "held_out": HELD_OUT,
         "wall_seconds": time.perf_counter() - started,
         "upper_bounds": {r["map"]: r for r in done if "epochs" in r},

@@ -9,8 +9,10 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from steerable.evaluation.drawing import draw_scenario_set, format_value
+from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.random_scenarios import random_scenarios
-from steerable.experiments.figures import draw_scenario_set, format_spread, format_value, mean_of, shaping_verdict
+from steerable.experiments.figures import format_spread, shaping_verdict
 from steerable.experiments.grid_report import without_later_paths
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
 from steerable.files import write_json_atomic, write_text_atomic

@@ -24,9 +24,8 @@ from typing import NamedTuple
 import numpy as np
 
 from steerable.config import TrainConfig
-from steerable.envs.distances import all_pairs_distances
-from steerable.envs.maps import GridMap
-from steerable.envs.vector import tabulate
+from steerable.maps.grid_map import GridMap, tabulate
+from steerable.planning.bfs import all_pairs_distances
 
 
 class EditSettings(NamedTuple):

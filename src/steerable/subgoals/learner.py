@@ -17,9 +17,9 @@ from steerable.agent.numpy_nets import Adam, NumpyInverse, NumpyMLP, clip_by_glo
 from steerable.agent.replay import SILBatch, SILReplay
 from steerable.agent.sil import sil_grads
 from steerable.config import TrainConfig
-from steerable.envs.distances import shortest_moves
-from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import shortest_moves
 from steerable.subgoals.editing import EditSettings, Segments, edit_walks
 from steerable.subgoals.walks import Trajectory
 
@@ -107,6 +107,10 @@ class SubgoalLearner:
         self.stats["reverse_steps"] += edit.reverse_steps
         self.stats["wrong_reverse"] += edit.wrong_reverse
         self.edit_seconds += time.perf_counter() - started
+
+    def __len__(self) -> int:
+        """The samples D_s holds."""
+        return len(self.replay)
 
     def pair_coverage(self) -> np.ndarray:
         """(stages, C, C) uint8 over (cell, goal cell) pairs: `HELD` where D_s holds a sample of the pair, plus

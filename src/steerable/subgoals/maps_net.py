@@ -16,8 +16,8 @@ import torch
 from torch import nn
 from torch.nn import functional
 
-from steerable.envs.generate import MAX_SIDE
-from steerable.envs.maps import move_cost, moves_of
+from steerable.maps.generate import MAX_SIDE
+from steerable.maps.grid_map import move_cost, moves_of
 from steerable.subgoals.move_table import MoveTable
 
 NUM_ACTIONS = 4

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from steerable.envs.maps import MOVES_8
 from steerable.errors import InputError
+from steerable.maps.grid_map import MOVES_8
 
 WEIGHT_NAMES = ("model.0.weight", "model.0.bias", "model.2.weight", "model.2.bias", "model.4.weight", "model.4.bias")
 """The move model's parameters, as `MapsSubgoalNet`'s state dict names them."""
@@ -92,7 +92,7 @@ class MoveTable:
 
     def packed(self, walls: np.ndarray) -> np.ndarray:
         """The move model on one map, one byte a cell (H, W) uint8, bit m for move m (what
-        `steerable.envs.astar.shortest_path_over` searches), from its walls (H, W) bool: one lookup a cell."""
+        `steerable.planning.astar.astar_path_over` searches), from its walls (H, W) bool: one lookup a cell."""
         walls = np.asarray(walls, dtype=bool)
         height, width = walls.shape
         padded = np.zeros((height + 2, width + 2), dtype=np.uint16)

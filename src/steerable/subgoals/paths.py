@@ -26,8 +26,8 @@ import numpy as np
 from steerable.agent.networks import NUM_ACTIONS, InverseModule, SubgoalCellNet, goal_features
 from steerable.agent.numpy_nets import Adam, NumpyCellNet, NumpyInverse, log_softmax
 from steerable.config import TrainConfig
-from steerable.envs.maps import MOVES, GridMap
-from steerable.envs.vector import Task, as_task, tabulate
+from steerable.envs.vector import Task, as_task
+from steerable.maps.grid_map import MOVES, GridMap, tabulate
 from steerable.subgoals.editing import trim_off_grid
 from steerable.subgoals.learner import mark_pairs, stage_visits
 from steerable.subgoals.walks import Trajectory
@@ -143,12 +143,8 @@ class PathsSubgoalLearner:
         self._paths: dict[str, np.ndarray] | None = None
 
     def __len__(self) -> int:
+        """The transitions held."""
         return sum(len(m[1]) for m in self.moves)
-
-    @property
-    def replay(self) -> PathsSubgoalLearner:
-        """The transitions held (``len(learner.replay)``, as `SubgoalLearner`'s D_s)."""
-        return self
 
     @property
     def visits(self) -> np.ndarray:

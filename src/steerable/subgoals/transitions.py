@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from steerable.agent.inverse import CrossMapInverseLearner
-from steerable.envs.generate import MAX_SIDE
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import MAX_SIDE
+from steerable.maps.grid_map import GridMap
 from steerable.subgoals.editing import Segments, first_arrivals
 
 
@@ -53,7 +53,7 @@ def hindsight_returns(rows: np.ndarray, rng: np.random.Generator, per_step: int)
 def shaped_returns(returns: np.ndarray, grid_map: GridMap) -> np.ndarray:
     """The paper's shaping of hindsight returns ``(x, y, a, gx, gy, R)``, R = -steps: one more step's penalty
     for every step beyond the BFS shortest path from (x, y) to the sub-goal, ``R + (dist_short - steps)``."""
-    from steerable.envs.distances import all_pairs_distances
+    from steerable.planning.bfs import all_pairs_distances
 
     if not len(returns):
         return returns

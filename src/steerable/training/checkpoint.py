@@ -81,7 +81,7 @@ class RandomStream:
 def save_checkpoint(path: Path, config: TrainConfig, parts: Mapping[str, Stateful]) -> None:
     """Every part's state in one file (written whole or not at all), with the config it belongs to."""
     arrays: dict[str, np.ndarray] = {}
-    meta: dict[str, Any] = {"config": config.to_json(), "layout": STATE_LAYOUT}
+    meta: dict[str, Any] = {"config": config.to_dict(), "layout": STATE_LAYOUT}
     for name, part in parts.items():
         part_arrays, meta[name] = part.state()
         arrays.update({f"{name}/{k}": v for k, v in part_arrays.items()})
@@ -91,7 +91,7 @@ def save_checkpoint(path: Path, config: TrainConfig, parts: Mapping[str, Statefu
 def load_checkpoint(path: Path, config: TrainConfig, parts: Mapping[str, Stateful]) -> None:
     """Restore every part from ``path``; a checkpoint of another config or layout is an `InputError`."""
     arrays, meta = read_arrays(path, kind=STATE_FORMAT)
-    if meta.get("config") != config.to_json():
+    if meta.get("config") != config.to_dict():
         raise InputError(f"{path}: a checkpoint of another config; remove it to start afresh")
     try:
         if meta.get("layout") != STATE_LAYOUT:

@@ -18,11 +18,11 @@ import numpy as np
 
 from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig
-from steerable.envs.maps import GridMap
 from steerable.envs.vector import Task, as_task
 from steerable.errors import InputError
+from steerable.maps.grid_map import GridMap
 from steerable.seeding import seed_everything
-from steerable.subgoals.learn import AnySubgoalLearner, learn_subgoals
+from steerable.subgoals.learn import SubgoalLearning, learn_subgoals
 from steerable.subgoals.learner import stage_visits
 from steerable.subgoals.walks import Trajectory
 from steerable.training.checkpoint import Checkpointing, load_checkpoint, save_checkpoint
@@ -82,10 +82,7 @@ def train(
     last N episodes apart from D_s's (`TrainResult.last_trajectories`), for experiments that compare both.
     ``checkpoint`` saves the training state every so many episodes and resumes from it (`Checkpointing`).
     """
-    config.validate()
     task = as_task(task)
-    if config.shared and task.num_stages > 1:
-        raise ValueError("the shared ablation is defined on the grid only")
     if config.explore_memory and task.num_stages > 1:
         raise ValueError("exploring with memory is defined on the grid only")
     refuse_paths_on_large_maps(config, task)
@@ -123,9 +120,9 @@ def train(
         if intrinsic is not None:
             intrinsic.update_normaliser(rollout.batch.next_states)
         sil_value = sil.update(optimizer, rng, logs=logs)
-        if learner is not None and config.shared and len(learner.replay) >= config.sil_batch:
+        if learner is not None and config.shared and len(learner) >= config.sil_batch:
             sil.imitate_subgoals(learner.sample, shared_steps)
-        if learner is not None and not config.shared and len(learner.replay) >= config.subgoal_batch:
+        if learner is not None and not config.shared and len(learner) >= config.subgoal_batch:
             for _ in range(config.subgoal_updates_during):
                 learner.update()
 
@@ -167,13 +164,13 @@ def _finish(config: TrainConfig, task: Task, nets: Networks, pieces: Pieces, *, 
     """The sub-goal network after policy training, from the walks kept for D_s (or finishing 'during'); the
     run's summary and result."""
     subgoal_started = time.perf_counter()
-    learner: AnySubgoalLearner | None = pieces.learner
+    learner: SubgoalLearning | None = pieces.learner
     memory = pieces.memory
     if config.editing != "none":
         if learner is None:
             learner = learn_subgoals(memory.subgoal_walks, inverse=nets.inverse, config=config, task=task)
             nets.subgoal = learner.net
-        elif len(learner.replay) and not config.shared:
+        elif len(learner) and not config.shared:
             for _ in range(config.subgoal_updates_after):
                 learner.update()
     summary = _summary(config, task, nets, pieces, learner, policy_seconds, subgoal_started)
@@ -199,7 +196,7 @@ def _summary(
     task: Task,
     nets: Networks,
     pieces: Pieces,
-    learner: AnySubgoalLearner | None,
+    learner: SubgoalLearning | None,
     policy_seconds: float,
     subgoal_started: float,
 ) -> dict[str, Any]:
@@ -221,7 +218,7 @@ def _summary(
         "final_success_rate": log.mean("success"),
         "inverse_accuracy": inverse.accuracy(),
         "inverse_holdout_size": inverse.holdout.size,
-        "subgoal_samples": len(learner.replay) if learner is not None else 0,
+        "subgoal_samples": len(learner) if learner is not None else 0,
         **(learner.stats if learner is not None else {}),
     }
     if task.num_stages > 1:

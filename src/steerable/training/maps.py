@@ -31,8 +31,8 @@ from steerable.agent.explore import novelty_walk
 from steerable.agent.inverse import CrossMapInverseLearner
 from steerable.agent.networks import InverseModule
 from steerable.config import MapsConfig
-from steerable.envs.generate import family_map
-from steerable.envs.maps import GridMap
+from steerable.maps.generate import family_map
+from steerable.maps.grid_map import GridMap
 from steerable.seeding import derive_seed, seed_everything
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
 from steerable.subgoals.transitions import (

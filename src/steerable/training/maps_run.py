@@ -21,11 +21,11 @@ import numpy as np
 
 from steerable import __version__
 from steerable.config import MapsConfig, maps_config_from_dict
-from steerable.envs.maps import GridMap
-from steerable.envs.stages import Stage
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import map_budget
 from steerable.files import write_json_atomic, write_text_atomic
+from steerable.maps.grid_map import GridMap
+from steerable.maps.stages import Stage
 from steerable.subgoals.move_table import MoveTable, expected_shapes
 from steerable.training.run_files import (
     CONFIG_FILE,
@@ -50,7 +50,7 @@ STARTING_MAP = ("rooms", 16, 16, 1)
 @dataclass
 class MapsRun:
     """A loaded ``train maps`` run: it steers on any map up to 4096 x 4096 (the benchmark's 1491 x 656
-    measured). It implements `steerable.training.runs.SteerableRun`, as the paper's `Run` does.
+    measured). It is a `steerable.evaluation.steerable_run.SteerableRun`, as the paper's `Run` is.
 
     It holds the sub-goal network's weights as read; steering with the A* planner reads only the move model's
     table made from them (`move_table`), and the network itself (torch) is built on first use (`net`)."""
@@ -66,6 +66,8 @@ class MapsRun:
     where = "any map"
     layout = None
     """No map of its own: it steers on the scenarios' map, whichever it is."""
+    steers_any_map = True
+    steers_stages = False
 
     @classmethod
     def of_net(cls, path: Path, config: MapsConfig, net: MapsSubgoalNet | PatchNet, summary: dict[str, Any]) -> MapsRun:
@@ -83,6 +85,11 @@ class MapsRun:
             load_weights(net, self.weights, self.path / "subgoal.safetensors")
             self._net = net
         return self._net
+
+    @property
+    def move_model(self) -> MapsSubgoalNet | None:
+        """The planner network (its learned move model); None for the patch network, which has none."""
+        return self.net if self.config.network == "planner" else None  # type: ignore[return-value]
 
     @cached_property
     def move_table(self) -> MoveTable | None:
@@ -111,14 +118,14 @@ class MapsRun:
         raise InputError("a train-maps run steers on grid maps, not key-door stages")
 
     def default_budget(self, grid_map: GridMap) -> int:
-        return default_budget(grid_map)
+        return map_budget(grid_map)
 
     def visit_counts(self, which: str) -> np.ndarray | None:
         return None  # it never walked the maps it steers on
 
     def describe(self) -> dict[str, Any]:
         """What a client is shown: no map of its own, so a generated one to start from, and no visit counts."""
-        from steerable.envs.generate import generate_map
+        from steerable.maps.generate import generate_map
 
         grid_map = generate_map(*STARTING_MAP)
         zeros = [[0] * grid_map.width for _ in range(grid_map.height)]
@@ -189,8 +196,3 @@ def load_maps_run(path: str | Path) -> MapsRun:
     if not planner:
         _ = run.net  # the patch network steers with torch: its weights are checked against it now
     return run
-
-
-def default_budget(grid_map: GridMap) -> int:
-    """The sub-goal budget a train-maps run steers with when none is given (`map_budget`)."""
-    return map_budget(grid_map)

@@ -44,7 +44,7 @@ class EpisodeMemory:
     def coverage(self) -> float:
         """The share of the cells that every stage's start joins, visited by some episode so far."""
         if self._reachable is None:
-            from steerable.envs.distances import regions
+            from steerable.planning.bfs import regions
 
             reach = []
             for stage_map in self.task.maps:

@@ -10,7 +10,7 @@ from steerable.training.maps_run import load_maps_run
 from steerable.training.run_files import MAPS_TASK, read_header
 
 if TYPE_CHECKING:
-    from steerable.training.runs import SteerableRun
+    from steerable.evaluation.steerable_run import SteerableRun
 
 
 def open_run(path: str | Path) -> SteerableRun:

@@ -1,5 +1,6 @@
-"""Run directories: what `steerable train` writes and `steerable evaluate RUN` reads, and `SteerableRun`, what
-every kind of run offers the callers that steer it (`steerable.training.run_kinds.open_run` reads any).
+"""Run directories of the paper's method: what `steerable train grid|keydoor` writes and `steerable evaluate RUN`
+reads (`steerable.training.run_kinds.open_run` reads any kind of run). Every kind of run is a
+`steerable.evaluation.steerable_run.SteerableRun`, what the callers that steer it ask of it.
 
 A run of the paper's method (`steerable train grid|keydoor`, `Run`) steers on the map or stages it was trained
 on; a run of the map-conditioned method (`steerable train maps`, `steerable.training.maps_run.MapsRun`) on any
@@ -25,7 +26,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -35,11 +36,11 @@ from steerable import __version__
 from steerable.agent.belief import Belief
 from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig, config_from_dict
-from steerable.envs.maps import GridMap
-from steerable.envs.stages import Stage, parse_stages, stage_rows
 from steerable.envs.vector import Task, as_task, keydoor_task
 from steerable.errors import InputError
 from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
+from steerable.maps.grid_map import GridMap
+from steerable.maps.stages import Stage, parse_stages, stage_rows
 from steerable.training.loop import TrainResult
 from steerable.training.run_files import (
     CONFIG_FILE,
@@ -59,62 +60,6 @@ PAIRS_FORMAT = "steerable-subgoal-pairs"
 BELIEF_FILE = "belief.safetensors"
 BELIEF_FORMAT = "steerable-belief"
 """A run that explored with memory (`TrainConfig.explore_memory`) keeps what its walks sensed here."""
-
-
-class SteerableRun(Protocol):
-    """A loaded run, of either method: what steering, the CLI and the web API ask of it."""
-
-    path: Path
-
-    @property
-    def kind(self) -> str:
-        """What it was trained for: ``grid``, ``keydoor`` (the paper's method) or ``maps`` (map-conditioned)."""
-        ...
-
-    @property
-    def seed(self) -> int:
-        """The seed it was trained with."""
-        ...
-
-    @property
-    def where(self) -> str:
-        """Where it steers, in words: its map's size, or "any map"."""
-        ...
-
-    @property
-    def layout(self) -> GridMap | tuple[Stage, ...] | None:
-        """The map or the key-door stages it steers on, or None for any map (the scenarios' own)."""
-        ...
-
-    @property
-    def controllers(self) -> tuple[str, ...]:
-        """The networks it can steer with: ``subgoal``, and ``policy`` where it has one."""
-        ...
-
-    def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap | None:
-        """The map a scenario set is steered on: the run's own (``map_file`` refused unless it is the same), or
-        ``map_file``'s (a file, or a map already read), or None for the scenarios' own."""
-        ...
-
-    def controller(self, which: str, grid_map: GridMap) -> Controller:
-        """Its ``which`` network (``subgoal`` or ``policy``) steering on ``grid_map``."""
-        ...
-
-    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
-        """Its sub-goal network on each key-door stage (refused by a run that steers grid maps only)."""
-        ...
-
-    def default_budget(self, grid_map: GridMap) -> int:
-        """The steps per sub-goal it steers with on ``grid_map`` when a scenario file gives none."""
-        ...
-
-    def visit_counts(self, which: str) -> np.ndarray | None:
-        """How often its ``which`` network's training visited each cell, where it trained on the map."""
-        ...
-
-    def describe(self) -> dict[str, Any]:
-        """What a client is shown of it: the map it opens on, visit counts, what it was trained with."""
-        ...
 
 
 @dataclass
@@ -153,6 +98,15 @@ class Run:
     def kind(self) -> str:
         return self.config.task
 
+    steers_any_map = False
+    """It steers on the map (or stages) it was trained on."""
+    move_model = None
+    """Its networks act step by step; no planner runs over a learned move model."""
+
+    @property
+    def steers_stages(self) -> bool:
+        return self.config.task == "keydoor"
+
     @property
     def seed(self) -> int:
         return self.config.seed
@@ -163,7 +117,7 @@ class Run:
 
     @property
     def layout(self) -> GridMap | tuple[Stage, ...]:
-        return self.stages if self.config.task == "keydoor" else self.grid_map
+        return self.stages if self.steers_stages else self.grid_map
 
     @property
     def controllers(self) -> tuple[str, ...]:
@@ -181,7 +135,7 @@ class Run:
         """Its sub-goal network (steerable) or policy network (goal-blind), on the map it was trained on."""
         from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 
-        if self.config.task == "keydoor":
+        if self.steers_stages:
             raise InputError("a key-door run steers stage by stage: give it key-door scenarios (`evaluate`)")
         if which == "policy":
             return PolicyController(self.nets.policy, self.grid_map)
@@ -224,7 +178,7 @@ class Run:
             "reaches_target": bool(self.summary.get("policy_reaches_target", False)),
             "controllers": list(self.controllers),
         }
-        if self.config.task == "keydoor":
+        if self.steers_stages:
             info["stages"] = [
                 {
                     "rows": stage_rows(stage),
@@ -292,7 +246,7 @@ def save_run(
             "format": RUN_FORMAT,
             "version": RUN_VERSION,
             "steerable": __version__,
-            "config": result.config.to_json(),
+            "config": result.config.to_dict(),
             **task_layout(result.task, stages),
         },
     )

@@ -11,7 +11,7 @@ The API (the page and the tests both use it):
 - ``GET /api/scenarios`` and ``GET /api/scenarios/{name}``: the shipped scenario sets, as the files the CLI reads;
 - ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "oracle", "order": ...,
   "scenarios": {a scenario file}, "map_name": a name from /api/maps (optional)}``; the answer is what
-  ``steerable evaluate --json`` writes for the same scenarios (`steerable.experiments.steering.steer_scenarios`,
+  ``steerable evaluate --json`` writes for the same scenarios (`steerable.evaluation.steering.steer_scenarios`,
   the same code). With ``map_name`` the scenarios are steered on that map of the folder, which the server reads
   itself: a 1024 x 1024 map never travels in a request body.
 
@@ -44,7 +44,7 @@ from starlette.concurrency import run_in_threadpool
 from steerable import __version__
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
-from steerable.training.runs import SteerableRun
+from steerable.evaluation.steerable_run import SteerableRun
 from steerable.web.pool import ChunkError, OverBudgetError, QueueFullError, SteerPool, WorkerDiedError
 from steerable.web.served import Maps, Runs, RunUnreadableError
 
@@ -264,7 +264,7 @@ def create_app(
 
     @app.get("/api/maps/generate")
     def generate(kind: str = "rooms", size: str = "16", seed: str = "0", loops: str = "0") -> dict[str, Any]:
-        from steerable.envs.generate import generate_map, parse_size
+        from steerable.maps.generate import generate_map, parse_size
 
         width, height = parse_size(size)
         try:

@@ -143,8 +143,8 @@ class FairQueue:
 
 def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # pragma: no cover  (a subprocess)
     """A worker: load runs and maps on first use, answer each chunk with its report or its error."""
-    from steerable.envs.distances import regions
-    from steerable.envs.maps import GridMap
+    from steerable.maps.grid_map import GridMap
+    from steerable.planning.bfs import regions
     from steerable.web.served import Maps, Runs, RunUnreadableError, steer_report
 
     try:

@@ -9,12 +9,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from steerable.envs.maps import GridMap
 from steerable.errors import InputError
-from steerable.experiments.steering import steer_scenarios
+from steerable.evaluation.steerable_run import SteerableRun
+from steerable.evaluation.steering import steer_scenarios
+from steerable.maps.grid_map import GridMap
 from steerable.training.run_files import CONFIG_FILE
 from steerable.training.run_kinds import open_run
-from steerable.training.runs import SteerableRun
 
 STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name"})
 MAP_SUFFIXES = (".map", ".txt")
@@ -171,7 +171,7 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
             raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
         map_file = (maps or Maps(None)).get(map_name)  # read once a worker, not once a scenario
     run = runs.get(run_id) if run_id is not None else None
-    if map_file is not None and run is not None and run.kind != "maps":
+    if map_file is not None and run is not None and not run.steers_any_map:
         raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
     stages = None
     if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers

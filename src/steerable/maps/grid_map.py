@@ -11,16 +11,17 @@ from collections.abc import Iterable, Sequence
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
 from enum import IntEnum
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-from steerable.envs.movingai import is_movingai_map
-from steerable.envs.movingai import parse_map as parse_movingai_map
-from steerable.envs.wallset import WallSet
 from steerable.errors import InputError
 from steerable.files import read_text_file
+from steerable.maps.movingai import is_movingai_map
+from steerable.maps.movingai import parse_map as parse_movingai_map
+from steerable.maps.wallset import WallSet
 
 Pos = tuple[int, int]
 
@@ -151,7 +152,7 @@ class GridMap:
 
     @classmethod
     def from_file(cls, path: str | Path) -> GridMap:
-        """Read a map from a text file: a Moving AI ``.map`` (it starts with ``type``; `steerable.envs.movingai`),
+        """Read a map from a text file: a Moving AI ``.map`` (it starts with ``type``; `steerable.maps.movingai`),
         else ASCII rows (blank lines at the ends are ignored)."""
         path = Path(path)
         text = read_text_file(path, "map file")
@@ -247,3 +248,39 @@ def as_pos(value: object) -> Pos:
     if isinstance(x, bool) or isinstance(y, bool) or not all(isinstance(v, (int, np.integer)) for v in (x, y)):
         raise InputError(f"a position is two integers [x, y], got {value!r}")
     return int(x), int(y)
+
+
+class Transitions(NamedTuple):
+    """The tabulated dynamics of a map; cells are numbered ``y * width + x``."""
+
+    next_cell: np.ndarray
+    """(num_cells, 4) int64: the cell after each action (the same cell for a wall bump or leaving)."""
+    leaves: np.ndarray
+    """(num_cells, 4) bool: the action leaves the grid."""
+    obs: np.ndarray
+    """(num_cells, 2) float32: the observation of each cell."""
+
+
+@lru_cache(maxsize=64)
+def tabulate(grid_map: GridMap) -> Transitions:
+    """`Transitions` of ``grid_map``, from `GridMap.step` (cached per map, read-only)."""
+    num_cells = grid_map.width * grid_map.height
+    next_cell = np.zeros((num_cells, len(Actions)), dtype=np.int64)
+    leaves = np.zeros((num_cells, len(Actions)), dtype=bool)
+    obs = np.zeros((num_cells, 2), dtype=np.float32)
+    for y in range(grid_map.height):
+        for x in range(grid_map.width):
+            cell = y * grid_map.width + x
+            obs[cell] = grid_map.normalise((x, y))
+            for action in Actions:
+                (nx, ny), left = grid_map.step((x, y), action)
+                next_cell[cell, action] = ny * grid_map.width + nx
+                leaves[cell, action] = left
+    freeze_arrays(next_cell, leaves, obs)
+    return Transitions(next_cell, leaves, obs)
+
+
+def freeze_arrays(*arrays: np.ndarray) -> None:
+    """Make ``arrays`` read-only: tables shared by every caller (and cached) must not be written."""
+    for array in arrays:
+        array.setflags(write=False)

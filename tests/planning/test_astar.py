@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from steerable.envs import astar
-from steerable.envs.astar import distance_field, shortest_path
-from steerable.envs.distances import UNREACHABLE, distance
-from steerable.envs.distances import distance_field as bfs_field
-from steerable.envs.generate import FAMILIES, KINDS, family_map, generate_map
-from steerable.envs.maps import MOVES_8, GridMap, move_cost, moves_of
 from steerable.errors import InputError
+from steerable.maps.generate import FAMILIES, KINDS, family_map, generate_map
+from steerable.maps.grid_map import MOVES_8, GridMap, move_cost, moves_of
+from steerable.planning import astar
+from steerable.planning.astar import astar_path, cost_field
+from steerable.planning.bfs import UNREACHABLE, distance
+from steerable.planning.bfs import distance_field as bfs_field
 
 SQRT2 = math.sqrt(2.0)
 MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
@@ -82,7 +82,7 @@ def test_four_moves_match_bfs_with_legal_paths(kind, size):
         grid_map = generate_map(kind, *size, seed)
         passable = passable_of(grid_map)
         for start, goal in random_pairs(passable, 60, seed):
-            result = shortest_path(passable, start, goal, moves=4)
+            result = astar_path(passable, start, goal, moves=4)
             assert result.cost == distance(grid_map, start, goal)
             assert (tuple(result.path[0]), tuple(result.path[-1])) == (start, goal)
             assert path_cost(passable, result.path, 4) == result.cost
@@ -91,13 +91,13 @@ def test_four_moves_match_bfs_with_legal_paths(kind, size):
 
 
 @pytest.mark.parametrize("family", FAMILIES)
-def test_distance_field_four_moves_is_bfs(family):
+def test_cost_field_four_moves_is_bfs(family):
     grid_map = family_map(family, 32, 32, 7)
     passable = passable_of(grid_map)
     for _, goal in random_pairs(passable, 5, 1):
         bfs = bfs_field(grid_map, goal).astype(np.float64)
         bfs[bfs == UNREACHABLE] = math.inf
-        np.testing.assert_array_equal(distance_field(passable, goal, moves=4), bfs)
+        np.testing.assert_array_equal(cost_field(passable, goal, moves=4), bfs)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -106,9 +106,9 @@ def test_eight_moves_match_a_plain_dijkstra(kind):
     passable = passable_of(grid_map)
     for start, goal in random_pairs(passable, 8, 3):
         reference = reference_costs(passable, goal)
-        field = distance_field(passable, goal, moves=8)
+        field = cost_field(passable, goal, moves=8)
         np.testing.assert_allclose(field, reference, rtol=0, atol=1e-9)
-        result = shortest_path(passable, start, goal, moves=8)
+        result = astar_path(passable, start, goal, moves=8)
         assert result.cost == field[start[1], start[0]]  # the same float: costs come from whole move counts
         assert path_cost(passable, result.path, 8) == pytest.approx(result.cost, abs=1e-9)
 
@@ -120,7 +120,7 @@ def test_eight_moves_go_around_a_corner_worked_by_hand():
         "##.##",
         ".....",
     )
-    result = shortest_path(passable, (0, 0), (4, 2), moves=8)
+    result = astar_path(passable, (0, 0), (4, 2), moves=8)
     assert result.cost == 6.0
     assert result.path.tolist() == [[0, 0], [1, 0], [2, 0], [2, 1], [2, 2], [3, 2], [4, 2]]
     assert path_cost(passable, result.path, 8) == 6.0
@@ -137,11 +137,11 @@ def test_eight_moves_worked_by_hand_with_diagonals():
         "..#..",
         ".....",
     )
-    result = shortest_path(passable, (0, 2), (4, 2), moves=8)
+    result = astar_path(passable, (0, 2), (4, 2), moves=8)
     assert result.cost == pytest.approx(4.0 + 2.0 * SQRT2, abs=1e-12)
     assert path_cost(passable, result.path, 8) == pytest.approx(result.cost, abs=1e-12)
-    assert distance_field(passable, (4, 2), moves=8)[2, 0] == result.cost
-    assert shortest_path(passable, (0, 2), (4, 2), moves=4).cost == 8.0
+    assert cost_field(passable, (4, 2), moves=8)[2, 0] == result.cost
+    assert astar_path(passable, (0, 2), (4, 2), moves=4).cost == 8.0
 
 
 def test_a_diagonal_between_two_walls_is_no_path():
@@ -150,11 +150,11 @@ def test_a_diagonal_between_two_walls_is_no_path():
         "#.",
     )
     for moves in (4, 8):
-        result = shortest_path(passable, (0, 0), (1, 1), moves=moves)
+        result = astar_path(passable, (0, 0), (1, 1), moves=moves)
         assert result.cost == math.inf
         assert result.path.shape == (0, 2) and result.path.dtype == np.int64
         assert result.expanded == 1
-        field = distance_field(passable, (1, 1), moves=moves)
+        field = cost_field(passable, (1, 1), moves=moves)
         assert field.tolist() == [[math.inf, math.inf], [math.inf, 0.0]]
 
 
@@ -163,7 +163,7 @@ def test_one_wall_at_the_corner_blocks_the_diagonal():
         ".#",
         "..",
     )
-    result = shortest_path(passable, (0, 0), (1, 1), moves=8)
+    result = astar_path(passable, (0, 0), (1, 1), moves=8)
     assert result.cost == 2.0
     assert result.path.tolist() == [[0, 0], [0, 1], [1, 1]]
 
@@ -175,18 +175,18 @@ def test_no_path_between_pockets():
         "###.#.",
     )
     for moves in (4, 8):
-        result = shortest_path(passable, (0, 0), (5, 2), moves=moves)
+        result = astar_path(passable, (0, 0), (5, 2), moves=moves)
         assert result.cost == math.inf and len(result.path) == 0
         assert result.expanded == 4  # the whole pocket of the start
         # Around the wall's end at the top: no diagonal may cut (4, 1)'s corners.
-        assert shortest_path(passable, (3, 2), (5, 2), moves=moves).cost == 6.0
+        assert astar_path(passable, (3, 2), (5, 2), moves=moves).cost == 6.0
 
 
 @pytest.mark.parametrize("moves", [4, 8])
 def test_start_at_the_goal(moves):
     passable = passable_of(generate_map("rooms", 20, 20, 0))
     start = random_pairs(passable, 1, 0)[0][0]
-    result = shortest_path(passable, start, start, moves=moves)
+    result = astar_path(passable, start, start, moves=moves)
     assert result.cost == 0.0
     assert result.path.tolist() == [list(start)]
     assert result.expanded == 1
@@ -195,7 +195,7 @@ def test_start_at_the_goal(moves):
 def test_open_ground_expands_only_the_path():
     # Ties on f go to the larger g, and equal costs are equal floats, so nothing off the path is expanded.
     passable = np.ones((200, 300), dtype=bool)
-    result = shortest_path(passable, (5, 190), (290, 3), moves=8)
+    result = astar_path(passable, (5, 190), (290, 3), moves=8)
     assert result.cost == pytest.approx(285 - 187 + 187 * SQRT2, abs=1e-9)
     assert result.expanded == len(result.path) == 286
 
@@ -208,27 +208,27 @@ def test_workspace_is_reused_across_map_sizes_and_stamp_resets():
         "...",
     )
     start, goal = random_pairs(big, 1, 4)[0]
-    first = shortest_path(big, start, goal, moves=8)
-    assert shortest_path(small, (0, 0), (2, 2), moves=8).cost == 4.0  # every diagonal would cut the middle
-    assert shortest_path(big, start, goal, moves=8).cost == first.cost
+    first = astar_path(big, start, goal, moves=8)
+    assert astar_path(small, (0, 0), (2, 2), moves=8).cost == 4.0  # every diagonal would cut the middle
+    assert astar_path(big, start, goal, moves=8).cost == first.cost
     work = astar._workspace(big.size)
     work.next_base8 = 2**31 - 3  # the next search clears its int32 stamps and starts over
-    again = shortest_path(big, start, goal, moves=8)
+    again = astar_path(big, start, goal, moves=8)
     assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
     assert work.next_base8 == 3
-    field = distance_field(big, goal, moves=8)
+    field = cost_field(big, goal, moves=8)
     work.next_base = 2**62 + 1  # Dijkstra's int64 stamps start over the same way
-    np.testing.assert_array_equal(distance_field(big, goal, moves=8), field)
+    np.testing.assert_array_equal(cost_field(big, goal, moves=8), field)
     assert work.next_base == 1 + work.capacity + 2
 
 
 def test_the_four_move_stamps_start_over_when_int32_runs_out():
     big = passable_of(generate_map("maze", 32, 32, 1))
     start, goal = random_pairs(big, 1, 4)[0]
-    first = shortest_path(big, start, goal, moves=4)
+    first = astar_path(big, start, goal, moves=4)
     work = astar._workspace(big.size)
     work.next_base4 = 2**31 - 3  # the next 4-move search clears its int32 stamps and starts over
-    again = shortest_path(big, start, goal, moves=4)
+    again = astar_path(big, start, goal, moves=4)
     assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
     assert work.next_base4 == 3
 
@@ -237,11 +237,11 @@ def test_the_four_move_stamps_start_over_when_int32_runs_out():
 def test_a_search_that_runs_out_of_list_rows_grows_them_and_answers_the_same(moves):
     passable = passable_of(generate_map("maze", 32, 32, 3, loops=0.3))
     pairs = random_pairs(passable, 5, 7)
-    expected = [shortest_path(passable, s, g, moves=moves) for s, g in pairs]
+    expected = [astar_path(passable, s, g, moves=moves) for s, g in pairs]
     work = astar._workspace(passable.size)
     work.entries4, work.entries8 = work.entries4[:4], work.entries8[:4]  # far too few: every search runs out
     work.band_f, work.band_top = work.band_f[:1], work.band_top[:1]
-    again = [shortest_path(passable, s, g, moves=moves) for s, g in pairs]
+    again = [astar_path(passable, s, g, moves=moves) for s, g in pairs]
     assert [r.cost for r in again] == [r.cost for r in expected]
     assert [r.path.tolist() for r in again] == [r.path.tolist() for r in expected]
     if moves == 4:  # the search's own rows grew, and only those
@@ -251,7 +251,7 @@ def test_a_search_that_runs_out_of_list_rows_grows_them_and_answers_the_same(mov
 
 
 def test_a_packed_move_model_plans_as_the_unpacked_one():
-    from steerable.envs.astar import pack_moves, shortest_path_over
+    from steerable.planning.astar import astar_path_over, pack_moves
 
     rng = np.random.default_rng(5)
     model = rng.random((8, 30, 40)) < 0.8
@@ -260,10 +260,10 @@ def test_a_packed_move_model_plans_as_the_unpacked_one():
     for m in range(8):
         assert np.array_equal((packed >> m) & 1 == 1, model[m])
     for start, goal in [((0, 0), (39, 29)), ((5, 20), (30, 3)), ((12, 12), (12, 12))]:
-        a, b = shortest_path_over(model, start, goal), shortest_path_over(packed, start, goal, num_moves=8)
+        a, b = astar_path_over(model, start, goal), astar_path_over(packed, start, goal, num_moves=8)
         assert a.cost == b.cost and a.path.tolist() == b.path.tolist()
     with pytest.raises(InputError, match="packed move model"):
-        shortest_path_over(packed, (0, 0), (1, 1))  # a packed model needs its number of moves
+        astar_path_over(packed, (0, 0), (1, 1))  # a packed model needs its number of moves
 
 
 def test_any_array_like_grid_is_read():
@@ -272,20 +272,20 @@ def test_any_array_like_grid_is_read():
         ".##.",
         "....",
     )
-    expected = shortest_path(passable, (0, 0), (3, 2))
-    assert shortest_path(passable.astype(np.uint8), (0, 0), (3, 2)).cost == expected.cost
-    assert shortest_path(np.asfortranarray(passable), (0, 0), (3, 2)).cost == expected.cost
-    assert shortest_path(passable.tolist(), (0, 0), (3, 2)).cost == expected.cost
+    expected = astar_path(passable, (0, 0), (3, 2))
+    assert astar_path(passable.astype(np.uint8), (0, 0), (3, 2)).cost == expected.cost
+    assert astar_path(np.asfortranarray(passable), (0, 0), (3, 2)).cost == expected.cost
+    assert astar_path(passable.tolist(), (0, 0), (3, 2)).cost == expected.cost
 
 
 @pytest.mark.parametrize(
     ("call", "message"),
     [
-        (lambda p: shortest_path(p, (1, 1), (0, 0)), "start"),
-        (lambda p: shortest_path(p, (0, 0), (3, 0)), "goal"),
-        (lambda p: shortest_path(p, (0, 0), (2, 2), moves=6), "moves"),
-        (lambda p: distance_field(p, (-1, 0)), "goal"),
-        (lambda p: shortest_path(p[0], (0, 0), (1, 0)), "shape"),
+        (lambda p: astar_path(p, (1, 1), (0, 0)), "start"),
+        (lambda p: astar_path(p, (0, 0), (3, 0)), "goal"),
+        (lambda p: astar_path(p, (0, 0), (2, 2), moves=6), "moves"),
+        (lambda p: cost_field(p, (-1, 0)), "goal"),
+        (lambda p: astar_path(p[0], (0, 0), (1, 0)), "shape"),
     ],
 )
 def test_bad_input_is_an_input_error(call, message):
@@ -328,11 +328,11 @@ def test_eight_moves_match_the_benchmarks_optimal_lengths(scenario):
     passable = read_movingai_map(MOVINGAI / Path(queries[0][0]).name)
     for _name, sx, sy, gx, gy, optimal in queries:
         decimals = len(optimal.partition(".")[2])
-        result = shortest_path(passable, (sx, sy), (gx, gy), moves=8)
+        result = astar_path(passable, (sx, sy), (gx, gy), moves=8)
         assert result.cost == pytest.approx(float(optimal), abs=0.01 if decimals <= 2 else 1e-4)
         assert path_cost(passable, result.path, 8) == pytest.approx(result.cost, abs=1e-9)
     sx, sy, gx, gy = queries[-1][1:5]
-    assert distance_field(passable, (gx, gy), moves=8)[sy, sx] == shortest_path(passable, (sx, sy), (gx, gy)).cost
+    assert cost_field(passable, (gx, gy), moves=8)[sy, sx] == astar_path(passable, (sx, sy), (gx, gy)).cost
 
 
 def test_four_moves_agree_with_pyastar2d():
@@ -341,7 +341,7 @@ def test_four_moves_agree_with_pyastar2d():
     weights = np.where(passable, 1.0, np.inf).astype(np.float32)
     for start, goal in random_pairs(passable, 30, 5):
         theirs = pyastar2d.astar_path(weights, start[::-1], goal[::-1], allow_diagonal=False)
-        assert len(theirs) - 1 == shortest_path(passable, start, goal, moves=4).cost
+        assert len(theirs) - 1 == astar_path(passable, start, goal, moves=4).cost
 
 
 def test_pyastar2d_diagonals_cut_corners_and_cost_one():
@@ -350,7 +350,7 @@ def test_pyastar2d_diagonals_cut_corners_and_cost_one():
     pyastar2d = pytest.importorskip("pyastar2d")
     squeeze = np.array([[1, np.inf], [np.inf, 1]], dtype=np.float32)
     assert pyastar2d.astar_path(squeeze, (0, 0), (1, 1), allow_diagonal=True).tolist() == [[0, 0], [1, 1]]
-    assert shortest_path(squeeze < np.inf, (0, 0), (1, 1), moves=8).cost == math.inf
+    assert astar_path(squeeze < np.inf, (0, 0), (1, 1), moves=8).cost == math.inf
     row = pyastar2d.astar_path(np.ones((3, 7), dtype=np.float32), (1, 0), (1, 6), allow_diagonal=True)
     xy = np.ascontiguousarray(row[:, ::-1]).astype(np.int64)
     assert path_cost(np.ones((3, 7), dtype=bool), xy, 8) > 6.0  # a zigzag: at sqrt 2 a diagonal, longer than the row

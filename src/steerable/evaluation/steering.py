@@ -8,8 +8,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from steerable.envs.maps import GridMap
-from steerable.envs.stages import Stage, stages_or_default
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
@@ -21,9 +19,11 @@ from steerable.evaluation.scenarios import (
     parse_scenarios,
     scenario_env,
 )
+from steerable.maps.grid_map import GridMap
+from steerable.maps.stages import Stage, stages_or_default
 
 if TYPE_CHECKING:
-    from steerable.training.runs import SteerableRun
+    from steerable.evaluation.steerable_run import SteerableRun
 
 CONTROLLERS = ("subgoal", "policy", "belief", "oracle")
 """Who steers: the sub-goal network, the policy network (goal-blind), A* over what a run's walks sensed (one
@@ -71,7 +71,7 @@ def steer_scenarios(
     if run is not None:
         refuse_controller(run, controller)
     if source_env(source) == "keydoor":
-        if run is not None and run.kind != "keydoor":
+        if run is not None and not run.steers_stages:
             raise InputError(
                 f"{label}: key-door scenarios, but this is not a key-door run: a {run.kind} run steers on grid "
                 f"maps, not key-door stages ({run.where})"
@@ -81,7 +81,7 @@ def steer_scenarios(
                 raise InputError(f"{label}: key-door scenarios steer on key-door stages, not on a grid map")
             stages = stages_or_default(map_file)
         return _steer_keydoor(source, run=run, order=order, stages=stages, label=label, controller=controller)
-    if run is not None and run.kind == "keydoor":
+    if run is not None and run.steers_stages:
         raise InputError(f"{label}: grid scenarios, but the run was trained on key-door")
     grid_map = run.steering_map(map_file) if run is not None else GridMap.of(map_file) if map_file else None
     if isinstance(source, dict):
@@ -155,9 +155,8 @@ def steer_queries(
     moves the file's length, with 4 BFS's) and ``optimal_ratio`` = cost / optimal_cost. A run steers with its
     own moves; the oracle with ``moves``. A query no path answers is no success with ``optimal_cost`` null and
     its reason."""
-    from steerable.envs.movingai import check_queries_fit, read_scen, scen_map_path
-    from steerable.evaluation.scenarios import Scenario, ScenarioSet
-    from steerable.training.maps_run import default_budget as maps_budget
+    from steerable.evaluation.scenarios import Scenario, ScenarioSet, map_budget
+    from steerable.maps.movingai import check_queries_fit, read_scen, scen_map_path
 
     if controller not in CONTROLLERS:
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
@@ -177,12 +176,12 @@ def steer_queries(
         Scenario(f"line-{scen.line_of(i)}", q.start, (), q.goal) for i, q in zip(picked, queries, strict=True)
     )
     # the oracle gets the budget a map-conditioned run would: the map's free cells, at least the default
-    budget = run.default_budget(grid_map) if run is not None else maps_budget(grid_map)
+    budget = run.default_budget(grid_map) if run is not None else map_budget(grid_map)
     scenario_set = ScenarioSet(scenarios, grid_map, Order.GIVEN, budget, source=str(scen_file))
     if moves not in (4, 8):
         raise InputError(f"moves are 4 or 8, got {moves}")
     steerer = run.controller(controller, grid_map) if run is not None else OracleController(grid_map, moves)
-    num_moves = getattr(steerer, "num_moves", 4)
+    num_moves = steerer.num_moves
     # with 8 moves the file's lengths are the yardstick; with 4, the oracle's (BFS) walk
     report = evaluate(steerer, scenario_set, controller_name=controller, yardstick=num_moves == 4)
     rows = []

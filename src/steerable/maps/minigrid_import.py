@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from collections import deque
 
-from steerable.envs.maps import GridMap
 from steerable.errors import InputError, require_extra
+from steerable.maps.grid_map import GridMap
 
 BLOCKING = frozenset({"wall", "lava"})
 

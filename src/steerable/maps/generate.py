@@ -10,8 +10,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from steerable.envs.maps import GridMap
 from steerable.errors import InputError
+from steerable.maps.grid_map import GridMap
 from steerable.seeding import derive_seed
 
 MIN_SIDE, MAX_SIDE = 7, 32

@@ -3,7 +3,7 @@
 A ``.map`` is four header lines (``type octile``, ``height H``, ``width W``, ``map``), then H rows of W characters:
 ``.`` ``G`` (ground) and ``S`` (swamp) are passable; ``@`` ``O`` (out of bounds), ``T`` (trees) and ``W`` (water)
 are not. ``G`` and ``S`` are terrain here, never a start or a goal. `GridMap.from_file` reads these files beside
-our ASCII rows; this module parses them into a `MapLayout` (it sits below `steerable.envs.maps`, which imports it).
+our ASCII rows; this module parses them into a `MapLayout` (it sits below `steerable.maps.grid_map`, which imports it).
 
 A ``.scen`` is a line ``version 1`` (or ``version 1.0``), then one query a line: bucket, map name, map width, map
 height, start x, start y, goal x, goal y, optimal length (8 moves, diagonal sqrt 2, no corner cutting). Fields are
@@ -21,12 +21,12 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from steerable.envs.wallset import WallSet
 from steerable.errors import InputError
 from steerable.files import read_text_file
+from steerable.maps.wallset import WallSet
 
 Pos = tuple[int, int]
-"""``(x, y)``: x the column, y the row, (0, 0) the top left (as `steerable.envs.maps.Pos`)."""
+"""``(x, y)``: x the column, y the row, (0, 0) the top left (as `steerable.maps.grid_map.Pos`)."""
 
 PASSABLE_CHARS = ".GS"
 BLOCKED_CHARS = "@OTW"

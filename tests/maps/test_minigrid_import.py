@@ -4,21 +4,21 @@ import numpy as np
 import pytest
 
 from steerable.cli import main
-from steerable.envs.maps import GridMap
+from steerable.maps.grid_map import GridMap
 from tests.helpers import connected
 
 minigrid = pytest.importorskip("minigrid", reason="the minigrid extra")
 
 
 def test_minigrid_empty_room_imports_as_its_floor():
-    from steerable.envs.minigrid_import import from_minigrid
+    from steerable.maps.minigrid_import import from_minigrid
 
     grid_map = from_minigrid("MiniGrid-Empty-5x5-v0", 0)
     assert grid_map.to_rows() == ["S..", "...", "..G"]  # the outer wall cropped away
 
 
 def test_minigrid_four_rooms_keeps_its_walls_and_doorways():
-    from steerable.envs.minigrid_import import from_minigrid
+    from steerable.maps.minigrid_import import from_minigrid
 
     grid_map = from_minigrid("MiniGrid-FourRooms-v0", 0)
     assert (grid_map.width, grid_map.height) == (17, 17)
@@ -29,7 +29,7 @@ def test_minigrid_four_rooms_keeps_its_walls_and_doorways():
 
 
 def test_minigrid_multiroom_walls_the_cells_outside_its_rooms():
-    from steerable.envs.minigrid_import import from_minigrid
+    from steerable.maps.minigrid_import import from_minigrid
 
     grid_map = from_minigrid("MiniGrid-MultiRoom-N6-v0", 3)
     walls = grid_map.wall_mask

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from steerable.envs.maps import MOVES_8, Pos
+from steerable.maps.grid_map import MOVES_8, Pos
 
 _DX = np.array([dx for dx, _ in MOVES_8], dtype=np.int64)
 _DY = np.array([dy for _, dy in MOVES_8], dtype=np.int64)

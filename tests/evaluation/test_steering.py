@@ -92,7 +92,7 @@ def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_
 
 @needs_shared
 def test_the_eight_move_oracle_walks_the_files_optimal_lengths(cli, tmp_path):
-    from steerable.envs.movingai import read_scen
+    from steerable.maps.movingai import read_scen
 
     out = tmp_path / "q.json"
     scen_path = SHARED / "den312d-random-1.scen"
@@ -119,7 +119,7 @@ def test_an_eight_move_run_steers_a_real_map_at_the_files_optimum(cli, tmp_path)
     data = json.loads(out.read_text())
     assert code == 0 and data["meta"]["moves"] == 8
     assert data["summary"]["success_rate"] >= 0.95 and data["summary"]["mean_optimal_ratio"] <= 1.05
-    from steerable.envs.maps import MOVES_8, GridMap
+    from steerable.maps.grid_map import MOVES_8, GridMap
 
     grid_map = GridMap.from_file(SHARED / "maze-32-32-2.map")
     for row in data["scenarios"]:  # every move legal: one of the eight, no corner cut

@@ -14,9 +14,8 @@ from functools import lru_cache
 import numba
 import numpy as np
 
-from steerable.envs.maps import Actions, GridMap, Pos
-from steerable.envs.vector import tabulate
 from steerable.errors import InputError
+from steerable.maps.grid_map import Actions, GridMap, Pos, tabulate
 
 UNREACHABLE = -1
 

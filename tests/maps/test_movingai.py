@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from steerable.envs.maps import GridMap
-from steerable.envs.movingai import (
+from steerable.errors import InputError
+from steerable.maps.grid_map import GridMap
+from steerable.maps.movingai import (
     MapLayout,
     Query,
     check_queries_fit,
@@ -17,7 +18,6 @@ from steerable.envs.movingai import (
     read_scen,
     scen_map_path,
 )
-from steerable.errors import InputError
 
 SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
 NO_SHARED = f"the shared Moving AI maps are not at {SHARED} (a clone without ../shared beside it)"
@@ -342,11 +342,11 @@ def test_eight_moves_never_cut_a_corner():
     assert grid_map.step((0, 0), 5) == ((0, 0), True)  # up-right off the map: the run ends there
     open_map = GridMap.open(3, 3)
     assert open_map.step((1, 1), down_right) == ((2, 2), False)
-    from steerable.envs.astar import shortest_path
+    from steerable.planning.astar import astar_path
 
     # from the top middle to the bottom middle around the wall: cutting both corners would cost 2 sqrt 2 (2.83);
     # every diagonal here has the wall beside it, so the path is four straight moves round a side
-    result = shortest_path(~grid_map.wall_mask, (1, 0), (1, 2), moves=8)
+    result = astar_path(~grid_map.wall_mask, (1, 0), (1, 2), moves=8)
     assert result.cost == 4.0 and len(result.path) == 5
     for (x, y), (nx, ny) in zip(result.path.tolist(), result.path.tolist()[1:], strict=False):
         action = [(0, -1), (0, 1), (-1, 0), (1, 0), (-1, -1), (1, -1), (-1, 1), (1, 1)].index((nx - x, ny - y))

@@ -4,9 +4,9 @@ Minigrid import on known layouts."""
 import pytest
 
 from steerable.cli import main
-from steerable.envs.generate import FAMILIES, KINDS, MAX_SIDE, MIN_SIDE, family_map, generate_map, parse_size
-from steerable.envs.maps import MOVES, GridMap
 from steerable.errors import InputError
+from steerable.maps.generate import FAMILIES, KINDS, MAX_SIDE, MIN_SIDE, family_map, generate_map, parse_size
+from steerable.maps.grid_map import MOVES, GridMap
 from tests.helpers import connected
 
 

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from steerable.envs.maps import GridMap, Pos, parse_rows
 from steerable.errors import InputError
 from steerable.files import read_text_file
+from steerable.maps.grid_map import GridMap, Pos, parse_rows
 
 KEYDOOR_CHARS = frozenset(".#SKPD")
 

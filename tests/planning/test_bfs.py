@@ -5,8 +5,10 @@ import random
 
 import pytest
 
-from steerable.envs import GridMap, default_map
-from steerable.envs.distances import (
+from steerable.envs import default_map
+from steerable.errors import InputError
+from steerable.maps.grid_map import GridMap
+from steerable.planning.bfs import (
     UNREACHABLE,
     all_pairs_distances,
     distance,
@@ -14,7 +16,6 @@ from steerable.envs.distances import (
     next_action,
     shortest_path,
 )
-from steerable.errors import InputError
 from tests.helpers import WALLED
 
 # WALLED: S at (0, 0); the wall column x = 2 has one gap at y = 3.
@@ -82,6 +83,6 @@ def test_all_pairs_distances_are_each_sources_bfs(grid_map):
     [WALLED, GridMap.from_rows(["..#..", "..#..", "##.##", "..#..", "....."]), GridMap.from_rows(["#"]), default_map()],
 )
 def test_the_longest_shortest_path_is_the_all_pairs_tables_largest(grid_map):
-    from steerable.envs.distances import longest_shortest_path
+    from steerable.planning.bfs import longest_shortest_path
 
     assert longest_shortest_path(grid_map) == max(0, int(all_pairs_distances(grid_map).max()))

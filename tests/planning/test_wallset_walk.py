@@ -6,9 +6,9 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from steerable.envs.maps import MOVES_8, GridMap
-from steerable.envs.walk import play_moves
-from steerable.envs.wallset import WallSet
+from steerable.maps.grid_map import MOVES_8, GridMap
+from steerable.maps.wallset import WallSet
+from steerable.planning.walk import play_moves
 
 
 def test_a_wall_set_answers_as_the_frozenset_of_its_positions():

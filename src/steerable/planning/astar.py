@@ -1,7 +1,7 @@
 """Compiled A* and Dijkstra on boolean grids with 4 or 8 moves: the exact planner for real maps (Moving AI
 sizes, 2048 x 2048 and beyond) and the yardstick that evaluations measure by.
 
-Positions are ``(x, y)``: x the column, y the row (0 at the top), as in `steerable.envs.maps`. Moves are
+Positions are ``(x, y)``: x the column, y the row (0 at the top), as in `steerable.maps.grid_map`. Moves are
 `MOVES` (4, each costing 1) or `MOVES_8` (8, in that order): a diagonal costs sqrt 2 and may not cut a
 corner, so it needs both cells beside it passable, as in the Moving AI benchmark.
 
@@ -24,7 +24,7 @@ them, on the four 1024 x 1024 maps of `scripts/evaluate_bench.py` (BENCHMARKS.md
 A cost is kept as whole counts of straight and diagonal moves and read as ``straight + sqrt 2 * diagonal``
 in float64, so that equal costs are equal floats whatever order their moves were added in (float sums of
 1 and sqrt 2 are not: summed, the ties above break at random and the empty map expands 7,000 cells), and
-`distance_field` and `shortest_path` give the same float for the same pair.
+`cost_field` and `astar_path` give the same float for the same pair.
 
 Memory, per cell of the map (nothing holds a cells x cells table), in a workspace that each thread keeps
 between queries, sized for the largest map it has searched, so that a query neither allocates nor clears
@@ -40,7 +40,7 @@ between queries, sized for the largest map it has searched, so that a query neit
 
 That is about 37 bytes a cell for A* with 8 moves and 25 with 4 (up to 61 and 33 with the rows doubled),
 155 MB for 2048 x 2048 at 8 moves, of which a query writes only what it reaches (the workspace keeps what its
-queries touched). `distance_field` (Dijkstra) keeps its own: an int64 stamp and counts, and a binary heap of
+queries touched). `cost_field` (Dijkstra) keeps its own: an int64 stamp and counts, and a binary heap of
 float64 f, g and cell (40 bytes a cell), and returns a float64 answer (8 bytes).
 """
 
@@ -53,8 +53,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from steerable.envs.maps import MOVES_8, Pos
 from steerable.errors import InputError
+from steerable.maps.grid_map import MOVES_8, Pos
 
 SQRT2 = math.sqrt(2.0)
 
@@ -701,7 +701,7 @@ def _checked_cell(grid: np.ndarray, pos: Pos, label: str) -> int:
     return y * width + x
 
 
-def shortest_path(passable: np.ndarray, start: Pos, goal: Pos, *, moves: int = 8) -> PathResult:
+def astar_path(passable: np.ndarray, start: Pos, goal: Pos, *, moves: int = 8) -> PathResult:
     """A shortest path from ``start`` to ``goal`` (``(x, y)``) over ``passable`` (height, width; True free).
 
     ``moves`` is 4 (`MOVES`, cost 1) or 8 (`MOVES_8`: diagonals cost sqrt 2, no corner cutting). Raises
@@ -755,7 +755,7 @@ _NO_MODEL = np.zeros(0, dtype=np.uint8)
 
 def pack_moves(open_moves: np.ndarray) -> np.ndarray:
     """A move model (M, height, width) bool as one byte a cell (height, width) uint8: bit m says move m leaves
-    the cell. What `shortest_path_over` searches: one load a cell expanded, not M."""
+    the cell. What `astar_path_over` searches: one load a cell expanded, not M."""
     model = np.asarray(open_moves, dtype=bool)
     if model.ndim != 3 or model.shape[0] not in (4, 8) or model.shape[1] * model.shape[2] == 0:
         raise InputError(f"a move model is (4 or 8, height, width), got shape {model.shape}")
@@ -765,11 +765,11 @@ def pack_moves(open_moves: np.ndarray) -> np.ndarray:
     return packed
 
 
-def shortest_path_over(open_moves: np.ndarray, start: Pos, goal: Pos, *, num_moves: int | None = None) -> PathResult:
+def astar_path_over(open_moves: np.ndarray, start: Pos, goal: Pos, *, num_moves: int | None = None) -> PathResult:
     """A shortest path over a move model: ``open_moves`` (M, height, width) bool says which of the M (4 or 8)
     moves leave each cell, where the rest bump; or the same packed by `pack_moves` (height, width) uint8, with
     ``num_moves``. This is what a map-conditioned run plans on: the moves its network believes open
-    (`steerable.subgoals.maps_net`), not the true walls. Costs and order as `shortest_path`'s; start and goal
+    (`steerable.subgoals.maps_net`), not the true walls. Costs and order as `astar_path`'s; start and goal
     need only be on the map."""
     if np.asarray(open_moves).ndim == 3:
         packed, num_moves = pack_moves(open_moves), np.asarray(open_moves).shape[0]
@@ -787,12 +787,12 @@ def shortest_path_over(open_moves: np.ndarray, start: Pos, goal: Pos, *, num_mov
     return _search(np.ones(0, dtype=bool), packed.reshape(-1), width, height, cells[0], cells[1], num_moves)
 
 
-def distance_field(passable: np.ndarray, goal: Pos, *, moves: int = 8) -> np.ndarray:
+def cost_field(passable: np.ndarray, goal: Pos, *, moves: int = 8) -> np.ndarray:
     """Costs from every cell to ``goal`` (Dijkstra), shape (height, width) float64, inf where no path reaches.
 
     Moves are symmetric (a diagonal's corner rule reads the same two cells both ways), so this is also the
-    cost from ``goal`` to every cell, and equal to `shortest_path`'s cost as a float. Same ``moves`` and
-    errors as `shortest_path`.
+    cost from ``goal`` to every cell, and equal to `astar_path`'s cost as a float. Same ``moves`` and
+    errors as `astar_path`.
     """
     grid = _checked_grid(passable, moves)
     height, width = grid.shape
