@@ -32,14 +32,27 @@ def _load(path: Path, given: dict[str, Any] | None) -> dict[str, Any]:
     return given if given is not None else json.loads(path.read_text())
 
 
-def headline_block(
+HEADLINE = ("grid/paths", "grid/bidirectional", "keydoor/paths", "keydoor/last300", "movingai", "places/anywhere")
+"""The README's six rows (keys of `result_rows`): the paper's grid, ours and the paper's; the paper's key-door,
+ours and the paper's; ours on the Moving AI benchmark's real maps; ours on real maps not given. The rest are
+in docs/results.md."""
+
+HEADLINE_NOTE = (
+    "Mean over seeds (key-door: over trials); steps/optimal is the steps taken over the BFS oracle's, on the "
+    "successful scenarios (1.000 is the physical limit; `-`: none succeeded). Ranges, every variant and the "
+    "paper's own claims are in the reports."
+)
+
+
+def result_rows(
     grid: dict[str, Any] | None = None,
     walls: dict[str, Any] | None = None,
     keydoor: dict[str, Any] | None = None,
     unseen: dict[str, Any] | None = None,
-) -> str:
-    """The README's table: ours against the paper's sub-goal network in each committed reproduction (default:
-    the committed results). Success rates and steps/optimal only, no timings, so a rerun leaves it current."""
+) -> dict[str, str]:
+    """Every committed reproduction's rows, ours against the paper's sub-goal network, keyed (``grid/paths``,
+    ``movingai``, ...) in the order docs/results.md shows them (default: the committed results). Success rates
+    and steps/optimal only, no timings, so a rerun leaves the tables current."""
     from steerable.evaluation.drawing import format_value
     from steerable.evaluation.protocol import mean_of
     from steerable.experiments.keydoor import keydoor_summary
@@ -50,7 +63,7 @@ def headline_block(
     def cells(success: float | None, ratio: float | None) -> str:
         return f"{format_value(success, '.0%')} | {format_value(ratio, '.3f')}"
 
-    rows = []
+    rows = {}
     seeds, late = grid["budget"]["seeds"], grid["budget"]["late_episodes"]
     for name, label in (
         ("paths", "ours: shortest paths of the walks (`paths`)"),
@@ -59,7 +72,7 @@ def headline_block(
     ):
         entry = grid["ablations"][name]["grid26"]
         where = f"grid-26 on the paper's 20 x 20 grid, D_s from the last {late} episodes ({seeds} seeds)"
-        rows.append(f"| {where} | {label} | {cells(entry['success_rate'], entry['mean_optimal_ratio'])} |")
+        rows[f"grid/{name}"] = f"| {where} | {label} | {cells(entry['success_rate'], entry['mean_optimal_ratio'])} |"
     maps, count = list(walls["summary"]), walls["held_out"]["count"]
     for name, label in (
         ("paths", "ours: shortest paths of the walks"),
@@ -69,7 +82,7 @@ def headline_block(
         success = " / ".join(format_value(mean_of(h["success_rate"]), ".0%") for h in held)
         ratio = " / ".join(format_value(mean_of(h["mean_optimal_ratio"]), ".3f") for h in held)
         where = f"walled maps {' / '.join(maps)}, {count} held-out scenarios each ({walls['budget']['seeds']} seeds)"
-        rows.append(f"| {where} | {label} | {success} | {ratio} |")
+        rows[f"walls/{name}"] = f"| {where} | {label} | {success} | {ratio} |"
     trials = keydoor["trials"]
     summary = keydoor_summary(trials)
     held_n = trials[0]["variants"]["paths"]["held_out"]["summary"]["n"]
@@ -80,46 +93,53 @@ def headline_block(
         ratios = [t["variants"][name]["held_out"]["summary"]["mean_optimal_ratio"] for t in trials]
         success = mean_of(summary["variants"][name]["held_out_success_rate"])
         where = f"key-door, {held_n} held-out scenarios ({len(trials)} trials)"
-        rows.append(f"| {where} | {label} | {cells(success, mean_of(ratios))} |")
+        rows[f"keydoor/{name}"] = f"| {where} | {label} | {cells(success, mean_of(ratios))} |"
     ours = unseen["summary"]["ours"]["all"]
     where = f"maps never seen, {ours['scenarios'][0]} scenarios per seed ({unseen['budget']['seeds']} seeds)"
     label = "ours, map-conditioned: value iteration over a learned move model"
-    rows.append(f"| {where} | {label} | {cells(mean_of(ours['success_rate']), mean_of(ours['mean_optimal_ratio']))} |")
+    success, ratio = mean_of(ours["success_rate"]), mean_of(ours["mean_optimal_ratio"])
+    rows["unseen/ours"] = f"| {where} | {label} | {cells(success, ratio)} |"
     if MOVINGAI_RESULTS.is_file():
-        rows.extend(movingai_rows(json.loads(MOVINGAI_RESULTS.read_text())))
+        rows["movingai"] = movingai_row(json.loads(MOVINGAI_RESULTS.read_text()))
     if PLACES_RESULTS.is_file():
-        rows.extend(places_rows(json.loads(PLACES_RESULTS.read_text())))
-    head = [
-        "| experiment | sub-goal network | success | steps/optimal |",
-        "|---|---|---|---|",
-    ]
-    note = (
-        "Mean over seeds (key-door: over trials); steps/optimal is the steps taken over the BFS oracle's, on the "
-        "successful scenarios (1.000 is the physical limit; `-`: none succeeded). Ranges, every variant and the "
-        "paper's own claims are in the reports."
-    )
-    return "\n".join([*head, *rows, "", note])
+        rows.update(places_rows(json.loads(PLACES_RESULTS.read_text())))
+    return rows
 
 
-def movingai_rows(results: dict[str, Any]) -> list[str]:
-    """The headline's rows of the Moving AI reproduction: per move set, steered and at the optimum."""
+def _table(rows: list[str]) -> str:
+    head = ["| experiment | sub-goal network | success | steps/optimal |", "|---|---|---|---|"]
+    return "\n".join([*head, *rows, "", HEADLINE_NOTE])
+
+
+def headline_block(**results: dict[str, Any] | None) -> str:
+    """The README's table: the `HEADLINE` rows of `result_rows` (``results``: its arguments)."""
+    rows = result_rows(**results)
+    return _table([rows[key] for key in HEADLINE if key in rows])
+
+
+def results_table_block(**results: dict[str, Any] | None) -> str:
+    """docs/results.md's table: every row of `result_rows`, the README's six among them."""
+    return _table(list(result_rows(**results).values()))
+
+
+def movingai_row(results: dict[str, Any]) -> str:
+    """The Moving AI reproduction in one row: with 8 moves and with 4, the share steered and at the optimum."""
     from steerable.experiments.movingai_report import overall
 
     total = overall(results)
     files = results["files"]
-    rows = []
-    for moves in (8, 4):
-        steered = sum(f[f"moves_{moves}"]["success"] for f in files) / total["queries"]
-        where = f"Moving AI benchmark, {len(files)} real maps, {total['queries']:,} queries, {moves} moves"
-        label = "ours, map-conditioned: A* over its learned move model"
-        at_optimum = total[f"optimal_moves_{moves}"]
-        rows.append(f"| {where} | {label} | {steered:.1%} | cost at the optimum on {at_optimum:.1%} |")
-    return rows
+    steered = " / ".join(
+        f"{sum(f[f'moves_{moves}']['success'] for f in files) / total['queries']:.1%}" for moves in (8, 4)
+    )
+    at_optimum = " / ".join(f"{total[f'optimal_moves_{moves}']:.1%}" for moves in (8, 4))
+    where = f"Moving AI benchmark, {len(files)} real maps never seen, {total['queries']:,} queries, 8 / 4 moves"
+    label = "ours, map-conditioned: A* over its learned move model"
+    return f"| {where} | {label} | {steered} | cost at the optimum on {at_optimum} |"
 
 
-def places_rows(results: dict[str, Any]) -> list[str]:
-    """The headline's rows of the places reproduction: ours on its belief, explored part and anywhere, over
-    every map and seed; and the paper's agent whole, on the variant map."""
+def places_rows(results: dict[str, Any]) -> dict[str, str]:
+    """The rows of the places reproduction: ours on its belief, explored part and anywhere, over every map and
+    seed; and the paper's agent whole, on the variant map."""
     from steerable.evaluation.drawing import format_value
 
     places = results["places"]
@@ -128,23 +148,25 @@ def places_rows(results: dict[str, Any]) -> list[str]:
         f"({results['budget']['seeds']} seeds), {results['budget']['scenarios']} held-out scenarios a set"
     )
     label = "ours: exploring with memory, A* over the learned move model on the belief"
-    rows = []
+    rows = {}
     for key, part in (("explored", "in the explored part"), ("anywhere", "anywhere")):
         summaries = [p["steering"][key] for p in places]
         success = sum(s["success"] * s["scenarios"] for s in summaries) / sum(s["scenarios"] for s in summaries)
         ratios = [s["mean_steps_over_optimal"] for s in summaries if s["mean_steps_over_optimal"] is not None]
         ratio = sum(ratios) / len(ratios) if ratios else None
-        rows.append(f"| {where}, {part} | {label} | {format_value(success, '.0%')} | {format_value(ratio, '.3f')} |")
+        row = f"| {where}, {part} | {label} | {format_value(success, '.0%')} | {format_value(ratio, '.3f')} |"
+        rows[f"places/{key}"] = row
     for place in places:
         for variant, row in place.get("variants", {}).items():
             at = f"{place['map']} (seed {place['seed']}), not given, anywhere"
             ratio = format_value(row["mean_steps_over_optimal"], ".3f")
-            rows.append(f"| {at} | {variant} | {format_value(row['success'], '.0%')} | {ratio} |")
+            key = f"places/{place['map']}/{place['seed']}/{variant}"
+            rows[key] = f"| {at} | {variant} | {format_value(row['success'], '.0%')} | {ratio} |"
     return rows
 
 
 def places_block(results: dict[str, Any] | None = None) -> str:
-    """The README's and docs/results.md's tables of the places reproduction."""
+    """docs/results.md's tables of the places reproduction: coverage, then steering."""
     from steerable.experiments.places_report import coverage_markdown, places_steering_markdown
 
     data = _load(PLACES_RESULTS, results)
@@ -263,6 +285,7 @@ def places_steering_block(results: dict[str, Any] | None = None) -> str:
 
 BLOCKS = {
     "headline": headline_block,
+    "results-table": results_table_block,
     "keydoor-exploration": keydoor_exploration_block,
     "oracle": oracle_block,
     "keydoor-stages": keydoor_stages_block,

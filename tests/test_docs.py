@@ -74,7 +74,25 @@ def test_every_generated_block_is_current():
     assert used.get("oracle") == "docs/protocol.md"
     assert used.get("keydoor-exploration") == "docs/results.md"
     assert used.get("keydoor-stages") == "docs/protocol.md"
+    assert used.get("results-table") == "docs/results.md"
+    assert used.get("places") == "docs/results.md"
     assert set(used) == set(update_readme.BLOCKS), "a block renderer no page uses"
+
+
+def _table_rows(block):
+    return [line for line in block.splitlines() if line.startswith("| ")][1:]  # less the header
+
+
+def test_the_readme_headline_is_six_rows_of_the_results_table():
+    """The front door shows at most six rows; every one of them, and every row it leaves out, is in
+    docs/results.md's table, and the places tables live there alone."""
+    readme = README.read_text()
+    headline = _table_rows(readme.split("<!-- generated:headline -->", 1)[1].split("<!-- /generated:headline -->")[0])
+    assert 0 < len(headline) <= 6 and len(headline) == len(update_readme.HEADLINE)
+    everything = _table_rows(update_readme.results_table_block())
+    assert set(headline) < set(everything)
+    assert everything == list(update_readme.result_rows().values())
+    assert update_readme.block_names(readme) == ["headline"]
 
 
 def _slug(heading):
@@ -192,12 +210,14 @@ def _slower(results, seconds):
 
 
 def test_the_headline_block_does_not_depend_on_timings():
-    """Rerunning a reproduction rewrites results.json with new timings; the README must stay current."""
+    """Rerunning a reproduction rewrites results.json with new timings; the README and docs/results.md must
+    stay current."""
     grid = json.loads(update_readme.GRID_RESULTS.read_text())
     walls = json.loads(update_readme.WALLS_RESULTS.read_text())
     slower_grid = _slower(grid, [("seconds",), ("train", "policy_seconds")])
     slower_walls = _slower(walls, [("seconds",), ("policy_seconds",)])
-    assert update_readme.headline_block(grid=slower_grid, walls=slower_walls) == update_readme.headline_block()
+    for block in (update_readme.headline_block, update_readme.results_table_block):
+        assert block(grid=slower_grid, walls=slower_walls) == block()
 
 
 def test_committed_keydoor_results_match_their_report():
@@ -258,7 +278,8 @@ def test_committed_unseen_results_match_their_report_and_the_headline_ignores_ti
     from steerable.experiments.unseen import unseen_summary
 
     slower["summary"] = unseen_summary(slower["trials"], slower["families"])
-    assert update_readme.headline_block(unseen=slower) == update_readme.headline_block(unseen=results)
+    for block in (update_readme.headline_block, update_readme.results_table_block):
+        assert block(unseen=slower) == block(unseen=results)
 
 
 def test_the_shipped_sweep_example_report_is_its_spec_run_whole():
