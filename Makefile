@@ -25,7 +25,7 @@ readme:
 report:
 	$(PY) scripts/render_report.py grid
 	$(PY) scripts/render_report.py keydoor
-	$(PY) scripts/render_report.py keydoor results/keydoor-rnd-only --config configs/keydoor-rnd-only.json
+	$(PY) scripts/render_report.py keydoor results/keydoor-rnd-only --config keydoor-rnd-only
 	$(PY) scripts/render_report.py walls
 	$(PY) scripts/render_report.py unseen
 

@@ -1,4 +1,4 @@
-"""How much of a real map the paper's agent explores, beside the frontier explorer (issue 26, measured before
+"""How much of a real map the paper's agent explores, beside the frontier explorer (measured before
 changing the method): into results/places/coverage.json, rendered into docs/places-diagnosis.md.
 
 For each Moving AI map: the start is the first cell (row by row) of the largest region, the training target
@@ -60,7 +60,7 @@ def measure(
     far = np.unravel_index(int(np.argmax(distances)), distances.shape)
     target = (int(far[1]), int(far[0]))
     # editing "none": exploration is the policy's alone, and the sub-goal network's `paths` objective would
-    # hold a cells x cells table (2.1 GB on maze-128-128-2), which is issue 26's to replace, not this page's
+    # hold a cells x cells table (2.1 GB on maze-128-128-2), which exploring with memory replaces, not this page
     limit = {} if max_steps is None else {"max_steps": max_steps}
     config = TrainConfig(episodes=episodes, editing="none", **limit, **(settings or {}))
     began = time.perf_counter()
@@ -100,7 +100,7 @@ def measure(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="+")
-    parser.add_argument("--maps", type=Path, default=ROOT.parent / "shared" / "maps" / "movingai")
+    parser.add_argument("--maps", type=Path, help="the Moving AI maps (default: $STEERABLE_MAPS)")
     parser.add_argument("--episodes", type=int, default=3000)
     parser.add_argument("--max-steps", type=int)
     parser.add_argument("--append", action="store_true")
@@ -108,6 +108,9 @@ def main() -> None:
     parser.add_argument("--edge-bumps", action="store_true", help="a move off the map is a bump, not an end")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "places" / "coverage.json")
     args = parser.parse_args()
+    from steerable.maps.movingai import benchmark_folder
+
+    args.maps = benchmark_folder(args.maps)
     from steerable.experiments.parallel import machine_info
 
     before = json.loads(args.out.read_text()) if args.append else {"commands": [], "maps": []}

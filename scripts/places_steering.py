@@ -1,4 +1,4 @@
-"""Steering on a real map that the agent only knows from its walks (issue 26, item 3): into
+"""Steering on a real map that the agent only knows from its walks: into
 results/places/steering.json, rendered into docs/places-diagnosis.md.
 
 For each Moving AI map, from the same start as `places_coverage.py` (the first cell of the largest region):
@@ -128,11 +128,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", default=list(MAPS))
     parser.add_argument("--run", type=Path, help="a train-maps run with 4 moves (default: train one)")
-    parser.add_argument("--maps", type=Path, default=ROOT.parent / "shared" / "maps" / "movingai")
+    parser.add_argument("--maps", type=Path, help="the Moving AI maps (default: $STEERABLE_MAPS)")
     parser.add_argument("--scenarios", type=int, default=100)
     parser.add_argument("--share", type=float, default=0.5)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "places" / "steering.json")
     args = parser.parse_args()
+    from steerable.maps.movingai import benchmark_folder
+
+    args.maps = benchmark_folder(args.maps)
 
     from steerable.cli import main as steerable
     from steerable.experiments.parallel import machine_info

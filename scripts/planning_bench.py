@@ -38,10 +38,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run4", type=Path, help="a train-maps run with 4 moves (default: train one)")
     parser.add_argument("--run8", type=Path, help="a train-maps run with 8 moves (default: train one)")
-    parser.add_argument("--maps", type=Path, default=ROOT.parent / "shared" / "maps" / "movingai")
+    parser.add_argument("--maps", type=Path, help="the Moving AI maps (default: $STEERABLE_MAPS)")
     parser.add_argument("--queries", type=int, default=100)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench" / "planning.json")
     args = parser.parse_args()
+    from steerable.maps.movingai import benchmark_folder
+
+    args.maps = benchmark_folder(args.maps)
 
     from steerable.cli import main as steerable
 

@@ -1,4 +1,4 @@
-"""The cost of running a sweep on Ray rather than on the local process pool (issue 17): the same sweep on
+"""The cost of running a sweep on Ray rather than on the local process pool: the same sweep on
 both backends, its wall time, and each trial's start-up cost (from submitting the sweep's jobs to the trial's
 first line of work, in the worker). The two backends' numbers are checked to be the same seed for seed.
 Writes results/bench/sweep.json (`make benchmarks` puts it in BENCHMARKS.md).

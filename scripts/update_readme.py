@@ -188,7 +188,7 @@ def keydoor_exploration_block(results: dict[str, Any] | None = None, rnd_only: d
         "RND + count bonus (`count_bonus = 0.01`, `train keydoor`'s default, in `results/keydoor`)": _load(
             KEYDOOR_RESULTS, results
         ),
-        "RND alone, the paper's (`--config configs/keydoor-rnd-only.json`, in `results/keydoor-rnd-only`)": _load(
+        "RND alone, the paper's (`--config keydoor-rnd-only`, in `results/keydoor-rnd-only`)": _load(
             KEYDOOR_RND_ONLY, rnd_only
         ),
     }

@@ -1,4 +1,4 @@
-"""The web API under load (issues 15 and 27), on `steerable serve` in a process of its own (its steering workers
+"""The web API under load, on `steerable serve` in a process of its own (its steering workers
 one a core), on 127.0.0.1 only. Writes results/bench/web.json (`make benchmarks` puts it in BENCHMARKS.md):
 
 - steer latency one request at a time, then 500 one-scenario requests at once, every answer checked against

@@ -1,10 +1,27 @@
-"""Helpers that tests in several folders import: a walled map worked by hand, connectivity, every real move of
-a map, and the web API's one-line errors. Fixtures live in `tests/conftest.py`."""
+"""Helpers that tests in several folders import: where the Moving AI maps are, a walled map worked by hand,
+connectivity, every real move of a map, and the web API's one-line errors. Fixtures live in `tests/conftest.py`."""
+
+import os
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from steerable.maps.grid_map import GridMap
+from steerable.maps.movingai import MAPS_ENV
 from steerable.planning.bfs import UNREACHABLE, distance_field
+
+MOVINGAI = Path(os.environ[MAPS_ENV]) if os.environ.get(MAPS_ENV) else None
+"""The Moving AI benchmark's maps and scenario files, where `MAPS_ENV` names their folder (`.ci/run` sets it)."""
+NO_MOVINGAI = f"set {MAPS_ENV} to the folder of the Moving AI benchmark's .map and .scen files"
+needs_movingai = pytest.mark.skipif(MOVINGAI is None or not MOVINGAI.is_dir(), reason=NO_MOVINGAI)
+
+
+def movingai(name: str) -> Path:
+    """A file of the benchmark's folder (in a test marked `needs_movingai`)."""
+    assert MOVINGAI is not None, NO_MOVINGAI
+    return MOVINGAI / name
+
 
 # S at (0, 0); the wall column x = 2 has one gap at y = 3.
 WALLED = GridMap.from_rows(

@@ -43,11 +43,12 @@ def test_the_main_job_writes_outside_the_committed_results():
 
 
 def test_ci_runs_exactly_the_readme_test_command():
-    ci_lines = [
-        line
-        for line in ROOT.joinpath(".ci/run").read_text().splitlines()
-        if line and not line.startswith(("#", "set ", "cd "))
-    ]
+    """CI may say where the benchmark's maps are (an ``export`` of ``STEERABLE_MAPS``); the one command it runs is
+    the README's."""
+    lines = [line for line in ROOT.joinpath(".ci/run").read_text().splitlines() if line]
+    exports = [line for line in lines if line.startswith("export ")]
+    assert all(line.startswith("export STEERABLE_MAPS=") for line in exports), exports
+    ci_lines = [line for line in lines if not line.startswith(("#", "set ", "cd ", "export "))]
     assert ci_lines == [_setup_commands()[1]]
 
 
@@ -288,7 +289,7 @@ def test_the_shipped_sweep_example_report_is_its_spec_run_whole():
 
     folder = ROOT / "docs" / "sweeps" / "four-rooms-subgoal"
     results = json.loads((folder / "results.json").read_text())
-    spec = load_sweep_spec(ROOT / "configs" / "sweeps" / "four-rooms-subgoal.toml")
+    spec = load_sweep_spec("four-rooms-subgoal")  # the shipped spec, by name
     assert results["spec"]["grid"] == spec.to_json()["grid"] and results["spec"]["map"] == spec.to_json()["map"]
     assert len(results["trials"]) == len(spec.settings()) * len(spec.seeds) == 20
     assert sweep_markdown(results) in (folder / "report.md").read_text()
@@ -320,3 +321,19 @@ def test_benchmarks_md_has_a_planning_row_per_family_from_the_committed_json():
             assert f"| {family} | {entry['name']} ({entry['width']} x {entry['height']}) | {moves} |" in text
             assert f"| {s['ours_over_pyastar2d']:.2f} x |" in text
             assert s["ours"]["costs_equal_astar"] == s["ours"]["queries"] == planning["queries"]
+
+
+def test_nothing_cites_a_ticket_or_a_place_outside_the_repository():
+    """Code and docs say what a thing is, not which issue asked for it (a reader of the repository cannot open
+    one), and no default points beside the repository (the benchmark's maps come by --maps or STEERABLE_MAPS)."""
+    ticket = re.compile(r"\b[Ii]ssues? #?\d+")
+    outside = re.compile(r"\.\./shared|parent / \"shared\"|\"\.\.\" / \"shared\"")
+    files = [README, ROOT / "BENCHMARKS.md", *ROOT.joinpath("docs").rglob("*.md")]
+    files += [p for folder in ("src", "tests", "scripts") for p in ROOT.joinpath(folder).rglob("*.py")]
+    cited = [
+        f"{p.relative_to(ROOT)}:{n}"
+        for p in files
+        for n, line in enumerate(p.read_text().splitlines(), 1)
+        if ticket.search(line) or outside.search(line)
+    ]
+    assert not cited, cited

@@ -12,6 +12,7 @@ import json
 import math
 import tomllib
 from dataclasses import dataclass, fields
+from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
@@ -84,7 +85,7 @@ class TrainConfig:
     """Weight of a count bonus ``1 / sqrt(N(s))`` on the tabulated state (cell, stage, key), added to RND's error
     before the normalisation (0: RND alone)."""
     explore_memory: bool = False
-    """Explore with memory (issue 26; off: the paper's agent). The agent keeps what every move told it (where it
+    """Explore with memory (off: the paper's agent). The agent keeps what every move told it (where it
     led, or that it bumped), and walks by BFS over that to the nearest state with a move not tried yet, tries
     it, and again (the frontier explorer's rule, on its own moves: `steerable.agent.belief.route_into`;
     like the explorer it knows where the map ends, its position coming scaled by the map's size);
@@ -427,16 +428,48 @@ def config_from_dict(data: dict[str, Any], *, source: str = "config") -> TrainCo
 
 
 def load_config(path: str | Path, *, task: str = "grid") -> TrainConfig:
-    """Read a JSON or TOML config file (any subset of `TrainConfig`'s fields, over ``task``'s defaults)."""
-    path = Path(path)
+    """Read a JSON or TOML config file or preset (any subset of `TrainConfig`'s fields, over ``task``'s
+    defaults)."""
+    path = settings_path(path)
     data = read_settings_file(path)
     if data.get("task", task) != task:
         raise InputError(f"{path}: a config for task {data['task']!r}, but training {task!r}")
     return config_from_dict({**default_config(task).to_dict(), **data}, source=str(path))
 
 
-def read_settings_file(path: Path) -> dict[str, Any]:
-    """A JSON or TOML file of settings, as a dict; anything else is an `InputError` naming the file."""
+SHIPPED_SUFFIXES = {"presets": (".json", ".toml"), "sweeps": (".toml",)}
+"""The settings that ship inside the package, by folder of ``steerable/data``: presets, configs for a documented
+path (``--config places``), in JSON or TOML; sweep specs in TOML (``steerable sweep four-rooms-subgoal``; the
+scenario files they name lie beside them)."""
+
+
+def shipped_settings(folder: str = "presets") -> dict[str, Path]:
+    """The settings files shipped in ``folder`` (`SHIPPED_SUFFIXES`), by name."""
+    shipped = resources.files("steerable") / "data" / folder
+    return {
+        entry.name.rsplit(".", 1)[0]: Path(str(entry))
+        for entry in shipped.iterdir()
+        if entry.name.endswith(SHIPPED_SUFFIXES[folder])
+    }
+
+
+def settings_path(name: str | Path, folder: str = "presets") -> Path:
+    """A settings file given by path, or by the name of one shipped in ``folder`` (`shipped_settings`); a path
+    that exists wins over a shipped name."""
+    path = Path(name)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return path
+    shipped = shipped_settings(folder)
+    if str(name) not in shipped:
+        kind = "preset" if folder == "presets" else "shipped sweep"
+        raise InputError(f"{name}: no such file, nor a {kind} (shipped: {', '.join(sorted(shipped))})")
+    return shipped[str(name)]
+
+
+def read_settings_file(path: str | Path, folder: str = "presets") -> dict[str, Any]:
+    """A JSON or TOML file of settings (a path, or a shipped one's name: `settings_path`), as a dict; anything
+    else is an `InputError` naming the file."""
+    path = settings_path(path, folder)
     try:
         raw = path.read_bytes().decode("utf-8")
     except FileNotFoundError:

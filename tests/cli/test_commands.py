@@ -5,7 +5,7 @@ import argparse
 
 import pytest
 
-from steerable.cli import commands, main
+from steerable.cli import commands, main, reproduce
 from steerable.cli.parser import build_parser
 from steerable.errors import InputError
 from steerable.maps.generate import generate_map
@@ -17,7 +17,7 @@ from steerable.maps.grid_map import GridMap
     [
         (["train", "grid", "--out", "r"], commands.train_command),
         (["evaluate", "--oracle", "--scenarios", "grid-26"], commands.evaluate_command),
-        (["reproduce", "grid", "--out", "o"], commands.reproduce_command),
+        (["reproduce", "grid", "--out", "o"], reproduce.reproduce_command),
         (["sweep", "spec.toml", "--out", "o"], commands.sweep_command),
         (["serve", "runs"], commands.serve_command),
         (["steer", "run", "--start", "0,0", "--target", "1,1"], commands.steer_command),

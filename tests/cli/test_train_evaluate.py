@@ -154,3 +154,17 @@ def test_train_help_lists_every_setting(capsys):
     for f in fields(TrainConfig):
         assert f"  {f.name} = " in out, f.name
     assert "near_fraction = 0.75: Share of the K goals drawn from the near future" in out
+
+
+def test_a_map_larger_than_the_papers_with_its_defaults_says_what_the_run_will_do(cli, tmp_path):
+    big = tmp_path / "big.txt"
+    big.write_text("\n".join(["S" + "." * 20, *["." * 21] * 20]) + "\n")
+    code, _, err = cli("train", "grid", "--map", big, "--episodes", "2", "--out", tmp_path / "paper")
+    notice = err.splitlines()[0]
+    assert code == 0 and notice.startswith("train grid: 21x21 map with 0 walls, larger than the paper's 20 x 20")
+    assert "2 episodes of A2C with SIL and RND" in notice and "`--config places` explores it" in notice
+    code, _, err = cli("train", "grid", "--map", big, "--config", "places", "--out", tmp_path / "places")
+    assert code == 0 and "larger than the paper's" not in err  # a preset chosen: nothing to say
+    assert json.loads((tmp_path / "places" / "config.json").read_text())["config"]["explore_memory"] is True
+    code, _, err = cli("train", "grid", "--episodes", "2", "--out", tmp_path / "twenty")
+    assert code == 0 and "larger than the paper's" not in err  # the paper's own map

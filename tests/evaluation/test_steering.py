@@ -2,28 +2,26 @@
 order, each row with its path, cost, optimum and ratio; pockets answered as such; bad input one line."""
 
 import json
-from pathlib import Path
 
 import pytest
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason="the shared Moving AI maps are not beside the repo")
+from tests.helpers import movingai, needs_movingai
 
 POCKET_MAP = "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n"
 POCKET_SCEN = "version 1\n0\tpocket.map\t5\t3\t0\t0\t1\t2\t2.41421356\n0\tpocket.map\t5\t3\t0\t0\t4\t0\t4.00000000\n"
 
 
-@needs_shared
+@needs_movingai
 def test_the_oracle_answers_every_query_in_the_files_order(cli, tmp_path):
     out = tmp_path / "q.json"
     code, stdout, _ = cli(
-        "evaluate", "--oracle", "--scen", SHARED / "maze-32-32-2-random-1.scen", "--limit", "20", "--json", out
+        "evaluate", "--oracle", "--scen", movingai("maze-32-32-2-random-1.scen"), "--limit", "20", "--json", out
     )
     assert code == 0 and "20 scenarios, success 100%" in stdout
     data = json.loads(out.read_text())
     rows = data["scenarios"]
     assert [r["name"] for r in rows] == [f"line-{k}" for k in range(2, 22)]
-    lines = (SHARED / "maze-32-32-2-random-1.scen").read_text().splitlines()[1:21]
+    lines = (movingai("maze-32-32-2-random-1.scen")).read_text().splitlines()[1:21]
     for row, line in zip(rows, lines, strict=True):
         fields = line.split("\t")
         assert row["path"][0] == [int(fields[4]), int(fields[5])] and row["path"][-1] == [
@@ -71,7 +69,7 @@ def test_a_scen_without_its_map_beside_it_is_refused(cli_exit_2, tmp_path):
     cli_exit_2(["evaluate", "--oracle", "--scen", str(scen)], "pocket.map")
 
 
-@needs_shared
+@needs_movingai
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["room-64-64-8", "Berlin_1_256"])
 def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_path, name):
@@ -79,7 +77,7 @@ def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_
     map and a 256 x 256 city (A* over the learned move model)."""
     out = tmp_path / "q.json"
     code, _, _ = cli(
-        "evaluate", small_maps_run, "--scen", SHARED / f"{name}-random-1.scen", "--limit", "30", "--json", out
+        "evaluate", small_maps_run, "--scen", movingai(f"{name}-random-1.scen"), "--limit", "30", "--json", out
     )
     assert code == 0
     data = json.loads(out.read_text())
@@ -90,12 +88,12 @@ def test_a_train_maps_run_steers_a_real_map_end_to_end(small_maps_run, cli, tmp_
             assert abs(nx - x) + abs(ny - y) == 1
 
 
-@needs_shared
+@needs_movingai
 def test_the_eight_move_oracle_walks_the_files_optimal_lengths(cli, tmp_path):
     from steerable.maps.movingai import read_scen
 
     out = tmp_path / "q.json"
-    scen_path = SHARED / "den312d-random-1.scen"
+    scen_path = movingai("den312d-random-1.scen")
     code, _, _ = cli("evaluate", "--oracle", "--scen", scen_path, "--moves", "8", "--limit", "60", "--json", out)
     assert code == 0
     data = json.loads(out.read_text())
@@ -106,7 +104,7 @@ def test_the_eight_move_oracle_walks_the_files_optimal_lengths(cli, tmp_path):
         assert abs(row["cost"] - query.optimal) <= scen.tolerance_of(query.optimal)
 
 
-@needs_shared
+@needs_movingai
 @pytest.mark.slow
 def test_an_eight_move_run_steers_a_real_map_at_the_files_optimum(cli, tmp_path):
     """`train maps --moves 8` (its default 1,500 maps, about 45 s here), then 30 queries of maze-32-32-2: the
@@ -115,13 +113,13 @@ def test_an_eight_move_run_steers_a_real_map_at_the_files_optimum(cli, tmp_path)
     code, _, _ = cli("train", "maps", "--moves", "8", "--out", run)
     assert code == 0
     out = tmp_path / "q.json"
-    code, _, _ = cli("evaluate", run, "--scen", SHARED / "maze-32-32-2-random-1.scen", "--limit", "30", "--json", out)
+    code, _, _ = cli("evaluate", run, "--scen", movingai("maze-32-32-2-random-1.scen"), "--limit", "30", "--json", out)
     data = json.loads(out.read_text())
     assert code == 0 and data["meta"]["moves"] == 8
     assert data["summary"]["success_rate"] >= 0.95 and data["summary"]["mean_optimal_ratio"] <= 1.05
     from steerable.maps.grid_map import MOVES_8, GridMap
 
-    grid_map = GridMap.from_file(SHARED / "maze-32-32-2.map")
+    grid_map = GridMap.from_file(movingai("maze-32-32-2.map"))
     for row in data["scenarios"]:  # every move legal: one of the eight, no corner cut
         for (x, y), (nx, ny) in zip(row["path"], row["path"][1:], strict=False):
             assert grid_map.step((x, y), MOVES_8.index((nx - x, ny - y))) == ((nx, ny), False)

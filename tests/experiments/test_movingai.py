@@ -2,15 +2,13 @@
 path checked, and the reproduction end to end on two small benchmark maps with a tiny budget."""
 
 import shutil
-from pathlib import Path
 
 import pytest
 
 from steerable.experiments.movingai import MovingAIBudget, family_of, illegal_moves, reproduce_movingai, spread_queries
 from steerable.experiments.movingai_report import family_rows, overall, write_movingai_report
 from steerable.maps.grid_map import GridMap
-
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
+from tests.helpers import movingai, needs_movingai
 
 
 @pytest.mark.parametrize(
@@ -46,14 +44,14 @@ def test_every_move_of_a_path_is_checked():
     assert illegal_moves(grid_map, [[0, 0], [0, 0], [1, 0]], 4) == 0  # a bump stays put
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="the shared Moving AI maps are not beside the repo")
+@needs_movingai
 @pytest.mark.slow
 def test_the_reproduction_end_to_end_on_two_small_maps(tmp_path):
     maps = tmp_path / "maps"
     maps.mkdir()
     for name in ("maze-32-32-2", "empty-32-32"):
-        shutil.copy(SHARED / f"{name}.map", maps)
-        shutil.copy(SHARED / f"{name}-random-1.scen", maps)
+        shutil.copy(movingai(f"{name}.map"), maps)
+        shutil.copy(movingai(f"{name}-random-1.scen"), maps)
     results = reproduce_movingai(maps, budget=MovingAIBudget(episodes=200, queries=6))
     assert [f["map"] for f in results["files"]] == ["empty-32-32", "maze-32-32-2"]
     rows = {r["family"]: r for r in family_rows(results)}
@@ -69,11 +67,13 @@ def test_the_reproduction_end_to_end_on_two_small_maps(tmp_path):
     assert "## Why the ablation falls short: the move model" in report.read_text()
 
 
-def test_the_command_refuses_what_it_cannot_use(cli_exit_2, tmp_path):
-    from steerable.cli.movingai_command import DEFAULT_MAPS
-
-    assert DEFAULT_MAPS.parts[-2:] == ("maps", "movingai")
+def test_the_command_refuses_what_it_cannot_use(cli_exit_2, tmp_path, monkeypatch):
     out = str(tmp_path / "out")
+    monkeypatch.delenv("STEERABLE_MAPS", raising=False)
+    cli_exit_2(["reproduce", "movingai", "--out", out], "give --maps DIR")  # no default outside the repository
+    cli_exit_2(["reproduce", "places", "--out", out, "--quick"], "or set STEERABLE_MAPS")
+    monkeypatch.setenv("STEERABLE_MAPS", str(tmp_path / "named"))
+    cli_exit_2(["reproduce", "movingai", "--out", out], "named: no such folder")  # the variable stands for --maps
     cli_exit_2(["reproduce", "movingai", "--out", out, "--maps", str(tmp_path / "absent")], "absent")
     cli_exit_2(["reproduce", "movingai", "--out", out, "--maps", str(tmp_path), "--seeds", "2"], "--seeds")
     cli_exit_2(["reproduce", "movingai", "--out", out, "--maps", str(tmp_path)], "no .scen files")

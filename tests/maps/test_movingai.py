@@ -18,17 +18,14 @@ from steerable.maps.movingai import (
     read_scen,
     scen_map_path,
 )
-
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
-NO_SHARED = f"the shared Moving AI maps are not at {SHARED} (a clone without ../shared beside it)"
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(), reason=NO_SHARED)
+from tests.helpers import MOVINGAI, NO_MOVINGAI, movingai, needs_movingai
 
 
 def _shared(pattern: str) -> list:
     """The shared files matching ``pattern`` as test parameters, or one skipped parameter without the folder."""
-    if not SHARED.is_dir():
-        return [pytest.param(None, marks=pytest.mark.skip(reason=NO_SHARED))]
-    return [pytest.param(path, id=path.name) for path in sorted(SHARED.glob(pattern))]
+    if MOVINGAI is None or not MOVINGAI.is_dir():
+        return [pytest.param(None, marks=pytest.mark.skip(reason=NO_MOVINGAI))]
+    return [pytest.param(path, id=path.name) for path in sorted(MOVINGAI.glob(pattern))]
 
 
 @cache
@@ -50,10 +47,10 @@ SMALL_MAP = "type octile\nheight 4\nwidth 5\nmap\n" + "\n".join(SMALL_ROWS) + "\
 # --- .map -------------------------------------------------------------------------------------------------------
 
 
-@needs_shared
+@needs_movingai
 def test_the_shared_folder_holds_33_maps_and_32_scenario_files():
-    assert len(list(SHARED.glob("*.map"))) == 33
-    assert len(list(SHARED.glob("*.scen"))) == 32
+    assert len(list(movingai(".").glob("*.map"))) == 33
+    assert len(list(movingai(".").glob("*.scen"))) == 32
 
 
 @pytest.mark.parametrize("path", _shared("*.map"))
@@ -70,9 +67,9 @@ def test_every_shared_map_reads_with_the_passable_cells_of_its_text(path):
     assert grid_map.start is None and grid_map.target is None
 
 
-@needs_shared
+@needs_movingai
 def test_a_shared_map_reads_cell_for_cell():
-    path = SHARED / "den312d.map"
+    path = movingai("den312d.map")
     rows = path.read_text().splitlines()[4:]
     walls = {(x, y) for y, row in enumerate(rows) for x, char in enumerate(row) if char in "@OTW"}
     assert _shared_map(path).walls == walls
@@ -311,17 +308,17 @@ def test_every_shared_scenario_file_reads_and_fits_its_map(path):
     check_queries_fit(scen, _shared_map(scen_map_path(scen)))
 
 
-@needs_shared
+@needs_movingai
 def test_one_real_query_read_by_hand():
     # den312d-random-1.scen line 2: "16 den312d.map 65 81 61 40 8 14 66.69848480" (tabs between).
-    scen = read_scen(SHARED / "den312d-random-1.scen")
+    scen = read_scen(movingai("den312d-random-1.scen"))
     assert scen.queries[0] == Query(16, "den312d.map", 65, 81, (61, 40), (8, 14), 66.69848480)
-    rows = (SHARED / "den312d.map").read_text().splitlines()[4:]
+    rows = (movingai("den312d.map")).read_text().splitlines()[4:]
     assert rows[40][61] == "." and rows[14][8] == "."
     # 32room_000.map.scen line 2: "1 maps/rooms/32room_000.map 512 512 479 146 477 142 4.82843".
-    room = read_scen(SHARED / "32room_000.map.scen")
+    room = read_scen(movingai("32room_000.map.scen"))
     assert room.queries[0] == Query(1, "maps/rooms/32room_000.map", 512, 512, (479, 146), (477, 142), 4.82843)
-    assert scen_map_path(room) == SHARED / "32room_000.map"
+    assert scen_map_path(room) == movingai("32room_000.map")
     assert room.tolerance_of(4.82843) == pytest.approx(1e-4)
 
 

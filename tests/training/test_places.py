@@ -1,4 +1,4 @@
-"""The paper's setting on a real map (issue 26, first part): `train grid` takes a Moving AI ``.map`` with
+"""The paper's setting on a real map: `train grid` takes a Moving AI ``.map`` with
 ``--start`` and with or without a target (without one the map is a place to explore), logs how much of the
 place its walks have covered, and the agent it trains acts on what it sensed, never on the walls."""
 
@@ -6,14 +6,15 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from steerable.cli import main
+from steerable.config import read_settings_file
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import _steer
 from steerable.evaluation.scenarios import Scenario
 from steerable.maps.grid_map import GridMap
 from steerable.training.run_kinds import open_run
+from tests.helpers import movingai, needs_movingai
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -166,10 +167,7 @@ def test_a_move_remembered_tells_its_reverse_and_a_bump_blocks():
     assert (known[2] == UNTRIED).all()
 
 
-MAZE_32 = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai" / "maze-32-32-2.map"
-
-
-@pytest.mark.skipif(not MAZE_32.is_file(), reason="needs ../shared's Moving AI maps")
+@needs_movingai
 def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(small_maps_run):
     """End to end on the benchmark's maze-32-32-2, seeded: `train grid` exploring with memory, from a start and
     with no target, visits the whole region; its memory's belief, steered on by a `train maps` run's planner,
@@ -185,7 +183,7 @@ def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(s
     from steerable.planning.bfs import regions
     from steerable.training.loop import train
 
-    grid_map = GridMap.from_file(MAZE_32)
+    grid_map = GridMap.from_file(movingai("maze-32-32-2.map"))
     labels, sizes = regions(grid_map)
     region = labels == int(np.argmax(sizes))
     ys, xs = np.nonzero(region)
@@ -206,7 +204,7 @@ def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(s
 
 
 def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_path, cli, cli_exit_2):
-    """`train grid --config configs/places.json` on a Moving AI map with a start and no target: the run keeps
+    """`train grid --config places` on a Moving AI map with a start and no target: the run keeps
     what its walks sensed, `steer` plans on that by default (the belief controller) to the optimum, the paper's
     sub-goal network is still there to compare, and a damaged belief file is one line, exit 2."""
     import shutil
@@ -215,7 +213,7 @@ def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_p
     from steerable.maps.generate import generate_map
     from steerable.training.runs import BELIEF_FILE
 
-    assert json.loads((ROOT / "configs" / "places.json").read_text()) == MEMORY
+    assert read_settings_file("places") == MEMORY  # the preset that ships with the package
     grid_map = generate_map("maze", 24, 24, 5)
     rows = ["".join("@" if wall else "." for wall in row) for row in grid_map.wall_mask]
     (tmp_path / "m.map").write_text("type octile\nheight 24\nwidth 24\nmap\n" + "\n".join(rows) + "\n")
@@ -228,7 +226,7 @@ def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_p
         "--start",
         "0,0",
         "--config",
-        str(ROOT / "configs" / "places.json"),
+        "places",
         "--out",
         str(run),
     )
@@ -251,5 +249,5 @@ def test_a_map_too_large_for_the_paths_tables_is_refused_before_training(tmp_pat
     (tmp_path / "big.txt").write_text("\n".join(rows) + "\n")
     argv = ["train", "grid", "--map", str(tmp_path / "big.txt"), "--out", str(tmp_path / "run")]
     line = cli_exit_2(argv, "cells x cells tables, 2.4 GB on this 150 x 150 map")
-    assert "--config configs/places.json" in line
+    assert "--config places" in line
     assert not (tmp_path / "run").exists()

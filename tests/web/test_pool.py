@@ -1,4 +1,4 @@
-"""The server under load (issue 27): steering in worker processes, requests queued fairly, stated limits, a
+"""The server under load: steering in worker processes, requests queued fairly, stated limits, a
 worker's death survived, runs changed under it, the token, and SIGTERM draining what is in flight. Loopback
 only; every server here stops by itself."""
 

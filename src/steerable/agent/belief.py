@@ -1,4 +1,4 @@
-"""What an agent that cannot see the map believes about it, written by its walks (issue 26).
+"""What an agent that cannot see the map believes about it, written by its walks.
 
 The paper's agent senses its position and where each move took it. A move that took it to another cell says
 that cell is free; a move that left it where it stood says the cell the move pointed at is a wall (on a grid a

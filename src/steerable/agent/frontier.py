@@ -1,4 +1,4 @@
-"""The frontier explorer: the classical yardstick for exploring a map one cannot see (issue 26).
+"""The frontier explorer: the classical yardstick for exploring a map one cannot see.
 
 It senses what the paper's agent senses: its position, and where each move took it (another cell, or the same
 cell after a bump). Its position comes as the paper's observation does, scaled by the map's size, so it knows

@@ -8,17 +8,15 @@ import argparse
 import os
 import re
 import sys
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
-from steerable.config import default_config, load_config
+from steerable.cli.reproduce import runner_of
+from steerable.config import TrainConfig, default_config, load_config
 from steerable.envs.registry import GRID, default_map
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller
 from steerable.evaluation.drawing import format_eval_table
 from steerable.evaluation.planning import Order
-from steerable.experiments.parallel import Runner
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import stages_or_default
@@ -33,7 +31,7 @@ def train_command(args: argparse.Namespace) -> int:
         return _train_maps(args)
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.training.log import ProgressBar, summary_line
-    from steerable.training.loop import train
+    from steerable.training.loop import refuse_paths_on_large_maps, train
     from steerable.training.run_files import refuse_taken_run_dir
     from steerable.training.runs import save_run
 
@@ -53,6 +51,9 @@ def train_command(args: argparse.Namespace) -> int:
         if grid_map.start is None:
             raise InputError(f"{args.map}: the training map needs a start: an S in it, or --start X,Y")
         task = grid_task(grid_map, GRID.goal_reward)
+        if args.config is None and grid_map.width * grid_map.height > PAPER_CELLS:
+            refuse_paths_on_large_maps(config, task)  # a run that cannot start says that alone
+            print(_large_map_notice(grid_map, config), file=sys.stderr)
     refuse_taken_run_dir(args.out)  # before training, not after
     with ProgressBar(config.episodes, "train") as bar:
         result = train(config, task, progress=bar)
@@ -60,6 +61,21 @@ def train_command(args: argparse.Namespace) -> int:
     print(summary_line(result.summary, num_stages=task.num_stages))
     print(f"wrote {args.out}")
     return EXIT_OK
+
+
+PAPER_CELLS = 20 * 20
+"""The paper's grid: a map with more cells than this is one its defaults were not made for."""
+
+
+def _large_map_notice(grid_map: GridMap, config: TrainConfig) -> str:
+    """What ``train grid`` with the paper's defaults will do on a map larger than the paper's, and the preset
+    that explores it."""
+    return (
+        f"train grid: {grid_map.describe()}, larger than the paper's 20 x 20, with the paper's defaults: "
+        f"{config.episodes:,} episodes of A2C with SIL and RND, {config.max_steps} steps each, which explore "
+        "little of a map this size and take long; `--config places` explores it with memory and "
+        "steers on what the walks sensed"
+    )
 
 
 def _marked(grid_map: GridMap, start: Pos | None, target: Pos | None, where: object) -> GridMap:
@@ -81,7 +97,7 @@ def _train_maps(args: argparse.Namespace) -> int:
 
     if args.map:
         raise InputError("train maps: trains on generated maps; --map is for grid and keydoor")
-    data = read_settings_file(Path(args.config)) if args.config else {}
+    data = read_settings_file(args.config) if args.config else {}
     overrides = {
         k: v for k, v in (("episodes", args.episodes), ("seed", args.seed), ("moves", args.moves)) if v is not None
     }
@@ -160,99 +176,6 @@ def evaluate_command(args: argparse.Namespace) -> int:
     print(format_eval_table(report))
     if args.json:
         print(f"wrote {args.json}")
-    return EXIT_OK
-
-
-def _runner(args: argparse.Namespace) -> Runner:
-    """Where an experiment's jobs run, from ``--backend``, ``--workers`` and ``--address``."""
-    return Runner.of_flags(args.backend, args.workers, args.address)
-
-
-def reproduce_command(args: argparse.Namespace) -> int:
-    if args.task == "keydoor":
-        return _reproduce_keydoor(args)
-    if args.task == "movingai":
-        from steerable.cli.movingai_command import reproduce_movingai_command
-
-        return reproduce_movingai_command(args)
-    if args.task == "places":
-        from steerable.cli.movingai_command import reproduce_places_command
-
-        return reproduce_places_command(args)
-    if args.trials or args.resume:
-        raise InputError(f"reproduce {args.task}: --trials and --resume are for keydoor (this one takes --seeds)")
-    if (args.out / "results.json").exists() and not args.force:
-        raise InputError(f"{args.out}: already holds a reproduction; choose another --out, or --force to replace it")
-    run: Callable[..., dict[str, Any]]
-    base: Any = load_config(args.config, task="grid") if args.config and args.task != "unseen" else None
-    if args.task == "unseen":
-        from steerable.config import maps_config_from_dict, read_settings_file
-        from steerable.experiments.unseen import VARIANTS, UnseenBudget, reproduce_unseen
-        from steerable.experiments.unseen_report import unseen_markdown, write_unseen_report
-
-        budget: Any = UnseenBudget.of(quick=args.quick, seeds=args.seeds)
-        shape = f"{len(VARIANTS)} variants x {budget.seeds} seed(s) x {budget.episodes} training maps"
-        run, write, table = reproduce_unseen, write_unseen_report, unseen_markdown
-        if args.config:
-            base = maps_config_from_dict(read_settings_file(args.config), source=str(args.config))
-    elif args.task == "walls":
-        from steerable.experiments.walls import WallsBudget, reproduce_walls
-        from steerable.experiments.walls_report import walls_markdown, write_walls_report
-
-        budget = WallsBudget.of(quick=args.quick, seeds=args.seeds)
-        shape = f"2 maps x {budget.seeds} seed(s) x {budget.episodes} episodes"
-        run, write, table = reproduce_walls, write_walls_report, walls_markdown
-    else:
-        from steerable.experiments.grid import GridBudget, reproduce_grid
-        from steerable.experiments.grid_report import ablation_markdown, write_grid_report
-
-        budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
-        shape = f"{budget.seeds} seed(s) x {budget.episodes} episodes"
-        run, write, table = reproduce_grid, write_grid_report, ablation_markdown
-    print(f"reproducing the {args.task} experiment: {shape}", file=sys.stderr)
-    results = run(
-        budget=budget, base=base, runner=_runner(args), log=lambda line: print(line, file=sys.stderr, flush=True)
-    )
-    command = f"steerable reproduce {args.task} --out {args.out}" + (" --quick" if args.quick else "")
-    command += (f" --seeds {args.seeds}" if args.seeds else "") + (f" --config {args.config}" if args.config else "")
-    report = write(results, args.out, command=command)
-    print(table(results))
-    print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
-    return EXIT_OK
-
-
-def _reproduce_keydoor(args: argparse.Namespace) -> int:
-    from steerable.experiments.keydoor import KeyDoorBudget, reproduce_keydoor
-    from steerable.experiments.keydoor_report import keydoor_markdown, write_keydoor_report
-
-    if args.seeds and args.trials and args.seeds != args.trials:
-        raise InputError("reproduce keydoor: --seeds and --trials are the same setting here; give one")
-    trials = args.trials or args.seeds  # the protocol's --seeds N (docs/protocol.md); each trial is one seed
-    started_before = (args.out / "trials").exists() or (args.out / "results.json").exists()
-    if started_before and not (args.resume or args.force):
-        raise InputError(
-            f"{args.out}: already holds a key-door reproduction; --resume to finish it, --force to start over"
-        )
-    budget = KeyDoorBudget.of(quick=args.quick, trials=trials)
-    base = load_config(args.config, task="keydoor") if args.config else None
-    print(
-        f"reproducing the key-door experiment: {budget.trials} trial(s) x {budget.episodes:,} episodes"
-        + (" (resuming)" if args.resume else ""),
-        file=sys.stderr,
-    )
-    results = reproduce_keydoor(
-        args.out,
-        budget=budget,
-        base=base,
-        resume=args.resume,
-        runner=_runner(args),
-        log=lambda line: print(line, file=sys.stderr, flush=True),
-    )
-    command = f"steerable reproduce keydoor --out {args.out}" + (" --quick" if args.quick else "")
-    command += (f" --trials {trials}" if trials else "") + (f" --config {args.config}" if args.config else "")
-    report = write_keydoor_report(results, args.out, command=command)
-    print(keydoor_markdown(results))
-    print(f"wrote {report}, {args.out / 'results.json'} and {args.out / 'figures'} in {results['wall_seconds']:.0f} s")
     return EXIT_OK
 
 
@@ -387,7 +310,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     from steerable.experiments.sweep_report import sweep_markdown, write_sweep_report
 
     spec = load_sweep_spec(args.spec)
-    runner = _runner(args)
+    runner = runner_of(args)
     trials = len(spec.settings()) * len(spec.seeds)
     print(
         f"sweeping {len(spec.settings())} setting(s) x {len(spec.seeds)} seed(s) = {trials} trials on {runner.backend}",

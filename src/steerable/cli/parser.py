@@ -11,12 +11,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 import steerable.cli.commands as commands
+import steerable.cli.reproduce as reproduce
 import steerable.cli.scenarios_commands as scenarios_commands
 from steerable import __version__
 from steerable.config import MapsConfig, TrainConfig
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
 from steerable.maps.generate import KINDS
+from steerable.maps.movingai import MAPS_ENV
 
 
 class _Parser(argparse.ArgumentParser):
@@ -131,8 +133,10 @@ def add_train_parser(sub: Subparsers) -> None:
     )
     tr.add_argument(
         "--config",
-        metavar="FILE",
-        help="JSON or TOML file with any of the task's settings (TrainConfig's or MapsConfig's, listed below)",
+        metavar="FILE|PRESET",
+        help="JSON or TOML file with any of the task's settings (TrainConfig's or MapsConfig's, listed below), or "
+        "a preset that ships with steerable: places (explore a map with memory, then steer on what the walks "
+        "sensed: for real maps), keydoor-rnd-only (key-door with the paper's RND alone)",
     )
     tr.set_defaults(handler=commands.train_command)
 
@@ -176,7 +180,7 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     rp = sub.add_parser("reproduce", help="reproduce a paper experiment: report.md, figures, results.json")
     rp.add_argument(
         "task",
-        choices=["grid", "keydoor", "walls", "unseen", "movingai", "places"],
+        choices=list(reproduce.EXPERIMENTS),
         help="the 2D grid, the key-door experiment, walled maps (ours), steering on maps never seen (ours), "
         "the Moving AI benchmark's real maps (ours), or real maps learned by moving through them (the paper's "
         "setting, ours)",
@@ -197,22 +201,27 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     rp.add_argument(
         "--maps",
         metavar="DIR",
-        help="movingai and places: the folder of .map (and .scen) files (default ../shared/maps/movingai)",
+        help=f"movingai and places: the folder of .map (and .scen) files (default: ${MAPS_ENV})",
     )
     rp.add_argument(
         "--config",
         type=Path,
-        metavar="FILE",
-        help="TrainConfig settings (JSON or TOML) over the experiment's defaults, e.g. an ablation; the budget's "
-        "episode count stays",
+        metavar="FILE|PRESET",
+        help="TrainConfig settings (JSON or TOML, or a preset such as keydoor-rnd-only) over the experiment's "
+        "defaults, e.g. an ablation; the budget's episode count stays",
     )
     _runner_flags(rp)
-    rp.set_defaults(handler=commands.reproduce_command)
+    rp.set_defaults(handler=reproduce.reproduce_command)
 
 
 def add_sweep_parser(sub: Subparsers) -> None:
     sw = sub.add_parser("sweep", help="seeds x settings: each trial trained and steered, locally or on Ray")
-    sw.add_argument("spec", type=Path, metavar="SPEC.toml", help="the sweep: task, base, grid, seeds, scenarios")
+    sw.add_argument(
+        "spec",
+        type=Path,
+        metavar="SPEC.toml|NAME",
+        help="the sweep: task, base, grid, seeds, scenarios; or a shipped one by name (four-rooms-subgoal)",
+    )
     sw.add_argument("--out", required=True, type=Path, metavar="DIR", help="results.json, report.md, trials/")
     sw.add_argument("--resume", action="store_true", help="keep the trials already in DIR, run the rest")
     _runner_flags(sw)

@@ -205,11 +205,6 @@ class KeyDoorScenario:
     name: str
     stages: tuple[Scenario, ...]
 
-    @property
-    def user_subgoals(self) -> list[tuple[int, Pos]]:
-        """(stage, position) of every sub-goal the user chose (the keys excluded)."""
-        return [(k, g) for k, s in enumerate(self.stages) for g in s.subgoals[:-1]]
-
 
 @dataclass(frozen=True)
 class KeyDoorScenarioSet:

@@ -1,4 +1,4 @@
-"""`steerable reproduce places`: the paper's own setting on real maps (issue 26). Dropped into a Moving AI map
+"""`steerable reproduce places`: the paper's own setting on real maps. Dropped into a Moving AI map
 it is not given, the agent learns the place by moving through it, then is steered anywhere.
 
 Per map and seed, from a start in the map's largest region (seed 0: its first cell, row by row; other seeds a

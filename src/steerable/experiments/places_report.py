@@ -15,9 +15,9 @@ from steerable.files import write_json_atomic, write_text_atomic
 from steerable.maps.grid_map import GridMap
 
 COVERAGE_GOAL = 2.0
-"""Issue 26's goal: 95% coverage in at most twice the frontier explorer's steps."""
+"""The goal set for exploring: 95% coverage in at most twice the frontier explorer's steps."""
 SUCCESS_BAR, RATIO_BAR = 0.99, 1.05
-"""Issue 26's bar for targets in the explored part: 99% of scenarios, mean steps / optimal at most 1.05."""
+"""The bar for targets in the explored part: 99% of scenarios, mean steps / optimal at most 1.05."""
 
 
 def _by_map(results: dict[str, Any]) -> dict[str, list[dict[str, Any]]]:

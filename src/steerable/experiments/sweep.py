@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.config import TrainConfig, config_from_dict, default_config, read_settings_file
+from steerable.config import TrainConfig, config_from_dict, default_config, read_settings_file, settings_path
 from steerable.errors import InputError
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
@@ -83,9 +83,10 @@ class SweepSpec:
 
 
 def load_sweep_spec(path: str | Path) -> SweepSpec:
-    """Read and check a sweep spec; anything wrong is one `InputError` line naming the file and the field."""
-    path = Path(path)
-    data = read_settings_file(path)
+    """Read and check a sweep spec (a file, or the name of one that ships: `steerable.config.shipped_settings`);
+    anything wrong is one `InputError` line naming the file and the field."""
+    path = settings_path(path, "sweeps")
+    data = read_settings_file(path, "sweeps")
     return parse_sweep_spec(data, source=str(path), folder=path.parent)
 
 

@@ -114,16 +114,3 @@ def write_sweep_report(results: dict[str, Any], out_dir: str | Path, *, command:
     figure = draw_sweep_figure(results, out_dir / "sweep.png")
     write_json_atomic(out_dir / "results.json", results, indent=None)
     return write_text_atomic(out_dir / "report.md", sweep_report_markdown(results, command=command, figure=figure))
-
-
-def rerender_sweep(out_dir: str | Path) -> Path:
-    """Rewrite a finished sweep's summary, report and figure from its results.json (no training)."""
-    import json
-
-    from steerable.experiments.sweep import sweep_summary
-
-    out_dir = Path(out_dir)
-    results = json.loads((out_dir / "results.json").read_text("utf-8"))
-    settings = [row["setting"] for row in results["summary"]]
-    results["summary"] = sweep_summary(settings, results["trials"])
-    return write_sweep_report(results, out_dir, command=results["command"])

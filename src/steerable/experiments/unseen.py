@@ -1,4 +1,4 @@
-"""Steering on maps never seen (ours, issue 16), as library functions that return plain data.
+"""Steering on maps never seen (ours), as library functions that return plain data.
 
 Each variant of `steerable train maps` trains on its stream of generated maps (squares of 7 to 12 cells), once
 per seed, and is steered by the paper's protocol through random scenarios (1-3 sub-goals, a quarter round

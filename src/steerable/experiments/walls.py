@@ -1,4 +1,4 @@
-"""The walled-maps experiment (ours, issue 13): steering where the straight line is wrong, as library functions.
+"""The walled-maps experiment (ours): steering where the straight line is wrong, as library functions.
 
 On each shipped walled map (four rooms, 13 x 13; two rooms joined by one door, 20 x 20) and each seed, the
 policy network trains once (`steerable train grid --map` defaults); sub-goal networks then learn from its

@@ -15,6 +15,7 @@ decimals); hog2's ``NAME.map.scen`` files write the length to 6 significant digi
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path, PurePosixPath
 from typing import NamedTuple, Protocol
@@ -34,7 +35,7 @@ BLOCKED_CHARS = "@OTW"
 SCEN_VERSIONS = ("1", "1.0")
 
 OPTIMAL_TOLERANCE = 1e-4
-"""The least tolerance on an optimal length: what the 8-decimal files are compared to (issue 25)."""
+"""The least tolerance on an optimal length: what the 8-decimal files are compared to."""
 
 _UNKNOWN, _PASSABLE, _BLOCKED = 0, 1, 2
 _KIND = np.zeros(256, dtype=np.uint8)
@@ -276,3 +277,22 @@ def check_queries_fit(scen: ScenFile, grid_map: Layout) -> None:
         for label, pos in (("start", query.start), ("goal", query.goal)):
             if not grid_map.is_free(pos):
                 raise InputError(f"{where}: the {label} {list(pos)} is on a blocked cell of the map")
+
+
+MAPS_ENV = "STEERABLE_MAPS"
+"""The environment variable that names the folder of the Moving AI benchmark's maps, where ``--maps`` is not
+given."""
+
+
+def benchmark_folder(given: str | Path | None, *, needs_scen: bool = False) -> Path:
+    """The folder of the benchmark's maps: ``given`` (``--maps``), else the one `MAPS_ENV` names; checked. The
+    benchmark's files are not part of this repository: nothing has a default folder for them."""
+    named = given or os.environ.get(MAPS_ENV)
+    if not named:
+        raise InputError(f"give --maps DIR, the folder of Moving AI .map and .scen files (or set {MAPS_ENV})")
+    folder = Path(named)
+    if not folder.is_dir():
+        raise InputError(f"{folder}: no such folder of Moving AI maps (give --maps DIR or set {MAPS_ENV})")
+    if needs_scen and not any(folder.glob("*.scen")):
+        raise InputError(f"{folder}: no .scen files (the Moving AI maps and their scenario files)")
+    return folder

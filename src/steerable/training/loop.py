@@ -155,7 +155,7 @@ def refuse_paths_on_large_maps(config: TrainConfig, task: Task) -> None:
         raise InputError(
             f"the paths sub-goal objective holds cells x cells tables, {needed / 1024**3:.1f} GB on this "
             f"{grid_map.width} x {grid_map.height} map (limit {PATHS_MEMORY_LIMIT / 1024**3:.0f} GB): on a map this "
-            "large explore with memory and steer on the belief (--config configs/places.json), or set "
+            "large explore with memory and steer on the belief (--config places), or set "
             "subgoal_objective 'sil' or editing 'none'"
         )
 

@@ -1,4 +1,4 @@
-"""Steering in worker processes, queued fairly (issue 27): what ``POST /api/steer`` runs on.
+"""Steering in worker processes, queued fairly: what ``POST /api/steer`` runs on.
 
 A request is cut into chunks of one scenario each (`split_request`), and the chunks of every request waiting
 are taken round robin (`FairQueue`): a worker that finishes a chunk takes the next request's, so a request
