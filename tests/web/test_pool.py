@@ -300,7 +300,9 @@ def test_a_run_that_explored_with_memory_is_served_with_its_belief_first(tmp_pat
     rows = ["".join("@" if wall else "." for wall in row) for row in grid_map.wall_mask]
     (tmp_path / "m.map").write_text("type octile\nheight 16\nwidth 16\nmap\n" + "\n".join(rows) + "\n")
     run = tmp_path / "runs" / "walked"
-    code, _, err = cli("train", "grid", "--map", tmp_path / "m.map", "--start", "0,0", "--config", "places", "--out", run)
+    code, _, err = cli(
+        "train", "grid", "--map", tmp_path / "m.map", "--start", "0,0", "--config", "places", "--out", run
+    )
     assert code == 0, err
     with client_of(tmp_path / "runs") as client:
         assert client.get("/api/runs/walked").json()["controllers"] == ["belief", "subgoal", "policy"]
