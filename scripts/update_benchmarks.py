@@ -14,6 +14,8 @@ WEB = ROOT / "results" / "bench" / "web.json"
 SWEEP = ROOT / "results" / "bench" / "sweep.json"
 PLANNING = ROOT / "results" / "bench" / "planning.json"
 EVALUATE = ROOT / "results" / "bench" / "evaluate.json"
+ASTAR_HISTORY = ROOT / "results" / "bench" / "astar_history.md"
+"""Written by hand, not by a benchmark: how the A* got fast, with the figures measured along the way."""
 
 HEADER = """Rerun on your machine: `pip install -e '.[bench]'` (the peers, Stable-Baselines3), then
 `steerable bench --out DIR` (about {minutes} minutes here; `--quick` about 5), then copy
@@ -29,7 +31,8 @@ def render(source: Path = SOURCE) -> str:
     text += web_markdown(json.loads(WEB.read_text())) if WEB.exists() else ""
     text += sweep_markdown(json.loads(SWEEP.read_text())) if SWEEP.exists() else ""
     text += planning_markdown(json.loads(PLANNING.read_text())) if PLANNING.exists() else ""
-    return text + (evaluate_markdown(json.loads(EVALUATE.read_text())) if EVALUATE.exists() else "")
+    text += evaluate_markdown(json.loads(EVALUATE.read_text())) if EVALUATE.exists() else ""
+    return text + ("\n" + ASTAR_HISTORY.read_text() if ASTAR_HISTORY.exists() else "")
 
 
 def _mb(value: float | None) -> str:

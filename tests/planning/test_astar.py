@@ -12,10 +12,11 @@ import pytest
 from steerable.errors import InputError
 from steerable.maps.generate import FAMILIES, KINDS, family_map, generate_map
 from steerable.maps.grid_map import MOVES_8, GridMap, move_cost, moves_of
-from steerable.planning import astar
+from steerable.planning import astar_kernels, dijkstra, move_counts
 from steerable.planning.astar import astar_path, cost_field
 from steerable.planning.bfs import UNREACHABLE, distance
 from steerable.planning.bfs import distance_field as bfs_field
+from steerable.planning.workspace import thread_workspace
 
 SQRT2 = math.sqrt(2.0)
 MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
@@ -211,7 +212,7 @@ def test_workspace_is_reused_across_map_sizes_and_stamp_resets():
     first = astar_path(big, start, goal, moves=8)
     assert astar_path(small, (0, 0), (2, 2), moves=8).cost == 4.0  # every diagonal would cut the middle
     assert astar_path(big, start, goal, moves=8).cost == first.cost
-    work = astar._workspace(big.size)
+    work = thread_workspace(big.size)
     work.next_base8 = 2**31 - 3  # the next search clears its int32 stamps and starts over
     again = astar_path(big, start, goal, moves=8)
     assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
@@ -226,7 +227,7 @@ def test_the_four_move_stamps_start_over_when_int32_runs_out():
     big = passable_of(generate_map("maze", 32, 32, 1))
     start, goal = random_pairs(big, 1, 4)[0]
     first = astar_path(big, start, goal, moves=4)
-    work = astar._workspace(big.size)
+    work = thread_workspace(big.size)
     work.next_base4 = 2**31 - 3  # the next 4-move search clears its int32 stamps and starts over
     again = astar_path(big, start, goal, moves=4)
     assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
@@ -238,7 +239,7 @@ def test_a_search_that_runs_out_of_list_rows_grows_them_and_answers_the_same(mov
     passable = passable_of(generate_map("maze", 32, 32, 3, loops=0.3))
     pairs = random_pairs(passable, 5, 7)
     expected = [astar_path(passable, s, g, moves=moves) for s, g in pairs]
-    work = astar._workspace(passable.size)
+    work = thread_workspace(passable.size)
     work.entries4, work.entries8 = work.entries4[:4], work.entries8[:4]  # far too few: every search runs out
     work.band_f, work.band_top = work.band_f[:1], work.band_top[:1]
     again = [astar_path(passable, s, g, moves=moves) for s, g in pairs]
@@ -248,6 +249,37 @@ def test_a_search_that_runs_out_of_list_rows_grows_them_and_answers_the_same(mov
         assert len(work.entries4) > 4 and len(work.entries8) == 4 and len(work.band_f) == 1
     else:
         assert len(work.entries8) > 4 and len(work.band_f) > 1 and len(work.entries4) == 4
+
+
+def test_a_cost_is_read_from_whole_move_counts():
+    # 3 straight and 2 diagonal moves, in whatever order a search added them: one int64, one float.
+    counts = 3 * move_counts.STRAIGHT + 2 * move_counts.DIAGONAL
+    assert move_counts.counts_cost(counts) == 3.0 + 2.0 * SQRT2
+    assert move_counts.counts_cost(0) == 0.0
+
+
+def test_the_edge_masks_name_the_moves_that_leave_the_map():
+    leaving = {
+        astar_kernels._OFF_LEFT: lambda dx, dy: dx < 0,
+        astar_kernels._OFF_RIGHT: lambda dx, dy: dx > 0,
+        astar_kernels._OFF_TOP: lambda dx, dy: dy < 0,
+        astar_kernels._OFF_BOTTOM: lambda dx, dy: dy > 0,
+    }
+    for mask, leaves in leaving.items():
+        assert mask == sum(1 << m for m, (dx, dy) in enumerate(MOVES_8) if leaves(dx, dy))
+
+
+def test_dijkstras_heap_pops_by_smaller_f_then_larger_g():
+    entries = [(float(f), float(g)) for f, g in np.random.default_rng(0).integers(0, 4, size=(50, 2))]
+    heap = np.empty((50, 3), dtype=np.float64)
+    table = np.zeros((50, 2), dtype=np.int64)
+    base = 7
+    for cell, (f, g) in enumerate(entries):  # a new cell enters at the heap's end, its position its count
+        dijkstra._sift_up(cell, f, g, cell, heap, table, base)
+    order = [dijkstra._pop(heap, table, base, size) for size in range(50, 0, -1)]
+    keys = [(entries[cell][0], -entries[cell][1]) for cell in order]
+    assert keys == sorted(keys) and sorted(order) == list(range(50))
+    assert (table[:, dijkstra.TABLE_STAMP] == base).all()  # every cell popped is stamped closed
 
 
 def test_a_packed_move_model_plans_as_the_unpacked_one():
