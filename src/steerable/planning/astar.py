@@ -10,9 +10,10 @@ for 4 moves, octile for 8); among equal f it expands the cell added last. A cost
 of straight and diagonal moves (`steerable.planning.move_counts`), so `cost_field` and `astar_path` give the
 same float for the same pair.
 
-The kernels are compiled by numba with ``cache=True`` (the first call in a fresh environment compiles for about
-two seconds and writes the machine code to numba's cache; later processes load it in about 0.15 s) and
-``nogil``, so threads search at once, each in its own workspace (`steerable.planning.workspace`).
+The kernels are compiled by numba with ``cache=True`` (the first calls in a fresh environment, A* with 4 and 8
+moves and Dijkstra, compile for about 6 s on a 2-core machine and write the machine code to numba's cache; later
+processes load it in about 0.2 s) and ``nogil``, so threads search at once, each in its own workspace
+(`steerable.planning.workspace`).
 
 Memory, per cell of the map (nothing holds a cells x cells table), in the workspace that each thread keeps
 between queries, sized for the largest map it has searched: about 37 bytes a cell for A* with 8 moves and 25
