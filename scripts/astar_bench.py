@@ -1,5 +1,5 @@
-"""Our compiled A* (`steerable.planning.astar`) against pyastar2d (compiled C++ A*) on the same random queries
-(issue 25): per map, 4 and 8 moves, the per-query median and mean milliseconds, and the 4-move costs of both
+"""Our compiled A* (`steerable.planning.astar`) against pyastar2d (compiled C++ A*) on the same random queries:
+per map, 4 and 8 moves, the per-query median and mean milliseconds, and the 4-move costs of both
 side by side. Before timing, a fresh process measures numba's compile time (cold cache) and a second one its
 start with the cache that the first wrote.
 
@@ -7,9 +7,9 @@ pyastar2d's ``allow_diagonal=True`` answers another problem: a diagonal costs 1,
 cuts corners (it steps between two walls that touch at a corner). So its 8-move time is printed for scale
 only, with the share of its paths that cut a corner; costs are compared for 4 moves only.
 
-Usage: python scripts/astar_bench.py [MAP ...] [--queries 50] [--seed 0] [--json OUT]
+Usage: python scripts/astar_bench.py [MAP ...] [--maps DIR] [--queries 50] [--seed 0] [--json OUT]
    MAP: a Moving AI .map file, or ``rooms-1024`` / ``maze-1024`` (32 x 32 generated maps tiled to 1024 x 1024).
-   Default: orz900d, Berlin_1_256 (from ../shared/maps/movingai), rooms-1024 and maze-1024 (needs the bench extra).
+   Default: orz900d, Berlin_1_256 (from --maps DIR, or $STEERABLE_MAPS), rooms-1024 and maze-1024 (the bench extra).
 """
 
 from __future__ import annotations
@@ -32,8 +32,9 @@ from steerable.maps.generate import MAX_SIDE, generate_map
 from steerable.planning.astar import astar_path, cost_field
 
 ROOT = Path(__file__).resolve().parent.parent
-MOVINGAI = ROOT.parent / "shared" / "maps" / "movingai"
-DEFAULT_MAPS = (str(MOVINGAI / "orz900d.map"), str(MOVINGAI / "Berlin_1_256.map"), "rooms-1024", "maze-1024")
+GENERATED = ("rooms-1024", "maze-1024")
+REAL = ("orz900d.map", "Berlin_1_256.map")
+"""Benched by default: two real maps of the folder ``--maps`` (or $STEERABLE_MAPS) names, and two generated."""
 PASSABLE = frozenset(".GS")
 
 COMPILE_SNIPPET = """
@@ -215,11 +216,17 @@ def print_table(rows: list[dict], compiled: dict[str, float]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("maps", nargs="*", default=list(DEFAULT_MAPS))
+    parser.add_argument("maps", nargs="*", help="default: two real maps of --maps and two generated")
+    parser.add_argument("--maps", dest="folder", type=Path, help="the Moving AI maps (default: $STEERABLE_MAPS)")
     parser.add_argument("--queries", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=None, help="also write the numbers here")
     args = parser.parse_args()
+    if not args.maps:
+        from steerable.maps.movingai import benchmark_folder
+
+        folder = benchmark_folder(args.folder)
+        args.maps = [str(folder / name) for name in REAL] + list(GENERATED)
     compiled = compile_times()
     rows = []
     for spec in args.maps:

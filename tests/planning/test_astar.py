@@ -17,9 +17,9 @@ from steerable.planning.astar import astar_path, cost_field
 from steerable.planning.bfs import UNREACHABLE, distance
 from steerable.planning.bfs import distance_field as bfs_field
 from steerable.planning.workspace import thread_workspace
+from tests.helpers import movingai, needs_movingai
 
 SQRT2 = math.sqrt(2.0)
-MOVINGAI = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "movingai"
 SCENARIOS = ("maze-32-32-2-random-1.scen", "den312d-random-1.scen", "Berlin_1_256-random-1.scen")
 
 
@@ -353,11 +353,11 @@ def read_scenarios(path: Path) -> list[tuple[str, int, int, int, int, str]]:
     return rows
 
 
-@pytest.mark.skipif(not MOVINGAI.is_dir(), reason=f"the Moving AI maps are not in {MOVINGAI}")
+@needs_movingai
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_eight_moves_match_the_benchmarks_optimal_lengths(scenario):
-    queries = read_scenarios(MOVINGAI / scenario)[:200]
-    passable = read_movingai_map(MOVINGAI / Path(queries[0][0]).name)
+    queries = read_scenarios(movingai(scenario))[:200]
+    passable = read_movingai_map(movingai(Path(queries[0][0]).name))
     for _name, sx, sy, gx, gy, optimal in queries:
         decimals = len(optimal.partition(".")[2])
         result = astar_path(passable, (sx, sy), (gx, gy), moves=8)
