@@ -1,5 +1,6 @@
-"""Steer a run (or the BFS oracle) through a scenario set: what ``steerable evaluate`` and the web page's
-``POST /api/steer`` both answer, from this one function."""
+"""Steering, the product: a trained run (any `SteerableRun`) or the oracle steered through a scenario set
+(`steer_scenarios`: what ``steerable evaluate``, ``steerable steer`` and the web page's ``POST /api/steer``
+answer, from this one function) or through a Moving AI ``.scen`` file (`steer_queries`)."""
 
 from __future__ import annotations
 
