@@ -1,7 +1,9 @@
 """A* and Dijkstra on boolean grids with 4 or 8 moves, compiled: the exact planner for real maps (Moving AI
 sizes, 2048 x 2048 and beyond) and the yardstick that evaluations measure by. This module is their Python face:
 it checks the input, takes this thread's workspace and calls the kernels (`steerable.planning.astar_kernels`
-for A*, `steerable.planning.dijkstra` for `cost_field`).
+for A*, `steerable.planning.dijkstra` for `cost_field`). Given ``costs`` (one a cell), `astar_path` and
+`cost_field` hand over to the weighted kernels (`steerable.planning.weighted`: a move costs its length times the
+cost of the cell it enters); without, the unit-cost kernels answer as before. `PathResult` lives there too.
 
 Positions are ``(x, y)``: x the column, y the row (0 at the top), as in `steerable.maps.grid_map`. Moves are
 `MOVES` (4, each costing 1) or `MOVES_8` (8, in that order): a diagonal costs sqrt 2 and may not cut a
@@ -25,8 +27,6 @@ its own and returns a float64 answer (8 bytes).
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from steerable.errors import InputError
@@ -34,18 +34,8 @@ from steerable.maps.grid_map import Pos
 from steerable.planning.astar_kernels import FULL, astar4, astar8
 from steerable.planning.dijkstra import fill_costs
 from steerable.planning.move_counts import MOVE_DX, MOVE_DY
+from steerable.planning.weighted import PathResult, weighted_cost_field, weighted_path
 from steerable.planning.workspace import thread_workspace
-
-
-class PathResult(NamedTuple):
-    """One query's answer."""
-
-    cost: float
-    """Sum of the moves' costs; ``math.inf`` when no path joins start and goal."""
-    path: np.ndarray
-    """(N, 2) int64 ``[x, y]`` cells from start to goal, both included; (0, 2) when there is no path."""
-    expanded: int
-    """Cells expanded (closed, their neighbours offered), the start and the goal included."""
 
 
 def _checked_grid(passable: np.ndarray, moves: int) -> np.ndarray:
@@ -69,12 +59,17 @@ def _checked_cell(grid: np.ndarray, pos: Pos, label: str) -> int:
     return y * width + x
 
 
-def astar_path(passable: np.ndarray, start: Pos, goal: Pos, *, moves: int = 8) -> PathResult:
+def astar_path(
+    passable: np.ndarray, start: Pos, goal: Pos, *, moves: int = 8, costs: np.ndarray | None = None
+) -> PathResult:
     """A shortest path from ``start`` to ``goal`` (``(x, y)``) over ``passable`` (height, width; True free).
 
     ``moves`` is 4 (`MOVES`, cost 1) or 8 (`MOVES_8`: diagonals cost sqrt 2, no corner cutting). Raises
-    `InputError` for a start or goal off the map or on a wall; no path is an answer (``cost`` inf).
+    `InputError` for a start or goal off the map or on a wall; no path is an answer (``cost`` inf). With
+    ``costs`` (height, width), the least-cost path under their rule (`steerable.planning.weighted.weighted_path`).
     """
+    if costs is not None:
+        return weighted_path(passable, costs, start, goal, moves=moves)
     grid = _checked_grid(passable, moves)
     height, width = grid.shape
     start_cell = _checked_cell(grid, start, "start")
@@ -151,13 +146,16 @@ def astar_path_over(open_moves: np.ndarray, start: Pos, goal: Pos, *, num_moves:
     return _search(np.ones(0, dtype=bool), packed.reshape(-1), width, height, cells[0], cells[1], num_moves)
 
 
-def cost_field(passable: np.ndarray, goal: Pos, *, moves: int = 8) -> np.ndarray:
+def cost_field(passable: np.ndarray, goal: Pos, *, moves: int = 8, costs: np.ndarray | None = None) -> np.ndarray:
     """Costs from every cell to ``goal`` (Dijkstra), shape (height, width) float64, inf where no path reaches.
 
     Moves are symmetric (a diagonal's corner rule reads the same two cells both ways), so this is also the
     cost from ``goal`` to every cell, and equal to `astar_path`'s cost as a float. Same ``moves`` and
-    errors as `astar_path`.
+    errors as `astar_path`. With ``costs``, the least cost from every cell to ``goal`` under their rule, which
+    is not the cost from ``goal`` (`steerable.planning.weighted.weighted_cost_field`).
     """
+    if costs is not None:
+        return weighted_cost_field(passable, costs, goal, moves=moves)
     grid = _checked_grid(passable, moves)
     height, width = grid.shape
     goal_cell = _checked_cell(grid, goal, "goal")
