@@ -195,12 +195,12 @@ def test_the_heap_grows_and_the_stamps_wrap_within_a_search():
     costs = rng.uniform(0.5, 4.0, size=passable.shape)
     work = weighted._thread_workspace(passable.size)
     work.next_base = 2**31 - 3  # the next search clears the stamps and starts again from 1
-    work.heap = np.empty((4, 2))
+    work.heap_f, work.heap_cell = np.empty(4), np.empty(4, dtype=np.int32)
     found = weighted_path(passable, costs, (0, 0), (299, 299), moves=8)
-    assert work.next_base == 3 and work.heap.shape[0] >= 256
-    work.heap = np.empty((4, 2))
+    assert work.next_base == 3 and work.heap_f.shape[0] >= 256
+    work.heap_f, work.heap_cell = np.empty(4), np.empty(4, dtype=np.int32)
     field = weighted_cost_field(passable, costs, (299, 299), moves=8)
-    assert work.heap.shape[0] >= 256
+    assert work.heap_f.shape[0] >= 256
     assert found.cost == pytest.approx(field[0, 0], rel=1e-12)
     assert same(weighted_path(passable, costs, (0, 0), (299, 299), moves=8), found)
 

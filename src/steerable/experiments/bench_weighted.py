@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.errors import InputError, require_extra
+from steerable.errors import require_extra
 from steerable.experiments.bench_planning import random_queries
 from steerable.experiments.machine import machine
 from steerable.maps.grid_map import GridMap, Pos
@@ -45,7 +45,7 @@ def bench_weighted(
     """Time `weighted_path` and ``pyastar2d.astar_path`` on each ``(start, goal)`` (``(x, y)``) in turn, after
     one untimed query each (numba compiles once per environment). Returns per query the seconds of each and
     our cost, and the median and mean ms a query of each with ours over pyastar2d's. With 4 moves, raises
-    `InputError` where pyastar2d's cost (its path's, over its weights) differs from ours over the least cost."""
+    `RuntimeError` where pyastar2d's cost (its path's, over its weights) differs from ours over the least cost."""
     require_extra("pyastar2d", "bench", "bench_weighted (pyastar2d is its yardstick)")
     import pyastar2d
 
@@ -56,19 +56,19 @@ def bench_weighted(
     checked_weights = np.where(grid, weights, 1.0).astype(np.float64)
     diagonal = moves == 8
 
-    def ours(start: Pos, goal: Pos) -> tuple[float, np.ndarray]:
-        found = weighted_path(grid, cell_costs, start, goal, moves=moves)
-        return found.cost, found.path
+    def ours(start: Pos, goal: Pos) -> float:
+        return weighted_path(grid, cell_costs, start, goal, moves=moves).cost
 
     def theirs(start: Pos, goal: Pos) -> np.ndarray | None:
         return pyastar2d.astar_path(weights, (start[1], start[0]), (goal[1], goal[0]), allow_diagonal=diagonal)
 
     ours(*queries[0])
     theirs(*queries[0])
-    rows = []
+    rows: list[dict[str, Any]] = []
+    ours_ms, their_ms = [], []
     for start, goal in queries:
         began = time.perf_counter()
-        cost, _ = ours(start, goal)
+        cost = ours(start, goal)
         ours_seconds = time.perf_counter() - began
         began = time.perf_counter()
         their_path = theirs(start, goal)
@@ -76,17 +76,24 @@ def bench_weighted(
         if not diagonal:
             their_cost = math.inf if their_path is None else weighted_path_cost(checked_weights, their_path[:, ::-1])
             if not math.isclose(cost / least, their_cost, rel_tol=1e-6):
-                raise InputError(f"from {start} to {goal} our cost {cost} / {least} is not pyastar2d's {their_cost}")
+                raise RuntimeError(f"from {start} to {goal} our cost {cost} / {least} is not pyastar2d's {their_cost}")
         rows.append(
             {"start": list(start), "goal": list(goal), "cost": cost, "ours": ours_seconds, "pyastar2d": their_seconds}
         )
-    ours_ms = np.array([1000 * r["ours"] for r in rows])
-    their_ms = np.array([1000 * r["pyastar2d"] for r in rows])
+        ours_ms.append(1000 * ours_seconds)
+        their_ms.append(1000 * their_seconds)
+    return _summary(rows, np.array(ours_ms), np.array(their_ms), grid.shape, moves)
+
+
+def _summary(
+    rows: list[dict[str, Any]], ours_ms: np.ndarray, their_ms: np.ndarray, shape: tuple[int, ...], moves: int
+) -> dict[str, Any]:
+    """`bench_weighted`'s answer: the rows and the medians, means and ratios."""
     return {
-        "height": grid.shape[0],
-        "width": grid.shape[1],
+        "height": shape[0],
+        "width": shape[1],
         "moves": moves,
-        "costs_compared": not diagonal,
+        "costs_compared": moves == 4,
         "queries": rows,
         "ours_median_ms": float(np.median(ours_ms)),
         "ours_mean_ms": float(ours_ms.mean()),

@@ -13,11 +13,15 @@ even where costs fall below 1. `weighted_cost_field` is Dijkstra backwards from 
 cell to it. Costs are float sums taken in path order, so A* (forwards) and the field (backwards) agree to
 rounding, and `weighted_path_cost` of A*'s path gives A*'s cost exactly.
 
-Both search on a binary heap of (f, cell) in two flat arrays with stale entries skipped (a cell whose cost
+Both search on a 4-ary heap of (f, cell) in two flat arrays with stale entries skipped (a cell whose cost
 improves is pushed again). Memory, per cell of the largest map a thread has searched, kept between queries: an
 int32 stamp, a float64 g and an int32 parent (16 bytes; a search stamps its cells from its own base, so a query
 neither allocates nor clears, and writes only what it reaches); the heap's rows, 12 bytes each, from 65,536 and
-doubled inside a search that runs out. The field returns a float64 answer (8 bytes a cell).
+doubled inside a search that runs out. The field returns a float64 answer (8 bytes a cell). Each query also
+reads every cell once to find the least cost and refuse bad ones (0.6 ms on a million cells), as pyastar2d's
+wrapper does to check its weights. The kernels compile on their first calls in a fresh environment (``cache=True``
+keeps the machine code for later processes) and release the GIL (``nogil``): threads search at once, each in its
+own workspace.
 """
 
 from __future__ import annotations
@@ -33,11 +37,6 @@ from steerable.errors import InputError
 from steerable.maps.grid_map import Pos
 from steerable.planning.move_counts import MOVE_DX, MOVE_DY, SQRT2
 
-# Columns of the heap's rows (float64: a cell number below 2**31 is exact), and of the A* nodes' (the stamp a
-# float too: one row, one cache line, for the two values every neighbour reads).
-_F, _CELL = 0, 1
-_G, _STAMP = 0, 1
-
 
 class PathResult(NamedTuple):
     """One query's answer."""
@@ -51,44 +50,52 @@ class PathResult(NamedTuple):
 
 
 @numba.njit(cache=True, inline="always")
-def _sift_up(pos: int, f: float, cell: float, heap: np.ndarray) -> None:
-    """Place ``(f, cell)`` at heap position ``pos`` or above."""
+def _sift_up(pos: int, f: float, cell: int, heap_f: np.ndarray, heap_cell: np.ndarray) -> None:
+    """Place ``(f, cell)`` at position ``pos`` of the 4-ary heap or above (the parent of k is (k - 1) // 4)."""
     while pos > 0:
-        parent = (pos - 1) >> 1
-        if heap[parent, _F] <= f:
+        parent = (pos - 1) >> 2
+        if heap_f[parent] <= f:
             break
-        heap[pos, _F] = heap[parent, _F]
-        heap[pos, _CELL] = heap[parent, _CELL]
+        heap_f[pos] = heap_f[parent]
+        heap_cell[pos] = heap_cell[parent]
         pos = parent
-    heap[pos, _F] = f
-    heap[pos, _CELL] = cell
+    heap_f[pos] = f
+    heap_cell[pos] = cell
 
 
 @numba.njit(cache=True, inline="always")
-def _pop(heap: np.ndarray, size: int) -> int:
-    """Remove the first cell of a heap of ``size`` > 0 and return it. The hole goes down to a leaf by the lesser
-    child and the last entry fills it from there upwards (it belongs near the bottom: fewer comparisons)."""
-    top = int(heap[0, _CELL])
+def _pop(heap_f: np.ndarray, heap_cell: np.ndarray, size: int) -> int:
+    """Remove the first cell of a 4-ary heap of ``size`` > 0 and return it: the last entry sifts down from the
+    top by the least of each four children, whose f share a cache line (half the levels of a binary heap: A* on
+    1024 x 1024 maps with 4 moves measured 1.3 to 1.45 x faster than with one)."""
+    top = heap_cell[0]
     size -= 1
     if size == 0:
         return top
+    last_f, last_cell = heap_f[size], heap_cell[size]
     pos = 0
-    child = 1
-    while child < size:
-        if child + 1 < size and heap[child + 1, _F] < heap[child, _F]:
-            child += 1
-        heap[pos, _F] = heap[child, _F]
-        heap[pos, _CELL] = heap[child, _CELL]
-        pos = child
-        child = 2 * pos + 1
-    _sift_up(pos, heap[size, _F], heap[size, _CELL], heap)
+    while True:
+        first = 4 * pos + 1
+        if first >= size:
+            break
+        least, least_f = first, heap_f[first]
+        for child in range(first + 1, min(first + 4, size)):
+            if heap_f[child] < least_f:
+                least, least_f = child, heap_f[child]
+        if least_f >= last_f:
+            break
+        heap_f[pos] = least_f
+        heap_cell[pos] = heap_cell[least]
+        pos = least
+    heap_f[pos] = last_f
+    heap_cell[pos] = last_cell
     return top
 
 
 @numba.njit(cache=True)
 def _grown(heap: np.ndarray) -> np.ndarray:
-    """A heap of twice the rows, its entries copied."""
-    bigger = np.empty((2 * heap.shape[0], 2), dtype=heap.dtype)
+    """A heap array of twice the rows, its entries copied."""
+    bigger = np.empty(2 * heap.shape[0], dtype=heap.dtype)
     bigger[: heap.shape[0]] = heap
     return bigger
 
@@ -123,38 +130,39 @@ def _astar(
     goal: int,
     num_moves: int,
     least: float,
-    nodes: np.ndarray,
+    stamps: np.ndarray,
+    g: np.ndarray,
     parents: np.ndarray,
     base: int,
-    heap: np.ndarray,
-) -> tuple[float, np.ndarray, int, np.ndarray]:
-    """A* from ``start`` to ``goal``: (cost, path (N, 2) of [x, y], expanded, the heap, grown if the search
-    needed more rows). A node's stamp below ``base`` is a cell not reached, ``base`` open (its g and parent
-    set), ``base + 1`` closed."""
-    opened = float(base)
-    closed = opened + 1.0
+    heap_f: np.ndarray,
+    heap_cell: np.ndarray,
+) -> tuple[float, np.ndarray, int, np.ndarray, np.ndarray]:
+    """A* from ``start`` to ``goal``: (cost, path (N, 2) of [x, y], expanded, and the heap's arrays, grown if
+    the search needed more rows). A stamp below ``base`` is a cell not reached, ``base`` open (its g and
+    parent set), ``base + 1`` closed."""
+    closed = base + 1
     goal_x, goal_y = goal % width, goal // width
     offsets, lengths = _move_tables(width)
-    nodes[start, _G] = 0.0
-    nodes[start, _STAMP] = opened
+    stamps[start] = base
+    g[start] = 0.0
     parents[start] = start
-    _sift_up(0, _h(start % width, start // width, goal_x, goal_y, num_moves, least), start, heap)
+    _sift_up(0, _h(start % width, start // width, goal_x, goal_y, num_moves, least), start, heap_f, heap_cell)
     size = 1
     expanded = 0
     found = False
     while size > 0:
-        cell = _pop(heap, size)
+        cell = _pop(heap_f, heap_cell, size)
         size -= 1
-        if nodes[cell, _STAMP] == closed:
+        if stamps[cell] == closed:
             continue  # stale: its cost improved after this entry was pushed
-        nodes[cell, _STAMP] = closed
+        stamps[cell] = closed
         expanded += 1
         if cell == goal:
             found = True
             break
         y = cell // width
         x = cell - y * width
-        here = nodes[cell, _G]
+        here = g[cell]
         for move in range(num_moves):
             dx, dy = MOVE_DX[move], MOVE_DY[move]
             nx, ny = x + dx, y + dy
@@ -163,23 +171,23 @@ def _astar(
             nxt = cell + offsets[move]
             if not free[nxt]:
                 continue
-            stamp = nodes[nxt, _STAMP]
+            stamp = stamps[nxt]
             if stamp == closed:
                 continue
             if move >= 4 and not (free[cell + dx] and free[cell + dy * width]):
                 continue
             new_g = here + lengths[move] * costs[nxt]
-            if stamp == opened and new_g >= nodes[nxt, _G]:
+            if stamp == base and new_g >= g[nxt]:
                 continue
-            nodes[nxt, _G] = new_g
-            nodes[nxt, _STAMP] = opened
+            stamps[nxt] = base
+            g[nxt] = new_g
             parents[nxt] = cell
-            if size == heap.shape[0]:
-                heap = _grown(heap)
-            _sift_up(size, new_g + _h(nx, ny, goal_x, goal_y, num_moves, least), nxt, heap)
+            if size == heap_f.shape[0]:
+                heap_f, heap_cell = _grown(heap_f), _grown(heap_cell)
+            _sift_up(size, new_g + _h(nx, ny, goal_x, goal_y, num_moves, least), nxt, heap_f, heap_cell)
             size += 1
     if not found:
-        return math.inf, np.empty((0, 2), dtype=np.int64), expanded, heap
+        return math.inf, np.empty((0, 2), dtype=np.int64), expanded, heap_f, heap_cell
     steps = 1
     cell = goal
     while cell != start:
@@ -191,7 +199,7 @@ def _astar(
         path[k, 0] = cell % width
         path[k, 1] = cell // width
         cell = parents[cell]
-    return nodes[goal, _G], path, expanded, heap
+    return g[goal], path, expanded, heap_f, heap_cell
 
 
 @numba.njit(cache=True, nogil=True)
@@ -203,18 +211,19 @@ def _fill_to_goal(
     goal: int,
     num_moves: int,
     dist: np.ndarray,
-    heap: np.ndarray,
-) -> np.ndarray:
+    heap_f: np.ndarray,
+    heap_cell: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Fill ``dist`` (flat, all inf on entry) with the costs from every cell to ``goal``: Dijkstra over the
-    moves reversed, a predecessor p of a cell u paying the move's length times ``costs[u]``. Returns the heap,
-    grown if it needed more rows."""
+    moves reversed, a predecessor p of a cell u paying the move's length times ``costs[u]``. Returns the heap's
+    arrays, grown if it needed more rows."""
     offsets, lengths = _move_tables(width)
     dist[goal] = 0.0
-    _sift_up(0, 0.0, goal, heap)
+    _sift_up(0, 0.0, goal, heap_f, heap_cell)
     size = 1
     while size > 0:
-        here = heap[0, _F]
-        cell = _pop(heap, size)
+        here = heap_f[0]
+        cell = _pop(heap_f, heap_cell, size)
         size -= 1
         if here > dist[cell]:
             continue  # stale
@@ -235,29 +244,30 @@ def _fill_to_goal(
             if new_d >= dist[prev]:
                 continue
             dist[prev] = new_d
-            if size == heap.shape[0]:
-                heap = _grown(heap)
-            _sift_up(size, new_d, prev, heap)
+            if size == heap_f.shape[0]:
+                heap_f, heap_cell = _grown(heap_f), _grown(heap_cell)
+            _sift_up(size, new_d, prev, heap_f, heap_cell)
             size += 1
-    return heap
+    return heap_f, heap_cell
+
+
+_INF_BITS = int(np.array(np.inf).view(np.int64))
+"""inf's bits as an int64: a float64's bits read as an int64 lie in (0, `_INF_BITS`) exactly when it is positive
+and finite, and order such floats as the floats order."""
 
 
 @numba.njit(cache=True, nogil=True)
-def _least_cost(free: np.ndarray, costs: np.ndarray) -> tuple[float, int]:
-    """The least cost of a passable cell and -1, or (nan, the first passable cell whose cost is not positive
-    and finite); (inf, -1) with no passable cell. Branch-free over the cells (it runs on every query), then
-    a second look only where a bad cost was seen."""
-    least = math.inf
+def _least_cost_bits(free: np.ndarray, bits: np.ndarray) -> tuple[int, bool]:
+    """The least bits (the least cost, read as int64) over the passable cells, and whether any passable cell's
+    cost is not positive and finite. Integer compares and selects only, so the loop vectorises (it runs on
+    every query: 0.7 ms on a million cells, where the same in floats with branches took 3.3 ms)."""
+    least = _INF_BITS
     bad = False
     for cell in range(free.shape[0]):
-        cost = costs[cell] if free[cell] else 1.0
-        bad |= not (cost > 0.0 and cost < math.inf)
-        least = min(least, cost if free[cell] else math.inf)
-    if bad:
-        for cell in range(free.shape[0]):
-            if free[cell] and not (costs[cell] > 0.0 and costs[cell] < math.inf):
-                return math.nan, cell
-    return least, -1
+        here = bits[cell] if free[cell] else 1
+        bad |= (here <= 0) | (here >= _INF_BITS)
+        least = min(least, bits[cell] if free[cell] else _INF_BITS)
+    return least, bad
 
 
 class _Workspace:
@@ -266,16 +276,19 @@ class _Workspace:
 
     def __init__(self, capacity: int) -> None:
         self.capacity = capacity
-        self.nodes = np.zeros((capacity, 2), dtype=np.float64)  # stamps start below every base
+        self.stamps = np.zeros(capacity, dtype=np.int32)  # below every base
+        self.g = np.empty(capacity, dtype=np.float64)
         self.parents = np.empty(capacity, dtype=np.int32)
-        self.heap = np.empty((min(capacity + 16, 1 << 16), 2), dtype=np.float64)
+        rows = min(capacity + 16, 1 << 16)
+        self.heap_f = np.empty(rows, dtype=np.float64)
+        self.heap_cell = np.empty(rows, dtype=np.int32)
         self.next_base = 1
 
     def take_base(self) -> int:
         """A stamp base above every stamp so far (a search takes two values); the stamps are cleared where
         int32 would run out."""
         if self.next_base > 2**31 - 4:
-            self.nodes[:, _STAMP] = 0.0
+            self.stamps[:] = 0
             self.next_base = 1
         base = self.next_base
         self.next_base += 2
@@ -308,10 +321,11 @@ def _checked(passable: np.ndarray, costs: np.ndarray, moves: int) -> tuple[np.nd
     cell_costs = np.ascontiguousarray(costs, dtype=np.float64)
     if cell_costs.shape != grid.shape:
         raise InputError(f"costs have the passable grid's shape {grid.shape}, got {cell_costs.shape}")
-    least, bad = _least_cost(grid.reshape(-1), cell_costs.reshape(-1))
-    if bad >= 0:
-        y, x = divmod(bad, grid.shape[1])
-        raise InputError(f"a passable cell's cost is positive and finite, got {cell_costs[y, x]} at {[x, y]}")
+    least_bits, bad = _least_cost_bits(grid.reshape(-1), cell_costs.reshape(-1).view(np.int64))
+    if bad:
+        y, x = np.argwhere(grid & ~((cell_costs > 0) & (cell_costs < np.inf)))[0]
+        raise InputError(f"a passable cell's cost is positive and finite, got {cell_costs[y, x]} at {[int(x), int(y)]}")
+    least = float(np.int64(least_bits).view(np.float64))
     return grid, cell_costs, least
 
 
@@ -334,7 +348,7 @@ def weighted_path(passable: np.ndarray, costs: np.ndarray, start: Pos, goal: Pos
     start_cell = _checked_cell(grid, start, "start")
     goal_cell = _checked_cell(grid, goal, "goal")
     work = _thread_workspace(grid.size)
-    cost, path, expanded, work.heap = _astar(
+    cost, path, expanded, work.heap_f, work.heap_cell = _astar(
         grid.reshape(-1),
         cell_costs.reshape(-1),
         width,
@@ -343,10 +357,12 @@ def weighted_path(passable: np.ndarray, costs: np.ndarray, start: Pos, goal: Pos
         goal_cell,
         moves,
         least,
-        work.nodes,
+        work.stamps,
+        work.g,
         work.parents,
         work.take_base(),
-        work.heap,
+        work.heap_f,
+        work.heap_cell,
     )
     return PathResult(float(cost), path, int(expanded))
 
@@ -359,8 +375,8 @@ def weighted_cost_field(passable: np.ndarray, costs: np.ndarray, goal: Pos, *, m
     goal_cell = _checked_cell(grid, goal, "goal")
     dist = np.full(grid.size, np.inf)
     work = _thread_workspace(grid.size)
-    work.heap = _fill_to_goal(
-        grid.reshape(-1), cell_costs.reshape(-1), width, height, goal_cell, moves, dist, work.heap
+    work.heap_f, work.heap_cell = _fill_to_goal(
+        grid.reshape(-1), cell_costs.reshape(-1), width, height, goal_cell, moves, dist, work.heap_f, work.heap_cell
     )
     return dist.reshape(height, width)
 
