@@ -370,6 +370,60 @@ def maps_config_from_dict(data: dict[str, Any], *, source: str = "config") -> Ma
         raise InputError(f"{source}: {err}") from None
 
 
+@dataclass(frozen=True)
+class TerrainConfig:
+    """Everything `steerable.training.terrain.train_terrain` needs (`steerable train terrain`): learning what
+    each kind of ground of a map costs from the agent's own steps (`steerable.agent.terrain`)."""
+
+    moves: int = 4
+    """4, or 8 (diagonals: sqrt 2 times the cost of the cell entered, no corner cut)."""
+    steps: int | None = None
+    """The step budget; None: one step per free cell of the start's region."""
+    model: Literal["table", "shade"] = "table"
+    """``table``: each kind's mean observed cost; ``shade``: a small network from a cell's colour to its cost
+    (maps whose kinds vary in shade cell by cell)."""
+    precision: float = 0.005
+    """``table``: a kind is explored until its mean's standard error is this share of its mean."""
+    least: int = 8
+    """``table``: the fewest steps onto a kind before its spread is trusted."""
+    seed: int = 0
+    """Seeds the environment's noise (and the shade network) (`steerable.seeding`)."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> TerrainConfig:
+        """Refuse, in one line, a setting out of range; the config itself when all is well."""
+        check_choices(self)
+        if self.moves not in (4, 8) or isinstance(self.moves, bool):
+            raise InputError(f"moves are 4 or 8, got {self.moves}")
+        if self.steps is not None and self.steps < 1:
+            raise InputError(f"steps must be 1 or more, got {self.steps}")
+        if not (math.isfinite(self.precision) and 0.0 < self.precision < 1.0):
+            raise InputError(f"precision is a share above 0 and below 1, got {self.precision}")
+        if self.least < 2 or self.seed < 0:
+            raise InputError(f"least must be 2 or more and seed 0 or more, got {self.least}, {self.seed}")
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every setting by name, as a run's config.json holds them."""
+        return dataclasses.asdict(self)
+
+
+def terrain_config_from_dict(data: dict[str, Any], *, source: str = "config") -> TerrainConfig:
+    """A `TerrainConfig` from a dict, refusing unknown keys, wrong types and values out of range in one line."""
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: a config is an object of settings")
+    known = {f.name for f in fields(TerrainConfig)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{source}: unknown setting {unknown[0]!r} (see `steerable train terrain --help`)")
+    try:
+        return TerrainConfig(**data)
+    except (InputError, TypeError) as err:
+        raise InputError(f"{source}: {err}") from None
+
+
 def choices(cls: type, name: str) -> tuple[str, ...] | None:
     """The strings a ``Literal`` field of config class ``cls`` may take (None for any other field)."""
     hint = get_type_hints(cls)[name]

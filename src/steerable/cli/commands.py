@@ -9,6 +9,9 @@ import os
 import re
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from steerable.cli.reproduce import runner_of
 from steerable.config import TrainConfig, default_config, load_config
@@ -21,14 +24,22 @@ from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import stages_or_default
 
+if TYPE_CHECKING:
+    from steerable.evaluation.protocol import ScenarioResult
+    from steerable.evaluation.steerable_run import SteerableRun
+
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
 
 def train_command(args: argparse.Namespace) -> int:
-    if args.task != "grid" and (args.start is not None or args.target is not None):
+    if args.task not in ("grid", "terrain") and (args.start is not None or args.target is not None):
         raise InputError(f"train {args.task}: --start and --target are for train grid")
     if args.task == "maps":
         return _train_maps(args)
+    if args.task == "terrain":
+        return _train_terrain(args)
+    if args.world or args.steps:
+        raise InputError(f"train {args.task}: --world and --steps are for train terrain")
     from steerable.envs.vector import grid_task, keydoor_task
     from steerable.training.log import ProgressBar, summary_line
     from steerable.training.loop import refuse_paths_on_large_maps, train
@@ -116,6 +127,46 @@ def _train_maps(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _train_terrain(args: argparse.Namespace) -> int:
+    from steerable.config import TerrainConfig, read_settings_file, terrain_config_from_dict
+    from steerable.training.log import ProgressBar
+    from steerable.training.run_files import refuse_taken_run_dir
+    from steerable.training.terrain import save_terrain_run, train_terrain
+
+    if not args.map or not args.world:
+        raise InputError("train terrain: give --map FILE (the map, with kinds of ground) and --world WORLD")
+    if args.target is not None or args.episodes is not None:
+        raise InputError("train terrain: --target and --episodes are for grid and keydoor (terrain takes --steps)")
+    data = read_settings_file(args.config) if args.config else {}
+    overrides = {k: v for k, v in (("seed", args.seed), ("moves", args.moves), ("steps", args.steps)) if v is not None}
+    config = terrain_config_from_dict({**data, **overrides}, source=args.config or "train terrain")
+    assert isinstance(config, TerrainConfig)
+    refuse_taken_run_dir(args.out)
+    with ProgressBar(config.steps or 1, "train terrain", shown="coverage", shown_as="budget") as bar:
+        result = train_terrain(args.map, args.world, config, start=args.start, progress=bar)
+    save_terrain_run(result, args.out)
+    s = result.summary
+    print(
+        f"walked {s['env_steps']} steps ({s['steps_per_free_cell']:.3f} per free cell of the start's region of "
+        f"{s['region_cells']}) in {s['train_seconds']:.1f} s; stepped on {s['kinds_stepped_on']} of {s['kinds']} "
+        f"kinds; stopped: {s['stopped']}"
+    )
+    print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def maps_terrain_command(args: argparse.Namespace) -> int:
+    from steerable.maps.terrain import paint_terrain, write_terrain
+
+    grid_map = GridMap.from_file(args.map)
+    letters = paint_terrain(grid_map, args.seed)
+    write_terrain(args.out, letters)
+    kinds, counts = np.unique(letters[~grid_map.wall_mask], return_counts=True)
+    shares = ", ".join(f"{k} {c / counts.sum():.0%}" for k, c in zip(kinds, counts, strict=True))
+    print(f"wrote {args.out} ({grid_map.describe()}; kinds of ground: {shares})")
+    return EXIT_OK
+
+
 def maps_generate_command(args: argparse.Namespace) -> int:
     from steerable.maps.generate import generate_map, parse_size
 
@@ -151,7 +202,22 @@ def evaluate_command(args: argparse.Namespace) -> int:
         run = open_run(args.run)
     default = run.controllers[0] if run is not None else "subgoal"  # a run steers with its first by default
     controller = "oracle" if args.oracle else args.controller or default
-    if args.scen:
+    if args.world or args.weights:
+        if args.scen:
+            raise INPUT_WORLD_SCEN
+        world, weights = _world_and_weights(args)
+        report = steer_scenarios(
+            args.scenarios,
+            run=run,
+            controller=controller,
+            order=args.order,
+            map_file=args.map,
+            label=str(args.scenarios),
+            world=world,
+            weights=weights,
+            moves=args.moves or 4,
+        )
+    elif args.scen:
         if args.order:
             raise InputError("evaluate: --order is for --scenarios; a .scen query has no sub-goals to order")
         if args.moves and run is not None:
@@ -177,6 +243,21 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if args.json:
         print(f"wrote {args.json}")
     return EXIT_OK
+
+
+INPUT_WORLD_SCEN = InputError("evaluate: --world and --weights are for --scenarios on a terrain map, not --scen")
+
+
+def _world_and_weights(args: argparse.Namespace) -> tuple[object, np.ndarray | None]:
+    """The world (``--world``) and the weights (``--weights``) read, each None where not given."""
+    from steerable.envs.world import read_world
+    from steerable.maps.terrain import read_cost_array
+
+    if args.weights and not args.oracle:
+        raise InputError("evaluate: --weights plans on given costs with --oracle, no run")
+    world = read_world(args.world) if args.world else None
+    weights = read_cost_array(args.weights) if args.weights else None
+    return world, weights
 
 
 def steer_command(args: argparse.Namespace) -> int:
@@ -227,6 +308,8 @@ def steer_command(args: argparse.Namespace) -> int:
     if result.reason:
         print(f"FAILED: {result.reason}")
         return EXIT_OK
+    if args.world:
+        print(_cost_line(run, args, result, steerer.num_moves))
     print(
         f"{'success' if result.success else 'FAILED'}: sub-goals {result.subgoals_reached}/{result.subgoals_total}, "
         f"steps {result.steps}, optimal steps {result.optimal_steps} (ratio {result.optimal_ratio:.2f})"
@@ -236,6 +319,17 @@ def steer_command(args: argparse.Namespace) -> int:
         draw_steered(grid_map, scenario_set.scenarios[0], result, args.png)
         print(f"wrote {args.png}")
     return EXIT_OK
+
+
+def _cost_line(run: SteerableRun, args: argparse.Namespace, result: ScenarioResult, num_moves: int) -> str:
+    """The steered path's true cost in ``--world``, beside the optimum through the same goals."""
+    from steerable.envs.world import read_world
+    from steerable.evaluation.terrain_costs import costed_row
+
+    costs = read_world(args.world).cell_costs(run.terrain_map(args.map))
+    row = costed_row(result, costs, num_moves)
+    ratio = f"{row.optimal_ratio:.4f}" if row.optimal_ratio is not None else "n/a"
+    return f"cost {row.cost:.3f} in {args.world}, optimal cost {row.optimal_cost:.3f} (ratio {ratio})"
 
 
 def diagnose_command(args: argparse.Namespace) -> int:
@@ -343,8 +437,9 @@ def serve_command(args: argparse.Namespace) -> int:
             "API call must carry it"
         )
     torch.set_num_threads(1)  # the networks are small: one thread per request is fastest
-    app = create_app(args.runs, args.maps, workers=args.workers, token=token)
-    served = f"{args.runs} and the maps in {args.maps}" if args.maps else f"{args.runs}"
+    app = create_app(args.runs, args.maps, worlds_dir=args.worlds, workers=args.workers, token=token)
+    served = f"{args.runs}" + (f", the maps in {args.maps}" if args.maps else "")
+    served += f", the worlds in {args.worlds}" if args.worlds else ""
     print(
         f"steerable: serving {served} at http://{args.host}:{args.port}/ with {app.state.workers} steering worker(s)"
         + (", token required" if token else "")

@@ -94,22 +94,36 @@ def add_train_parser(sub: Subparsers) -> None:
     )
     tr.add_argument(
         "task",
-        choices=["grid", "keydoor", "maps"],
-        help="the paper's method on its 2D grid or key-door domain, or the map-conditioned method on a stream of "
-        "generated maps (it steers on any map)",
+        choices=["grid", "keydoor", "maps", "terrain"],
+        help="the paper's method on its 2D grid or key-door domain, the map-conditioned method on a stream of "
+        "generated maps (it steers on any map), or terrain: what each kind of ground of --map costs, learned "
+        "from the agent's own steps in --world",
     )
     tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
     tr.add_argument(
         "--map",
         metavar="FILE",
         help="grid: ASCII rows (S start, G target) or a Moving AI .map (default: the 20 x 20 grid); keydoor: "
-        "stages with S K P D, separated by blank lines (default: the shipped four)",
+        "stages with S K P D, separated by blank lines (default: the shipped four); terrain: a map with kinds of "
+        "ground (Moving AI .map, ASCII rows or PNG)",
+    )
+    tr.add_argument(
+        "--world",
+        metavar="WORLD",
+        help="terrain: the world file (JSON): what each kind costs; only the environment reads it",
+    )
+    tr.add_argument(
+        "--steps",
+        type=_int_at_least(1),
+        metavar="N",
+        help="terrain: the step budget (default: one step per free cell of the start's region)",
     )
     tr.add_argument(
         "--start",
         type=_position,
         metavar="X,Y",
-        help="grid: the start, where the map has no S (or another); the agent is put there at every episode",
+        help="grid: the start, where the map has no S (or another); the agent is put there at every episode; "
+        "terrain: where the walk starts",
     )
     tr.add_argument(
         "--target",
@@ -129,7 +143,8 @@ def add_train_parser(sub: Subparsers) -> None:
         "--moves",
         type=int,
         choices=[4, 8],
-        help="maps: 4 (the paper's, default) or 8, the Moving AI benchmark's (diagonal sqrt 2, no corner cutting)",
+        help="maps and terrain: 4 (the paper's, default) or 8, the Moving AI benchmark's (diagonal sqrt 2, no "
+        "corner cutting)",
     )
     tr.add_argument(
         "--config",
@@ -147,9 +162,10 @@ def add_evaluate_parser(sub: Subparsers) -> None:
     ev.add_argument("--oracle", action="store_true", help="the BFS shortest-path controller (no training)")
     ev.add_argument(
         "--controller",
-        choices=["subgoal", "policy", "belief"],
-        help="with RUN: what steers: the sub-goal network, the policy network, or A* over what the walks sensed "
-        "(a run that explored with memory; its default); default: subgoal",
+        choices=["subgoal", "policy", "belief", "costs"],
+        help="with RUN: what steers: the sub-goal network, the policy network, A* over what the walks sensed "
+        "(a run that explored with memory; its default), or A* over a terrain run's learned costs; default: the "
+        "run's first",
     )
     which = ev.add_mutually_exclusive_group(required=True)
     which.add_argument("--scenarios", metavar="FILE|NAME", help="scenario file, or a shipped set")
@@ -164,12 +180,24 @@ def add_evaluate_parser(sub: Subparsers) -> None:
         "--moves",
         type=int,
         choices=[4, 8],
-        help="with --oracle --scen: the oracle's moves (default 4; 8: the benchmark's); a run steers with its own",
+        help="with --oracle (--scen, --world or --weights): the oracle's moves (default 4; 8: the benchmark's); a "
+        "run steers with its own",
     )
     ev.add_argument(
         "--map",
         metavar="FILE",
         help="map file, ASCII rows or Moving AI .map (default: the file's map, else the default grid)",
+    )
+    ev.add_argument(
+        "--world",
+        metavar="WORLD",
+        help="a terrain map's world (JSON): every row gains its true cost, the optimal cost and their ratio; with "
+        "--oracle, the oracle plans over its true costs",
+    )
+    ev.add_argument(
+        "--weights",
+        metavar="FILE",
+        help="with --oracle: plan exactly on these costs (a .npy grid or a greyscale PNG): weighted A*, no learning",
     )
     ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
     ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
@@ -182,8 +210,8 @@ def add_reproduce_parser(sub: Subparsers) -> None:
         "task",
         choices=list(reproduce.EXPERIMENTS),
         help="the 2D grid, the key-door experiment, walled maps (ours), steering on maps never seen (ours), "
-        "the Moving AI benchmark's real maps (ours), or real maps learned by moving through them (the paper's "
-        "setting, ours)",
+        "the Moving AI benchmark's real maps (ours), real maps learned by moving through them (the paper's "
+        "setting, ours), or terrain whose costs are learned from the agent's own steps (ours)",
     )
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
@@ -201,7 +229,7 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     rp.add_argument(
         "--maps",
         metavar="DIR",
-        help=f"movingai and places: the folder of .map (and .scen) files (default: ${MAPS_ENV})",
+        help=f"movingai, places and terrain: the folder of .map (and .scen) files (default: ${MAPS_ENV})",
     )
     rp.add_argument(
         "--config",
@@ -240,6 +268,13 @@ def add_serve_parser(sub: Subparsers) -> None:
         help="a folder of maps (Moving AI .map, or ASCII rows in .txt) the page lists by name, for a train-maps run",
     )
     sv.add_argument(
+        "--worlds",
+        type=Path,
+        metavar="DIR",
+        help="a folder of world files (*.json) the page lists by name: a terrain run's path is measured over the "
+        "chosen world's true costs, beside the optimum",
+    )
+    sv.add_argument(
         "--workers",
         type=_int_at_least(1),
         metavar="N",
@@ -260,16 +295,18 @@ def add_steer_parser(sub: Subparsers) -> None:
     st.add_argument(
         "--map",
         metavar="FILE",
-        help="a train-maps run: the map to steer on, ASCII rows or Moving AI .map (any up to 4096 x 4096)",
+        help="a train-maps run: the map to steer on, ASCII rows or Moving AI .map (any up to 4096 x 4096); a "
+        "terrain run: a map of the kinds it learned",
     )
+    st.add_argument("--world", metavar="WORLD", help="a terrain run: also say the path's true cost and the optimum")
     st.add_argument("--start", required=True, type=_position, metavar="X,Y")
     st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
     st.add_argument("--target", required=True, type=_position, metavar="X,Y")
     st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
     st.add_argument(
         "--controller",
-        choices=["subgoal", "policy", "belief"],
-        help="what steers (default: subgoal; belief for a run that explored with memory)",
+        choices=["subgoal", "policy", "belief", "costs"],
+        help="what steers (default: subgoal; belief for a run that explored with memory; costs for a terrain run)",
     )
     st.add_argument(
         "--budget",
@@ -323,6 +360,14 @@ def add_maps_parser(sub: Subparsers) -> None:
     gen.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
     gen.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
     gen.set_defaults(handler=commands.maps_generate_command)
+    tm = maps_sub.add_parser(
+        "terrain", help="paint kinds of ground on a map's free cells (lakes, swamps, forest, rock)"
+    )
+    tm.add_argument("--map", required=True, metavar="FILE", help="the map: ASCII rows or a Moving AI .map")
+    tm.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    tm.add_argument("--out", required=True, type=Path, metavar="FILE", help="the Moving AI .map to write")
+    tm.set_defaults(handler=commands.maps_terrain_command)
+
     mg = maps_sub.add_parser("from-minigrid", help="a Minigrid env's layout as an ASCII map (the 'minigrid' extra)")
     mg.add_argument("env_id", metavar="ENV_ID", help="e.g. MiniGrid-FourRooms-v0, MiniGrid-MultiRoom-N6-v0")
     mg.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")

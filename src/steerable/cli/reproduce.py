@@ -161,6 +161,21 @@ def _places(args: argparse.Namespace, log: Log) -> Reproduced:
     return Reproduced(results, report, places_markdown(results))
 
 
+def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
+    from steerable.experiments.terrain import TerrainBudget, check_terrain_maps, reproduce_terrain
+    from steerable.experiments.terrain_report import terrain_markdown, write_terrain_report
+
+    budget = TerrainBudget.of(quick=args.quick)
+    check_terrain_maps(args.maps, budget)
+    log(
+        f"reproducing terrain: {len(budget.learn_maps)} map(s) learned, {len(budget.transfer_maps)} for transfer, "
+        f"2 worlds, 4 and 8 moves, from {args.maps}"
+    )
+    results = reproduce_terrain(args.maps, args.out, budget=budget, log=log)
+    report = write_terrain_report(results, args.out, command=_command(args))
+    return Reproduced(results, report, terrain_markdown(results))
+
+
 EXPERIMENTS: dict[str, Experiment] = {
     "grid": Experiment(("seeds", "config"), _grid),
     "keydoor": Experiment(("seeds", "trials", "resume", "config"), _keydoor, resumable=True),
@@ -168,5 +183,6 @@ EXPERIMENTS: dict[str, Experiment] = {
     "unseen": Experiment(("seeds", "config"), _unseen),
     "movingai": Experiment(("maps",), _movingai),
     "places": Experiment(("seeds", "maps"), _places),
+    "terrain": Experiment(("maps",), _terrain),
 }
 """Every experiment ``steerable reproduce`` runs, by name (docs/cli.md lists what each does)."""

@@ -54,6 +54,11 @@ ENVS: tuple[EnvEntry, ...] = (
         "steerable.envs.keydoor:KeyDoorEnv",
         "the key-door domain: four walled stages, each cleared through its door with its key",
     ),
+    EnvEntry(
+        "steerable/Terrain-v0",
+        "steerable.envs.terrain:TerrainEnv",
+        "any map with kinds of ground, each step costing what a world says (terrain_map=, world=)",
+    ),
 )
 
 

@@ -102,6 +102,48 @@ class OracleController:
         return _plan_towards(self._paths, position, goal, 8, search)
 
 
+@dataclass
+class WeightedController:
+    """Follows a least-cost path over ``costs`` (height, width; a move costs its length times the cost of the
+    cell it enters, docs/protocol.md, Terrain), planned by A* once per goal and again from off it. A terrain
+    run steers so over the costs it learned; the oracle of a world over the world's true costs; a user who
+    has costs gives them (``--weights``): classical weighted planning. Walls are ``grid_map``'s."""
+
+    grid_map: GridMap
+    costs: np.ndarray
+    num_moves: int = 4
+    _paths: dict[Pos, _Plan] = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        passable = ~self.grid_map.wall_mask & np.isfinite(self.costs)
+        self._passable = np.ascontiguousarray(passable)
+        self._costs = np.ascontiguousarray(np.where(passable, self.costs, 1.0), dtype=np.float64)
+
+    def act(self, position: Pos, goal: Pos) -> int:
+        return self._plan(position, goal).next_move(position)
+
+    def bumped(self, position: Pos, action: int) -> None:
+        return None  # it plans on the map's walls, which are true
+
+    def plan_ahead(self, position: Pos, goal: Pos) -> np.ndarray | None:
+        return self._plan(position, goal).actions_from(position)
+
+    def planned_path(self, position: Pos, goal: Pos) -> np.ndarray:
+        """The least-cost path's cells (N, 2) from ``position`` to ``goal``."""
+        return self._plan(position, goal).cells
+
+    def _plan(self, position: Pos, goal: Pos) -> _Plan:
+        def search() -> np.ndarray:
+            if not (self._passable[position[1], position[0]] and self._passable[goal[1], goal[0]]):
+                raise InputError(f"{list(goal)} cannot be reached from {list(position)} over known ground")
+            found = astar_path(self._passable, position, goal, moves=self.num_moves, costs=self._costs)
+            if not np.isfinite(found.cost):
+                raise InputError(f"{list(goal)} cannot be reached from {list(position)}")
+            return found.path
+
+        return _plan_towards(self._paths, position, goal, self.num_moves, search)
+
+
 StageControllers = Callable[[int], Controller]
 """A controller per stage of a key-door task: ``controllers(stage)``."""
 

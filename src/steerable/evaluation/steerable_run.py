@@ -1,7 +1,8 @@
 """`SteerableRun`: what every kind of trained run offers the callers that steer it (steering, the CLI, the web
 API). A run says what it can do through these members, so no caller asks which kind of run it holds: the
 paper's method's runs (`steerable.training.runs.Run`) and the map-conditioned method's
-(`steerable.training.maps_run.MapsRun`) each answer them in their own way."""
+(`steerable.training.maps_run.MapsRun`) and the terrain runs that learn costs
+(`steerable.training.terrain.TerrainRun`) each answer them in their own way."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage
+from steerable.maps.terrain import TerrainMap
 
 if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller, StageControllers
@@ -37,6 +39,16 @@ class SteerableRun(Protocol):
     @property
     def steers_stages(self) -> bool:
         """Whether it steers key-door stages (and only those), rather than grid maps."""
+        ...
+
+    @property
+    def plans_costs(self) -> bool:
+        """Whether it steers by costs it learned over a terrain map (`terrain_map` reads one)."""
+        ...
+
+    def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
+        """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s, refused where it holds a
+        kind it never learned; refused by a run that learned no costs."""
         ...
 
     @property

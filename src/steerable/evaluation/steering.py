@@ -24,11 +24,15 @@ from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage, stages_or_default
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from steerable.envs.world import World
     from steerable.evaluation.steerable_run import SteerableRun
 
-CONTROLLERS = ("subgoal", "policy", "belief", "oracle")
+CONTROLLERS = ("subgoal", "policy", "belief", "costs", "oracle")
 """Who steers: the sub-goal network, the policy network (goal-blind), A* over what a run's walks sensed (one
-that explored with memory), or BFS."""
+that explored with memory), A* over a terrain run's learned costs, or the oracle (BFS; over a world's true
+costs, A*)."""
 
 ScenarioSource = str | Path | dict[str, Any]
 """A scenario file's path, a shipped set's name, or the file's parsed JSON."""
@@ -58,11 +62,30 @@ def steer_scenarios(
     map_file: str | Path | GridMap | None = None,
     stages: tuple[Stage, ...] | None = None,
     label: str = "<request>",
+    world: World | None = None,
+    weights: np.ndarray | None = None,
+    moves: int = 4,
 ) -> EvalReport:
     """Steer every scenario of ``source`` with ``run``'s ``controller`` (or BFS with ``controller="oracle"``
     and no run, on ``map_file`` (a file, or a map already read) or the scenarios' own map, or key-door
     ``stages``); ``order`` overrides the file's. Bad input raises `InputError` with one line naming the file,
-    scenario and field."""
+    scenario and field.
+
+    On a terrain map (`steer_terrain`): ``world`` measures every path's cost against the optimum, and with no
+    run the oracle plans over its true costs; ``weights`` (no run) plans exactly on given costs; ``moves`` is
+    the oracle's."""
+    if world is not None or weights is not None or (run is not None and run.plans_costs):
+        return steer_terrain(
+            source,
+            run=run,
+            controller=controller,
+            order=order,
+            map_file=map_file,
+            world=world,
+            weights=weights,
+            moves=moves,
+            label=label,
+        )
     if controller not in CONTROLLERS:
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if (controller == "oracle") == (run is not None):
@@ -106,6 +129,74 @@ def steer_scenarios(
         controller_name=controller,
         visit_counts=run.visit_counts(controller),
     )
+
+
+def steer_terrain(
+    source: ScenarioSource,
+    *,
+    run: SteerableRun | None = None,
+    controller: str = "costs",
+    order: str | None = None,
+    map_file: str | Path | None = None,
+    world: World | None = None,
+    weights: np.ndarray | None = None,
+    moves: int = 4,
+    label: str = "<request>",
+) -> EvalReport:
+    """Steer a scenario set on a terrain map (docs/protocol.md, Terrain): with a run that learned costs, by A*
+    over them (on its own map, or ``map_file`` of the kinds it learned); with no run, the oracle over
+    ``world``'s true costs, or over ``weights`` (a user's own costs: classical weighted planning), with
+    ``moves``. With ``world``, every row gains ``cost``, ``optimal_cost`` and ``optimal_ratio``
+    (`steerable.evaluation.terrain_costs`)."""
+    from steerable.evaluation.controllers import WeightedController
+    from steerable.evaluation.scenarios import map_budget
+    from steerable.evaluation.terrain_costs import with_costs
+    from steerable.maps.terrain import read_terrain
+
+    if source_env(source) == "keydoor":
+        raise InputError(f"{label}: key-door scenarios have no terrain; --world and --weights are for grid maps")
+    if run is not None:
+        if weights is not None:
+            raise InputError("--weights plans on given costs with no run: give the weights or a run, not both")
+        if not run.plans_costs:
+            raise InputError(f"--world measures a terrain run; a {run.kind} run learned no costs (train terrain)")
+        if controller not in run.controllers:
+            raise InputError(f"a {run.kind} run steers by A* over its learned costs (controller costs)")
+        terrain = run.terrain_map(map_file)
+    else:
+        if controller != "oracle":
+            raise InputError("steer either a run's learned costs or the oracle (with no run)")
+        if map_file is None or isinstance(map_file, GridMap):
+            raise InputError("--world and --weights steer on a terrain map: give --map FILE")
+        terrain = read_terrain(map_file)
+    if moves not in (4, 8):
+        raise InputError(f"moves are 4 or 8, got {moves}")
+    true_costs = world.cell_costs(terrain) if world is not None else None
+    if isinstance(source, dict):
+        scenario_set = parse_scenarios(source, source=label, grid_map=terrain.grid_map)
+    else:
+        scenario_set = load_scenarios(source, grid_map=terrain.grid_map)
+    grid_map = scenario_set.grid_map
+    if run is not None:
+        steerer = run.controller(controller, grid_map)
+    else:
+        planned = weights if weights is not None else true_costs
+        if planned is None:
+            raise InputError("the oracle on a terrain map needs --world (its true costs) or --weights")
+        if planned.shape != (grid_map.height, grid_map.width):
+            raise InputError(
+                f"the weights are {planned.shape[1]} x {planned.shape[0]}, the map is {grid_map.width} x "
+                f"{grid_map.height}"
+            )
+        steerer = WeightedController(grid_map, planned, moves)
+    if not scenario_set.budget_given:
+        scenario_set = replace(scenario_set, budget_per_subgoal=map_budget(grid_map))
+    report = evaluate(
+        steerer, scenario_set, order=Order(order) if order else None, controller_name=controller, yardstick=False
+    )
+    meta = {"map": terrain.describe(), "moves": steerer.num_moves, "world": world.name if world else None}
+    report = replace(report, meta={**report.meta, **meta})
+    return with_costs(report, true_costs, steerer.num_moves) if true_costs is not None else report
 
 
 def _steer_keydoor(

@@ -26,6 +26,7 @@ from steerable.evaluation.scenarios import map_budget
 from steerable.files import write_json_atomic, write_text_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage
+from steerable.maps.terrain import TerrainMap
 from steerable.subgoals.move_table import MoveTable, expected_shapes
 from steerable.training.run_files import (
     CONFIG_FILE,
@@ -68,6 +69,11 @@ class MapsRun:
     """No map of its own: it steers on the scenarios' map, whichever it is."""
     steers_any_map = True
     steers_stages = False
+    plans_costs = False
+    """It learned which moves are open, not what they cost."""
+
+    def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
+        raise InputError("a train-maps run learned no costs of a terrain map; train terrain learns them")
 
     @classmethod
     def of_net(cls, path: Path, config: MapsConfig, net: MapsSubgoalNet | PatchNet, summary: dict[str, Any]) -> MapsRun:

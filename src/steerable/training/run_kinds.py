@@ -17,8 +17,13 @@ def open_run(path: str | Path) -> SteerableRun:
     """Read any run directory: the paper's method's (`load_run`) or the map-conditioned method's
     (`steerable.training.maps_run.load_maps_run`)."""
     path = Path(path)
-    if read_header(path).get("task") == MAPS_TASK:
+    task = read_header(path).get("task")
+    if task == MAPS_TASK:
         return load_maps_run(path)
+    if task == "terrain":
+        from steerable.training.terrain import load_terrain_run
+
+        return load_terrain_run(path)
     from steerable.training.runs import load_run  # the paper's networks: torch, imported only for such a run
 
     return load_run(path)

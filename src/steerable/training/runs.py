@@ -41,6 +41,7 @@ from steerable.errors import InputError
 from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage, parse_stages, stage_rows
+from steerable.maps.terrain import TerrainMap
 from steerable.training.loop import TrainResult
 from steerable.training.run_files import (
     CONFIG_FILE,
@@ -102,6 +103,11 @@ class Run:
     """It steers on the map (or stages) it was trained on."""
     move_model = None
     """Its networks act step by step; no planner runs over a learned move model."""
+    plans_costs = False
+    """It learned no costs: every move costs 1."""
+
+    def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
+        raise InputError(f"a {self.kind} run learned no costs of a terrain map; train terrain learns them")
 
     @property
     def steers_stages(self) -> bool:

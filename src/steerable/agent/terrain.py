@@ -1,0 +1,201 @@
+"""The terrain agent (docs/protocol.md, Terrain): it sees the map (which kind lies where, each cell's colour),
+where it stands and the cost each of its steps was observed to take, and learns what each kind of ground costs.
+
+It never reads the world: this module and what it imports know no world (`tests/test_terrain.py` checks the
+imports, and that a world changed after training changes nothing until the observed costs differ).
+
+What is learned is a cost model, estimated from the steps' observed costs (each divided by the move's length:
+one observation of the cost of the cell entered):
+
+- `KindCosts`: a table, each kind's mean observed cost, with its spread;
+- `ShadeCosts` (`steerable.agent.shade_costs`): a small network from a cell's colour to its cost, for maps
+  whose kinds vary in shade cell by cell, where a table of colours cannot say what a shade it never stepped
+  on costs.
+
+`TerrainExplorer` chooses where to walk so as to learn what matters: the nearest cell of a kind whose
+estimate is not yet precise enough (a kind it has not tried may be cheap; one it knows well needs no more
+steps). It stops when every kind it can reach is known to ``precision`` (the standard error of the mean over
+the mean), or at its step budget.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from steerable.errors import InputError
+from steerable.maps.grid_map import Pos, move_cost, moves_of
+from steerable.maps.terrain import TerrainMap
+from steerable.planning.reach import path_to_nearest
+
+
+class CostModel(Protocol):
+    """A learned cost model: what a terrain run plans with."""
+
+    def observe(self, terrain: TerrainMap, cell: Pos, unit_cost: float) -> None:
+        """One step into ``cell`` was observed to cost ``unit_cost`` per unit of move length."""
+        ...
+
+    def wanted(self, terrain: TerrainMap) -> list[np.ndarray]:
+        """The cells worth stepping on to learn more, most wanted first: (height, width) bool masks, the
+        explorer going for the first it can reach (none: nothing left to learn)."""
+        ...
+
+    def finish(self, terrain: TerrainMap) -> None:
+        """The walk is over: fit what is fitted from all the observations at once."""
+        ...
+
+    def cost_grid(self, terrain: TerrainMap) -> np.ndarray:
+        """(height, width) float64: the learned cost of entering each cell, inf on walls."""
+        ...
+
+    def unknown(self, terrain: TerrainMap) -> list[str]:
+        """The kinds of ``terrain`` it can say nothing of (a table: those it never stepped on)."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """What a run's ``costs.json`` keeps of it."""
+        ...
+
+
+@dataclass
+class KindStats:
+    """Running mean and spread of one kind's observed costs (Welford's)."""
+
+    n: int = 0
+    mean: float = 0.0
+    m2: float = 0.0
+
+    def add(self, value: float) -> None:
+        self.n += 1
+        delta = value - self.mean
+        self.mean += delta / self.n
+        self.m2 += delta * (value - self.mean)
+
+    @property
+    def std(self) -> float:
+        return math.sqrt(self.m2 / (self.n - 1)) if self.n > 1 else math.inf
+
+    def needs(self, precision: float, least: int) -> int:
+        """How many observations this kind needs for its mean's standard error to be ``precision`` of the mean
+        (at least ``least``)."""
+        if self.n < max(least, 2):
+            return max(least, 2)
+        spread = self.std / self.mean if self.mean > 0 else math.inf
+        return max(least, math.ceil((spread / precision) ** 2)) if math.isfinite(spread) else self.n + 1
+
+
+@dataclass
+class KindCosts:
+    """Each kind's cost, learned as the mean of its observed costs."""
+
+    precision: float = 0.005
+    """The standard error of a kind's mean over its mean at which exploring it stops."""
+    least: int = 8
+    """The fewest observations of a kind before its spread is trusted."""
+    stats: dict[str, KindStats] = field(default_factory=dict)
+
+    def observe(self, terrain: TerrainMap, cell: Pos, unit_cost: float) -> None:
+        self.stats.setdefault(terrain.label_at(cell), KindStats()).add(unit_cost)
+
+    def wanted(self, terrain: TerrainMap) -> list[np.ndarray]:
+        """First the kinds stepped on fewer than ``least`` times (every kind gets a first estimate before any
+        is refined, so a short budget still learns them all), then those short of ``precision``."""
+        counts = [self.stats[label].n if label in self.stats else 0 for label in terrain.labels]
+        needed = [
+            self.stats[label].needs(self.precision, self.least) if n else self.least
+            for label, n in zip(terrain.labels, counts, strict=True)
+        ]
+        few = np.array([n < self.least for n in counts] + [False])
+        short = np.array([n < need for n, need in zip(counts, needed, strict=True)] + [False])
+        kinds = np.where(terrain.kinds >= 0, terrain.kinds, len(terrain.labels))
+        return [mask[kinds] for mask in (few, short) if mask.any()]
+
+    def finish(self, terrain: TerrainMap) -> None:
+        return None  # each mean is kept up to date as it goes
+
+    def learned(self, label: str) -> float | None:
+        """The learned cost of kind ``label`` (None: never stepped on)."""
+        found = self.stats.get(label)
+        return found.mean if found is not None and found.n > 0 else None
+
+    def cost_grid(self, terrain: TerrainMap) -> np.ndarray:
+        """Each kind's learned cost; a kind never stepped on (its walk's budget ran out first) the dearest
+        learned: planned round where it can be, entered where it must."""
+        known = [c for label in terrain.labels if (c := self.learned(label)) is not None]
+        guess = max(known, default=1.0)
+        per_kind = np.array([self.learned(label) or guess for label in terrain.labels] + [math.inf])
+        return per_kind[np.where(terrain.kinds >= 0, terrain.kinds, len(terrain.labels))]
+
+    def unknown(self, terrain: TerrainMap) -> list[str]:
+        """The kinds of ``terrain`` it never stepped on."""
+        return [label for label in terrain.labels if self.learned(label) is None]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "model": "table",
+            "precision": self.precision,
+            "least": self.least,
+            "kinds": {
+                label: {"cost": s.mean, "n": s.n, "std": s.std if s.n > 1 else None}
+                for label, s in sorted(self.stats.items())
+            },
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, source: str) -> KindCosts:
+        try:
+            stats = {}
+            for label, kind in data["kinds"].items():
+                n, mean, std = int(kind["n"]), float(kind["cost"]), kind.get("std")
+                m2 = (float(std) ** 2) * (n - 1) if std is not None else 0.0
+                if n < 1 or not mean > 0:
+                    raise ValueError(label)
+                stats[str(label)] = KindStats(n, mean, m2)
+            return cls(float(data["precision"]), int(data["least"]), stats)
+        except (KeyError, TypeError, ValueError, AttributeError):
+            raise InputError(f"{source}: corrupt cost table") from None
+
+
+@dataclass
+class TerrainExplorer:
+    """Walks where its cost model wants to learn: the nearest wanted cell (fewest moves), a wanted neighbour
+    first. `act` returns None when nothing reachable is left to learn."""
+
+    terrain: TerrainMap
+    model: CostModel
+    num_moves: int = 4
+    _plan: list[int] = field(default_factory=list, repr=False)
+    _wanted: list[np.ndarray] | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        self._moves = moves_of(self.num_moves)
+        self._passable = np.ascontiguousarray(self.terrain.passable)
+
+    def observe(self, position: Pos, action: int, landed: Pos, cost: float) -> None:
+        """A step from ``position`` by ``action`` landed on ``landed`` at the observed ``cost``."""
+        if landed != position:
+            self.model.observe(self.terrain, landed, cost / move_cost(action))
+            self._wanted = None
+        elif self._plan:
+            self._plan.clear()  # a bump: the map said the move was open; plan again
+
+    def act(self, position: Pos) -> int | None:
+        if self._plan:
+            return self._plan.pop(0)
+        if self._wanted is None:
+            self._wanted = self.model.wanted(self.terrain)
+        x, y = position
+        for wanted in self._wanted:
+            for action, (dx, dy) in enumerate(self._moves):
+                if self.terrain.grid_map.step(position, action)[0] != position and wanted[y + dy, x + dx]:
+                    return action
+            path = path_to_nearest(self._passable, position, wanted, moves=self.num_moves)
+            if len(path) >= 2:
+                steps = np.diff(path, axis=0).tolist()
+                self._plan = [self._moves.index((dx, dy)) for dx, dy in steps]
+                return self._plan.pop(0)
+        return None

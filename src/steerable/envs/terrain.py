@@ -1,0 +1,129 @@
+"""``steerable/Terrain-v0``: walk a map whose kinds of ground cost what a world says (docs/protocol.md, Terrain).
+
+The env holds the world (`steerable.envs.world`), the truth: each step reports the cost it was observed to
+take. What an agent sees of the map is its `TerrainMap` (which kind lies where, and each cell's colour), never
+the world.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from steerable.envs.registry import check_env_args
+from steerable.envs.render import render_ansi
+from steerable.envs.world import World, read_world
+from steerable.errors import InputError
+from steerable.maps.grid_map import Pos, as_pos, move_cost, moves_of
+from steerable.maps.terrain import TerrainMap, read_terrain
+
+
+class TerrainEnv(gym.Env[np.ndarray, np.int64]):
+    """Walk a terrain map; every step costs what the world says of the cell it enters, seen through noise.
+
+    ## Description
+    Any map with kinds of ground (a Moving AI ``.map``, ASCII rows or a PNG; `steerable.maps.terrain`) and any
+    world (`steerable.envs.world`). With a target, an episode ends on reaching it; without, it runs until
+    truncation.
+
+    ## Action Space
+    ``Discrete(4)`` (up, down, left, right) or ``Discrete(8)`` (and the diagonals, `MOVES_8`).
+
+    ## Observation
+    float32 ``[x / (W - 1), y / (H - 1)]`` in [0, 1]; the map itself is ``env.terrain`` (what lies where, not
+    what it costs).
+
+    ## Rewards
+    Minus the observed cost of the step: its length (1, or sqrt 2 for a diagonal) times the cost of the cell
+    entered, times a factor uniform in [1 - noise, 1 + noise]. A move into a wall, across a corner or off the
+    map stays put and costs 0 (``info["bumped"]``).
+
+    ## Termination
+    Reaching the target, if there is one. Truncation after ``max_steps`` steps.
+
+    ## Info
+    ``cost`` (the observed cost), ``position``, ``kind`` (the label of the cell stood on), ``bumped``.
+    """
+
+    metadata = {"render_modes": ["ansi"], "render_fps": 8}  # noqa: RUF012  (Gymnasium's API)
+
+    def __init__(
+        self,
+        *,
+        terrain_map: TerrainMap | str | Path,
+        world: World | str | Path,
+        moves: int = 4,
+        start: Pos | None = None,
+        target: Pos | None = None,
+        max_steps: int = 10_000,
+        render_mode: str | None = None,
+    ) -> None:
+        check_env_args(render_mode, max_steps, self.metadata["render_modes"])
+        self.terrain = read_terrain(terrain_map)
+        self._world = world if isinstance(world, World) else read_world(world)
+        self._costs = self._world.cell_costs(self.terrain)  # refuses a kind the world does not name
+        self._moves = moves_of(moves)
+        self.num_moves = moves
+        start = as_pos(start) if start is not None else self.terrain.grid_map.start
+        if start is None:
+            raise InputError("the terrain map needs a start (S), or pass start=")
+        if target is not None:
+            target = as_pos(target)
+        for label, pos in (("start", start), ("target", target)):
+            if pos is not None and not self.terrain.grid_map.is_free(pos):
+                raise InputError(f"the {label} {list(pos)} is off the map or on a wall")
+        self.start: Pos = start
+        self.target: Pos | None = target
+        self.max_steps = max_steps
+        self.render_mode = render_mode
+        self.action_space = spaces.Discrete(moves)
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
+        self.position: Pos = start
+        self.num_steps = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.position = self.start
+        if options and options.get("start") is not None:
+            pos = as_pos(options["start"])
+            if not self.terrain.grid_map.is_free(pos):
+                raise InputError(f"the start {list(pos)} is off the map or on a wall")
+            self.position = pos
+        self.num_steps = 0
+        return self.terrain.grid_map.normalise(self.position), self._info(0.0, bumped=False)
+
+    def step(self, action: np.int64 | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        action = int(action)
+        if not 0 <= action < self.num_moves:
+            raise InputError(f"actions are 0 to {self.num_moves - 1}, got {action}")
+        nxt, _ = self.terrain.grid_map.step(self.position, action)
+        bumped = nxt == self.position
+        cost = 0.0
+        if not bumped:
+            factor = 1.0 + self._world.noise * (2.0 * self.np_random.random() - 1.0)
+            cost = move_cost(action) * float(self._costs[nxt[1], nxt[0]]) * factor
+            self.position = nxt
+        self.num_steps += 1
+        reached = self.target is not None and self.position == self.target
+        truncated = not reached and self.num_steps >= self.max_steps
+        obs = self.terrain.grid_map.normalise(self.position)
+        return obs, -cost, reached, truncated, self._info(cost, bumped=bumped)
+
+    def _info(self, cost: float, *, bumped: bool) -> dict[str, Any]:
+        return {
+            "cost": cost,
+            "position": self.position,
+            "kind": self.terrain.label_at(self.position),
+            "bumped": bumped,
+        }
+
+    def render(self) -> str | None:
+        if self.render_mode == "ansi":
+            return render_ansi(self.terrain.grid_map, self.position, goal=self.target)
+        return None

@@ -1,0 +1,139 @@
+"""Worlds: what each kind of ground does (docs/protocol.md, Worlds). A world is the environment's truth: the
+terrain env (`steerable.envs.terrain`) and the measurements of a run read it; nothing an agent decides with
+does (`tests/test_terrain.py` proves it of the terrain agent).
+
+A world file is JSON::
+
+    {"terrain": {".": {"cost": 1.0}, "S": {"cost": 3.2}, "W": {"cost": 6.0}},
+     "noise": 0.15,
+     "colours": {"#3a7d2c": "F"},
+     "costs": "costs.npy"}
+
+- ``terrain``: each kind's ``cost``, a positive number (below 1 allowed): a move costs its length (1, or sqrt 2
+  for a diagonal) times the cost of the cell it enters;
+- ``noise`` (default 0): the cost a step is observed to take is its cost times a factor uniform in
+  [1 - noise, 1 + noise], 0 <= noise < 1;
+- ``colours`` (PNG maps): each colour's kind, a letter ``terrain`` names;
+- ``costs``: a per-cell cost grid (``.npy``, (height, width), beside the world file or a path from it), for a
+  world whose costs vary cell by cell; it replaces ``terrain`` and ``colours``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.errors import InputError
+from steerable.files import read_text_file
+from steerable.maps.terrain import TerrainMap, is_colour_label, read_cost_array
+
+WORLD_KEYS = ("terrain", "noise", "colours", "costs")
+
+
+@dataclass(frozen=True)
+class World:
+    """A world read from its file: each kind's cost, the observation noise, and for PNG maps the colours' kinds
+    or a per-cell cost grid."""
+
+    costs: dict[str, float]
+    """Each kind letter's cost."""
+    noise: float = 0.0
+    colours: dict[str, str] = field(default_factory=dict)
+    """``#rrggbb`` -> a letter of `costs`."""
+    cost_grid: np.ndarray | None = None
+    """(height, width) float64 per-cell costs, where the world gives them cell by cell."""
+    source: str = "<world>"
+    name: str = "world"
+    """The file's stem: what tables and the web page call it."""
+
+    def cell_costs(self, terrain: TerrainMap) -> np.ndarray:
+        """The true cost of entering each cell of ``terrain`` (height, width) float64, inf on walls. A kind the
+        world does not name is one `InputError` line naming it and its first cell."""
+        passable = terrain.passable
+        if self.cost_grid is not None:
+            if self.cost_grid.shape != passable.shape:
+                raise InputError(
+                    f"{self.source}: its cost grid is {self.cost_grid.shape[1]} x {self.cost_grid.shape[0]}, "
+                    f"the map {terrain.source} is {terrain.width} x {terrain.height}"
+                )
+            bad = np.argwhere(passable & ~(np.isfinite(self.cost_grid) & (self.cost_grid > 0)))
+            if len(bad):
+                y, x = bad[0]
+                raise InputError(f"{self.source}: the cost at [{x}, {y}] is {self.cost_grid[y, x]}, not positive")
+            return np.where(passable, self.cost_grid, np.inf)
+        per_kind = np.empty(len(terrain.labels))
+        for index, label in enumerate(terrain.labels):
+            letter = self.colours.get(label) if is_colour_label(label) else label
+            if letter is None or letter not in self.costs:
+                x, y = terrain.first_cell(index)
+                what = "colour" if is_colour_label(label) else "letter"
+                raise InputError(
+                    f"{terrain.source}: the {what} {label!r} (first at [{x}, {y}]) is not a kind the world "
+                    f"{self.source} names"
+                )
+            per_kind[index] = self.costs[letter]
+        return np.where(terrain.kinds >= 0, per_kind[np.maximum(terrain.kinds, 0)], np.inf)
+
+
+def read_world(path: str | Path) -> World:
+    """Read and check a world file; every error is one `InputError` line naming the file."""
+    path = Path(path)
+    try:
+        data = json.loads(read_text_file(path, "world file"))
+    except json.JSONDecodeError as err:
+        raise InputError(f"{path}: not JSON ({err.msg}, line {err.lineno})") from None
+    return world_of(data, source=path)
+
+
+def world_of(data: Any, *, source: str | Path) -> World:
+    """A world from its parsed JSON; ``source`` (its file) names it in errors and finds a ``costs`` grid."""
+    source = Path(source)
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: a world is a JSON object")
+    unknown = sorted(set(data) - set(WORLD_KEYS))
+    if unknown:
+        raise InputError(f"{source}: unknown key {unknown[0]!r}; a world has {', '.join(WORLD_KEYS)}")
+    if "terrain" not in data and "costs" not in data:
+        raise InputError(f"{source}: a world names its kinds' costs (terrain) or a cost grid (costs)")
+    costs: dict[str, float] = {}
+    terrain = data.get("terrain", {})
+    if not isinstance(terrain, dict):
+        raise InputError(f'{source}: terrain maps each kind\'s letter to {{"cost": C}}')
+    for letter, kind in terrain.items():
+        if len(letter) != 1 or not (33 <= ord(letter) < 127) or letter in "@OT#":
+            raise InputError(f"{source}: terrain key {letter!r} is not one letter of ground (walls are @ O T #)")
+        cost = kind.get("cost") if isinstance(kind, dict) else None
+        if isinstance(kind, dict) and set(kind) - {"cost"}:
+            raise InputError(f"{source}: terrain {letter!r} has {sorted(set(kind) - {'cost'})[0]!r}; a kind has cost")
+        if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not (0 < cost < float("inf")):
+            raise InputError(f"{source}: terrain {letter!r} needs a cost above 0, got {cost!r}")
+        costs[letter] = float(cost)
+    noise = data.get("noise", 0.0)
+    if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not 0 <= noise < 1:
+        raise InputError(f"{source}: noise is a number from 0 up to (not including) 1, got {noise!r}")
+    colours = data.get("colours", {})
+    if not isinstance(colours, dict):
+        raise InputError(f'{source}: colours maps "#rrggbb" to a kind\'s letter')
+    checked: dict[str, str] = {}
+    for colour, letter in colours.items():
+        label = str(colour).lower()
+        if not is_colour_label(label) or any(c not in "0123456789abcdef" for c in label[1:]):
+            raise InputError(f"{source}: colour {colour!r} is not #rrggbb")
+        if letter not in costs:
+            raise InputError(f"{source}: colour {colour} is kind {letter!r}, which terrain does not name")
+        checked[label] = letter
+    grid = _read_cost_grid(data["costs"], source) if "costs" in data else None
+    return World(costs, float(noise), checked, grid, str(source), source.stem)
+
+
+def _read_cost_grid(name: Any, source: Path) -> np.ndarray:
+    if not isinstance(name, str) or not name.endswith(".npy"):
+        raise InputError(f"{source}: costs names a .npy file of per-cell costs, got {name!r}")
+    path = source.parent / name
+    if not path.is_file():
+        raise InputError(f"{path}: no such cost grid (named by {source})")
+    return read_cost_array(path)

@@ -1,0 +1,265 @@
+"""`steerable reproduce terrain`: costs learned from the agent's own steps, on real maps with kinds of ground.
+
+Per map of the Moving AI benchmark (``--maps``), kinds of ground painted by `paint_terrain` (seed 1; the
+transfer maps seed 2), two worlds (`WORLDS`: ``lakes``, and ``roads`` with forest cheaper than ground), 4 and 8
+moves:
+
+1. **Learning**: `train_terrain` (ours: each kind's mean observed cost, exploring the nearest kind not yet known
+   to 0.5%) walks from the map's first free cell of its largest region; ``env_steps`` against the region's cells.
+2. **Steering**: held-out scenarios (0-2 sub-goals, a fifth round trips; seed 3000) steered by A* over the
+   learned costs, beside the terrain-blind planner (every move 1 or sqrt 2: what a planner without costs
+   does) and the oracle (A* over the world's true costs); each path's true cost over the optimum through the
+   same goals.
+3. **Transfer**: the run learned on a map steers maps it never stepped on, painted with the same kinds, with
+   no new steps.
+4. **Appearance**: a PNG of the first map whose kinds vary in shade cell by cell, and a world whose costs vary
+   with the shade (a ``costs`` grid): the shade network (`steerable.agent.shade_costs`) against a table of
+   colours fitted to the same walk (a colour it never stepped on: the mean of all it saw).
+
+What is learned, plainly: a cost per kind (or a colour-to-cost network); the planner (A*) adds the paths.
+The oracle is what a user with the true weights gets from A*; the learned part's job is to reach it
+without the weights.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.agent.shade_costs import ShadeCosts
+from steerable.config import TerrainConfig
+from steerable.envs.world import World, world_of
+from steerable.evaluation.controllers import Controller, WeightedController
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.evaluation.scenarios import ScenarioSet, map_budget
+from steerable.evaluation.terrain_costs import with_costs
+from steerable.experiments.machine import machine
+from steerable.files import write_json_atomic
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
+from steerable.planning.bfs import regions
+from steerable.training.terrain import train_terrain
+
+WORLDS: dict[str, dict[str, Any]] = {
+    "lakes": {
+        "terrain": {".": {"cost": 1.0}, "F": {"cost": 2.0}, "R": {"cost": 4.5}, "S": {"cost": 3.2}, "W": {"cost": 6.0}},
+        "noise": 0.15,
+    },
+    "roads": {
+        "terrain": {".": {"cost": 1.0}, "F": {"cost": 0.5}, "R": {"cost": 3.0}, "S": {"cost": 2.0}, "W": {"cost": 8.0}},
+        "noise": 0.1,
+    },
+}
+"""The two worlds: what each painted kind costs, and the observation noise. ``roads`` has a kind cheaper than
+ground, where a heuristic not scaled by the least cost would lose optimality."""
+
+PAINT_SEED, TRANSFER_SEED, SCENARIO_SEED = 1, 2, 3000
+
+Log = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class TerrainBudget:
+    learn_maps: tuple[str, ...]
+    transfer_maps: tuple[str, ...]
+    scenarios: int
+    moves: tuple[int, ...] = (4, 8)
+
+    @classmethod
+    def of(cls, *, quick: bool) -> TerrainBudget:
+        if quick:
+            return cls(("32room_000",), ("empty-32-32",), 40)
+        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 200)
+
+
+def check_terrain_maps(maps_dir: Path, budget: TerrainBudget) -> None:
+    from steerable.errors import InputError
+
+    for name in (*budget.learn_maps, *budget.transfer_maps):
+        if not (maps_dir / f"{name}.map").is_file():
+            raise InputError(f"{maps_dir}: no {name}.map (reproduce terrain paints these benchmark maps)")
+
+
+def painted(maps_dir: Path, name: str, seed: int, out: Path) -> TerrainMap:
+    """The benchmark map ``name`` with kinds painted (seed ``seed``), written to ``out/maps`` and read back."""
+    grid_map = GridMap.from_file(maps_dir / f"{name}.map")
+    path = write_terrain(out / "maps" / f"{name}-terrain-{seed}.map", paint_terrain(grid_map, seed))
+    return read_terrain(path)
+
+
+def first_cell_of_largest(grid_map: GridMap) -> Pos:
+    """The first cell, row by row, of the map's largest region: where a walk starts."""
+    labels, sizes = regions(grid_map)
+    y, x = np.argwhere(labels == int(np.argmax(sizes)))[0]
+    return int(x), int(y)
+
+
+def scenarios_on(grid_map: GridMap, count: int) -> ScenarioSet:
+    """The held-out scenarios of a map: 0-2 sub-goals, a fifth round trips, seed `SCENARIO_SEED`."""
+    drawn = random_scenarios(grid_map, count=count, seed=SCENARIO_SEED, subgoals=(0, 2), round_trips=0.2)
+    return ScenarioSet(drawn.scenarios, grid_map, drawn.order, map_budget(grid_map), source=drawn.source)
+
+
+def measured(controller: Controller, scenario_set: ScenarioSet, costs: np.ndarray) -> dict[str, Any]:
+    """Steer ``scenario_set`` and measure every path's true cost over the optimum (through the same goals)."""
+    began = time.perf_counter()
+    report = evaluate(controller, scenario_set, yardstick=False)
+    seconds = time.perf_counter() - began
+    report = with_costs(report, costs, controller.num_moves)
+    ratios = [r.optimal_ratio for r in report.scenarios if r.success and r.optimal_ratio is not None]
+    return {
+        "scenarios": len(report.scenarios),
+        "success": report.summary.success_rate,
+        "mean_cost_ratio": float(np.mean(ratios)) if ratios else None,
+        "within_1_02": float(np.mean([r <= 1.02 for r in ratios])) if ratios else None,
+        "max_cost_ratio": float(np.max(ratios)) if ratios else None,
+        "steer_ms_per_scenario": 1000 * seconds / max(len(report.scenarios), 1),
+    }
+
+
+def steered_three(
+    terrain: TerrainMap, world: World, learned: np.ndarray, moves: int, count: int
+) -> dict[str, dict[str, Any]]:
+    """Ours (over ``learned``), the terrain-blind planner and the oracle on the map's held-out scenarios."""
+    true_costs = world.cell_costs(terrain)
+    scenario_set = scenarios_on(terrain.grid_map, count)
+    blind = np.where(terrain.passable, 1.0, np.inf)
+    return {
+        name: measured(WeightedController(terrain.grid_map, costs, moves), scenario_set, true_costs)
+        for name, costs in (("ours", learned), ("blind", blind), ("oracle", true_costs))
+    }
+
+
+def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: Log) -> dict[str, Any]:
+    """Run the experiment (see the module's docstring); the painted maps and the worlds are written under
+    ``out`` so that every number can be checked against them."""
+    began = time.perf_counter()
+    worlds = {}
+    for name, data in WORLDS.items():
+        path = write_json_atomic(out / "worlds" / f"{name}.json", data)
+        worlds[name] = world_of(data, source=path)
+    transfer = [painted(maps_dir, name, TRANSFER_SEED, out) for name in budget.transfer_maps]
+    rows, transfers = [], []
+    for map_name in budget.learn_maps:
+        terrain = painted(maps_dir, map_name, PAINT_SEED, out)
+        start = first_cell_of_largest(terrain.grid_map)
+        for world_name, world in worlds.items():
+            for moves in budget.moves:
+                result = train_terrain(terrain, world, TerrainConfig(moves=moves), start=start)
+                learned = result.model.cost_grid(terrain)
+                steered = steered_three(terrain, world, learned, moves, budget.scenarios)
+                row = {"map": map_name, "world": world_name, "moves": moves, **_walk(result.summary), **steered}
+                rows.append(row)
+                log(_line(row))
+                for other in transfer:
+                    moved = steered_three(other, world, result.model.cost_grid(other), moves, budget.scenarios)
+                    transfers.append(
+                        {"learned_on": map_name, "map": other.source, "world": world_name, "moves": moves, **moved}
+                    )
+                    log(_line({**transfers[-1], "map": f"{map_name} -> {Path(other.source).stem}"}))
+    appearance = shaded_case(maps_dir, budget.learn_maps[0], out, budget.scenarios, log)
+    return {
+        "experiment": "terrain",
+        "budget": asdict(budget),
+        "worlds": WORLDS,
+        "rows": rows,
+        "transfer": transfers,
+        "appearance": appearance,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "wall_seconds": time.perf_counter() - began,
+        "machine": machine(),
+    }
+
+
+def _walk(summary: dict[str, Any]) -> dict[str, Any]:
+    keep = ("env_steps", "region_cells", "steps_per_free_cell", "train_seconds", "stopped", "kinds_stepped_on")
+    return {key: summary[key] for key in keep}
+
+
+def _line(row: dict[str, Any]) -> str:
+    parts = [f"{row['map']} {row['world']} {row['moves']} moves:"]
+    if "env_steps" in row:
+        parts.append(f"{row['env_steps']} steps ({row['steps_per_free_cell']:.3f} a cell),")
+    for name in ("ours", "blind", "oracle"):
+        ratio = row[name]["mean_cost_ratio"]
+        parts.append(f"{name} {ratio:.4f}" if ratio is not None else f"{name} -")
+    return " ".join(parts)
+
+
+def shaded_terrain(terrain: TerrainMap, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A shaded image of ``terrain`` and its cost grid: each cell its kind's colour times a shade in
+    [0.85, 1.15], and its cost the `WORLDS` ``lakes`` cost of its kind times ``1 + 0.5 * s`` for the same shade
+    ``s`` in [-1, 1]: what a cell costs shows in how light it is, and no two cells need look alike."""
+    rng = np.random.default_rng(seed)
+    shade = rng.uniform(-1.0, 1.0, (terrain.height, terrain.width))
+    pixels = np.zeros((terrain.height, terrain.width, 3), dtype=np.uint8)
+    costs = np.ones((terrain.height, terrain.width))
+    base = {k: v["cost"] for k, v in WORLDS["lakes"]["terrain"].items()}
+    for index, label in enumerate(terrain.labels):
+        cells = terrain.kinds == index
+        colour = np.array(LETTER_COLOURS[label], dtype=np.float64)
+        pixels[cells] = np.clip(colour[None] * (1 + 0.15 * shade[cells][:, None]), 1, 255).astype(np.uint8)
+        costs[cells] = base[label] * (1 + 0.5 * shade[cells])
+    return pixels, costs
+
+
+def colour_table(model: ShadeCosts, terrain: TerrainMap) -> np.ndarray:
+    """A lookup table of colours from the same walk's observations: each colour's mean observed cost, and a
+    colour never stepped on the mean of all (what a table can say of it)."""
+    seen: dict[tuple[int, int, int], list[float]] = {}
+    for colour, cost in zip(model.colours, model.costs, strict=True):
+        seen.setdefault(colour, []).append(cost)
+    fallback = float(np.mean(model.costs))
+    flat = terrain.colours.reshape(-1, 3)
+    unique, inverse = np.unique(flat, axis=0, return_inverse=True)
+    per_colour = np.array([np.mean(seen.get((int(r), int(g), int(b)), [fallback])) for r, g, b in unique])
+    grid = per_colour[inverse.reshape(-1)].reshape(terrain.height, terrain.width)
+    return np.where(terrain.passable, grid, np.inf)
+
+
+def shaded_case(maps_dir: Path, name: str, out: Path, count: int, log: Log) -> dict[str, Any]:
+    """The appearance case on map ``name`` (see the module's docstring), 4 moves."""
+    from PIL import Image
+
+    letters = painted(maps_dir, name, PAINT_SEED, out)
+    pixels, costs = shaded_terrain(letters, PAINT_SEED)
+    image = out / "maps" / f"{name}-shaded.png"
+    image.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(pixels).save(image)
+    np.save(out / "worlds" / "shaded-costs.npy", costs)
+    world_path = write_json_atomic(out / "worlds" / "shaded.json", {"costs": "shaded-costs.npy", "noise": 0.1})
+    world = world_of(json.loads(world_path.read_text("utf-8")), source=world_path)
+    terrain = read_terrain(image)
+    start = first_cell_of_largest(terrain.grid_map)
+    result = train_terrain(terrain, world, TerrainConfig(model="shade"), start=start)
+    model = result.model
+    assert isinstance(model, ShadeCosts)
+    true_costs = world.cell_costs(terrain)
+    scenario_set = scenarios_on(terrain.grid_map, count)
+    learned = {"network": model.cost_grid(terrain), "table": colour_table(model, terrain)}
+    learned["blind"] = np.where(terrain.passable, 1.0, np.inf)
+    learned["oracle"] = true_costs
+    passable = terrain.passable
+    stepped = np.zeros_like(passable)
+    for x, y in result.path:
+        stepped[y, x] = True
+    unseen = passable & ~stepped
+    row: dict[str, Any] = {"map": name, "colours": len(terrain.labels), **_walk(result.summary)}
+    for label, grid in learned.items():
+        row[label] = measured(WeightedController(terrain.grid_map, grid, 4), scenario_set, true_costs)
+        if label in ("network", "table"):
+            error = np.abs(grid[unseen] - true_costs[unseen]) / true_costs[unseen]
+            row[label]["mean_cost_error_unstepped"] = float(error.mean())
+    log(
+        f"{name} shaded: {row['env_steps']} steps; network {row['network']['mean_cost_ratio']:.4f}, table "
+        f"{row['table']['mean_cost_ratio']:.4f}, blind {row['blind']['mean_cost_ratio']:.4f}"
+    )
+    return row

@@ -1,0 +1,198 @@
+"""The terrain reproduction's report: tables of ours, the terrain-blind planner and the oracle (cost over the
+optimum, steps used, time), transfer, the appearance case, and a figure of paths over coloured terrain."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.evaluation.drawing import format_value
+from steerable.files import write_json_atomic, write_text_atomic
+
+RATIO_BAR, WITHIN_BAR = 1.01, 0.99
+"""The bars: mean cost over optimal at most 1.01, and at least 99% of scenarios within 1.02."""
+
+
+def _ratios(cell: dict[str, Any]) -> str:
+    return (
+        f"{format_value(cell['mean_cost_ratio'], '.4f')} ({format_value(cell['within_1_02'], '.1%')} within 1.02, "
+        f"max {format_value(cell['max_cost_ratio'], '.3f')})"
+    )
+
+
+def terrain_markdown(results: dict[str, Any]) -> str:
+    """Per map, world and moves: the walk, then ours, the terrain-blind planner and the oracle."""
+    lines = [
+        "| map | world | moves | env steps (per free cell) | ours: cost / optimal | terrain-blind | oracle | "
+        "learn s | steer ms a scenario (ours) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in results["rows"]:
+        lines.append(
+            f"| {row['map']} | {row['world']} | {row['moves']} | "
+            f"{row['env_steps']:,} ({row['steps_per_free_cell']:.3f}) | {_ratios(row['ours'])} | "
+            f"{_ratios(row['blind'])} | {_ratios(row['oracle'])} | "
+            f"{row['train_seconds']:.1f} | {row['ours']['steer_ms_per_scenario']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def transfer_markdown(results: dict[str, Any]) -> str:
+    lines = [
+        "| learned on | steered on (never stepped on) | world | moves | ours: cost / optimal | terrain-blind |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in results["transfer"]:
+        lines.append(
+            f"| {row['learned_on']} | {Path(row['map']).stem} | {row['world']} | {row['moves']} | "
+            f"{_ratios(row['ours'])} | {_ratios(row['blind'])} |"
+        )
+    return "\n".join(lines)
+
+
+def appearance_markdown(results: dict[str, Any]) -> str:
+    a = results["appearance"]
+    lines = [
+        "| cost model | cost / optimal | mean cost error on cells never stepped on |",
+        "|---|---|---|",
+    ]
+    for label, name in (
+        ("network", "ours: shade network"),
+        ("table", "table of colours (unseen: mean)"),
+        ("blind", "terrain-blind"),
+        ("oracle", "oracle"),
+    ):
+        error = a[label].get("mean_cost_error_unstepped")
+        lines.append(f"| {name} | {_ratios(a[label])} | {format_value(error, '.1%')} |")
+    return "\n".join(lines)
+
+
+def terrain_bars(results: dict[str, Any]) -> dict[str, bool]:
+    """Whether ours meets the bars on every learned map and on every transfer map."""
+
+    def met(rows: list[dict[str, Any]]) -> bool:
+        return all(
+            r["ours"]["success"] == 1.0
+            and (r["ours"]["mean_cost_ratio"] or np.inf) <= RATIO_BAR
+            and (r["ours"]["within_1_02"] or 0.0) >= WITHIN_BAR
+            for r in rows
+        )
+
+    return {"learned": met(results["rows"]), "transfer": met(results["transfer"])}
+
+
+def terrain_headline(results: dict[str, Any]) -> dict[str, float]:
+    """Ours over every learned map, world and move set: the mean cost ratio, the worst share within 1.02 and
+    the most steps per free cell; and the terrain-blind planner's mean ratio."""
+    rows = results["rows"]
+    return {
+        "ours_ratio": float(np.mean([r["ours"]["mean_cost_ratio"] for r in rows])),
+        "ours_within": float(min(r["ours"]["within_1_02"] for r in rows)),
+        "steps_per_cell": float(max(r["steps_per_free_cell"] for r in rows)),
+        "blind_ratio": float(np.mean([r["blind"]["mean_cost_ratio"] for r in rows])),
+    }
+
+
+def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
+    """One panel per world: the first learned map in colour, with ours and the terrain-blind planner's path of
+    the longest scenario (8 moves where measured)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from steerable.envs.world import read_world
+    from steerable.evaluation.controllers import WeightedController
+    from steerable.experiments.terrain import PAINT_SEED
+    from steerable.maps.terrain import read_terrain
+    from steerable.planning.astar import astar_path
+
+    first = results["budget"]["learn_maps"][0]
+    terrain = read_terrain(out_dir / "maps" / f"{first}-terrain-{PAINT_SEED}.map")
+    worlds = list(results["worlds"])
+    moves = max(results["budget"]["moves"])
+    fig, axes = plt.subplots(1, len(worlds), figsize=(6 * len(worlds), 6))
+    labels_free = np.argwhere(terrain.passable)
+    a, b = labels_free[0], labels_free[-1]
+    start, goal = (int(a[1]), int(a[0])), (int(b[1]), int(b[0]))
+    for ax, name in zip(np.atleast_1d(axes), worlds, strict=True):
+        costs = read_world(out_dir / "worlds" / f"{name}.json").cell_costs(terrain)
+        passable = np.isfinite(costs)
+        ours = astar_path(passable, start, goal, moves=moves, costs=np.where(passable, costs, 1.0))
+        blind = WeightedController(terrain.grid_map, np.where(passable, 1.0, np.inf), moves).planned_path(start, goal)
+        ax.imshow(terrain.colours, interpolation="nearest")
+        if len(ours.path):
+            ax.plot(ours.path[:, 0], ours.path[:, 1], color="crimson", lw=1.5, label="least cost (ours = oracle here)")
+        ax.plot(blind[:, 0], blind[:, 1], color="black", lw=1.0, ls="--", label="terrain-blind")
+        ax.set_title(f"{first}, world {name}, {moves} moves")
+        ax.legend(loc="lower left", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def write_terrain_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
+    """Write results.json, the figure and report.md into ``out_dir``; returns the report's path."""
+    out_dir = Path(out_dir)
+    write_json_atomic(out_dir / "results.json", results, indent=None)
+    figure = draw_terrain_paths(results, out_dir, out_dir / "figures" / "terrain_paths.png")
+    met = terrain_bars(results)
+    budget = results["budget"]
+    worlds = "; ".join(
+        f"`{name}`: " + ", ".join(f"{k} {v['cost']:g}" for k, v in w["terrain"].items()) + f", noise {w['noise']:g}"
+        for name, w in results["worlds"].items()
+    )
+    lines = [
+        "# Reproduction: terrain whose costs are learned from the agent's own steps",
+        "",
+        f"Command: `{command}`. Maps: {', '.join(budget['learn_maps'])} (learned), "
+        f"{', '.join(budget['transfer_maps'])} (never stepped on), from the Moving AI benchmark with kinds of "
+        f"ground painted (`steerable maps terrain`, seed 1; transfer maps seed 2). Worlds: {worlds}. "
+        f"{budget['scenarios']} held-out scenarios a map (0-2 sub-goals, a fifth round trips). Wall time "
+        f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores; peak memory "
+        f"{results['peak_rss_mb']:.0f} MB.",
+        "",
+        "What is learned: each kind's cost, as the mean of the costs its steps were observed to take (the "
+        "world's noise on each). The agent sees the map (which kind lies where), its position and each step's "
+        "observed cost, never the world; it walks to the nearest kind whose mean is not yet known to 0.5% and "
+        "stops when none is left. What the planner adds: A* over the learned costs (a move costs its length "
+        "times the cost of the cell entered). The oracle is A* over the world's true costs, what a user who had "
+        "the weights would run; the terrain-blind planner is A* with every move 1 (or sqrt 2).",
+        "",
+        "## Learned maps",
+        "",
+        "Cost / optimal: the mean of each successful scenario's true cost over the least cost through the same "
+        "goals in the same order (with the share within 1.02 and the worst).",
+        "",
+        terrain_markdown(results),
+        "",
+        f"Ours at mean <= {RATIO_BAR} and >= {WITHIN_BAR:.0%} within 1.02 on every learned map: "
+        f"{'met' if met['learned'] else 'NOT met'}.",
+        "",
+        "## Transfer: maps never stepped on, the same kinds",
+        "",
+        transfer_markdown(results),
+        "",
+        f"Ours at the same bars on every transfer map: {'met' if met['transfer'] else 'NOT met'}.",
+        "",
+        "## Appearance, not labels",
+        "",
+        f"{results['appearance']['map']} as a PNG whose every kind varies in shade cell by cell "
+        f"({results['appearance']['colours']:,} colours), in a world whose costs vary with the shade. The shade "
+        f"network walked {results['appearance']['env_steps']:,} steps (a few in every part of colour space the "
+        "map holds); the table of colours is fitted to the same steps.",
+        "",
+        appearance_markdown(results),
+        "",
+        f"![paths over coloured terrain](figures/{figure.name})",
+        "",
+    ]
+    path = out_dir / "report.md"
+    write_text_atomic(path, "\n".join(lines))
+    return path

@@ -1,0 +1,291 @@
+"""``steerable train terrain``: learn what each kind of ground of a map costs from the agent's own steps, and the
+run it writes, which steers by A* over the learned costs (docs/protocol.md, Terrain).
+
+The environment (`steerable.envs.terrain.TerrainEnv`) holds the world; the agent
+(`steerable.agent.terrain.TerrainExplorer` and its cost model) sees only the map, where it stands and each
+step's observed cost. A terrain run holds::
+
+    config.json     format, version, task "terrain", the TerrainConfig, the start, the map file's name
+    map.map|.png    the map it learned on, as given (the world is not kept: the run never had it)
+    costs.json      the learned cost model (each kind's mean observed cost, its count and spread)
+    shade.json      the shade network's weights (model "shade" only)
+    summary.json    env_steps, wall time, the start's region, steps per free cell, the kinds never stepped on
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from steerable import __version__
+from steerable.agent.terrain import CostModel, KindCosts, TerrainExplorer
+from steerable.config import TerrainConfig, terrain_config_from_dict
+from steerable.errors import InputError
+from steerable.files import write_json_atomic
+from steerable.maps.grid_map import GridMap, Pos
+from steerable.maps.stages import Stage
+from steerable.maps.terrain import TerrainMap, read_terrain
+from steerable.planning.bfs import regions
+from steerable.training.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir, read_header
+
+if TYPE_CHECKING:
+    from steerable.envs.world import World
+    from steerable.evaluation.controllers import Controller, StageControllers
+
+TERRAIN_TASK = "terrain"
+
+
+@dataclass
+class TerrainResult:
+    """What `train_terrain` returns: the learned model and what the walk did."""
+
+    config: TerrainConfig
+    terrain: TerrainMap
+    start: Pos
+    model: CostModel
+    summary: dict[str, Any]
+    path: list[Pos] = field(repr=False)
+    """Every cell the walk stood on, the start first."""
+
+
+def make_model(config: TerrainConfig) -> CostModel:
+    """The cost model ``config`` names, untrained."""
+    if config.model == "shade":
+        from steerable.agent.shade_costs import ShadeCosts
+
+        return ShadeCosts(seed=config.seed)
+    return KindCosts(precision=config.precision, least=config.least)
+
+
+def train_terrain(
+    terrain: TerrainMap | str | Path,
+    world: World | str | Path,
+    config: TerrainConfig,
+    *,
+    start: Pos | None = None,
+    progress: Callable[[dict[str, float]], None] | None = None,
+) -> TerrainResult:
+    """Walk ``terrain`` in ``world`` from ``start`` (else the map's ``S``), learning each kind's cost, until the
+    cost model wants nothing more that it can reach or ``config.steps`` (default: one step per free cell of
+    the start's region) run out. Only the env reads ``world``."""
+    from steerable.envs.terrain import TerrainEnv
+
+    began = time.perf_counter()
+    terrain = read_terrain(terrain)
+    env = TerrainEnv(terrain_map=terrain, world=world, moves=config.moves, start=start, max_steps=2**62)
+    env.reset(seed=config.seed)
+    start = env.start
+    labels, sizes = regions(terrain.grid_map)
+    region = int(sizes[labels[start[1], start[0]]])
+    budget = config.steps if config.steps is not None else region
+    model = make_model(config)
+    explorer = TerrainExplorer(terrain, model, config.moves)
+    position, path, steps = start, [start], 0
+    report_every = max(1, budget // 50)
+    while steps < budget:
+        action = explorer.act(position)
+        if action is None:
+            break
+        _, _, _, _, info = env.step(action)
+        landed = info["position"]
+        explorer.observe(position, action, landed, info["cost"])
+        position = landed
+        path.append(position)
+        steps += 1
+        if progress is not None and steps % report_every == 0:
+            progress({"episodes": steps, "coverage": steps / budget, "sps": steps / (time.perf_counter() - began)})
+    model.finish(terrain)
+    reached = {terrain.label_at(p) for p in path}
+    in_region = {terrain.labels[k] for k in np.unique(terrain.kinds[labels == labels[start[1], start[0]]])}
+    summary = {
+        "env_steps": steps,
+        "train_seconds": time.perf_counter() - began,
+        "region_cells": region,
+        "steps_per_free_cell": steps / region,
+        "budget": budget,
+        "stopped": "learned" if steps < budget else "budget",
+        "kinds": len(terrain.labels),
+        "kinds_stepped_on": len(reached),
+        "kinds_in_region_never_stepped_on": sorted(in_region - reached)[:20],
+    }
+    return TerrainResult(config, terrain, start, model, summary, path)
+
+
+def save_terrain_run(result: TerrainResult, out: str | Path) -> Path:
+    """Write ``result`` to a new run directory ``out``: the map copied in, the learned model, the summary."""
+    out = new_run_dir(out)
+    source = Path(result.terrain.source)
+    map_name = "map.png" if source.suffix.lower() == ".png" else "map.map"
+    if source.is_file():
+        shutil.copyfile(source, out / map_name)
+    else:
+        raise InputError(f"{source}: the terrain map's file is gone; a run keeps a copy of it")
+    write_json_atomic(out / "costs.json", result.model.to_dict())
+    write_json_atomic(out / "summary.json", result.summary)
+    write_json_atomic(
+        out / CONFIG_FILE,
+        {
+            "format": RUN_FORMAT,
+            "version": RUN_VERSION,
+            "steerable": __version__,
+            "task": TERRAIN_TASK,
+            "config": result.config.to_dict(),
+            "start": list(result.start),
+            "map": map_name,
+        },
+    )
+    return out
+
+
+def load_model(data: Any, *, source: str) -> CostModel:
+    """A cost model from its ``costs.json``."""
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: corrupt cost model")
+    if data.get("model") == "shade":
+        from steerable.agent.shade_costs import ShadeCosts
+
+        return ShadeCosts.from_dict(data, source=source)
+    return KindCosts.from_dict(data, source=source)
+
+
+def load_terrain_run(path: str | Path) -> TerrainRun:
+    """Read a ``train terrain`` run; a missing or corrupt part is an `InputError` naming the file."""
+    path = Path(path)
+    header = read_header(path)
+    if header.get("task") != TERRAIN_TASK:
+        raise InputError(f"{path}: not a train-terrain run")
+    config = terrain_config_from_dict(header.get("config"), source=str(path / CONFIG_FILE))
+    start = header.get("start")
+    map_name = header.get("map")
+    if map_name not in ("map.map", "map.png") or not isinstance(start, list) or len(start) != 2:
+        raise InputError(f"{path / CONFIG_FILE}: corrupt (no map or start)")
+    terrain = read_terrain(path / map_name)
+    try:
+        model_data = json.loads((path / "costs.json").read_text("utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path / 'costs.json'}: missing cost model") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise InputError(f"{path / 'costs.json'}: corrupt (not JSON)") from None
+    model = load_model(model_data, source=str(path / "costs.json"))
+    try:
+        summary = json.loads((path / "summary.json").read_text("utf-8"))
+    except (FileNotFoundError, json.JSONDecodeError):
+        summary = {}
+    return TerrainRun(path, config, terrain, (int(start[0]), int(start[1])), model, summary)
+
+
+@dataclass
+class TerrainRun:
+    """A loaded ``train terrain`` run (a `steerable.evaluation.steerable_run.SteerableRun`): it steers by A* over
+    the costs it learned, on its own map or any map whose kinds it learned."""
+
+    path: Path
+    config: TerrainConfig
+    terrain: TerrainMap
+    """The map it learned on."""
+    start: Pos
+    model: CostModel
+    summary: dict[str, Any]
+    _terrains: dict[GridMap, TerrainMap] = field(default_factory=dict, repr=False)
+
+    kind = TERRAIN_TASK
+    steers_any_map = True
+    steers_stages = False
+    move_model = None
+    plans_costs = True
+    controllers = ("costs",)
+    """A* over the learned costs: what steers."""
+
+    @property
+    def seed(self) -> int:
+        return self.config.seed
+
+    @property
+    def where(self) -> str:
+        return f"its {self.terrain.width}x{self.terrain.height} terrain map, or any map of the kinds it learned"
+
+    @property
+    def layout(self) -> GridMap:
+        return self.terrain.grid_map
+
+    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
+        """The terrain it steers on: its own, or ``map_file``'s, refused where it holds a kind never learned."""
+        if map_file is None:
+            return self.terrain
+        terrain = read_terrain(map_file)
+        unknown = self.model.unknown(terrain)
+        if unknown and not (
+            terrain.grid_map.same_layout(self.terrain.grid_map) and terrain.labels == self.terrain.labels
+        ):
+            x, y = terrain.first_cell(terrain.labels.index(unknown[0]))
+            raise InputError(
+                f"{terrain.source}: the kind {unknown[0]!r} (first at [{x}, {y}]) was never stepped on by the run "
+                f"{self.path}"
+            )
+        self._terrains[terrain.grid_map] = terrain
+        return terrain
+
+    def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap:
+        if isinstance(map_file, GridMap):
+            return map_file
+        return self.terrain_map(map_file).grid_map
+
+    def _terrain_of(self, grid_map: GridMap) -> TerrainMap:
+        if grid_map.same_layout(self.terrain.grid_map) and grid_map not in self._terrains:
+            return self.terrain
+        found = self._terrains.get(grid_map) or next(
+            (t for g, t in self._terrains.items() if g.same_layout(grid_map)), None
+        )
+        if found is None:
+            raise InputError("a terrain run steers on a terrain map (give --map FILE)")
+        return found
+
+    def controller(self, which: str, grid_map: GridMap) -> Controller:
+        if which != "costs":
+            raise InputError("a train-terrain run steers by A* over its learned costs (controller costs)")
+        from steerable.evaluation.controllers import WeightedController
+
+        costs = self.model.cost_grid(self._terrain_of(grid_map))
+        return WeightedController(grid_map, costs, self.config.moves)
+
+    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
+        raise InputError("a train-terrain run steers on terrain maps, not key-door stages")
+
+    def default_budget(self, grid_map: GridMap) -> int:
+        from steerable.evaluation.scenarios import map_budget
+
+        return map_budget(grid_map)
+
+    def visit_counts(self, which: str) -> np.ndarray | None:
+        return None
+
+    def describe(self) -> dict[str, Any]:
+        """What a client is shown: its map, its kinds with their colours and learned costs."""
+        terrain = self.terrain
+        zeros = [[0] * terrain.width for _ in range(terrain.height)]
+        learned = self.model.cost_grid(terrain)
+        return {
+            "task": TERRAIN_TASK,
+            "width": terrain.width,
+            "height": terrain.height,
+            "episodes": self.summary.get("env_steps", 0),
+            "seed": self.config.seed,
+            "subgoal_objective": f"learned costs ({self.config.model})",
+            "visits": zeros,
+            "visits_subgoal": zeros,
+            "reaches_target": False,
+            "controllers": list(self.controllers),
+            "map": terrain.grid_map.to_rows(marks=False),
+            "start": list(self.start),
+            "target": None,
+            "moves": self.config.moves,
+            "colours": terrain.colours.tolist(),
+            "learned_costs": np.where(np.isfinite(learned), learned, -1.0).round(4).tolist(),
+        }
