@@ -36,6 +36,22 @@ def default_map() -> GridMap:
 
 
 @dataclass(frozen=True)
+class TerrainDefaults:
+    """``steerable/Terrain-v0`` made with no arguments: a small shipped map and world."""
+
+    map_file: str = "terrain.map"
+    """In ``steerable/data/maps``: 24 x 16, painted with every kind (`steerable.maps.terrain.paint_terrain`)."""
+    world: str = "lakes"
+    """In ``steerable/data/worlds``: ``lakes`` (ground 1, forest 2, swamp 3.2, rock 4.5, water 6; noise 0.15);
+    ``roads`` ships beside it (forest 0.5, cheaper than ground)."""
+    start: Pos = (0, 3)
+    max_steps: int = 1000
+
+
+TERRAIN = TerrainDefaults()
+
+
+@dataclass(frozen=True)
 class EnvEntry:
     id: str
     entry_point: str
@@ -57,7 +73,8 @@ ENVS: tuple[EnvEntry, ...] = (
     EnvEntry(
         "steerable/Terrain-v0",
         "steerable.envs.terrain:TerrainEnv",
-        "any map with kinds of ground, each step costing what a world says (terrain_map=, world=)",
+        "any map with kinds of ground, each step costing what a world says (terrain_map=, world=; default: a "
+        "small shipped map in the shipped lakes world)",
     ),
 )
 

@@ -29,13 +29,15 @@ def render_rgb(
     goal: Pos | None = None,
     extra: Mapping[str, Iterable[Pos]] | None = None,
     cell_px: int = CELL_PX,
+    ground: np.ndarray | None = None,
 ) -> np.ndarray:
     """An ``(H * cell_px, W * cell_px, 3)`` uint8 picture: walls dark, goal green, agent red.
 
-    ``extra`` maps a colour name of `COLOURS` to cells to paint (key-door uses it for keys and doors).
+    ``extra`` maps a colour name of `COLOURS` to cells to paint (key-door uses it for keys and doors);
+    ``ground`` (H, W, 3) uint8 colours each cell (a terrain map's kinds), else all one light grey.
     """
     img = np.empty((grid_map.height, grid_map.width, 3), dtype=np.uint8)
-    img[:] = COLOURS["."]
+    img[:] = COLOURS["."] if ground is None else ground
     img[grid_map.wall_mask] = COLOURS["#"]
     for name, cells in (extra or {}).items():
         for x, y in cells:

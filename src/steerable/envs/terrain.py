@@ -7,6 +7,7 @@ the world.
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -14,8 +15,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from steerable.envs.registry import check_env_args
-from steerable.envs.render import render_ansi
+from steerable.envs.registry import TERRAIN, check_env_args
+from steerable.envs.render import render_ansi, render_rgb
 from steerable.envs.world import World, read_world
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos, as_pos, move_cost, moves_of
@@ -27,8 +28,9 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
 
     ## Description
     Any map with kinds of ground (a Moving AI ``.map``, ASCII rows or a PNG; `steerable.maps.terrain`) and any
-    world (`steerable.envs.world`). With a target, an episode ends on reaching it; without, it runs until
-    truncation.
+    world (`steerable.envs.world`: a file, or a shipped world by name); with neither, the shipped 24 x 16 map
+    in the ``lakes`` world, from [0, 3]. With a target, an episode ends on reaching it; without, it runs until
+    truncation (``max_steps``, 1,000).
 
     ## Action Space
     ``Discrete(4)`` (up, down, left, right) or ``Discrete(8)`` (and the diagonals, `MOVES_8`).
@@ -49,21 +51,25 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
     ``cost`` (the observed cost), ``position``, ``kind`` (the label of the cell stood on), ``bumped``.
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 8}  # noqa: RUF012  (Gymnasium's API)
+    metadata = {"render_modes": ["rgb_array", "ansi"], "render_fps": 8}  # noqa: RUF012  (Gymnasium's API)
 
     def __init__(
         self,
         *,
-        terrain_map: TerrainMap | str | Path,
-        world: World | str | Path,
+        terrain_map: TerrainMap | str | Path | None = None,
+        world: World | str | Path | None = None,
         moves: int = 4,
         start: Pos | None = None,
         target: Pos | None = None,
-        max_steps: int = 10_000,
+        max_steps: int = TERRAIN.max_steps,
         render_mode: str | None = None,
     ) -> None:
         check_env_args(render_mode, max_steps, self.metadata["render_modes"])
+        if terrain_map is None:
+            terrain_map = Path(str(resources.files("steerable") / "data" / "maps" / TERRAIN.map_file))
+            start = start if start is not None else TERRAIN.start
         self.terrain = read_terrain(terrain_map)
+        world = world if world is not None else TERRAIN.world
         self._world = world if isinstance(world, World) else read_world(world)
         self._costs = self._world.cell_costs(self.terrain)  # refuses a kind the world does not name
         self._moves = moves_of(moves)
@@ -123,7 +129,9 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
             "bumped": bumped,
         }
 
-    def render(self) -> str | None:
+    def render(self) -> np.ndarray | str | None:
+        if self.render_mode == "rgb_array":
+            return render_rgb(self.terrain.grid_map, self.position, goal=self.target, ground=self.terrain.colours)
         if self.render_mode == "ansi":
             return render_ansi(self.terrain.grid_map, self.position, goal=self.target)
         return None

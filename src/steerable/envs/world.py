@@ -79,9 +79,23 @@ class World:
         return np.where(terrain.kinds >= 0, per_kind[np.maximum(terrain.kinds, 0)], np.inf)
 
 
+SHIPPED_WORLDS = ("lakes", "roads")
+"""The worlds in ``steerable/data/worlds``, readable by name (`read_world`)."""
+
+
+def shipped_world_path(name: str) -> Path:
+    """The file of a shipped world (`SHIPPED_WORLDS`)."""
+    from importlib import resources
+
+    return Path(str(resources.files("steerable") / "data" / "worlds" / f"{name}.json"))
+
+
 def read_world(path: str | Path) -> World:
-    """Read and check a world file; every error is one `InputError` line naming the file."""
+    """Read and check a world file, or a shipped world by name (``lakes``, ``roads``) where no such file is
+    there; every error is one `InputError` line naming the file."""
     path = Path(path)
+    if str(path) in SHIPPED_WORLDS and not path.exists():
+        path = shipped_world_path(str(path))
     try:
         data = json.loads(read_text_file(path, "world file"))
     except json.JSONDecodeError as err:

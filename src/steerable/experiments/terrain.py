@@ -35,7 +35,7 @@ import numpy as np
 
 from steerable.agent.shade_costs import ShadeCosts
 from steerable.config import TerrainConfig
-from steerable.envs.world import World, world_of
+from steerable.envs.world import SHIPPED_WORLDS, World, shipped_world_path, world_of
 from steerable.evaluation.controllers import Controller, WeightedController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
@@ -49,17 +49,11 @@ from steerable.planning.bfs import regions
 from steerable.training.terrain import train_terrain
 
 WORLDS: dict[str, dict[str, Any]] = {
-    "lakes": {
-        "terrain": {".": {"cost": 1.0}, "F": {"cost": 2.0}, "R": {"cost": 4.5}, "S": {"cost": 3.2}, "W": {"cost": 6.0}},
-        "noise": 0.15,
-    },
-    "roads": {
-        "terrain": {".": {"cost": 1.0}, "F": {"cost": 0.5}, "R": {"cost": 3.0}, "S": {"cost": 2.0}, "W": {"cost": 8.0}},
-        "noise": 0.1,
-    },
+    name: json.loads(shipped_world_path(name).read_text("utf-8")) for name in SHIPPED_WORLDS
 }
-"""The two worlds: what each painted kind costs, and the observation noise. ``roads`` has a kind cheaper than
-ground, where a heuristic not scaled by the least cost would lose optimality."""
+"""The two shipped worlds (``steerable/data/worlds``): what each painted kind costs, and the observation noise.
+``roads`` has a kind cheaper than ground, where a heuristic not scaled by the least cost would lose
+optimality."""
 
 PAINT_SEED, TRANSFER_SEED, SCENARIO_SEED = 1, 2, 3000
 
