@@ -46,6 +46,11 @@ class SteerableRun(Protocol):
         """Whether it steers by costs it learned over a terrain map (`terrain_map` reads one)."""
         ...
 
+    @property
+    def moves(self) -> int:
+        """Its move set, 4 or 8: what it steers with, and the oracle beside it moves the same way."""
+        ...
+
     def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
         """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s, refused where it holds a
         kind it never learned; refused by a run that learned no costs."""

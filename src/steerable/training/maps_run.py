@@ -72,6 +72,11 @@ class MapsRun:
     plans_costs = False
     """It learned which moves are open, not what they cost."""
 
+    @property
+    def moves(self) -> int:
+        """4 or 8, as its config chose."""
+        return self.config.moves
+
     def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
         raise InputError("a train-maps run learned no costs of a terrain map; train terrain learns them")
 

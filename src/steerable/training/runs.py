@@ -105,6 +105,8 @@ class Run:
     """Its networks act step by step; no planner runs over a learned move model."""
     plans_costs = False
     """It learned no costs: every move costs 1."""
+    moves = 4
+    """The paper's agents move four ways."""
 
     def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
         raise InputError(f"a {self.kind} run learned no costs of a terrain map; train terrain learns them")

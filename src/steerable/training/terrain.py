@@ -204,6 +204,11 @@ class TerrainRun:
     """A* over the learned costs: what steers."""
 
     @property
+    def moves(self) -> int:
+        """4 or 8, as its config chose."""
+        return self.config.moves
+
+    @property
     def seed(self) -> int:
         return self.config.seed
 

@@ -3,24 +3,31 @@
 The API (the page and the tests both use it):
 
 - ``GET /api/runs``: the runs under the served directory (one run, or every run below a folder of runs);
-- ``GET /api/runs/{id}``: a run's map (or key-door stages), visit counts and metadata; a ``train maps`` run
-  steers on any map, and comes with a generated one to start from;
+- ``GET /api/runs/{id}``: a run's map (or key-door stages), visit counts, metadata and ``moves`` (4 or 8); a
+  ``train maps`` run steers on any map, and comes with a generated one to start from; a ``train terrain`` run
+  adds each cell's ``colours`` and ``learned_costs``;
 - ``GET /api/maps/generate?kind=rooms|maze|obstacles&size=W[xH]&seed=S[&loops=P]``: a generated map's rows;
 - ``GET /api/maps`` and ``GET /api/maps/{name}``: with ``steerable serve --maps DIR``, the maps in DIR (Moving AI
   ``.map`` files and our ASCII ones) by name and size, and one map's rows (``.`` free, ``#`` not);
+- ``GET /api/worlds``: with ``steerable serve --worlds DIR``, the worlds in DIR (each ``*.json``) by name, with
+  their kinds of ground;
 - ``GET /api/scenarios`` and ``GET /api/scenarios/{name}``: the shipped scenario sets, as the files the CLI reads;
-- ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "oracle", "order": ...,
-  "scenarios": {a scenario file}, "map_name": a name from /api/maps (optional)}``; the answer is what
-  ``steerable evaluate --json`` writes for the same scenarios (`steerable.evaluation.steering.steer_scenarios`,
-  the same code). With ``map_name`` the scenarios are steered on that map of the folder, which the server reads
-  itself: a 1024 x 1024 map never travels in a request body.
+- ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "belief" | "costs" |
+  "oracle", "order": ..., "scenarios": {a scenario file}, "map_name": a name from /api/maps (optional),
+  "world": a name from /api/worlds (optional), "moves": 4 | 8 (optional)}``; the answer is what ``steerable
+  evaluate --json`` writes for the same scenarios (`steerable.evaluation.steering.steer_scenarios`, the same
+  code). With ``map_name`` the scenarios are steered on that map of the folder, which the server reads
+  itself: a 1024 x 1024 map never travels in a request body. With ``world`` (a terrain run) each row adds
+  ``cost``, ``optimal_cost`` and ``optimal_ratio`` over the world's true costs, and the oracle plans over them.
+  ``moves`` is the oracle's move set (default: the named run's), so that the optimum drawn beside an 8-move
+  run's path moves as it does. A world, like a map, is named, never sent: no path a request holds is opened.
 
 Steering runs in worker processes (`steerable.web.pool`: a request cut into scenarios, queued round robin),
 within `Limits`. Bad input is a 4xx with ``{"error": one line}``, never a 500: a malformed scenario or position
-off the map (400), no token or a wrong one where the server has one (401), an unknown run (404, also for any id
-that resolves outside the served directory, or a run folder deleted while served), a body over `MAX_BODY`
-bytes or a request over a limit (413), a run that no longer reads or a request over its time budget (422); a
-full queue, or a worker that died on the request, is a 503 with ``Retry-After``.
+off the map (400), no token or a wrong one where the server has one (401), an unknown run, map or world
+(404, also for any id or name that resolves outside the served folders, or a run folder deleted while served),
+a body over `MAX_BODY` bytes or a request over a limit (413), a run that no longer reads or a request over its
+time budget (422); a full queue, or a worker that died on the request, is a 503 with ``Retry-After``.
 """
 
 from __future__ import annotations
@@ -46,15 +53,16 @@ from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
 from steerable.evaluation.steerable_run import SteerableRun
 from steerable.web.pool import ChunkError, OverBudgetError, QueueFullError, SteerPool, WorkerDiedError
-from steerable.web.served import Maps, Runs, RunUnreadableError
+from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds
 
 MAX_BODY = 256 * 1024
 """The largest request body accepted (a scenario file of thousands of scenarios fits)."""
 
 
 def run_info(run_id: str, run: SteerableRun) -> dict[str, Any]:
-    """What the page draws of a run: its map or stages, visit counts, and what it was trained with."""
-    return {"id": run_id, **run.describe()}
+    """What the page draws of a run: its map or stages, visit counts, what it was trained with, and its move set
+    (the oracle the page asks for moves as the run does)."""
+    return {"id": run_id, "moves": run.moves, **run.describe()}
 
 
 def _error(status: int, message: str) -> JSONResponse:
@@ -206,11 +214,13 @@ def create_app(
     root: str | Path,
     maps_dir: str | Path | None = None,
     *,
+    worlds_dir: str | Path | None = None,
     workers: int | None = None,
     token: str | None = None,
     limits: Limits = Limits(),
 ) -> FastAPI:
-    """The API and page over the runs in ``root`` (and the maps in ``maps_dir``). Steering runs in ``workers``
+    """The API and page over the runs in ``root`` (and the maps in ``maps_dir``, the worlds in ``worlds_dir``,
+    each by name). Steering runs in ``workers``
     worker processes (default: one a core; `steerable.web.pool`, ``app.state.workers``), started with the app
     (or on the first steer request, where the app is not started) and stopped with it. With ``token``, every
     API call must carry ``Authorization: Bearer TOKEN`` (401 otherwise). Sets torch to one thread here too:
@@ -220,6 +230,7 @@ def create_app(
     torch.set_num_threads(1)
     runs = Runs(Path(root))
     maps = Maps(Path(maps_dir) if maps_dir is not None else None)
+    worlds = Worlds(Path(worlds_dir) if worlds_dir is not None else None)
     pool_workers = workers if workers is not None else (os.cpu_count() or 1)
     if pool_workers < 1:
         raise InputError(f"--workers must be 1 or more, got {pool_workers}")
@@ -236,6 +247,7 @@ def create_app(
                         workers=pool_workers,
                         max_waiting=limits.max_waiting,
                         time_budget=limits.time_budget,
+                        worlds_dir=worlds.folder,
                     )
                 )
             return pools[0]
@@ -284,6 +296,10 @@ def create_app(
     def get_map(name: str) -> dict[str, Any]:
         grid_map = maps.get(name)
         return {"name": name, "width": grid_map.width, "height": grid_map.height, "map": grid_map.to_rows()}
+
+    @app.get("/api/worlds")
+    def list_worlds() -> list[dict[str, Any]]:
+        return worlds.listing()
 
     @app.get("/api/runs/{run_id:path}")
     def get_run(run_id: str) -> dict[str, Any]:

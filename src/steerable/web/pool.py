@@ -3,9 +3,9 @@
 A request is cut into chunks of one scenario each (`split_request`), and the chunks of every request waiting
 are taken round robin (`FairQueue`): a worker that finishes a chunk takes the next request's, so a request
 of 200 scenarios holds a small one back by at most one scenario a worker, not by its whole length. Each
-worker is a process of its own (spawned: no state shared by fork), with its runs and maps loaded on first use
-and kept (`steerable.web.served.Runs`, `Maps`); the server's event loop only parses, queues and answers, and one
-thread a worker hands it chunks over a pipe.
+worker is a process of its own (spawned: no state shared by fork), with its runs, maps and worlds loaded on
+first use and kept (`steerable.web.served.Runs`, `Maps`, `Worlds`); the server's event loop only parses, queues
+and answers, and one thread a worker hands it chunks over a pipe.
 
 Limits, each named in the answer: a request waits only if fewer than ``max_waiting`` do (else `QueueFullError`,
 503 with Retry-After), and must be done within ``time_budget`` seconds (else `OverBudgetError`, 422; a worker
@@ -141,11 +141,13 @@ class FairQueue:
             self._ready.notify_all()
 
 
-def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # pragma: no cover  (a subprocess)
-    """A worker: load runs and maps on first use, answer each chunk with its report or its error."""
+def _worker_main(  # pragma: no cover  (a subprocess)
+    conn: Connection, root: str, maps_dir: str | None, worlds_dir: str | None = None
+) -> None:
+    """A worker: load runs, maps and worlds on first use, answer each chunk with its report or its error."""
     from steerable.maps.grid_map import GridMap
     from steerable.planning.bfs import regions
-    from steerable.web.served import Maps, Runs, RunUnreadableError, steer_report
+    from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds, steer_report
 
     try:
         import torch
@@ -156,6 +158,7 @@ def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # 
     try:
         runs = Runs(Path(root))
         maps = Maps(Path(maps_dir) if maps_dir else None)
+        worlds = Worlds(Path(worlds_dir) if worlds_dir else None)
     except InputError as err:  # the served folder changed since the server read it (its runs gone)
         conn.send(("failed", str(err)))
         return
@@ -171,7 +174,7 @@ def _worker_main(conn: Connection, root: str, maps_dir: str | None) -> None:  # 
         if body is None:
             return
         try:
-            conn.send(("ok", steer_report(runs, body, maps)))
+            conn.send(("ok", steer_report(runs, body, maps, worlds)))
         except InputError as err:
             conn.send(("error", 400, str(err)))
         except RunUnreadableError as err:
@@ -187,11 +190,10 @@ class _Worker:
 
     STARTUP_SECONDS = 120.0
 
-    def __init__(self, context: Any, root: Path, maps_dir: Path | None) -> None:
+    def __init__(self, context: Any, root: Path, maps_dir: Path | None, worlds_dir: Path | None = None) -> None:
         self.conn, child = context.Pipe()
-        self.process = context.Process(
-            target=_worker_main, args=(child, str(root), str(maps_dir) if maps_dir else None), daemon=True
-        )
+        folders = (str(root), str(maps_dir) if maps_dir else None, str(worlds_dir) if worlds_dir else None)
+        self.process = context.Process(target=_worker_main, args=(child, *folders), daemon=True)
         self.process.start()
         child.close()
         if not self.conn.poll(self.STARTUP_SECONDS):
@@ -242,10 +244,12 @@ class SteerPool:
         workers: int,
         max_waiting: int = 1024,
         time_budget: float = 30.0,
+        worlds_dir: Path | None = None,
     ) -> None:
         if workers < 1:
             raise InputError(f"--workers must be 1 or more, got {workers}")
         self.root, self.maps_dir, self.time_budget = root, maps_dir, time_budget
+        self.worlds_dir = worlds_dir
         self.queue = FairQueue(max_waiting)
         self._context = multiprocessing.get_context("spawn")
         self._workers: dict[int, _Worker | None] = {}
@@ -298,7 +302,7 @@ class SteerPool:
     def _start(self, slot: int) -> _Worker | WorkerDiedError:
         """A new worker in ``slot``, or why none started (each chunk tries again, so a mended folder serves)."""
         try:
-            worker = _Worker(self._context, self.root, self.maps_dir)
+            worker = _Worker(self._context, self.root, self.maps_dir, self.worlds_dir)
         except WorkerDiedError as err:
             return err
         except Exception as err:  # no process could be made (out of memory, or of processes)

@@ -1,6 +1,7 @@
 """What ``steerable serve`` serves, read the same way in the server and in each of its steering workers
-(`steerable.web.pool`): the runs under a folder and the maps of ``--maps DIR``, each loaded on first use and
-kept, and the report a steer request's body asks for."""
+(`steerable.web.pool`): the runs under a folder, the maps of ``--maps DIR`` and the worlds of ``--worlds DIR``,
+each loaded on first use and kept, and the report a steer request's body asks for. A request names a map or a
+world; no path a client sends is ever opened."""
 
 from __future__ import annotations
 
@@ -9,14 +10,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from steerable.envs.world import World, read_world
 from steerable.errors import InputError
+from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.planning import Order
+from steerable.evaluation.protocol import EvalReport, evaluate
+from steerable.evaluation.scenarios import parse_scenarios
 from steerable.evaluation.steerable_run import SteerableRun
 from steerable.evaluation.steering import steer_scenarios
 from steerable.maps.grid_map import GridMap
 from steerable.training.run_files import CONFIG_FILE
 from steerable.training.run_kinds import open_run
 
-STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name"})
+STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name", "world", "moves"})
 MAP_SUFFIXES = (".map", ".txt")
 """The files `Maps` lists: Moving AI maps and our ASCII rows."""
 
@@ -62,6 +68,42 @@ class Maps:
             return {"width": grid_map.width, "height": grid_map.height}
 
         return _listing(self.names(), "name", size, InputError)
+
+
+class Worlds:
+    """The worlds of ``steerable serve --worlds DIR`` (each ``*.json``), by name (the file's stem); read on first
+    use and kept. Only the server reads them: a request names one, and the world's truth (what each kind of
+    ground costs) measures a terrain run's path and plans the oracle's."""
+
+    def __init__(self, folder: Path | None) -> None:
+        self.folder = folder.resolve() if folder is not None else None
+        if self.folder is not None and not self.folder.is_dir():
+            raise InputError(f"--worlds {folder}: no such folder")
+        self._files = (
+            {p.stem: p for p in sorted(self.folder.iterdir()) if p.suffix == ".json" and p.is_file()}
+            if self.folder is not None
+            else {}
+        )
+        self._read: dict[str, World] = {}
+        self._lock = threading.Lock()
+
+    def names(self) -> list[str]:
+        return sorted(self._files)
+
+    def get(self, name: str) -> World:
+        """The world of a listed name; `LookupError` for any other (a path included: it is only a name here)."""
+        if name not in self._files:
+            listed = ", ".join(self.names()) or "none: serve with --worlds DIR"
+            raise LookupError(f"no world {name!r} here (worlds: {listed})")
+        with self._lock:
+            if name not in self._read:
+                self._read[name] = read_world(self._files[name])
+            return self._read[name]
+
+    def listing(self) -> list[dict[str, Any]]:
+        """Each world's name and its kinds of ground, every world read (and kept), so that a world listed is a
+        world that steers."""
+        return _listing(self.names(), "name", lambda name: {"kinds": sorted(self.get(name).costs)}, InputError)
 
 
 class Runs:
@@ -147,8 +189,12 @@ def _files_stamp(folder: Path) -> tuple[tuple[str, int, int], ...] | None:
         return None
 
 
-def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
-    """`steer_scenarios`'s `EvalReport` for a ``POST /api/steer`` body (what a worker steers)."""
+def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds | None = None) -> Any:
+    """`steer_scenarios`'s `EvalReport` for a ``POST /api/steer`` body (what a worker steers).
+
+    ``world`` names a world of ``--worlds DIR``: a terrain run's path is then measured against the optimum
+    over its true costs, and the oracle plans over them. ``moves`` is the oracle's move set, by default the
+    named run's: the optimum the page draws beside a run's path moves as the run does."""
     if not isinstance(data, dict):
         raise InputError("request body: a JSON object with 'scenarios' (and 'run', 'controller', 'order')")
     unknown = sorted(set(data) - STEER_KEYS)
@@ -162,6 +208,13 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
     scenarios = data.get("scenarios")
     if not isinstance(scenarios, dict):
         raise InputError("scenarios: a scenario file's JSON object (as `steerable evaluate --scenarios` reads)")
+    moves = data.get("moves")
+    if moves is not None and (isinstance(moves, bool) or moves not in (4, 8)):
+        raise InputError(f"moves: 4 or 8, got {moves!r}")
+    world_name = data.get("world")
+    if world_name is not None and not isinstance(world_name, str):
+        raise InputError("world: a world's name from /api/worlds")
+    world = (worlds or Worlds(None)).get(world_name) if world_name is not None else None
     map_name = data.get("map_name")
     map_file: GridMap | None = None
     if map_name is not None:
@@ -173,6 +226,14 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
     run = runs.get(run_id) if run_id is not None else None
     if map_file is not None and run is not None and not run.steers_any_map:
         raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
+    if run is not None and moves is not None and controller != "oracle" and moves != run.moves:
+        raise InputError(f"moves: a {run.kind} run steers with its own {run.moves} moves, not {moves}")
+    if moves is None:
+        moves = run.moves if run is not None else 4
+    if world is not None and (run is None or not run.plans_costs):
+        raise InputError("world: a world measures a terrain run (train terrain); name one in 'run'")
+    if run is not None and run.plans_costs:
+        return _steer_terrain_run(run, scenarios, controller, order, moves, world, map_name, maps)
     stages = None
     if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers
         layout = run.layout
@@ -184,6 +245,56 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None) -> Any:
         run = None
     if controller == "oracle":
         run = None
+        if moves == 8:
+            return _oracle_8_moves(scenarios, order, map_file, stages)
     return steer_scenarios(
         scenarios, run=run, controller=controller, order=order, stages=stages, map_file=map_file, label="scenarios"
     )
+
+
+def _steer_terrain_run(
+    run: SteerableRun,
+    scenarios: dict[str, Any],
+    controller: str,
+    order: Any,
+    moves: int,
+    world: World | None,
+    map_name: str | None,
+    maps: Maps | None,
+) -> EvalReport:
+    """A terrain run's request: the run by A* over its learned costs, or the oracle where it steers (over the
+    world's true costs with a world; without one, the shortest path in steps), on its own map or a served one."""
+    map_path = (maps or Maps(None)).path_of(map_name) if map_name is not None else None
+    if controller != "oracle":
+        return steer_scenarios(
+            scenarios, run=run, controller=controller, order=order, map_file=map_path, world=world, label="scenarios"
+        )
+    terrain = run.terrain_map(map_path)
+    if world is not None:  # the oracle reads the terrain from its file (10 ms for 512 x 512)
+        terrain_file = Path(terrain.source)
+        return steer_scenarios(
+            scenarios,
+            controller="oracle",
+            order=order,
+            map_file=terrain_file,
+            world=world,
+            moves=moves,
+            label="scenarios",
+        )
+    if moves == 8:
+        return _oracle_8_moves(scenarios, order, terrain.grid_map, None)
+    return steer_scenarios(scenarios, controller="oracle", order=order, map_file=terrain.grid_map, label="scenarios")
+
+
+def _oracle_8_moves(
+    scenarios: dict[str, Any], order: Any, map_file: GridMap | None, stages: tuple[Any, ...] | None
+) -> EvalReport:
+    """The oracle with the benchmark's 8 moves on a grid map, measured as `steer_scenarios` measures the
+    oracle (which moves 4 ways on a grid map): the optimum beside an 8-move run's path."""
+    if stages is not None or scenarios.get("env", "grid") != "grid":
+        raise InputError("moves: key-door stages are steered with 4 moves")
+    if order is not None and order not in [o.value for o in Order]:
+        raise InputError(f"order must be one of {', '.join(o.value for o in Order)}, got {order!r}")
+    scenario_set = parse_scenarios(scenarios, source="scenarios", grid_map=map_file)
+    oracle = OracleController(scenario_set.grid_map, 8)
+    return evaluate(oracle, scenario_set, order=Order(order) if order else None, controller_name="oracle")

@@ -10,7 +10,8 @@ const state = {
   result: null, oracle: null, path: null, optimal: null, shown: 0, timer: null,
   set: null, setIndex: 0, hashMap: null, hashMapName: null,
   zoom: 1, maps: [], mapName: null,  // the zoom factor; the maps the server lists (serve --maps), the one shown
-  layer: null, layerRows: null,      // a big map's walls drawn once, a pixel a cell
+  layer: null, layerRows: null,      // a big map's walls (or kinds of ground) drawn once, a pixel a cell
+  worlds: [],                        // the worlds the server lists (serve --worlds): a terrain run's true costs
 };
 const SMALL_CELLS = 64 * 64;  // up to this many cells a map is drawn cell by cell, with grid lines and heat
 const MAX_CANVAS = 8192;      // the largest side the zoomed canvas may take, in pixels
@@ -60,7 +61,14 @@ function cellSize() {  // pixels a cell: whole ones where a cell fits 600 px at 
   return (fit >= 1 ? Math.floor(fit) : fit) * state.zoom;
 }
 
-function wallLayer(rows) {  // a canvas a pixel a cell, white free and dark walls: drawn scaled, without smoothing
+function cellColour(rows, x, y) {  // [r, g, b]: a terrain run's kind of ground, else white free and dark walls
+  const colours = state.info.colours;
+  if (colours && rows === state.info.map) return colours[y][x];
+  const shade = rows[y][x] === "#" ? 0x33 : 0xff;
+  return [shade, shade, shade];
+}
+
+function wallLayer(rows) {  // a canvas a pixel a cell, each cell's colour: drawn scaled, without smoothing
   if (state.layerRows === rows) return state.layer;
   const layer = document.createElement("canvas");
   layer.width = rows[0].length;
@@ -68,10 +76,11 @@ function wallLayer(rows) {  // a canvas a pixel a cell, white free and dark wall
   const ctx = layer.getContext("2d");
   const image = ctx.createImageData(layer.width, layer.height);
   for (let y = 0; y < layer.height; y++) {
-    const row = rows[y];
     for (let x = 0; x < layer.width; x++) {
-      const shade = row[x] === "#" ? 0x33 : 0xff, at = 4 * (y * layer.width + x);
-      image.data[at] = image.data[at + 1] = image.data[at + 2] = shade;
+      const [r, g, b] = cellColour(rows, x, y), at = 4 * (y * layer.width + x);
+      image.data[at] = r;
+      image.data[at + 1] = g;
+      image.data[at + 2] = b;
       image.data[at + 3] = 255;
     }
   }
@@ -106,8 +115,8 @@ function draw() {
   for (let y = 0; small && y < info.height; y++) {
     for (let x = 0; x < info.width; x++) {
       const wall = rows[y][x] === "#";
-      let fill = wall ? "#333" : "#fff";
-      if (!wall && $("heat").checked) {
+      let fill = `rgb(${cellColour(rows, x, y).join(", ")})`;
+      if (!wall && $("heat").checked && !info.colours) {  // a terrain run visited nothing: its ground shows
         const share = Math.log1p(visits[y][x]) / Math.log1p(most);
         fill = `rgba(255, 140, 0, ${share.toFixed(3)})`;
         ctx.fillStyle = "#fff";
@@ -125,7 +134,7 @@ function draw() {
     mark(stage.door, "#7a4b1f", "D");
     mark(stage.penalty, "#c0392b", "P");
   }
-  if (state.optimal) line(state.optimal, "rgba(0, 120, 255, 0.45)", Math.max(3, size * 0.45));
+  if (state.optimal && $("show-optimal").checked) line(state.optimal, "rgba(0, 120, 255, 0.45)", Math.max(3, size * 0.45));
   if (state.path) line(state.path.slice(0, state.shown + 1), "#2c9a2c", Math.max(1.5, size * 0.22));
   if (state.path && state.shown < state.path.length) {
     const [ax, ay] = state.path[state.shown];
@@ -214,8 +223,10 @@ function scenarioFile(forExport = false) {
   }
   const scenario = {name: "page", start: state.start, subgoals: state.subgoals, target: state.target};
   const file = {order: $("order").value, budget_per_subgoal: Number($("budget").value), scenarios: [scenario]};
-  // a served map goes by its name (map_name in the request): its rows never travel in a request body
-  if (state.info && state.info.task !== "keydoor" && (!state.mapName || forExport)) file.map = state.info.map;
+  // a served map goes by its name (map_name in the request), a terrain run's by the run: their rows never travel
+  // in a request body
+  const ownMap = state.info && (state.mapName || state.info.task === "terrain");
+  if (state.info && state.info.task !== "keydoor" && (!ownMap || forExport)) file.map = state.info.map;
   return file;
 }
 
@@ -237,6 +248,7 @@ function writeHash() {
   else if (state.info && state.info.task === "maps") parts.set("map", state.info.map.join("/"));
   parts.set("order", $("order").value);
   parts.set("controller", $("controller").value);
+  if ($("world").value) parts.set("world", $("world").value);
   parts.set("budget", $("budget").value);
   history.replaceState(null, "", "#" + parts.toString());
 }
@@ -252,8 +264,10 @@ function readHash() {
   state.subgoals = parts.get("via") ? parts.get("via").split(";").map(pos).filter(Boolean) : [];
   state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos).filter(Boolean) : [])) : [];
   for (const key of ["order", "controller", "budget"]) if (parts.get(key)) $(key).value = parts.get(key);
+  state.hashBudget = parts.get("budget");
   state.hashMap = parts.get("map") ? parts.get("map").split("/") : null;
   state.hashMapName = parts.get("mapname");
+  state.hashWorld = parts.get("world");
   return parts.get("run");
 }
 
@@ -326,7 +340,11 @@ $("map").addEventListener("click", (event) => {
     toggleWall(x, y);
     return;
   }
-  if (stageRows()[y][x] === "#") { showError(`${x},${y} is a wall`); return; }
+  if (stageRows()[y][x] === "#") {  // said where the eye is, not dropped without a word
+    const mode = state.info.task === "keydoor" ? "subgoal" : document.querySelector("input[name=mode]:checked").value;
+    showError(`${x},${y} is a wall: place the ${mode === "subgoal" ? "sub-goal" : mode} on free ground`);
+    return;
+  }
   showError("");
   if (state.info.task === "keydoor") {  // a user sub-goal of the stage shown
     state.kd[state.stage].push([x, y]);
@@ -346,8 +364,9 @@ for (const radio of document.querySelectorAll("input[name=mode]")) {
   radio.addEventListener("change", () => { $("placing").textContent = radio.value; });
 }
 $("clear").addEventListener("click", () => { state.start = state.target = null; state.subgoals = []; changed(); });
-for (const id of ["order", "controller", "budget"]) $(id).addEventListener("change", changed);
+for (const id of ["order", "controller", "budget", "world"]) $(id).addEventListener("change", changed);
 $("heat").addEventListener("change", draw);
+$("show-optimal").addEventListener("change", draw);
 $("speed").addEventListener("input", () => { $("speed-at").textContent = $("speed").value; });
 $("stage").addEventListener("change", () => {
   state.stage = Number($("stage").value);
@@ -364,13 +383,19 @@ async function steer() {
   if (state.mapName && state.info.task === "maps") body.map_name = state.mapName;
   if (state.info.task === "keydoor") delete body.order;  // key-door goes through each stage in the given order
   else if (!state.start || !state.target) { showError("place a start and a target first"); return; }
+  const terrain = state.info.task === "terrain";
+  if (terrain && $("world").value) body.world = $("world").value;
+  // the optimum moves as the run does (an 8-move run's is diagonal); a terrain run's is over a world's true
+  // costs, so without a world there is none to draw
   const file = scenarioFile();
+  const oracleBody = {...body, controller: "oracle", moves: state.info.moves || 4, scenarios: file};
+  if (body.controller === "oracle") body.moves = oracleBody.moves;
   try {
     const [report, oracle] = await Promise.all([
       api("/api/steer", {...body, scenarios: file}),
-      api("/api/steer", {...body, controller: "oracle", scenarios: file}),
+      terrain && !body.world ? null : api("/api/steer", oracleBody),
     ]);
-    show(report.scenarios[0], oracle.scenarios[0]);
+    show(report.scenarios[0], oracle ? oracle.scenarios[0] : null);
   } catch (err) {
     showError(err.message);
   }
@@ -378,10 +403,10 @@ async function steer() {
 $("steer").addEventListener("click", steer);
 
 function flatPath(result) {
-  if (result.stages) {  // key-door: the stage the page shows
+  if (result && result.stages) {  // key-door: the stage the page shows
     return result.stages[state.stage] ? result.stages[state.stage].path : [];
   }
-  return result.path;
+  return result ? result.path : null;
 }
 
 function show(result, oracle) {
@@ -403,13 +428,21 @@ function show(result, oracle) {
     panel.dataset.success = String(result.success);
     const costs = typeof result.cost === "number" && typeof result.optimal_cost === "number";
     panel.dataset.cost = costs ? result.cost.toFixed(4) : "";
+    panel.dataset.optimalCost = costs ? result.optimal_cost.toFixed(4) : "";
+    const world = state.info.task === "terrain" ? $("world").value : "";
     panel.textContent = [
       result.success ? "success" : "FAILED",
       `sub-goals reached: ${result.subgoals_reached}/${result.subgoals_total}`,
       costs
         ? `cost: ${result.cost.toFixed(2)} (optimal ${result.optimal_cost.toFixed(2)}, ratio ${ratio}), ${result.steps} steps`
+        : result.optimal_steps === null || result.optimal_steps === undefined
+        ? `steps: ${result.steps}`
         : `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
-      state.info.task === "maps"
+      state.info.task === "terrain"
+        ? (world
+          ? `A* over the costs it learned; cost and optimum over the true costs of world ${world}`
+          : "A* over the costs it learned: choose a world to measure the path's true cost")
+        : state.info.task === "maps"
         ? "on a map this run never trained on"
         : `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
     ].join("\n");
@@ -483,6 +516,8 @@ async function pickRun(id) {
   const anyMap = state.info.task === "maps";
   $("map-tools").hidden = $("wall-mode").hidden = !anyMap;
   $("real-maps").hidden = !anyMap || !state.maps.length;
+  $("world-pick").hidden = state.info.task !== "terrain" || !state.worlds.length;
+  if ($("world-pick").hidden) $("world").value = "";
   const offered = state.info.controllers || ["subgoal", "policy"];  // the run's own, its default first
   for (const option of $("controller").options) option.hidden = option.value !== "oracle" && !offered.includes(option.value);
   if ($("controller").selectedOptions[0].hidden || offered[0] === "belief") $("controller").value = offered[0];
@@ -492,10 +527,17 @@ async function pickRun(id) {
   $("stage").innerHTML = keydoor ? state.info.stages.map((_, i) => `<option value="${i}">${i + 1}</option>`).join("") : "";
   $("hint").textContent = keydoor
     ? "Click the stage shown to add its sub-goals; each stage then takes its key and its door."
+    : state.info.task === "terrain"
+    ? "Each kind of ground in its colour: place the start, sub-goals and target; choose a world to see the cost."
     : anyMap
       ? "Generate a map or paint walls (Place: wall), then place the start, sub-goals and target: this run never saw it."
       : "Click the map to place the start, then sub-goals, then (with target picked) the target.";
   if (keydoor && state.kd.length !== state.info.stages.length) state.kd = state.info.stages.map(() => []);
+  if (state.info.task === "terrain" && !state.hashBudget) {  // a leg across a big map outruns 100 steps
+    const cells = state.info.map.reduce((n, row) => n + Array.from(row).filter((c) => c !== "#").length, 0);
+    $("budget").value = String(Math.max(100, cells));
+  }
+  state.hashBudget = null;  // the link's budget holds for the run it names, not the next one picked
   changed();
 }
 $("run").addEventListener("change", () => pickRun($("run").value).catch((e) => showError(e.message)));
@@ -507,6 +549,9 @@ async function boot() {
   $("run").replaceChildren(...state.runs.map((r) => option(r.id, `${r.id} (${r.task || r.error})`)));
   state.maps = (await api("/api/maps")).filter((m) => !m.error);
   $("real-map").replaceChildren(option("", "-"), ...state.maps.map((m) => option(m.name, `${m.name} (${m.width} x ${m.height})`)));
+  state.worlds = (await api("/api/worlds")).filter((w) => !w.error);
+  $("world").replaceChildren(option("", "-"), ...state.worlds.map((w) => option(w.name, w.name)));
+  if (state.worlds.some((w) => w.name === state.hashWorld)) $("world").value = state.hashWorld;
   const sets = await api("/api/scenarios");
   $("sets").replaceChildren(option("", "-"), ...sets.map((s) => option(s.name, `${s.name} (${s.env})`)));
   const first = state.runs.find((r) => r.id === wanted) || state.runs.find((r) => !r.error);
