@@ -14,6 +14,7 @@ WEB = ROOT / "results" / "bench" / "web.json"
 SWEEP = ROOT / "results" / "bench" / "sweep.json"
 PLANNING = ROOT / "results" / "bench" / "planning.json"
 EVALUATE = ROOT / "results" / "bench" / "evaluate.json"
+WEIGHTED = ROOT / "results" / "bench" / "weighted.json"
 ASTAR_HISTORY = ROOT / "results" / "bench" / "astar_history.md"
 """Written by hand, not by a benchmark: how the A* got fast, with the figures measured along the way."""
 
@@ -32,6 +33,7 @@ def render(source: Path = SOURCE) -> str:
     text += sweep_markdown(json.loads(SWEEP.read_text())) if SWEEP.exists() else ""
     text += planning_markdown(json.loads(PLANNING.read_text())) if PLANNING.exists() else ""
     text += evaluate_markdown(json.loads(EVALUATE.read_text())) if EVALUATE.exists() else ""
+    text += weighted_markdown(json.loads(WEIGHTED.read_text())) if WEIGHTED.exists() else ""
     return text + ("\n" + ASTAR_HISTORY.read_text() if ASTAR_HISTORY.exists() else "")
 
 
@@ -115,6 +117,45 @@ def planning_markdown(planning: dict) -> str:
                 f"{s['ours_over_pyastar2d']:.2f} x | {s['bfs']['mean_ms']:.3f} | {iteration} | "
                 f"{s['ours']['costs_equal_astar']}/{s['ours']['queries']} | {1000 * entry['model_seconds']:.0f} ms |"
             )
+    return "\n".join([*lines, ""])
+
+
+def weighted_markdown(bench: dict) -> str:
+    """A query over per-cell costs, ours beside pyastar2d (results/bench/weighted.json, from
+    `python scripts/weighted_bench.py`, which runs `steerable bench planning --world`)."""
+    side = bench["side"]
+    first = next(iter(next(iter(bench["maps"].values())).values()))
+    m = first["machine"]
+    lines = [
+        "",
+        f"## Planning over costs, {side} x {side}",
+        "",
+        f"Command: `{bench['command']}` ({m['cpus']} CPUs, Python {m['python']}), each case one `steerable bench "
+        "planning --map MAP --world WORLD --moves M` process. Every Moving AI map of at least 512 a side, tiled to "
+        f"{side} x {side} and painted with kinds of ground (`maps terrain`'s painter, seed 1), in the shipped "
+        "worlds `lakes` (costs 1 to 6) and `roads` (0.5 to 8: a kind cheaper than ground), and `smooth`, a cost "
+        f"grid in [1, 6] changing cell by cell; {bench['queries']} random queries in the largest region (seed 1), "
+        "ours (`steerable.planning.weighted`: A* whose heuristic is the octile or Manhattan distance times the "
+        "least cost) and pyastar2d taking turns query by query, its weights the costs over their least (it needs "
+        "at least 1). With 4 moves its rule is ours (a move pays the cell it enters) and every one of its costs "
+        "was checked equal to ours; with 8 its diagonals pay the cell alone and cut corners, a different problem, "
+        "so only the times compare. Mean and median ms a query; the ratio is ours over pyastar2d's mean.",
+        "",
+        "| map | world | moves | ours mean ms | pyastar2d mean ms | ours median ms | pyastar2d median ms | "
+        "ours / pyastar2d |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    ratios = []
+    for name, cases in bench["maps"].items():
+        for case, d in cases.items():
+            world, moves = case.split("/")
+            ratios.append((moves, d["ratio_mean"]))
+            lines.append(
+                f"| {name} | {world} | {moves} | {d['ours_mean_ms']:.2f} | {d['pyastar2d_mean_ms']:.2f} | "
+                f"{d['ours_median_ms']:.2f} | {d['pyastar2d_median_ms']:.2f} | {d['ratio_mean']:.2f} x |"
+            )
+    four = [r for moves, r in ratios if moves == "4"]
+    lines += ["", f"With 4 moves, ours over pyastar2d: {min(four):.2f} to {max(four):.2f} x (the bar: at most 2 x)."]
     return "\n".join([*lines, ""])
 
 

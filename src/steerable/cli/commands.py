@@ -358,6 +358,10 @@ def bench_planning_command(args: argparse.Namespace) -> int:
     from steerable.maps.movingai import check_queries_fit, read_scen
     from steerable.training.run_kinds import open_run
 
+    if args.world is not None:
+        return _bench_planning_world(args)
+    if args.run is None:
+        raise InputError("bench planning: give a `train maps` run (or --world WORLD to time planning over costs)")
     net = open_run(args.run).move_model
     if net is None:
         raise InputError(f"bench planning: {args.run} is not a train-maps run with a move model")
@@ -378,6 +382,50 @@ def bench_planning_command(args: argparse.Namespace) -> int:
     )
     write_json_atomic(args.json, data)
     print(planning_table(data))
+    print(f"wrote {args.json}")
+    return EXIT_OK
+
+
+def _bench_planning_world(args: argparse.Namespace) -> int:
+    """``bench planning [RUN] --map MAP --world WORLD``: our weighted A* beside pyastar2d, over a terrain run's
+    learned costs of the map or, without a run, the world's true costs."""
+    from steerable.envs.world import read_world
+    from steerable.experiments.bench_planning import random_queries
+    from steerable.experiments.bench_weighted import bench_weighted, weighted_table
+    from steerable.experiments.machine import machine
+    from steerable.maps.movingai import check_queries_fit, read_scen
+    from steerable.maps.terrain import read_terrain
+    from steerable.training.run_kinds import open_run
+    from steerable.training.terrain import load_terrain_run
+
+    require_extra("pyastar2d", "bench", "bench planning --world (pyastar2d is its yardstick)")
+    terrain = read_terrain(args.map)
+    costs = read_world(args.world).cell_costs(terrain)
+    planned = "the world's true costs"
+    if args.run is not None:
+        if not open_run(args.run).plans_costs:
+            raise InputError(f"bench planning --world: {args.run} learned no costs (a `train terrain` run does)")
+        run = load_terrain_run(args.run)
+        costs = run.model.cost_grid(run.terrain_map(args.map))
+        planned = f"{args.run}'s learned costs"
+    moves = args.moves or 4
+    if args.scen:
+        scen = read_scen(args.scen)
+        check_queries_fit(scen, terrain.grid_map)
+        queries = [(q.start, q.goal) for q in scen.queries[: args.queries]]
+    else:
+        queries = random_queries(terrain.grid_map, args.queries, args.seed)
+    data = bench_weighted(terrain.passable, costs, queries, moves=moves)
+    data.update(map=str(args.map), world=str(args.world), planned=planned, machine=machine())
+    data["command"] = (
+        "steerable bench planning"
+        + (f" {args.run}" if args.run else "")
+        + f" --map {args.map} --world {args.world}"
+        + (f" --scen {args.scen}" if args.scen else "")
+        + (f" --moves {args.moves}" if args.moves else "")
+    )
+    write_json_atomic(args.json, data)
+    print(weighted_table(data))
     print(f"wrote {args.json}")
     return EXIT_OK
 

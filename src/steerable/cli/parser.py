@@ -338,8 +338,20 @@ def add_bench_parser(sub: Subparsers) -> None:
     bn.set_defaults(handler=commands.bench_command)
     what = bn.add_subparsers(dest="bench_what", metavar="planning")
     pl = what.add_parser("planning", help="a query's cost on a map: ours beside A*, pyastar2d, BFS, value iteration")
-    pl.add_argument("run", metavar="RUN", help="a `train maps` run (its learned move model is what plans)")
+    pl.add_argument(
+        "run",
+        metavar="RUN",
+        nargs="?",
+        help="a `train maps` run (its learned move model is what plans); with --world, a `train terrain` run (A* "
+        "over its learned costs) or none (over the world's true costs)",
+    )
     pl.add_argument("--map", required=True, metavar="FILE", help="the map: ASCII rows or a Moving AI .map")
+    pl.add_argument(
+        "--world",
+        metavar="WORLD",
+        help="a terrain map's world: time our A* over its costs beside pyastar2d with the same weights (over their "
+        "least, as it needs), 4 moves unless --moves 8, every 4-move cost checked against pyastar2d's",
+    )
     pl.add_argument("--scen", metavar="FILE", help="a Moving AI .scen file for the map: its queries (else random ones)")
     pl.add_argument("--queries", type=_int_at_least(1), default=100, metavar="N", help="queries (default 100)")
     pl.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="random queries' seed (default 0)")

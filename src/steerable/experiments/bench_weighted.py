@@ -105,6 +105,24 @@ def _summary(
     }
 
 
+def weighted_table(data: dict[str, Any]) -> str:
+    """`bench_weighted`'s summary as lines to print."""
+    compared = (
+        "every cost equal to pyastar2d's" if data["costs_compared"] else "costs not compared (its 8 moves differ)"
+    )
+    return "\n".join(
+        [
+            f"{data.get('map', 'map')} ({data['width']} x {data['height']}): {len(data['queries'])} queries, "
+            f"{data['moves']} moves, over {data.get('planned', 'costs')}; {compared}",
+            f"{'planner':<12} {'median ms':>10} {'mean ms':>9}",
+            f"{'ours':<12} {data['ours_median_ms']:>10.3f} {data['ours_mean_ms']:>9.3f}",
+            f"{'pyastar2d':<12} {data['pyastar2d_median_ms']:>10.3f} {data['pyastar2d_mean_ms']:>9.3f}",
+            f"ours / pyastar2d: {data['ratio_mean']:.2f} x (mean), {data['ratio_per_query_median']:.2f} x "
+            "(median of per-query ratios)",
+        ]
+    )
+
+
 def tiled_passable(path: Path, side: int = SIDE) -> np.ndarray:
     """A Moving AI map's free cells tiled to ``side`` x ``side`` (cut where the tiles overrun)."""
     walls = GridMap.from_file(path).wall_mask
