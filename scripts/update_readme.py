@@ -25,6 +25,7 @@ MOVINGAI_RESULTS = ROOT / "results" / "movingai" / "results.json"
 PLACES_COVERAGE = ROOT / "results" / "places" / "coverage.json"
 PLACES_STEERING = ROOT / "results" / "places" / "steering.json"
 PLACES_RESULTS = ROOT / "results" / "places" / "results.json"
+TERRAIN_RESULTS = ROOT / "results" / "terrain" / "results.json"
 BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
 
 
@@ -32,10 +33,10 @@ def _load(path: Path, given: dict[str, Any] | None) -> dict[str, Any]:
     return given if given is not None else json.loads(path.read_text())
 
 
-HEADLINE = ("grid/paths", "grid/bidirectional", "keydoor/paths", "keydoor/last300", "movingai", "places/anywhere")
+HEADLINE = ("grid/paths", "grid/bidirectional", "keydoor/paths", "keydoor/last300", "places/anywhere", "terrain")
 """The README's six rows (keys of `result_rows`): the paper's grid, ours and the paper's; the paper's key-door,
-ours and the paper's; ours on the Moving AI benchmark's real maps; ours on real maps not given. The rest are
-in docs/results.md."""
+ours and the paper's; ours on real maps not given; ours on real maps whose costs are learned. The rest (the
+Moving AI benchmark's maps given among them) are in docs/results.md."""
 
 HEADLINE_NOTE = (
     "Mean over seeds (key-door: over trials); steps/optimal is the steps taken over the BFS oracle's, on the "
@@ -103,6 +104,8 @@ def result_rows(
         rows["movingai"] = movingai_row(json.loads(MOVINGAI_RESULTS.read_text()))
     if PLACES_RESULTS.is_file():
         rows.update(places_rows(json.loads(PLACES_RESULTS.read_text())))
+    if TERRAIN_RESULTS.is_file():
+        rows["terrain"] = terrain_row(json.loads(TERRAIN_RESULTS.read_text()))
     return rows
 
 
@@ -283,7 +286,37 @@ def places_steering_block(results: dict[str, Any] | None = None) -> str:
     return "\n".join(lines)
 
 
+def terrain_row(results: dict[str, Any]) -> str:
+    """The terrain reproduction in one row: ours over every learned map, world and move set, cost over the
+    optimum, beside the terrain-blind planner's."""
+    from steerable.experiments.terrain_report import terrain_headline
+
+    h = terrain_headline(results)
+    maps = " and ".join(results["budget"]["learn_maps"])
+    where = (
+        f"terrain: {maps} with kinds of ground painted, {len(results['worlds'])} worlds, 4 and 8 moves, "
+        f"costs learned from its own steps (at most {h['steps_per_cell']:.2f} a free cell)"
+    )
+    label = f"ours: A* over the learned costs (a planner that ignores terrain: cost {h['blind_ratio']:.3f} x optimal)"
+    return f"| {where} | {label} | {h['ours_within']:.0%} within 1.02 | cost {h['ours_ratio']:.3f} x optimal |"
+
+
+def terrain_block(results: dict[str, Any] | None = None) -> str:
+    """docs/results.md's terrain tables: learned maps, transfer, the appearance case."""
+    from steerable.experiments.terrain_report import (
+        appearance_markdown,
+        paper_markdown,
+        terrain_markdown,
+        transfer_markdown,
+    )
+
+    data = _load(TERRAIN_RESULTS, results)
+    tables = [terrain_markdown(data), transfer_markdown(data), appearance_markdown(data), paper_markdown(data)]
+    return "\n\n".join(table for table in tables if table)
+
+
 BLOCKS = {
+    "terrain": terrain_block,
     "headline": headline_block,
     "results-table": results_table_block,
     "keydoor-exploration": keydoor_exploration_block,

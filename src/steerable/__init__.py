@@ -95,8 +95,8 @@ __all__ = [
     "steer_scenarios",
     "steer_terrain",
     "train",
-    "train_terrain",
     "train_maps",
+    "train_terrain",
 ]
 
 if TYPE_CHECKING:

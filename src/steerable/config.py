@@ -21,6 +21,7 @@ from steerable.errors import InputError
 Task = Literal["grid", "keydoor"]
 RndInput = Literal["obs", "one_hot", "state"]
 EditingMode = Literal["bidirectional", "forward", "none"]
+ReverseCost = Literal["entered", "forward"]
 Schedule = Literal["during", "after"]
 SubgoalObjective = Literal["paths", "sil"]
 InverseInputs = Literal["offset", "pair"]
@@ -146,6 +147,11 @@ class TrainConfig:
     """How far the near future reaches, in steps."""
     drop_wrong_reverse: bool = False
     """Cut reversed trajectories at the first step whose predicted action the env contradicts."""
+    reverse_cost: ReverseCost = "entered"
+    """On a terrain task (steps that cost, `steerable.envs.vector.terrain_task`), what a reversed step costs in
+    the sub-goal returns: entered (ours: the cost of the cell it enters, as the walk observed it on entering
+    that cell; a step into the walk's first cell, whose cost was never observed, ends the reversed walk) or
+    forward (the paper's assumption: what the forward step it reverses cost). Unused where steps are free."""
 
     shared: bool = False
     """Ablation: no separate sub-goal network; the policy network (goal-conditioned, the training target as

@@ -34,5 +34,5 @@ def test_a_tiny_reproduction_learns_steers_and_reports(tmp_path):
 
 
 def test_a_folder_without_the_maps_is_refused(tmp_path):
-    with pytest.raises(InputError, match="no Berlin_1_256.map"):
+    with pytest.raises(InputError, match=r"no Berlin_1_256\.map"):
         check_terrain_maps(tmp_path, TerrainBudget.of(quick=False))

@@ -23,6 +23,11 @@ from steerable.maps.grid_map import Pos, as_pos, move_cost, moves_of
 from steerable.maps.terrain import TerrainMap, read_terrain
 
 
+def shipped_map_path(name: str) -> Path:
+    """A map shipped in ``steerable/data/maps`` (the env's default, ``terrain.map``, among them)."""
+    return Path(str(resources.files("steerable") / "data" / "maps" / name))
+
+
 class TerrainEnv(gym.Env[np.ndarray, np.int64]):
     """Walk a terrain map; every step costs what the world says of the cell it enters, seen through noise.
 
@@ -66,7 +71,7 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
     ) -> None:
         check_env_args(render_mode, max_steps, self.metadata["render_modes"])
         if terrain_map is None:
-            terrain_map = Path(str(resources.files("steerable") / "data" / "maps" / TERRAIN.map_file))
+            terrain_map = shipped_map_path(TERRAIN.map_file)
             start = start if start is not None else TERRAIN.start
         self.terrain = read_terrain(terrain_map)
         world = world if world is not None else TERRAIN.world

@@ -9,6 +9,7 @@ check `VectorTask` against the envs move for move. Finished copies restart at th
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -40,6 +41,9 @@ class Task:
     obs: np.ndarray
     """(S, obs_dim) float32: the env's observation of each state."""
     start_state: int
+    step_cost: np.ndarray | None = None
+    """(S, 4) float32: the cost each step is observed to take on a terrain map (`terrain_task`; already taken
+    off ``reward``), or None where every move is free."""
 
     @property
     def grid_map(self) -> GridMap:
@@ -112,6 +116,20 @@ def grid_task(grid_map: GridMap, goal_reward: float) -> Task:
         obs=table.obs,
         start_state=int(grid_map.cells_of(np.asarray(grid_map.start))),
     )
+
+
+def terrain_task(grid_map: GridMap, cell_costs: np.ndarray, goal_reward: float) -> Task:
+    """The grid task on a terrain map, for the paper's agent: `grid_task`'s rewards minus each step's cost, the
+    cost of the cell it enters (a bump, or a move off the map, costs nothing, as in `steerable/Terrain-v0`). 4
+    moves; the costs are the world's expected ones (its noise averaged out)."""
+    task = grid_task(grid_map, goal_reward)
+    costs = np.asarray(cell_costs, dtype=np.float64).reshape(-1)
+    cells = np.arange(task.num_states)[:, None]
+    moved = (task.entered != cells) & ~task.leaves
+    step_cost = np.where(moved, costs[np.where(moved, task.entered, 0)], 0.0).astype(np.float32)
+    reward = (task.reward - step_cost).astype(np.float32)
+    freeze_arrays(step_cost, reward)
+    return dataclasses.replace(task, reward=reward, step_cost=step_cost)
 
 
 def as_task(task: Task | GridMap) -> Task:

@@ -15,6 +15,9 @@ moves:
 4. **Appearance**: a PNG of the first map whose kinds vary in shade cell by cell, and a world whose costs vary
    with the shade (a ``costs`` grid): the shade network (`steerable.agent.shade_costs`) against a table of
    colours fitted to the same walk (a colour it never stepped on: the mean of all it saw).
+5. **The paper's agent**: ASIL + RND with the step costs in its reward, bi-directional editing and the SIL
+   sub-goal network, on the shipped 24 x 16 terrain map, its editing's reversed costs as the paper assumes
+   them, as observed, and with no reversed walks (`steerable.experiments.terrain_paper`), beside ours.
 
 What is learned, plainly: a cost per kind (or a colour-to-cost network); the planner (A*) adds the paths.
 The oracle is what a user with the true weights gets from A*; the learned part's job is to reach it
@@ -36,11 +39,10 @@ import numpy as np
 from steerable.agent.shade_costs import ShadeCosts
 from steerable.config import TerrainConfig
 from steerable.envs.world import SHIPPED_WORLDS, World, shipped_world_path, world_of
-from steerable.evaluation.controllers import Controller, WeightedController
-from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
-from steerable.evaluation.terrain_costs import with_costs
+from steerable.evaluation.terrain_costs import measured
 from steerable.experiments.machine import machine
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap, Pos
@@ -66,11 +68,14 @@ class TerrainBudget:
     transfer_maps: tuple[str, ...]
     scenarios: int
     moves: tuple[int, ...] = (4, 8)
+    paper_episodes: int = 10_000
+    """The paper's agent (`steerable.experiments.terrain_paper`): its episodes a seed (the paper's grid budget)."""
+    paper_seeds: int = 3
 
     @classmethod
     def of(cls, *, quick: bool) -> TerrainBudget:
         if quick:
-            return cls(("32room_000",), ("empty-32-32",), 40)
+            return cls(("32room_000",), ("empty-32-32",), 40, paper_episodes=2000, paper_seeds=1)
         return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 200)
 
 
@@ -100,23 +105,6 @@ def scenarios_on(grid_map: GridMap, count: int) -> ScenarioSet:
     """The held-out scenarios of a map: 0-2 sub-goals, a fifth round trips, seed `SCENARIO_SEED`."""
     drawn = random_scenarios(grid_map, count=count, seed=SCENARIO_SEED, subgoals=(0, 2), round_trips=0.2)
     return ScenarioSet(drawn.scenarios, grid_map, drawn.order, map_budget(grid_map), source=drawn.source)
-
-
-def measured(controller: Controller, scenario_set: ScenarioSet, costs: np.ndarray) -> dict[str, Any]:
-    """Steer ``scenario_set`` and measure every path's true cost over the optimum (through the same goals)."""
-    began = time.perf_counter()
-    report = evaluate(controller, scenario_set, yardstick=False)
-    seconds = time.perf_counter() - began
-    report = with_costs(report, costs, controller.num_moves)
-    ratios = [r.optimal_ratio for r in report.scenarios if r.success and r.optimal_ratio is not None]
-    return {
-        "scenarios": len(report.scenarios),
-        "success": report.summary.success_rate,
-        "mean_cost_ratio": float(np.mean(ratios)) if ratios else None,
-        "within_1_02": float(np.mean([r <= 1.02 for r in ratios])) if ratios else None,
-        "max_cost_ratio": float(np.max(ratios)) if ratios else None,
-        "steer_ms_per_scenario": 1000 * seconds / max(len(report.scenarios), 1),
-    }
 
 
 def steered_three(
@@ -160,6 +148,7 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: 
                     )
                     log(_line({**transfers[-1], "map": f"{map_name} -> {Path(other.source).stem}"}))
     appearance = shaded_case(maps_dir, budget.learn_maps[0], out, budget.scenarios, log)
+    paper = paper_case(worlds["lakes"], budget, log)
     return {
         "experiment": "terrain",
         "budget": asdict(budget),
@@ -167,10 +156,35 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: 
         "rows": rows,
         "transfer": transfers,
         "appearance": appearance,
+        "paper": paper,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "wall_seconds": time.perf_counter() - began,
         "machine": machine(),
     }
+
+
+PAPER_START, PAPER_TARGET = (12, 6), (23, 12)
+"""The paper's agent's task on the shipped 24 x 16 terrain map: from its middle to its far corner."""
+
+
+def paper_case(world: World, budget: TerrainBudget, log: Log) -> list[dict[str, Any]]:
+    """The paper's agent on the shipped small terrain map in ``world``, one entry a seed
+    (`steerable.experiments.terrain_paper.terrain_paper`)."""
+    from steerable.envs.registry import TERRAIN
+    from steerable.envs.terrain import shipped_map_path
+    from steerable.experiments.terrain_paper import terrain_paper
+
+    terrain = read_terrain(shipped_map_path(TERRAIN.map_file))
+    scenario_set = scenarios_on(terrain.grid_map, 40)
+    seeds = []
+    for seed in range(budget.paper_seeds):
+        entry = terrain_paper(
+            terrain, world, PAPER_START, PAPER_TARGET, scenario_set, episodes=budget.paper_episodes, seed=seed
+        )
+        seeds.append(entry)
+        variants = ", ".join(f"{name} {v['success']:.0%}" for name, v in entry["variants"].items())
+        log(f"the paper's agent, seed {seed}: sub-goal network steers {variants}; ours {entry['ours']['success']:.0%}")
+    return seeds
 
 
 def _walk(summary: dict[str, Any]) -> dict[str, Any]:

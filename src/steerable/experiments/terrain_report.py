@@ -95,6 +95,126 @@ def terrain_headline(results: dict[str, Any]) -> dict[str, float]:
     }
 
 
+PAPER_NAMES = {
+    "paper": "the paper's: bi-directional, a reversed step costed as the step it reverses",
+    "entered": "bi-directional, a reversed step costed as entering its cell was observed to cost",
+    "forward_only": "forward editing only",
+}
+
+
+def _spread(values: list[float], fmt: str) -> str:
+    """Mean (and range over seeds, where there are several)."""
+    if not values:
+        return "-"
+    mean = format(float(np.mean(values)), fmt)
+    return mean if len(values) == 1 else f"{mean} ({format(min(values), fmt)}-{format(max(values), fmt)})"
+
+
+def paper_markdown(results: dict[str, Any]) -> str:
+    """The paper's agent beside ours on the small terrain map: per sub-goal network variant, success and cost
+    over the optimum (mean over seeds, with the range), and how many reversed steps it mis-costs."""
+    seeds = results.get("paper") or []
+    if not seeds:
+        return ""
+    error = [s["reverse_cost_error"] for s in seeds]
+    lines = [
+        "| what steers | success | cost / optimal (successful) | within 1.02 | reversed steps costed wrong "
+        "(mean error) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, label in PAPER_NAMES.items():
+        rows = [s["variants"][name] for s in seeds]
+        rule = {"paper": "forward", "entered": "entered"}.get(name)
+        wrong = (
+            f"{_spread([e[f'{rule}_wrong_share'] for e in error], '.1%')} "
+            f"({_spread([e[f'{rule}_mean_abs_error'] for e in error], '.3f')})"
+            if rule
+            else "- (none reversed)"
+        )
+        lines.append(
+            f"| {label} (SIL sub-goal network) | {_spread([r['success'] for r in rows], '.0%')} | "
+            f"{_spread([r['mean_cost_ratio'] for r in rows if r['mean_cost_ratio'] is not None], '.3f')} | "
+            f"{_spread([r['within_1_02'] for r in rows if r['within_1_02'] is not None], '.0%')} | {wrong} |"
+        )
+    for key, label in (("ours", "ours: A* over costs learned from its own steps"), ("blind", "terrain-blind A*")):
+        rows = [s[key] for s in seeds]
+        lines.append(
+            f"| {label} | {_spread([r['success'] for r in rows], '.0%')} | "
+            f"{_spread([r['mean_cost_ratio'] for r in rows], '.3f')} | "
+            f"{_spread([r['within_1_02'] for r in rows], '.0%')} | - |"
+        )
+    return "\n".join(lines)
+
+
+def _paper_finding(seeds: list[dict[str, Any]]) -> str:
+    """What the variants' numbers say, in words drawn from them: the share steered, and the cost of what was
+    steered, with whether the seeds' ranges of that cost overlap."""
+
+    def of(name: str, key: str) -> list[float]:
+        return [s["variants"][name][key] for s in seeds if s["variants"][name][key] is not None]
+
+    success = {name: float(np.mean(of(name, "success"))) for name in PAPER_NAMES}
+    ratio = {name: of(name, "mean_cost_ratio") for name in PAPER_NAMES}
+    steered = ", ".join(f"{name} {value:.0%}" for name, value in success.items())
+    costs = ", ".join(f"{name} {_spread(values, '.3f')}" for name, values in ratio.items())
+    paper, fixed = ratio["paper"], ratio["entered"]
+    overlap = bool(paper and fixed and min(paper) <= max(fixed) and min(fixed) <= max(paper))
+    spread = max(success.values()) - min(success.values())
+    return (
+        f"Measured over {len(seeds)} seed(s): the share steered is {steered}; the cost over the optimum of what "
+        f"each steered, {costs}. "
+        + (
+            f"The costing hardly moves the share steered (within {spread:.0%}), which stays under half: what holds "
+            "the paper's agent back is elsewhere than in the reversed costs. "
+            if spread <= 0.1 and max(success.values()) < 0.5
+            else ""
+        )
+        + (
+            "The paper's costing makes the paths it does steer dearer on average, but the seeds' ranges overlap: "
+            "not a difference these seeds can claim."
+            if overlap and np.mean(paper) > np.mean(fixed)
+            else "The paper's costing makes the paths it steers dearer, outside the seeds' spread."
+            if not overlap and np.mean(paper) > np.mean(fixed)
+            else "The paper's costing does not make the paths it steers dearer here."
+        )
+    )
+
+
+def paper_section(results: dict[str, Any]) -> list[str]:
+    """The report's section on the paper's agent (empty where the results hold none)."""
+    seeds = results.get("paper") or []
+    if not seeds:
+        return []
+    first = seeds[0]
+    error = first["reverse_cost_error"]
+    policy = sum(s["policy_reaches_target"] for s in seeds)
+    return [
+        "## The paper's agent beside it",
+        "",
+        f"The paper's agent on the shipped 24 x 16 terrain map in `lakes` ({len(seeds)} seed(s), "
+        f"{first['episodes']:,} episodes each, from the middle to the far corner): ASIL + RND with each step's "
+        "reward minus the cost of the cell it enters, every episode's walk edited into D_s with each return the "
+        "sub-goal reward minus the segment's cost, and the paper's SIL sub-goal network steering 40 held-out "
+        f"scenarios. Its greedy policy reached the target in {policy} of {len(seeds)} seed(s); its walks took "
+        f"{_spread([float(s['env_steps']) for s in seeds], ',.0f')} env steps "
+        f"({_spread([s['policy_seconds'] for s in seeds], '.1f')} s of policy training a seed), ours "
+        f"{_spread([float(s['ours']['env_steps']) for s in seeds], ',.0f')}.",
+        "",
+        "What breaks: bi-directional editing assumes a reversed walk costs what the walk cost. With the cost on "
+        "the cell entered, the reversed step p_{k+1} -> p_k pays for p_k while the step it reverses paid for "
+        f"p_{{k+1}}: {error['forward_wrong_share']:.1%} of the reversed steps (seed 0) carry a wrong cost, off by "
+        f"{error['forward_mean_abs_error']:.3f} on average, wherever two kinds meet. Costing each reversed step as "
+        "entering its cell was observed to cost fixes every one of them, at the price of the step into a "
+        f"walk's first cell, never entered and so unknown ({error['entered_unknown_share']:.1%} of reversed "
+        "steps: the samples over them are dropped).",
+        "",
+        _paper_finding(seeds),
+        "",
+        paper_markdown(results),
+        "",
+    ]
+
+
 def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
     """One panel per world: the first learned map in colour, with ours and the terrain-blind planner's path of
     the longest scenario (8 moves where measured)."""
@@ -190,6 +310,7 @@ def write_terrain_report(results: dict[str, Any], out_dir: str | Path, *, comman
         "",
         appearance_markdown(results),
         "",
+        *paper_section(results),
         f"![paths over coloured terrain](figures/{figure.name})",
         "",
     ]

@@ -43,6 +43,8 @@ class EditSettings(NamedTuple):
     """r': the reward for reaching a sub-goal (before shaping)."""
     shaping: bool = TrainConfig.shaping
     """Subtract one point for every step above the shortest path (the paper's reward shaping, Eq. 5)."""
+    reverse_cost: str = TrainConfig.reverse_cost
+    """With step costs: what a reversed step costs, ``entered`` or ``forward`` (`TrainConfig.reverse_cost`)."""
 
     @classmethod
     def of(cls, config: TrainConfig) -> EditSettings:
@@ -187,17 +189,28 @@ def edit_segment_pairs(
     *,
     distances: np.ndarray | None,
     settings: EditSettings,
+    step_costs: np.ndarray | None = None,
 ) -> EditedCells:
     """The samples of the given ``(walk, t, u)`` pairs (deterministic; `sample_goal_pairs` draws them).
 
-    ``distances`` (maps, C, C) are the BFS distances on each map, for shaping. Pairs whose goal is where the
-    agent already stands (a loop back to ``p_t``) are dropped.
+    ``distances`` (maps, C, C) are the BFS distances on each map, for shaping. ``step_costs`` (one per step,
+    NaN where unknown) are what each step cost: a sample's reward then loses its segment's cost, and a sample
+    whose segment holds an unknown cost is dropped. Pairs whose goal is where the agent already stands (a loop
+    back to ``p_t``) are dropped.
     """
     here, first = first_arrivals(segments, walk, t, u)
     keep = segments.cells[first] != segments.cells[here]
     walk, t, here, first = walk[keep], t[keep], here[keep], first[keep]
+    paid = None
+    if step_costs is not None:  # a segment's steps are the walk's steps here - walk .. first - walk - 1
+        summed = np.concatenate([[0.0], np.cumsum(np.asarray(step_costs, dtype=np.float64))])
+        paid = summed[first - walk] - summed[here - walk]
+        known = np.isfinite(paid)
+        walk, t, here, first, paid = walk[known], t[known], here[known], first[known], paid[known]
     steps = (first - here).astype(np.float64)
     reward = np.full(len(t), settings.subgoal_reward, dtype=np.float64)
+    if paid is not None:
+        reward -= paid
     stages = segments.stages[walk]
     if settings.shaping and len(t):
         assert distances is not None, "shaping needs the maps' distances"
@@ -217,6 +230,27 @@ def reverse_segments(segments: Segments, inverse_actions: np.ndarray) -> Segment
     cells = np.lexsort((-np.arange(len(moves.cells)), moves.cell_walk()))
     steps = np.lexsort((-np.arange(len(moves.actions)), moves.step_walk()))
     return Segments(moves.cells[cells], moves.actions[steps], moves.lengths, moves.stages)
+
+
+def reverse_step_costs(segments: Segments, step_costs: np.ndarray, settings: EditSettings) -> np.ndarray:
+    """What each step of ``reverse_segments(segments, ...)`` costs, in its order, from the forward walks'
+    ``step_costs``. The step ``p_{k+1} -> p_k`` enters ``p_k``: with ``settings.reverse_cost`` ``entered``, it
+    costs what entering ``p_k`` was observed to cost (the forward step that arrived there; NaN for a walk's
+    first cell, never entered); with ``forward`` (the paper's assumption), what the step ``p_k -> p_{k+1}``
+    cost, which is the cost of ``p_{k+1}``: wrong wherever two cells' kinds differ."""
+    order = reverse_segments(segments, np.arange(len(segments.actions))).actions  # each reversed step's origin
+    if settings.reverse_cost == "forward":
+        return step_costs[order]
+    here, there = segments.step_cells()
+    moved = segments.cells[here] != segments.cells[there]
+    arrival = np.full(len(segments.cells), np.nan)  # what entering each cell of a walk cost, when it was entered
+    arrival[there[moved]] = step_costs[moved]
+    walk = segments.cell_walk()
+    entered = np.where(np.isfinite(arrival), np.arange(len(arrival)), -1)
+    entered = np.maximum.accumulate(entered)  # the latest entry at or before each cell, within its walk or not
+    known = entered >= segments.cell_start[walk]
+    last_entry = np.where(known, arrival[np.maximum(entered, 0)], np.nan)
+    return last_entry[here[order]]
 
 
 def wrong_segment_moves(segments: Segments, next_cells: np.ndarray) -> np.ndarray:
@@ -251,12 +285,15 @@ def edit_walks(
     settings: EditSettings,
     rng: np.random.Generator,
     drop_wrong_reverse: bool = False,
+    step_costs: np.ndarray | None = None,
 ) -> WalkEdit:
     """Forward editing of many walks at once, and backward editing when ``inverse_actions`` (one per step) are
     given; walk ``i`` is on ``maps[segments.stages[i]]``. The samples of every forward walk come first, then
     those of every reversed one.
 
     ``drop_wrong_reverse`` cuts each reversed walk at the first step the env's dynamics contradict.
+    ``step_costs`` (one per step) are what each step of the walks cost (a terrain task); a reversed step then
+    costs what ``settings.reverse_cost`` says (`reverse_step_costs`).
     """
     # The off-grid last step of a walk that left the grid goes, before either direction.
     last = segments.action_start + segments.lengths - 1
@@ -267,21 +304,32 @@ def edit_walks(
         segments = segments.keep_steps(kept_steps)
         if inverse_actions is not None:
             inverse_actions = np.asarray(inverse_actions)[kept_steps]
+        if step_costs is not None:
+            step_costs = np.asarray(step_costs)[kept_steps]
     parts = [segments]
+    costs = [step_costs]
     reverse_steps = wrong = 0
     if inverse_actions is not None:
         reverse = reverse_segments(segments, inverse_actions)
+        reverse_costs = None
+        if step_costs is not None:
+            reverse_costs = reverse_step_costs(segments, np.asarray(step_costs, dtype=np.float64), settings)
         next_cells = _stacked_next_cells(tuple(maps))
         bad = wrong_segment_moves(reverse, next_cells)
         reverse_steps, wrong = len(reverse.actions), int(bad.sum())
         if drop_wrong_reverse and wrong:
+            kept = cut_at_first_wrong(reverse._replace(actions=np.arange(len(reverse.actions))), bad).actions
             reverse = cut_at_first_wrong(reverse, bad)
+            reverse_costs = reverse_costs[kept] if reverse_costs is not None else None
         parts.append(reverse)
+        costs.append(reverse_costs)
     distances = _stacked_distances(tuple(maps)) if settings.shaping else None
     edited = []
-    for part in parts:
+    for part, part_costs in zip(parts, costs, strict=True):
         walk, t, u = sample_goal_pairs(part.lengths, settings, rng)
-        edited.append(edit_segment_pairs(part, walk, t, u, distances=distances, settings=settings))
+        edited.append(
+            edit_segment_pairs(part, walk, t, u, distances=distances, settings=settings, step_costs=part_costs)
+        )
     samples = EditedCells(*(np.concatenate(cols) for cols in zip(*edited, strict=True)))
     return WalkEdit(samples, reverse_steps, wrong)
 

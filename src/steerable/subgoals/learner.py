@@ -83,9 +83,12 @@ class SubgoalLearner:
             [grid_map.cells_of(w.positions) for w in walks], [w.actions for w in walks], [w.stage for w in walks]
         )
         inverse_actions = None
+        here, there = segments.step_cells()
         if self.config.editing == "bidirectional":
-            here, there = segments.step_cells()
             inverse_actions = self.inverse_view.predict(segments.cells[there], segments.cells[here])  # f(s_t+1, s_t)
+        step_costs = None
+        if self.task.step_cost is not None:  # what each step cost, as the walk observed it (a terrain task)
+            step_costs = self.task.step_cost[segments.cells[here], segments.actions]
         edit = edit_walks(
             segments,
             left_grid=np.array([w.left_grid for w in walks]),
@@ -94,6 +97,7 @@ class SubgoalLearner:
             settings=self.settings,
             rng=self.rng,
             drop_wrong_reverse=self.config.drop_wrong_reverse,
+            step_costs=step_costs,
         )
         samples = edit.samples
         self.replay.add(np.stack([samples.stages, samples.cells, samples.goals], 1), samples.actions, samples.returns)
