@@ -40,12 +40,12 @@ def test_build_parser_has_every_command():
         ),
         (
             ["random"],
-            {"env": "grid", "map": None, "count": 40, "seed": 0, "out": None},
+            {"env": "grid", "map": None, "world": None, "count": 40, "seed": 0, "out": None},
             scenarios_commands.scenarios_random_command,
         ),
         (
             ["random", "--env", "keydoor", "--count", "5", "--seed", "3", "--out", "k.json"],
-            {"env": "keydoor", "map": None, "count": 5, "seed": 3, "out": "k.json"},
+            {"env": "keydoor", "map": None, "world": None, "count": 5, "seed": 3, "out": "k.json"},
             scenarios_commands.scenarios_random_command,
         ),
     ],

@@ -334,3 +334,30 @@ def test_maps_terrain_paints_a_map(tmp_path, capsys):
         == 0
     )
     assert read_terrain(tmp_path / "t.map").width == 30 and "kinds of ground" in capsys.readouterr().out
+
+
+def test_a_painted_benchmark_map_trains_without_a_start_and_draws_its_scenarios_on_its_kinds(tmp_path, capsys):
+    """A Moving AI map's S is swamp, not a start: the walk starts on the first cell of the largest region.
+    `scenarios random --world` draws on every kind the world names (W included, which the benchmark's rules
+    block), and refuses a map with a kind it does not name; `steer --png` draws the path over the kinds."""
+    map_file, world = painted(tmp_path, "m", 3), world_file(tmp_path, ROADS)
+    run, scen = tmp_path / "run", tmp_path / "s.json"
+    assert main(["train", "terrain", "--map", str(map_file), "--world", str(world), "--out", str(run)]) == 0
+    assert json.loads((run / "config.json").read_text())["start"] == [0, 0]
+    argv = ["scenarios", "random", "--map", str(map_file), "--count", "20", "--seed", "1", "--out", str(scen)]
+    assert main([*argv, "--world", str(world)]) == 0
+    drawn = json.loads(scen.read_text())
+    cells = [tuple(p) for s in drawn["scenarios"] for p in (s["start"], *s["subgoals"], s["target"])]
+    terrain = read_terrain(map_file)
+    assert all(terrain.grid_map.is_free(p) for p in cells)
+    assert {terrain.label_at(p) for p in cells} >= {".", "F"}
+    capsys.readouterr()
+    assert main([*argv, "--world", str(world_file(tmp_path, {"terrain": {".": {"cost": 1}}}, "only"))]) == 2
+    assert "is not a kind the world" in capsys.readouterr().err
+    out = tmp_path / "e.json"
+    assert main(["evaluate", str(run), "--scenarios", str(scen), "--world", str(world), "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["summary"]["mean_optimal_ratio"] <= 1.01
+    png = tmp_path / "p.png"
+    steer = ["steer", str(run), "--start", "0,0", "--target", "47,47", "--world", str(world), "--png", str(png)]
+    assert main(steer) == 0
+    assert png.stat().st_size > 0 and "cost" in capsys.readouterr().out

@@ -308,28 +308,30 @@ def steer_command(args: argparse.Namespace) -> int:
     if result.reason:
         print(f"FAILED: {result.reason}")
         return EXIT_OK
-    if args.world:
-        print(_cost_line(run, args, result, steerer.num_moves))
+    costed = _costed(run, args, result, steerer.num_moves) if args.world else None
+    if costed is not None:
+        ratio = f"{costed.optimal_ratio:.4f}" if costed.optimal_ratio is not None else "n/a"
+        print(f"cost {costed.cost:.3f} in {args.world}, optimal cost {costed.optimal_cost:.3f} (ratio {ratio})")
     print(
         f"{'success' if result.success else 'FAILED'}: sub-goals {result.subgoals_reached}/{result.subgoals_total}, "
         f"steps {result.steps}, optimal steps {result.optimal_steps} (ratio {result.optimal_ratio:.2f})"
         + (", left the grid" if result.left_grid else "")
     )
     if args.png:
-        draw_steered(grid_map, scenario_set.scenarios[0], result, args.png)
+        colours = run.terrain_map(args.map).colours if run is not None and run.plans_costs else None
+        title = f"cost {costed.cost:.2f} (optimal {costed.optimal_cost:.2f})" if costed is not None else None
+        draw_steered(grid_map, scenario_set.scenarios[0], result, args.png, colours=colours, title=title)
         print(f"wrote {args.png}")
     return EXIT_OK
 
 
-def _cost_line(run: SteerableRun, args: argparse.Namespace, result: ScenarioResult, num_moves: int) -> str:
-    """The steered path's true cost in ``--world``, beside the optimum through the same goals."""
+def _costed(run: SteerableRun, args: argparse.Namespace, result: ScenarioResult, num_moves: int) -> ScenarioResult:
+    """The steered row with its path's true cost in ``--world``, beside the optimum through the same goals."""
     from steerable.envs.world import read_world
     from steerable.evaluation.terrain_costs import costed_row
 
     costs = read_world(args.world).cell_costs(run.terrain_map(args.map))
-    row = costed_row(result, costs, num_moves)
-    ratio = f"{row.optimal_ratio:.4f}" if row.optimal_ratio is not None else "n/a"
-    return f"cost {row.cost:.3f} in {args.world}, optimal cost {row.optimal_cost:.3f} (ratio {ratio})"
+    return costed_row(result, costs, num_moves)
 
 
 def diagnose_command(args: argparse.Namespace) -> int:

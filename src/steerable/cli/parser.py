@@ -400,6 +400,11 @@ def add_scenarios_parser(sub: Subparsers) -> None:
     rd = actions.add_parser("random", help="random held-out scenarios, seeded, written as a scenario file")
     rd.add_argument("--env", choices=["grid", "keydoor"], default="grid", help="which task")
     rd.add_argument("--map", metavar="FILE", help="the ASCII map (default: the 20 x 20 grid)")
+    rd.add_argument(
+        "--world",
+        metavar="WORLD",
+        help="--map is a terrain map in this world: every letter (or colour) the world names is ground to draw on",
+    )
     rd.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="how many")
     rd.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="the seed")
     rd.add_argument("--out", metavar="FILE", help="the scenario file to write (JSON)")

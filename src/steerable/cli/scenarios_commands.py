@@ -48,11 +48,26 @@ def scenarios_random_command(args: argparse.Namespace) -> int:
             f"(seed {args.seed})"
         )
         return EXIT_OK
-    grid_map = GridMap.from_file(args.map) if args.map else default_map()
+    if args.world is not None:
+        grid_map = _terrain_grid(args.map, args.world)
+    else:
+        grid_map = GridMap.from_file(args.map) if args.map else default_map()
     drawn = random_scenarios(grid_map, count=args.count, seed=args.seed)
     write_json_atomic(args.out, scenario_set_to_json(drawn))
     print(f"wrote {args.out}: {len(drawn)} scenarios on a {grid_map.describe()} (seed {args.seed})")
     return EXIT_OK
+
+
+def _terrain_grid(map_file: str | None, world_file: str) -> GridMap:
+    """A terrain map's walls and free cells, every kind it holds named by the world (else one line naming it)."""
+    from steerable.envs.world import read_world
+    from steerable.maps.terrain import read_terrain
+
+    if map_file is None:
+        raise InputError("scenarios random: --world goes with --map, the terrain map it names the kinds of")
+    terrain = read_terrain(map_file)
+    read_world(world_file).cell_costs(terrain)  # a kind the world does not name is refused here
+    return terrain.grid_map
 
 
 def scenarios_draw_command(args: argparse.Namespace) -> int:

@@ -81,7 +81,7 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
         self.num_moves = moves
         start = as_pos(start) if start is not None else self.terrain.grid_map.start
         if start is None:
-            raise InputError("the terrain map needs a start (S), or pass start=")
+            raise InputError("the terrain map needs a start: an S on its ASCII rows, or give one (--start X,Y)")
         if target is not None:
             target = as_pos(target)
         for label, pos in (("start", start), ("target", target)):

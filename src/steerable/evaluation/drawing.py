@@ -90,10 +90,15 @@ def path_ascii(grid_map: GridMap, scenario: Scenario, path: Sequence[Pos]) -> st
     return "\n".join("".join(row) for row in rows)
 
 
-def draw_map(ax: Axes, grid_map: GridMap, *, heat: np.ndarray | None = None) -> None:
-    """The map on ``ax``: walls dark, optional heat map of visit counts, cell (x, y) centred on (x, y)."""
-    background = np.where(grid_map.wall_mask, 0.25, 0.97)
-    ax.imshow(background, cmap="gray", vmin=0, vmax=1, origin="upper")
+def draw_map(ax: Axes, grid_map: GridMap, *, heat: np.ndarray | None = None, colours: np.ndarray | None = None) -> None:
+    """The map on ``ax``: walls dark, optional heat map of visit counts, cell (x, y) centred on (x, y). With
+    ``colours`` ((H, W, 3) uint8, a terrain map's), each free cell in its kind's colour."""
+    if colours is not None:
+        shown = np.where(grid_map.wall_mask[..., None], 64, np.asarray(colours)).astype(np.uint8)
+        ax.imshow(shown, origin="upper")
+    else:
+        background = np.where(grid_map.wall_mask, 0.25, 0.97)
+        ax.imshow(background, cmap="gray", vmin=0, vmax=1, origin="upper")
     if heat is not None:
         shown = np.ma.masked_where(heat <= 0, heat)
         ax.imshow(shown, cmap="jet", origin="upper", alpha=0.85)
@@ -105,9 +110,17 @@ def draw_map(ax: Axes, grid_map: GridMap, *, heat: np.ndarray | None = None) -> 
     ax.set_ylim(grid_map.height - 0.5, -0.5)
 
 
-def draw_scenario(ax: Axes, grid_map: GridMap, scenario: Scenario, *, path: Sequence[Pos] | None = None) -> None:
-    """One scenario: start (blue square), numbered sub-goals (orange), target (green star), optional path."""
-    draw_map(ax, grid_map)
+def draw_scenario(
+    ax: Axes,
+    grid_map: GridMap,
+    scenario: Scenario,
+    *,
+    path: Sequence[Pos] | None = None,
+    colours: np.ndarray | None = None,
+) -> None:
+    """One scenario: start (blue square), numbered sub-goals (orange), target (green star), optional path (over
+    a terrain map's ``colours``, where given)."""
+    draw_map(ax, grid_map, colours=colours)
     if path is not None and len(path) > 1:
         xs, ys = zip(*path, strict=True)
         ax.plot(xs, ys, color="crimson", linewidth=1.4, alpha=0.8)
@@ -120,12 +133,21 @@ def draw_scenario(ax: Axes, grid_map: GridMap, scenario: Scenario, *, path: Sequ
     ax.scatter([tx], [ty], marker="*", s=110, color="forestgreen", zorder=4)
 
 
-def draw_steered(grid_map: GridMap, scenario: Scenario, result: ScenarioResult, out: str | Path) -> Path:
-    """One steered scenario and its path, titled with its steps against the optimum (`steerable steer --png`)."""
+def draw_steered(
+    grid_map: GridMap,
+    scenario: Scenario,
+    result: ScenarioResult,
+    out: str | Path,
+    *,
+    colours: np.ndarray | None = None,
+    title: str | None = None,
+) -> Path:
+    """One steered scenario and its path, titled with its steps against the optimum, or ``title`` (`steerable
+    steer --png`; a terrain run's over its map's ``colours``, titled with its cost)."""
     fig = new_figure(figsize=(4, 4.2))
     ax = fig.subplots()
-    draw_scenario(ax, grid_map, scenario, path=result.path)
-    ax.set_title(f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
+    draw_scenario(ax, grid_map, scenario, path=result.path, colours=colours)
+    ax.set_title(title or f"{result.steps} steps (optimal {result.optimal_steps})", fontsize=9)
     fig.tight_layout()
     return save_figure(fig, out)
 

@@ -45,10 +45,9 @@ from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.evaluation.terrain_costs import measured
 from steerable.experiments.machine import machine
 from steerable.files import write_json_atomic
-from steerable.maps.grid_map import GridMap, Pos
+from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
-from steerable.planning.bfs import regions
-from steerable.training.terrain import train_terrain
+from steerable.training.terrain import first_cell_of_largest, train_terrain
 
 WORLDS: dict[str, dict[str, Any]] = {
     name: json.loads(shipped_world_path(name).read_text("utf-8")) for name in SHIPPED_WORLDS
@@ -92,13 +91,6 @@ def painted(maps_dir: Path, name: str, seed: int, out: Path) -> TerrainMap:
     grid_map = GridMap.from_file(maps_dir / f"{name}.map")
     path = write_terrain(out / "maps" / f"{name}-terrain-{seed}.map", paint_terrain(grid_map, seed))
     return read_terrain(path)
-
-
-def first_cell_of_largest(grid_map: GridMap) -> Pos:
-    """The first cell, row by row, of the map's largest region: where a walk starts."""
-    labels, sizes = regions(grid_map)
-    y, x = np.argwhere(labels == int(np.argmax(sizes)))[0]
-    return int(x), int(y)
 
 
 def scenarios_on(grid_map: GridMap, count: int) -> ScenarioSet:

@@ -64,6 +64,13 @@ def make_model(config: TerrainConfig) -> CostModel:
     return KindCosts(precision=config.precision, least=config.least)
 
 
+def first_cell_of_largest(grid_map: GridMap) -> Pos:
+    """The first cell, row by row, of the map's largest region: where a walk starts."""
+    labels, sizes = regions(grid_map)
+    y, x = np.argwhere(labels == int(np.argmax(sizes)))[0]
+    return int(x), int(y)
+
+
 def train_terrain(
     terrain: TerrainMap | str | Path,
     world: World | str | Path,
@@ -72,13 +79,16 @@ def train_terrain(
     start: Pos | None = None,
     progress: Callable[[dict[str, float]], None] | None = None,
 ) -> TerrainResult:
-    """Walk ``terrain`` in ``world`` from ``start`` (else the map's ``S``), learning each kind's cost, until the
+    """Walk ``terrain`` in ``world`` from ``start`` (else the map's ``S``, else the first cell of its largest
+    region: a Moving AI map's ``S`` is swamp, not a start), learning each kind's cost, until the
     cost model wants nothing more that it can reach or ``config.steps`` (default: one step per free cell of
     the start's region) run out. Only the env reads ``world``."""
     from steerable.envs.terrain import TerrainEnv
 
     began = time.perf_counter()
     terrain = read_terrain(terrain)
+    if start is None and terrain.grid_map.start is None:
+        start = first_cell_of_largest(terrain.grid_map)
     env = TerrainEnv(terrain_map=terrain, world=world, moves=config.moves, start=start, max_steps=2**62)
     env.reset(seed=config.seed)
     start = env.start
