@@ -25,6 +25,7 @@ ReverseCost = Literal["entered", "forward"]
 Schedule = Literal["during", "after"]
 SubgoalObjective = Literal["paths", "sil"]
 InverseInputs = Literal["offset", "pair"]
+PathsTies = Literal["all", "first"]
 TASKS: tuple[str, ...] = get_args(Task)
 
 
@@ -167,6 +168,10 @@ class TrainConfig:
     subgoal_episode_stride: int = 1
     """Feed D_s from every k-th episode only (1: each one): a sample across all of training that fits D_s's
     capacity on long runs (key-door: 50,000 episodes)."""
+    subgoal_novel_episodes: bool = False
+    """With ``explore_memory``: D_s also takes every episode that tried a move the memory had not (the walks
+    that taught it something), beside every ``subgoal_episode_stride``-th, so that D_s's walks hold all that
+    the exploration found."""
     subgoal_schedule: Schedule = "after"
     """Train the sub-goal network during policy training (interleaved) or after it."""
     subgoal_hidden: int = 128
@@ -191,6 +196,12 @@ class TrainConfig:
     paths_assume_free: bool = True
     """"paths": a move no walk made is assumed to go where it points (unknown space is free), unless it points
     off the grid or into a cell a walk bumped against; False: the graph holds the walks' own moves alone."""
+    paths_ties: PathsTies = "all"
+    """"paths": how the network's target spreads over the moves that start a shortest path: evenly ("all"), or
+    mostly on the first in action order (up, down, left, right), the BFS oracle's own tie-break ("first":
+    `steerable.subgoals.paths.FIRST_WEIGHT` of it, the rest evenly). Where the protocol counts a sub-goal stood
+    on early, which of two equally short legs is walked moves the steps taken; "first" walks the oracle's, so
+    that a ratio to it measures the learned paths and not the ties (key-door's default)."""
     subgoal_capacity: int = 4_000_000
     """Edited samples held in D_s (enough for every episode of a 10,000-episode grid run, about 3.2 million)."""
     subgoal_alpha: float = 0.0
@@ -210,6 +221,8 @@ class TrainConfig:
         for name in positive:
             if getattr(self, name) < 1:
                 raise InputError(f"config: {name} must be at least 1, got {getattr(self, name)}")
+        if self.subgoal_novel_episodes and not self.explore_memory:
+            raise InputError("config: subgoal_novel_episodes needs explore_memory (it is the memory that knows)")
         if self.stop_when_explored and not self.explore_memory:
             raise InputError("config: stop_when_explored needs explore_memory (it is the memory that knows)")
         if self.count_bonus < 0:
@@ -258,6 +271,17 @@ KEYDOOR_DEFAULTS: dict[str, Any] = {
     # RND's predictor generalises over the 4-number observation and its bonus vanishes in the rooms after a key:
     # 4 of 10 trials never passed a door with RND alone (docs/walls-diagnosis.md); the count keeps them going
     "count_bonus": 0.01,
+    # Ours explores with memory over the states (cell, stage, key): every trial's walks reach all four stages
+    # within ~6,000 env steps whatever the policy's luck, and training ends when no move is left to try; D_s
+    # holds every walk that taught the memory something. `reproduce keydoor` runs the paper's agent (none of
+    # these three: the preset keydoor-paper) beside it
+    "explore_memory": True,
+    "stop_when_explored": True,
+    "subgoal_novel_episodes": True,
+    # every leg of ours was measured BFS-shortest (613 of 613 legs), yet 2% more steps than the oracle on some
+    # held-out sets: the oracle's tie-break passes later sub-goals early by luck; learning its tie-break
+    # leaves the ratio to what is learned
+    "paths_ties": "first",
 }
 """How `steerable train keydoor` differs from the grid's defaults (a config file overrides these too)."""
 

@@ -16,6 +16,7 @@ from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.scenarios import load_keydoor_scenarios, parse_keydoor_scenarios
 from steerable.experiments.keydoor import (
     LATE_EPISODES,
+    PAPER_AGENT,
     KeyDoorBudget,
     reproduce_keydoor,
     trial_training,
@@ -221,11 +222,12 @@ def test_train_keydoor_writes_a_run_that_evaluate_steers(tmp_path, capsys):
 
 
 def test_keydoor_learning_clears_the_first_stage():
-    """Fixed seed, small budget: the policy learns to fetch stage 1's key and pass its door in most late training
-    episodes, and the sub-goal network from the last 300 episodes reaches the first user sub-goal of stage 1 in
-    both scenarios (an untrained network stands still or wanders off). Whether the greedy policy also clears
-    stage 1 after 3,000 episodes is a coin flip per seed (2 of 8 seeds measured), so it is not asserted."""
-    config = default_config("keydoor").replace(episodes=3000, seed=1, subgoal_updates_after=1000)
+    """The paper's agent (no memory), fixed seed, small budget: the policy learns to fetch stage 1's key and pass
+    its door in most late training episodes, and the sub-goal network from the last 300 episodes reaches the
+    first user sub-goal of stage 1 in both scenarios (an untrained network stands still or wanders off). Whether
+    the greedy policy also clears stage 1 after 3,000 episodes is a coin flip per seed (2 of 8 seeds measured),
+    so it is not asserted."""
+    config = default_config("keydoor").replace(**PAPER_AGENT, episodes=3000, seed=1, subgoal_updates_after=1000)
     result = train(config, TASK)
     assert result.summary["max_stage_reached"] >= 1
     assert result.metrics[-1]["charts/last_stage"] >= 0.9, "late episodes end in stage 2 or later"
@@ -253,7 +255,7 @@ def test_trajectories_round_trip_and_damage_is_refused(tmp_path):
 
 
 def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp_path):
-    budget = KeyDoorBudget(trials=2, episodes=80, subgoal_updates=20)
+    budget = KeyDoorBudget(trials=2, episodes=80, subgoal_updates=20, held_out=4)
     first = reproduce_keydoor(tmp_path / "a", budget=budget, workers=1)
     # Interrupted: trial 0 finished (its result marked, to see that it is read back, not recomputed); trial 1
     # killed after its policy run was saved; in a second folder, killed before anything of trial 1 was saved.
@@ -295,7 +297,13 @@ def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterr
     from steerable.training.checkpoint import STATE_FORMAT, Checkpointing
 
     config = default_config("keydoor").replace(
-        episodes=300, seed=2, editing="none", subgoal_last_episodes=0, subgoal_episode_stride=3, log_every=5
+        **PAPER_AGENT,
+        episodes=300,
+        seed=2,
+        editing="none",
+        subgoal_last_episodes=0,
+        subgoal_episode_stride=3,
+        log_every=5,
     )
     straight = train(config, TASK, keep_last=40)
     saved = Checkpointing(tmp_path / "state.safetensors", every=120)

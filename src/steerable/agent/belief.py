@@ -88,9 +88,10 @@ class Belief:
         return GridMap(width, height, WallSet(~self.visited), None, None)
 
 
-UNTRIED, BLOCKED = -1, -2
+UNTRIED, BLOCKED, ENDED = -1, -2, -3
 """A transitions table's entries (`route_into`): a move not tried yet, and one that went nowhere (a
-bump, or off the map); else the state it led to."""
+bump, or off the map); else the state it led to. ``ENDED`` fills the row of a state where the episode ends
+(the goal, key-door's last door): no walk ever acts from it, so its moves are neither to try nor to take."""
 
 
 REVERSE = np.array([1, 0, 3, 2], dtype=np.int64)
@@ -98,14 +99,20 @@ REVERSE = np.array([1, 0, 3, 2], dtype=np.int64)
 
 
 def remember(
-    known: np.ndarray, states: np.ndarray, actions: np.ndarray, entered: np.ndarray, stayed: np.ndarray
+    known: np.ndarray,
+    states: np.ndarray,
+    actions: np.ndarray,
+    entered: np.ndarray,
+    stayed: np.ndarray,
+    reversible: np.ndarray | bool = True,
 ) -> None:
-    """Write moves into the transitions table ``known`` (S, A) of a grid's cells: from ``states`` by ``actions``
+    """Write moves into the transitions table ``known`` (S, A) of a task's states: from ``states`` by ``actions``
     into ``entered``, or `BLOCKED` where ``stayed`` (a bump, or a move off the map). A move that went somewhere
     also tells the move back (moves on a grid reverse, what the paper's inverse module learns), so that is
-    written too."""
+    written too where ``reversible``: on key-door only a move within one state group (stage and key), since
+    taking the key or passing a door is not undone by stepping back."""
     known[states, actions] = np.where(stayed, BLOCKED, entered)
-    moved = ~stayed
+    moved = ~stayed & reversible
     known[entered[moved], REVERSE[actions[moved]]] = states[moved]
 
 

@@ -70,15 +70,19 @@ class SubgoalCellNet(nn.Module):
 
     Inputs are `goal_features` with ``cells``: the column and the row of s and of g, each one-hot (held as
     embeddings, the same as a first linear layer on the one-hot vectors, without the multiply by zeros), the
-    offset ``(g - s) / 4`` and, on a task of several stages, the stage. It steers as `SubgoalNet` does.
+    offset ``(g - s) / 4`` and, on a task of several stages, the stage; ``keyed`` (key-door): whether the key is
+    held, since holding it makes the door the stage's end, which a path to any other goal goes round. It steers
+    as `SubgoalNet` does.
     """
 
-    def __init__(self, width: int, height: int, hidden: int, num_stages: int = 1) -> None:
+    def __init__(self, width: int, height: int, hidden: int, num_stages: int = 1, *, keyed: bool = False) -> None:
         super().__init__()
+        self.keyed = keyed
+        extra = 2 + (num_stages > 1) + keyed
         self.columns = nn.ModuleList([nn.Embedding(width, hidden), nn.Embedding(width, hidden)])  # s, g
         self.rows = nn.ModuleList([nn.Embedding(height, hidden), nn.Embedding(height, hidden)])
-        self.rest = nn.Linear(2 + (num_stages > 1), hidden)
-        bound = 1 / np.sqrt(2 * (width + height) + 2 + (num_stages > 1))  # as nn.Linear on the whole input
+        self.rest = nn.Linear(extra, hidden)
+        bound = 1 / np.sqrt(2 * (width + height) + extra)  # as nn.Linear on the whole input
         for part in [*self.columns.parameters(), *self.rows.parameters(), *self.rest.parameters()]:
             nn.init.uniform_(part, -bound, bound)
         # after a ReLU on the sum above; torch's default initialisation (orthogonal, as `mlp`, learned less)
@@ -181,9 +185,11 @@ def goal_features(
     stages: np.ndarray | None = None,
     num_stages: int = 1,
     cells: bool = False,
+    keys: np.ndarray | None = None,
 ) -> np.ndarray:
     """Sub-goal network input for positions and goals ``[x, y]`` (N, 2): ``[s, g, g - s]`` as float32 (N, 6),
-    and on a task of several stages the stage ``stage / (num_stages - 1)`` as a seventh column.
+    and on a task of several stages the stage ``stage / (num_stages - 1)`` as a seventh column; ``keys`` (N,),
+    whether the key is held, a last column (for a `SubgoalCellNet` that is ``keyed``).
 
     ``s`` and ``g`` are normalised like observations; the offset ``g - s`` is in cell units, which the greedy
     agent needs to stop dithering next to the goal. The stage tells the network which room's walls it is in.
@@ -200,7 +206,14 @@ def goal_features(
     if num_stages > 1:
         assert stages is not None, "a task of several stages needs the stage of every sample"
         parts.append((np.asarray(stages, dtype=np.float32) / (num_stages - 1)).reshape(-1, 1))
+    if keys is not None:
+        parts.append(np.asarray(keys, dtype=np.float32).reshape(-1, 1))
     return np.concatenate(parts, axis=-1)
+
+
+def keys_for(net: nn.Module, count: int, held: bool = False) -> np.ndarray | None:
+    """The ``keys`` column of `goal_features` for ``count`` rows of a keyed net (all ``held``), else None."""
+    return np.full(count, float(held), dtype=np.float32) if getattr(net, "keyed", False) else None
 
 
 def takes_cells(net: nn.Module) -> bool:
@@ -269,7 +282,10 @@ def build_networks(config: TrainConfig, task: Task | GridMap) -> Networks:
 def build_subgoal_net(config: TrainConfig, task: Task) -> SubgoalNet | SubgoalCellNet:
     """A fresh sub-goal network for ``config.subgoal_objective`` (initialised from torch's global generator)."""
     if config.subgoal_objective == "paths":
-        return SubgoalCellNet(task.grid_map.width, task.grid_map.height, config.subgoal_hidden, task.num_stages)
+        grid_map = task.grid_map
+        return SubgoalCellNet(
+            grid_map.width, grid_map.height, config.subgoal_hidden, task.num_stages, keyed=task.num_stages > 1
+        )
     return SubgoalNet(goal_feature_dim(task.num_stages), config.subgoal_hidden)
 
 

@@ -151,7 +151,8 @@ def add_train_parser(sub: Subparsers) -> None:
         metavar="FILE|PRESET",
         help="JSON or TOML file with any of the task's settings (TrainConfig's or MapsConfig's, listed below), or "
         "a preset that ships with steerable: places (explore a map with memory, then steer on what the walks "
-        "sensed: for real maps), keydoor-rnd-only (key-door with the paper's RND alone)",
+        "sensed: for real maps), keydoor-paper (key-door as the paper's agent: ASIL + RND with the count bonus, no "
+        "memory), keydoor-rnd-only (the same with the paper's RND alone)",
     )
     tr.set_defaults(handler=commands.train_command)
 

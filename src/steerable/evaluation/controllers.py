@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Protocol, cast
+from typing import TYPE_CHECKING, Protocol, cast, runtime_checkable
 
 import numpy as np
 
@@ -48,6 +48,17 @@ class Controller(Protocol):
         ...
 
 
+@runtime_checkable
+class KeyAware(Protocol):
+    """A key-door controller that is told when the agent takes its stage's key: from then on entering the door
+    ends the stage, so a path to any other goal must go round it (the evaluator tells every controller that
+    has this member)."""
+
+    def took_key(self, door: Pos) -> None:
+        """The key is held from now until the stage ends; ``door`` is where the stage ends."""
+        ...
+
+
 class StepByStep:
     """The members of a `Controller` that acts one step at a time: four moves, no plan ahead, nothing learned
     from a bump. A subclass defines ``act``."""
@@ -73,15 +84,28 @@ class OracleController:
     """Each goal's BFS field, looked up once per goal (a map's cache lookup compares maps)."""
     _paths: dict[Pos, _Plan] = field(default_factory=dict, repr=False, compare=False)
 
+    _door: Pos | None = field(default=None, repr=False, compare=False)
+    """Key-door, once the key is held: the door, which ends the stage (`KeyAware`), a wall to any other goal."""
+    _walled: GridMap | None = field(default=None, repr=False, compare=False)
+
     def act(self, position: Pos, goal: Pos) -> int:
         if self.num_moves == 4:
             known = self._fields.get(goal)
             if known is None:
                 if len(self._fields) > 64:
                     self._fields.clear()
-                known = self._fields[goal] = distance_field(self.grid_map, goal)
-            return descend(self.grid_map, known, position, goal)
+                known = self._fields[goal] = distance_field(self._map_to(goal), goal)
+            return descend(self._map_to(goal), known, position, goal)
         return self._plan(position, goal).next_move(position)
+
+    def took_key(self, door: Pos) -> None:
+        m = self.grid_map
+        self._door, self._walled = door, GridMap(m.width, m.height, frozenset(m.walls) | {door}, None, None)
+        self._fields.clear()
+
+    def _map_to(self, goal: Pos) -> GridMap:
+        """The true walls, and once the key is held the door too unless it is the goal."""
+        return self.grid_map if self._walled is None or goal == self._door else self._walled
 
     def bumped(self, position: Pos, action: int) -> None:
         return None  # it plans on the true walls: a bump teaches it nothing

@@ -20,7 +20,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.agent.networks import SubgoalCellNet, SubgoalNet, goal_feature_dim, goal_features, takes_cells
+from steerable.agent.networks import (
+    SubgoalCellNet,
+    SubgoalNet,
+    goal_feature_dim,
+    goal_features,
+    keys_for,
+    takes_cells,
+)
 from steerable.evaluation.scenarios import DEFAULT_BUDGET
 from steerable.maps.grid_map import GridMap, tabulate
 from steerable.planning.bfs import all_pairs_distances, shortest_moves
@@ -100,6 +107,7 @@ def greedy_policy_table(
             stages=stages,
             num_stages=num_stages,
             cells=takes_cells(net),
+            keys=keys_for(net, len(cells[part])),
         )
         with torch.inference_mode():
             logits = net(torch.from_numpy(features))[0].numpy().copy()

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, takes_cells
+from steerable.agent.networks import ActorCritic, SubgoalCellNet, SubgoalNet, goal_features, keys_for, takes_cells
 from steerable.evaluation.controllers import StepByStep
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import Stage
@@ -34,6 +34,11 @@ class SubgoalController(StepByStep):
     mask_walls: bool = False
     """Never choose a move into a wall or off the map (the map is known when a user steers on it). Without
     it a greedy agent that mistakes a wall for a passage pushes against it until the budget runs out."""
+    has_key: bool = False
+    """Key-door: the key is held (`KeyAware`; a keyed network reads it)."""
+
+    def took_key(self, door: Pos) -> None:
+        self.has_key = True
 
     def act(self, position: Pos, goal: Pos) -> int:
         features = goal_features(
@@ -44,6 +49,7 @@ class SubgoalController(StepByStep):
             stages=np.array([self.stage]),
             num_stages=self.num_stages,
             cells=takes_cells(self.net),
+            keys=keys_for(self.net, 1, self.has_key),
         )
         with torch.inference_mode():
             logits = self.net(torch.from_numpy(features))[0][0]

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.evaluation.controllers import Controller, OracleController, StageControllers
+from steerable.evaluation.controllers import Controller, KeyAware, OracleController, StageControllers
 from steerable.evaluation.planning import Order, optimal_order, tour_steps
 from steerable.evaluation.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
 from steerable.maps.grid_map import DIAGONAL_COST, GridMap, Pos
@@ -206,6 +206,8 @@ def _steer(
                     walk.reached[i] = True
                     if i in pending:
                         pending.remove(i)
+                    if i == door_needs and isinstance(controller, KeyAware):
+                        controller.took_key(scenario.target)  # the door now ends the stage
             if door_needs is None:
                 walk.target_reached = index is None and pos == scenario.target
             else:

@@ -1,8 +1,11 @@
-"""The key-door experiment as library functions: trials of ASIL + RND, a sub-goal network per trial, steering.
+"""The key-door experiment as library functions: trials of ours and of ASIL + RND, sub-goal networks, steering.
 
-Each trial trains the policy network (A2C + SIL + RND) on the four stages, learns a sub-goal network from its
-last 300 episodes (the paper's setting), and steers it through the shipped scenarios (per stage two user
-sub-goals, the key, the door, in that order). Trials run in worker processes; each writes its folder
+Each trial runs ours (`steerable train keydoor`: exploring with memory over cell, stage and key, ended when no
+move is left to try, the ``paths`` sub-goal network from every walk that taught the memory something) and the
+paper's agent (the preset ``keydoor-paper``: the policy network, A2C + SIL + RND, on the four stages for the
+paper's budget), learns the paper's sub-goal networks from the latter's last 300 episodes (the paper's setting)
+and every 10th, and steers each through the shipped scenarios (per stage user sub-goals, the key, the door, in
+that order) and held-out ones. Trials run in worker processes; each writes its folder
 ``trials/trial-K/`` as it goes (a checkpoint of its training every tenth of the episodes, then the policy run
 and the trajectories behind D_s, then ``result.json``), so a killed reproduction resumes from what is on disk
 with the numbers an uninterrupted run gives. Everything returned is plain data.
@@ -14,14 +17,14 @@ import json
 import shutil
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from steerable.agent.networks import Networks
-from steerable.config import TrainConfig, default_config
+from steerable.agent.networks import InverseModule, Networks
+from steerable.config import TrainConfig, default_config, read_settings_file
 from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.network_controllers import subgoal_stages
@@ -50,8 +53,11 @@ WALK_FILES = {"late": "trajectories-late.safetensors", "sampled": "trajectories-
 """The walks behind each D_s of a trial, by which episodes they come from."""
 SAMPLE_STRIDE = 10
 """Our variant's D_s: every 10th episode of the whole run (exploration included), 5,000 of 50,000."""
+PAPER_AGENT = read_settings_file("keydoor-paper")
+"""What the paper's agent changes in `train keydoor`'s defaults: no memory (ASIL + RND with the count bonus)."""
 VARIANTS = {
     # name -> (objective, shaping, trajectories, wall mask at test time)
+    "memory": ("paths", False, "memory", False),
     "last300": ("sil", True, "late", False),
     "last300_masked": ("sil", True, "late", True),
     "last300_unshaped": ("sil", False, "late", False),
@@ -60,12 +66,13 @@ VARIANTS = {
     "paths": ("paths", False, "sampled", False),
 }
 VARIANT_LABELS = {
+    "memory": "ours: shortest paths of the walks, exploring with memory: `train keydoor`'s default",
     "last300": "SIL, D_s from the last 300 episodes (the paper's setting)",
     "last300_masked": "the same network, never choosing a move into a wall",
     "last300_unshaped": "SIL, last 300 episodes, without shaping",
     "sampled_masked": "SIL, D_s from every 10th episode, never choosing a move into a wall",
     "paths_last300": "shortest paths of the walks (ours), the last 300 episodes",
-    "paths": "shortest paths of the walks (ours), every 10th episode: `train keydoor`'s default",
+    "paths": "shortest paths of the walks, the paper's agent's every 10th episode (ours before memory)",
 }
 PAPER_KEYDOOR = {
     "trials_cleared": "1 of 10 trials cleared all four stages within 50,000 episodes",
@@ -81,6 +88,8 @@ class KeyDoorBudget:
     trials: int
     episodes: int
     subgoal_updates: int
+    held_out: int = HELD_OUT["count"]
+    """How many held-out scenarios (`HELD_OUT`'s seed) each trial is steered through."""
 
     @classmethod
     def of(cls, *, quick: bool, trials: int | None) -> KeyDoorBudget:
@@ -90,9 +99,11 @@ class KeyDoorBudget:
 
 
 def trial_training(config: TrainConfig, folder: Path) -> tuple[TrainConfig, Checkpointing]:
-    """How a trial trains its policy network: D_s's walks from every 10th episode kept, checkpoints in
-    ``folder`` every tenth of the episodes."""
-    policy_config = config.replace(editing="none", subgoal_last_episodes=0, subgoal_episode_stride=SAMPLE_STRIDE)
+    """How a trial trains the paper's agent (`PAPER_AGENT`): D_s's walks from every 10th episode kept,
+    checkpoints in ``folder`` every tenth of the episodes."""
+    policy_config = config.replace(
+        **PAPER_AGENT, editing="none", subgoal_last_episodes=0, subgoal_episode_stride=SAMPLE_STRIDE
+    )
     return policy_config, Checkpointing(folder / CHECKPOINT, every=max(config.episodes // 10, 1))
 
 
@@ -102,19 +113,29 @@ def keydoor_trial(
     *,
     stages: Sequence[Stage] | None = None,
     late_episodes: int = LATE_EPISODES,
+    held_out: int = HELD_OUT["count"],
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, Any]:
-    """One trial (``config.seed``): train (resuming from a checkpoint in ``folder``), or reuse the policy run
-    already there; then sub-goal networks from the last ``late_episodes`` episodes and from every 10th
-    episode (`VARIANTS`), steered through the shipped scenarios."""
+    """One trial (``config.seed``): ours (`train keydoor` with ``config``: seconds, run afresh every time), then
+    the paper's agent (resuming from a checkpoint in ``folder``, or reusing the policy run already there); then
+    sub-goal networks from ours' walks, and from the paper's agent's last ``late_episodes`` episodes and every
+    10th episode (`VARIANTS`), steered through the shipped scenarios and ``held_out`` held-out ones."""
     stages = tuple(stages or default_stages())
     task = keydoor_task(stages)
+    ours = train(config.replace(editing="none"), task)
+    log(
+        f"trial {config.seed}: ours explored every stage it can reach in {ours.summary['env_steps']:,} env steps "
+        f"({ours.summary['episodes']} episodes, {ours.summary['train_seconds']:.0f} s)"
+    )
     nets, summary, walks, reused = _trial_policy(config, folder, task, stages, late_episodes=late_episodes, log=log)
+    walks = {**walks, "memory": ours.trajectories}
+    inverses = {"memory": ours.nets.inverse, "late": nets.inverse, "sampled": nets.inverse}
     greedy = greedy_task_rollout(nets.policy, np.asarray(task.obs), task, max_steps=config.max_steps)
     states = np.asarray(greedy.states)
     positions = task.grid_map.positions_of(task.cell_of(states))
     out = {
         "trial": config.seed,
+        "ours_train": {k: v for k, v in ours.summary.items() if not isinstance(v, dict)},
         "train": summary,
         "cleared_all": bool(summary["policy_reaches_target"]),
         "policy_reused": reused,
@@ -123,7 +144,7 @@ def keydoor_trial(
             "steps": greedy.steps,
             "path": [[int(x), int(y), int(k)] for (x, y), k in zip(positions, task.stage_of(states), strict=True)],
         },
-        "variants": _trial_variants(config, task, stages, nets, walks),
+        "variants": _trial_variants(config, task, stages, inverses, walks, held_out=held_out),
     }
     write_json_atomic(folder / RESULT, out)
     return out
@@ -175,29 +196,34 @@ def _trial_policy(
     return result.nets, result.summary, walks, False
 
 
-def held_out_scenarios(stages: Sequence[Stage]) -> dict[str, KeyDoorScenarioSet]:
+def held_out_scenarios(stages: Sequence[Stage], count: int = HELD_OUT["count"]) -> dict[str, KeyDoorScenarioSet]:
     """The random key-door scenarios every trial is also steered through (`HELD_OUT`: a seed never tuned on)."""
-    return {"held_out": random_keydoor_scenarios(stages, count=HELD_OUT["count"], seed=HELD_OUT["seed"])}
+    return {"held_out": random_keydoor_scenarios(stages, count=count, seed=HELD_OUT["seed"])}
 
 
 def _trial_variants(
     config: TrainConfig,
     task: Task,
     stages: tuple[Stage, ...],
-    nets: Networks,
+    inverses: dict[str, InverseModule],
     walks: dict[str, list[Trajectory]],
+    *,
+    held_out: int,
 ) -> dict[str, Any]:
-    """Each sub-goal variant (`VARIANTS`) learned from its walks, steered through the shipped scenarios and the
-    held-out ones, and diagnosed over every pair of each stage."""
-    held_out = held_out_scenarios(stages)
-    scenario_sets = {"shipped": load_keydoor_scenarios(SCENARIOS, stages=stages), **held_out}
+    """Each sub-goal variant (`VARIANTS`) learned from its walks (with the inverse module of the run that walked
+    them), steered through the shipped scenarios and the held-out ones, and diagnosed over every pair of each
+    stage."""
+    scenario_sets = {
+        "shipped": load_keydoor_scenarios(SCENARIOS, stages=stages),
+        **held_out_scenarios(stages, held_out),
+    }
     learners: dict[tuple[str, bool, str], tuple[SubgoalLearning, np.ndarray]] = {}  # with its pair coverage
     variants = {}
     for name, (objective, shaping, data, mask) in VARIANTS.items():
         key = (objective, shaping, data)
         if key not in learners:  # the masked variants steer the same network as their unmasked twin
             variant_config = config.replace(subgoal_objective=objective, shaping=shaping)
-            learner = learn_subgoals(walks[data], inverse=nets.inverse, config=variant_config, task=task)
+            learner = learn_subgoals(walks[data], inverse=inverses[data], config=variant_config, task=task)
             learners[key] = learner, learner.pair_coverage()
         learner, coverage = learners[key]
         controller = subgoal_stages(learner.net, stages, mask_walls=mask)
@@ -219,15 +245,18 @@ def _trial_variants(
     return variants
 
 
-def _trial_job(payload: tuple[dict[str, Any], str]) -> dict[str, Any]:
+def _trial_job(payload: tuple[dict[str, Any], str, int]) -> dict[str, Any]:
     """One trial in a worker process (plain data in and out; progress lines on stderr)."""
     import sys
 
     from steerable.config import config_from_dict
 
-    config_data, folder = payload
+    config_data, folder, held_out = payload
     return keydoor_trial(
-        config_from_dict(config_data), Path(folder), log=lambda line: print(line, file=sys.stderr, flush=True)
+        config_from_dict(config_data),
+        Path(folder),
+        held_out=held_out,
+        log=lambda line: print(line, file=sys.stderr, flush=True),
     )
 
 
@@ -268,7 +297,7 @@ def reproduce_keydoor(
         folder.mkdir(parents=True, exist_ok=True)
         if not resume:
             _clear_trial(folder)
-        jobs.append((k, (base.replace(seed=k).to_dict(), str(folder))))
+        jobs.append((k, (base.replace(seed=k).to_dict(), str(folder), budget.held_out)))
 
     def finished(k: int, result: dict[str, Any]) -> None:
         results[k] = result
@@ -286,7 +315,7 @@ def reproduce_keydoor(
     return {
         "experiment": "keydoor",
         "machine": machine_info(),
-        "budget": {"trials": budget.trials, "episodes": budget.episodes, "subgoal_updates": budget.subgoal_updates},
+        "budget": asdict(budget),
         "config": base.to_dict(),
         "wall_seconds": time.perf_counter() - started,
         "resumed_trials": budget.trials - len(jobs),
@@ -367,5 +396,9 @@ def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "policy_stages_cleared": [t["greedy_policy"]["stages_cleared"] for t in trials],
         "max_stage_reached": [int(t["train"]["max_stage_reached"]) + 1 for t in trials],
         "episodes_cleared": [int(t["train"]["episodes_cleared"]) for t in trials],
+        "stage_first_steps": [t["train"].get("stage_first_steps") for t in trials],
+        "ours_stage_first_steps": [t.get("ours_train", {}).get("stage_first_steps") for t in trials],
+        "ours_env_steps": [t.get("ours_train", {}).get("env_steps") for t in trials],
+        "ours_train_seconds": [t.get("ours_train", {}).get("train_seconds") for t in trials],
         "variants": variants,
     }

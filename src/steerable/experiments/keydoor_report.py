@@ -49,6 +49,11 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
         f"| ASIL + RND clears all four stages (greedy policy after training) | {s['policy_cleared_all']} of {n} "
         f"trials | {results['paper']['trials_cleared']} |",
         f"| ... any training episode cleared all four | {any_cleared} of {n} trials | - |",
+        f"| ours (exploring with memory): the walks reach all four stages | {_all_stages(s, 'ours_stage_first_steps')} "
+        f"of {n} trials, in {format_spread(s['ours_env_steps'], ',.0f')} env steps, "
+        f"{format_spread(s['ours_train_seconds'], '.1f')} s a trial | - |",
+        f"| the paper's agent: its walks reach all four stages | {_all_stages(s, 'stage_first_steps')} of {n} trials "
+        "| - |",
         "",
         "| sub-goal network | both shipped scenarios: every sub-goal, key and door in order | the same, in the "
         f"{len(reached)} trial(s) whose training reached all four stages | the same, in the {len(failed)} "
@@ -68,12 +73,13 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
     names = list(s["variants"])
     lines += [
         "",
-        "Per trial (shipped scenarios steered of 2, held-out scenarios steered):",
+        "Per trial: the env steps (all copies') before the walks first stood in each stage (-: never), ours' and "
+        "the paper's agent's, and (shipped scenarios steered of 2, held-out scenarios steered) by each sub-goal "
+        "network:",
         "",
-        "| trial | furthest stage in training | greedy policy: stages cleared | "
-        + " | ".join(f"`{name}`" for name in names)
-        + " |",
-        "|---|---|---|" + "---|" * len(names),
+        "| trial | ours: steps to stages 1-4 (env steps in all) | paper's agent: steps to stages 1-4 | its greedy "
+        "policy: stages cleared | " + " | ".join(f"`{name}`" for name in names) + " |",
+        "|---|---|---|---|" + "---|" * len(names),
     ]
     for t in results["trials"]:
         cells = []
@@ -82,28 +88,45 @@ def keydoor_markdown(results: dict[str, Any]) -> str:
             shipped = sum(1 for r in variant["evaluation"]["scenarios"] if r["success"])
             held = variant.get("held_out", {}).get("summary", {}).get("success_rate")
             cells.append(f"{shipped}/2, {format_value(held, '.0%')}")
+        ours = t.get("ours_train", {})
+        walked = f"{_stage_steps(ours.get('stage_first_steps'))} ({format_value(ours.get('env_steps'), ',')})"
         lines.append(
-            f"| {t['trial']} | {int(t['train']['max_stage_reached']) + 1} | {t['greedy_policy']['stages_cleared']} | "
+            f"| {t['trial']} | {walked} "
+            f"| {_stage_steps(t['train'].get('stage_first_steps'))} | {t['greedy_policy']['stages_cleared']} | "
             f"{' | '.join(cells)} |"
         )
     return "\n".join(lines)
 
 
-def exploration_markdown(runs: dict[str, dict[str, Any]]) -> str:
-    """Reproductions that differ in exploration side by side (label -> results.json data): how many trials'
-    training reached all four stages, whose greedy policy cleared them, and how ours (`paths`) steers."""
+def _all_stages(summary: dict[str, Any], key: str) -> int:
+    """Trials whose walks stood in every stage (``key``: whose steps to each stage)."""
+    return sum(1 for steps in summary[key] if steps is not None and all(v is not None for v in steps))
+
+
+def _stage_steps(steps: Sequence[int | None] | None) -> str:
+    """Env steps to each stage, as "0 / 4,400 / 5,328 / -"."""
+    if steps is None:
+        return "-"
+    return " / ".join("-" if v is None else f"{v:,}" for v in steps)
+
+
+def exploration_markdown(runs: dict[str, tuple[dict[str, Any], str]]) -> str:
+    """Explorations side by side (label -> (results.json data, the sub-goal variant its walks feed)): how many
+    trials' walks reached all four stages, whose greedy policy cleared them (the paper's agent's), and how the
+    shortest paths of those walks steer."""
     lines = [
-        "| exploration | training reached stage 4 | greedy policy clears all four | ours (`paths`): both shipped "
-        "scenarios | ours: held-out scenarios steered |",
+        "| exploration | walks reached stage 4 | the paper's agent's greedy policy clears all four | shortest paths "
+        "of the walks: both shipped scenarios | held-out scenarios steered |",
         "|---|---|---|---|---|",
     ]
-    for label, results in runs.items():
+    for label, (results, name) in runs.items():
         s = keydoor_summary(results["trials"])
-        n, paths = s["trials"], s["variants"]["paths"]
-        held = paths.get("held_out_success_rate", [])
+        n, variant = s["trials"], s["variants"][name]
+        held = variant.get("held_out_success_rate", [])
+        reached = _all_stages(s, "ours_stage_first_steps") if name == "memory" else len(s["reached_all_stages_trials"])
         lines.append(
-            f"| {label} | {len(s['reached_all_stages_trials'])} of {n} trials | {s['policy_cleared_all']} of {n} | "
-            f"{paths['all_scenarios_trials']} of {n} | {format_spread(held, '.0%')} |"
+            f"| {label} | {reached} of {n} trials | {s['policy_cleared_all']} of {n} | "
+            f"{variant['all_scenarios_trials']} of {n} | {format_spread(held, '.0%')} |"
         )
     return "\n".join(lines)
 
@@ -190,7 +213,7 @@ def draw_keydoor_figures(results: dict[str, Any], figures: Path) -> None:
     scenario_set = load_keydoor_scenarios("keydoor", stages=stages)
     sub_rows = []
     letters = iter("cdefgh")
-    for name in ("last300", "paths"):
+    for name in ("last300", "memory"):
         if steered is None:
             break
         evaluation = steered["variants"][name]["evaluation"]
@@ -232,14 +255,21 @@ def keydoor_report_markdown(results: dict[str, Any], *, command: str) -> str:
         "Reading the tables: the policy network's numbers are the paper's experiment on our stages. The sub-goal "
         "networks are steered greedily by the paper's protocol: one goal at a time, 100 steps each, and a stage "
         "whose door is not passed ends the run. Held-out scenarios: "
-        f"{HELD_OUT['count']} drawn by `steerable scenarios random --env keydoor --seed {HELD_OUT['seed']}` (1-3 "
+        f"{budget.get('held_out', HELD_OUT['count'])} drawn by `steerable scenarios random --env keydoor --seed "
+        f"{HELD_OUT['seed']}` (1-3 "
         "user sub-goals per stage on free cells), a seed nobody tuned on. The paper's SIL walks towards the given "
         "goal and stops against a wall or steps back and forth beside it until the budget runs out "
-        "(figures/fig8_subgoal.png), with the wall mask too. Ours (`paths`, the default of `steerable train "
+        "(figures/fig8_subgoal.png), with the wall mask too. Ours (`memory`, the default of `steerable train "
         "keydoor`) learns the shortest paths of what the walks saw: their moves, and the walls they bumped "
-        "against, with unknown space assumed free. It needs walks that explore the rooms: the last 300 episodes "
-        "of a converged policy walk one route per stage and bump into few walls (the diagnostic below), every "
-        "10th episode of the run into nearly all; and a stage no walk reached leaves it nothing to learn.",
+        "against, with unknown space assumed free; holding the key, the cell where the walks that cleared a stage "
+        "ended (the door) ends the stage, so its paths to any other goal go round it. It needs walks that "
+        "explore the rooms, and a stage no walk reached leaves it nothing to learn: the paper's agent's walks "
+        "(`paths`, `paths_last300`) reach a stage only where its policy got there, so what they steer depends on "
+        "the policy's luck; ours explore with memory over (cell, stage, key), walking by BFS over what their own "
+        "moves told them to the nearest state with a move not tried yet, and stop when none is left, so every "
+        "trial's walks reach every stage whatever its policy does (its policy network, barely trained, is not "
+        "what steers). The oracle every row is held to is BFS that, once the key is held, goes round the door "
+        "to any other goal (the env ends the stage there).",
         "",
         "## The diagnostic (`steerable diagnose`), per stage over every (cell, goal) pair",
         "",
@@ -257,7 +287,7 @@ def keydoor_report_markdown(results: dict[str, Any], *, command: str) -> str:
         "- `figures/fig8ab_policy.png`: the greedy policy network per stage (a: a trial that cleared all "
         "four, if any; b: the failed trial that got furthest).",
         "- `figures/fig8_subgoal.png`: the sub-goal networks of that failed trial (c, d: the paper's SIL from the "
-        "last 300 episodes; e, f: ours from every 10th episode) steered through both scenarios (numbered: the "
+        "last 300 episodes; e, f: ours, exploring with memory) steered through both scenarios (numbered: the "
         "user's sub-goals).",
         "",
     ]

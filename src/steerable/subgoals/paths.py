@@ -9,7 +9,9 @@ is free, as navigation under the free-space assumption has it (`assume_free`; ``
 keeps the walks' moves alone). The graph's shortest paths join pieces of different walks through doorways,
 which no single walk's hindsight return does. For every pair (s, g) the graph connects, the labels are the
 moves from s that start one of its shortest paths to g; the sub-goal network (`SubgoalCellNet`) learns them by
-cross-entropy.
+cross-entropy. On key-door each stage is labelled twice: as the walks saw it, and holding the key, where the
+cell that every walk which cleared the stage ended on (its door, as the walks found it) ends the stage, so the
+graph's paths to any other goal go round it; the network reads which (``keyed``).
 
 What the network learns is the walks' belief about the map, never the map itself (its BFS is not read): a wall
 no walk bumped against is believed free, and the diagnostic's "a shortest move" column measures how often
@@ -115,6 +117,22 @@ def shortest_labels(moves: np.ndarray, distances: np.ndarray) -> tuple[np.ndarra
     return cells, goals, labels
 
 
+FIRST_WEIGHT = 0.75
+"""With ``paths_ties = "first"``: the share of a pair's target on its first shortest move; the rest is spread
+over all of them, so that where the network misses the tie-break its argmax is still a shortest move."""
+
+
+def soft_targets(labels: np.ndarray, *, first: bool) -> np.ndarray:
+    """(P, 4) cross-entropy targets from shortest-move flags: uniform over them, or with ``first`` most of the
+    mass on the first in action order (up, down, left, right: BFS's `next_action` tie-break)."""
+    flags = labels.astype(np.float32)
+    target = flags / flags.sum(1, keepdims=True)
+    if first:
+        leading = (labels & (np.cumsum(labels, axis=1) == 1)).astype(np.float32)
+        target = (1 - FIRST_WEIGHT) * target + FIRST_WEIGHT * leading
+    return target
+
+
 class PathsSubgoalLearner:
     """The walks' transitions, their graph's shortest-path labels (built on the first update after new walks),
     and the sub-goal network's cross-entropy updates (the surface of `SubgoalLearner`: ``add_walks``,
@@ -137,6 +155,9 @@ class PathsSubgoalLearner:
         self.xy = task.grid_map.positions_of(np.arange(self.width * self.height))  # [x, y] of every cell
         self.next_cell = np.stack([tabulate(m).next_cell for m in task.maps])  # (stages, C, 4)
         self.moves: list[tuple[np.ndarray, np.ndarray, np.ndarray, int]] = []  # (here, actions, there, stage)
+        self.doors: list[set[int]] = [set() for _ in range(task.num_stages)]
+        """Per stage, the cells walks that cleared it ended on: where holding the key ends the stage."""
+        self.keyed = bool(getattr(net, "keyed", False))
         self.visit_counts = np.zeros((task.num_stages, self.height, self.width), dtype=np.int64)
         self.stats = {"edited_episodes": 0, "reverse_steps": 0, "wrong_reverse": 0, "subgoal_updates": 0}
         self.edit_seconds = 0.0
@@ -159,6 +180,8 @@ class PathsSubgoalLearner:
             cells, moves = grid_map.cells_of(positions), np.asarray(actions, dtype=np.int64)
             self.visit_counts[walk.stage].flat[np.unique(cells)] += 1  # each walk's distinct cells, once
             self.stats["edited_episodes"] += 1
+            if walk.cleared and len(cells):
+                self.doors[walk.stage].add(int(cells[-1]))
             if not len(moves):
                 continue
             self.moves.append((cells[:-1], moves, cells[1:], walk.stage))
@@ -183,11 +206,12 @@ class PathsSubgoalLearner:
             self.moves.append((here[:keep], reverse[:keep], there[:keep], stage))
 
     def labels(self) -> dict[str, np.ndarray]:
-        """Every labelled pair: ``cells``, ``goals``, ``stage`` (P,) and ``labels`` (P, 4) (`shortest_labels`)."""
+        """Every labelled pair: ``cells``, ``goals``, ``stage``, ``key`` (P,) and ``labels`` (P, 4)
+        (`shortest_labels`; ``key`` 1 for the pairs labelled holding the key, with a keyed network)."""
         if self._paths is None:
             started = time.perf_counter()
             num_cells = self.width * self.height
-            parts: dict[str, list[np.ndarray]] = {"cells": [], "goals": [], "labels": [], "stage": []}
+            parts: dict[str, list[np.ndarray]] = {"cells": [], "goals": [], "labels": [], "stage": [], "key": []}
             for stage in range(self.task.num_stages):
                 held = [m for m in self.moves if m[3] == stage]
                 if not held:
@@ -196,10 +220,17 @@ class PathsSubgoalLearner:
                 moves = walk_graph(here, actions, there, num_cells)
                 if self.config.paths_assume_free:
                     moves = assume_free(moves, self.width, self.height)
-                cells, goals, labels = shortest_labels(moves, graph_distances(moves))
-                for name, part in zip(parts, (cells, goals, labels, np.full(len(cells), stage)), strict=True):
-                    parts[name].append(part)
-            empty = {"cells": np.zeros(0, np.int64), "goals": np.zeros(0, np.int64), "stage": np.zeros(0, np.int64)}
+                graphs = [moves]
+                if self.keyed:  # holding the key, the door ends the stage: no move leads on from it
+                    ends = moves.copy()
+                    ends[sorted(self.doors[stage])] = -1
+                    graphs.append(ends)
+                for key, graph in enumerate(graphs):
+                    cells, goals, labels = shortest_labels(graph, graph_distances(graph))
+                    stages, keys = np.full(len(cells), stage), np.full(len(cells), key)
+                    for name, part in zip(parts, (cells, goals, labels, stages, keys), strict=True):
+                        parts[name].append(part)
+            empty = {name: np.zeros(0, np.int64) for name in ("cells", "goals", "stage", "key")}
             self._paths = {
                 name: np.concatenate(part) if part else empty.get(name, np.zeros((0, NUM_ACTIONS), bool))
                 for name, part in parts.items()
@@ -222,10 +253,10 @@ class PathsSubgoalLearner:
             stages=paths["stage"][i],
             num_stages=self.task.num_stages,
             cells=True,
+            keys=paths["key"][i] if self.keyed else None,
         )
         logits, cache = self.view.forward(x)
-        target = paths["labels"][i].astype(np.float32)
-        target /= target.sum(1, keepdims=True)
+        target = soft_targets(paths["labels"][i], first=self.config.paths_ties == "first")
         log_p = log_softmax(logits)
         self.adam.step([self.view.backward(cache, (np.exp(log_p) - target) / len(i))])
         self.stats["subgoal_updates"] += 1
@@ -237,8 +268,8 @@ class PathsSubgoalLearner:
         paths, num_cells = self.labels(), self.width * self.height
         out = np.zeros((self.task.num_stages, num_cells, num_cells), dtype=np.uint8)
         for stage in range(self.task.num_stages):
-            for action in range(NUM_ACTIONS):
-                rows = (paths["stage"] == stage) & paths["labels"][:, action]
+            for action in range(NUM_ACTIONS):  # the pairs as the walks saw them (without the key)
+                rows = (paths["stage"] == stage) & (paths["key"] == 0) & paths["labels"][:, action]
                 actions = np.full(int(rows.sum()), action)
                 mark_pairs(out[stage], self.task.maps[stage], paths["cells"][rows], paths["goals"][rows], actions)
         return out

@@ -23,10 +23,13 @@ class Trajectory(NamedTuple):
     actions: np.ndarray
     left_grid: bool
     stage: int = 0
+    cleared: bool = False
+    """It ended by passing its stage's door holding the key (key-door): the last cell is the door, where a walk
+    that holds the key leaves the stage."""
 
 
 def pack_walks(walks: Sequence[Trajectory], prefix: str = "") -> dict[str, np.ndarray]:
-    """Walks as five flat arrays (positions and actions concatenated, with lengths)."""
+    """Walks as six flat arrays (positions and actions concatenated, with lengths)."""
     return {
         f"{prefix}positions": np.concatenate([w.positions for w in walks]).astype(np.int64)
         if walks
@@ -37,6 +40,7 @@ def pack_walks(walks: Sequence[Trajectory], prefix: str = "") -> dict[str, np.nd
         f"{prefix}lengths": np.array([len(w.actions) for w in walks], dtype=np.int64),
         f"{prefix}stages": np.array([w.stage for w in walks], dtype=np.int64),
         f"{prefix}left_grid": np.array([w.left_grid for w in walks], dtype=np.int64),
+        f"{prefix}cleared": np.array([w.cleared for w in walks], dtype=np.int64),
     }
 
 
@@ -44,10 +48,14 @@ def unpack_walks(arrays: dict[str, np.ndarray], prefix: str = "") -> list[Trajec
     """The inverse of `pack_walks`."""
     walks, p, a = [], 0, 0
     positions, actions = arrays[f"{prefix}positions"], arrays[f"{prefix}actions"]
-    for n, stage, left in zip(
-        arrays[f"{prefix}lengths"], arrays[f"{prefix}stages"], arrays[f"{prefix}left_grid"], strict=True
+    lengths = arrays[f"{prefix}lengths"]
+    cleared = arrays.get(f"{prefix}cleared", np.zeros(len(lengths), dtype=np.int64))  # files before it: none
+    for n, stage, left, done in zip(
+        lengths, arrays[f"{prefix}stages"], arrays[f"{prefix}left_grid"], cleared, strict=True
     ):
-        walks.append(Trajectory(positions[p : p + n + 1].copy(), actions[a : a + n].copy(), bool(left), int(stage)))
+        walks.append(
+            Trajectory(positions[p : p + n + 1].copy(), actions[a : a + n].copy(), bool(left), int(stage), bool(done))
+        )
         p, a = p + n + 1, a + n
     return walks
 

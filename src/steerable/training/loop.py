@@ -55,8 +55,8 @@ class TrainResult:
     """With `TrainConfig.explore_memory`: the memory's table (cells, 4) of where each move led
     (`steerable.agent.belief`), which writes a belief (`Belief.of_transitions`)."""
     first_visit: np.ndarray | None = None
-    """With `TrainConfig.explore_memory`: (cells,) the env steps (all copies') before each cell was first
-    stood on, -1 never: the exploration's coverage, step by step."""
+    """(states,) the env steps (all copies') before each state was first stood on, -1 never: the exploration's
+    coverage, step by step (on the grid a state is a cell)."""
 
     @property
     def grid_map(self) -> GridMap:
@@ -83,8 +83,6 @@ def train(
     ``checkpoint`` saves the training state every so many episodes and resumes from it (`Checkpointing`).
     """
     task = as_task(task)
-    if config.explore_memory and task.num_stages > 1:
-        raise ValueError("exploring with memory is defined on the grid only")
     refuse_paths_on_large_maps(config, task)
     if checkpoint is not None and edits_during(config):
         raise ValueError("checkpoints need the 'after' sub-goal schedule")
@@ -106,7 +104,7 @@ def train(
                 inverse.store(walk.positions, walk.actions, rng)
                 if learner is not None and memory.behind_subgoals(log.num_episodes):
                     learner.add_walks([walk])  # --- edit into D_s now, with the 'during' schedule
-            memory.store(log.num_episodes, walks)
+            memory.store(log.num_episodes, walks, novel=episode.novel)
             log.episode(success=episode.success, length=len(episode.actions), stage=walks[-1].stage)
         log.global_step += rollout.steps_per_rollout
         logs = log.logs_now() or (config.stop_when_explored and rollout.explored)  # the last update logs too
@@ -228,6 +226,17 @@ def _summary(
                 "max_stage_reached": log.max_stage,
                 "episodes_cleared": log.cleared_episodes,
                 "first_cleared_episode": log.first_cleared,
+                "stage_first_steps": stage_first_steps(task, pieces.rollout.first_visit),
             }
         )
     return summary
+
+
+def stage_first_steps(task: Task, first_visit: np.ndarray) -> list[int | None]:
+    """Per stage, the env steps (all copies') before a walk first stood in it; None for a stage never reached."""
+    stage = task.stage_of(np.arange(task.num_states))
+    out: list[int | None] = []
+    for k in range(task.num_stages):
+        times = first_visit[(stage == k) & (first_visit >= 0)]
+        out.append(int(times.min()) if times.size else None)
+    return out

@@ -19,8 +19,10 @@ class EpisodeMemory:
     Kept with editing "none" too, so that sub-goal variants can be learned from them later (`learn_subgoals`).
     """
 
-    def __init__(self, task: Task, *, stride: int, keep_episodes: int, keep_last: int) -> None:
-        self.task, self.stride, self.keep_last = task, stride, keep_last
+    def __init__(
+        self, task: Task, *, stride: int, keep_episodes: int, keep_last: int, keep_novel: bool = False
+    ) -> None:
+        self.task, self.stride, self.keep_last, self.keep_novel = task, stride, keep_last, keep_novel
         self._reachable: np.ndarray | None = None
         """(stages, cells) bool: the cells each stage's start joins (found at the first `coverage`)."""
         self.kept: deque[list[Trajectory]] = deque(maxlen=keep_episodes or None)
@@ -31,12 +33,13 @@ class EpisodeMemory:
         """Whether episode ``index`` (from 0) feeds D_s."""
         return index % self.stride == 0
 
-    def store(self, index: int, walks: list[Trajectory]) -> None:
-        """Episode ``index``'s walks, one per stage it played."""
+    def store(self, index: int, walks: list[Trajectory], *, novel: bool = False) -> None:
+        """Episode ``index``'s walks, one per stage it played; ``novel``: it tried a move the exploration's memory
+        had not (kept behind D_s too, with ``keep_novel``)."""
         for walk in walks:
             cells = self.task.grid_map.cells_of(walk.positions)
             self.visits[walk.stage, cells] += 1  # a repeated index takes the += once: once per distinct cell
-        if self.behind_subgoals(index):
+        if self.behind_subgoals(index) or (self.keep_novel and novel):
             self.kept.append(walks)
         if self.keep_last:
             self.last.append(walks)

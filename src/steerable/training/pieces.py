@@ -95,7 +95,11 @@ def build_pieces(
         assert isinstance(nets.subgoal, SubgoalNet), "td and paths learn after policy training"
         learner = SubgoalLearner(nets.subgoal, config, task, nets.inverse, rng)
     memory = EpisodeMemory(
-        task, stride=config.subgoal_episode_stride, keep_episodes=config.subgoal_last_episodes, keep_last=keep_last
+        task,
+        stride=config.subgoal_episode_stride,
+        keep_episodes=config.subgoal_last_episodes,
+        keep_last=keep_last,
+        keep_novel=config.subgoal_novel_episodes,
     )
     log = TrainingLog(episodes=config.episodes, log_every=config.log_every)
     if intrinsic is not None:  # RND's observation normaliser starts from random-policy observations

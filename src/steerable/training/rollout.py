@@ -10,7 +10,7 @@ import numpy as np
 import torch
 
 from steerable.agent.a2c import RolloutBatch
-from steerable.agent.belief import BLOCKED, UNTRIED, FrontierRoutes, remember
+from steerable.agent.belief import BLOCKED, ENDED, UNTRIED, FrontierRoutes, remember
 from steerable.agent.networks import ActorCritic
 from steerable.envs.vector import Task, VectorTask
 from steerable.subgoals.walks import Trajectory
@@ -29,6 +29,8 @@ class Episode(NamedTuple):
     """(T,) float32, scaled by ``reward_scale``."""
     left_grid: bool
     success: bool
+    novel: bool = False
+    """It tried a move the exploration's memory had not (`TrainConfig.explore_memory`)."""
 
 
 def sample_actions(logits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -69,12 +71,15 @@ class Rollout:
             self.known[task.leaves] = BLOCKED
         self.frontier = FrontierRoutes(task.num_states)
         self.routes: list[list[int]] = [[] for _ in range(num_envs)]
-        self.first_visit = np.full(task.num_states, -1, dtype=np.int64) if memory else None
-        """With ``memory``: the env steps (all copies' together) before each state was first stood on; -1 never."""
+        self.novel = np.zeros(num_envs, dtype=bool)
+        """Per copy: its running episode tried a move the memory had not."""
+        self.num_cells, self.start_state = task.num_cells, task.start_state
+        self.first_visit = np.full(task.num_states, -1, dtype=np.int64)
+        """The env steps (all copies' together) before each state was first stood on; -1 never."""
         self.env_steps = 0
         self.explored = False
-        """With ``memory``: a route search found no move left to try (the copies start in one region and
-        share the memory, so nothing they can reach is left): exploration is done."""
+        """With ``memory``: no move is left to try from the start (the copies share the memory, so nothing
+        they can reach is left): exploration is done."""
         self.policy_logits, self.policy_in = policy_logits, policy_in
         self.num_steps, self.reward_scale = num_steps, reward_scale
         self.history: dict[str, np.ndarray] = {
@@ -94,8 +99,7 @@ class Rollout:
             last_states=self.venv.reset(),
             planned=np.zeros(shape, dtype=bool) if memory else None,
         )
-        if self.first_visit is not None:
-            self.first_visit[self.batch.last_states] = 0
+        self.first_visit[self.batch.last_states] = 0
 
     def collect(self, rng: np.random.Generator, *, budget: int) -> Iterator[Episode]:
         """Step every copy ``num_steps`` times with actions drawn from the policy, yielding each episode as it
@@ -114,10 +118,13 @@ class Rollout:
                 batch.planned[step] = self._planned(states, actions)
             out = self.venv.step(actions)
             self.env_steps += len(states)
-            if self.known is not None and self.first_visit is not None:
-                remember(self.known, states, actions, out.states, out.left_grid | (out.states == states))
-                new = self.first_visit[out.states] < 0
-                self.first_visit[out.states[new]] = self.env_steps
+            if self.known is not None:
+                self.novel |= self.known[states, actions] == UNTRIED
+                same_group = out.states // self.num_cells == states // self.num_cells
+                remember(self.known, states, actions, out.states, out.left_grid | (out.states == states), same_group)
+                self.known[out.states[out.success]] = ENDED
+            new = self.first_visit[out.states] < 0
+            self.first_visit[out.states[new]] = self.env_steps
             batch.states[step], batch.next_states[step], batch.actions[step] = states, out.states, actions
             rewards = out.rewards * self.reward_scale
             batch.rewards[step] = rewards
@@ -137,9 +144,11 @@ class Rollout:
                         rewards=history["rewards"][i, :n].copy(),
                         left_grid=bool(out.left_grid[i]),
                         success=bool(out.success[i]),
+                        novel=bool(self.novel[i]),
                     )
                     finished += 1
                 lengths[i] = 0
+                self.novel[i] = False
                 self.routes[i] = []
         self.batch = batch._replace(last_states=self.venv.states)
 
@@ -151,7 +160,9 @@ class Rollout:
         for i, state in enumerate(states):
             if not self.routes[i]:
                 self.routes[i] = self.frontier.route_to_frontier(self.known, int(state))
-                self.explored = self.explored or not self.routes[i]
+                if not self.routes[i] and not self.explored:  # nothing left from here; from the start? (on
+                    # key-door a copy past a door cannot go back to what is left before it)
+                    self.explored = not self.frontier.route_to_frontier(self.known, self.start_state)
             if self.routes[i]:
                 actions[i] = self.routes[i].pop(0)
                 planned[i] = True
@@ -164,9 +175,10 @@ class Rollout:
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         arrays: dict[str, np.ndarray] = {f"history/{name}": h for name, h in self.history.items()}
         arrays.update({"lengths": self.lengths, "venv_num_steps": self.venv.num_steps, "venv_states": self.venv.states})
-        if self.known is not None and self.first_visit is not None:
+        arrays["first_visit"] = self.first_visit
+        if self.known is not None:
             # the routes under way are not kept: a resumed copy lets its policy act
-            arrays["known"], arrays["first_visit"] = self.known, self.first_visit
+            arrays["known"], arrays["novel"] = self.known, self.novel
         return arrays, {"env_steps": self.env_steps}
 
     def restore(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
@@ -176,9 +188,10 @@ class Rollout:
         self.venv.num_steps[...] = arrays["venv_num_steps"]
         self.venv.states = arrays["venv_states"].copy()
         self.env_steps = int(meta.get("env_steps", 0))
-        if self.known is not None and self.first_visit is not None:
+        self.first_visit[...] = arrays.get("first_visit", -1)
+        if self.known is not None:
             self.known[...] = arrays["known"]
-            self.first_visit[...] = arrays.get("first_visit", -1)
+            self.novel[...] = arrays.get("novel", False)
             self.routes = [[] for _ in self.routes]
 
 
@@ -195,7 +208,8 @@ def split_stages(task: Task, episode: Episode) -> list[Trajectory]:
         cells = np.concatenate([task.cell_of(states[begin : begin + 1]), entered[begin:end]])
         positions = task.grid_map.positions_of(cells)
         last = k == len(bounds) - 1
-        out.append(Trajectory(positions, actions[begin:end], episode.left_grid and last, int(stages[begin])))
+        cleared = episode.success if last else True  # every walk but the last went on through its door
+        out.append(Trajectory(positions, actions[begin:end], episode.left_grid and last, int(stages[begin]), cleared))
     return out
 
 
