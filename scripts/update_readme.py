@@ -33,7 +33,14 @@ def _load(path: Path, given: dict[str, Any] | None) -> dict[str, Any]:
     return given if given is not None else json.loads(path.read_text())
 
 
-HEADLINE = ("grid/paths", "grid/bidirectional", "keydoor/paths", "keydoor/last300", "places/anywhere", "terrain")
+HEADLINE = (
+    "grid/paths",
+    "grid/bidirectional",
+    "keydoor/memory",
+    "keydoor/last300",
+    "places/anywhere",
+    "terrain",
+)
 """The README's six rows (keys of `result_rows`): the paper's grid, ours and the paper's; the paper's key-door,
 ours and the paper's; ours on real maps not given; ours on real maps whose costs are learned. The rest (the
 Moving AI benchmark's maps given among them) are in docs/results.md."""
@@ -86,9 +93,10 @@ def result_rows(
         rows[f"walls/{name}"] = f"| {where} | {label} | {success} | {ratio} |"
     trials = keydoor["trials"]
     summary = keydoor_summary(trials)
-    held_n = trials[0]["variants"]["paths"]["held_out"]["summary"]["n"]
+    held_n = trials[0]["variants"]["last300"]["held_out"]["summary"]["n"]
     for name, label in (
-        ("paths", "ours: shortest paths of the walks, D_s from every 10th episode"),
+        ("memory", "ours: shortest paths of the walks, exploring with memory"),
+        ("paths", "shortest paths of the paper's agent's walks, every 10th episode"),
         ("last300", "the paper's: SIL, D_s from the last 300 episodes (the paper's setting)"),
     ):
         ratios = [t["variants"][name]["held_out"]["summary"]["mean_optimal_ratio"] for t in trials]
@@ -187,12 +195,13 @@ def keydoor_exploration_block(results: dict[str, Any] | None = None, rnd_only: d
     """The key-door reproduction with RND + count bonus (the default) beside RND alone (the paper's)."""
     from steerable.experiments.keydoor_report import exploration_markdown
 
+    default = _load(KEYDOOR_RESULTS, results)
     runs = {
-        "RND + count bonus (`count_bonus = 0.01`, `train keydoor`'s default, in `results/keydoor`)": _load(
-            KEYDOOR_RESULTS, results
-        ),
-        "RND alone, the paper's (`--config keydoor-rnd-only`, in `results/keydoor-rnd-only`)": _load(
-            KEYDOOR_RND_ONLY, rnd_only
+        "ours: memory over (cell, stage, key), `train keydoor`'s default (in `results/keydoor`)": (default, "memory"),
+        "the paper's agent, RND + count bonus (`count_bonus = 0.01`, in `results/keydoor`)": (default, "paths"),
+        "the paper's agent, RND alone (`--config keydoor-rnd-only`, in `results/keydoor-rnd-only`)": (
+            _load(KEYDOOR_RND_ONLY, rnd_only),
+            "paths",
         ),
     }
     return exploration_markdown(runs)

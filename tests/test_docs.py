@@ -226,7 +226,9 @@ def test_committed_keydoor_results_match_their_report():
 
     folder = ROOT / "results" / "keydoor"
     results = json.loads((folder / "results.json").read_text())
-    assert results["budget"] == {"trials": 10, "episodes": 50_000, "subgoal_updates": 3000}, "the full run"
+    assert results["budget"] == {"trials": 10, "episodes": 50_000, "subgoal_updates": 3000, "held_out": 40}, (
+        "the full run"
+    )
     assert len(results["trials"]) == 10
     assert keydoor_markdown(results) in (folder / "report.md").read_text()
     for name in ("fig8ab_policy", "fig8_subgoal"):
