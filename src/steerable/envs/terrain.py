@@ -19,7 +19,7 @@ from steerable.envs.registry import TERRAIN, check_env_args
 from steerable.envs.render import render_ansi, render_rgb
 from steerable.envs.world import World, read_world
 from steerable.errors import InputError
-from steerable.maps.grid_map import Pos, as_pos, move_cost, moves_of
+from steerable.maps.grid_map import Pos, as_pos, moves_of
 from steerable.maps.terrain import TerrainMap, read_terrain
 
 
@@ -47,13 +47,18 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
     ## Rewards
     Minus the observed cost of the step: its length (1, or sqrt 2 for a diagonal) times the cost of the cell
     entered, times a factor uniform in [1 - noise, 1 + noise]. A move into a wall, across a corner or off the
-    map stays put and costs 0 (``info["bumped"]``).
+    map stays put and costs 0 (``info["bumped"]``). Where the world's kinds slip, kill or are one-way, a move
+    follows `steerable.planning.effects` (a slip drawn from the env's own generator; a slip against a wall
+    stays and pays a straight step's cost of the cell stood on; a one-way cell entered against its way is a
+    bump).
 
     ## Termination
-    Reaching the target, if there is one. Truncation after ``max_steps`` steps.
+    Reaching the target, if there is one; entering a hazard (``info["hazard"]``, a failure). Truncation after
+    ``max_steps`` steps.
 
     ## Info
-    ``cost`` (the observed cost), ``position``, ``kind`` (the label of the cell stood on), ``bumped``.
+    ``cost`` (the observed cost), ``position``, ``kind`` (the label of the cell stood on), ``bumped``,
+    ``hazard``.
     """
 
     metadata = {"render_modes": ["rgb_array", "ansi"], "render_fps": 8}  # noqa: RUF012  (Gymnasium's API)
@@ -76,7 +81,7 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
         self.terrain = read_terrain(terrain_map)
         world = world if world is not None else TERRAIN.world
         self._world = world if isinstance(world, World) else read_world(world)
-        self._costs = self._world.cell_costs(self.terrain)  # refuses a kind the world does not name
+        self._effects = self._world.cell_effects(self.terrain, moves)  # refuses a kind the world does not name
         self._moves = moves_of(moves)
         self.num_moves = moves
         start = as_pos(start) if start is not None else self.terrain.grid_map.start
@@ -107,31 +112,33 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
                 raise InputError(f"the start {list(pos)} is off the map or on a wall")
             self.position = pos
         self.num_steps = 0
-        return self.terrain.grid_map.normalise(self.position), self._info(0.0, bumped=False)
+        return self.terrain.grid_map.normalise(self.position), self._info(0.0, bumped=False, hazard=False)
 
     def step(self, action: np.int64 | int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = int(action)
         if not 0 <= action < self.num_moves:
             raise InputError(f"actions are 0 to {self.num_moves - 1}, got {action}")
-        nxt, _ = self.terrain.grid_map.step(self.position, action)
-        bumped = nxt == self.position
+        # a slip is drawn only where the cell can slip: a world without slip draws as it always did
+        out, bumped = self._effects.sample(self.position, action, self.np_random)
         cost = 0.0
         if not bumped:
             factor = 1.0 + self._world.noise * (2.0 * self.np_random.random() - 1.0)
-            cost = move_cost(action) * float(self._costs[nxt[1], nxt[0]]) * factor
-            self.position = nxt
+            cost = out.cost * factor
+            self.position = out.landed
         self.num_steps += 1
         reached = self.target is not None and self.position == self.target
-        truncated = not reached and self.num_steps >= self.max_steps
+        terminated = reached or out.hazard
+        truncated = not terminated and self.num_steps >= self.max_steps
         obs = self.terrain.grid_map.normalise(self.position)
-        return obs, -cost, reached, truncated, self._info(cost, bumped=bumped)
+        return obs, -cost, terminated, truncated, self._info(cost, bumped=bumped, hazard=out.hazard)
 
-    def _info(self, cost: float, *, bumped: bool) -> dict[str, Any]:
+    def _info(self, cost: float, *, bumped: bool, hazard: bool) -> dict[str, Any]:
         return {
             "cost": cost,
             "position": self.position,
             "kind": self.terrain.label_at(self.position),
             "bumped": bumped,
+            "hazard": hazard,
         }
 
     def render(self) -> np.ndarray | str | None:

@@ -10,7 +10,10 @@ A world file is JSON::
      "costs": "costs.npy"}
 
 - ``terrain``: each kind's ``cost``, a positive number (below 1 allowed): a move costs its length (1, or sqrt 2
-  for a diagonal) times the cost of the cell it enters;
+  for a diagonal) times the cost of the cell it enters; and what else it does (`steerable.planning.effects`
+  has the rule): ``"slip": p`` (0 <= p < 1: a move made from it goes to one of the two moves at right angles
+  instead, p / 2 each), ``"hazard": true`` (entering it ends the run, a failure), ``"one_way": "N"|"E"|"S"|"W"``
+  (it is entered only by the straight move that way; any other is a bump);
 - ``noise`` (default 0): the cost a step is observed to take is its cost times a factor uniform in
   [1 - noise, 1 + noise], 0 <= noise < 1;
 - ``colours`` (PNG maps): each colour's kind, a letter ``terrain`` names;
@@ -30,8 +33,23 @@ import numpy as np
 from steerable.errors import InputError
 from steerable.files import read_text_file
 from steerable.maps.terrain import TerrainMap, is_colour_label, read_cost_array
+from steerable.planning.effects import ONE_WAY, Effects
 
 WORLD_KEYS = ("terrain", "noise", "colours", "costs")
+KIND_KEYS = ("cost", "slip", "hazard", "one_way")
+
+
+@dataclass(frozen=True)
+class KindEffects:
+    """What a kind of ground does besides its cost (`steerable.planning.effects`)."""
+
+    slip: float = 0.0
+    hazard: bool = False
+    one_way: str | None = None
+    """``N``, ``E``, ``S`` or ``W``: the only way it is entered."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"slip": self.slip, "hazard": self.hazard, "one_way": self.one_way}
 
 
 @dataclass(frozen=True)
@@ -49,6 +67,32 @@ class World:
     source: str = "<world>"
     name: str = "world"
     """The file's stem: what tables and the web page call it."""
+    effects: dict[str, KindEffects] = field(default_factory=dict)
+    """The kinds that do more than cost (`KindEffects`), by letter; every other kind only costs."""
+
+    @property
+    def has_effects(self) -> bool:
+        """Whether any kind slips, kills or is one-way."""
+        return bool(self.effects)
+
+    def cell_effects(self, terrain: TerrainMap, moves: int = 4) -> Effects:
+        """The truth of ``terrain`` in this world cell by cell: its costs (`cell_costs`) and each kind's slip,
+        hazard and one-way direction."""
+        costs = self.cell_costs(terrain)
+        found = Effects.plain(costs, moves)
+        if not self.effects:
+            return found
+        slip, hazard, one_way = found.slip.copy(), found.hazard.copy(), found.one_way.copy()
+        for index, label in enumerate(terrain.labels):
+            letter = self.colours.get(label) if is_colour_label(label) else label
+            kind = self.effects.get(letter or "")
+            if kind is None:
+                continue
+            cells = terrain.kinds == index
+            slip[cells] = kind.slip
+            hazard[cells] = kind.hazard
+            one_way[cells] = ONE_WAY[kind.one_way] if kind.one_way else -1
+        return Effects(costs, slip, hazard, one_way, moves)
 
     def cell_costs(self, terrain: TerrainMap) -> np.ndarray:
         """The true cost of entering each cell of ``terrain`` (height, width) float64, inf on walls. A kind the
@@ -79,7 +123,12 @@ class World:
         return np.where(terrain.kinds >= 0, per_kind[np.maximum(terrain.kinds, 0)], np.inf)
 
 
-SHIPPED_WORLDS = ("lakes", "roads")
+COST_WORLDS = ("lakes", "roads")
+"""The shipped worlds of costs alone (`steerable reproduce terrain`'s)."""
+EFFECT_WORLDS = ("thaw",)
+"""The shipped worlds whose kinds slip, kill or are one-way: ``thaw``, on a painted map, has lakes that
+drown (``W``), slippery swamp round them (``S``) and rock ledges entered only moving south (``R``)."""
+SHIPPED_WORLDS = COST_WORLDS + EFFECT_WORLDS
 """The worlds in ``steerable/data/worlds``, readable by name (`read_world`)."""
 
 
@@ -91,7 +140,7 @@ def shipped_world_path(name: str) -> Path:
 
 
 def read_world(path: str | Path) -> World:
-    """Read and check a world file, or a shipped world by name (``lakes``, ``roads``) where no such file is
+    """Read and check a world file, or a shipped world by name (``lakes``, ``roads``, ``thaw``) where no such file is
     there; every error is one `InputError` line naming the file."""
     path = Path(path)
     if str(path) in SHIPPED_WORLDS and not path.exists():
@@ -117,15 +166,20 @@ def world_of(data: Any, *, source: str | Path) -> World:
     terrain = data.get("terrain", {})
     if not isinstance(terrain, dict):
         raise InputError(f'{source}: terrain maps each kind\'s letter to {{"cost": C}}')
+    effects: dict[str, KindEffects] = {}
     for letter, kind in terrain.items():
         if len(letter) != 1 or not (33 <= ord(letter) < 127) or letter in "@OT#":
             raise InputError(f"{source}: terrain key {letter!r} is not one letter of ground (walls are @ O T #)")
         cost = kind.get("cost") if isinstance(kind, dict) else None
-        if isinstance(kind, dict) and set(kind) - {"cost"}:
-            raise InputError(f"{source}: terrain {letter!r} has {sorted(set(kind) - {'cost'})[0]!r}; a kind has cost")
+        if isinstance(kind, dict) and set(kind) - set(KIND_KEYS):
+            extra = sorted(set(kind) - set(KIND_KEYS))[0]
+            raise InputError(f"{source}: terrain {letter!r} has {extra!r}; a kind has {', '.join(KIND_KEYS)}")
         if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not (0 < cost < float("inf")):
             raise InputError(f"{source}: terrain {letter!r} needs a cost above 0, got {cost!r}")
         costs[letter] = float(cost)
+        kind_effects = _kind_effects(kind, letter, source)
+        if kind_effects != KindEffects():
+            effects[letter] = kind_effects
     noise = data.get("noise", 0.0)
     if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not 0 <= noise < 1:
         raise InputError(f"{source}: noise is a number from 0 up to (not including) 1, got {noise!r}")
@@ -141,7 +195,22 @@ def world_of(data: Any, *, source: str | Path) -> World:
             raise InputError(f"{source}: colour {colour} is kind {letter!r}, which terrain does not name")
         checked[label] = letter
     grid = _read_cost_grid(data["costs"], source) if "costs" in data else None
-    return World(costs, float(noise), checked, grid, str(source), source.stem)
+    if grid is not None and effects:
+        raise InputError(f"{source}: a world with a cost grid (costs) has no kinds to give slip, hazard or one_way")
+    return World(costs, float(noise), checked, grid, str(source), source.stem, effects)
+
+
+def _kind_effects(kind: dict[str, Any], letter: str, source: Path) -> KindEffects:
+    slip = kind.get("slip", 0.0)
+    if isinstance(slip, bool) or not isinstance(slip, (int, float)) or not 0 <= slip < 1:
+        raise InputError(f"{source}: terrain {letter!r} slip is a chance from 0 up to (not including) 1, got {slip!r}")
+    hazard = kind.get("hazard", False)
+    if not isinstance(hazard, bool):
+        raise InputError(f"{source}: terrain {letter!r} hazard is true or false, got {hazard!r}")
+    one_way = kind.get("one_way")
+    if one_way is not None and one_way not in ONE_WAY:
+        raise InputError(f"{source}: terrain {letter!r} one_way is one of N, E, S, W, got {one_way!r}")
+    return KindEffects(float(slip), hazard, one_way)
 
 
 def _read_cost_grid(name: Any, source: Path) -> np.ndarray:

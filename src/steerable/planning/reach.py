@@ -21,6 +21,7 @@ def _nearest(
     moves: int,
     dx: np.ndarray,
     dy: np.ndarray,
+    closed: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover  (compiled)
     size = width * height
     parent = np.full(size, -1, dtype=np.int64)
@@ -40,6 +41,8 @@ def _nearest(
             if not passable[nxt] or parent[nxt] >= 0:
                 continue
             if m >= 4 and (not passable[y * width + nx] or not passable[ny * width + x]):
+                continue
+            if closed.size > 1 and (closed[cell] >> m) & 1:
                 continue
             parent[nxt] = cell
             if wanted[nxt]:
@@ -62,9 +65,13 @@ def _nearest(
     return path
 
 
-def path_to_nearest(passable: np.ndarray, start: Pos, wanted: np.ndarray, *, moves: int = 4) -> np.ndarray:
+def path_to_nearest(
+    passable: np.ndarray, start: Pos, wanted: np.ndarray, *, moves: int = 4, closed: np.ndarray | None = None
+) -> np.ndarray:
     """The cells ``[x, y]`` (N, 2) of a path with the fewest moves from ``start`` to the nearest ``wanted`` cell
-    other than ``start`` (both (height, width) bool), start included; (0, 2) when none can be reached."""
+    other than ``start`` (both (height, width) bool), start included; (0, 2) when none can be reached.
+    ``closed`` (height, width) uint8, bit m set: move m (`steerable.maps.grid_map.MOVES_8`) from that cell is
+    closed too (a one-way cell's wrong way)."""
     grid = np.ascontiguousarray(passable, dtype=bool)
     want = np.ascontiguousarray(wanted, dtype=bool)
     if grid.ndim != 2 or want.shape != grid.shape or moves not in (4, 8):
@@ -73,5 +80,11 @@ def path_to_nearest(passable: np.ndarray, start: Pos, wanted: np.ndarray, *, mov
     x, y = int(start[0]), int(start[1])
     if not (0 <= x < width and 0 <= y < height) or not grid[y, x]:
         raise InputError(f"the start {[x, y]} is off the map or on a wall")
-    cells = _nearest(grid.reshape(-1), want.reshape(-1), width, height, y * width + x, moves, MOVE_DX, MOVE_DY)
+    bits = np.zeros(1, dtype=np.uint8)
+    if closed is not None:
+        if np.shape(closed) != grid.shape:
+            raise InputError(f"closed moves are one (height, width) array like the map, got {np.shape(closed)}")
+        bits = np.ascontiguousarray(closed, dtype=np.uint8).reshape(-1)
+    start_cell = y * width + x
+    cells = _nearest(grid.reshape(-1), want.reshape(-1), width, height, start_cell, moves, MOVE_DX, MOVE_DY, bits)
     return np.stack([cells % width, cells // width], axis=1) if cells.size else np.zeros((0, 2), dtype=np.int64)
