@@ -408,7 +408,7 @@ class TerrainConfig:
     moves: int = 4
     """4, or 8 (diagonals: sqrt 2 times the cost of the cell entered, no corner cut)."""
     steps: int | None = None
-    """The step budget; None: one step per free cell of the start's region."""
+    """The step budget; None: one step per free cell of the start's region (two with ``effects``)."""
     model: Literal["table", "shade"] = "table"
     """``table``: each kind's mean observed cost; ``shade``: a small network from a cell's colour to its cost
     (maps whose kinds vary in shade cell by cell)."""
@@ -418,6 +418,12 @@ class TerrainConfig:
     """``table``: the fewest steps onto a kind before its spread is trusted."""
     seed: int = 0
     """Seeds the environment's noise (and the shade network) (`steerable.seeding`)."""
+    effects: bool = True
+    """Learn what ground does besides its cost too (`steerable.agent.effects`; model ``table`` only): each
+    kind's slip chance, whether it kills, the one way it is entered; the step budget is then two steps per free
+    cell. False: costs alone, the walk of a world known to have no effects (`reproduce terrain`'s)."""
+    slip_error: float = 0.03
+    """With ``effects``: a kind's moves are wanted until its slip chance's standard error is below this."""
 
     def __post_init__(self) -> None:
         self.validate()
@@ -431,6 +437,8 @@ class TerrainConfig:
             raise InputError(f"steps must be 1 or more, got {self.steps}")
         if not (math.isfinite(self.precision) and 0.0 < self.precision < 1.0):
             raise InputError(f"precision is a share above 0 and below 1, got {self.precision}")
+        if not (math.isfinite(self.slip_error) and 0.0 < self.slip_error < 1.0):
+            raise InputError(f"slip_error is a chance above 0 and below 1, got {self.slip_error}")
         if self.least < 2 or self.seed < 0:
             raise InputError(f"least must be 2 or more and seed 0 or more, got {self.least}, {self.seed}")
         return self

@@ -126,7 +126,12 @@ def test_what_it_learned_transfers_to_a_map_never_stepped_on(tmp_path):
 
 def test_the_agent_never_imports_the_world():
     src = Path(steerable.__file__).parent
-    agent_modules = ["steerable.agent.terrain", "steerable.agent.shade_costs"]
+    agent_modules = [  # what learns, and what steers by what it learned
+        "steerable.agent.terrain",
+        "steerable.agent.shade_costs",
+        "steerable.agent.effects",
+        "steerable.evaluation.policies",
+    ]
     seen, todo = set(), list(agent_modules)
     while todo:
         module = todo.pop()
@@ -139,7 +144,7 @@ def test_the_agent_never_imports_the_world():
                 todo.append(node.module)
             elif isinstance(node, ast.Import):
                 todo += [a.name for a in node.names if a.name.startswith("steerable.")]
-    assert "steerable.maps.terrain" in seen  # the walk follows imports
+    assert {"steerable.maps.terrain", "steerable.planning.effects"} <= seen  # the walk follows imports
     assert not {m for m in seen if m.startswith("steerable.envs")}, sorted(seen)
 
 

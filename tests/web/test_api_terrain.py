@@ -52,7 +52,7 @@ def test_worlds_are_listed_by_name_and_a_terrain_run_by_its_kinds_and_moves(serv
         {"name": "plain", "kinds": [".", "F", "M", "R", "W"]},
     ]
     info = client.get("/api/runs/t8").json()
-    assert info["task"] == "terrain" and info["controllers"] == ["costs"] and info["moves"] == 8
+    assert info["task"] == "terrain" and info["controllers"] == ["costs", "policy"] and info["moves"] == 8
     assert len(info["colours"]) == 8 and len(info["colours"][0]) == 14 and len(info["colours"][0][0]) == 3
     assert info["colours"][1][1] != info["colours"][0][0]  # forest is drawn apart from ground
     assert info["learned_costs"][1][1] == 2.0 and info["learned_costs"][3][5] == -1  # a forest cell; a wall
@@ -78,6 +78,9 @@ def test_a_terrain_run_steers_with_its_cost_beside_the_optimum_of_the_world(serv
     assert heavy["cost"] == 80.0 and heavy["optimal_cost"] == 27.0 and heavy["optimal_ratio"] == pytest.approx(80 / 27)
     without = _steer(client, run="t4", controller="costs")["scenarios"][0]
     assert without["path"] == plain["path"] and "optimal_cost" not in without
+    # in a world without slip its policy over what it learned walks a least-cost path too
+    policy = _steer(client, run="t4", controller="policy", world="plain")["scenarios"][0]
+    assert policy["cost"] == policy["optimal_cost"] == 8.0
 
 
 @pytest.mark.parametrize("moves", [4, 8])

@@ -26,6 +26,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from steerable.agent.effects import KindEffectsLearner
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos, move_cost, moves_of
 from steerable.maps.terrain import TerrainMap
@@ -163,39 +164,126 @@ class KindCosts:
 @dataclass
 class TerrainExplorer:
     """Walks where its cost model wants to learn: the nearest wanted cell (fewest moves), a wanted neighbour
-    first. `act` returns None when nothing reachable is left to learn."""
+    first; then, with ``effects`` (`steerable.agent.effects`), the moves that teach what ground does besides
+    its cost. It never walks into a kind known to kill, and from slippery ground makes no move whose slip
+    could enter one, unless no other way leads on. `act` returns None when nothing reachable is left to
+    learn."""
 
     terrain: TerrainMap
     model: CostModel
     num_moves: int = 4
+    effects: KindEffectsLearner | None = None
     _plan: list[int] = field(default_factory=list, repr=False)
     _wanted: list[np.ndarray] | None = field(default=None, repr=False)
+    _moves_wanted: tuple[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self._moves = moves_of(self.num_moves)
         self._passable = np.ascontiguousarray(self.terrain.passable)
 
-    def observe(self, position: Pos, action: int, landed: Pos, cost: float) -> None:
-        """A step from ``position`` by ``action`` landed on ``landed`` at the observed ``cost``."""
+    def observe(self, position: Pos, action: int, landed: Pos, cost: float, *, ended: bool = False) -> None:
+        """A step from ``position`` by ``action`` landed on ``landed`` at the observed ``cost`` (``ended``: the
+        run ended there, not at a goal)."""
+        dx, dy = self._moves[action]
         if landed != position:
             self.model.observe(self.terrain, landed, cost / move_cost(action))
             self._wanted = None
-        elif self._plan:
-            self._plan.clear()  # a bump: the map said the move was open; plan again
+        if landed != (position[0] + dx, position[1] + dy) or ended:
+            self._plan.clear()  # a bump or a slip: the plan was for where it meant to go; plan again
+        if self.effects is not None:
+            self.effects.observe(self.terrain, position, action, landed, cost, ended=ended)
+
+    def restarted(self) -> None:
+        """The run ended and the walk goes on from its start: forget the plan."""
+        self._plan.clear()
 
     def act(self, position: Pos) -> int | None:
         if self._plan:
             return self._plan.pop(0)
         if self._wanted is None:
             self._wanted = self.model.wanted(self.terrain)
-        x, y = position
-        for wanted in self._wanted:
-            for action, (dx, dy) in enumerate(self._moves):
-                if self.terrain.grid_map.step(position, action)[0] != position and wanted[y + dy, x + dx]:
-                    return action
-            path = path_to_nearest(self._passable, position, wanted, moves=self.num_moves)
-            if len(path) >= 2:
-                steps = np.diff(path, axis=0).tolist()
-                self._plan = [self._moves.index((dx, dy)) for dx, dy in steps]
-                return self._plan.pop(0)
+        safe, careful, closed, moves_wanted = self._ways()
+        action = self._next(position, safe, careful, moves_wanted)  # by moves whose slips cannot kill
+        if action is not None or careful is None:
+            return action
+        # nothing more within careful reach: across the risky moves, by the fewest, to the nearest firm cell
+        # (one with a careful move) where something is still wanted, or, boxed in on slippery ground beside a
+        # hazard (where a death put it back, say), to any firm cell; learning goes on from there by care
+        firm = self._firm(safe, careful)
+        wanted = np.zeros_like(firm)
+        for mask in self._wanted or []:
+            wanted |= mask
+        if moves_wanted is not None:
+            wanted |= moves_wanted > 0
+        targets = firm & safe & wanted if firm[position[1], position[0]] else firm
+        if self._go_to(position, targets, safe, closed):
+            return self._plan.pop(0)
         return None
+
+    def _firm(self, safe: np.ndarray, careful: np.ndarray) -> np.ndarray:
+        """The cells with a careful move that enters a cell it may step on."""
+        height, width = safe.shape
+        firm = np.zeros_like(safe)
+        for move, (dx, dy) in enumerate(self._moves):
+            target = np.zeros_like(safe)
+            target[max(0, -dy) : min(height, height - dy), max(0, -dx) : min(width, width - dx)] = safe[
+                max(0, dy) : min(height, height + dy), max(0, dx) : min(width, width + dx)
+            ]
+            firm |= target & ~((careful >> move) & 1).astype(bool)
+        return firm & safe
+
+    def _next(
+        self, position: Pos, safe: np.ndarray, closed: np.ndarray | None, moves_wanted: np.ndarray | None
+    ) -> int | None:
+        x, y = position
+        for wanted in self._wanted or []:
+            wanted = wanted & safe
+            for action, (dx, dy) in enumerate(self._moves):
+                if self._opens(position, action, closed) and wanted[y + dy, x + dx]:
+                    return action
+            if self._go_to(position, wanted, safe, closed):
+                return self._plan.pop(0)
+        if moves_wanted is None:
+            return None
+        here = int(moves_wanted[y, x])
+        if here:
+            kind = self.terrain.kinds[y, x]
+            options = [a for a in range(self.num_moves) if (here >> a) & 1]
+            same = [a for a in options if self.terrain.kinds[y + self._moves[a][1], x + self._moves[a][0]] == kind]
+            return (same or options)[0]
+        if self._go_to(position, moves_wanted > 0, safe, closed):
+            return self._plan.pop(0)
+        return None
+
+    def _opens(self, position: Pos, action: int, closed: np.ndarray | None) -> bool:
+        if self.terrain.grid_map.step(position, action)[0] == position:
+            return False
+        return closed is None or not (int(closed[position[1], position[0]]) >> action) & 1
+
+    def _go_to(self, position: Pos, wanted: np.ndarray, passable: np.ndarray, closed: np.ndarray | None) -> bool:
+        """Plan the fewest moves to the nearest ``wanted`` cell over ``passable``, ``closed`` moves left out."""
+        path = path_to_nearest(passable, position, wanted, moves=self.num_moves, closed=closed)
+        if len(path) < 2:
+            return False
+        steps = np.diff(path, axis=0).tolist()
+        self._plan = [self._moves.index((dx, dy)) for dx, dy in steps]
+        return True
+
+    def _ways(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """Where it may step (no known hazard); the moves it leaves out walking with care (bits: those closed
+        to it, and from slippery ground the moves whose slip could enter a known hazard); the moves closed to
+        it (bits); and the moves wanted for what ground does (bits). Without ``effects``: the map, None."""
+        if self.effects is None:
+            return self._passable, None, None, None
+        key = self.effects.signature()
+        if self._moves_wanted is None or self._moves_wanted[0] != key:
+            hazards = self.effects.hazards(self.terrain)
+            closed = np.zeros(self.terrain.kinds.shape, dtype=np.uint8)
+            for move, shut in enumerate(self.effects.closed(self.terrain)):
+                closed |= shut.astype(np.uint8) << move
+            careful = closed | self.effects.risky_moves(self.terrain, self.num_moves)
+            wanted = self.effects.wanted_moves(self.terrain, self.num_moves)
+            safe = np.ascontiguousarray(self._passable & ~hazards)
+            self._moves_wanted = (key, safe, careful, closed, wanted)
+        _, safe, careful, closed, wanted = self._moves_wanted
+        return safe, careful, closed, wanted

@@ -9,7 +9,7 @@ import os
 import re
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -202,6 +202,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
         run = open_run(args.run)
     default = run.controllers[0] if run is not None else "subgoal"  # a run steers with its first by default
     controller = "oracle" if args.oracle else args.controller or default
+    if args.rollouts or args.seed is not None:
+        return _evaluate_rollouts(args, run)
     if args.world or args.weights:
         if args.scen:
             raise INPUT_WORLD_SCEN
@@ -240,6 +242,55 @@ def evaluate_command(args: argparse.Namespace) -> int:
         # a benchmark file's paths run to thousands of cells: one line each, not one line a coordinate
         write_json_atomic(args.json, report.to_json(), indent=None if args.scen else 2)
     print(format_eval_table(report))
+    if args.json:
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
+def _evaluate_rollouts(args: argparse.Namespace, run: Any) -> int:
+    from steerable.envs.world import read_world
+    from steerable.evaluation.rollouts import rollout_summary
+    from steerable.evaluation.steering import steer_rollouts
+
+    if not args.rollouts:
+        raise InputError("evaluate: --seed is the seed of --rollouts' chance; give --rollouts N")
+    if not args.world:
+        raise InputError("evaluate: --rollouts plays the world's chance; give --world WORLD")
+    if args.scen or args.weights:
+        raise InputError("evaluate: --rollouts is for --scenarios on a terrain map, not --scen or --weights")
+    if args.order and args.order != "given":
+        raise InputError("evaluate: --rollouts plays the sub-goals in the file's order (--order given)")
+    rows, meta = steer_rollouts(
+        args.scenarios,
+        run=run,
+        controller=args.controller,
+        map_file=args.map,
+        world=read_world(args.world),
+        rollouts=args.rollouts,
+        seed=args.seed or 0,
+        moves=args.moves or 4,
+        label=str(args.scenarios),
+    )
+    summary = rollout_summary(rows)
+    if args.json:
+        write_json_atomic(args.json, {"scenarios": rows, "summary": summary, **meta}, indent=None)
+    width = max([len(r["name"]) for r in rows] + [8])
+    print(f"{'scenario':<{width}}  success  mean cost  std     optimal expected  ratio")
+    for r in rows:
+        optimal = f"{r['optimal_expected_cost']:.2f}" if r["optimal_expected_cost"] is not None else "unsure"
+        mean = f"{r['mean_cost']:.2f}" if r["mean_cost"] is not None else "-"
+        std = f"{r['cost_std']:.2f}" if r["cost_std"] is not None else "-"
+        ratio = f"{r['cost_ratio']:.4f}" if r["cost_ratio"] is not None else "-"
+        print(f"{r['name']:<{width}}  {r['success_share']:>6.1%}  {mean:>9}  {std:<6}  {optimal:>16}  {ratio}")
+    share = summary["success_share"]
+    ratio = summary["mean_cost_ratio"]
+    print(
+        f"{meta['controller']}, {args.rollouts} rollout(s) a scenario: success "
+        + (f"{share:.1%}" if share is not None else "-")
+        + f" where the optimal policy is sure to arrive ({summary['sure_scenarios']} of {summary['scenarios']}), "
+        + "mean cost / optimal expected "
+        + (f"{ratio:.4f}" if ratio is not None else "-")
+    )
     if args.json:
         print(f"wrote {args.json}")
     return EXIT_OK
@@ -338,7 +389,12 @@ def diagnose_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.diagnostics import diagnose
     from steerable.evaluation.drawing import format_diagnosis_table
     from steerable.training.runs import load_run
+    from steerable.training.terrain import is_terrain_run
 
+    if is_terrain_run(args.run):
+        return _diagnose_terrain(args)
+    if args.world:
+        raise InputError("diagnose: --world is for a train-terrain run")
     run = load_run(args.run)
     maps = list(run.task.maps)  # one a key-door stage
     epochs = args.upper_bound_epochs if args.upper_bound else 0
@@ -351,6 +407,48 @@ def diagnose_command(args: argparse.Namespace) -> int:
     if run.subgoal_pairs is None:
         print("(the run holds no D_s pairs: trained without editing, or by an older steerable)")
     if args.json:
+        print(f"wrote {args.json}")
+    return EXIT_OK
+
+
+def _diagnose_terrain(args: argparse.Namespace) -> int:
+    """``diagnose RUN [--world WORLD]`` on a train-terrain run: each kind's learned cost and effects."""
+    from steerable.envs.world import read_world
+    from steerable.training.terrain import ground_table, load_terrain_run
+
+    if args.upper_bound or args.mask_walls:
+        raise InputError("diagnose: --upper-bound and --mask-walls are for a run with a sub-goal network")
+    run = load_terrain_run(args.run)
+    rows = ground_table(run, read_world(args.world) if args.world else None)
+
+    def cells(row: dict[str, Any]) -> list[str]:
+        cost = f"{row['cost']:.3f}" if row["cost"] is not None else "never stepped on"
+        slip = f"{row['slip']:.3f}" if row["slip"] is not None else "-"
+        hazard = {True: "yes", False: "no", None: "-"}[row["hazard"]]
+        return [cost, slip, hazard, row["one_way"] or "-"]
+
+    head = ["kind", "cells", "cost", "slip", "hazard", "one way", "moves from"]
+    if args.world:
+        head += ["true cost", "true slip", "true hazard", "true one way"]
+    lines = [head]
+    for row in rows:
+        line = [row["kind"], str(row["cells"]), *cells(row), str(row["moves_from"])]
+        if args.world:
+            true = row["true"]
+            hazard = "yes" if true["hazard"] else "no"
+            line += [f"{true['cost']:.3f}", f"{true['slip']:.3f}", hazard, true["one_way"] or "-"]
+        lines.append(line)
+    widths = [max(len(line[i]) for line in lines) for i in range(len(head))]
+    for line in lines:
+        print("  ".join(cell.ljust(width) for cell, width in zip(line, widths, strict=True)).rstrip())
+    summary = run.summary
+    print(
+        f"learned from {summary.get('env_steps', 0):,} steps ({summary.get('steps_per_free_cell', 0):.2f} a free cell "
+        f"of the start's region), {summary.get('deaths', 0)} death(s)"
+        + ("" if run.effects is not None else "; costs alone (trained with effects off, or by an older steerable)")
+    )
+    if args.json:
+        write_json_atomic(args.json, rows)
         print(f"wrote {args.json}")
     return EXIT_OK
 

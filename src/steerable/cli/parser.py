@@ -202,6 +202,16 @@ def add_evaluate_parser(sub: Subparsers) -> None:
     )
     ev.add_argument("--json", metavar="OUT", help="also write the results as JSON to OUT")
     ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
+    ev.add_argument(
+        "--rollouts",
+        type=_int_at_least(1),
+        metavar="N",
+        help="with --world: play each scenario N times with the world's chance (slip, hazards), its sub-goals in "
+        "the file's order; each row gives success_share, mean_cost, cost_std, optimal_expected_cost (value "
+        "iteration over the true world) and the rollouts; a terrain run steers by its policy where it learned "
+        "effects",
+    )
+    ev.add_argument("--seed", type=_int_at_least(0), metavar="S", help="with --rollouts: the seed of the chance")
     ev.set_defaults(handler=commands.evaluate_command)
 
 
@@ -212,7 +222,8 @@ def add_reproduce_parser(sub: Subparsers) -> None:
         choices=list(reproduce.EXPERIMENTS),
         help="the 2D grid, the key-door experiment, walled maps (ours), steering on maps never seen (ours), "
         "the Moving AI benchmark's real maps (ours), real maps learned by moving through them (the paper's "
-        "setting, ours), or terrain whose costs are learned from the agent's own steps (ours)",
+        "setting, ours), terrain whose costs are learned from the agent's own steps (ours), or worlds that slip, "
+        "kill and have one-way cells, learned and steered by a policy over rollouts (ours)",
     )
     rp.add_argument("--out", required=True, type=Path, metavar="DIR", help="where to write the report (new)")
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
@@ -322,13 +333,19 @@ def add_steer_parser(sub: Subparsers) -> None:
 def add_diagnose_parser(sub: Subparsers) -> None:
     dg = sub.add_parser(
         "diagnose",
-        help="why steering fails: greedy moves against BFS over every (cell, goal) pair, D_s coverage, upper bound",
+        help="why steering fails: greedy moves against BFS over every (cell, goal) pair, D_s coverage, upper bound; "
+        "a train-terrain run: what it learned of each kind of ground",
     )
     dg.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
     dg.add_argument("--upper-bound", action="store_true", help="also train the supervised upper bound (seconds)")
     dg.add_argument("--upper-bound-epochs", type=_int_at_least(1), default=150, metavar="N", help=argparse.SUPPRESS)
     dg.add_argument("--mask-walls", action="store_true", help="steer with moves into walls masked")
     dg.add_argument("--json", metavar="OUT", help="also write the diagnosis as JSON to OUT")
+    dg.add_argument(
+        "--world",
+        metavar="WORLD",
+        help="a train-terrain run: the world's truth beside what it learned of each kind (the run never reads it)",
+    )
     dg.set_defaults(handler=commands.diagnose_command)
 
 

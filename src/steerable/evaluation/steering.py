@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from steerable.errors import InputError
-from steerable.evaluation.controllers import OracleController
+from steerable.evaluation.controllers import Controller, OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor, mean_of, ratio_to_optimum
 from steerable.evaluation.scenarios import (
@@ -288,3 +288,54 @@ def steer_queries(
     summary = replace(report.summary, mean_optimal_ratio=mean_of([r.optimal_ratio for r in rows if r.success]))
     meta = {"moves": num_moves, "map": grid_map.describe(), "queries": len(rows)}
     return replace(report, scenarios=rows, summary=summary, meta=meta)
+
+
+def steer_rollouts(
+    source: ScenarioSource,
+    *,
+    run: SteerableRun | None = None,
+    controller: str | None = None,
+    map_file: str | Path | None = None,
+    world: World,
+    rollouts: int,
+    seed: int = 0,
+    moves: int = 4,
+    label: str = "<request>",
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Play every scenario of ``source`` ``rollouts`` times in ``world``, with its chance
+    (`steerable.evaluation.rollouts`): by a terrain run's ``controller`` (default: its policy where it learned
+    what ground does, else A* over its costs), or with no run the optimal policy over the world's truth (the
+    yardstick, ``moves``). Returns the rows and what they were measured on."""
+    from steerable.evaluation.policies import PolicyController
+    from steerable.evaluation.rollouts import rollout_rows
+    from steerable.maps.terrain import read_terrain
+
+    if source_env(source) == "keydoor":
+        raise InputError(f"{label}: key-door scenarios have no terrain; --rollouts is for terrain maps")
+    if run is not None:
+        if not run.plans_costs:
+            raise InputError(f"--rollouts measures a terrain run; a {run.kind} run learned no ground (train terrain)")
+        which = controller or ("policy" if "policy" in run.controllers else run.controllers[0])
+        refuse_controller(run, which)
+        terrain = run.terrain_map(map_file)
+    else:
+        which = "oracle"
+        if map_file is None or isinstance(map_file, GridMap):
+            raise InputError("--rollouts with --oracle steers on a terrain map: give --map FILE")
+        terrain = read_terrain(map_file)
+    if isinstance(source, dict):
+        scenario_set = parse_scenarios(source, source=label, grid_map=terrain.grid_map)
+    else:
+        scenario_set = load_scenarios(source, grid_map=terrain.grid_map)
+    num_moves = run.moves if run is not None else moves
+    truth = world.cell_effects(terrain, num_moves)
+    grid_map = scenario_set.grid_map
+
+    def make() -> Controller:
+        if run is None:
+            return PolicyController(grid_map, truth)
+        return run.controller(which, grid_map)
+
+    rows = rollout_rows(make, truth, scenario_set, rollouts=rollouts, seed=seed)
+    meta = {"controller": which, "map": terrain.describe(), "moves": num_moves, "world": world.name, "seed": seed}
+    return rows, meta

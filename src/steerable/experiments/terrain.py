@@ -38,7 +38,7 @@ import numpy as np
 
 from steerable.agent.shade_costs import ShadeCosts
 from steerable.config import TerrainConfig
-from steerable.envs.world import SHIPPED_WORLDS, World, shipped_world_path, world_of
+from steerable.envs.world import COST_WORLDS, World, shipped_world_path, world_of
 from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
@@ -50,7 +50,7 @@ from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, re
 from steerable.training.terrain import first_cell_of_largest, train_terrain
 
 WORLDS: dict[str, dict[str, Any]] = {
-    name: json.loads(shipped_world_path(name).read_text("utf-8")) for name in SHIPPED_WORLDS
+    name: json.loads(shipped_world_path(name).read_text("utf-8")) for name in COST_WORLDS
 }
 """The two shipped worlds (``steerable/data/worlds``): what each painted kind costs, and the observation noise.
 ``roads`` has a kind cheaper than ground, where a heuristic not scaled by the least cost would lose
@@ -127,7 +127,7 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: 
         start = first_cell_of_largest(terrain.grid_map)
         for world_name, world in worlds.items():
             for moves in budget.moves:
-                result = train_terrain(terrain, world, TerrainConfig(moves=moves), start=start)
+                result = train_terrain(terrain, world, TerrainConfig(moves=moves, effects=False), start=start)
                 learned = result.model.cost_grid(terrain)
                 steered = steered_three(terrain, world, learned, moves, budget.scenarios)
                 row = {"map": map_name, "world": world_name, "moves": moves, **_walk(result.summary), **steered}
@@ -239,7 +239,7 @@ def shaded_case(maps_dir: Path, name: str, out: Path, count: int, log: Log) -> d
     world = world_of(json.loads(world_path.read_text("utf-8")), source=world_path)
     terrain = read_terrain(image)
     start = first_cell_of_largest(terrain.grid_map)
-    result = train_terrain(terrain, world, TerrainConfig(model="shade"), start=start)
+    result = train_terrain(terrain, world, TerrainConfig(model="shade", effects=False), start=start)
     model = result.model
     assert isinstance(model, ShadeCosts)
     true_costs = world.cell_costs(terrain)

@@ -126,7 +126,7 @@ def terrain_paper(
         learner = learn_subgoals(result.trajectories, inverse=result.nets.inverse, config=variant, task=task)
         controller = SubgoalController(learner.net, terrain.grid_map)
         out["variants"][name] = {**measured(controller, scenario_set, true_costs), "edit_stats": learner.stats}
-    ours = train_terrain(terrain, world, TerrainConfig(seed=seed), start=start)
+    ours = train_terrain(terrain, world, TerrainConfig(seed=seed, effects=False), start=start)
     learned = ours.model.cost_grid(terrain)
     blind = np.where(terrain.passable, 1.0, np.inf)
     out["ours"] = {

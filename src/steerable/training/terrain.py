@@ -8,8 +8,11 @@ step's observed cost. A terrain run holds::
     config.json     format, version, task "terrain", the TerrainConfig, the start, the map file's name
     map.map|.png    the map it learned on, as given (the world is not kept: the run never had it)
     costs.json      the learned cost model (each kind's mean observed cost, its count and spread)
+    effects.json    what each kind was learned to do besides its cost (slip, hazard, one-way; with the counts
+                    behind them), where the run learned it (``effects``)
     shade.json      the shade network's weights (model "shade" only)
-    summary.json    env_steps, wall time, the start's region, steps per free cell, the kinds never stepped on
+    summary.json    env_steps, wall time, the start's region, steps per free cell, the kinds never stepped on,
+                    deaths (the runs that ended on a hazard while it learned)
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from steerable import __version__
+from steerable.agent.effects import KindEffectsLearner
 from steerable.agent.terrain import CostModel, KindCosts, TerrainExplorer
 from steerable.config import TerrainConfig, terrain_config_from_dict
 from steerable.errors import InputError
@@ -33,6 +37,7 @@ from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import Stage
 from steerable.maps.terrain import TerrainMap, read_terrain
 from steerable.planning.bfs import regions
+from steerable.planning.effects import ONE_WAY, Effects
 from steerable.training.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir, read_header
 
 if TYPE_CHECKING:
@@ -52,7 +57,9 @@ class TerrainResult:
     model: CostModel
     summary: dict[str, Any]
     path: list[Pos] = field(repr=False)
-    """Every cell the walk stood on, the start first."""
+    """Every cell the walk stood on, the start first (after a death, the start again)."""
+    effects: KindEffectsLearner | None = None
+    """What it learned ground does besides its cost (``config.effects``)."""
 
 
 def make_model(config: TerrainConfig) -> CostModel:
@@ -80,9 +87,11 @@ def train_terrain(
     progress: Callable[[dict[str, float]], None] | None = None,
 ) -> TerrainResult:
     """Walk ``terrain`` in ``world`` from ``start`` (else the map's ``S``, else the first cell of its largest
-    region: a Moving AI map's ``S`` is swamp, not a start), learning each kind's cost, until the
-    cost model wants nothing more that it can reach or ``config.steps`` (default: one step per free cell of
-    the start's region) run out. Only the env reads ``world``."""
+    region: a Moving AI map's ``S`` is swamp, not a start), learning each kind's cost (and, with
+    ``config.effects``, its slip, whether it kills and its one way), until the models want nothing more that it
+    can reach or ``config.steps`` (default: one step per free cell of the start's region, two with effects)
+    run out. A step onto a hazard ends the run: the walk goes on from the start, and the summary counts the
+    deaths. Only the env reads ``world``."""
     from steerable.envs.terrain import TerrainEnv
 
     began = time.perf_counter()
@@ -94,25 +103,34 @@ def train_terrain(
     start = env.start
     labels, sizes = regions(terrain.grid_map)
     region = int(sizes[labels[start[1], start[0]]])
-    budget = config.steps if config.steps is not None else region
+    learns_effects = config.effects and config.model == "table"  # a shade network's every colour is no kind
+    budget = config.steps if config.steps is not None else region * (2 if learns_effects else 1)
     model = make_model(config)
-    explorer = TerrainExplorer(terrain, model, config.moves)
-    position, path, steps = start, [start], 0
+    effects = KindEffectsLearner(slip_error=config.slip_error) if learns_effects else None
+    explorer = TerrainExplorer(terrain, model, config.moves, effects)
+    position, path, steps, deaths = start, [start], 0, 0
     report_every = max(1, budget // 50)
     while steps < budget:
         action = explorer.act(position)
         if action is None:
             break
-        _, _, _, _, info = env.step(action)
+        _, _, ended, _, info = env.step(action)
         landed = info["position"]
-        explorer.observe(position, action, landed, info["cost"])
+        explorer.observe(position, action, landed, info["cost"], ended=ended)
         position = landed
-        path.append(position)
         steps += 1
+        if ended:  # a hazard (there is no target): the run goes on from the start
+            deaths += 1
+            env.reset()
+            position = start
+            explorer.restarted()
+        path.append(position)
         if progress is not None and steps % report_every == 0:
             progress({"episodes": steps, "coverage": steps / budget, "sps": steps / (time.perf_counter() - began)})
     model.finish(terrain)
     reached = {terrain.label_at(p) for p in path}
+    if effects is not None:
+        reached |= {label for label, k in effects.kinds.items() if k.deaths}
     in_region = {terrain.labels[k] for k in np.unique(terrain.kinds[labels == labels[start[1], start[0]]])}
     summary = {
         "env_steps": steps,
@@ -124,8 +142,9 @@ def train_terrain(
         "kinds": len(terrain.labels),
         "kinds_stepped_on": len(reached),
         "kinds_in_region_never_stepped_on": sorted(in_region - reached)[:20],
+        "deaths": deaths,
     }
-    return TerrainResult(config, terrain, start, model, summary, path)
+    return TerrainResult(config, terrain, start, model, summary, path, effects)
 
 
 def save_terrain_run(result: TerrainResult, out: str | Path) -> Path:
@@ -138,6 +157,8 @@ def save_terrain_run(result: TerrainResult, out: str | Path) -> Path:
     else:
         raise InputError(f"{source}: the terrain map's file is gone; a run keeps a copy of it")
     write_json_atomic(out / "costs.json", result.model.to_dict())
+    if result.effects is not None:
+        write_json_atomic(out / "effects.json", result.effects.to_dict())
     write_json_atomic(out / "summary.json", result.summary)
     write_json_atomic(
         out / CONFIG_FILE,
@@ -184,11 +205,18 @@ def load_terrain_run(path: str | Path) -> TerrainRun:
     except (json.JSONDecodeError, UnicodeDecodeError):
         raise InputError(f"{path / 'costs.json'}: corrupt (not JSON)") from None
     model = load_model(model_data, source=str(path / "costs.json"))
+    effects = None
+    if (path / "effects.json").exists():
+        try:
+            effects_data = json.loads((path / "effects.json").read_text("utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            raise InputError(f"{path / 'effects.json'}: corrupt (not JSON)") from None
+        effects = KindEffectsLearner.from_dict(effects_data, source=str(path / "effects.json"))
     try:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
         summary = {}
-    return TerrainRun(path, config, terrain, (int(start[0]), int(start[1])), model, summary)
+    return TerrainRun(path, config, terrain, (int(start[0]), int(start[1])), model, summary, effects)
 
 
 @dataclass
@@ -203,15 +231,31 @@ class TerrainRun:
     start: Pos
     model: CostModel
     summary: dict[str, Any]
+    effects: KindEffectsLearner | None = None
+    """What it learned ground does besides its cost (None: a run that learned costs alone)."""
     _terrains: dict[GridMap, TerrainMap] = field(default_factory=dict, repr=False)
+    _solved: dict[GridMap, tuple[Effects, dict[Pos, Any]]] = field(default_factory=dict, repr=False)
 
     kind = TERRAIN_TASK
     steers_any_map = True
     steers_stages = False
     move_model = None
     plans_costs = True
-    controllers = ("costs",)
-    """A* over the learned costs: what steers."""
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """A* over the learned costs (``costs``, the default), and where it learned effects the policy of least
+        expected cost over them (``policy``, `steerable.evaluation.policies`)."""
+        return ("costs", "policy") if self.effects is not None else ("costs",)
+
+    def learned_effects(self, grid_map: GridMap) -> Effects:
+        """What it learned of ``grid_map``'s terrain, cell by cell: costs, and slip, hazards and one-way cells
+        where it learned them."""
+        terrain = self._terrain_of(grid_map)
+        costs = self.model.cost_grid(terrain)
+        if self.effects is None:
+            return Effects.plain(costs, self.config.moves)
+        return self.effects.effects(terrain, costs, self.config.moves)
 
     @property
     def moves(self) -> int:
@@ -263,8 +307,19 @@ class TerrainRun:
         return found
 
     def controller(self, which: str, grid_map: GridMap) -> Controller:
-        if which != "costs":
-            raise InputError("a train-terrain run steers by A* over its learned costs (controller costs)")
+        if which not in self.controllers:
+            raise InputError(
+                f"a train-terrain run steers by {' or '.join(self.controllers)} (A* over its learned costs"
+                + (", or the policy over what it learned ground does)" if self.effects is not None else ")")
+            )
+        if which == "policy":
+            from steerable.evaluation.policies import PolicyController
+
+            # every controller of a map shares the policies solved over what the run learned of it
+            if grid_map not in self._solved:
+                self._solved[grid_map] = (self.learned_effects(grid_map), {})
+            effects, solved = self._solved[grid_map]
+            return PolicyController(grid_map, effects, shared=solved)
         from steerable.evaluation.controllers import WeightedController
 
         costs = self.model.cost_grid(self._terrain_of(grid_map))
@@ -304,3 +359,45 @@ class TerrainRun:
             "colours": terrain.colours.tolist(),
             "learned_costs": np.where(np.isfinite(learned), learned, -1.0).round(4).tolist(),
         }
+
+
+def is_terrain_run(path: str | Path) -> bool:
+    """Whether ``path`` holds a ``train terrain`` run (its config.json says so); a folder that is no run at all
+    is left to the reader of other runs to refuse."""
+    try:
+        return read_header(Path(path)).get("task") == TERRAIN_TASK
+    except InputError:
+        return False
+
+
+def ground_table(run: TerrainRun, world: World | None = None) -> list[dict[str, Any]]:
+    """Each kind of the run's map: what it learned (cost, and where it learned effects its slip chance, whether
+    it kills, its one way, with the steps behind them); with ``world``, the truth beside it (read here, to
+    measure: the run never had it)."""
+    terrain = run.terrain
+    learned = run.effects.table() if run.effects is not None else {}
+    truth = world.cell_effects(terrain) if world is not None else None
+    rows = []
+    for index, label in enumerate(terrain.labels):
+        cost = run.model.cost_grid(terrain)[terrain.kinds == index]
+        steps = learned.get(label)
+        row: dict[str, Any] = {
+            "kind": label,
+            "cells": int(terrain.counts[index]),
+            "cost": float(cost[0]) if len(cost) and label not in run.model.unknown(terrain) else None,
+            "slip": steps["slip"] if steps else None,
+            "hazard": steps["hazard"] if steps else None,
+            "one_way": steps["one_way"] if steps else None,
+            "moves_from": steps["moves"] if steps else 0,
+        }
+        if truth is not None:
+            y, x = terrain.first_cell(index)[::-1]
+            way = int(truth.one_way[y, x])
+            row["true"] = {
+                "cost": float(truth.costs[y, x]),
+                "slip": float(truth.slip[y, x]),
+                "hazard": bool(truth.hazard[y, x]),
+                "one_way": next((k for k, v in ONE_WAY.items() if v == way), None),
+            }
+        rows.append(row)
+    return rows

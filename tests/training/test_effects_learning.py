@@ -1,0 +1,143 @@
+"""Learning what ground does besides its cost (slip, hazards, one-way cells) from the agent's own steps, and
+steering by the policy over it (docs/protocol.md, Effects)."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from steerable.agent.effects import KindEffectsLearner
+from steerable.cli import main
+from steerable.config import TerrainConfig
+from steerable.envs.world import world_of
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.evaluation.rollouts import rollout_rows, rollout_summary
+from steerable.evaluation.scenarios import Scenario, ScenarioSet
+from steerable.maps.terrain import read_terrain
+from steerable.training.terrain import load_terrain_run, save_terrain_run, train_terrain
+
+ROWS = [  # ice under lava on the short way across; a ledge (entered only moving south) in the way up
+    "S.............",
+    "......FFF.....",
+    ".LLLLLLLLLLLL.",
+    ".IIIIIIIIIIII.",
+    "..............",
+    "....RRRR......",
+    "..............",
+    ".......FF.....",
+]
+WORLD = {
+    "terrain": {
+        ".": {"cost": 1.0},
+        "F": {"cost": 2.0},
+        "L": {"cost": 1.0, "hazard": True},
+        "I": {"cost": 1.0, "slip": 0.25},
+        "R": {"cost": 1.0, "one_way": "S"},
+    },
+    "noise": 0.1,
+}
+
+
+@pytest.fixture
+def world_map(tmp_path: Path) -> tuple[Path, Path]:
+    map_file = tmp_path / "ice.txt"
+    map_file.write_text("\n".join(ROWS) + "\n")
+    world_file = tmp_path / "ice.json"
+    world_file.write_text(json.dumps(WORLD))
+    return map_file, world_file
+
+
+def scenarios_on(terrain, truth) -> ScenarioSet:
+    drawn = random_scenarios(terrain.grid_map, count=16, seed=11, subgoals=(0, 2), round_trips=0.2)
+    safe = tuple(s for s in drawn.scenarios if not any(truth.hazard[y, x] for x, y in (s.start, *s.subgoals, s.target)))
+    crossings = (Scenario("along the ice", (0, 3), (), (13, 3)), Scenario("up the ledge", (5, 7), (), (5, 4)))
+    return ScenarioSet(safe + crossings, terrain.grid_map, budget_per_subgoal=300)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_small_world_is_learned_end_to_end_and_its_policy_steers_at_the_optimum(world_map, seed):
+    map_file, world_file = world_map
+    terrain, world = read_terrain(map_file), world_of(WORLD, source=world_file)
+    result = train_terrain(terrain, world, TerrainConfig(seed=seed), start=(0, 0))
+    assert isinstance(result.effects, KindEffectsLearner)
+    s, learned = result.summary, result.effects.table()
+    again = KindEffectsLearner.from_dict(result.effects.to_dict(), source="effects.json")
+    assert again.table() == learned  # what a run saves is what it learned
+    assert s["env_steps"] <= 2 * s["region_cells"] and s["deaths"] <= 6, s
+    assert learned["L"]["hazard"] and not learned["I"]["hazard"] and not learned["."]["hazard"]
+    assert learned["R"]["one_way"] == "S" and learned["."]["one_way"] is None and learned["I"]["one_way"] is None
+    assert abs(learned["I"]["slip"] - 0.25) < 0.12 and learned["."]["slip"] == 0.0 and learned["F"]["slip"] == 0.0
+    run = load_terrain_run(save_terrain_run(result, map_file.parent / f"run{seed}"))
+    truth = world.cell_effects(terrain, 4)
+    scenario_set = scenarios_on(terrain, truth)
+    ours = rollout_rows(lambda: run.controller("policy", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
+    summary = rollout_summary(ours)
+    assert summary["sure_scenarios"] == len(scenario_set.scenarios)
+    assert summary["success_share"] >= 0.99 and summary["mean_cost_ratio"] <= 1.03, summary
+    ice = next(r for r in ours if r["name"] == "along the ice")
+    assert ice["optimal_expected_cost"] == pytest.approx(15.0) and ice["mean_cost"] == pytest.approx(15.0)
+    # A* over the same learned costs, blind to the slip, walks the ice and dies on many rollouts
+    astar = rollout_rows(lambda: run.controller("costs", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
+    assert rollout_summary(astar)["hazard_share"] > 0.2
+
+
+def test_a_world_changed_where_the_walk_never_steps_changes_nothing_it_learned(world_map):
+    map_file, _ = world_map
+    rows = [*ROWS[:-1], ".......FF....Q"]
+    rows[6] = rows[6][:12] + "@@"
+    rows[7] = rows[7][:12] + "@Q"  # a kind in a pocket the walk can never reach
+    map_file.write_text("\n".join(rows) + "\n")
+    terrain = read_terrain(map_file)
+    learned = []
+    for q in ({"cost": 1.0}, {"cost": 5.0, "slip": 0.9, "one_way": "N"}):
+        world = world_of({**WORLD, "terrain": {**WORLD["terrain"], "Q": q}}, source="w")
+        result = train_terrain(terrain, world, TerrainConfig(seed=4), start=(0, 0))
+        learned.append((result.path, result.effects.table(), result.model.to_dict()))
+    assert learned[0] == learned[1]
+
+
+def test_the_command_line_learns_diagnoses_and_measures_over_rollouts(world_map, tmp_path, capsys):
+    map_file, world_file = world_map
+    run = tmp_path / "run"
+    assert (
+        main(
+            [
+                "train",
+                "terrain",
+                "--map",
+                str(map_file),
+                "--world",
+                str(world_file),
+                "--start",
+                "0,0",
+                "--out",
+                str(run),
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["diagnose", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "true cost" not in out and "death(s)" in out
+    lines = {line.split()[0]: line.split() for line in out.splitlines() if line and line[0] in ".FLIR"}
+    assert lines["L"][4] == "yes" and lines["R"][5] == "S"
+    assert main(["diagnose", str(run), "--world", str(world_file)]) == 0
+    assert "true one way" in capsys.readouterr().out
+    scenarios = tmp_path / "s.json"
+    scenarios.write_text(
+        json.dumps({"scenarios": [{"name": "across", "start": [0, 3], "subgoals": [[5, 7]], "target": [13, 3]}]})
+    )
+    out_json = tmp_path / "r.json"
+    argv = ["evaluate", str(run), "--scenarios", str(scenarios), "--map", str(map_file), "--world", str(world_file)]
+    assert main([*argv, "--rollouts", "20", "--seed", "3", "--json", str(out_json)]) == 0
+    data = json.loads(out_json.read_text())
+    row = data["scenarios"][0]
+    assert data["controller"] == "policy" and len(row["rollouts"]) == 20
+    assert {"success_share", "mean_cost", "cost_std", "optimal_expected_cost", "rollouts"} <= set(row)
+    assert row["success_share"] == 1.0 and set(row["rollouts"][0]) == {"path", "success", "cost"}
+    assert main([*argv, "--rollouts", "20", "--seed", "3", "--json", str(tmp_path / "again.json")]) == 0
+    assert json.loads((tmp_path / "again.json").read_text()) == data  # same seed, same rollouts
+    capsys.readouterr()
+    assert main(["evaluate", str(run), "--scenarios", str(scenarios), "--rollouts", "5"]) == 2
+    assert "give --world WORLD" in capsys.readouterr().err
