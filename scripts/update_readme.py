@@ -26,6 +26,7 @@ PLACES_COVERAGE = ROOT / "results" / "places" / "coverage.json"
 PLACES_STEERING = ROOT / "results" / "places" / "steering.json"
 PLACES_RESULTS = ROOT / "results" / "places" / "results.json"
 TERRAIN_RESULTS = ROOT / "results" / "terrain" / "results.json"
+EFFECTS_RESULTS = ROOT / "results" / "effects" / "results.json"
 BLOCK = re.compile(r"<!-- generated:([\w-]+) -->")
 
 
@@ -114,6 +115,8 @@ def result_rows(
         rows.update(places_rows(json.loads(PLACES_RESULTS.read_text())))
     if TERRAIN_RESULTS.is_file():
         rows["terrain"] = terrain_row(json.loads(TERRAIN_RESULTS.read_text()))
+    if EFFECTS_RESULTS.is_file():
+        rows["effects"] = effects_row(json.loads(EFFECTS_RESULTS.read_text()))
     return rows
 
 
@@ -324,8 +327,34 @@ def terrain_block(results: dict[str, Any] | None = None) -> str:
     return "\n\n".join(table for table in tables if table)
 
 
+def effects_row(results: dict[str, Any]) -> str:
+    """The effects reproduction in one row: ours' worst success and cost over every map, beside A* over the
+    learned costs alone."""
+    from steerable.experiments.effects_report import effects_headline
+
+    h = effects_headline(results)
+    maps = " and ".join(results["budget"]["learn_maps"])
+    where = (
+        f"worlds that slip, drown and have ledges: {maps} painted, {results['budget']['rollouts']} rollouts a "
+        f"scenario, learned in at most {h['steps_per_cell']:.2f} steps a free cell, {h['deaths']} death(s)"
+    )
+    label = (
+        f"ours: the policy over the learned model (A* over the learned costs: at most {h['costs_success']:.0%} arrive; "
+        f"the model without slip: at most {h['no_slip_success']:.0%})"
+    )
+    return f"| {where} | {label} | {h['ours_success']:.1%} | cost {h['ours_ratio']:.3f} x optimal expected |"
+
+
+def effects_block(results: dict[str, Any] | None = None) -> str:
+    """docs/results.md's effects tables: what was learned of each kind, every controller over rollouts."""
+    from steerable.experiments.effects_report import effects_markdown
+
+    return effects_markdown(_load(EFFECTS_RESULTS, results))
+
+
 BLOCKS = {
     "terrain": terrain_block,
+    "effects": effects_block,
     "headline": headline_block,
     "results-table": results_table_block,
     "keydoor-exploration": keydoor_exploration_block,

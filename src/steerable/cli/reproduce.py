@@ -176,6 +176,21 @@ def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
     return Reproduced(results, report, terrain_markdown(results))
 
 
+def _effects(args: argparse.Namespace, log: Log) -> Reproduced:
+    from steerable.experiments.effects import EffectsBudget, check_effects_maps, reproduce_effects
+    from steerable.experiments.effects_report import effects_markdown, write_effects_report
+
+    budget = EffectsBudget.of(quick=args.quick)
+    check_effects_maps(args.maps, budget)
+    log(
+        f"reproducing effects: {len(budget.learn_maps)} map(s) learned, {len(budget.transfer_maps)} for transfer, "
+        f"{budget.scenarios} scenarios a map x {budget.rollouts} rollouts, from {args.maps}"
+    )
+    results = reproduce_effects(args.maps, args.out, budget=budget, log=log)
+    report = write_effects_report(results, args.out, command=_command(args))
+    return Reproduced(results, report, effects_markdown(results))
+
+
 EXPERIMENTS: dict[str, Experiment] = {
     "grid": Experiment(("seeds", "config"), _grid),
     "keydoor": Experiment(("seeds", "trials", "resume", "config"), _keydoor, resumable=True),
@@ -184,5 +199,6 @@ EXPERIMENTS: dict[str, Experiment] = {
     "movingai": Experiment(("maps",), _movingai),
     "places": Experiment(("seeds", "maps"), _places),
     "terrain": Experiment(("maps",), _terrain),
+    "effects": Experiment(("maps",), _effects),
 }
 """Every experiment ``steerable reproduce`` runs, by name (docs/cli.md lists what each does)."""

@@ -1,0 +1,205 @@
+"""`steerable reproduce effects`: worlds that push back (slip, hazards, one-way cells), learned from the agent's own
+steps and steered by a policy that acts from wherever it lands (docs/protocol.md, Effects).
+
+Per map of the Moving AI benchmark (``--maps``), kinds of ground painted by `paint_terrain` (seed 1; the
+transfer maps seed 2), in the shipped world ``thaw``: lakes that drown (``W``, a hazard), slippery swamp round
+them (``S``, slip 0.3: ice beside lava), rock ledges entered only moving south (``R``), fields that cost 2:
+
+1. **Learning**: `train_terrain` with effects walks from the first cell of the map's largest region of cells
+   that do not kill (the experiment's choice of start: on den312d the largest region's first cell is on a
+   swamp island in a lake, from which a walk learns the island alone): its steps, against two a free cell, and
+   its deaths; each kind's learned slip, hazard and one way beside the truth.
+2. **Steering over rollouts**: held-out scenarios (0-2 sub-goals, a fifth round trips, on cells that do not
+   kill; seed 4000), each played ``rollouts`` times with the world's chance, by ours (the policy of least
+   expected cost over what was learned) and beside it: the same learned model planned as if nothing slipped
+   (its deterministic path, planned again after every slip), A* over the learned costs alone (what the terrain
+   run of costs steers by), the terrain-blind planner, and the optimal policy over the true world (value
+   iteration: the physical limit).
+3. **Transfer**: what was learned on a map steers maps it never stepped on, painted with the same kinds.
+
+What is learned, plainly: per kind a cost, a slip chance, whether it kills and its one way; the planner (value
+iteration) adds the policy. The optimal policy over the truth is what a user who had the world file would run;
+the learned part's job is to reach it without the file.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from steerable.config import TerrainConfig
+from steerable.envs.world import World, shipped_world_path, world_of
+from steerable.evaluation.controllers import Controller, WeightedController
+from steerable.evaluation.policies import PolicyController
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.evaluation.rollouts import optimal_expected, rollout_rows, rollout_summary
+from steerable.evaluation.scenarios import ScenarioSet, map_budget
+from steerable.experiments.machine import machine
+from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, check_terrain_maps, painted
+from steerable.files import write_json_atomic
+from steerable.maps.grid_map import GridMap
+from steerable.maps.terrain import TerrainMap
+from steerable.maps.wallset import WallSet
+from steerable.planning.effects import Effects
+from steerable.training.terrain import first_cell_of_largest, train_terrain
+
+WORLD = "thaw"
+SCENARIO_SEED = 4000
+Log = Callable[[str], None]
+CONTROLLERS = {
+    "ours": "ours: the policy of least expected cost over what it learned",
+    "no_slip": "the same learned model, planned as if nothing slipped (its path, planned again after a slip)",
+    "costs": "A* over the learned costs alone (a terrain run of costs)",
+    "blind": "terrain-blind A* (every move 1)",
+    "oracle": "the optimal policy over the true world (value iteration)",
+}
+"""What steers each scenario's rollouts, ours first."""
+
+
+@dataclass(frozen=True)
+class EffectsBudget:
+    learn_maps: tuple[str, ...]
+    transfer_maps: tuple[str, ...]
+    scenarios: int
+    rollouts: int
+
+    @classmethod
+    def of(cls, *, quick: bool) -> EffectsBudget:
+        if quick:
+            return cls(("empty-48-48",), ("empty-32-32",), 16, 10)
+        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 30, 10)
+
+
+def check_effects_maps(maps_dir: Path, budget: EffectsBudget) -> None:
+    check_terrain_maps(maps_dir, budget)  # type: ignore[arg-type]  (the same two lists of names)
+
+
+def _without_hazards(truth: Effects) -> GridMap:
+    """The map with every hazard a wall: where scenarios are drawn, and where a walk starts."""
+    height, width = truth.shape
+    return GridMap(width, height, WallSet(~(truth.passable & ~truth.hazard)), None, None)
+
+
+def safe_scenarios(terrain: TerrainMap, truth: Effects, count: int) -> ScenarioSet:
+    """Held-out scenarios on cells that do not kill (drawn as if hazards were walls), steered on the map."""
+    grid_map = terrain.grid_map
+    drawing = _without_hazards(truth)
+    drawn = random_scenarios(drawing, count=count, seed=SCENARIO_SEED, subgoals=(0, 2), round_trips=0.2)
+    budget = min(map_budget(grid_map), 4 * (grid_map.width + grid_map.height))  # a leg's steps, slips and all
+    return ScenarioSet(drawn.scenarios, grid_map, drawn.order, budget, source=drawn.source)
+
+
+def controllers_for(terrain: TerrainMap, learned: Effects, truth: Effects) -> dict[str, Callable[[], Controller]]:
+    """A fresh controller of each kind (`CONTROLLERS`) for every rollout; the policies share what they solved."""
+    grid_map, moves = terrain.grid_map, learned.moves
+    no_slip = replace(learned, slip=np.zeros_like(learned.slip))
+    solved: dict[str, dict[Any, Any]] = {"ours": {}, "no_slip": {}, "oracle": {}}
+    blind = np.where(terrain.passable, 1.0, np.inf)
+    return {
+        "ours": lambda: PolicyController(grid_map, learned, shared=solved["ours"]),
+        "no_slip": lambda: PolicyController(grid_map, no_slip, shared=solved["no_slip"]),
+        "costs": lambda: WeightedController(grid_map, learned.costs, moves),
+        "blind": lambda: WeightedController(grid_map, blind, moves),
+        "oracle": lambda: PolicyController(grid_map, truth, shared=solved["oracle"]),
+    }
+
+
+def steered(
+    terrain: TerrainMap, learned: Effects, truth: Effects, budget: EffectsBudget, *, keep: int = 1
+) -> dict[str, Any]:
+    """Every controller's rollouts on the map's held-out scenarios: each one's summary and seconds, and the rows
+    of the first ``keep`` scenarios with their rollouts' paths (for the figures)."""
+    scenario_set = safe_scenarios(terrain, truth, budget.scenarios)
+    optima = [optimal_expected(truth, scenario) for scenario in scenario_set.scenarios]
+    out: dict[str, Any] = {}
+    for name, make in controllers_for(terrain, learned, truth).items():
+        began = time.perf_counter()
+        rows = rollout_rows(make, truth, scenario_set, rollouts=budget.rollouts, seed=SCENARIO_SEED, optima=optima)
+        seconds = time.perf_counter() - began
+        out[name] = {
+            **rollout_summary(rows),
+            "ms_per_rollout": 1000 * seconds / max(len(rows) * budget.rollouts, 1),
+            "shown": rows[:keep],
+        }
+    return out
+
+
+def learned_beside_truth(result: Any, world: World) -> dict[str, dict[str, Any]]:
+    """Each kind of the learned map: what was learned (cost, slip, hazard, one way) and the world's truth."""
+    learned = result.effects.table() if result.effects is not None else {}
+    rows = {}
+    for label in result.terrain.labels:
+        truth = world.effects.get(label)
+        kind = learned.get(label, {})
+        rows[label] = {
+            "cost": result.model.learned(label),
+            "slip": kind.get("slip"),
+            "hazard": kind.get("hazard"),
+            "one_way": kind.get("one_way"),
+            "moves_from": kind.get("moves", 0),
+            "true": {
+                "cost": world.costs.get(label),
+                "slip": truth.slip if truth else 0.0,
+                "hazard": truth.hazard if truth else False,
+                "one_way": truth.one_way if truth else None,
+            },
+        }
+    return rows
+
+
+def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: Log) -> dict[str, Any]:
+    """Run the experiment (see the module's docstring); the painted maps and the world are written under ``out``."""
+    began = time.perf_counter()
+    data = json.loads(shipped_world_path(WORLD).read_text("utf-8"))
+    world = world_of(data, source=write_json_atomic(out / "worlds" / f"{WORLD}.json", data))
+    transfer = [painted(maps_dir, name, TRANSFER_SEED, out) for name in budget.transfer_maps]
+    rows, transfers = [], []
+    for map_name in budget.learn_maps:
+        terrain = painted(maps_dir, map_name, PAINT_SEED, out)
+        truth = world.cell_effects(terrain, 4)
+        start = first_cell_of_largest(_without_hazards(truth))  # the experiment's choice of start, not the agent's
+        result = train_terrain(terrain, world, TerrainConfig(moves=4), start=start)
+        assert result.effects is not None
+        summary = result.summary
+        walk = {k: summary[k] for k in ("env_steps", "region_cells", "steps_per_free_cell", "deaths", "train_seconds")}
+        learned = result.effects.effects(terrain, result.model.cost_grid(terrain), 4)
+        row = {
+            "map": map_name,
+            **walk,
+            "kinds": learned_beside_truth(result, world),
+            "steered": steered(terrain, learned, truth, budget, keep=1 if not rows else 0),  # the figure's
+        }
+        rows.append(row)
+        log(_line(map_name, row))
+        for other in transfer:
+            other_learned = result.effects.effects(other, result.model.cost_grid(other), 4)
+            moved = steered(other, other_learned, world.cell_effects(other, 4), budget, keep=0)
+            transfers.append({"learned_on": map_name, "map": Path(other.source).stem, "steered": moved})
+            log(_line(f"{map_name} -> {Path(other.source).stem}", transfers[-1]))
+    return {
+        "experiment": "effects",
+        "budget": asdict(budget),
+        "world": {"name": WORLD, **data},
+        "rows": rows,
+        "transfer": transfers,
+        "wall_seconds": time.perf_counter() - began,
+        "machine": machine(),
+    }
+
+
+def _line(name: str, row: dict[str, Any]) -> str:
+    parts = [f"{name}:"]
+    if "env_steps" in row:
+        parts.append(f"{row['env_steps']:,} steps ({row['steps_per_free_cell']:.2f} a cell), {row['deaths']} death(s);")
+    for key, v in row["steered"].items():
+        share, ratio = v["success_share"], v["mean_cost_ratio"]
+        parts.append(
+            f"{key} {share:.1%}" + (f" x{ratio:.3f}" if ratio is not None else "") if share is not None else f"{key} -"
+        )
+    return " ".join(parts)
