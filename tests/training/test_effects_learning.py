@@ -138,6 +138,26 @@ def test_the_command_line_learns_diagnoses_and_measures_over_rollouts(world_map,
     assert row["success_share"] == 1.0 and set(row["rollouts"][0]) == {"path", "success", "cost"}
     assert main([*argv, "--rollouts", "20", "--seed", "3", "--json", str(tmp_path / "again.json")]) == 0
     assert json.loads((tmp_path / "again.json").read_text()) == data  # same seed, same rollouts
+    drawn = tmp_path / "drawn.json"
+    assert (
+        main(
+            [
+                "scenarios",
+                "random",
+                "--map",
+                str(map_file),
+                "--world",
+                str(world_file),
+                "--count",
+                "30",
+                "--out",
+                str(drawn),
+            ]
+        )
+        == 0
+    )
+    cells = [c for s in json.loads(drawn.read_text())["scenarios"] for c in (s["start"], *s["subgoals"], s["target"])]
+    assert len(cells) >= 60 and all(ROWS[y][x] != "L" for x, y in cells)  # never a goal that only death reaches
     capsys.readouterr()
     assert main(["evaluate", str(run), "--scenarios", str(scenarios), "--rollouts", "5"]) == 2
     assert "give --world WORLD" in capsys.readouterr().err

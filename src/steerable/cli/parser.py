@@ -421,7 +421,8 @@ def add_scenarios_parser(sub: Subparsers) -> None:
     rd.add_argument(
         "--world",
         metavar="WORLD",
-        help="--map is a terrain map in this world: every letter (or colour) the world names is ground to draw on",
+        help="--map is a terrain map in this world: every letter (or colour) the world names is ground to draw on, "
+        "its hazards' excepted",
     )
     rd.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="how many")
     rd.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="the seed")

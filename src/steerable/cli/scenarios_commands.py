@@ -4,6 +4,7 @@ flags are its own subparser's, `steerable.cli.parser.add_scenarios_parser`)."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 from steerable.cli.commands import EXIT_OK
 from steerable.envs.registry import default_map
@@ -49,25 +50,31 @@ def scenarios_random_command(args: argparse.Namespace) -> int:
         )
         return EXIT_OK
     if args.world is not None:
-        grid_map = _terrain_grid(args.map, args.world)
+        grid_map, drawing = _terrain_grid(args.map, args.world)
     else:
-        grid_map = GridMap.from_file(args.map) if args.map else default_map()
-    drawn = random_scenarios(grid_map, count=args.count, seed=args.seed)
+        grid_map = drawing = GridMap.from_file(args.map) if args.map else default_map()
+    drawn = replace(random_scenarios(drawing, count=args.count, seed=args.seed), grid_map=grid_map)
     write_json_atomic(args.out, scenario_set_to_json(drawn))
     print(f"wrote {args.out}: {len(drawn)} scenarios on a {grid_map.describe()} (seed {args.seed})")
     return EXIT_OK
 
 
-def _terrain_grid(map_file: str | None, world_file: str) -> GridMap:
-    """A terrain map's walls and free cells, every kind it holds named by the world (else one line naming it)."""
+def _terrain_grid(map_file: str | None, world_file: str) -> tuple[GridMap, GridMap]:
+    """A terrain map's walls and free cells, every kind it holds named by the world (else one line naming it),
+    and the map scenarios are drawn on: its hazards walls too (a goal on one could only be reached by dying)."""
     from steerable.envs.world import read_world
     from steerable.maps.terrain import read_terrain
+    from steerable.maps.wallset import WallSet
 
     if map_file is None:
         raise InputError("scenarios random: --world goes with --map, the terrain map it names the kinds of")
     terrain = read_terrain(map_file)
-    read_world(world_file).cell_costs(terrain)  # a kind the world does not name is refused here
-    return terrain.grid_map
+    truth = read_world(world_file).cell_effects(terrain)  # a kind the world does not name is refused here
+    grid_map = terrain.grid_map
+    if not truth.hazard.any():
+        return grid_map, grid_map
+    drawing = GridMap(grid_map.width, grid_map.height, WallSet(~truth.passable | truth.hazard), None, None)
+    return grid_map, drawing
 
 
 def scenarios_draw_command(args: argparse.Namespace) -> int:
