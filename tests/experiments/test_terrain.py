@@ -35,4 +35,4 @@ def test_a_tiny_reproduction_learns_steers_and_reports(tmp_path):
 
 def test_a_folder_without_the_maps_is_refused(tmp_path):
     with pytest.raises(InputError, match=r"no Berlin_1_256\.map"):
-        check_terrain_maps(tmp_path, TerrainBudget.of(quick=False))
+        check_terrain_maps(tmp_path, TerrainBudget.of(quick=False).learn_maps)

@@ -140,7 +140,7 @@ class KindEffectsLearner:
         values = np.array(
             [of(self.kinds[label]) if label in self.kinds else default for label in terrain.labels] + [default]
         )
-        return values[np.where(terrain.kinds >= 0, terrain.kinds, len(terrain.labels))]
+        return _by_cell(terrain, values)
 
     def closed(self, terrain: TerrainMap) -> np.ndarray:
         """(8, height, width) bool: the moves from each cell into a kind that refused them and is not known to
@@ -194,7 +194,7 @@ class KindEffectsLearner:
             risky = np.zeros_like(hazards)
             for side in PERPENDICULAR[move]:
                 sx, sy = MOVES_8[side]
-                risky |= _shifted(hazards, sx, sy)
+                risky |= shifted(hazards, sx, sy)
             bits |= (risky & slips).astype(np.uint8) << move
         return bits
 
@@ -209,18 +209,18 @@ class KindEffectsLearner:
         risky_bits = self.risky_moves(terrain, moves)
         closed = self.closed(terrain)
         short = np.array([self._needs_moves(label) for label in terrain.labels] + [False])
-        from_short = short[np.where(terrain.kinds >= 0, terrain.kinds, len(terrain.labels))]
+        from_short = _by_cell(terrain, short)
         wanted = np.zeros((height, width), dtype=np.uint8)
         for move in range(moves):
             dx, dy = MOVES_8[move]
-            target_ok = _shifted(passable & ~hazards, dx, dy) & passable & ~closed[move]
+            target_ok = shifted(passable & ~hazards, dx, dy) & passable & ~closed[move]
             if dx and dy:
-                target_ok &= _shifted(passable, dx, 0) & _shifted(passable, 0, dy)
+                target_ok &= shifted(passable, dx, 0) & shifted(passable, 0, dy)
             risky = ((risky_bits >> move) & 1).astype(bool)
             want = from_short.copy()
             if move < 4:
                 untried = np.array([self._untried(label, move) for label in terrain.labels] + [False])
-                want |= _shifted(untried[np.where(terrain.kinds >= 0, terrain.kinds, len(terrain.labels))], dx, dy)
+                want |= shifted(_by_cell(terrain, untried), dx, dy)
             wanted |= ((want & target_ok & ~risky & ~hazards).astype(np.uint8)) << move
         return wanted
 
@@ -262,7 +262,12 @@ class KindEffectsLearner:
             raise InputError(f"{source}: corrupt effects table") from None
 
 
-def _shifted(mask: np.ndarray, dx: int, dy: int) -> np.ndarray:
+def _by_cell(terrain: TerrainMap, per_kind: np.ndarray) -> np.ndarray:
+    """Each cell's value of its kind, from ``per_kind`` (one a kind, then one for walls)."""
+    return per_kind[np.where(terrain.kinds >= 0, terrain.kinds, len(terrain.labels))]
+
+
+def shifted(mask: np.ndarray, dx: int, dy: int) -> np.ndarray:
     """``out[y, x] = mask[y + dy, x + dx]`` (False off the map): for each cell, what its neighbour that way is."""
     height, width = mask.shape
     out = np.zeros_like(mask)

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from steerable.agent.effects import KindEffectsLearner
+from steerable.agent.effects import KindEffectsLearner, shifted
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos, move_cost, moves_of
 from steerable.maps.terrain import TerrainMap
@@ -222,14 +222,9 @@ class TerrainExplorer:
 
     def _firm(self, safe: np.ndarray, careful: np.ndarray) -> np.ndarray:
         """The cells with a careful move that enters a cell it may step on."""
-        height, width = safe.shape
         firm = np.zeros_like(safe)
         for move, (dx, dy) in enumerate(self._moves):
-            target = np.zeros_like(safe)
-            target[max(0, -dy) : min(height, height - dy), max(0, -dx) : min(width, width - dx)] = safe[
-                max(0, dy) : min(height, height + dy), max(0, dx) : min(width, width + dx)
-            ]
-            firm |= target & ~((careful >> move) & 1).astype(bool)
+            firm |= shifted(safe, dx, dy) & ~((careful >> move) & 1).astype(bool)
         return firm & safe
 
     def _next(

@@ -166,7 +166,7 @@ def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
     from steerable.experiments.terrain_report import terrain_markdown, write_terrain_report
 
     budget = TerrainBudget.of(quick=args.quick)
-    check_terrain_maps(args.maps, budget)
+    check_terrain_maps(args.maps, (*budget.learn_maps, *budget.transfer_maps))
     log(
         f"reproducing terrain: {len(budget.learn_maps)} map(s) learned, {len(budget.transfer_maps)} for transfer, "
         f"2 worlds, 4 and 8 moves, from {args.maps}"
@@ -177,11 +177,12 @@ def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _effects(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.effects import EffectsBudget, check_effects_maps, reproduce_effects
+    from steerable.experiments.effects import EffectsBudget, reproduce_effects
     from steerable.experiments.effects_report import effects_markdown, write_effects_report
+    from steerable.experiments.terrain import check_terrain_maps
 
     budget = EffectsBudget.of(quick=args.quick)
-    check_effects_maps(args.maps, budget)
+    check_terrain_maps(args.maps, (*budget.learn_maps, *budget.transfer_maps), "effects")
     log(
         f"reproducing effects: {len(budget.learn_maps)} map(s) learned, {len(budget.transfer_maps)} for transfer, "
         f"{budget.scenarios} scenarios a map x {budget.rollouts} rollouts, from {args.maps}"

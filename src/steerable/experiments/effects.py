@@ -34,20 +34,20 @@ from typing import Any
 import numpy as np
 
 from steerable.config import TerrainConfig
-from steerable.envs.world import World, shipped_world_path, world_of
+from steerable.envs.world import shipped_world_path, world_of
 from steerable.evaluation.controllers import Controller, WeightedController
 from steerable.evaluation.policies import PolicyController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import optimal_expected, rollout_rows, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.experiments.machine import machine
-from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, check_terrain_maps, painted
+from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import TerrainMap
 from steerable.maps.wallset import WallSet
 from steerable.planning.effects import Effects
-from steerable.training.terrain import first_cell_of_largest, train_terrain
+from steerable.training.terrain import first_cell_of_largest, ground_table, train_terrain
 
 WORLD = "thaw"
 SCENARIO_SEED = 4000
@@ -74,10 +74,6 @@ class EffectsBudget:
         if quick:
             return cls(("empty-48-48",), ("empty-32-32",), 16, 10)
         return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 30, 10)
-
-
-def check_effects_maps(maps_dir: Path, budget: EffectsBudget) -> None:
-    check_terrain_maps(maps_dir, budget)  # type: ignore[arg-type]  (the same two lists of names)
 
 
 def _without_hazards(truth: Effects) -> GridMap:
@@ -130,29 +126,6 @@ def steered(
     return out
 
 
-def learned_beside_truth(result: Any, world: World) -> dict[str, dict[str, Any]]:
-    """Each kind of the learned map: what was learned (cost, slip, hazard, one way) and the world's truth."""
-    learned = result.effects.table() if result.effects is not None else {}
-    rows = {}
-    for label in result.terrain.labels:
-        truth = world.effects.get(label)
-        kind = learned.get(label, {})
-        rows[label] = {
-            "cost": result.model.learned(label),
-            "slip": kind.get("slip"),
-            "hazard": kind.get("hazard"),
-            "one_way": kind.get("one_way"),
-            "moves_from": kind.get("moves", 0),
-            "true": {
-                "cost": world.costs.get(label),
-                "slip": truth.slip if truth else 0.0,
-                "hazard": truth.hazard if truth else False,
-                "one_way": truth.one_way if truth else None,
-            },
-        }
-    return rows
-
-
 def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: Log) -> dict[str, Any]:
     """Run the experiment (see the module's docstring); the painted maps and the world are written under ``out``."""
     began = time.perf_counter()
@@ -172,7 +145,7 @@ def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: 
         row = {
             "map": map_name,
             **walk,
-            "kinds": learned_beside_truth(result, world),
+            "kinds": {row["kind"]: row for row in ground_table(result, world)},
             "steered": steered(terrain, learned, truth, budget, keep=1 if not rows else 0),  # the figure's
         }
         rows.append(row)

@@ -29,7 +29,7 @@ from __future__ import annotations
 import json
 import resource
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -78,12 +78,13 @@ class TerrainBudget:
         return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 200)
 
 
-def check_terrain_maps(maps_dir: Path, budget: TerrainBudget) -> None:
+def check_terrain_maps(maps_dir: Path, names: Iterable[str], experiment: str = "terrain") -> None:
+    """Refuse, in one line, a maps folder without every benchmark map ``reproduce EXPERIMENT`` paints."""
     from steerable.errors import InputError
 
-    for name in (*budget.learn_maps, *budget.transfer_maps):
+    for name in names:
         if not (maps_dir / f"{name}.map").is_file():
-            raise InputError(f"{maps_dir}: no {name}.map (reproduce terrain paints these benchmark maps)")
+            raise InputError(f"{maps_dir}: no {name}.map (reproduce {experiment} paints these benchmark maps)")
 
 
 def painted(maps_dir: Path, name: str, seed: int, out: Path) -> TerrainMap:

@@ -222,33 +222,32 @@ def leg_policy(effects: Effects, start: Pos, goal: Pos, *, margin: float = 0.2) 
     safe[start[1], start[0]] = True
     grid = np.ascontiguousarray(np.where(safe, effects.costs, 1.0))
     to_goal = weighted_cost_field(safe, grid, goal, moves=effects.moves)  # no effects: where the sweeps start
-    if math.isfinite(float(to_goal[start[1], start[0]])):
-        for grown in (margin, 5 * margin):
-            region = _ellipse(effects, safe, grid, to_goal, start, grown)
-            found = _solve_over(effects, region, start, goal, to_goal, sure=True)
-            if np.isfinite(found.values[start[1], start[0]]):
-                return found
+    best = float(to_goal[start[1], start[0]])
+    ellipses = []
+    if math.isfinite(best):
+        through = to_goal + _from_start(safe, grid, start, effects.moves)  # the least cost by way of each cell
+        ellipses = [_ellipse(safe, grid, through, best, grown) for grown in (margin, 5 * margin)]
+    for region in ellipses:
+        found = _solve_over(effects, region, start, goal, to_goal, sure=True)
+        if np.isfinite(found.values[start[1], start[0]]):
+            return found
     found = _solve_over(effects, safe, start, goal, to_goal, sure=True)
     if np.isfinite(found.values[start[1], start[0]]) or start == goal:
         return found
-    if math.isfinite(float(to_goal[start[1], start[0]])):
-        risky = _solve_over(
-            effects, _ellipse(effects, safe, grid, to_goal, start, 5 * margin), start, goal, to_goal, sure=False
-        )
+    for region in ellipses[-1:]:
+        risky = _solve_over(effects, region, start, goal, to_goal, sure=False)
         if np.isfinite(risky.values[start[1], start[0]]):
             return risky
     return _solve_over(effects, safe, start, goal, to_goal, sure=False)
 
 
-def _ellipse(
-    effects: Effects, safe: np.ndarray, grid: np.ndarray, to_goal: np.ndarray, start: Pos, margin: float
-) -> np.ndarray:
-    best = float(to_goal[start[1], start[0]])
-    reversed_field = _from_start(safe, grid, start, effects.moves)
+def _ellipse(safe: np.ndarray, grid: np.ndarray, through: np.ndarray, best: float, margin: float) -> np.ndarray:
+    """The cells whose least cost by way of them is at most ``1 + margin`` times ``best`` (and a few steps),
+    grown by one cell round: where a slip lands beside the way."""
     least = float(np.min(grid[safe]))
     bound = (1.0 + margin) * best + 4.0 * float(np.max(grid[safe])) + least
-    region = safe & (to_goal + reversed_field <= bound)
-    grown = region.copy()  # one cell round it: where a slip lands beside the way
+    region = safe & (through <= bound)
+    grown = region.copy()
     grown[1:] |= region[:-1]
     grown[:-1] |= region[1:]
     grown[:, 1:] |= region[:, :-1]

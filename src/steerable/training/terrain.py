@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from steerable import __version__
-from steerable.agent.effects import KindEffectsLearner
+from steerable.agent.effects import DIRECTIONS, KindEffectsLearner
 from steerable.agent.terrain import CostModel, KindCosts, TerrainExplorer
 from steerable.config import TerrainConfig, terrain_config_from_dict
 from steerable.errors import InputError
@@ -37,7 +37,7 @@ from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import Stage
 from steerable.maps.terrain import TerrainMap, read_terrain
 from steerable.planning.bfs import regions
-from steerable.planning.effects import ONE_WAY, Effects
+from steerable.planning.effects import Effects
 from steerable.training.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir, read_header
 
 if TYPE_CHECKING:
@@ -370,34 +370,33 @@ def is_terrain_run(path: str | Path) -> bool:
         return False
 
 
-def ground_table(run: TerrainRun, world: World | None = None) -> list[dict[str, Any]]:
-    """Each kind of the run's map: what it learned (cost, and where it learned effects its slip chance, whether
-    it kills, its one way, with the steps behind them); with ``world``, the truth beside it (read here, to
-    measure: the run never had it)."""
+def ground_table(run: TerrainRun | TerrainResult, world: World | None = None) -> list[dict[str, Any]]:
+    """Each kind of the run's map (a loaded run, or one just trained): what it learned (cost, and where it
+    learned effects its slip chance, whether it kills, its one way, with the steps behind them); with
+    ``world``, the truth beside it (read here, to measure: the run never had it)."""
     terrain = run.terrain
     learned = run.effects.table() if run.effects is not None else {}
     truth = world.cell_effects(terrain) if world is not None else None
+    costs, unknown = run.model.cost_grid(terrain), set(run.model.unknown(terrain))
     rows = []
     for index, label in enumerate(terrain.labels):
-        cost = run.model.cost_grid(terrain)[terrain.kinds == index]
+        x, y = terrain.first_cell(index)
         steps = learned.get(label)
         row: dict[str, Any] = {
             "kind": label,
             "cells": int(terrain.counts[index]),
-            "cost": float(cost[0]) if len(cost) and label not in run.model.unknown(terrain) else None,
+            "cost": float(costs[y, x]) if label not in unknown else None,
             "slip": steps["slip"] if steps else None,
             "hazard": steps["hazard"] if steps else None,
             "one_way": steps["one_way"] if steps else None,
             "moves_from": steps["moves"] if steps else 0,
         }
         if truth is not None:
-            y, x = terrain.first_cell(index)[::-1]
-            way = int(truth.one_way[y, x])
             row["true"] = {
                 "cost": float(truth.costs[y, x]),
                 "slip": float(truth.slip[y, x]),
                 "hazard": bool(truth.hazard[y, x]),
-                "one_way": next((k for k, v in ONE_WAY.items() if v == way), None),
+                "one_way": DIRECTIONS.get(int(truth.one_way[y, x])),
             }
         rows.append(row)
     return rows
