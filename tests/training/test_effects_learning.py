@@ -4,6 +4,7 @@ steering by the policy over it (docs/protocol.md, Effects)."""
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from steerable.agent.effects import KindEffectsLearner
@@ -136,6 +137,8 @@ def test_the_command_line_learns_diagnoses_and_measures_over_rollouts(world_map,
     assert data["controller"] == "policy" and len(row["rollouts"]) == 20
     assert {"success_share", "mean_cost", "cost_std", "optimal_expected_cost", "rollouts"} <= set(row)
     assert row["success_share"] == 1.0 and set(row["rollouts"][0]) == {"path", "success", "cost"}
+    assert row["success"] and row["subgoals_total"] == 1 and row["goals_given"] == [[5, 7], [13, 3]]
+    assert row["steps"] == np.mean([len(r["path"]) - 1 for r in row["rollouts"]])
     assert main([*argv, "--rollouts", "20", "--seed", "3", "--json", str(tmp_path / "again.json")]) == 0
     assert json.loads((tmp_path / "again.json").read_text()) == data  # same seed, same rollouts
     drawn = tmp_path / "drawn.json"
@@ -161,3 +164,19 @@ def test_the_command_line_learns_diagnoses_and_measures_over_rollouts(world_map,
     capsys.readouterr()
     assert main(["evaluate", str(run), "--scenarios", str(scenarios), "--rollouts", "5"]) == 2
     assert "give --world WORLD" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_walk_keeps_off_a_bridge_where_every_move_could_slip_into_a_lake(seed):
+    """The shipped bridge.map in thaw: a swamp bridge between two lakes beside the start, safe swamp far off.
+    Stepping onto the bridge to learn swamp drowned the walk 36 times in 1,105 steps; learning the swamp on the
+    safe patch instead costs the one death that tells it the lakes kill, and the one a slip on its first swamp
+    moves can cost before it knows swamp slips."""
+    from steerable.envs.terrain import shipped_map_path
+    from steerable.envs.world import read_world
+
+    terrain = read_terrain(shipped_map_path("bridge.map"))
+    result = train_terrain(terrain, read_world("thaw"), TerrainConfig(steps=3000, seed=seed), start=(1, 3))
+    assert result.effects is not None and result.summary["deaths"] <= 3
+    table = result.effects.table()
+    assert table["W"]["hazard"] and table["R"]["one_way"] == "S" and abs(table["S"]["slip"] - 0.3) < 0.1

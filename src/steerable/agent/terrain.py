@@ -166,8 +166,9 @@ class TerrainExplorer:
     """Walks where its cost model wants to learn: the nearest wanted cell (fewest moves), a wanted neighbour
     first; then, with ``effects`` (`steerable.agent.effects`), the moves that teach what ground does besides
     its cost. It never walks into a kind known to kill, and from slippery ground makes no move whose slip
-    could enter one, unless no other way leads on. `act` returns None when nothing reachable is left to
-    learn."""
+    could enter one, unless no other way leads on; nor onto a trap (slippery ground from which every move
+    could slip into one: a swamp bridge between two lakes) while anything it wants lies elsewhere. `act`
+    returns None when nothing reachable is left to learn."""
 
     terrain: TerrainMap
     model: CostModel
@@ -176,6 +177,7 @@ class TerrainExplorer:
     _plan: list[int] = field(default_factory=list, repr=False)
     _wanted: list[np.ndarray] | None = field(default=None, repr=False)
     _moves_wanted: tuple[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    _untrapped_cache: tuple[Any, np.ndarray] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self._moves = moves_of(self.num_moves)
@@ -203,7 +205,15 @@ class TerrainExplorer:
         if self._wanted is None:
             self._wanted = self.model.wanted(self.terrain)
         safe, careful, closed, moves_wanted = self._ways()
-        action = self._next(position, safe, careful, moves_wanted)  # by moves whose slips cannot kill
+        action = None
+        if careful is not None:  # by moves whose slips cannot kill, and round the traps
+            untrapped = self._untrapped(safe, careful)
+            if not untrapped[position[1], position[0]]:  # it stands in one: out of it, by care, to the rest
+                untrapped = untrapped.copy()
+                untrapped[position[1], position[0]] = True
+            action = self._next(position, untrapped, careful, moves_wanted)
+        if action is None:  # what it wants lies only in traps: in, carefully, all the same
+            action = self._next(position, safe, careful, moves_wanted)
         if action is not None or careful is None:
             return action
         # nothing more within careful reach: across the risky moves, by the fewest, to the nearest firm cell
@@ -219,6 +229,22 @@ class TerrainExplorer:
         if self._go_to(position, targets, safe, closed):
             return self._plan.pop(0)
         return None
+
+    def _untrapped(self, safe: np.ndarray, careful: np.ndarray) -> np.ndarray:
+        """``safe`` less its traps: the cells left once those with no careful move into what is left are taken
+        out, again until none is (the moves along a bridge lead only to more bridge)."""
+        key = (self.effects.signature() if self.effects is not None else None, "untrapped")
+        if self._untrapped_cache is not None and self._untrapped_cache[0] == key:
+            return self._untrapped_cache[1]
+        left = safe
+        while True:
+            firm = self._firm(left, careful)
+            if np.array_equal(firm, left):
+                break
+            left = firm
+        left = np.ascontiguousarray(left)
+        self._untrapped_cache = (key, left)
+        return left
 
     def _firm(self, safe: np.ndarray, careful: np.ndarray) -> np.ndarray:
         """The cells with a careful move that enters a cell it may step on."""

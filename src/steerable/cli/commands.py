@@ -25,6 +25,7 @@ from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import stages_or_default
 
 if TYPE_CHECKING:
+    from steerable.envs.world import World
     from steerable.evaluation.protocol import ScenarioResult
     from steerable.evaluation.steerable_run import SteerableRun
 
@@ -299,7 +300,7 @@ def _evaluate_rollouts(args: argparse.Namespace, run: Any) -> int:
 INPUT_WORLD_SCEN = InputError("evaluate: --world and --weights are for --scenarios on a terrain map, not --scen")
 
 
-def _world_and_weights(args: argparse.Namespace) -> tuple[object, np.ndarray | None]:
+def _world_and_weights(args: argparse.Namespace) -> tuple[World | None, np.ndarray | None]:
     """The world (``--world``) and the weights (``--weights``) read, each None where not given."""
     from steerable.envs.world import read_world
     from steerable.maps.terrain import read_cost_array

@@ -29,8 +29,10 @@ class Controller(Protocol):
     a learned move model. Every member is read by the evaluator; `StepByStep` gives a controller that only acts
     the other three."""
 
-    num_moves: int
-    """Its move set: 4 (up, down, left, right) or 8 (and the diagonals)."""
+    @property
+    def num_moves(self) -> int:
+        """Its move set: 4 (up, down, left, right) or 8 (and the diagonals)."""
+        ...
 
     def act(self, position: Pos, goal: Pos) -> int:
         """The action to take at ``position`` while ``goal`` is the given goal."""

@@ -116,11 +116,17 @@ def rollout_rows(
         costs = np.array([r.cost for r in played if r.success])
         optimal, sure = optima[number] if optima is not None else optimal_expected(truth, scenario)
         mean = float(costs.mean()) if len(costs) else None
+        steps = [len(r.path) - 1 for r in played if r.success]
+        goals = [list(g) for g in (*scenario.subgoals, scenario.target)]
         rows.append(
             {
                 "name": scenario.name,
+                "success": all(r.success for r in played),
+                "subgoals_total": len(scenario.subgoals),
+                "steps": float(np.mean(steps)) if steps else None,
+                "goals_given": goals,
                 "start": list(scenario.start),
-                "goals": [list(g) for g in (*scenario.subgoals, scenario.target)],
+                "goals": goals,
                 "success_share": sum(r.success for r in played) / rollouts,
                 "hazard_share": sum(r.hazard for r in played) / rollouts,
                 "mean_cost": mean,

@@ -75,6 +75,8 @@ def steer_scenarios(
     run the oracle plans over its true costs; ``weights`` (no run) plans exactly on given costs; ``moves`` is
     the oracle's."""
     if world is not None or weights is not None or (run is not None and run.plans_costs):
+        if isinstance(map_file, GridMap):
+            raise InputError(f"{label}: a terrain map is read from its file, not given as walls alone")
         return steer_terrain(
             source,
             run=run,

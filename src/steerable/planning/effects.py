@@ -110,7 +110,7 @@ class Effects:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.costs.shape  # type: ignore[return-value]
+        return self.costs.shape
 
     def opens(self, pos: Pos, move: int) -> bool:
         """Whether ``move`` (a `MOVES_8` index) from ``pos`` enters the cell it points to (`_open_moves`, for

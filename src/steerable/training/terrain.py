@@ -192,7 +192,7 @@ def load_terrain_run(path: str | Path) -> TerrainRun:
     header = read_header(path)
     if header.get("task") != TERRAIN_TASK:
         raise InputError(f"{path}: not a train-terrain run")
-    config = terrain_config_from_dict(header.get("config"), source=str(path / CONFIG_FILE))
+    config = terrain_config_from_dict(header.get("config", {}), source=str(path / CONFIG_FILE))
     start = header.get("start")
     map_name = header.get("map")
     if map_name not in ("map.map", "map.png") or not isinstance(start, list) or len(start) != 2:
