@@ -55,3 +55,20 @@ def diagonal_maps_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("diagonal-runs") / "m8"
     assert main(["train", "maps", "--moves", "8", "--out", str(run), "--episodes", "100", "--seed", "0"]) == 0
     return run
+
+
+@pytest.fixture(scope="session")
+def effects_served(tmp_path_factory):
+    """``(runs, worlds)``: ``train terrain`` on the shipped map ``bridge.map`` in the shipped world ``thaw``
+    (a swamp bridge between two lakes, a ledge on the way round; 3,000 steps at most, stopped when learned), the
+    run ``bridge``, and a folder holding the world ``thaw``."""
+    from steerable.envs.terrain import shipped_map_path
+    from steerable.envs.world import shipped_world_path
+
+    root = tmp_path_factory.mktemp("effects")
+    worlds = root / "worlds"
+    worlds.mkdir()
+    (worlds / "thaw.json").write_text(shipped_world_path("thaw").read_text("utf-8"))
+    argv = ["train", "terrain", "--map", str(shipped_map_path("bridge.map")), "--world", "thaw", "--start", "1,3"]
+    assert main([*argv, "--steps", "3000", "--out", str(root / "runs" / "bridge")]) == 0
+    return root / "runs", worlds

@@ -21,6 +21,13 @@ The API (the page and the tests both use it):
   ``cost``, ``optimal_cost`` and ``optimal_ratio`` over the world's true costs, and the oracle plans over them.
   ``moves`` is the oracle's move set (default: the named run's), so that the optimum drawn beside an 8-move
   run's path moves as it does. A world, like a map, is named, never sent: no path a request holds is opened.
+  With ``"rollouts": N`` (and ``"seed": S``; a terrain run and a world), each scenario is played N times with
+  the world's chance, as ``steerable evaluate --rollouts`` plays it (``controller: "oracle"``: the optimal
+  policy over the world's truth): ``{"rollouts": N, "scenarios": [rows], "meta": ...}``, each row with its
+  ``success_share``, costs and ``rollouts`` (every play's path);
+- ``POST /api/policy``: ``{"run": ID, "from": [x, y], "goal": [x, y]}``, a terrain run that learned what its
+  ground does: the move its policy takes from ``from`` towards ``goal``, and from every cell around
+  (`steerable.web.served.policy_report`): what the page draws as arrows.
 
 Steering runs in worker processes (`steerable.web.pool`: a request cut into scenarios, queued round robin),
 within `Limits`. Bad input is a 4xx with ``{"error": one line}``, never a 500: a malformed scenario or position
@@ -174,6 +181,8 @@ class Limits:
     """Scenarios in one request (413 past it)."""
     max_cells: int = 2048 * 2048
     """Cells of the map a request steers on, in its body or by ``map_name`` (413 past it)."""
+    max_rollouts: int = 100
+    """Plays of each scenario a rollouts request may ask (413 past it)."""
     time_budget: float = 30.0
     """Seconds a request may take from its arrival, waiting included (422 past it)."""
     max_waiting: int = 1024
@@ -184,6 +193,9 @@ def check_limits(data: Any, maps: Maps, limits: Limits) -> None:
     """Refuse a steer body over `Limits` (`OverLimitError`); what is malformed is the worker's to answer."""
     if not isinstance(data, dict) or not isinstance(data.get("scenarios"), dict):
         return
+    rollouts = data.get("rollouts")
+    if isinstance(rollouts, int) and rollouts > limits.max_rollouts:
+        raise OverLimitError(f"{rollouts} rollouts a scenario: the limit is {limits.max_rollouts}")
     listed = data["scenarios"].get("scenarios")
     if isinstance(listed, list) and len(listed) > limits.max_scenarios:
         raise OverLimitError(
@@ -320,6 +332,11 @@ def create_app(
         data = await _json_body(request)
         await run_in_threadpool(check_limits, data, maps, limits)  # it may read a map: not on the event loop
         return await steer_pool().steer(data)
+
+    @app.post("/api/policy")
+    async def policy(request: Request) -> dict[str, Any]:
+        data = await _json_body(request)
+        return await steer_pool().steer({"policy": data})
 
     @app.get("/favicon.ico")
     def no_icon() -> Response:

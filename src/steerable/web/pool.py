@@ -53,8 +53,9 @@ class ChunkError(Exception):
 
 def split_request(data: Any) -> list[Any]:
     """A steer body as bodies of one scenario each (the same settings, map and run), in order; a body whose
-    scenarios are not a list of at least two is one chunk (the worker answers what is wrong with it)."""
-    if not isinstance(data, dict) or not isinstance(data.get("scenarios"), dict):
+    scenarios are not a list of at least two is one chunk (the worker answers what is wrong with it), and so is
+    a body of rollouts: each scenario's chance is seeded by its place in the file, which a chunk would lose."""
+    if not isinstance(data, dict) or not isinstance(data.get("scenarios"), dict) or "rollouts" in data:
         return [data]
     listed = data["scenarios"].get("scenarios")
     if not isinstance(listed, list) or len(listed) < 2:
@@ -63,10 +64,13 @@ def split_request(data: Any) -> list[Any]:
 
 
 def merge_reports(reports: list[Any]) -> dict[str, Any]:
-    """The chunks' `EvalReport`s as the one report of the whole request (what ``evaluate --json`` writes)."""
+    """The chunks' `EvalReport`s as the one report of the whole request (what ``evaluate --json`` writes); the
+    answer of a request of one chunk only (rollouts, a policy) as it came."""
     from steerable.evaluation.protocol import EvalReport, EvalSummary
 
     first = reports[0]
+    if isinstance(first, dict):  # rollouts, or a policy: one chunk each
+        return dict(first)
     if len(reports) == 1:
         return dict(first.to_json())
     rows = [row for report in reports for row in report.scenarios]
@@ -147,7 +151,7 @@ def _worker_main(  # pragma: no cover  (a subprocess)
     """A worker: load runs, maps and worlds on first use, answer each chunk with its report or its error."""
     from steerable.maps.grid_map import GridMap
     from steerable.planning.bfs import regions
-    from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds, steer_report
+    from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds, answer
 
     try:
         import torch
@@ -174,7 +178,7 @@ def _worker_main(  # pragma: no cover  (a subprocess)
         if body is None:
             return
         try:
-            conn.send(("ok", steer_report(runs, body, maps, worlds)))
+            conn.send(("ok", answer(runs, body, maps, worlds)))
         except InputError as err:
             conn.send(("error", 400, str(err)))
         except RunUnreadableError as err:

@@ -22,7 +22,11 @@ from steerable.maps.grid_map import GridMap
 from steerable.training.run_files import CONFIG_FILE
 from steerable.training.run_kinds import open_run
 
-STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name", "world", "moves"})
+STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name", "world", "moves", "rollouts", "seed"})
+POLICY_KEYS = frozenset({"run", "from", "goal"})
+POLICY_WINDOW = 64
+"""A policy's moves are answered within this many cells of the cell asked about (a square of 129 cells a side at
+most): all of a small map's, and of a big one what is drawn around the cell a user clicked."""
 MAP_SUFFIXES = (".map", ".txt")
 """The files `Maps` lists: Moving AI maps and our ASCII rows."""
 
@@ -232,6 +236,11 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
         moves = run.moves if run is not None else 4
     if world is not None and (run is None or not run.plans_costs):
         raise InputError("world: a world measures a terrain run (train terrain); name one in 'run'")
+    rollouts = data.get("rollouts")
+    if rollouts is not None:
+        return _rollouts(run, scenarios, controller, world, rollouts, data.get("seed", 0))
+    if "seed" in data:
+        raise InputError("seed: the seed of the world's chance, with rollouts")
     if run is not None and run.plans_costs:
         return _steer_terrain_run(run, scenarios, controller, order, moves, world, map_name, maps)
     stages = None
@@ -250,6 +259,100 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
     return steer_scenarios(
         scenarios, run=run, controller=controller, order=order, stages=stages, map_file=map_file, label="scenarios"
     )
+
+
+def _rollouts(
+    run: SteerableRun | None, scenarios: dict[str, Any], controller: str, world: World | None, rollouts: Any, seed: Any
+) -> dict[str, Any]:
+    """A request with ``rollouts``: each scenario played that many times with the world's chance
+    (`steer_rollouts`), by the terrain run's controller or, with ``controller: "oracle"``, by the optimal policy
+    over the world's truth on the run's map. The answer: ``{"rollouts": N, "scenarios": [rows], "meta": ...}``,
+    each row as ``evaluate --rollouts`` writes it."""
+    from steerable.evaluation.steering import steer_rollouts
+
+    if isinstance(rollouts, bool) or not isinstance(rollouts, int) or rollouts < 1:
+        raise InputError(f"rollouts: a whole number of plays a scenario, 1 or more, got {rollouts!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"seed: a whole number, 0 or more, got {seed!r}")
+    if world is None or run is None or not run.plans_costs:
+        raise InputError("rollouts: play a terrain run (train terrain) in a world; name both ('run', 'world')")
+    if controller == "oracle":
+        terrain = run.terrain_map(None)
+        rows, meta = steer_rollouts(
+            scenarios,
+            map_file=terrain.source,
+            world=world,
+            rollouts=rollouts,
+            seed=seed,
+            moves=run.moves,
+            label="scenarios",
+        )
+    else:
+        rows, meta = steer_rollouts(
+            scenarios, run=run, controller=controller, world=world, rollouts=rollouts, seed=seed, label="scenarios"
+        )
+    return {"rollouts": rollouts, "scenarios": rows, "meta": meta}
+
+
+def _position(data: dict[str, Any], key: str) -> tuple[int, int]:
+    value = data.get(key)
+    if not isinstance(value, list) or len(value) != 2 or not all(type(v) is int and v >= 0 for v in value):
+        raise InputError(f"{key}: a cell [x, y] of two whole numbers, 0 or more, got {value!r}")
+    return value[0], value[1]
+
+
+def policy_report(runs: Runs, data: Any) -> dict[str, Any]:
+    """``POST /api/policy``: the move a terrain run's policy (the least expected cost over what it learned of
+    its ground, docs/protocol.md, Effects) would take from ``from`` towards ``goal``, and the move it would take
+    from every cell of the policy's region within `POLICY_WINDOW` of it: ``rows`` from ``[x0, y0]``, one
+    character a cell, the move's index in ``moves`` or ``.`` where it has none (a wall, the goal, a cell
+    outside the region, or one from which the goal is not reached)."""
+    import numpy as np
+
+    from steerable.maps.grid_map import moves_of
+
+    if not isinstance(data, dict):
+        raise InputError("request body: a JSON object with 'run', 'from' and 'goal'")
+    unknown = sorted(set(data) - POLICY_KEYS)
+    if unknown:
+        raise InputError(f"request body: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(POLICY_KEYS))})")
+    run_id = data.get("run")
+    if not isinstance(run_id, str):
+        raise InputError("run: a run id from /api/runs")
+    here, goal = _position(data, "from"), _position(data, "goal")
+    run = runs.get(run_id)
+    if "policy" not in run.controllers:
+        raise InputError(f"run: a {run.kind} run has no policy over effects (a train-terrain run that learned them)")
+    grid_map = run.terrain_map(None).grid_map
+    for label, (x, y) in (("from", here), ("goal", goal)):
+        if not grid_map.is_free((x, y)):
+            raise InputError(f"{label}: {[x, y]} is off the map or on a wall")
+    leg = run.controller("policy", grid_map).policy(here, goal)  # type: ignore[attr-defined]
+    x0, y0 = max(0, here[0] - POLICY_WINDOW), max(0, here[1] - POLICY_WINDOW)
+    x1 = min(grid_map.width, here[0] + POLICY_WINDOW + 1)
+    y1 = min(grid_map.height, here[1] + POLICY_WINDOW + 1)
+    window = leg.actions[y0:y1, x0:x1]
+    chars = np.where(window >= 0, window.astype(np.int16) + ord("0"), ord(".")).astype(np.uint8)
+    value = leg.value(here)
+    return {
+        "from": list(here),
+        "goal": list(goal),
+        "action": leg.act(here),
+        "expected_cost": value if np.isfinite(value) and leg.sure else None,
+        "sure": leg.sure,
+        "moves": [list(m) for m in moves_of(run.moves)],
+        "x0": x0,
+        "y0": y0,
+        "rows": [row.tobytes().decode("ascii") for row in chars],
+    }
+
+
+def answer(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds | None = None) -> Any:
+    """What a worker answers a body with: ``{"policy": {...}}`` (from ``POST /api/policy``) by `policy_report`,
+    every other by `steer_report`."""
+    if isinstance(data, dict) and set(data) == {"policy"}:
+        return policy_report(runs, data["policy"])
+    return steer_report(runs, data, maps, worlds)
 
 
 def _steer_terrain_run(

@@ -12,6 +12,8 @@ const state = {
   zoom: 1, maps: [], mapName: null,  // the zoom factor; the maps the server lists (serve --maps), the one shown
   layer: null, layerRows: null,      // a big map's walls (or kinds of ground) drawn once, a pixel a cell
   worlds: [],                        // the worlds the server lists (serve --worlds): a terrain run's true costs
+  policy: null,                      // a terrain run's policy answer (/api/policy): its moves round a cell
+  plays: null,                       // the rollouts of the last Roll out: every play's path, drawn faint
 };
 const SMALL_CELLS = 64 * 64;  // up to this many cells a map is drawn cell by cell, with grid lines and heat
 const MAX_CANVAS = 8192;      // the largest side the zoomed canvas may take, in pixels
@@ -134,6 +136,13 @@ function draw() {
     mark(stage.door, "#7a4b1f", "D");
     mark(stage.penalty, "#c0392b", "P");
   }
+  if (state.plays) {  // every play faint, where they agree the line darkens; a play that met a hazard ends in a cross
+    for (const play of state.plays) {
+      line(play.path, play.success ? "rgba(44, 154, 44, 0.22)" : "rgba(198, 40, 40, 0.3)", Math.max(1.5, size * 0.18));
+      if (!play.success) cross(play.path[play.path.length - 1]);
+    }
+  }
+  if (state.policy && $("arrows").checked) arrows(state.policy);
   if (state.optimal && $("show-optimal").checked) line(state.optimal, "rgba(0, 120, 255, 0.45)", Math.max(3, size * 0.45));
   if (state.path) line(state.path.slice(0, state.shown + 1), "#2c9a2c", Math.max(1.5, size * 0.22));
   if (state.path && state.shown < state.path.length) {
@@ -166,6 +175,44 @@ function draw() {
     ctx.textAlign = "center";
     ctx.textBaseline = "middle";
     ctx.fillText(text, (x + 0.5) * size, (y + 0.5) * size);
+  }
+  function cross([x, y]) {
+    ctx.strokeStyle = "rgba(198, 40, 40, 0.8)";
+    ctx.lineWidth = Math.max(1.5, size * 0.12);
+    const r = Math.max(3, size * 0.3), cx = (x + 0.5) * size, cy = (y + 0.5) * size;
+    ctx.beginPath();
+    ctx.moveTo(cx - r, cy - r); ctx.lineTo(cx + r, cy + r);
+    ctx.moveTo(cx + r, cy - r); ctx.lineTo(cx - r, cy + r);
+    ctx.stroke();
+    ctx.lineWidth = 1;
+  }
+  function arrows(policy) {  // the move from every cell it answered; the cell asked about in orange, larger
+    const asked = policy.from;
+    policy.rows.forEach((row, j) => {
+      for (let i = 0; i < row.length; i++) {
+        if (row[i] === ".") continue;
+        const x = policy.x0 + i, y = policy.y0 + j, isAsked = x === asked[0] && y === asked[1];
+        if (size < 6 && !isAsked) continue;  // too small to read: the asked cell's alone
+        arrow(x, y, policy.moves[Number(row[i])], isAsked);
+      }
+    });
+  }
+  function arrow(x, y, [dx, dy], big) {
+    const norm = Math.hypot(dx, dy), reach = size * (big ? 0.6 : 0.36);
+    const cx = (x + 0.5) * size, cy = (y + 0.5) * size, ux = dx / norm, uy = dy / norm;
+    const tx = cx + ux * reach, ty = cy + uy * reach, head = Math.max(2.5, size * (big ? 0.3 : 0.18));
+    ctx.strokeStyle = ctx.fillStyle = big ? "#e67e22" : "rgba(40, 40, 40, 0.7)";
+    ctx.lineWidth = big ? Math.max(2, size * 0.12) : Math.max(1, size * 0.06);
+    ctx.beginPath();
+    ctx.moveTo(cx - ux * reach * 0.6, cy - uy * reach * 0.6);
+    ctx.lineTo(tx, ty);
+    ctx.stroke();
+    ctx.beginPath();
+    ctx.moveTo(tx + ux * head, ty + uy * head);
+    ctx.lineTo(tx - uy * head * 0.7, ty + ux * head * 0.7);
+    ctx.lineTo(tx + uy * head * 0.7, ty - ux * head * 0.7);
+    ctx.fill();
+    ctx.lineWidth = 1;
   }
   function line(points, color, width) {
     if (points.length < 2) return;
@@ -231,7 +278,9 @@ function scenarioFile(forExport = false) {
 }
 
 function changed() {
-  state.result = state.oracle = state.path = state.optimal = null;
+  state.result = state.oracle = state.path = state.optimal = state.plays = null;
+  if (state.policy && !samePoint(state.policy.goal, firstGoal())) state.policy = null;
+  if ($("arrows").checked && !state.policy && firstGoal() && state.start) askPolicy(state.start);
   renderPoints();
   writeHash();
   draw();
@@ -270,6 +319,72 @@ function readHash() {
   state.hashWorld = parts.get("world");
   return parts.get("run");
 }
+
+// --- a policy over what a terrain run learned its ground does: its moves, and plays with the world's chance
+const samePoint = (a, b) => Boolean(a && b && a[0] === b[0] && a[1] === b[1]);
+function firstGoal() { return state.subgoals.length ? state.subgoals[0] : state.target; }
+const DIRECTIONS = {"0,-1": "up", "0,1": "down", "-1,0": "left", "1,0": "right",
+  "-1,-1": "up-left", "1,-1": "up-right", "-1,1": "down-left", "1,1": "down-right"};
+
+async function askPolicy(from) {  // the move from ``from`` towards the first goal, and its neighbours' moves
+  const goal = firstGoal();
+  if (!goal) { showError("place a target (or a sub-goal) first: the policy moves towards a goal"); return; }
+  try {
+    const policy = await api("/api/policy", {run: state.run, from, goal});
+    state.policy = policy;
+    const at = $("policy-at");
+    at.dataset.action = policy.action === null ? "" : String(policy.action);
+    at.dataset.from = from.join(",");
+    const move = policy.action === null ? null : DIRECTIONS[policy.moves[policy.action].join(",")];
+    const cost = policy.expected_cost === null ? "" : `, expected cost ${policy.expected_cost.toFixed(2)} to ${goal.join(",")}`;
+    at.textContent = samePoint(from, goal) ? `${from.join(",")} is the goal`
+      : move ? `from ${from.join(",")} the policy moves ${move}${cost}${policy.sure ? "" : " (no way there is sure)"}`
+      : `from ${from.join(",")} the policy has no move: ${goal.join(",")} is not reached from there over what it learned`;
+    if (!$("arrows").checked) $("arrows").checked = true;
+    draw();
+  } catch (err) { showError(err.message); }
+}
+$("arrows").addEventListener("change", () => {
+  if ($("arrows").checked && !state.policy && state.start) askPolicy(state.start);
+  else draw();
+});
+
+async function rollOut() {  // the scenario played N times with the world's chance, every play drawn faint
+  showError("");
+  clearInterval(state.timer);
+  if (!state.start || !state.target) { showError("place a start and a target first"); return; }
+  if (!$("world").value) { showError("choose a world: its chance decides where a move slips"); return; }
+  const n = Number($("rollouts").value), seed = Number($("roll-seed").value);
+  const body = {
+    run: state.run, controller: $("controller").value, world: $("world").value,
+    rollouts: n, seed, scenarios: {...scenarioFile(), order: "given"},
+  };
+  const panel = $("result");
+  try {
+    const row = (await api("/api/steer", body)).scenarios[0];
+    state.path = state.optimal = state.result = null;
+    state.plays = row.rollouts;
+    const fmt = (v) => (v === null || v === undefined ? "-" : v.toFixed(2));
+    const arrived = row.rollouts.filter((r) => r.success).length;
+    panel.className = row.success_share === 1 ? "ok" : "failed";
+    panel.dataset.rollouts = String(row.rollouts.length);
+    panel.dataset.successShare = String(row.success_share);
+    panel.dataset.hazardShare = String(row.hazard_share);
+    panel.dataset.meanCost = row.mean_cost === null ? "" : row.mean_cost.toFixed(4);
+    panel.dataset.optimalExpected = row.optimal_expected_cost === null ? "" : row.optimal_expected_cost.toFixed(4);
+    panel.textContent = [
+      `${arrived} of ${row.rollouts.length} plays arrived (${Math.round(100 * row.hazard_share)}% met a hazard), seed ${seed}`,
+      `mean cost ${fmt(row.mean_cost)} (sd ${fmt(row.cost_std)}); optimal expected ${fmt(row.optimal_expected_cost)}` +
+        (row.cost_ratio === null ? "" : `, ratio ${row.cost_ratio.toFixed(3)}`),
+      {oracle: "the optimal policy over the world's truth",
+        policy: "the policy over what it learned (cost, slip, hazard, one way), acting from wherever it lands",
+        costs: "A* over the costs it learned, planned again after every slip"}[body.controller] || body.controller,
+    ].join("\n");
+    document.body.dataset.steered = "done";
+    draw();
+  } catch (err) { showError(err.message); }
+}
+$("roll").addEventListener("click", rollOut);
 
 // --- a map of one's own (a train-maps run steers on any map)
 function setMap(rows, {keepBudget = false, name = null} = {}) {
@@ -336,8 +451,15 @@ $("map").addEventListener("click", (event) => {
   const box = $("map").getBoundingClientRect();
   const x = Math.floor((event.clientX - box.left) / size), y = Math.floor((event.clientY - box.top) / size);
   if (x < 0 || y < 0 || x >= state.info.width || y >= state.info.height) return;
-  if (state.info.task === "maps" && document.querySelector("input[name=mode]:checked").value === "wall") {
+  const placing = document.querySelector("input[name=mode]:checked").value;
+  if (state.info.task === "maps" && placing === "wall") {
     toggleWall(x, y);
+    return;
+  }
+  if (placing === "ask") {  // the policy's move from the cell clicked: no point placed
+    if (stageRows()[y][x] === "#") { showError(`${x},${y} is a wall: the policy moves from free ground`); return; }
+    showError("");
+    askPolicy([x, y]);
     return;
   }
   if (stageRows()[y][x] === "#") {  // said where the eye is, not dropped without a word
@@ -355,7 +477,7 @@ $("map").addEventListener("click", (event) => {
   if (mode === "start") state.start = [x, y];
   else if (mode === "target") state.target = [x, y];
   else state.subgoals.push([x, y]);
-  const next = {start: "subgoal", subgoal: "subgoal", target: "target", wall: "wall"}[mode];
+  const next = {start: "subgoal", subgoal: "subgoal", target: "target", wall: "wall", ask: "ask"}[mode];
   if (mode === "start") document.querySelector(`input[value=${next}]`).checked = true;
   $("placing").textContent = document.querySelector("input[name=mode]:checked").value;
   changed();
@@ -439,9 +561,8 @@ function show(result, oracle) {
         ? `steps: ${result.steps}`
         : `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
       state.info.task === "terrain"
-        ? (world
-          ? `A* over the costs it learned; cost and optimum over the true costs of world ${world}`
-          : "A* over the costs it learned: choose a world to measure the path's true cost")
+        ? `${$("controller").value === "policy" ? "the policy over what it learned, played without chance (Roll out plays the world's)" : "A* over the costs it learned"}` +
+          (world ? `; cost and optimum over the true costs of world ${world}` : ": choose a world to measure the path's true cost")
         : state.info.task === "maps"
         ? "on a map this run never trained on"
         : `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
@@ -517,6 +638,13 @@ async function pickRun(id) {
   $("map-tools").hidden = $("wall-mode").hidden = !anyMap;
   $("real-maps").hidden = !anyMap || !state.maps.length;
   $("world-pick").hidden = state.info.task !== "terrain" || !state.worlds.length;
+  const hasPolicy = (state.info.controllers || []).includes("policy") && state.info.task === "terrain";
+  $("policy-tools").hidden = $("ask-mode").hidden = !hasPolicy;
+  state.policy = null;
+  if (!hasPolicy) $("arrows").checked = false;
+  if (!hasPolicy && document.querySelector("input[name=mode]:checked").value === "ask") {
+    document.querySelector("input[name=mode][value=start]").checked = true;
+  }
   if ($("world-pick").hidden) $("world").value = "";
   const offered = state.info.controllers || ["subgoal", "policy"];  // the run's own, its default first
   for (const option of $("controller").options) option.hidden = option.value !== "oracle" && !offered.includes(option.value);
