@@ -352,7 +352,33 @@ def effects_block(results: dict[str, Any] | None = None) -> str:
     return effects_markdown(_load(EFFECTS_RESULTS, results))
 
 
+def effects_summary_block(results: dict[str, Any] | None = None) -> str:
+    """The README's effects paragraph, in numbers: ours on the painted maps, and ours beside SB3 DQN on the
+    small world."""
+    from steerable.experiments.effects_report import effects_headline
+
+    data = _load(EFFECTS_RESULTS, results)
+    h = effects_headline(data)
+    small = data["small_world"]
+    ours, sb3 = small["ours"], small["sb3_dqn"]
+    best = " and ".join(f"{t['best']['success_share']:.0%}" for t in sb3)
+    steps = " + ".join(f"{t['steps_to_best']:,}" for t in sb3)
+    deaths = sum(t["deaths_to_best"] for t in sb3)
+    return (
+        f"Measured (`results/effects`): on {' and '.join(data['budget']['learn_maps'])} and on maps never stepped "
+        f"on, ours arrives in at least {h['ours_success']:.1%} of the rollouts where the optimum is sure, at most "
+        f"{h['ours_ratio']:.3f} x the optimal expected cost, having learned in at most {h['steps_per_cell']:.2f} "
+        f"steps a free cell; A* over the learned costs alone arrives in at most {h['costs_success']:.0%}. On the "
+        f"small world `{small['map']}`, ours learned in {ours['env_steps']:,} env steps with {ours['deaths']} "
+        f"death(s) and steers both ways at "
+        + " and ".join(f"{t['success_share']:.0%}" for t in ours["tasks"])
+        + f"; Stable-Baselines3's DQN, given its best shot and a model a task, took {steps} steps to its best "
+        f"(at best {best} of plays arriving) and drowned {deaths:,} times on the way."
+    )
+
+
 BLOCKS = {
+    "effects-summary": effects_summary_block,
     "terrain": terrain_block,
     "effects": effects_block,
     "headline": headline_block,

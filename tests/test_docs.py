@@ -86,14 +86,17 @@ def _table_rows(block):
 
 def test_the_readme_headline_is_six_rows_of_the_results_table():
     """The front door shows at most six rows; every one of them, and every row it leaves out, is in
-    docs/results.md's table, and the places tables live there alone."""
+    docs/results.md's table, and the places tables live there alone (beside the headline, the README's one
+    other generated block is a sentence)."""
     readme = README.read_text()
     headline = _table_rows(readme.split("<!-- generated:headline -->", 1)[1].split("<!-- /generated:headline -->")[0])
     assert 0 < len(headline) <= 6 and len(headline) == len(update_readme.HEADLINE)
     everything = _table_rows(update_readme.results_table_block())
     assert set(headline) < set(everything)
     assert everything == list(update_readme.result_rows().values())
-    assert update_readme.block_names(readme) == ["headline"]
+    assert update_readme.block_names(readme) == ["headline", "effects-summary"]
+    summary = readme.split("<!-- generated:effects-summary -->", 1)[1].split("<!-- /generated:effects-summary -->")[0]
+    assert not _table_rows(summary) and "Stable-Baselines3" in summary  # a sentence of numbers, no table
 
 
 def _slug(heading):

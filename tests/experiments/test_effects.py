@@ -3,12 +3,13 @@ bars, the report and its figure."""
 
 from steerable.experiments.effects import CONTROLLERS, EffectsBudget, reproduce_effects
 from steerable.experiments.effects_report import effects_bars, effects_headline, write_effects_report
+from steerable.experiments.effects_sb3 import SmallBudget
 from tests.helpers import MOVINGAI, needs_movingai
 
 
 @needs_movingai
 def test_a_tiny_reproduction_learns_the_world_and_its_policy_beats_the_paths(tmp_path):
-    budget = EffectsBudget(("empty-48-48",), ("empty-32-32",), 8, 6)
+    budget = EffectsBudget(("empty-48-48",), ("empty-32-32",), 8, 6, SmallBudget(2000, 1000, 4))
     results = reproduce_effects(MOVINGAI, tmp_path, budget=budget, log=lambda line: None)
     row = results["rows"][0]
     assert row["env_steps"] <= 2 * row["region_cells"]
@@ -23,6 +24,13 @@ def test_a_tiny_reproduction_learns_the_world_and_its_policy_beats_the_paths(tmp
         assert steered["costs"]["hazard_share"] > 0.1  # A* over costs alone walks into the lakes
     assert effects_bars(results) == {"learned": True, "transfer": True}
     assert effects_headline(results)["ours_success"] >= 0.99
+    small = results["small_world"]  # ours learns the bridge without drowning more than twice, and steers both ways
+    assert small["ours"]["deaths"] <= 3 and small["ours"]["env_steps"] <= 3000
+    for ours, theirs in zip(small["ours"]["tasks"], small["sb3_dqn"], strict=True):
+        assert ours["success_share"] == 1.0 and ours["cost_ratio"] <= 1.03
+        assert [c["env_steps"] for c in theirs["curve"]] == [1000, 2000] and theirs["best"] in theirs["curve"]
     report = write_effects_report(results, tmp_path, command="steerable reproduce effects --quick").read_text()
     assert "| empty-48-48 | ours: the policy" in report and "never stepped on" in report and "NOT met" not in report
     assert (tmp_path / "figures" / "rollouts.png").stat().st_size > 10_000
+    assert "| SB3 DQN at its best (a model a task) |" in report
+    assert (tmp_path / "figures" / "small-world.png").stat().st_size > 10_000

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from steerable.config import load_config, maps_config_from_dict, read_settings_file
-from steerable.errors import InputError
+from steerable.errors import InputError, require_extra
 from steerable.experiments.parallel import Runner
 from steerable.maps.movingai import benchmark_folder
 
@@ -177,6 +177,7 @@ def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _effects(args: argparse.Namespace, log: Log) -> Reproduced:
+    require_extra("stable_baselines3", "bench", "reproduce effects (SB3 DQN is measured beside ours)")
     from steerable.experiments.effects import EffectsBudget, reproduce_effects
     from steerable.experiments.effects_report import effects_markdown, write_effects_report
     from steerable.experiments.terrain import check_terrain_maps

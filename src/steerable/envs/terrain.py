@@ -21,6 +21,7 @@ from steerable.envs.world import World, read_world
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos, as_pos, moves_of
 from steerable.maps.terrain import TerrainMap, read_terrain
+from steerable.planning.effects import Effects
 
 
 def shipped_map_path(name: str) -> Path:
@@ -131,6 +132,12 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
         truncated = not terminated and self.num_steps >= self.max_steps
         obs = self.terrain.grid_map.normalise(self.position)
         return obs, -cost, terminated, truncated, self._info(cost, bumped=bumped, hazard=out.hazard)
+
+    @property
+    def effects(self) -> Effects:
+        """What every move of this env follows: the world's truth (`steerable.planning.effects`), for yardsticks
+        (the optimal policy over the truth) and baselines that are handed it; never for the agent."""
+        return self._effects
 
     def _info(self, cost: float, *, bumped: bool, hazard: bool) -> dict[str, Any]:
         return {

@@ -16,6 +16,8 @@ them (``S``, slip 0.3: ice beside lava), rock ledges entered only moving south (
    run of costs steers by), the terrain-blind planner, and the optimal policy over the true world (value
    iteration: the physical limit).
 3. **Transfer**: what was learned on a map steers maps it never stepped on, painted with the same kinds.
+4. **Beside SB3**, on a small world (`steerable.experiments.effects_sb3`): ours and SB3 DQN, its best shot, on
+   the same env, with the env steps each takes to its best and the deaths on the way.
 
 What is learned, plainly: per kind a cost, a slip chance, whether it kills and its one way; the planner (value
 iteration) adds the policy. The optimal policy over the truth is what a user who had the world file would run;
@@ -40,6 +42,7 @@ from steerable.evaluation.policies import PolicyController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import optimal_expected, rollout_rows, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
+from steerable.experiments.effects_sb3 import SmallBudget, small_world
 from steerable.experiments.machine import machine
 from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
 from steerable.files import write_json_atomic
@@ -68,12 +71,15 @@ class EffectsBudget:
     transfer_maps: tuple[str, ...]
     scenarios: int
     rollouts: int
+    small: SmallBudget
+    """Ours beside SB3 DQN on the small world (`steerable.experiments.effects_sb3`)."""
 
     @classmethod
     def of(cls, *, quick: bool) -> EffectsBudget:
+        small = SmallBudget.of(quick=quick)
         if quick:
-            return cls(("empty-48-48",), ("empty-32-32",), 16, 10)
-        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 30, 10)
+            return cls(("empty-48-48",), ("empty-32-32",), 16, 10, small)
+        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 30, 10, small)
 
 
 def _without_hazards(truth: Effects) -> GridMap:
@@ -132,7 +138,8 @@ def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: 
     data = json.loads(shipped_world_path(WORLD).read_text("utf-8"))
     world = world_of(data, source=write_json_atomic(out / "worlds" / f"{WORLD}.json", data))
     transfer = [painted(maps_dir, name, TRANSFER_SEED, out) for name in budget.transfer_maps]
-    rows, transfers = [], []
+    rows: list[dict[str, Any]] = []
+    transfers: list[dict[str, Any]] = []
     for map_name in budget.learn_maps:
         terrain = painted(maps_dir, map_name, PAINT_SEED, out)
         truth = world.cell_effects(terrain, 4)
@@ -155,15 +162,28 @@ def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: 
             moved = steered(other, other_learned, world.cell_effects(other, 4), budget, keep=0)
             transfers.append({"learned_on": map_name, "map": Path(other.source).stem, "steered": moved})
             log(_line(f"{map_name} -> {Path(other.source).stem}", transfers[-1]))
+    small = small_world(world, budget.small)
+    log(_small_line(small))
     return {
         "experiment": "effects",
         "budget": asdict(budget),
         "world": {"name": WORLD, **data},
         "rows": rows,
         "transfer": transfers,
+        "small_world": small,
         "wall_seconds": time.perf_counter() - began,
         "machine": machine(),
     }
+
+
+def _small_line(small: dict[str, Any]) -> str:
+    ours = small["ours"]
+    parts = [f"{small['map']}: ours {ours['env_steps']:,} steps, {ours['deaths']} death(s),"]
+    parts += [f"{t['task']} {t['success_share']:.0%}" for t in ours["tasks"]]
+    for task in small["sb3_dqn"]:
+        best = task["best"]
+        parts.append(f"; SB3 DQN {task['task']} best {best['success_share']:.0%} at {task['steps_to_best']:,} steps")
+    return " ".join(parts)
 
 
 def _line(name: str, row: dict[str, Any]) -> str:

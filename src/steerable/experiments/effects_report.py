@@ -71,6 +71,83 @@ def rollouts_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _at_steps(curve: list[dict[str, Any]], steps: int) -> dict[str, Any]:
+    """SB3's evaluation at the first point with at least ``steps`` env steps (its last where none has)."""
+    return next((c for c in curve if c["env_steps"] >= steps), curve[-1])
+
+
+def _share_cost(v: dict[str, Any]) -> str:
+    ratio = v.get("cost_ratio")
+    return f"{v['success_share']:.0%} ({v['hazard_share']:.0%} drowned)" + (f", x{ratio:.3f}" if ratio else "")
+
+
+def small_world_markdown(results: dict[str, Any]) -> str:
+    """Ours beside SB3 DQN on the small world: the env steps and deaths each took, and how each task went, at
+    SB3's best and at the steps ours took."""
+    small = results["small_world"]
+    ours = small["ours"]
+    tasks = [t["task"] for t in ours["tasks"]]
+    head = " | ".join(f"{t}: success (drowned), cost / optimal expected" for t in tasks)
+    lines = [
+        f"| learner | env steps | deaths on the way | {head} |",
+        "|---|---|---|" + "---|" * len(tasks),
+        f"| ours (one walk; one policy steers both tasks) | {ours['env_steps']:,} | {ours['deaths']} | "
+        + " | ".join(_share_cost(t) for t in ours["tasks"])
+        + " |",
+    ]
+    sb3 = small["sb3_dqn"]
+    steps = sum(t["steps_to_best"] for t in sb3)
+    deaths = sum(t["deaths_to_best"] for t in sb3)
+    each = " + ".join(f"{t['steps_to_best']:,}" for t in sb3)
+    lines.append(
+        f"| SB3 DQN at its best (a model a task) | {steps:,} ({each}) "
+        f"| {deaths:,} | " + " | ".join(_share_cost(t["best"]) for t in sb3) + " |"
+    )
+    at = [_at_steps(t["curve"], ours["env_steps"]) for t in sb3]
+    at_steps = " / ".join(f"{a['env_steps']:,}" for a in at)
+    lines.append(
+        f"| SB3 DQN at ours' steps (a model a task) | {at_steps} | "
+        f"{sum(a['deaths'] for a in at):,} | " + " | ".join(_share_cost(a) for a in at) + " |"
+    )
+    lines.append(
+        f"| SB3 DQN after {small['budget']['sb3_steps']:,} steps a task | {2 * small['budget']['sb3_steps']:,} | "
+        f"{sum(t['final']['deaths'] for t in sb3):,} | " + " | ".join(_share_cost(t["final"]) for t in sb3) + " |"
+    )
+    return "\n".join(lines)
+
+
+def draw_small_world(results: dict[str, Any], out: Path) -> Path:
+    """SB3 DQN's success by env steps on each task of the small world, beside ours' (one walk, both tasks)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    small = results["small_world"]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for task, colour in zip(small["sb3_dqn"], ("tab:blue", "tab:orange"), strict=False):
+        curve = task["curve"]
+        ax.plot(
+            [c["env_steps"] for c in curve],
+            [c["success_share"] for c in curve],
+            color=colour,
+            label=f"SB3 DQN, {task['task']}",
+        )
+    ours = small["ours"]
+    for task, marker in zip(ours["tasks"], ("o", "s"), strict=False):
+        ax.plot(ours["env_steps"], task["success_share"], marker, color="black", ms=8, label=f"ours, {task['task']}")
+    ax.set_xscale("log")
+    ax.set_xlabel("env steps (log)")
+    ax.set_ylabel("success share of rollouts")
+    ax.set_title(f"{small['map']} in {WORLD}: ice-like swamp between lakes, a ledge on the way round", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
 def effects_bars(results: dict[str, Any]) -> dict[str, bool]:
     """Ours on every learned map and every transfer map: success >= 99% where the optimum is sure to arrive,
     and mean cost <= 1.03 x the optimal expected cost."""
@@ -141,7 +218,7 @@ def draw_rollouts(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
 
 def effects_markdown(results: dict[str, Any]) -> str:
     """The tables docs/results.md shows."""
-    return learning_markdown(results) + "\n\n" + rollouts_markdown(results)
+    return learning_markdown(results) + "\n\n" + rollouts_markdown(results) + "\n\n" + small_world_markdown(results)
 
 
 def write_effects_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
@@ -149,6 +226,8 @@ def write_effects_report(results: dict[str, Any], out_dir: str | Path, *, comman
     out_dir = Path(out_dir)
     write_json_atomic(out_dir / "results.json", results, indent=None)
     figure = draw_rollouts(results, out_dir, out_dir / "figures" / "rollouts.png")
+    small_figure = draw_small_world(results, out_dir / "figures" / "small-world.png")
+    small = results["small_world"]
     budget, met = results["budget"], effects_bars(results)
     world = ", ".join(
         f"`{k}` cost {v['cost']:g}"
@@ -192,9 +271,26 @@ def write_effects_report(results: dict[str, Any], out_dir: str | Path, *, comman
         f"learned maps {'met' if met['learned'] else 'NOT met'}, maps never stepped on "
         f"{'met' if met['transfer'] else 'NOT met'}.",
         "",
-        "Not measured here: SB3 (PPO or DQN with HER) on the same env (`steerable/Terrain-v0` plays these worlds).",
-        "",
         f"![rollouts](figures/{figure.name})",
+        "",
+        "## Beside SB3, on a small world",
+        "",
+        f"`{small['map']}` (shipped) in `{WORLD}`: a bridge of slippery swamp between two lakes, the way round "
+        "over the top and down a ledge entered only southwards, a longer way round below. Task `across` goes west "
+        "to east (the optimum: round the top and down the ledge), `back` east to west (the ledge cannot be "
+        "climbed: round below). Ours walks once from the west end and one policy over what it learned steers "
+        "both. SB3 DQN gets its best shot: a model a task (its goal fixed while it learns), on the same env "
+        "(`steerable/Terrain-v0`, the same slips), its cell one-hot, a random start each episode on a cell that "
+        "does not kill, a bump priced -1 and a hazard -100 (its settings in results.json, and how they were "
+        "chosen in `steerable.experiments.effects_sb3`). "
+        f"Every {small['budget']['eval_every']:,} steps its greedy policy plays each task "
+        f"{small['budget']['rollouts']} times with the world's chance, as ours does (same seeds); its best is "
+        "the highest success, then the lowest cost, and its steps to its best the first evaluation that reached "
+        "it. Deaths: runs that ended in a lake while learning.",
+        "",
+        small_world_markdown(results),
+        "",
+        f"![SB3 beside ours](figures/{small_figure.name})",
         "",
     ]
     report = out_dir / "report.md"
