@@ -43,6 +43,24 @@ def test_ascii_rows_keep_s_and_g_as_start_and_goal_on_ground(tmp_path):
     assert (3, 0) in terrain.grid_map.walls
 
 
+def test_in_a_world_that_names_s_and_g_they_are_kinds_of_ground(tmp_path):
+    """Every letter a world names is a kind of ground: S swamp on ASCII rows (the start given apart), G a kind
+    on a Moving AI map; without the world the marks and the benchmark's rules stand."""
+    path = tmp_path / "a.txt"
+    path.write_text("S.SS\n.SGW\n")
+    with pytest.raises(InputError, match=r"at most one S \(the start\), found 4; in a world that names S"):
+        read_terrain(path)
+    terrain = read_terrain(path, kinds=("S", ".", "W"))
+    assert terrain.labels == (".", "S", "W") and terrain.grid_map.start is None
+    assert terrain.grid_map.target == (2, 1) and terrain.label_at((2, 1)) == "."  # G still the goal
+    assert terrain.counts.tolist() == [3, 4, 1]
+    both = read_terrain(path, kinds=("S", "G"))
+    assert both.labels == (".", "G", "S", "W") and both.grid_map.target is None
+    movingai = tmp_path / "m.map"
+    movingai.write_text(MOVINGAI)
+    assert read_terrain(movingai, kinds=("G",)).labels == (".", "F", "G", "S", "W")
+
+
 def test_a_png_map_is_black_walls_and_a_kind_per_colour(tmp_path):
     pixels = np.zeros((2, 3, 3), dtype=np.uint8)
     pixels[0, 0] = (10, 200, 30)

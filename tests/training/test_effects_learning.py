@@ -59,12 +59,17 @@ def scenarios_on(terrain, truth) -> ScenarioSet:
 def test_a_small_world_is_learned_end_to_end_and_its_policy_steers_at_the_optimum(world_map, seed):
     map_file, world_file = world_map
     terrain, world = read_terrain(map_file), world_of(WORLD, source=world_file)
-    result = train_terrain(terrain, world, TerrainConfig(seed=seed), start=(0, 0))
+    # the issue's bar: two steps a free cell of the start's region (112 cells); the default budget is at least
+    # 3,000, and the walk stops once it knows every kind it can reach
+    result = train_terrain(terrain, world, TerrainConfig(seed=seed, steps=224), start=(0, 0))
     assert isinstance(result.effects, KindEffectsLearner)
     s, learned = result.summary, result.effects.table()
     again = KindEffectsLearner.from_dict(result.effects.to_dict(), source="effects.json")
     assert again.table() == learned  # what a run saves is what it learned
-    assert s["env_steps"] <= 2 * s["region_cells"] and s["deaths"] <= 6, s
+    assert s["region_cells"] == 112 and s["env_steps"] <= 2 * s["region_cells"] and s["deaths"] <= 6, s
+    full = train_terrain(terrain, world, TerrainConfig(seed=seed), start=(0, 0))
+    assert full.summary["stopped"] == "learned" and full.summary["deaths"] <= 6, full.summary
+    assert abs(full.effects.table()["I"]["slip"] - 0.25) < 0.08
     assert learned["L"]["hazard"] and not learned["I"]["hazard"] and not learned["."]["hazard"]
     assert learned["R"]["one_way"] == "S" and learned["."]["one_way"] is None and learned["I"]["one_way"] is None
     assert abs(learned["I"]["slip"] - 0.25) < 0.12 and learned["."]["slip"] == 0.0 and learned["F"]["slip"] == 0.0
@@ -180,3 +185,39 @@ def test_the_walk_keeps_off_a_bridge_where_every_move_could_slip_into_a_lake(see
     assert result.effects is not None and result.summary["deaths"] <= 3
     table = result.effects.table()
     assert table["W"]["hazard"] and table["R"]["one_way"] == "S" and abs(table["S"]["slip"] - 0.3) < 0.1
+
+
+def test_an_ascii_map_of_swamp_in_a_world_that_names_s_is_learned_and_steered_as_swamp(tmp_path):
+    """ASCII rows whose S cells are swamp, in thaw (which names S): train terrain learns S as the slippery
+    kind it is, the run reads its map back the same way, and steering goes round the lake it slides into."""
+    rows = ["..........", ".SSSSSSSS.", ".WWWWWWWW.", ".........."]
+    map_file = tmp_path / "swamp.txt"
+    map_file.write_text("\n".join(rows) + "\n")
+    run = tmp_path / "run"
+    argv = ["train", "terrain", "--map", str(map_file), "--world", "thaw", "--start", "0,0", "--out", str(run)]
+    assert main(argv) == 0
+    loaded = load_terrain_run(run)
+    assert loaded.terrain.labels == (".", "S", "W") and loaded.terrain.grid_map.start is None
+    table = loaded.effects.table()
+    assert table["W"]["hazard"] and abs(table["S"]["slip"] - 0.3) < 0.12
+    scenarios = tmp_path / "s.json"
+    scenarios.write_text(
+        json.dumps({"scenarios": [{"name": "row", "start": [1, 1], "subgoals": [], "target": [8, 1]}]})
+    )
+    out = tmp_path / "r.json"
+    argv = [
+        "evaluate",
+        str(run),
+        "--scenarios",
+        str(scenarios),
+        "--world",
+        "thaw",
+        "--rollouts",
+        "20",
+        "--json",
+        str(out),
+    ]
+    assert main(argv) == 0
+    row = json.loads(out.read_text())["scenarios"][0]
+    assert row["success_share"] == 1.0 and row["hazard_share"] == 0.0
+    assert all(min(y for _, y in r["path"]) == 0 for r in row["rollouts"])  # up to the top row, off the swamp

@@ -500,8 +500,9 @@ def _bench_planning_world(args: argparse.Namespace) -> int:
     from steerable.training.terrain import load_terrain_run
 
     require_extra("pyastar2d", "bench", "bench planning --world (pyastar2d is its yardstick)")
-    terrain = read_terrain(args.map)
-    costs = read_world(args.world).cell_costs(terrain)
+    world = read_world(args.world)
+    terrain = read_terrain(args.map, kinds=world.letters)
+    costs = world.cell_costs(terrain)
     planned = "the world's true costs"
     if args.run is not None:
         if not open_run(args.run).plans_costs:

@@ -68,8 +68,9 @@ def _terrain_grid(map_file: str | None, world_file: str) -> tuple[GridMap, GridM
 
     if map_file is None:
         raise InputError("scenarios random: --world goes with --map, the terrain map it names the kinds of")
-    terrain = read_terrain(map_file)
-    truth = read_world(world_file).cell_effects(terrain)  # a kind the world does not name is refused here
+    world = read_world(world_file)
+    terrain = read_terrain(map_file, kinds=world.letters)
+    truth = world.cell_effects(terrain)  # a kind the world does not name is refused here
     grid_map = terrain.grid_map
     if not truth.hazard.any():
         return grid_map, grid_map

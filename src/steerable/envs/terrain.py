@@ -79,15 +79,18 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
         if terrain_map is None:
             terrain_map = shipped_map_path(TERRAIN.map_file)
             start = start if start is not None else TERRAIN.start
-        self.terrain = read_terrain(terrain_map)
         world = world if world is not None else TERRAIN.world
         self._world = world if isinstance(world, World) else read_world(world)
+        self.terrain = read_terrain(terrain_map, kinds=self._world.letters)  # every letter it names is a kind
         self._effects = self._world.cell_effects(self.terrain, moves)  # refuses a kind the world does not name
         self._moves = moves_of(moves)
         self.num_moves = moves
         start = as_pos(start) if start is not None else self.terrain.grid_map.start
         if start is None:
-            raise InputError("the terrain map needs a start: an S on its ASCII rows, or give one (--start X,Y)")
+            raise InputError(
+                "the terrain map needs a start: an S on its ASCII rows (where the world does not name S), or give "
+                "one (--start X,Y)"
+            )
         if target is not None:
             target = as_pos(target)
         for label, pos in (("start", start), ("target", target)):

@@ -71,6 +71,12 @@ class World:
     """The kinds that do more than cost (`KindEffects`), by letter; every other kind only costs."""
 
     @property
+    def letters(self) -> tuple[str, ...]:
+        """The kinds it names: how a map is read in it (`read_terrain`'s ``kinds``: ``S`` and ``G`` among them are
+        kinds of ground, not the start and the goal)."""
+        return tuple(self.costs)
+
+    @property
     def has_effects(self) -> bool:
         """Whether any kind slips, kills or is one-way."""
         return bool(self.effects)

@@ -170,7 +170,7 @@ def steer_terrain(
             raise InputError("steer either a run's learned costs or the oracle (with no run)")
         if map_file is None or isinstance(map_file, GridMap):
             raise InputError("--world and --weights steer on a terrain map: give --map FILE")
-        terrain = read_terrain(map_file)
+        terrain = read_terrain(map_file, kinds=world.letters if world is not None else ())
     if moves not in (4, 8):
         raise InputError(f"moves are 4 or 8, got {moves}")
     true_costs = world.cell_costs(terrain) if world is not None else None
@@ -324,7 +324,7 @@ def steer_rollouts(
         which = "oracle"
         if map_file is None or isinstance(map_file, GridMap):
             raise InputError("--rollouts with --oracle steers on a terrain map: give --map FILE")
-        terrain = read_terrain(map_file)
+        terrain = read_terrain(map_file, kinds=world.letters)
     if isinstance(source, dict):
         scenario_set = parse_scenarios(source, source=label, grid_map=terrain.grid_map)
     else:

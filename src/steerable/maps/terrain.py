@@ -7,7 +7,11 @@ A terrain map says which kind of ground each cell is, never what a kind costs: t
   every other letter is a kind of its own (``S`` swamp and ``W`` water as the format names them, and any letter
   a world names). Without a world the benchmark's own rules stand (`GridMap.from_file`: ``W`` is blocked);
 - our ASCII rows: ``#`` (and ``@`` ``O`` ``T``) are walls, ``.`` ground, ``S`` and ``G`` the start and the goal on
-  ground, every other letter a kind;
+  ground, every other letter a kind.
+
+``kinds``: the letters a world names. In a world every letter it names is a kind of ground, ``S`` and ``G``
+included: where the world names ``S``, ASCII rows' ``S`` cells are of that kind (the start is given apart), and
+a Moving AI map's ``G`` is its kind rather than ground. Without them, the rules above stand.
 - a PNG image, one pixel a cell: pure black is a wall, every other colour a kind, labelled ``#rrggbb``.
 
 `paint_terrain` paints kinds on a map's free cells by smooth random fields, and `write_terrain` writes a
@@ -16,6 +20,7 @@ painted map as a Moving AI ``.map`` (`steerable maps terrain`).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -118,23 +123,37 @@ class TerrainMap:
         return f"{self.width}x{self.height} terrain map ({kinds} cells)"
 
 
-def read_terrain(source: str | Path | TerrainMap) -> TerrainMap:
+MARKS = "SG"
+"""The letters ASCII rows read as the start and the goal, unless a world names them (`read_terrain`)."""
+
+
+def read_terrain(source: str | Path | TerrainMap, *, kinds: Iterable[str] = ()) -> TerrainMap:
     """A terrain map from a Moving AI ``.map``, ASCII rows or a PNG (see the module's docstring); ``source``
-    itself if it is one already. Every error is one `InputError` line naming the file."""
+    itself if it is one already. ``kinds``: the letters a world names (``S`` or ``G`` among them are read as
+    kinds). Every error is one `InputError` line naming the file."""
     if isinstance(source, TerrainMap):
         return source
+    named = set(kinds)
     path = Path(source)
     if path.suffix.lower() == ".png":
         return _read_png(path)
     text = read_text_file(path, "map file")
     if is_movingai_map(text):
-        return _from_letters(_movingai_rows(text, path), path, walls=WALL_LETTERS, marks=False)
+        return _from_letters(_movingai_rows(text, path, "G" in named), path, walls=WALL_LETTERS, marks="")
     rows = [line.rstrip("\r") for line in text.strip("\n").split("\n")]
-    return _from_letters(rows, path, walls=WALL_LETTERS + "#", marks=True)
+    marks = "".join(m for m in MARKS if m not in named)
+    return _from_letters(rows, path, walls=WALL_LETTERS + "#", marks=marks)
 
 
-def _movingai_rows(text: str, path: Path) -> list[str]:
-    """The rows of a Moving AI map (its header checked as `steerable.maps.movingai` does), ``G`` read as ground."""
+def kinds_of_marks(terrain: TerrainMap) -> list[str]:
+    """The letters of `MARKS` that ``terrain`` holds as kinds: what reading its file again needs as ``kinds``
+    to read it the same way (a run keeps them beside its copy of the map)."""
+    return [m for m in MARKS if m in terrain.labels]
+
+
+def _movingai_rows(text: str, path: Path, g_is_kind: bool = False) -> list[str]:
+    """The rows of a Moving AI map (its header checked as `steerable.maps.movingai` does), ``G`` read as ground
+    (unless ``g_is_kind``: a world names it)."""
     lines = [line.removesuffix("\r") for line in text.removeprefix("\ufeff").strip().split("\n")]
     header = [line.split() for line in lines[:4]]
     try:
@@ -148,10 +167,10 @@ def _movingai_rows(text: str, path: Path) -> list[str]:
     rows = lines[4:]
     if len(rows) != height:
         raise InputError(f"{path}: the map has {len(rows)} rows, the header's height is {height}")
-    return [row.replace("G", GROUND) for row in rows]
+    return rows if g_is_kind else [row.replace("G", GROUND) for row in rows]
 
 
-def _from_letters(rows: list[str], path: Path, *, walls: str, marks: bool) -> TerrainMap:
+def _from_letters(rows: list[str], path: Path, *, walls: str, marks: str) -> TerrainMap:
     if not rows or not rows[0]:
         raise InputError(f"{path}: a map is a non-empty list of equally long rows")
     width = len(rows[0])
@@ -165,14 +184,17 @@ def _from_letters(rows: list[str], path: Path, *, walls: str, marks: bool) -> Te
         y, x = divmod(int(bad[0]), width)
         raise InputError(f"{path}: {rows[y][x]!r} at [{x}, {y}] is not a map letter")
     marked: dict[str, Pos | None] = {"S": None, "G": None}
-    if marks:
-        for char in marked:
-            found = np.argwhere(codes == ord(char))
-            if len(found) > 1:
-                raise InputError(f"{path}: a map has at most one {char}, found {len(found)}")
-            if len(found):
-                marked[char] = (int(found[0][1]), int(found[0][0]))
-                codes[found[0][0], found[0][1]] = ord(GROUND)
+    for char in marks:
+        found = np.argwhere(codes == ord(char))
+        if len(found) > 1:
+            mark = "start" if char == "S" else "goal"
+            raise InputError(
+                f"{path}: a map has at most one {char} (the {mark}), found {len(found)}; in a world that names "
+                f"{char}, its cells are that kind of ground"
+            )
+        if len(found):
+            marked[char] = (int(found[0][1]), int(found[0][0]))
+            codes[found[0][0], found[0][1]] = ord(GROUND)
     wall_mask = np.isin(codes, np.frombuffer(walls.encode(), dtype=np.uint8))
     letters = sorted({chr(c) for c in np.unique(codes[~wall_mask])}, key=lambda c: (c != GROUND, c))
     lookup = np.full(256, -1, dtype=np.int32)

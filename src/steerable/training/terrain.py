@@ -35,7 +35,7 @@ from steerable.errors import InputError
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.stages import Stage
-from steerable.maps.terrain import TerrainMap, read_terrain
+from steerable.maps.terrain import MARKS, TerrainMap, kinds_of_marks, read_terrain
 from steerable.planning.bfs import regions
 from steerable.planning.effects import Effects
 from steerable.training.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir, read_header
@@ -78,6 +78,13 @@ def first_cell_of_largest(grid_map: GridMap) -> Pos:
     return int(x), int(y)
 
 
+EFFECTS_LEAST_BUDGET = 3000
+"""The least default budget where the walk learns effects: a slip chance near 0.3 known to a standard error of
+0.03 takes about 230 moves from its kind, whatever the map's size, so a tiny map's two steps a free cell would
+stop it half-learned (on the shipped 12 x 9 bridge.map: 140 steps, swamp's slip 0.11 of 0.3, the ledge not
+found). The walk stops sooner once everything it can reach is known (bridge.map: about 1,000 to 2,100 steps)."""
+
+
 def train_terrain(
     terrain: TerrainMap | str | Path,
     world: World | str | Path,
@@ -91,11 +98,14 @@ def train_terrain(
     ``config.effects``, its slip, whether it kills and its one way), until the models want nothing more that it
     can reach or ``config.steps`` (default: one step per free cell of the start's region, two with effects)
     run out. A step onto a hazard ends the run: the walk goes on from the start, and the summary counts the
-    deaths. Only the env reads ``world``."""
+    deaths. Only the env reads ``world``'s costs and effects; the map is read with the letters it names as
+    kinds (`read_terrain`: ``S`` among them is swamp, not the start)."""
     from steerable.envs.terrain import TerrainEnv
+    from steerable.envs.world import World, read_world
 
     began = time.perf_counter()
-    terrain = read_terrain(terrain)
+    world = world if isinstance(world, World) else read_world(world)
+    terrain = read_terrain(terrain, kinds=world.letters)
     if start is None and terrain.grid_map.start is None:
         start = first_cell_of_largest(terrain.grid_map)
     env = TerrainEnv(terrain_map=terrain, world=world, moves=config.moves, start=start, max_steps=2**62)
@@ -105,6 +115,8 @@ def train_terrain(
     region = int(sizes[labels[start[1], start[0]]])
     learns_effects = config.effects and config.model == "table"  # a shade network's every colour is no kind
     budget = config.steps if config.steps is not None else region * (2 if learns_effects else 1)
+    if config.steps is None and learns_effects:
+        budget = max(budget, EFFECTS_LEAST_BUDGET)  # a slip chance asks its moves whatever the map's size
     model = make_model(config)
     effects = KindEffectsLearner(slip_error=config.slip_error) if learns_effects else None
     explorer = TerrainExplorer(terrain, model, config.moves, effects)
@@ -170,6 +182,7 @@ def save_terrain_run(result: TerrainResult, out: str | Path) -> Path:
             "config": result.config.to_dict(),
             "start": list(result.start),
             "map": map_name,
+            "marks_as_kinds": kinds_of_marks(result.terrain),
         },
     )
     return out
@@ -197,7 +210,10 @@ def load_terrain_run(path: str | Path) -> TerrainRun:
     map_name = header.get("map")
     if map_name not in ("map.map", "map.png") or not isinstance(start, list) or len(start) != 2:
         raise InputError(f"{path / CONFIG_FILE}: corrupt (no map or start)")
-    terrain = read_terrain(path / map_name)
+    marks_as_kinds = header.get("marks_as_kinds", [])
+    if not isinstance(marks_as_kinds, list) or not set(marks_as_kinds) <= set(MARKS):
+        raise InputError(f"{path / CONFIG_FILE}: corrupt (marks_as_kinds)")
+    terrain = read_terrain(path / map_name, kinds=marks_as_kinds)  # read as it was in training
     try:
         model_data = json.loads((path / "costs.json").read_text("utf-8"))
     except FileNotFoundError:
@@ -278,7 +294,7 @@ class TerrainRun:
         """The terrain it steers on: its own, or ``map_file``'s, refused where it holds a kind never learned."""
         if map_file is None:
             return self.terrain
-        terrain = read_terrain(map_file)
+        terrain = read_terrain(map_file, kinds=kinds_of_marks(self.terrain))  # its S a kind where the run's was
         unknown = self.model.unknown(terrain)
         if unknown and not (
             terrain.grid_map.same_layout(self.terrain.grid_map) and terrain.labels == self.terrain.labels
