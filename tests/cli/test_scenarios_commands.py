@@ -57,3 +57,27 @@ def test_bad_flags_exit_2_with_one_line(tmp_path, cli_exit_2, monkeypatch, argv,
     monkeypatch.chdir(tmp_path)
     assert cli_exit_2(["scenarios", *argv], fragment).startswith("steerable: error: ")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_random_in_a_world_with_ledges_draws_only_scenarios_that_can_be_walked(tmp_path, cli):
+    """A row of rock entered only southwards (thaw's R) splits the map: down is a way, up is none. Drawn as if
+    the ledge were two-way, some scenarios would ask for the way up; in a world with one-way cells every leg of
+    every scenario drawn can be walked, in the file's order."""
+    from steerable.envs.world import read_world
+    from steerable.maps.terrain import read_terrain
+    from steerable.planning.effects import walkable
+
+    map_file = tmp_path / "ledge.txt"
+    map_file.write_text("........\n........\nRRRRRRRR\n........\n........\n")
+    terrain = read_terrain(map_file, kinds=read_world("thaw").letters)
+    truth = read_world("thaw").cell_effects(terrain)
+    legs = lambda s: [s.start, *s.subgoals, s.target]  # noqa: E731
+    plain = random_scenarios(terrain.grid_map, count=12, seed=3)
+    assert not all(walkable(truth, legs(s)) for s in plain.scenarios)  # the draw alone would ask for the way up
+    out_file = tmp_path / "s.json"
+    code, out, _ = cli(
+        "scenarios", "random", "--map", map_file, "--world", "thaw", "--count", "12", "--seed", "3", "--out", out_file
+    )
+    assert code == 0 and out.startswith(f"wrote {out_file}: 12 scenarios")
+    drawn = load_scenarios(str(out_file), grid_map=terrain.grid_map)
+    assert len(drawn) == 12 and all(walkable(truth, legs(s)) for s in drawn.scenarios)

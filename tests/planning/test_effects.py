@@ -135,3 +135,24 @@ def test_the_policy_goes_round_where_a_planner_that_ignores_slip_dies(tmp_path):
     costs = np.where(truth.hazard, np.inf, truth.costs)  # A* knows the lava and ignores the slip
     blind = rollout_rows(lambda: WeightedController(grid_map, costs, 4), truth, scenarios, rollouts=100, seed=1)[0]
     assert blind["hazard_share"] > 0.5  # 1 - 0.9 ** 9 of them, about 61%
+
+
+def test_where_no_way_is_sure_the_policy_takes_the_least_risk_and_arrives_most_times():
+    """Two ice cells (slip 0.2) under lava are the only way to the goal; a field of ground lies behind. Each
+    move from the ice drowns a tenth of the time, so the optimal policy arrives 81% of the time. Value iteration
+    started from below (capped, as death-priced solves are) had walking the field forever cheaper than the
+    risk: the policy wandered and never arrived."""
+    rows = ["......LLL", "......IIG", "......###", "........."]
+    costs = np.ones((4, 9))
+    costs[2, 6:] = np.inf
+    slip = np.zeros((4, 9))
+    slip[1, 6:8] = 0.2
+    hazard = np.zeros((4, 9), dtype=bool)
+    hazard[0, 6:] = True
+    effects = Effects(costs, slip, hazard, np.full((4, 9), -1, dtype=np.int8), 4)
+    grid_map = GridMap.from_rows([r.replace("L", ".").replace("I", ".").replace("G", ".") for r in rows])
+    policy = leg_policy(effects, (0, 1), (8, 1))
+    assert not policy.sure and [policy.act((x, 1)) for x in range(8)] == [3] * 8  # straight on, over the ice
+    scenarios = ScenarioSet((Scenario("risk", (0, 1), (), (8, 1)),), grid_map, budget_per_subgoal=60)
+    row = rollout_rows(lambda: PolicyController(grid_map, effects), effects, scenarios, rollouts=200, seed=1)[0]
+    assert not row["optimal_success"] and abs(row["success_share"] - 0.81) < 0.08 and row["hazard_share"] > 0.1

@@ -14,6 +14,7 @@ from steerable.evaluation.drawing import draw_scenario_set
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios, random_scenarios
 from steerable.evaluation.scenarios import (
+    ScenarioSet,
     keydoor_scenario_set_to_json,
     load_keydoor_scenarios,
     load_scenarios,
@@ -23,6 +24,7 @@ from steerable.evaluation.scenarios import (
 )
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
+from steerable.planning.effects import Effects, closed_moves, walkable
 
 
 def scenarios_list_command(args: argparse.Namespace) -> int:
@@ -49,19 +51,40 @@ def scenarios_random_command(args: argparse.Namespace) -> int:
             f"(seed {args.seed})"
         )
         return EXIT_OK
+    truth = None
     if args.world is not None:
-        grid_map, drawing = _terrain_grid(args.map, args.world)
+        grid_map, drawing, truth = _terrain_grid(args.map, args.world)
     else:
         grid_map = drawing = GridMap.from_file(args.map) if args.map else default_map()
-    drawn = replace(random_scenarios(drawing, count=args.count, seed=args.seed), grid_map=grid_map)
+    if truth is not None and (truth.one_way >= 0).any():
+        drawn = _walkable_scenarios(drawing, truth, args.count, args.seed)
+    else:
+        drawn = random_scenarios(drawing, count=args.count, seed=args.seed)
+    drawn = replace(drawn, grid_map=grid_map)
     write_json_atomic(args.out, scenario_set_to_json(drawn))
     print(f"wrote {args.out}: {len(drawn)} scenarios on a {grid_map.describe()} (seed {args.seed})")
     return EXIT_OK
 
 
-def _terrain_grid(map_file: str | None, world_file: str) -> tuple[GridMap, GridMap]:
+def _walkable_scenarios(drawing: GridMap, truth: Effects, count: int, seed: int) -> ScenarioSet:
+    """``count`` scenarios whose every leg, in the file's order, can be walked past the world's one-way cells:
+    drawn as `random_scenarios` draws them, 4, 16, then 64 times as many, the first ``count`` kept that can be."""
+    closed = closed_moves(truth)
+    for factor in (4, 16, 64):
+        many = random_scenarios(drawing, count=count * factor, seed=seed)
+        kept = [s for s in many.scenarios if walkable(truth, [s.start, *s.subgoals, s.target], closed=closed)][:count]
+        if len(kept) == count:
+            return replace(many, scenarios=tuple(kept))
+    raise InputError(
+        f"scenarios random: only {len(kept)} of {count * 64} scenarios drawn can be walked past the world's "
+        "one-way cells; ask for fewer (--count) or fewer sub-goals"
+    )
+
+
+def _terrain_grid(map_file: str | None, world_file: str) -> tuple[GridMap, GridMap, Effects]:
     """A terrain map's walls and free cells, every kind it holds named by the world (else one line naming it),
-    and the map scenarios are drawn on: its hazards walls too (a goal on one could only be reached by dying)."""
+    the map scenarios are drawn on (its hazards walls too: a goal on one could only be reached by dying), and
+    the world's truth of it."""
     from steerable.envs.world import read_world
     from steerable.maps.terrain import read_terrain
     from steerable.maps.wallset import WallSet
@@ -73,9 +96,9 @@ def _terrain_grid(map_file: str | None, world_file: str) -> tuple[GridMap, GridM
     truth = world.cell_effects(terrain)  # a kind the world does not name is refused here
     grid_map = terrain.grid_map
     if not truth.hazard.any():
-        return grid_map, grid_map
+        return grid_map, grid_map, truth
     drawing = GridMap(grid_map.width, grid_map.height, WallSet(~truth.passable | truth.hazard), None, None)
-    return grid_map, drawing
+    return grid_map, drawing, truth
 
 
 def scenarios_draw_command(args: argparse.Namespace) -> int:

@@ -34,6 +34,7 @@ expected costs (`LegPolicy.sure` says which).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -180,6 +181,35 @@ def _open_moves(effects: Effects, ys: np.ndarray, xs: np.ndarray, move: int) -> 
     if effects.closed is not None:
         opens &= ~effects.closed[move, ys, xs]
     return opens
+
+
+def closed_moves(effects: Effects) -> np.ndarray:
+    """(height, width) uint8, bit m set where move m (of ``effects.moves``) does not open from that cell: what a
+    path over the cells must leave out (`steerable.planning.reach.path_to_nearest`'s ``closed``)."""
+    ys, xs = np.nonzero(effects.passable)
+    bits = np.zeros(effects.shape, dtype=np.uint8)
+    for move in range(effects.moves):
+        shut = ~_open_moves(effects, ys, xs, move)
+        bits[ys[shut], xs[shut]] |= np.uint8(1 << move)
+    return bits
+
+
+def walkable(effects: Effects, cells: list[Pos], closed: np.ndarray | None = None) -> bool:
+    """Whether a walk with no slip goes through ``cells`` in order by moves that open, entering no hazard (a
+    one-way cell only its way): what a scenario drawn on a world with ledges must allow. ``closed``: the
+    `closed_moves` of ``effects``, where the caller has them already."""
+    from steerable.planning.reach import path_to_nearest
+
+    closed = closed_moves(effects) if closed is None else closed
+    safe = effects.passable & ~effects.hazard
+    for here, there in itertools.pairwise(cells):
+        if here == there:
+            continue
+        wanted = np.zeros_like(safe)
+        wanted[there[1], there[0]] = True
+        if not len(path_to_nearest(safe, here, wanted, moves=effects.moves, closed=closed)):
+            return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -406,13 +436,16 @@ def _solve(
             break
     order = queue[:tail]
     # value iteration, Gauss-Seidel in order of moves to the goal, from the least cost with no effects (any
-    # start converges where every cost is positive: each sweep is a contraction over the policies that arrive)
+    # start converges where every cost is positive: each sweep is a contraction over the policies that arrive).
+    # With deaths priced, from above (that cost plus a death): started below, the capped sweeps would leave a
+    # walk that never arrives looking cheaper than a risk of death, and the policy would wander
     big = 1e15
     values = np.full(n, np.inf)
     actions = np.full(n, -1, dtype=np.int8)
     for k in range(tail):
         i = order[k]
-        values[i] = init[i] if init[i] < big else big
+        start_value = init[i] if sure else init[i] + death
+        values[i] = start_value if start_value < big else big
     values[goal] = 0.0
     for _ in range(100_000 if sure else 300):  # priced deaths: the values only rank the risks, roughly
         delta = 0.0
