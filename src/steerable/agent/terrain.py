@@ -176,8 +176,9 @@ class TerrainExplorer:
     effects: KindEffectsLearner | None = None
     _plan: list[int] = field(default_factory=list, repr=False)
     _wanted: list[np.ndarray] | None = field(default=None, repr=False)
-    _moves_wanted: tuple[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
-    _untrapped_cache: tuple[Any, np.ndarray] | None = field(default=None, repr=False)
+    _moves_wanted: tuple[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, repr=False
+    )
 
     def __post_init__(self) -> None:
         self._moves = moves_of(self.num_moves)
@@ -204,10 +205,9 @@ class TerrainExplorer:
             return self._plan.pop(0)
         if self._wanted is None:
             self._wanted = self.model.wanted(self.terrain)
-        safe, careful, closed, moves_wanted = self._ways()
+        safe, untrapped, careful, closed, moves_wanted = self._ways()
         action = None
-        if careful is not None:  # by moves whose slips cannot kill, and round the traps
-            untrapped = self._untrapped(safe, careful)
+        if untrapped is not None:  # by moves whose slips cannot kill, and round the traps
             if not untrapped[position[1], position[0]]:  # it stands in one: out of it, by care, to the rest
                 untrapped = untrapped.copy()
                 untrapped[position[1], position[0]] = True
@@ -233,18 +233,12 @@ class TerrainExplorer:
     def _untrapped(self, safe: np.ndarray, careful: np.ndarray) -> np.ndarray:
         """``safe`` less its traps: the cells left once those with no careful move into what is left are taken
         out, again until none is (the moves along a bridge lead only to more bridge)."""
-        key = (self.effects.signature() if self.effects is not None else None, "untrapped")
-        if self._untrapped_cache is not None and self._untrapped_cache[0] == key:
-            return self._untrapped_cache[1]
         left = safe
         while True:
             firm = self._firm(left, careful)
             if np.array_equal(firm, left):
-                break
+                return np.ascontiguousarray(left)
             left = firm
-        left = np.ascontiguousarray(left)
-        self._untrapped_cache = (key, left)
-        return left
 
     def _firm(self, safe: np.ndarray, careful: np.ndarray) -> np.ndarray:
         """The cells with a careful move that enters a cell it may step on."""
@@ -290,12 +284,15 @@ class TerrainExplorer:
         self._plan = [self._moves.index((dx, dy)) for dx, dy in steps]
         return True
 
-    def _ways(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-        """Where it may step (no known hazard); the moves it leaves out walking with care (bits: those closed
-        to it, and from slippery ground the moves whose slip could enter a known hazard); the moves closed to
-        it (bits); and the moves wanted for what ground does (bits). Without ``effects``: the map, None."""
+    def _ways(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """Where it may step (no known hazard); those cells less the traps (`_untrapped`); the moves it leaves
+        out walking with care (bits: those closed to it, and from slippery ground the moves whose slip could
+        enter a known hazard); the moves closed to it (bits); and the moves wanted for what ground does (bits).
+        Each solved again only when what it learned of the kinds changes. Without ``effects``: the map, None."""
         if self.effects is None:
-            return self._passable, None, None, None
+            return self._passable, None, None, None, None
         key = self.effects.signature()
         if self._moves_wanted is None or self._moves_wanted[0] != key:
             hazards = self.effects.hazards(self.terrain)
@@ -305,6 +302,6 @@ class TerrainExplorer:
             careful = closed | self.effects.risky_moves(self.terrain, self.num_moves)
             wanted = self.effects.wanted_moves(self.terrain, self.num_moves)
             safe = np.ascontiguousarray(self._passable & ~hazards)
-            self._moves_wanted = (key, safe, careful, closed, wanted)
-        _, safe, careful, closed, wanted = self._moves_wanted
-        return safe, careful, closed, wanted
+            self._moves_wanted = (key, safe, self._untrapped(safe, careful), careful, closed, wanted)
+        _, safe, untrapped, careful, closed, wanted = self._moves_wanted
+        return safe, untrapped, careful, closed, wanted

@@ -51,9 +51,9 @@ class SteerableRun(Protocol):
         """Its move set, 4 or 8: what it steers with, and the oracle beside it moves the same way."""
         ...
 
-    def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
-        """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s, refused where it holds a
-        kind it never learned; refused by a run that learned no costs."""
+    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
+        """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s (a file, or a map read),
+        refused where it holds a kind it never learned; refused by a run that learned no costs."""
         ...
 
     @property

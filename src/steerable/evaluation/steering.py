@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 
     from steerable.envs.world import World
     from steerable.evaluation.steerable_run import SteerableRun
+    from steerable.maps.terrain import TerrainMap
 
 CONTROLLERS = ("subgoal", "policy", "belief", "costs", "oracle")
 """Who steers: the sub-goal network, the policy network (goal-blind), A* over what a run's walks sensed (one
@@ -297,7 +298,7 @@ def steer_rollouts(
     *,
     run: SteerableRun | None = None,
     controller: str | None = None,
-    map_file: str | Path | None = None,
+    map_file: str | Path | TerrainMap | None = None,
     world: World,
     rollouts: int,
     seed: int = 0,

@@ -7,12 +7,12 @@ A terrain map says which kind of ground each cell is, never what a kind costs: t
   every other letter is a kind of its own (``S`` swamp and ``W`` water as the format names them, and any letter
   a world names). Without a world the benchmark's own rules stand (`GridMap.from_file`: ``W`` is blocked);
 - our ASCII rows: ``#`` (and ``@`` ``O`` ``T``) are walls, ``.`` ground, ``S`` and ``G`` the start and the goal on
-  ground, every other letter a kind.
+  ground, every other letter a kind;
+- a PNG image, one pixel a cell: pure black is a wall, every other colour a kind, labelled ``#rrggbb``.
 
 ``kinds``: the letters a world names. In a world every letter it names is a kind of ground, ``S`` and ``G``
 included: where the world names ``S``, ASCII rows' ``S`` cells are of that kind (the start is given apart), and
 a Moving AI map's ``G`` is its kind rather than ground. Without them, the rules above stand.
-- a PNG image, one pixel a cell: pure black is a wall, every other colour a kind, labelled ``#rrggbb``.
 
 `paint_terrain` paints kinds on a map's free cells by smooth random fields, and `write_terrain` writes a
 painted map as a Moving AI ``.map`` (`steerable maps terrain`).

@@ -77,7 +77,7 @@ class MapsRun:
         """4 or 8, as its config chose."""
         return self.config.moves
 
-    def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
+    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
         raise InputError("a train-maps run learned no costs of a terrain map; train terrain learns them")
 
     @classmethod

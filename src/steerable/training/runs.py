@@ -108,7 +108,7 @@ class Run:
     moves = 4
     """The paper's agents move four ways."""
 
-    def terrain_map(self, map_file: str | Path | None) -> TerrainMap:
+    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
         raise InputError(f"a {self.kind} run learned no costs of a terrain map; train terrain learns them")
 
     @property

@@ -276,11 +276,10 @@ def _rollouts(
         raise InputError(f"seed: a whole number, 0 or more, got {seed!r}")
     if world is None or run is None or not run.plans_costs:
         raise InputError("rollouts: play a terrain run (train terrain) in a world; name both ('run', 'world')")
-    if controller == "oracle":
-        terrain = run.terrain_map(None)
+    if controller == "oracle":  # on the run's map as it was read in training: no file read again
         rows, meta = steer_rollouts(
             scenarios,
-            map_file=terrain.source,
+            map_file=run.terrain_map(None),
             world=world,
             rollouts=rollouts,
             seed=seed,
