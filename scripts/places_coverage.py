@@ -48,8 +48,8 @@ def measure(
     from steerable.config import TrainConfig
     from steerable.envs.vector import grid_task
     from steerable.maps.grid_map import GridMap
+    from steerable.methods.paper.train import train
     from steerable.planning.bfs import bfs_distances, regions
-    from steerable.training.loop import train
 
     grid_map = GridMap.from_file(map_path)
     labels, sizes = regions(grid_map)

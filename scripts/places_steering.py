@@ -57,7 +57,7 @@ def explore_with_memory(grid_map, start):
     from steerable.config import TrainConfig
     from steerable.envs.vector import grid_task
     from steerable.maps.grid_map import GridMap
-    from steerable.training.loop import train
+    from steerable.methods.paper.train import train
 
     task = grid_task(GridMap(grid_map.width, grid_map.height, grid_map.walls, start, None), 30.0)
     result = train(TrainConfig(**MEMORY), task)
@@ -139,14 +139,14 @@ def main() -> None:
 
     from steerable.cli import main as steerable
     from steerable.experiments.parallel import machine_info
-    from steerable.training.run_kinds import open_run
+    from steerable.methods.registry import load_run
 
     run_dir = args.run
     if run_dir is None:
         run_dir = Path(tempfile.mkdtemp()) / "maps"
         if steerable(["train", "maps", "--out", str(run_dir), "--seed", "0"]) != 0:
             sys.exit("training failed")
-    run = open_run(run_dir)
+    run = load_run(run_dir)
     rows = []
     for name in args.names:
         rows.append(measure(args.maps / f"{name}.map", run, args.scenarios, args.share))

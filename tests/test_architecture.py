@@ -17,6 +17,7 @@ SRC = Path(steerable.__file__).resolve().parent
 
 FLOORS = {
     "errors": 0,
+    "version": 0,
     "files": 1,
     "seeding": 1,
     "maps": 2,
@@ -26,7 +27,7 @@ FLOORS = {
     "agent": 6,
     "subgoals": 7,
     "evaluation": 8,
-    "training": 9,
+    "methods": 9,
     "experiments": 10,
     "web": 10,
     "cli": 11,
@@ -34,7 +35,7 @@ FLOORS = {
 """A package (or top-level module) imports only from floors below its own, and from itself: two packages on one
 floor (the experiments and the web server) never import each other."""
 
-RUN_READERS = {"training/runs.py", "training/maps_run.py", "training/run_kinds.py", "training/run_files.py"}
+RUN_READERS = {"methods/paper/run.py", "methods/maps/run.py", "methods/registry.py", "methods/run_files.py"}
 """The modules that read run directories: the only ones that may ask what kind of run they hold."""
 
 RUN_CLASSES = {"Run", "MapsRun"}

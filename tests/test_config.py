@@ -5,16 +5,9 @@ import json
 
 import pytest
 
-from steerable.config import (
-    MapsConfig,
-    TrainConfig,
-    load_config,
-    maps_config_from_dict,
-    read_settings_file,
-    settings_path,
-    shipped_settings,
-)
+from steerable.config import TrainConfig, load_config, read_settings_file, settings_path, shipped_settings
 from steerable.errors import InputError
+from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
 
 
 def test_the_presets_ship_inside_the_package():

@@ -7,28 +7,26 @@ modules on first use, so ``import steerable`` (which registers the envs with Gym
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
 import sys
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from steerable.envs import register_envs
-
-try:  # the version lives in pyproject.toml alone; the installed metadata carries it here
-    __version__ = importlib.metadata.version("steerable")
-except importlib.metadata.PackageNotFoundError:  # a source tree that was never installed
-    __version__ = "0.0.0+unknown"
+from steerable.version import __version__
 
 _PUBLIC = {
     "TrainConfig": "steerable.config",
     "default_config": "steerable.config",
     "GridMap": "steerable.maps.grid_map",
     "default_map": "steerable.envs.registry",
-    "train": "steerable.training.loop",
-    "TrainResult": "steerable.training.loop",
-    "Checkpointing": "steerable.training.checkpoint",
-    "save_run": "steerable.training.runs",
-    "load_run": "steerable.training.runs",
+    "train": "steerable.methods.paper.train",
+    "TrainResult": "steerable.methods.paper.train",
+    "Checkpointing": "steerable.methods.paper.checkpoint",
+    "save_run": "steerable.methods.registry",
+    "load_run": "steerable.methods.registry",
+    "method": "steerable.methods.registry",
+    "register": "steerable.methods.registry",
+    "SteerableRun": "steerable.evaluation.steerable_run",
     "learn_subgoals": "steerable.subgoals.learn",
     "evaluate": "steerable.evaluation.protocol",
     "evaluate_keydoor": "steerable.evaluation.protocol",
@@ -36,24 +34,21 @@ _PUBLIC = {
     "StepByStep": "steerable.evaluation.controllers",
     "steer_scenarios": "steerable.evaluation.steering",
     "steer_queries": "steerable.evaluation.steering",
-    "SubgoalController": "steerable.evaluation.network_controllers",
-    "PolicyController": "steerable.evaluation.network_controllers",
+    "SubgoalController": "steerable.methods.paper.controllers",
+    "PolicyController": "steerable.methods.paper.controllers",
     "OracleController": "steerable.evaluation.controllers",
     "load_scenarios": "steerable.evaluation.scenarios",
     "load_keydoor_scenarios": "steerable.evaluation.scenarios",
     "generate_map": "steerable.maps.generate",
-    "MapsConfig": "steerable.config",
-    "train_maps": "steerable.training.maps",
+    "MapsConfig": "steerable.methods.maps.config",
+    "train_maps": "steerable.methods.maps.train",
     "MapController": "steerable.evaluation.controllers",
-    "save_maps_run": "steerable.training.maps_run",
-    "open_run": "steerable.training.run_kinds",
-    "TerrainConfig": "steerable.config",
+    "TerrainConfig": "steerable.methods.terrain.config",
     "TerrainMap": "steerable.maps.terrain",
     "read_terrain": "steerable.maps.terrain",
     "World": "steerable.envs.world",
     "read_world": "steerable.envs.world",
-    "train_terrain": "steerable.training.terrain",
-    "save_terrain_run": "steerable.training.terrain",
+    "train_terrain": "steerable.methods.terrain.train",
     "steer_terrain": "steerable.evaluation.steering",
     "WeightedController": "steerable.evaluation.controllers",
 }
@@ -67,6 +62,7 @@ __all__ = [
     "MapsConfig",
     "OracleController",
     "PolicyController",
+    "SteerableRun",
     "StepByStep",
     "SubgoalController",
     "TerrainConfig",
@@ -85,12 +81,11 @@ __all__ = [
     "load_keydoor_scenarios",
     "load_run",
     "load_scenarios",
-    "open_run",
+    "method",
     "read_terrain",
     "read_world",
-    "save_maps_run",
+    "register",
     "save_run",
-    "save_terrain_run",
     "steer_queries",
     "steer_scenarios",
     "steer_terrain",
@@ -100,22 +95,22 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from steerable.config import MapsConfig, TrainConfig, default_config
+    from steerable.config import TrainConfig, default_config
     from steerable.envs.registry import default_map
     from steerable.evaluation.controllers import Controller, MapController, OracleController, StepByStep
-    from steerable.evaluation.network_controllers import PolicyController, SubgoalController
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
+    from steerable.evaluation.steerable_run import SteerableRun
     from steerable.evaluation.steering import steer_queries, steer_scenarios
     from steerable.maps.generate import generate_map
     from steerable.maps.grid_map import GridMap
+    from steerable.methods.maps.config import MapsConfig
+    from steerable.methods.maps.train import train_maps
+    from steerable.methods.paper.checkpoint import Checkpointing
+    from steerable.methods.paper.controllers import PolicyController, SubgoalController
+    from steerable.methods.paper.train import TrainResult, train
+    from steerable.methods.registry import load_run, method, register, save_run
     from steerable.subgoals.learn import learn_subgoals
-    from steerable.training.checkpoint import Checkpointing
-    from steerable.training.loop import TrainResult, train
-    from steerable.training.maps import train_maps
-    from steerable.training.maps_run import save_maps_run
-    from steerable.training.run_kinds import open_run
-    from steerable.training.runs import load_run, save_run
 
 
 def __getattr__(name: str) -> Any:

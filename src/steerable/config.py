@@ -1,15 +1,17 @@
 """Every setting: one frozen dataclass per method whose every field says what it does, and their file format.
 
-`TrainConfig` is the paper's method (`steerable train grid|keydoor`); `MapsConfig` the map-conditioned one
-(`steerable train maps`). A config file is JSON (or TOML) with any subset of the fields; unknown keys, wrong
-types and choices not offered are refused. Library code receives a config and never changes it.
+`TrainConfig` is the paper's method (`steerable train grid|keydoor`), here because the networks and sub-goal
+learners it configures (`steerable.agent`, `steerable.subgoals`) sit below the methods and the map-conditioned
+method shares them; the other methods keep their settings in their own folders (`steerable.methods.maps.config`,
+`steerable.methods.terrain.config`), read with the same rules (`settings_from_dict`). A config file is JSON
+(or TOML) with any subset of the fields; unknown keys, wrong types and choices not offered are refused. Library
+code receives a config and never changes it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -31,7 +33,7 @@ TASKS: tuple[str, ...] = get_args(Task)
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Everything `steerable.training.loop.train` needs besides the map."""
+    """Everything `steerable.methods.paper.train.train` needs besides the map."""
 
     # --- the run
     task: Task = "grid"
@@ -289,177 +291,6 @@ KEYDOOR_DEFAULTS: dict[str, Any] = {
 def default_config(task: str = "grid") -> TrainConfig:
     """The defaults of ``task``: `TrainConfig()` for the grid, with `KEYDOOR_DEFAULTS` for key-door."""
     return TrainConfig(**KEYDOOR_DEFAULTS) if task == "keydoor" else TrainConfig()
-
-
-@dataclass(frozen=True)
-class MapsConfig:
-    """Everything `steerable.training.maps.train_maps` needs: the map-conditioned method (`steerable train maps`),
-    trained on a stream of generated maps and steered on any map."""
-
-    episodes: int = 1500
-    """Training maps, one exploration walk each."""
-    min_side: int = 7
-    """Training maps are squares of a side drawn from ``min_side..max_side``."""
-    max_side: int = 12
-    """The largest side of a training map."""
-    families: tuple[str, ...] = ("rooms", "maze", "maze-loops", "obstacles")
-    """Map families the training maps take in turn (`steerable.maps.generate.FAMILIES`)."""
-    walk_factor: float = 2.0
-    """Exploration steps per free cell of the map."""
-    explore_epsilon: float = 0.1
-    """Share of the explorer's moves drawn at random instead of by novelty."""
-    network: Literal["planner", "patch"] = "planner"
-    """``planner`` (`MapsSubgoalNet`: value iteration over a learned move model, ours) or ``patch`` (`PatchNet`:
-    an MLP on the local wall patch and the goal offset)."""
-    loss: Literal["td", "sil"] = "td"
-    """``td`` (Bellman backups on D_s's transitions: ours) or ``sil`` (the paper's loss on hindsight returns)."""
-    shaping: bool = False
-    """``sil``: the paper's reward shaping, a penalty of one for every step a hindsight return took beyond the
-    BFS shortest path on the training map (``td`` needs none, and no BFS enters its training)."""
-    bidirectional: bool = True
-    """Add the reverse of every move (from the inverse module) to D_s."""
-    move_supervision: float = 1.0
-    """``planner`` with ``td``: weight of the move model's own loss, on what each move of D_s did (left its cell
-    or bumped; binary cross-entropy). 0 learns the move model from the Bellman error alone."""
-    move_gradient: Literal["straight_through", "sigmoid"] = "straight_through"
-    """``planner``: the move model's gradient, ``straight_through`` (linear in the logits: ours) or ``sigmoid``."""
-    hidden: int = 16
-    """Channels of the move model's convolutions."""
-    learning_rate: float = 1e-2
-    """Adam step size of the sub-goal network."""
-    updates_per_episode: int = 4
-    """Sub-goal network updates after each training map's walk."""
-    batch_maps: int = 16
-    """(map, sub-goal) pairs per update; each plans once and learns from ``batch_transitions`` of its D_s."""
-    batch_transitions: int = 128
-    """Samples of D_s per map of a batch."""
-    buffer_maps: int = 200
-    """D_s keeps the samples of this many recent maps."""
-    subgoals_per_step: int = 4
-    """``sil``: hindsight sub-goals edited per step of a walk (the "future" strategy)."""
-    inverse_hidden: int = 32
-    """Width of the inverse module."""
-    inverse_updates: int = 4
-    """Inverse module updates after each training map's walk."""
-    moves: int = 4
-    """4 (the paper's) or 8, the Moving AI benchmark's: diagonals cost sqrt 2 and may not cut a corner (the
-    ``planner`` network with the ``td`` loss only)."""
-    seed: int = 0
-    """Seeds torch, the numpy generator and the training maps (`steerable.seeding`)."""
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> MapsConfig:
-        """Refuse, in one line, any setting out of range or any two that do not go together; the config itself
-        when all is well. Called on construction, as `TrainConfig.validate`."""
-        from steerable.maps.generate import FAMILIES, MAX_SIDE, MIN_SIDE
-
-        check_choices(self)
-        if not MIN_SIDE <= self.min_side <= self.max_side <= MAX_SIDE:
-            raise InputError(f"training map sides are {MIN_SIDE} <= min_side <= max_side <= {MAX_SIDE}")
-        unknown = [f for f in self.families if f not in FAMILIES]
-        if unknown or not self.families:
-            raise InputError(f"families are some of {', '.join(FAMILIES)}, got {list(self.families)}")
-        positive = ("episodes", "batch_maps", "batch_transitions", "buffer_maps", "hidden")
-        for name in (*positive, "subgoals_per_step", "inverse_hidden", "updates_per_episode"):
-            if getattr(self, name) < 1:
-                raise InputError(f"{name} must be 1 or more, got {getattr(self, name)}")
-        if self.moves not in (4, 8) or isinstance(self.moves, bool):
-            raise InputError(f"moves are 4 or 8, got {self.moves}")
-        if self.moves == 8 and (self.network != "planner" or self.loss != "td"):
-            raise InputError("8 moves are learned by the planner network with the td loss")
-        if self.inverse_updates < 0 or self.seed < 0:
-            raise InputError(f"inverse_updates and seed must be 0 or more, got {self.inverse_updates}, {self.seed}")
-        for name, low, high in (("walk_factor", 0.0, 100.0), ("learning_rate", 0.0, 1.0)):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and low < value <= high):
-                raise InputError(f"{name} must be above {low} and at most {high}, got {value}")
-        if not (math.isfinite(self.explore_epsilon) and 0.0 <= self.explore_epsilon <= 1.0):
-            raise InputError(f"explore_epsilon is a share from 0 to 1, got {self.explore_epsilon}")
-        return self
-
-    def to_dict(self) -> dict[str, Any]:
-        """Every setting by name, as a config file and a run's config.json hold them."""
-        data = dataclasses.asdict(self)
-        data["families"] = list(self.families)
-        return data
-
-
-def maps_config_from_dict(data: dict[str, Any], *, source: str = "config") -> MapsConfig:
-    """A `MapsConfig` from a dict (``task`` may be given, as ``maps``), refusing unknown keys, wrong types and
-    values out of range with one line."""
-    if isinstance(data, dict) and data.get("task", "maps") != "maps":
-        raise InputError(f"{source}: a config for task {data['task']!r}, but training maps")
-    if isinstance(data, dict):
-        data = {k: v for k, v in data.items() if k != "task"}
-    values = settings_from_dict(MapsConfig, data, source=source, command="steerable train maps")
-    try:
-        return MapsConfig(**values)
-    except InputError as err:
-        raise InputError(f"{source}: {err}") from None
-
-
-@dataclass(frozen=True)
-class TerrainConfig:
-    """Everything `steerable.training.terrain.train_terrain` needs (`steerable train terrain`): learning what
-    each kind of ground of a map costs from the agent's own steps (`steerable.agent.terrain`)."""
-
-    moves: int = 4
-    """4, or 8 (diagonals: sqrt 2 times the cost of the cell entered, no corner cut)."""
-    steps: int | None = None
-    """The step budget; None: one step per free cell of the start's region (two with ``effects``)."""
-    model: Literal["table", "shade"] = "table"
-    """``table``: each kind's mean observed cost; ``shade``: a small network from a cell's colour to its cost
-    (maps whose kinds vary in shade cell by cell)."""
-    precision: float = 0.005
-    """``table``: a kind is explored until its mean's standard error is this share of its mean."""
-    least: int = 8
-    """``table``: the fewest steps onto a kind before its spread is trusted."""
-    seed: int = 0
-    """Seeds the environment's noise (and the shade network) (`steerable.seeding`)."""
-    effects: bool = True
-    """Learn what ground does besides its cost too (`steerable.agent.effects`; model ``table`` only): each
-    kind's slip chance, whether it kills, the one way it is entered; the step budget is then two steps per free
-    cell. False: costs alone, the walk of a world known to have no effects (`reproduce terrain`'s)."""
-    slip_error: float = 0.03
-    """With ``effects``: a kind's moves are wanted until its slip chance's standard error is below this."""
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> TerrainConfig:
-        """Refuse, in one line, a setting out of range; the config itself when all is well."""
-        check_choices(self)
-        if self.moves not in (4, 8) or isinstance(self.moves, bool):
-            raise InputError(f"moves are 4 or 8, got {self.moves}")
-        if self.steps is not None and self.steps < 1:
-            raise InputError(f"steps must be 1 or more, got {self.steps}")
-        if not (math.isfinite(self.precision) and 0.0 < self.precision < 1.0):
-            raise InputError(f"precision is a share above 0 and below 1, got {self.precision}")
-        if not (math.isfinite(self.slip_error) and 0.0 < self.slip_error < 1.0):
-            raise InputError(f"slip_error is a chance above 0 and below 1, got {self.slip_error}")
-        if self.least < 2 or self.seed < 0:
-            raise InputError(f"least must be 2 or more and seed 0 or more, got {self.least}, {self.seed}")
-        return self
-
-    def to_dict(self) -> dict[str, Any]:
-        """Every setting by name, as a run's config.json holds them."""
-        return dataclasses.asdict(self)
-
-
-def terrain_config_from_dict(data: dict[str, Any], *, source: str = "config") -> TerrainConfig:
-    """A `TerrainConfig` from a dict, refusing unknown keys, wrong types and values out of range in one line."""
-    if not isinstance(data, dict):
-        raise InputError(f"{source}: a config is an object of settings")
-    known = {f.name for f in fields(TerrainConfig)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise InputError(f"{source}: unknown setting {unknown[0]!r} (see `steerable train terrain --help`)")
-    try:
-        return TerrainConfig(**data)
-    except (InputError, TypeError) as err:
-        raise InputError(f"{source}: {err}") from None
 
 
 def choices(cls: type, name: str) -> tuple[str, ...] | None:

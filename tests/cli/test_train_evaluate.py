@@ -148,7 +148,7 @@ def test_train_help_lists_every_setting(capsys):
     from steerable.config import TrainConfig
 
     with pytest.raises(SystemExit) as stop:
-        main(["train", "--help"])
+        main(["train", "grid", "--help"])
     assert stop.value.code == 0
     out = capsys.readouterr().out
     for f in fields(TrainConfig):

@@ -51,7 +51,7 @@ def test_a_run_for_one_map_still_refuses_another(small_grid_run, maze, cli):
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["train", "maps", "--out", "{tmp}/x", "--map", "{map}"], "--map is for grid and keydoor"),
+        (["train", "maps", "--out", "{tmp}/x", "--map", "{map}"], "--map is not a flag of it"),
         (["train", "maps", "--out", "{tmp}/x", "--config", "{bad_config}"], "unknown setting 'walkers'"),
         (
             ["steer", "{run}", "--map", "{map}", "--start", "0,0", "--target", "1,1", "--controller", "policy"],
@@ -62,7 +62,7 @@ def test_a_run_for_one_map_still_refuses_another(small_grid_run, maze, cli):
         (["evaluate", "{run}", "--scenarios", "keydoor"], "not key-door"),
         (["evaluate", "{run}", "--scenarios", "keydoor", "--controller", "policy"], "sub-goal network"),
         (["evaluate", "{run}", "--scenarios", "grid-26", "--controller", "policy"], "sub-goal network"),
-        (["diagnose", "{run}"], "a train-maps run"),
+        (["diagnose", "{run}"], "a maps run has no sub-goal network"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(small_maps_run, maze, tmp_path, cli, argv, message):

@@ -12,9 +12,9 @@ from steerable.cli import main
 from steerable.config import TrainConfig
 from steerable.evaluation.diagnostics import Pairs, diagnose, ds_coverage, supervised_upper_bound
 from steerable.maps.grid_map import GridMap
+from steerable.methods.registry import load_run
 from steerable.planning.bfs import distance
 from steerable.subgoals.learner import HELD, SHORTEST, SubgoalLearner
-from steerable.training.runs import load_run
 from tests.helpers import WALLED
 
 # Two rooms joined by one door at (3, 2): the straight line is wrong across the wall.

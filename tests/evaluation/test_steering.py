@@ -131,7 +131,7 @@ def test_moves_are_the_runs_or_the_oracles(cli_exit_2, small_maps_run, tmp_path)
     scen.write_text(POCKET_SCEN)
     cli_exit_2(["evaluate", str(small_maps_run), "--scen", str(scen), "--moves", "8"], "moves it learned")
     cli_exit_2(["evaluate", "--oracle", "--scenarios", "grid-26", "--moves", "8"], "are for --scen")
-    cli_exit_2(["train", "grid", "--out", str(tmp_path / "g"), "--moves", "8"], "--moves is for train maps")
+    cli_exit_2(["train", "grid", "--out", str(tmp_path / "g"), "--moves", "8"], "--moves is not a flag of it")
     cli_exit_2(
         ["train", "maps", "--out", str(tmp_path / "m"), "--moves", "8", "--config", str(_sil(tmp_path))], "td loss"
     )

@@ -66,15 +66,15 @@ def test_steering_a_real_map_with_a_maps_run_imports_no_torch(tmp_path):
     """`evaluate RUN --scen` with a train-maps run reads the move model's weights as numpy arrays and plans
     with compiled A*: torch (1.3 s of start-up here) is never imported."""
     from steerable.agent.inverse import CrossMapInverseLearner
-    from steerable.config import MapsConfig
-    from steerable.training.maps import TrainMapsResult
-    from steerable.training.maps_run import save_maps_run
+    from steerable.methods.maps.config import MapsConfig
+    from steerable.methods.maps.run import MapsRun
+    from steerable.methods.maps.train import TrainMapsResult
+    from steerable.methods.registry import save_run
 
     config = MapsConfig(hidden=8)
     net = noisy_net(4, 0)
-    run = save_maps_run(
-        TrainMapsResult(config, net, CrossMapInverseLearner(config.inverse_hidden).net, [], {}), tmp_path / "run"
-    )
+    result = TrainMapsResult(config, net, CrossMapInverseLearner(config.inverse_hidden).net, [], {})
+    run = save_run(MapsRun.of_result(result), tmp_path / "run")
     rows = [".........", ".@@@.@@@.", ".........", ".@.@.@.@.", "........."]
     (tmp_path / "m.map").write_text("type octile\nheight 5\nwidth 9\nmap\n" + "\n".join(rows) + "\n")
     (tmp_path / "m.map.scen").write_text("version 1\n0\tm.map\t9\t5\t0\t0\t8\t4\t10.0\n")

@@ -8,6 +8,7 @@ from steerable.agent.networks import InverseModule, SubgoalCellNet
 from steerable.config import TrainConfig
 from steerable.evaluation.diagnostics import diagnose
 from steerable.maps.grid_map import GridMap, tabulate
+from steerable.methods.paper.train import train
 from steerable.planning.bfs import all_pairs_distances
 from steerable.subgoals.paths import (
     UNREACHED,
@@ -18,7 +19,6 @@ from steerable.subgoals.paths import (
     walk_graph,
 )
 from steerable.subgoals.walks import Trajectory
-from steerable.training.loop import train
 
 WALL = GridMap.from_rows(["S.#.", "....", "...G"])
 # Two rooms joined by one door at (3, 2): the straight line is wrong across the wall.

@@ -79,9 +79,9 @@ def test_shipped_scenarios_are_the_files_the_cli_reads(client):
     [
         ({"run": "small", "scenarios": {"scenarios": [{"name": "a", "start": [0, 0]}]}}, "target"),
         ({"run": "small", "scenarios": {"scenarios": [{"name": "a", "start": [0, 0], "target": [25, 3]}]}}, "off"),
-        ({"run": "small", "controller": "telepathy", "scenarios": SCENARIO}, "controller must be one of"),
+        ({"run": "small", "controller": "telepathy", "scenarios": SCENARIO}, "steers only by its"),
         ({"run": "small", "order": "random", "scenarios": SCENARIO}, "order must be one of"),
-        ({"run": "small", "controller": ["subgoal"], "scenarios": SCENARIO}, "controller must be one of"),
+        ({"run": "small", "controller": ["subgoal"], "scenarios": SCENARIO}, "steers only by its"),
         ({"run": "small", "order": ["given"], "scenarios": SCENARIO}, "order must be one of"),
         ({"run": "small", "scenarios": [1, 2]}, "scenarios: a scenario file"),
         ({"run": "small", "scenarios": SCENARIO, "extra": 1}, "unknown key 'extra'"),

@@ -5,7 +5,7 @@ import pytest
 
 from steerable.evaluation.steering import steer_scenarios
 from steerable.maps.generate import generate_map
-from steerable.training.run_kinds import open_run
+from steerable.methods.registry import load_run
 from tests.helpers import one_line_error
 from tests.web.serving import client_of
 
@@ -36,7 +36,7 @@ def test_steer_on_the_map_the_request_sends_is_the_cli_answer(served):
     root, client = served
     answer = client.post("/api/steer", json={"run": "maps", "scenarios": FILE})
     assert answer.status_code == 200, answer.text
-    expected = steer_scenarios(FILE, run=open_run(root / "maps"), label="scenarios").to_json()
+    expected = steer_scenarios(FILE, run=load_run(root / "maps"), label="scenarios").to_json()
     assert answer.json() == expected and answer.json()["summary"]["success_rate"] == 1.0
     oracle = client.post("/api/steer", json={"run": "maps", "controller": "oracle", "scenarios": FILE}).json()
     assert oracle["scenarios"][0]["steps"] == answer.json()["scenarios"][0]["steps"]

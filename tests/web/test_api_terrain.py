@@ -12,8 +12,8 @@ from steerable.envs.world import read_world
 from steerable.evaluation.protocol import path_cost
 from steerable.evaluation.steering import steer_scenarios
 from steerable.maps.grid_map import GridMap
+from steerable.methods.registry import load_run
 from steerable.planning.astar import astar_path
-from steerable.training.run_kinds import open_run
 from tests.helpers import one_line_error
 from tests.web.serving import client_of
 
@@ -65,7 +65,7 @@ def test_a_terrain_run_steers_with_its_cost_beside_the_optimum_of_the_world(serv
         answer = _steer(client, run="t4", controller="costs", world=world)
         expected = steer_scenarios(
             FILE,
-            run=open_run(runs / "t4"),
+            run=load_run(runs / "t4"),
             controller="costs",
             world=read_world(worlds / f"{world}.json"),
             label="scenarios",
@@ -86,7 +86,7 @@ def test_a_terrain_run_steers_with_its_cost_beside_the_optimum_of_the_world(serv
 @pytest.mark.parametrize("moves", [4, 8])
 def test_the_oracle_plans_over_the_true_costs_with_the_runs_moves(served, moves):
     runs, worlds, client = served
-    heavy = read_world(worlds / "heavy.json").cell_costs(open_run(runs / f"t{moves}").terrain)
+    heavy = read_world(worlds / "heavy.json").cell_costs(load_run(runs / f"t{moves}").terrain)
     oracle = _steer(client, run=f"t{moves}", controller="oracle", world="heavy")["scenarios"][0]
     passable = np.isfinite(heavy)
     best = astar_path(passable, START, TARGET, moves=moves, costs=np.where(passable, heavy, 1.0)).cost

@@ -8,7 +8,7 @@ import pytest
 
 from steerable.envs.world import read_world
 from steerable.evaluation.steering import steer_rollouts
-from steerable.training.run_kinds import open_run
+from steerable.methods.registry import load_run
 from tests.web.serving import client_of, serving
 from tests.web.test_terrain_page import _clicker, _pixel, browser  # noqa: F401  (the fixture)
 
@@ -27,7 +27,7 @@ def api(effects_served):
 
 def test_the_policy_api_answers_the_move_from_a_cell_and_its_neighbours(effects_served, api):
     runs, _ = effects_served
-    run = open_run(runs / "bridge")
+    run = load_run(runs / "bridge")
     answer = api.post("/api/policy", json={"run": "bridge", "from": list(START), "goal": list(TARGET)})
     assert answer.status_code == 200, answer.text
     got = answer.json()
@@ -60,13 +60,13 @@ def test_rollouts_through_the_api_are_those_of_evaluate(effects_served, api):
     assert answer.status_code == 200, answer.text
     got = answer.json()
     rows, _ = steer_rollouts(
-        FILE, run=open_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
+        FILE, run=load_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
     )
     assert got["rollouts"] == 12 and got["scenarios"] == rows
     assert rows[0]["success_share"] == 1.0 and rows[0]["cost_ratio"] == pytest.approx(1.0, abs=0.03)
     answer = api.post("/api/steer", json={**body, "scenarios": BOTH_WAYS})  # each play seeded as evaluate seeds it
     rows, _ = steer_rollouts(
-        BOTH_WAYS, run=open_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
+        BOTH_WAYS, run=load_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
     )
     assert answer.json()["scenarios"] == rows and [r["name"] for r in rows] == ["bridge", "back"]
 
@@ -82,7 +82,7 @@ def test_rollouts_through_the_api_are_those_of_evaluate(effects_served, api):
 
 def test_the_page_draws_the_policy_from_any_cell_and_plays_with_the_worlds_chance(effects_served, browser):  # noqa: F811
     runs, worlds = effects_served
-    run = open_run(runs / "bridge")
+    run = load_run(runs / "bridge")
     with serving(runs, worlds_dir=worlds) as url:
         page = browser
         page.goto(url + "#run=bridge")

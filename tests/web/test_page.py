@@ -11,7 +11,7 @@ import pytest
 from steerable.cli import main
 from steerable.evaluation.drawing import path_ascii
 from steerable.evaluation.scenarios import Scenario
-from steerable.training.runs import load_run
+from steerable.methods.registry import load_run
 from tests.web.serving import CHROMIUM_FLAGS, serving
 
 START, VIA, TARGET = (19, 19), [(10, 3), (2, 15)], (0, 0)

@@ -65,10 +65,10 @@ def test_a_request_is_cut_into_one_scenario_each_with_its_settings():
 
 def test_a_whole_shipped_set_in_chunks_answers_what_steering_it_whole_does(small_grid_run):
     from steerable.evaluation.steering import steer_scenarios
-    from steerable.training.run_kinds import open_run
+    from steerable.methods.registry import load_run
 
     scenarios = json.loads(shipped_set_text("grid-26"))
-    expected = steer_scenarios(scenarios, run=open_run(small_grid_run), label="scenarios").to_json()
+    expected = steer_scenarios(scenarios, run=load_run(small_grid_run), label="scenarios").to_json()
     with client_of(small_grid_run.parent, workers=2) as client:
         answer = client.post("/api/steer", json={"run": "small", "scenarios": scenarios})
     assert answer.status_code == 200

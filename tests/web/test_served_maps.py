@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from steerable.evaluation.steering import steer_scenarios
-from steerable.training.run_kinds import open_run
+from steerable.methods.registry import load_run
 from tests.helpers import one_line_error
 from tests.web.serving import CHROMIUM_FLAGS, client_of, serving
 
@@ -66,7 +66,7 @@ def test_steer_by_map_name_is_the_cli_answer_on_that_file(served, maps_dir):
     root, client = served
     answer = client.post("/api/steer", json={"run": "maps", "scenarios": scenarios(), "map_name": "blocks"})
     assert answer.status_code == 200, answer.text
-    expected = steer_scenarios(scenarios(), run=open_run(root / "maps"), map_file=maps_dir / "blocks.map")
+    expected = steer_scenarios(scenarios(), run=load_run(root / "maps"), map_file=maps_dir / "blocks.map")
     assert answer.json()["scenarios"] == expected.to_json()["scenarios"]
     row = answer.json()["scenarios"][0]
     assert row["success"] and row["optimal_ratio"] == 1.0
@@ -141,7 +141,7 @@ def test_the_page_opens_a_served_map_zooms_and_steers_on_one_screen(small_maps_r
         page.wait_for_selector("body[data-steered=done]", timeout=60_000)
         assert requests and all('"map_name": "blocks"' in r or '"map_name":"blocks"' in r for r in requests)
         assert all('"map"' not in r for r in requests)  # the rows stay on the server
-        expected = steer_scenarios(scenarios(), run=open_run(small_maps_run), map_file=maps_dir / "blocks.map")
+        expected = steer_scenarios(scenarios(), run=load_run(small_maps_run), map_file=maps_dir / "blocks.map")
         assert page.evaluate("state.path") == expected.to_json()["scenarios"][0]["path"]
         assert page.get_attribute("#result", "data-success") == "true"
         # one screen: the map, the Steer button and the numbers inside 1280 x 800, nothing scrolled

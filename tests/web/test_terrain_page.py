@@ -11,8 +11,8 @@ import pytest
 from steerable.envs.world import read_world
 from steerable.evaluation.protocol import path_cost
 from steerable.maps.grid_map import GridMap
+from steerable.methods.registry import load_run
 from steerable.planning.astar import astar_path
-from steerable.training.run_kinds import open_run
 from tests.web.serving import CHROMIUM_FLAGS, serving
 from tests.web.test_api_terrain import START, TARGET, _cells_moved, _true_cost
 
@@ -49,7 +49,7 @@ def _pixel(page, cell, size):
 
 def test_a_terrain_run_in_colour_steered_and_measured_in_a_world(terrain_served, browser):
     runs, worlds = terrain_served
-    run = open_run(runs / "t4")
+    run = load_run(runs / "t4")
     heavy = read_world(worlds / "heavy.json").cell_costs(run.terrain)
     with serving(runs, worlds_dir=worlds) as url:
         page = browser

@@ -14,15 +14,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from steerable.cli.reproduce import runner_of
-from steerable.config import TrainConfig, default_config, load_config
-from steerable.envs.registry import GRID, default_map
+from steerable.envs.registry import default_map
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller
 from steerable.evaluation.drawing import format_eval_table
 from steerable.evaluation.planning import Order
+from steerable.evaluation.steerable_run import steering_costs
 from steerable.files import write_json_atomic
-from steerable.maps.grid_map import GridMap, Pos
-from steerable.maps.stages import stages_or_default
+from steerable.maps.grid_map import GridMap
 
 if TYPE_CHECKING:
     from steerable.envs.world import World
@@ -33,125 +32,18 @@ EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
 
 
 def train_command(args: argparse.Namespace) -> int:
-    if args.task not in ("grid", "terrain") and (args.start is not None or args.target is not None):
-        raise InputError(f"train {args.task}: --start and --target are for train grid")
-    if args.task == "maps":
-        return _train_maps(args)
-    if args.task == "terrain":
-        return _train_terrain(args)
-    if args.world or args.steps:
-        raise InputError(f"train {args.task}: --world and --steps are for train terrain")
-    from steerable.envs.vector import grid_task, keydoor_task
-    from steerable.training.log import ProgressBar, summary_line
-    from steerable.training.loop import refuse_paths_on_large_maps, train
-    from steerable.training.run_files import refuse_taken_run_dir
-    from steerable.training.runs import save_run
+    """``steerable train METHOD``: the method's settings and task from its flags, trained, saved."""
+    from steerable.methods.registry import method
+    from steerable.methods.run_files import refuse_taken_run_dir
 
-    if args.moves:
-        raise InputError(f"train {args.task}: --moves is for train maps (the paper's tasks have four)")
-    config = load_config(args.config, task=args.task) if args.config else default_config(args.task)
-    overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
-    config = config.replace(**overrides) if overrides else config
-    stages = None
-    if args.task == "keydoor":
-        stages = stages_or_default(args.map)
-        task = keydoor_task(stages)
-    else:
-        grid_map = GridMap.from_file(args.map) if args.map else default_map()
-        if args.start is not None or args.target is not None:
-            grid_map = _marked(grid_map, args.start, args.target, args.map)
-        if grid_map.start is None:
-            raise InputError(f"{args.map}: the training map needs a start: an S in it, or --start X,Y")
-        task = grid_task(grid_map, GRID.goal_reward)
-        if args.config is None and grid_map.width * grid_map.height > PAPER_CELLS:
-            refuse_paths_on_large_maps(config, task)  # a run that cannot start says that alone
-            print(_large_map_notice(grid_map, config), file=sys.stderr)
+    chosen = method(args.method)
+    config = chosen.settings(args)
+    task = chosen.task(args, config)
     refuse_taken_run_dir(args.out)  # before training, not after
-    with ProgressBar(config.episodes, "train") as bar:
-        result = train(config, task, progress=bar)
-    save_run(result, args.out, stages=stages)
-    print(summary_line(result.summary, num_stages=task.num_stages))
-    print(f"wrote {args.out}")
-    return EXIT_OK
-
-
-PAPER_CELLS = 20 * 20
-"""The paper's grid: a map with more cells than this is one its defaults were not made for."""
-
-
-def _large_map_notice(grid_map: GridMap, config: TrainConfig) -> str:
-    """What ``train grid`` with the paper's defaults will do on a map larger than the paper's, and the preset
-    that explores it."""
-    return (
-        f"train grid: {grid_map.describe()}, larger than the paper's 20 x 20, with the paper's defaults: "
-        f"{config.episodes:,} episodes of A2C with SIL and RND, {config.max_steps} steps each, which explore "
-        "little of a map this size and take long; `--config places` explores it with memory and "
-        "steers on what the walks sensed"
-    )
-
-
-def _marked(grid_map: GridMap, start: Pos | None, target: Pos | None, where: object) -> GridMap:
-    """``grid_map`` with ``--start`` and ``--target``, where given, as its start and target."""
-    try:
-        start = start if start is not None else grid_map.start
-        target = target if target is not None else grid_map.target
-        return GridMap(grid_map.width, grid_map.height, grid_map.walls, start, target)
-    except InputError as err:
-        raise InputError(f"{where}: {err}") from None
-
-
-def _train_maps(args: argparse.Namespace) -> int:
-    from steerable.config import maps_config_from_dict, read_settings_file
-    from steerable.training.log import ProgressBar
-    from steerable.training.maps import train_maps
-    from steerable.training.maps_run import save_maps_run
-    from steerable.training.run_files import refuse_taken_run_dir
-
-    if args.map:
-        raise InputError("train maps: trains on generated maps; --map is for grid and keydoor")
-    data = read_settings_file(args.config) if args.config else {}
-    overrides = {
-        k: v for k, v in (("episodes", args.episodes), ("seed", args.seed), ("moves", args.moves)) if v is not None
-    }
-    config = maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
-    refuse_taken_run_dir(args.out)  # before training, not after
-    with ProgressBar(config.episodes, "train maps", shown="coverage", shown_as="coverage") as bar:
-        result = train_maps(config, progress=bar)
-    save_maps_run(result, args.out)
-    s = result.summary
-    print(
-        f"trained on {s['episodes']} maps ({s['env_steps']} env steps, {s['updates']} updates) in "
-        f"{s['train_seconds']:.1f} s; exploration covered {s['mean_coverage']:.0%} of each map; "
-        f"inverse module accuracy {s['inverse_accuracy']:.3f}"
-    )
-    print(f"wrote {args.out}")
-    return EXIT_OK
-
-
-def _train_terrain(args: argparse.Namespace) -> int:
-    from steerable.config import TerrainConfig, read_settings_file, terrain_config_from_dict
-    from steerable.training.log import ProgressBar
-    from steerable.training.run_files import refuse_taken_run_dir
-    from steerable.training.terrain import save_terrain_run, train_terrain
-
-    if not args.map or not args.world:
-        raise InputError("train terrain: give --map FILE (the map, with kinds of ground) and --world WORLD")
-    if args.target is not None or args.episodes is not None:
-        raise InputError("train terrain: --target and --episodes are for grid and keydoor (terrain takes --steps)")
-    data = read_settings_file(args.config) if args.config else {}
-    overrides = {k: v for k, v in (("seed", args.seed), ("moves", args.moves), ("steps", args.steps)) if v is not None}
-    config = terrain_config_from_dict({**data, **overrides}, source=args.config or "train terrain")
-    assert isinstance(config, TerrainConfig)
-    refuse_taken_run_dir(args.out)
-    with ProgressBar(config.steps or 1, "train terrain", shown="coverage", shown_as="budget") as bar:
-        result = train_terrain(args.map, args.world, config, start=args.start, progress=bar)
-    save_terrain_run(result, args.out)
-    s = result.summary
-    print(
-        f"walked {s['env_steps']} steps ({s['steps_per_free_cell']:.3f} per free cell of the start's region of "
-        f"{s['region_cells']}) in {s['train_seconds']:.1f} s; stepped on {s['kinds_stepped_on']} of {s['kinds']} "
-        f"kinds; stopped: {s['stopped']}"
-    )
+    with chosen.progress(config) as bar:
+        run = chosen.train(config, task, bar)
+    run.save(args.out)
+    print(chosen.report(run))
     print(f"wrote {args.out}")
     return EXIT_OK
 
@@ -198,9 +90,9 @@ def evaluate_command(args: argparse.Namespace) -> int:
         raise InputError("evaluate: give either a run directory or --oracle")
     run = None
     if args.run:
-        from steerable.training.run_kinds import open_run
+        from steerable.methods.registry import load_run
 
-        run = open_run(args.run)
+        run = load_run(args.run)
     default = run.controllers[0] if run is not None else "subgoal"  # a run steers with its first by default
     controller = "oracle" if args.oracle else args.controller or default
     if args.rollouts or args.seed is not None:
@@ -316,10 +208,12 @@ def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.drawing import draw_steered, path_ascii
     from steerable.evaluation.protocol import run_scenario
     from steerable.evaluation.scenarios import parse_scenarios
+    from steerable.evaluation.steerable_run import steering_maps
     from steerable.evaluation.steering import refuse_controller
-    from steerable.training.run_kinds import open_run
+    from steerable.methods.registry import load_run
 
-    run = open_run(args.run)
+    run = steering_maps(load_run(args.run), "steer")
+    assert run is not None
     controller = args.controller or run.controllers[0]
     try:
         refuse_controller(run, controller, flag="--controller")
@@ -370,7 +264,8 @@ def steer_command(args: argparse.Namespace) -> int:
         + (", left the grid" if result.left_grid else "")
     )
     if args.png:
-        colours = run.terrain_map(args.map).colours if run is not None and run.plans_costs else None
+        costed_run = steering_costs(run)
+        colours = costed_run.terrain_map(args.map).colours if costed_run is not None else None
         title = f"cost {costed.cost:.2f} (optimal {costed.optimal_cost:.2f})" if costed is not None else None
         draw_steered(grid_map, scenario_set.scenarios[0], result, args.png, colours=colours, title=title)
         print(f"wrote {args.png}")
@@ -382,25 +277,33 @@ def _costed(run: SteerableRun, args: argparse.Namespace, result: ScenarioResult,
     from steerable.envs.world import read_world
     from steerable.evaluation.terrain_costs import costed_row
 
-    costs = read_world(args.world).cell_costs(run.terrain_map(args.map))
+    costed_run = steering_costs(run)
+    if costed_run is None:
+        raise InputError(f"steer: --world measures a terrain run; a {run.kind} run learned no costs (train terrain)")
+    costs = read_world(args.world).cell_costs(costed_run.terrain_map(args.map))
     return costed_row(result, costs, num_moves)
 
 
 def diagnose_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.diagnostics import diagnose
     from steerable.evaluation.drawing import format_diagnosis_table
-    from steerable.training.runs import load_run
-    from steerable.training.terrain import is_terrain_run
+    from steerable.evaluation.steerable_run import SubgoalDiagnosis
+    from steerable.methods.registry import load_run
 
-    if is_terrain_run(args.run):
-        return _diagnose_terrain(args)
+    run = load_run(args.run)
+    if steering_costs(run) is not None:
+        return _diagnose_terrain(args, run)
     if args.world:
         raise InputError("diagnose: --world is for a train-terrain run")
-    run = load_run(args.run)
-    maps = list(run.task.maps)  # one a key-door stage
+    if not isinstance(run, SubgoalDiagnosis):
+        raise InputError(f"diagnose: a {run.kind} run has no sub-goal network trained on maps of its own")
     epochs = args.upper_bound_epochs if args.upper_bound else 0
     diagnoses = diagnose(
-        run.nets.subgoal, maps, subgoal_pairs=run.subgoal_pairs, upper_bound_epochs=epochs, mask_walls=args.mask_walls
+        run.subgoal_network,
+        run.trained_maps,
+        subgoal_pairs=run.subgoal_pairs,
+        upper_bound_epochs=epochs,
+        mask_walls=args.mask_walls,
     )
     if args.json:
         write_json_atomic(args.json, [d.to_json() for d in diagnoses])
@@ -412,14 +315,13 @@ def diagnose_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _diagnose_terrain(args: argparse.Namespace) -> int:
+def _diagnose_terrain(args: argparse.Namespace, run: Any) -> int:
     """``diagnose RUN [--world WORLD]`` on a train-terrain run: each kind's learned cost and effects."""
     from steerable.envs.world import read_world
-    from steerable.training.terrain import ground_table, load_terrain_run
+    from steerable.methods.terrain.run import ground_table
 
     if args.upper_bound or args.mask_walls:
         raise InputError("diagnose: --upper-bound and --mask-walls are for a run with a sub-goal network")
-    run = load_terrain_run(args.run)
     rows = ground_table(run, read_world(args.world) if args.world else None)
 
     def cells(row: dict[str, Any]) -> list[str]:
@@ -455,15 +357,17 @@ def _diagnose_terrain(args: argparse.Namespace) -> int:
 
 
 def bench_planning_command(args: argparse.Namespace) -> int:
+    from steerable.evaluation.steerable_run import ModelSteering
     from steerable.experiments.bench_planning import bench_planning, planning_table, random_queries
     from steerable.maps.movingai import check_queries_fit, read_scen
-    from steerable.training.run_kinds import open_run
+    from steerable.methods.registry import load_run
 
     if args.world is not None:
         return _bench_planning_world(args)
     if args.run is None:
         raise InputError("bench planning: give a `train maps` run (or --world WORLD to time planning over costs)")
-    net = open_run(args.run).move_model
+    run = load_run(args.run)
+    net = run.move_model if isinstance(run, ModelSteering) else None
     if net is None:
         raise InputError(f"bench planning: {args.run} is not a train-maps run with a move model")
     if args.moves is not None and args.moves != net.num_moves:
@@ -496,8 +400,7 @@ def _bench_planning_world(args: argparse.Namespace) -> int:
     from steerable.experiments.machine import machine
     from steerable.maps.movingai import check_queries_fit, read_scen
     from steerable.maps.terrain import read_terrain
-    from steerable.training.run_kinds import open_run
-    from steerable.training.terrain import load_terrain_run
+    from steerable.methods.registry import load_run
 
     require_extra("pyastar2d", "bench", "bench planning --world (pyastar2d is its yardstick)")
     world = read_world(args.world)
@@ -505,9 +408,9 @@ def _bench_planning_world(args: argparse.Namespace) -> int:
     costs = world.cell_costs(terrain)
     planned = "the world's true costs"
     if args.run is not None:
-        if not open_run(args.run).plans_costs:
+        run: Any = steering_costs(load_run(args.run))
+        if run is None:
             raise InputError(f"bench planning --world: {args.run} learned no costs (a `train terrain` run does)")
-        run = load_terrain_run(args.run)
         costs = run.model.cost_grid(run.terrain_map(args.map))
         planned = f"{args.run}'s learned costs"
     moves = args.moves or 4

@@ -8,17 +8,19 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import steerable.cli.commands as commands
 import steerable.cli.reproduce as reproduce
 import steerable.cli.scenarios_commands as scenarios_commands
-from steerable import __version__
-from steerable.config import MapsConfig, TrainConfig
+from steerable.config import TrainConfig
 from steerable.errors import InputError
 from steerable.evaluation.planning import Order
 from steerable.maps.generate import KINDS
 from steerable.maps.movingai import MAPS_ENV
+from steerable.methods.flags import position, whole_number
+from steerable.methods.registry import method, method_names
+from steerable.version import __version__
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,31 +44,6 @@ if TYPE_CHECKING:
     """What ``add_subparsers`` returns: each ``add_*_parser`` adds its command to it."""
 
 
-def _int_at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse type: a whole number >= ``minimum``, refused with a one-line message otherwise."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be {minimum} or more, got {value}")
-        return value
-
-    return parse
-
-
-def _position(text: str) -> tuple[int, int]:
-    parts = text.split(",")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        return int(parts[0]), int(parts[1])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
-
-
 def _runner_flags(parser: argparse.ArgumentParser) -> None:
     """Where the jobs of an experiment or a sweep run."""
     parser.add_argument(
@@ -77,83 +54,38 @@ def _runner_flags(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--address", metavar="ADDR", help="with --backend ray: the cluster (default: a local Ray)")
     parser.add_argument(
-        "--workers", type=_int_at_least(1), default=2, metavar="N", help="local processes, or a local Ray's CPUs"
+        "--workers", type=whole_number(1), default=2, metavar="N", help="local processes, or a local Ray's CPUs"
     )
+
+
+class _MethodParser(_Parser):
+    """The parser of one ``train METHOD``: a flag it does not take is refused naming the flags it does."""
+
+    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+        parsed, extras = super().parse_known_args(args, namespace)
+        flags = [extra for extra in extras if extra.startswith("-")]
+        if flags:
+            own = ", ".join(o for a in self._actions for o in a.option_strings if o.startswith("--") and o != "--help")
+            raise InputError(f"{self.prog}: {flags[0]} is not a flag of it; it takes {own}")
+        return parsed, extras
 
 
 def add_train_parser(sub: Subparsers) -> None:
+    """``train METHOD``: one subcommand a method of the registry, each with its own flags."""
     tr = sub.add_parser(
         "train",
-        help="train the policy network and the sub-goal network into a run directory",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        help="train a method into a run directory",
+        description="Train a method (one of the registry's) into a run directory; each takes its own flags.",
     )
-    tr.epilog_of = lambda: (
-        settings_help().replace("settings for", "grid and keydoor settings for", 1)
-        + "\n\n"
-        + settings_help(MapsConfig).replace("settings for", "maps (the map-conditioned method) settings for", 1)
-    )
-    tr.add_argument(
-        "task",
-        choices=["grid", "keydoor", "maps", "terrain"],
-        help="the paper's method on its 2D grid or key-door domain, the map-conditioned method on a stream of "
-        "generated maps (it steers on any map), or terrain: what each kind of ground of --map costs, learned "
-        "from the agent's own steps in --world",
-    )
-    tr.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
-    tr.add_argument(
-        "--map",
-        metavar="FILE",
-        help="grid: ASCII rows (S start, G target) or a Moving AI .map (default: the 20 x 20 grid); keydoor: "
-        "stages with S K P D, separated by blank lines (default: the shipped four); terrain: a map with kinds of "
-        "ground (Moving AI .map, ASCII rows or PNG)",
-    )
-    tr.add_argument(
-        "--world",
-        metavar="WORLD",
-        help="terrain: the world file (JSON): what each kind costs; only the environment reads it",
-    )
-    tr.add_argument(
-        "--steps",
-        type=_int_at_least(1),
-        metavar="N",
-        help="terrain: the step budget (default: one step per free cell of the start's region)",
-    )
-    tr.add_argument(
-        "--start",
-        type=_position,
-        metavar="X,Y",
-        help="grid: the start, where the map has no S (or another); the agent is put there at every episode; "
-        "terrain: where the walk starts",
-    )
-    tr.add_argument(
-        "--target",
-        type=_position,
-        metavar="X,Y",
-        help="grid: the training target, where the map has no G; with none, the map is a place to explore (no "
-        "goal reward: the agent learns from its intrinsic reward and its walks)",
-    )
-    tr.add_argument(
-        "--episodes",
-        type=_int_at_least(1),
-        metavar="N",
-        help="training episodes (default 10,000; keydoor 50,000; maps: 1,500 maps, one walk each)",
-    )
-    tr.add_argument("--seed", type=_int_at_least(0), metavar="S", help="random seed (default 0)")
-    tr.add_argument(
-        "--moves",
-        type=int,
-        choices=[4, 8],
-        help="maps and terrain: 4 (the paper's, default) or 8, the Moving AI benchmark's (diagonal sqrt 2, no "
-        "corner cutting)",
-    )
-    tr.add_argument(
-        "--config",
-        metavar="FILE|PRESET",
-        help="JSON or TOML file with any of the task's settings (TrainConfig's or MapsConfig's, listed below), or "
-        "a preset that ships with steerable: places (explore a map with memory, then steer on what the walks "
-        "sensed: for real maps), keydoor-paper (key-door as the paper's agent: ASIL + RND with the count bonus, no "
-        "memory), keydoor-rnd-only (the same with the paper's RND alone)",
-    )
+    methods = tr.add_subparsers(dest="method", required=True, metavar="METHOD", parser_class=_MethodParser)
+    for name in method_names():
+        chosen = method(name)
+        mp = methods.add_parser(name, help=chosen.help, formatter_class=argparse.RawDescriptionHelpFormatter)
+        if chosen.settings_type is not None:
+            mp.epilog_of = lambda cls=chosen.settings_type: settings_help(cls)
+        mp.add_argument("--out", required=True, type=Path, metavar="RUN", help="the run directory to write (new)")
+        for flag in chosen.flags:
+            mp.add_argument(flag.name, **flag.options)
     tr.set_defaults(handler=commands.train_command)
 
 
@@ -176,7 +108,7 @@ def add_evaluate_parser(sub: Subparsers) -> None:
         help="a Moving AI .scen file: every query, start to goal, in the file's order (its map: --map, or the "
         "one it names, beside it)",
     )
-    ev.add_argument("--limit", type=_int_at_least(1), metavar="N", help="with --scen: the first N queries only")
+    ev.add_argument("--limit", type=whole_number(1), metavar="N", help="with --scen: the first N queries only")
     ev.add_argument(
         "--moves",
         type=int,
@@ -204,14 +136,14 @@ def add_evaluate_parser(sub: Subparsers) -> None:
     ev.add_argument("--order", choices=[o.value for o in Order], help="override the file's sub-goal order")
     ev.add_argument(
         "--rollouts",
-        type=_int_at_least(1),
+        type=whole_number(1),
         metavar="N",
         help="with --world: play each scenario N times with the world's chance (slip, hazards), its sub-goals in "
         "the file's order; each row gives success_share, mean_cost, cost_std, optimal_expected_cost (value "
         "iteration over the true world) and the rollouts; a terrain run steers by its policy where it learned "
         "effects",
     )
-    ev.add_argument("--seed", type=_int_at_least(0), metavar="S", help="with --rollouts: the seed of the chance")
+    ev.add_argument("--seed", type=whole_number(0), metavar="S", help="with --rollouts: the seed of the chance")
     ev.set_defaults(handler=commands.evaluate_command)
 
 
@@ -229,11 +161,11 @@ def add_reproduce_parser(sub: Subparsers) -> None:
     rp.add_argument("--quick", action="store_true", help="a small budget of the same shape (a few minutes)")
     rp.add_argument(
         "--seeds",
-        type=_int_at_least(1),
+        type=whole_number(1),
         metavar="N",
         help="seeds (grid, walls and places: default 3, 1 with --quick; keydoor: = --trials)",
     )
-    rp.add_argument("--trials", type=_int_at_least(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
+    rp.add_argument("--trials", type=whole_number(1), metavar="N", help="keydoor: trials (default 10; 2 with --quick)")
     rp.add_argument(
         "--resume", action="store_true", help="keydoor: keep the trials already finished in --out, run the rest"
     )
@@ -272,7 +204,7 @@ def add_serve_parser(sub: Subparsers) -> None:
     sv = sub.add_parser("serve", help="a local web page to steer trained runs in the browser (the 'web' extra)")
     sv.add_argument("runs", type=Path, metavar="RUN|RUNS_DIR", help="a run directory, or a folder of runs")
     sv.add_argument("--host", default="127.0.0.1", help="the address to bind (default 127.0.0.1: this machine only)")
-    sv.add_argument("--port", type=_int_at_least(1), default=8765, metavar="N", help="default 8765")
+    sv.add_argument("--port", type=whole_number(1), default=8765, metavar="N", help="default 8765")
     sv.add_argument(
         "--maps",
         type=Path,
@@ -288,7 +220,7 @@ def add_serve_parser(sub: Subparsers) -> None:
     )
     sv.add_argument(
         "--workers",
-        type=_int_at_least(1),
+        type=whole_number(1),
         metavar="N",
         help="worker processes that steer (default: one a core); each keeps its runs and maps loaded",
     )
@@ -311,9 +243,9 @@ def add_steer_parser(sub: Subparsers) -> None:
         "terrain run: a map of the kinds it learned",
     )
     st.add_argument("--world", metavar="WORLD", help="a terrain run: also say the path's true cost and the optimum")
-    st.add_argument("--start", required=True, type=_position, metavar="X,Y")
-    st.add_argument("--via", nargs="*", default=[], type=_position, metavar="X,Y", help="sub-goals")
-    st.add_argument("--target", required=True, type=_position, metavar="X,Y")
+    st.add_argument("--start", required=True, type=position, metavar="X,Y")
+    st.add_argument("--via", nargs="*", default=[], type=position, metavar="X,Y", help="sub-goals")
+    st.add_argument("--target", required=True, type=position, metavar="X,Y")
     st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
     st.add_argument(
         "--controller",
@@ -322,7 +254,7 @@ def add_steer_parser(sub: Subparsers) -> None:
     )
     st.add_argument(
         "--budget",
-        type=_int_at_least(1),
+        type=whole_number(1),
         metavar="N",
         help="steps per given goal (default 100; a train-maps run: the map's free cells, if more)",
     )
@@ -338,7 +270,7 @@ def add_diagnose_parser(sub: Subparsers) -> None:
     )
     dg.add_argument("run", metavar="RUN", help="a run directory from `steerable train`")
     dg.add_argument("--upper-bound", action="store_true", help="also train the supervised upper bound (seconds)")
-    dg.add_argument("--upper-bound-epochs", type=_int_at_least(1), default=150, metavar="N", help=argparse.SUPPRESS)
+    dg.add_argument("--upper-bound-epochs", type=whole_number(1), default=150, metavar="N", help=argparse.SUPPRESS)
     dg.add_argument("--mask-walls", action="store_true", help="steer with moves into walls masked")
     dg.add_argument("--json", metavar="OUT", help="also write the diagnosis as JSON to OUT")
     dg.add_argument(
@@ -371,8 +303,8 @@ def add_bench_parser(sub: Subparsers) -> None:
         "least, as it needs), 4 moves unless --moves 8, every 4-move cost checked against pyastar2d's",
     )
     pl.add_argument("--scen", metavar="FILE", help="a Moving AI .scen file for the map: its queries (else random ones)")
-    pl.add_argument("--queries", type=_int_at_least(1), default=100, metavar="N", help="queries (default 100)")
-    pl.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="random queries' seed (default 0)")
+    pl.add_argument("--queries", type=whole_number(1), default=100, metavar="N", help="queries (default 100)")
+    pl.add_argument("--seed", type=whole_number(0), default=0, metavar="S", help="random queries' seed (default 0)")
     pl.add_argument("--moves", type=int, choices=[4, 8], help="the run's moves, checked (4 or 8; default: the run's)")
     pl.add_argument("--json", required=True, type=Path, metavar="OUT", help="write every query's numbers to OUT")
     pl.set_defaults(handler=commands.bench_planning_command)
@@ -387,20 +319,20 @@ def add_maps_parser(sub: Subparsers) -> None:
     gen.add_argument(
         "--loops", type=float, default=0.0, metavar="P", help="maze: share of inner walls knocked out (default 0)"
     )
-    gen.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    gen.add_argument("--seed", required=True, type=whole_number(0), metavar="S")
     gen.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
     gen.set_defaults(handler=commands.maps_generate_command)
     tm = maps_sub.add_parser(
         "terrain", help="paint kinds of ground on a map's free cells (lakes, swamps, forest, rock)"
     )
     tm.add_argument("--map", required=True, metavar="FILE", help="the map: ASCII rows or a Moving AI .map")
-    tm.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    tm.add_argument("--seed", required=True, type=whole_number(0), metavar="S")
     tm.add_argument("--out", required=True, type=Path, metavar="FILE", help="the Moving AI .map to write")
     tm.set_defaults(handler=commands.maps_terrain_command)
 
     mg = maps_sub.add_parser("from-minigrid", help="a Minigrid env's layout as an ASCII map (the 'minigrid' extra)")
     mg.add_argument("env_id", metavar="ENV_ID", help="e.g. MiniGrid-FourRooms-v0, MiniGrid-MultiRoom-N6-v0")
-    mg.add_argument("--seed", required=True, type=_int_at_least(0), metavar="S")
+    mg.add_argument("--seed", required=True, type=whole_number(0), metavar="S")
     mg.add_argument("--out", required=True, type=Path, metavar="FILE", help="the ASCII map file to write")
     mg.set_defaults(handler=commands.maps_minigrid_command)
 
@@ -424,8 +356,8 @@ def add_scenarios_parser(sub: Subparsers) -> None:
         help="--map is a terrain map in this world: every letter (or colour) the world names is ground to draw on, "
         "its hazards' excepted",
     )
-    rd.add_argument("--count", type=_int_at_least(1), default=40, metavar="N", help="how many")
-    rd.add_argument("--seed", type=_int_at_least(0), default=0, metavar="S", help="the seed")
+    rd.add_argument("--count", type=whole_number(1), default=40, metavar="N", help="how many")
+    rd.add_argument("--seed", type=whole_number(0), default=0, metavar="S", help="the seed")
     rd.add_argument("--out", metavar="FILE", help="the scenario file to write (JSON)")
     rd.set_defaults(handler=scenarios_commands.scenarios_random_command)
 

@@ -12,10 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from steerable.config import load_config, maps_config_from_dict, read_settings_file
+from steerable.config import load_config, read_settings_file
 from steerable.errors import InputError, require_extra
 from steerable.experiments.parallel import Runner
 from steerable.maps.movingai import benchmark_folder
+from steerable.methods.maps.config import maps_config_from_dict
 
 OPTIONAL_FLAGS = ("seeds", "trials", "resume", "config", "maps")
 """The flags an experiment may take or refuse (every one takes ``--out``, ``--quick`` and ``--force``)."""

@@ -1,6 +1,6 @@
 """Worlds: what each kind of ground does (docs/protocol.md, Worlds). A world is the environment's truth: the
 terrain env (`steerable.envs.terrain`) and the measurements of a run read it; nothing an agent decides with
-does (`tests/training/test_terrain.py` proves it of the terrain agent).
+does (`tests/methods/test_terrain.py` proves it of the terrain agent).
 
 A world file is JSON::
 

@@ -1,7 +1,7 @@
 """Controllers the evaluator steers: the `Controller` protocol, the map-conditioned run's `MapController` (which
 plans over its learned move model, on any map), and the oracle every learned controller is held to. None of
 them needs torch to steer, so steering a real map starts in a fraction of a second; the paper's networks acting
-step by step are `steerable.evaluation.network_controllers`."""
+step by step are `steerable.methods.paper.controllers`."""
 
 from __future__ import annotations
 

@@ -1,16 +1,18 @@
-"""`SteerableRun`: what every kind of trained run offers the callers that steer it (steering, the CLI, the web
-API). A run says what it can do through these members, so no caller asks which kind of run it holds: the
-paper's method's runs (`steerable.training.runs.Run`) and the map-conditioned method's
-(`steerable.training.maps_run.MapsRun`) and the terrain runs that learn costs
-(`steerable.training.terrain.TerrainRun`) each answer them in their own way."""
+"""What a trained run offers the callers that steer it (steering, the CLI, the web API), whatever method trained
+it (`steerable.methods.registry`). Every run is a `SteerableRun`; what more it can do it says by the protocols it
+implements, which callers ask with ``isinstance``: `MapSteering` (it steers on grid maps, by controllers),
+`StageSteering` (key-door stages), `CostSteering` (by costs it learned over a terrain map), `ModelSteering`
+(a planner runs over a move model it learned). A run implements only what it can do: no member of it only
+refuses. A run whose states are not cells (points in the plane, say) is a `SteerableRun` and none of the rest."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from steerable.errors import InputError
 from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage
 from steerable.maps.terrain import TerrainMap
@@ -20,45 +22,19 @@ if TYPE_CHECKING:
     from steerable.subgoals.maps_net import MapsSubgoalNet
 
 
+@runtime_checkable
 class SteerableRun(Protocol):
-    """A loaded run, of either method: what steering, the CLI and the web API ask of it."""
+    """A run of any method: where it lives, what it is, what it steers with, and how it is saved."""
 
-    path: Path
+    @property
+    def path(self) -> Path | None:
+        """The run directory it was read from or saved to; None for a run just trained and not yet saved."""
+        ...
 
     @property
     def kind(self) -> str:
-        """What it was trained for, in words a person reads (``grid``, ``keydoor``, ``maps``): shown, never
-        compared; ask the members below what it can do."""
-        ...
-
-    @property
-    def steers_any_map(self) -> bool:
-        """Whether it steers on any map it is given (a map-conditioned run), rather than only its own."""
-        ...
-
-    @property
-    def steers_stages(self) -> bool:
-        """Whether it steers key-door stages (and only those), rather than grid maps."""
-        ...
-
-    @property
-    def plans_costs(self) -> bool:
-        """Whether it steers by costs it learned over a terrain map (`terrain_map` reads one)."""
-        ...
-
-    @property
-    def moves(self) -> int:
-        """Its move set, 4 or 8: what it steers with, and the oracle beside it moves the same way."""
-        ...
-
-    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
-        """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s (a file, or a map read),
-        refused where it holds a kind it never learned; refused by a run that learned no costs."""
-        ...
-
-    @property
-    def move_model(self) -> MapsSubgoalNet | None:
-        """The network whose learned move model its planner runs over, or None for a run without one."""
+        """The method that trained it, as `steerable.methods.registry` names it (``grid``, ``keydoor``, ``maps``,
+        ``terrain``): shown, never compared; ask the protocols what it can do."""
         ...
 
     @property
@@ -72,14 +48,36 @@ class SteerableRun(Protocol):
         ...
 
     @property
-    def layout(self) -> GridMap | tuple[Stage, ...] | None:
-        """The map or the key-door stages it steers on, or None for any map (the scenarios' own)."""
+    def controllers(self) -> tuple[str, ...]:
+        """What it can steer with, the default first."""
+        ...
+
+    def describe(self) -> dict[str, Any]:
+        """What a client is shown of it: what it was trained with, and what it steers on."""
+        ...
+
+    def save(self, out: str | Path) -> Path:
+        """Write it to the new run directory ``out`` (refused where ``out`` already holds a run); ``out``."""
+        ...
+
+
+@runtime_checkable
+class MapSteering(SteerableRun, Protocol):
+    """A run that steers on grid maps, cell by cell, by one of its `controllers`."""
+
+    @property
+    def steers_any_map(self) -> bool:
+        """Whether it steers on any map it is given, rather than only its own."""
         ...
 
     @property
-    def controllers(self) -> tuple[str, ...]:
-        """What it can steer with, the default first: ``subgoal``, ``policy`` where it has a policy network,
-        ``belief`` where its walks explored with memory."""
+    def moves(self) -> int:
+        """Its move set, 4 or 8: what it steers with, and the oracle beside it moves the same way."""
+        ...
+
+    @property
+    def layout(self) -> GridMap | None:
+        """The map it steers on, or None for any map (the scenarios' own)."""
         ...
 
     def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap | None:
@@ -88,11 +86,7 @@ class SteerableRun(Protocol):
         ...
 
     def controller(self, which: str, grid_map: GridMap) -> Controller:
-        """Its ``which`` network (``subgoal`` or ``policy``) steering on ``grid_map``."""
-        ...
-
-    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
-        """Its sub-goal network on each key-door stage (refused by a run that steers grid maps only)."""
+        """Its ``which`` controller (one of `controllers`) steering on ``grid_map``."""
         ...
 
     def default_budget(self, grid_map: GridMap) -> int:
@@ -100,9 +94,84 @@ class SteerableRun(Protocol):
         ...
 
     def visit_counts(self, which: str) -> np.ndarray | None:
-        """How often its ``which`` network's training visited each cell, where it trained on the map."""
+        """How often its ``which`` controller's training visited each cell, where it trained on the map."""
         ...
 
-    def describe(self) -> dict[str, Any]:
-        """What a client is shown of it: the map it opens on, visit counts, what it was trained with."""
+
+@runtime_checkable
+class StageSteering(SteerableRun, Protocol):
+    """A run that steers the key-door stages it was trained on (and only those)."""
+
+    @property
+    def stages(self) -> tuple[Stage, ...]:
+        """The stages it was trained on."""
+        ...
+
+    @property
+    def moves(self) -> int:
+        """Its move set on each stage (4)."""
+        ...
+
+    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
+        """Its sub-goal network on each of ``stages``."""
+        ...
+
+    def visit_counts(self, which: str) -> np.ndarray | None:
+        """How often its ``which`` network's training visited each cell of each stage."""
+        ...
+
+
+@runtime_checkable
+class CostSteering(MapSteering, Protocol):
+    """A run that steers by what it learned each kind of ground of a terrain map costs."""
+
+    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
+        """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s (a file, or a map read),
+        refused where it holds a kind it never learned."""
+        ...
+
+
+@runtime_checkable
+class ModelSteering(MapSteering, Protocol):
+    """A run whose planner runs over a move model it learned (the map-conditioned planner network)."""
+
+    @property
+    def move_model(self) -> MapsSubgoalNet | None:
+        """The network whose learned move model its planner runs over; None where its network has none (the
+        patch network acts without one)."""
+        ...
+
+
+def steering_maps(run: SteerableRun | None, label: str) -> MapSteering | None:
+    """``run`` as a run that steers on grid maps (None stays None: the oracle steers); a run that steers
+    otherwise (key-door stages, points in the plane) is refused in one line naming ``label``."""
+    if run is None or isinstance(run, MapSteering):
+        return run
+    if isinstance(run, StageSteering):
+        raise InputError(f"{label}: a key-door run steers stage by stage: give it key-door scenarios (`evaluate`)")
+    raise InputError(f"{label}: a {run.kind} run does not steer on grid maps ({run.where})")
+
+
+def steering_costs(run: SteerableRun | None) -> CostSteering | None:
+    """``run`` where it steers by learned costs, else None."""
+    return run if isinstance(run, CostSteering) else None
+
+
+@runtime_checkable
+class SubgoalDiagnosis(SteerableRun, Protocol):
+    """A run whose sub-goal network ``steerable diagnose`` measures on the maps it trained on."""
+
+    @property
+    def subgoal_network(self) -> Any:
+        """The sub-goal network (`steerable.agent.networks`)."""
+        ...
+
+    @property
+    def trained_maps(self) -> list[GridMap]:
+        """The maps it trained on: the grid's one, or a key-door stage each."""
+        ...
+
+    @property
+    def subgoal_pairs(self) -> np.ndarray | None:
+        """The (cell, goal) pairs D_s held, or None for a run without D_s."""
         ...

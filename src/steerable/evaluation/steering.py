@@ -20,6 +20,7 @@ from steerable.evaluation.scenarios import (
     parse_scenarios,
     scenario_env,
 )
+from steerable.evaluation.steerable_run import CostSteering, StageSteering, steering_costs, steering_maps
 from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage, stages_or_default
 
@@ -30,10 +31,10 @@ if TYPE_CHECKING:
     from steerable.evaluation.steerable_run import SteerableRun
     from steerable.maps.terrain import TerrainMap
 
-CONTROLLERS = ("subgoal", "policy", "belief", "costs", "oracle")
-"""Who steers: the sub-goal network, the policy network (goal-blind), A* over what a run's walks sensed (one
-that explored with memory), A* over a terrain run's learned costs, or the oracle (BFS; over a world's true
-costs, A*)."""
+ORACLE = "oracle"
+"""The controller that steers with no run: BFS (over a world's true costs, A*). A run steers by one of its own
+`controllers` (the sub-goal network, the policy network, A* over what its walks sensed or over learned costs:
+each method names its own)."""
 
 ScenarioSource = str | Path | dict[str, Any]
 """A scenario file's path, a shipped set's name, or the file's parsed JSON."""
@@ -75,7 +76,7 @@ def steer_scenarios(
     On a terrain map (`steer_terrain`): ``world`` measures every path's cost against the optimum, and with no
     run the oracle plans over its true costs; ``weights`` (no run) plans exactly on given costs; ``moves`` is
     the oracle's."""
-    if world is not None or weights is not None or (run is not None and run.plans_costs):
+    if world is not None or weights is not None or steering_costs(run) is not None:
         if isinstance(map_file, GridMap):
             raise InputError(f"{label}: a terrain map is read from its file, not given as walls alone")
         return steer_terrain(
@@ -89,8 +90,8 @@ def steer_scenarios(
             moves=moves,
             label=label,
         )
-    if controller not in CONTROLLERS:
-        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    if run is None and controller != "oracle":
+        raise InputError(f"steer either a run's network or the oracle (with no run), not {controller!r} alone")
     if (controller == "oracle") == (run is not None):
         raise InputError("steer either a run's network or the oracle (with no run)")
     if order is not None and order not in [o.value for o in Order]:  # a list: the order may be any JSON
@@ -98,7 +99,7 @@ def steer_scenarios(
     if run is not None:
         refuse_controller(run, controller)
     if source_env(source) == "keydoor":
-        if run is not None and not run.steers_stages:
+        if run is not None and not isinstance(run, StageSteering):
             raise InputError(
                 f"{label}: key-door scenarios, but this is not a key-door run: a {run.kind} run steers on grid "
                 f"maps, not key-door stages ({run.where})"
@@ -108,8 +109,9 @@ def steer_scenarios(
                 raise InputError(f"{label}: key-door scenarios steer on key-door stages, not on a grid map")
             stages = stages_or_default(map_file)
         return _steer_keydoor(source, run=run, order=order, stages=stages, label=label, controller=controller)
-    if run is not None and run.steers_stages:
+    if run is not None and isinstance(run, StageSteering):
         raise InputError(f"{label}: grid scenarios, but the run was trained on key-door")
+    run = steering_maps(run, label)
     grid_map = run.steering_map(map_file) if run is not None else GridMap.of(map_file) if map_file else None
     if isinstance(source, dict):
         scenario_set = parse_scenarios(source, source=label, grid_map=grid_map)
@@ -161,7 +163,7 @@ def steer_terrain(
     if run is not None:
         if weights is not None:
             raise InputError("--weights plans on given costs with no run: give the weights or a run, not both")
-        if not run.plans_costs:
+        if not isinstance(run, CostSteering):
             raise InputError(f"--world measures a terrain run; a {run.kind} run learned no costs (train terrain)")
         if controller not in run.controllers:
             raise InputError(f"a {run.kind} run steers by A* over its learned costs (controller costs)")
@@ -217,8 +219,8 @@ def _steer_keydoor(
         raise InputError("key-door scenarios are steered in the given order only")
     if run is not None and controller != "subgoal":
         raise InputError("key-door scenarios steer the sub-goal network (controller subgoal)")
-    on = run.layout if run is not None else stages
-    assert on is None or isinstance(on, tuple)  # a run that steers grid maps was refused before
+    assert run is None or isinstance(run, StageSteering)  # a run that steers grid maps was refused before
+    on = run.stages if run is not None else stages
     if isinstance(source, dict):
         scenario_set = parse_keydoor_scenarios(source, source=label, stages=on)
     else:
@@ -253,13 +255,14 @@ def steer_queries(
     from steerable.evaluation.scenarios import Scenario, ScenarioSet, map_budget
     from steerable.maps.movingai import check_queries_fit, read_scen, scen_map_path
 
-    if controller not in CONTROLLERS:
-        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    if run is None and controller != "oracle":
+        raise InputError(f"steer either a run's network or the oracle (with no run), not {controller!r} alone")
     if (controller == "oracle") == (run is not None):
         raise InputError("steer either a run's network or the oracle (with no run)")
     if limit is not None and limit < 1:
         raise InputError(f"--limit must be 1 or more, got {limit}")
     scen = read_scen(scen_file)
+    run = steering_maps(run, str(scen_file))
     if run is not None:
         refuse_controller(run, controller)
     map_path = map_file or scen_map_path(scen)
@@ -316,7 +319,7 @@ def steer_rollouts(
     if source_env(source) == "keydoor":
         raise InputError(f"{label}: key-door scenarios have no terrain; --rollouts is for terrain maps")
     if run is not None:
-        if not run.plans_costs:
+        if not isinstance(run, CostSteering):
             raise InputError(f"--rollouts measures a terrain run; a {run.kind} run learned no ground (train terrain)")
         which = controller or ("policy" if "policy" in run.controllers else run.controllers[0])
         refuse_controller(run, which)

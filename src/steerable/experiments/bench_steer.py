@@ -13,7 +13,7 @@ import torch
 from steerable.config import TrainConfig
 from steerable.envs.registry import default_map
 from steerable.evaluation.controllers import StepByStep
-from steerable.training.loop import train
+from steerable.methods.paper.train import train
 
 STEER_THRESHOLD = 0.95
 """Time to steer: until this share of grid-26 succeeds."""
@@ -90,7 +90,7 @@ class SteerChecks:
 
 def time_to_steer_ours(*, seed: int, threshold: float, cap_seconds: float, sets: dict[str, Any]) -> dict[str, Any]:
     """Train (the sub-goal network interleaved) until it steers every set at ``threshold``, or the cap."""
-    from steerable.evaluation.network_controllers import SubgoalController
+    from steerable.methods.paper.controllers import SubgoalController
 
     checks = SteerChecks(sets, threshold=threshold, cap_seconds=cap_seconds)
     config = TrainConfig(

@@ -35,7 +35,6 @@ from typing import Any
 
 import numpy as np
 
-from steerable.config import TerrainConfig
 from steerable.envs.world import shipped_world_path, world_of
 from steerable.evaluation.controllers import Controller, WeightedController
 from steerable.evaluation.policies import PolicyController
@@ -49,8 +48,10 @@ from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import TerrainMap
 from steerable.maps.wallset import WallSet
+from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.run import ground_table
+from steerable.methods.terrain.train import first_cell_of_largest, train_terrain
 from steerable.planning.effects import Effects
-from steerable.training.terrain import first_cell_of_largest, ground_table, train_terrain
 
 WORLD = "thaw"
 SCENARIO_SEED = 4000

@@ -35,7 +35,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from steerable.config import TerrainConfig
 from steerable.envs.terrain import TerrainEnv, shipped_map_path
 from steerable.envs.world import World
 from steerable.evaluation.controllers import StepByStep
@@ -44,8 +43,9 @@ from steerable.evaluation.rollouts import optimal_expected, rollout_rows
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
 from steerable.maps.grid_map import Pos
 from steerable.maps.terrain import TerrainMap, read_terrain
+from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.train import train_terrain
 from steerable.planning.effects import Effects
-from steerable.training.terrain import train_terrain
 
 SMALL_MAP = "bridge.map"
 TASKS: tuple[tuple[str, Pos, Pos], ...] = (("across", (1, 3), (10, 3)), ("back", (10, 3), (1, 3)))

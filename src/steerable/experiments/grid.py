@@ -17,14 +17,14 @@ import numpy as np
 
 from steerable.config import TrainConfig
 from steerable.evaluation.controllers import Controller
-from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.maps.grid_map import GridMap
+from steerable.methods.paper.controllers import PolicyController, SubgoalController
+from steerable.methods.paper.train import TrainResult, train
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
-from steerable.training.loop import TrainResult, train
 
 # name -> (objective, editing, shaping) of the sub-goal network: the paper's ablations (docs/protocol.md, Method,
 # step 6), all SIL, and ours, the shortest paths of the walks' graph ("paths", `steerable.subgoals.paths`).

@@ -27,18 +27,18 @@ from steerable.agent.networks import InverseModule, Networks
 from steerable.config import TrainConfig, default_config, read_settings_file
 from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.diagnostics import diagnose
-from steerable.evaluation.network_controllers import subgoal_stages
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
 from steerable.maps.stages import Stage, default_stages
+from steerable.methods.paper.checkpoint import Checkpointing
+from steerable.methods.paper.controllers import subgoal_stages
+from steerable.methods.paper.rollout import greedy_task_rollout
+from steerable.methods.paper.train import train
 from steerable.subgoals.learn import SubgoalLearning, learn_subgoals
 from steerable.subgoals.walks import Trajectory, read_walks, write_walks
-from steerable.training.checkpoint import Checkpointing
-from steerable.training.loop import train
-from steerable.training.rollout import greedy_task_rollout
 
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""
@@ -160,8 +160,9 @@ def _trial_policy(
     log: Callable[[str], None],
 ) -> tuple[Networks, dict[str, Any], dict[str, list[Trajectory]], bool]:
     """A trial's policy run: its networks, summary and walks (`WALK_FILES`), and whether it was on disk."""
-    from steerable.training.run_files import CONFIG_FILE
-    from steerable.training.runs import load_run, save_run
+    from steerable.methods.paper.run import paper_run
+    from steerable.methods.registry import load_run, save_run
+    from steerable.methods.run_files import CONFIG_FILE
 
     run_dir = folder / POLICY_RUN
     files = {name: folder / file for name, file in WALK_FILES.items()}
@@ -191,7 +192,7 @@ def _trial_policy(
     walks = {"late": result.last_trajectories, "sampled": result.trajectories}
     for name, f in files.items():
         write_walks(f, walks[name])
-    save_run(result, run_dir, stages=stages)  # last: its config.json marks the trial's policy as done
+    save_run(paper_run(result, stages), run_dir)  # last: its config.json marks the trial's policy as done
     saved.path.unlink(missing_ok=True)
     return result.nets, result.summary, walks, False
 

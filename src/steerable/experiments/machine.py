@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable import __version__
 from steerable.experiments.parallel import machine_info
+from steerable.version import __version__
 
 
 def machine() -> dict[str, Any]:

@@ -24,14 +24,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.config import MapsConfig
 from steerable.errors import InputError
 from steerable.experiments.parallel import machine_info
 from steerable.maps.grid_map import MOVES_8, GridMap
 from steerable.maps.movingai import read_scen, scen_map_path
+from steerable.methods.maps.config import MapsConfig
+from steerable.methods.maps.run import MapsRun
+from steerable.methods.maps.train import train_maps
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
-from steerable.training.maps import train_maps
-from steerable.training.maps_run import MapsRun
 
 FAMILIES = ("game", "street", "maze", "room", "random", "warehouse", "empty")
 VARIANTS = {"moves_8": (8, 1.0), "moves_4": (4, 1.0), "moves_8_bellman": (8, 0.0)}
@@ -103,7 +103,7 @@ def reproduce_movingai(
     for key, (moves, supervision) in VARIANTS.items():
         config = MapsConfig(episodes=budget.episodes, moves=moves, seed=0, move_supervision=supervision)
         result = train_maps(config)
-        runs[key] = MapsRun.of_net(Path(f"<{key}>"), config, result.net, result.summary)
+        runs[key] = MapsRun.of_result(result)
         log(f"trained {key} on {budget.episodes} maps in {result.summary['train_seconds']:.0f} s")
     files = []
     for scen_path in scens:

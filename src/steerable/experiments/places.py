@@ -44,12 +44,13 @@ import numpy as np
 
 from steerable.agent.belief import Belief
 from steerable.agent.frontier import coverage_of, frontier_explore
-from steerable.config import MapsConfig, TrainConfig
+from steerable.config import TrainConfig
 from steerable.envs.vector import grid_task
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.maps.grid_map import GridMap, Pos
+from steerable.methods.maps.config import MapsConfig
 from steerable.planning.bfs import regions
 from steerable.seeding import derive_seed
 
@@ -108,7 +109,7 @@ def place_task(grid_map: GridMap, start: Pos) -> Any:
 def explore_with_memory(grid_map: GridMap, start: Pos, seed: int) -> tuple[Any, Belief, float]:
     """Ours: `train grid` exploring with memory from ``start``; its result, the belief its memory wrote
     (`Belief.of_transitions`), and the training seconds."""
-    from steerable.training.loop import train
+    from steerable.methods.paper.train import train
 
     began = time.perf_counter()
     result = train(TrainConfig(**MEMORY, seed=seed), place_task(grid_map, start))
@@ -203,7 +204,7 @@ def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: i
     """`train grid` with ``config`` (the paper's agent) from ``start``, stopped after ``env_steps`` env steps
     (its episodes end off the map or after 200 steps, so a budget in episodes would not say how many steps),
     its coverage logged at every update."""
-    from steerable.training.loop import train
+    from steerable.methods.paper.train import train
 
     config = config.replace(episodes=10**9, log_every=1)
     return train(config, place_task(grid_map, start), callback=lambda steps, nets: steps >= env_steps, callback_every=1)
@@ -303,8 +304,8 @@ def paper_variants(
     """The paper's sub-goal network (SIL on bidirectionally edited walks) steered on ``scenario_set``: learned
     from the paper's own agent (ASIL + RND, ``paper_steps`` env steps) and from our memory's walks; visited
     shares are of the start's region ``in_region``."""
-    from steerable.evaluation.network_controllers import SubgoalController
-    from steerable.training.loop import train
+    from steerable.methods.paper.controllers import SubgoalController
+    from steerable.methods.paper.train import train
 
     configs = {
         "paper: ASIL + RND, SIL sub-goal network": TrainConfig(seed=seed, subgoal_objective="sil"),
@@ -341,11 +342,11 @@ def place_job(payload: dict[str, Any]) -> dict[str, Any]:
     the seed's `train maps` run, read from ``payload["run"]``; its log lines go to stderr."""
     import sys
 
-    from steerable.training.run_kinds import open_run
+    from steerable.methods.registry import load_run
 
     grid_map = GridMap.from_file(payload["map_path"])
     budget = PlacesBudget(**payload["budget"])
-    run = open_run(payload["run"])
+    run = load_run(payload["run"])
     return measure_place(
         grid_map, payload["name"], payload["seed"], run, budget, lambda line: print(line, file=sys.stderr, flush=True)
     )
@@ -364,8 +365,9 @@ def reproduce_places(
     that steers each seed, where one is given; the others are trained here."""
     import tempfile
 
-    from steerable.training.maps import train_maps
-    from steerable.training.maps_run import save_maps_run
+    from steerable.methods.maps.run import MapsRun
+    from steerable.methods.maps.train import train_maps
+    from steerable.methods.registry import save_run
 
     maps_dir = Path(maps_dir)
     check_maps(maps_dir, budget)
@@ -377,7 +379,7 @@ def reproduce_places(
             if seed in paths:
                 continue
             trained = train_maps(MapsConfig(episodes=budget.maps_episodes, seed=seed))
-            paths[seed] = str(save_maps_run(trained, Path(scratch) / f"maps-{seed}"))
+            paths[seed] = str(save_run(MapsRun.of_result(trained), Path(scratch) / f"maps-{seed}"))
             summaries[str(seed)] = trained.summary
             log(f"trained the map-conditioned run, seed {seed}: {budget.maps_episodes} maps")
         jobs = [

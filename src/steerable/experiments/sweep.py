@@ -65,7 +65,7 @@ class SweepSpec:
         """The trial's full config as plain data (checked: a wrong type fails here, before anything runs)."""
         data = {**self.base, **setting, "seed": seed}
         if self.task == "maps":
-            from steerable.config import maps_config_from_dict
+            from steerable.methods.maps.config import maps_config_from_dict
 
             return maps_config_from_dict(data, source=self.source).to_dict()
         defaults = default_config(self.task).to_dict()
@@ -185,14 +185,14 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
     config_data = payload["config"]
     sets: dict[str, Any] = {}
     if spec.task == "maps":
-        from steerable.config import maps_config_from_dict
         from steerable.evaluation.steering import steer_scenarios
-        from steerable.training.maps import train_maps
-        from steerable.training.maps_run import MapsRun
+        from steerable.methods.maps.config import maps_config_from_dict
+        from steerable.methods.maps.run import MapsRun
+        from steerable.methods.maps.train import train_maps
 
         maps_config = maps_config_from_dict(config_data)
         result = train_maps(maps_config)
-        run = MapsRun.of_net(Path("."), maps_config, result.net, result.summary)
+        run = MapsRun.of_result(result)
         train_seconds = time.perf_counter() - clock
         for name in spec.scenarios:
             sets[name] = asdict(steer_scenarios(name, run=run).summary)
@@ -218,11 +218,11 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
 def _train_and_steer(spec: SweepSpec, config: TrainConfig) -> tuple[float, dict[str, Any]]:
     from steerable.envs.registry import GRID, default_map
     from steerable.envs.vector import grid_task, keydoor_task
-    from steerable.evaluation.network_controllers import SubgoalController, subgoal_stages
     from steerable.evaluation.protocol import evaluate, evaluate_keydoor
     from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
     from steerable.maps.stages import default_stages
-    from steerable.training.loop import train
+    from steerable.methods.paper.controllers import SubgoalController, subgoal_stages
+    from steerable.methods.paper.train import train
 
     clock = time.perf_counter()
     out = {}

@@ -37,7 +37,6 @@ from typing import Any
 import numpy as np
 
 from steerable.agent.shade_costs import ShadeCosts
-from steerable.config import TerrainConfig
 from steerable.envs.world import COST_WORLDS, World, shipped_world_path, world_of
 from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.random_scenarios import random_scenarios
@@ -47,7 +46,8 @@ from steerable.experiments.machine import machine
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
-from steerable.training.terrain import first_cell_of_largest, train_terrain
+from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.train import first_cell_of_largest, train_terrain
 
 WORLDS: dict[str, dict[str, Any]] = {
     name: json.loads(shipped_world_path(name).read_text("utf-8")) for name in COST_WORLDS

@@ -28,21 +28,22 @@ from typing import Any
 
 import numpy as np
 
-from steerable.config import TerrainConfig, TrainConfig
+from steerable.config import TrainConfig
 from steerable.envs.registry import GRID
 from steerable.envs.vector import terrain_task
 from steerable.envs.world import World
 from steerable.evaluation.controllers import WeightedController
-from steerable.evaluation.network_controllers import SubgoalController
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.evaluation.terrain_costs import measured
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.terrain import TerrainMap
+from steerable.methods.paper.controllers import SubgoalController
+from steerable.methods.paper.train import train
+from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.train import train_terrain
 from steerable.subgoals.editing import EditSettings, Segments, reverse_step_costs, trim_off_grid
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
-from steerable.training.loop import train
-from steerable.training.terrain import train_terrain
 
 PAPER_VARIANTS: dict[str, tuple[str, str]] = {
     "paper": ("bidirectional", "forward"),

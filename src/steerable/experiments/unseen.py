@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
@@ -27,8 +26,9 @@ from steerable.evaluation.scenarios import ScenarioSet, map_budget, scenario_set
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.maps.generate import family_map
 from steerable.maps.grid_map import GridMap
+from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
+from steerable.methods.maps.train import train_maps
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
-from steerable.training.maps import train_maps
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "ours": {},

@@ -19,14 +19,14 @@ from typing import Any
 
 from steerable.config import TrainConfig
 from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
-from steerable.evaluation.network_controllers import SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import load_scenarios
 from steerable.experiments.parallel import Runner, machine_info, run_jobs
 from steerable.maps.grid_map import GridMap
+from steerable.methods.paper.controllers import SubgoalController
+from steerable.methods.paper.train import train
 from steerable.subgoals.learn import learn_subgoals
-from steerable.training.loop import train
 
 MAPS = ("four-rooms", "two-rooms")
 """Shipped maps (``steerable/data/maps/NAME.txt``); a shipped scenario set of the same name is steered too."""

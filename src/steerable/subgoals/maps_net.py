@@ -132,7 +132,7 @@ class MapsSubgoalNet(nn.Module):
 
 class PatchNet(nn.Module):
     """The local alternative: an MLP on the wall patch around the agent and the goal offset; Q is the
-    discounted return of -1 a step (`PATCH_DISCOUNT` in `steerable.training.maps`)."""
+    discounted return of -1 a step (`PATCH_DISCOUNT` in `steerable.methods.maps.train`)."""
 
     def __init__(self, radius: int = 2, hidden: int = 128) -> None:
         super().__init__()

@@ -55,10 +55,10 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
-from steerable import __version__
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
 from steerable.evaluation.steerable_run import SteerableRun
+from steerable.version import __version__
 from steerable.web.pool import ChunkError, OverBudgetError, QueueFullError, SteerPool, WorkerDiedError
 from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds
 

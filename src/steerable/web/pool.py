@@ -23,6 +23,7 @@ import os
 import threading
 import time
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -146,10 +147,12 @@ class FairQueue:
 
 
 def _worker_main(  # pragma: no cover  (a subprocess)
-    conn: Connection, root: str, maps_dir: str | None, worlds_dir: str | None = None
+    conn: Connection, root: str, maps_dir: str | None, worlds_dir: str | None = None, methods: Sequence[str] = ()
 ) -> None:
-    """A worker: load runs, maps and worlds on first use, answer each chunk with its report or its error."""
+    """A worker: the methods its server registered registered again (``methods``, `registered`), then runs,
+    maps and worlds loaded on first use, each chunk answered with its report or its error."""
     from steerable.maps.grid_map import GridMap
+    from steerable.methods.registry import register_from
     from steerable.planning.bfs import regions
     from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds, answer
 
@@ -159,6 +162,8 @@ def _worker_main(  # pragma: no cover  (a subprocess)
         torch.set_num_threads(1)  # the networks are small; the workers are the parallelism
     except ImportError:
         pass
+    for where in methods:
+        register_from(where)
     try:
         runs = Runs(Path(root))
         maps = Maps(Path(maps_dir) if maps_dir else None)
@@ -197,7 +202,10 @@ class _Worker:
     def __init__(self, context: Any, root: Path, maps_dir: Path | None, worlds_dir: Path | None = None) -> None:
         self.conn, child = context.Pipe()
         folders = (str(root), str(maps_dir) if maps_dir else None, str(worlds_dir) if worlds_dir else None)
-        self.process = context.Process(target=_worker_main, args=(child, *folders), daemon=True)
+        from steerable.methods.registry import registered
+
+        args = (child, *folders, registered())
+        self.process = context.Process(target=_worker_main, args=args, daemon=True)
         self.process.start()
         child.close()
         if not self.conn.poll(self.STARTUP_SECONDS):

@@ -16,11 +16,11 @@ from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import EvalReport, evaluate
 from steerable.evaluation.scenarios import parse_scenarios
-from steerable.evaluation.steerable_run import SteerableRun
+from steerable.evaluation.steerable_run import MapSteering, StageSteering, SteerableRun, steering_costs
 from steerable.evaluation.steering import steer_scenarios
 from steerable.maps.grid_map import GridMap
-from steerable.training.run_files import CONFIG_FILE
-from steerable.training.run_kinds import open_run
+from steerable.methods.registry import load_run
+from steerable.methods.run_files import CONFIG_FILE
 
 STEER_KEYS = frozenset({"run", "controller", "order", "scenarios", "map_name", "world", "moves", "rollouts", "seed"})
 POLICY_KEYS = frozenset({"run", "from", "goal"})
@@ -149,7 +149,7 @@ class Runs:
             if run_id not in self._loaded or self._stamps.get(run_id) != stamp:
                 self._loaded.pop(run_id, None)
                 try:
-                    self._loaded[run_id] = open_run(path)
+                    self._loaded[run_id] = load_run(path)
                 except InputError as err:
                     raise RunUnreadableError(f"run {run_id!r} cannot be read now: {err}") from None
                 self._stamps[run_id] = stamp
@@ -228,29 +228,27 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
             raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
         map_file = (maps or Maps(None)).get(map_name)  # read once a worker, not once a scenario
     run = runs.get(run_id) if run_id is not None else None
-    if map_file is not None and run is not None and not run.steers_any_map:
+    if map_file is not None and run is not None and not (isinstance(run, MapSteering) and run.steers_any_map):
         raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
     if run is not None and moves is not None and controller != "oracle" and moves != run.moves:
         raise InputError(f"moves: a {run.kind} run steers with its own {run.moves} moves, not {moves}")
     if moves is None:
         moves = run.moves if run is not None else 4
-    if world is not None and (run is None or not run.plans_costs):
+    if world is not None and steering_costs(run) is None:
         raise InputError("world: a world measures a terrain run (train terrain); name one in 'run'")
     rollouts = data.get("rollouts")
     if rollouts is not None:
         return _rollouts(run, scenarios, controller, world, rollouts, data.get("seed", 0))
     if "seed" in data:
         raise InputError("seed: the seed of the world's chance, with rollouts")
-    if run is not None and run.plans_costs:
+    if steering_costs(run) is not None:
         return _steer_terrain_run(run, scenarios, controller, order, moves, world, map_name, maps)
     stages = None
     if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers
-        layout = run.layout
-        if isinstance(layout, GridMap):
-            if scenarios.get("env", "grid") == "grid":  # key-door scenarios: the oracle on their own stages
-                scenarios = {**scenarios, "map": list(layout.to_rows(marks=False))}
-        elif layout is not None:
-            stages = layout
+        if isinstance(run, StageSteering):
+            stages = run.stages
+        elif isinstance(run, MapSteering) and run.layout is not None and scenarios.get("env", "grid") == "grid":
+            scenarios = {**scenarios, "map": list(run.layout.to_rows(marks=False))}  # key-door: their own stages
         run = None
     if controller == "oracle":
         run = None
@@ -274,7 +272,8 @@ def _rollouts(
         raise InputError(f"rollouts: a whole number of plays a scenario, 1 or more, got {rollouts!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed: a whole number, 0 or more, got {seed!r}")
-    if world is None or run is None or not run.plans_costs:
+    run = steering_costs(run)
+    if world is None or run is None:
         raise InputError("rollouts: play a terrain run (train terrain) in a world; name both ('run', 'world')")
     if controller == "oracle":  # on the run's map as it was read in training: no file read again
         rows, meta = steer_rollouts(
@@ -319,9 +318,9 @@ def policy_report(runs: Runs, data: Any) -> dict[str, Any]:
     if not isinstance(run_id, str):
         raise InputError("run: a run id from /api/runs")
     here, goal = _position(data, "from"), _position(data, "goal")
-    run = runs.get(run_id)
-    if "policy" not in run.controllers:
-        raise InputError(f"run: a {run.kind} run has no policy over effects (a train-terrain run that learned them)")
+    run = steering_costs(runs.get(run_id))
+    if run is None or "policy" not in run.controllers:
+        raise InputError(f"run: {run_id} has no policy over effects (a train-terrain run that learned them)")
     grid_map = run.terrain_map(None).grid_map
     for label, (x, y) in (("from", here), ("goal", goal)):
         if not grid_map.is_free((x, y)):

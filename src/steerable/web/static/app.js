@@ -106,10 +106,11 @@ function draw() {
   canvas.height = Math.ceil(info.height * size);
   $("zoom-at").textContent = `${Math.round(state.zoom * 100)}%`;
   const rows = stageRows();
-  const visits = info.task === "keydoor" ? info.visits[state.stage] : info.visits;
+  // a run that never walked the map it steers on (a maps or terrain run) has no visit counts: no heat
+  const visits = !info.visits ? null : info.task === "keydoor" ? info.visits[state.stage] : info.visits;
   let most = 1;
   const small = info.width * info.height <= SMALL_CELLS;
-  if (small && $("heat").checked) for (const row of visits) for (const v of row) most = Math.max(most, v);
+  if (small && visits && $("heat").checked) for (const row of visits) for (const v of row) most = Math.max(most, v);
   if (!small) {
     ctx.imageSmoothingEnabled = false;
     ctx.drawImage(wallLayer(rows), 0, 0, info.width * size, info.height * size);
@@ -118,7 +119,7 @@ function draw() {
     for (let x = 0; x < info.width; x++) {
       const wall = rows[y][x] === "#";
       let fill = `rgb(${cellColour(rows, x, y).join(", ")})`;
-      if (!wall && $("heat").checked && !info.colours) {  // a terrain run visited nothing: its ground shows
+      if (!wall && visits && $("heat").checked && !info.colours) {  // a terrain run visited nothing: its ground shows
         const share = Math.log1p(visits[y][x]) / Math.log1p(most);
         fill = `rgba(255, 140, 0, ${share.toFixed(3)})`;
         ctx.fillStyle = "#fff";
@@ -396,7 +397,7 @@ function setMap(rows, {keepBudget = false, name = null} = {}) {
   info.map = rows;
   info.height = rows.length;
   info.width = rows[0].length;
-  info.visits = info.visits_subgoal = rows.map((row) => Array.from(row, () => 0));
+  info.visits = info.visits_subgoal = null;  // visits are counted on the map a run trained on
   const free = (p) => p && p[0] >= 0 && p[1] >= 0 && p[0] < info.width && p[1] < info.height && rows[p[1]][p[0]] !== "#";
   if (!free(state.start)) state.start = null;
   if (!free(state.target)) state.target = null;

@@ -1,6 +1,6 @@
 """A run directory's files, read without torch: its header (config.json) and its networks' weights as numpy
-arrays. `steerable.training.runs` builds the paper's networks from them, and a ``train maps`` run steers from
-its move model's weights alone (`steerable.training.maps_run`), so steering starts without importing torch."""
+arrays. `steerable.methods.paper.run` builds the paper's networks from them, and a ``train maps`` run steers from
+its move model's weights alone (`steerable.methods.maps.run`), so steering starts without importing torch."""
 
 from __future__ import annotations
 
@@ -74,3 +74,13 @@ def read_weights(file: Path, name: str, shapes: dict[str, tuple[int, ...]] | Non
     if shapes is not None and {k: tuple(v.shape) for k, v in weights.items()} != shapes:
         raise InputError(f"{file}: does not fit the network its run's config describes")
     return weights
+
+
+def read_metrics(file: Path) -> list[dict[str, float]]:
+    """The rows of a run's metrics.jsonl; none where it is missing."""
+    try:
+        return [json.loads(line) for line in file.read_text("utf-8").splitlines() if line.strip()]
+    except FileNotFoundError:
+        return []
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise InputError(f"{file}: corrupt (not JSON lines)") from None

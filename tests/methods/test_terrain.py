@@ -14,7 +14,6 @@ import steerable
 from steerable.agent.shade_costs import ShadeCosts
 from steerable.agent.terrain import KindCosts, TerrainExplorer
 from steerable.cli import main
-from steerable.config import TerrainConfig
 from steerable.envs.terrain import TerrainEnv
 from steerable.envs.world import world_of
 from steerable.errors import InputError
@@ -25,8 +24,11 @@ from steerable.evaluation.terrain_costs import with_costs
 from steerable.experiments.terrain import colour_table, shaded_terrain
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import paint_terrain, read_terrain, terrain_of_colours, write_terrain
+from steerable.methods.registry import load_run, save_run
+from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.run import terrain_run
+from steerable.methods.terrain.train import train_terrain
 from steerable.planning.reach import path_to_nearest
-from steerable.training.terrain import load_terrain_run, save_terrain_run, train_terrain
 
 LAKES = {
     "terrain": {".": {"cost": 1.0}, "F": {"cost": 2.0}, "R": {"cost": 4.5}, "S": {"cost": 3.2}, "W": {"cost": 6.0}},
@@ -158,14 +160,11 @@ def test_a_world_changed_after_training_changes_nothing_until_the_observed_costs
     world = {**LAKES, "terrain": {**LAKES["terrain"], "Q": {"cost": 1.0}}}
     path = world_file(tmp_path, world)
     first = train_terrain(terrain, path, TerrainConfig(seed=3), start=(0, 0))
-    run = load_terrain_run(save_terrain_run(first, tmp_path / "run"))
+    run = load_run(save_run(terrain_run(first), tmp_path / "run"))
     planned = run.controller("costs", run.layout).planned_path((0, 0), (47, 47)).tolist()
     # the world file changed on disk: the run never reads it, its plan stays
     world_file(tmp_path, {**world, "terrain": {**world["terrain"], ".": {"cost": 9.0}}})
-    assert (
-        load_terrain_run(tmp_path / "run").controller("costs", run.layout).planned_path((0, 0), (47, 47)).tolist()
-        == planned
-    )
+    assert load_run(tmp_path / "run").controller("costs", run.layout).planned_path((0, 0), (47, 47)).tolist() == planned
     # a world that differs where the walk never steps: the same observations, the same walk, the same costs
     pocket = train_terrain(
         terrain,
@@ -184,8 +183,10 @@ def test_a_world_changed_after_training_changes_nothing_until_the_observed_costs
 
 def test_a_run_refuses_a_map_with_a_kind_it_never_learned(tmp_path):
     truth = world_of({**LAKES, "terrain": {**LAKES["terrain"], "Q": {"cost": 1.0}}}, source="w")
-    run = load_terrain_run(
-        save_terrain_run(train_terrain(painted(tmp_path, "m", 1), truth, TerrainConfig(), start=(0, 0)), tmp_path / "r")
+    run = load_run(
+        save_run(
+            terrain_run(train_terrain(painted(tmp_path, "m", 1), truth, TerrainConfig(), start=(0, 0))), tmp_path / "r"
+        )
     )
     other = tmp_path / "q.txt"
     other.write_text("S.Q\n...\n")

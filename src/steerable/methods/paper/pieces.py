@@ -16,11 +16,11 @@ from steerable.agent.rnd import IntrinsicReward
 from steerable.agent.sil import SelfImitation
 from steerable.config import TrainConfig
 from steerable.envs.vector import Task
+from steerable.methods.log import TrainingLog
+from steerable.methods.paper.checkpoint import Modules, RandomStream, Stateful
+from steerable.methods.paper.memory import EpisodeMemory
+from steerable.methods.paper.rollout import Rollout
 from steerable.subgoals.learner import SubgoalLearner
-from steerable.training.checkpoint import Modules, RandomStream, Stateful
-from steerable.training.log import TrainingLog
-from steerable.training.memory import EpisodeMemory
-from steerable.training.rollout import Rollout
 
 
 class Pieces(NamedTuple):

@@ -1,10 +1,6 @@
-"""Run directories of the paper's method: what `steerable train grid|keydoor` writes and `steerable evaluate RUN`
-reads (`steerable.training.run_kinds.open_run` reads any kind of run). Every kind of run is a
-`steerable.evaluation.steerable_run.SteerableRun`, what the callers that steer it ask of it.
-
-A run of the paper's method (`steerable train grid|keydoor`, `Run`) steers on the map or stages it was trained
-on; a run of the map-conditioned method (`steerable train maps`, `steerable.training.maps_run.MapsRun`) on any
-map.
+"""Runs of the paper's method: `GridRun` (`steerable train grid`) steers on the map it was trained on,
+`KeyDoorRun` (`steerable train keydoor`) the stages; `write_run` and `read_paper_run` are their run directory
+(`steerable.methods.registry.load_run` reads a run of any method).
 
 A run directory holds::
 
@@ -24,7 +20,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -32,7 +28,6 @@ import numpy as np
 import torch
 from safetensors.torch import save_file
 
-from steerable import __version__
 from steerable.agent.belief import Belief
 from steerable.agent.networks import Networks, build_networks
 from steerable.config import TrainConfig, config_from_dict
@@ -41,17 +36,16 @@ from steerable.errors import InputError
 from steerable.files import read_arrays, write_arrays, write_json_atomic, write_text_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.stages import Stage, parse_stages, stage_rows
-from steerable.maps.terrain import TerrainMap
-from steerable.training.loop import TrainResult
-from steerable.training.run_files import (
+from steerable.methods.paper.train import TrainResult
+from steerable.methods.run_files import (
     CONFIG_FILE,
-    MAPS_TASK,
     RUN_FORMAT,
     RUN_VERSION,
     new_run_dir,
-    read_header,
+    read_metrics,
     read_weights,
 )
+from steerable.version import __version__
 
 if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller, StageControllers
@@ -64,56 +58,42 @@ BELIEF_FORMAT = "steerable-belief"
 
 
 @dataclass
-class Run:
-    """A loaded run directory of the paper's method; a `SteerableRun`."""
+class PaperRun:
+    """A run of the paper's method, trained or read from its run directory: its networks, its visit counts
+    and what its walks left (D_s's pairs, a belief). `GridRun` and `KeyDoorRun` steer it."""
 
-    path: Path
+    path: Path | None
     config: TrainConfig
     task: Task
     nets: Networks
     visits_all: np.ndarray
     visits_subgoal: np.ndarray
     summary: dict[str, Any]
+    subgoal_pairs: np.ndarray | None = None
+    """The (cell, goal) pairs D_s held (`SubgoalLearner.pair_coverage`); None for a run without D_s."""
+    belief: Belief | None = None
+    """What its walks sensed, for a run that explored with memory (`TrainConfig.explore_memory`): it steers
+    on that (the ``belief`` controller)."""
+    metrics: list[dict[str, float]] = field(default_factory=list, repr=False)
+    """The metrics rows training logged (metrics.jsonl)."""
 
     @property
     def grid_map(self) -> GridMap:
         return self.task.grid_map
 
-    keydoor_stages: tuple[Stage, ...] | None = None
-    """Key-door runs: the stages trained on."""
-    subgoal_pairs: np.ndarray | None = None
-    """The (cell, goal) pairs D_s held (`SubgoalLearner.pair_coverage`); None for a run without D_s, or one
-    written before steerable saved them."""
-    belief: Belief | None = None
-    """What its walks sensed, for a run that explored with memory (`TrainConfig.explore_memory`): it steers
-    on that (the ``belief`` controller)."""
+    @property
+    def subgoal_network(self) -> torch.nn.Module:
+        """The sub-goal network, what a user steers."""
+        return self.nets.subgoal
 
     @property
-    def stages(self) -> tuple[Stage, ...]:
-        """The key-door stages the run was trained on (refused for a grid run)."""
-        if self.keydoor_stages is None:
-            raise InputError(f"{self.path}: a {self.config.task} run, not a key-door run")
-        return self.keydoor_stages
+    def trained_maps(self) -> list[GridMap]:
+        """The grid's map, or each key-door stage's."""
+        return list(self.task.maps)
 
     @property
     def kind(self) -> str:
         return self.config.task
-
-    steers_any_map = False
-    """It steers on the map (or stages) it was trained on."""
-    move_model = None
-    """Its networks act step by step; no planner runs over a learned move model."""
-    plans_costs = False
-    """It learned no costs: every move costs 1."""
-    moves = 4
-    """The paper's agents move four ways."""
-
-    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
-        raise InputError(f"a {self.kind} run learned no costs of a terrain map; train terrain learns them")
-
-    @property
-    def steers_stages(self) -> bool:
-        return self.config.task == "keydoor"
 
     @property
     def seed(self) -> int:
@@ -123,9 +103,40 @@ class Run:
     def where(self) -> str:
         return self.grid_map.describe()
 
+    def save(self, out: str | Path) -> Path:
+        """Write the run to the new directory ``out`` (refused where ``out`` already holds a run)."""
+        out = write_run(self, out)
+        self.path = self.path or out
+        return out
+
+    def _describe(self) -> dict[str, Any]:
+        return {
+            "task": self.config.task,
+            "width": self.grid_map.width,
+            "height": self.grid_map.height,
+            "episodes": self.config.episodes,
+            "seed": self.config.seed,
+            "subgoal_objective": self.config.subgoal_objective,
+            "visits": self.visits_all.tolist(),
+            "visits_subgoal": self.visits_subgoal.tolist(),
+            "reaches_target": bool(self.summary.get("policy_reaches_target", False)),
+            "controllers": list(self.controllers),  # type: ignore[attr-defined]
+        }
+
+
+@dataclass
+class GridRun(PaperRun):
+    """A grid run of the paper's method (`steerable train grid`): it steers on the map it was trained on; a
+    `steerable.evaluation.steerable_run.MapSteering`."""
+
+    steers_any_map = False
+    """It steers on the map it was trained on."""
+    moves = 4
+    """The paper's agents move four ways."""
+
     @property
-    def layout(self) -> GridMap | tuple[Stage, ...]:
-        return self.stages if self.steers_stages else self.grid_map
+    def layout(self) -> GridMap:
+        return self.grid_map
 
     @property
     def controllers(self) -> tuple[str, ...]:
@@ -140,11 +151,10 @@ class Run:
         return self.grid_map
 
     def controller(self, which: str, grid_map: GridMap) -> Controller:
-        """Its sub-goal network (steerable) or policy network (goal-blind), on the map it was trained on."""
-        from steerable.evaluation.network_controllers import PolicyController, SubgoalController
+        """Its sub-goal network (steerable), policy network (goal-blind) or belief (A* over what its walks
+        sensed), on the map it was trained on."""
+        from steerable.methods.paper.controllers import PolicyController, SubgoalController
 
-        if self.steers_stages:
-            raise InputError("a key-door run steers stage by stage: give it key-door scenarios (`evaluate`)")
         if which == "policy":
             return PolicyController(self.nets.policy, self.grid_map)
         if which == "belief":
@@ -157,12 +167,6 @@ class Run:
             return MapController(MoveTable.rule(4), self.belief.grid_map())
         return SubgoalController(self.nets.subgoal, self.grid_map)
 
-    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
-        from steerable.evaluation.network_controllers import subgoal_stages
-
-        self.stages  # noqa: B018  (refuses a grid run)
-        return subgoal_stages(self.nets.subgoal, stages)
-
     def default_budget(self, grid_map: GridMap) -> int:
         from steerable.evaluation.scenarios import DEFAULT_BUDGET, map_budget
 
@@ -173,35 +177,66 @@ class Run:
         return self.visits_subgoal if which == "subgoal" else None
 
     def describe(self) -> dict[str, Any]:
-        """Its map or stages, visit counts, and what it was trained with."""
-        info: dict[str, Any] = {
-            "task": self.config.task,
-            "width": self.grid_map.width,
-            "height": self.grid_map.height,
-            "episodes": self.config.episodes,
-            "seed": self.config.seed,
-            "subgoal_objective": self.config.subgoal_objective,
-            "visits": self.visits_all.tolist(),
-            "visits_subgoal": self.visits_subgoal.tolist(),
-            "reaches_target": bool(self.summary.get("policy_reaches_target", False)),
-            "controllers": list(self.controllers),
+        """Its map, visit counts, and what it was trained with."""
+        grid_map = self.grid_map
+        return {
+            **self._describe(),
+            "map": list(grid_map.to_rows()),
+            "start": list(grid_map.start) if grid_map.start else None,
+            "target": list(grid_map.target) if grid_map.target else None,
         }
-        if self.steers_stages:
-            info["stages"] = [
-                {
-                    "rows": stage_rows(stage),
-                    "start": list(stage.start),
-                    "key": list(stage.key),
-                    "penalty": list(stage.penalty),
-                    "door": list(stage.door),
-                }
-                for stage in self.stages
-            ]
-        else:
-            info["map"] = list(self.grid_map.to_rows())
-            info["start"] = list(self.grid_map.start) if self.grid_map.start else None
-            info["target"] = list(self.grid_map.target) if self.grid_map.target else None
-        return info
+
+
+@dataclass
+class KeyDoorRun(PaperRun):
+    """A key-door run of the paper's method (`steerable train keydoor`): it steers the stages it was trained
+    on, stage by stage; a `steerable.evaluation.steerable_run.StageSteering`."""
+
+    keydoor_stages: tuple[Stage, ...] = ()
+
+    controllers = ("subgoal",)
+    """Its sub-goal network steers each stage."""
+    moves = 4
+    """The paper's agents move four ways."""
+
+    @property
+    def stages(self) -> tuple[Stage, ...]:
+        """The key-door stages the run was trained on."""
+        return self.keydoor_stages
+
+    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
+        from steerable.methods.paper.controllers import subgoal_stages
+
+        return subgoal_stages(self.nets.subgoal, stages)
+
+    def visit_counts(self, which: str) -> np.ndarray | None:
+        return self.visits_subgoal if which == "subgoal" else None
+
+    def describe(self) -> dict[str, Any]:
+        """Its stages, visit counts per stage, and what it was trained with."""
+        stages = [
+            {
+                "rows": stage_rows(stage),
+                "start": list(stage.start),
+                "key": list(stage.key),
+                "penalty": list(stage.penalty),
+                "door": list(stage.door),
+            }
+            for stage in self.stages
+        ]
+        return {**self._describe(), "stages": stages}
+
+
+def paper_run(result: TrainResult, stages: Sequence[Stage] | None = None) -> GridRun | KeyDoorRun:
+    """The run ``result`` trained, in memory; a key-door run needs the ``stages`` it was trained on."""
+    grid_map = result.grid_map
+    belief = None
+    if result.transitions is not None and result.task.num_stages == 1 and grid_map.start is not None:
+        belief = Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, grid_map.start)
+    common = (None, result.config, result.task, result.nets, result.visits_all, result.visits_subgoal)
+    if stages is not None:
+        return KeyDoorRun(*common, dict(result.summary), result.subgoal_pairs, None, result.metrics, tuple(stages))
+    return GridRun(*common, dict(result.summary), result.subgoal_pairs, belief, result.metrics)
 
 
 def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
@@ -218,35 +253,22 @@ def save_module(file: Path, name: str, module: torch.nn.Module) -> None:
     save_file(tensors, str(file), metadata=meta)
 
 
-def save_run(
-    result: TrainResult,
-    out: str | Path,
-    *,
-    extra_summary: dict[str, Any] | None = None,
-    stages: Sequence[Stage] | None = None,
-) -> Path:
-    """Write ``result`` to a new run directory ``out`` (refused if ``out`` already holds a run); a key-door
-    run needs the ``stages`` it was trained on."""
+def write_run(run: PaperRun, out: str | Path) -> Path:
+    """Write ``run`` to a new run directory ``out`` (refused if ``out`` already holds a run)."""
     out = new_run_dir(out)
-    for name, module in result.nets.modules().items():
+    for name, module in run.nets.modules().items():
         save_module(out / f"{name}.safetensors", name, module)
-    write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in result.metrics))
-    _write_tensorboard(out / "tb", result.metrics)
-    write_json_atomic(
-        out / "visits.json",
-        {
-            "all": result.visits_all.tolist(),
-            "subgoal": result.visits_subgoal.tolist(),
-        },
-    )
-    if result.subgoal_pairs is not None:
-        write_arrays(out / PAIRS_FILE, {"pairs": result.subgoal_pairs}, {}, kind=PAIRS_FORMAT)
-    grid_map = result.grid_map
-    if result.transitions is not None and result.task.num_stages == 1 and grid_map.start is not None:
-        belief = Belief.of_transitions(grid_map.width, grid_map.height, result.transitions, grid_map.start)
+    write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in run.metrics))
+    _write_tensorboard(out / "tb", run.metrics)
+    write_json_atomic(out / "visits.json", {"all": run.visits_all.tolist(), "subgoal": run.visits_subgoal.tolist()})
+    if run.subgoal_pairs is not None:
+        write_arrays(out / PAIRS_FILE, {"pairs": run.subgoal_pairs}, {}, kind=PAIRS_FORMAT)
+    if run.belief is not None:
+        belief = run.belief
         arrays = {"visited": belief.visited.astype(np.uint8), "sensed_walls": belief.sensed_walls.astype(np.uint8)}
         write_arrays(out / BELIEF_FILE, arrays, {}, kind=BELIEF_FORMAT)
-    write_json_atomic(out / "summary.json", {**result.summary, **(extra_summary or {})})
+    write_json_atomic(out / "summary.json", run.summary)
+    stages = run.stages if isinstance(run, KeyDoorRun) else None
     # config.json last: its presence marks a complete run.
     write_json_atomic(
         out / CONFIG_FILE,
@@ -254,8 +276,8 @@ def save_run(
             "format": RUN_FORMAT,
             "version": RUN_VERSION,
             "steerable": __version__,
-            "config": result.config.to_dict(),
-            **task_layout(result.task, stages),
+            "config": run.config.to_dict(),
+            **task_layout(run.task, stages),
         },
     )
     return out
@@ -275,15 +297,10 @@ def _write_tensorboard(folder: Path, rows: list[dict[str, float]]) -> None:
     writer.close()
 
 
-def load_run(path: str | Path) -> Run:
-    """Read a run directory; any missing, foreign or corrupt part is an `InputError` naming the file."""
-    path = Path(path)
-    header = read_header(path)
+def read_paper_run(path: Path, header: dict[str, Any]) -> GridRun | KeyDoorRun:
+    """Read a run directory of the paper's method whose header is ``header``; any missing, foreign or corrupt
+    part is an `InputError` naming the file."""
     config_path = path / CONFIG_FILE
-    if header.get("task") == MAPS_TASK:
-        raise InputError(
-            f"{path}: a train-maps run, which steers on any map (`steerable.training.run_kinds.open_run` reads it)"
-        )
     try:
         config = config_from_dict(header["config"], source=str(config_path))
         stages = None
@@ -332,11 +349,15 @@ def load_run(path: str | Path) -> Run:
         if visited is None or sensed is None or visited.shape != shape or sensed.shape != shape:
             raise InputError(f"{path / BELIEF_FILE}: does not fit the {grid_map.describe()}")
         belief = Belief(visited.astype(bool), sensed.astype(bool))
-    return Run(path, config, task, nets, visits_all, visits_subgoal, summary, stages, pairs, belief)
+    metrics = read_metrics(path / "metrics.jsonl")
+    common = (path, config, task, nets, visits_all, visits_subgoal, summary, pairs)
+    if stages is not None:
+        return KeyDoorRun(*common, None, metrics, stages)
+    return GridRun(*common, belief, metrics)
 
 
 def load_module(file: Path, name: str, module: torch.nn.Module) -> None:
-    """Load ``module``'s weights from ``file`` (`steerable.training.run_files.read_weights`)."""
+    """Load ``module``'s weights from ``file`` (`steerable.methods.run_files.read_weights`)."""
     load_weights(module, read_weights(file, name), file)
 
 

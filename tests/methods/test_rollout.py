@@ -5,7 +5,7 @@ import numpy as np
 from steerable.envs import default_map
 from steerable.envs.registry import GRID
 from steerable.envs.vector import grid_task
-from steerable.training.rollout import Rollout, sample_actions
+from steerable.methods.paper.rollout import Rollout, sample_actions
 
 TASK = grid_task(default_map(), GRID.goal_reward)
 

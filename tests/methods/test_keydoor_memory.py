@@ -11,15 +11,15 @@ from steerable.config import default_config
 from steerable.envs.vector import keydoor_task
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
-from steerable.evaluation.network_controllers import subgoal_stages
 from steerable.evaluation.protocol import evaluate_keydoor, run_keydoor_scenario
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.keydoor import PAPER_AGENT
 from steerable.maps.stages import default_stages, parse_stages
+from steerable.methods.paper.controllers import subgoal_stages
+from steerable.methods.paper.train import train
 from steerable.planning.bfs import distance_field
 from steerable.subgoals.walks import Trajectory, pack_walks, unpack_walks
-from steerable.training.loop import train
 
 STAGES = default_stages()
 TASK = keydoor_task(STAGES)

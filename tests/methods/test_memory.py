@@ -6,8 +6,8 @@ import pytest
 
 from steerable.envs.vector import grid_task
 from steerable.maps.grid_map import GridMap
+from steerable.methods.paper.memory import EpisodeMemory
 from steerable.subgoals.walks import Trajectory
-from steerable.training.memory import EpisodeMemory
 
 TASK = grid_task(GridMap.from_rows(["S..", "...", "..G"]), 10.0)
 

@@ -3,8 +3,8 @@
 the inverse module, SIL on D and the sub-goal network (during training, or after it from the walks kept).
 
 Each step is a call into the piece that owns its state (`steerable.agent`, `steerable.subgoals`,
-`steerable.training.rollout`, ``.memory``, ``.log``, ``.checkpoint``). `train` returns data (`TrainResult`);
-writing a run directory is `steerable.training.runs`.
+`steerable.methods.paper.rollout`, ``.memory``, ``.log``, ``.checkpoint``). `train` returns data (`TrainResult`);
+writing a run directory is `steerable.methods.paper.run`.
 """
 
 from __future__ import annotations
@@ -21,14 +21,14 @@ from steerable.config import TrainConfig
 from steerable.envs.vector import Task, as_task
 from steerable.errors import InputError
 from steerable.maps.grid_map import GridMap
+from steerable.methods.log import ProgressFn
+from steerable.methods.paper.checkpoint import Checkpointing, load_checkpoint, save_checkpoint
+from steerable.methods.paper.pieces import Pieces, build_pieces, edits_during
+from steerable.methods.paper.rollout import greedy_task_rollout, split_stages
 from steerable.seeding import seed_everything
 from steerable.subgoals.learn import SubgoalLearning, learn_subgoals
 from steerable.subgoals.learner import stage_visits
 from steerable.subgoals.walks import Trajectory
-from steerable.training.checkpoint import Checkpointing, load_checkpoint, save_checkpoint
-from steerable.training.log import ProgressFn
-from steerable.training.pieces import Pieces, build_pieces, edits_during
-from steerable.training.rollout import greedy_task_rollout, split_stages
 
 
 @dataclass

@@ -10,8 +10,8 @@ from steerable.agent.optimizer import PolicyOptimizer, SharedSubgoalSteps
 from steerable.config import TrainConfig
 from steerable.envs.vector import grid_task
 from steerable.maps.grid_map import GridMap
+from steerable.methods.paper.pieces import build_pieces, edits_during
 from steerable.subgoals.learner import SubgoalLearner
-from steerable.training.pieces import build_pieces, edits_during
 
 TASK = grid_task(GridMap.from_rows(["S...", "....", "...G"]), 30.0)
 SMALL = TrainConfig(episodes=10, num_envs=2, num_steps=4, max_steps=12, hidden=8, inverse_hidden=8, rnd_hidden=8)

@@ -1,4 +1,4 @@
-"""A ``train maps`` run directory (the map-conditioned method), which steers on any map.
+"""A run of the map-conditioned method (`steerable train maps`), which steers on any map, and its directory.
 
 A maps run holds::
 
@@ -19,29 +19,27 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from steerable import __version__
-from steerable.config import MapsConfig, maps_config_from_dict
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import map_budget
 from steerable.files import write_json_atomic, write_text_atomic
 from steerable.maps.grid_map import GridMap
-from steerable.maps.stages import Stage
-from steerable.maps.terrain import TerrainMap
-from steerable.subgoals.move_table import MoveTable, expected_shapes
-from steerable.training.run_files import (
+from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
+from steerable.methods.run_files import (
     CONFIG_FILE,
     MAPS_TASK,
     RUN_FORMAT,
     RUN_VERSION,
     new_run_dir,
-    read_header,
+    read_metrics,
     read_weights,
 )
+from steerable.subgoals.move_table import MoveTable, expected_shapes
+from steerable.version import __version__
 
 if TYPE_CHECKING:
-    from steerable.evaluation.controllers import Controller, StageControllers
+    from steerable.evaluation.controllers import Controller
+    from steerable.methods.maps.train import TrainMapsResult
     from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
-    from steerable.training.maps import TrainMapsResult
 
 
 STARTING_MAP = ("rooms", 16, 16, 1)
@@ -50,17 +48,20 @@ STARTING_MAP = ("rooms", 16, 16, 1)
 
 @dataclass
 class MapsRun:
-    """A loaded ``train maps`` run: it steers on any map up to 4096 x 4096 (the benchmark's 1491 x 656
-    measured). It is a `steerable.evaluation.steerable_run.SteerableRun`, as the paper's `Run` is.
+    """A ``train maps`` run: it steers on any map up to 4096 x 4096 (the benchmark's 1491 x 656 measured); a
+    `steerable.evaluation.steerable_run.ModelSteering`.
 
-    It holds the sub-goal network's weights as read; steering with the A* planner reads only the move model's
-    table made from them (`move_table`), and the network itself (torch) is built on first use (`net`)."""
+    It holds the sub-goal network's weights; steering with the A* planner reads only the move model's table
+    made from them (`move_table`), and the network itself (torch) is built on first use (`net`)."""
 
-    path: Path
+    path: Path | None
     config: MapsConfig
     weights: dict[str, np.ndarray]
     """The sub-goal network's state dict, as numpy arrays."""
     summary: dict[str, Any]
+    inverse: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    """The inverse module's state dict (saved with the run; steering never reads it)."""
+    metrics: list[dict[str, float]] = field(default_factory=list, repr=False)
     _net: MapsSubgoalNet | PatchNet | None = field(default=None, repr=False, compare=False)
 
     kind = MAPS_TASK
@@ -68,32 +69,28 @@ class MapsRun:
     layout = None
     """No map of its own: it steers on the scenarios' map, whichever it is."""
     steers_any_map = True
-    steers_stages = False
-    plans_costs = False
-    """It learned which moves are open, not what they cost."""
 
     @property
     def moves(self) -> int:
         """4 or 8, as its config chose."""
         return self.config.moves
 
-    def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
-        raise InputError("a train-maps run learned no costs of a terrain map; train terrain learns them")
-
     @classmethod
-    def of_net(cls, path: Path, config: MapsConfig, net: MapsSubgoalNet | PatchNet, summary: dict[str, Any]) -> MapsRun:
-        """A run of a network in memory (one just trained)."""
-        weights = {key: value.detach().numpy().copy() for key, value in net.state_dict().items()}
-        return cls(path, config, weights, summary, net)
+    def of_result(cls, result: TrainMapsResult) -> MapsRun:
+        """The run ``result`` trained, in memory."""
+        weights = _numpy_state(result.net)
+        return cls(
+            None, result.config, weights, dict(result.summary), _numpy_state(result.inverse), result.metrics, result.net
+        )
 
     @property
     def net(self) -> MapsSubgoalNet | PatchNet:
         """The sub-goal network, built from `weights` on first use."""
         if self._net is None:
-            from steerable.training.runs import load_weights  # torch: only a caller of the network needs it
+            from steerable.methods.paper.run import load_weights  # torch: only a caller of the network needs it
 
             net = build_net(self.config)
-            load_weights(net, self.weights, self.path / "subgoal.safetensors")
+            load_weights(net, self.weights, (self.path or Path(".")) / "subgoal.safetensors")
             self._net = net
         return self._net
 
@@ -125,9 +122,6 @@ class MapsRun:
 
         return MapController(self.move_table or self.net, grid_map)
 
-    def stage_controllers(self, stages: tuple[Stage, ...]) -> StageControllers:
-        raise InputError("a train-maps run steers on grid maps, not key-door stages")
-
     def default_budget(self, grid_map: GridMap) -> int:
         return map_budget(grid_map)
 
@@ -135,11 +129,11 @@ class MapsRun:
         return None  # it never walked the maps it steers on
 
     def describe(self) -> dict[str, Any]:
-        """What a client is shown: no map of its own, so a generated one to start from, and no visit counts."""
+        """What a client is shown: what it was trained with, and, having no map of its own, a generated one to
+        start from."""
         from steerable.maps.generate import generate_map
 
         grid_map = generate_map(*STARTING_MAP)
-        zeros = [[0] * grid_map.width for _ in range(grid_map.height)]
         return {
             "task": MAPS_TASK,
             "width": grid_map.width,
@@ -147,14 +141,43 @@ class MapsRun:
             "episodes": self.config.episodes,
             "seed": self.config.seed,
             "subgoal_objective": f"{self.config.network}, {self.config.loss}",
-            "visits": zeros,
-            "visits_subgoal": zeros,
-            "reaches_target": False,
             "controllers": list(self.controllers),
             "map": grid_map.to_rows(),
             "start": None,
             "target": None,
         }
+
+    def save(self, out: str | Path) -> Path:
+        """Write the run to the new directory ``out``."""
+        out = new_run_dir(out)
+        _save_weights(out / "subgoal.safetensors", "subgoal", self.weights)
+        _save_weights(out / "inverse.safetensors", "inverse", self.inverse)
+        write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in self.metrics))
+        write_json_atomic(out / "summary.json", self.summary)
+        write_json_atomic(  # last: its presence marks a complete run
+            out / CONFIG_FILE,
+            {
+                "format": RUN_FORMAT,
+                "version": RUN_VERSION,
+                "steerable": __version__,
+                "task": MAPS_TASK,
+                "config": self.config.to_dict(),
+            },
+        )
+        self.path = self.path or out
+        return out
+
+
+def _numpy_state(module: Any) -> dict[str, np.ndarray]:
+    return {key: value.detach().numpy().copy() for key, value in module.state_dict().items()}
+
+
+def _save_weights(file: Path, name: str, weights: dict[str, np.ndarray]) -> None:
+    """One network's weights as safetensors, tagged as `steerable.methods.paper.run.save_module` tags them."""
+    from safetensors.numpy import save_file
+
+    meta = {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__, "network": name}
+    save_file({key: np.ascontiguousarray(value) for key, value in weights.items()}, str(file), metadata=meta)
 
 
 def build_net(config: MapsConfig) -> MapsSubgoalNet | PatchNet:
@@ -163,34 +186,9 @@ def build_net(config: MapsConfig) -> MapsSubgoalNet | PatchNet:
     return MapsSubgoalNet(config.hidden, config.moves) if config.network == "planner" else PatchNet()
 
 
-def save_maps_run(result: TrainMapsResult, out: str | Path) -> Path:
-    """Write ``result`` to a new run directory ``out``."""
-    from steerable.training.runs import save_module
-
-    out = new_run_dir(out)
-    save_module(out / "subgoal.safetensors", "subgoal", result.net)
-    save_module(out / "inverse.safetensors", "inverse", result.inverse)
-    write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in result.metrics))
-    write_json_atomic(out / "summary.json", result.summary)
-    write_json_atomic(  # last: its presence marks a complete run
-        out / CONFIG_FILE,
-        {
-            "format": RUN_FORMAT,
-            "version": RUN_VERSION,
-            "steerable": __version__,
-            "task": MAPS_TASK,
-            "config": result.config.to_dict(),
-        },
-    )
-    return out
-
-
-def load_maps_run(path: str | Path) -> MapsRun:
-    """Read a ``train maps`` run; a missing or corrupt part is an `InputError` naming the file."""
-    path = Path(path)
-    header = read_header(path)
-    if header.get("task") != MAPS_TASK:
-        raise InputError(f"{path}: not a train-maps run")
+def read_maps_run(path: Path, header: dict[str, Any]) -> MapsRun:
+    """Read the ``train maps`` run ``path`` whose header is ``header``; a missing or corrupt part is an
+    `InputError` naming the file."""
     config_data = header.get("config")
     if not isinstance(config_data, dict):
         raise InputError(f"{path / CONFIG_FILE}: corrupt (no config)")
@@ -198,12 +196,12 @@ def load_maps_run(path: str | Path) -> MapsRun:
     planner = config.network == "planner"
     shapes = expected_shapes(config.hidden, config.moves) if planner else None
     weights = read_weights(path / "subgoal.safetensors", "subgoal", shapes)
-    read_weights(path / "inverse.safetensors", "inverse")  # present and whole; steering never reads it
+    inverse = read_weights(path / "inverse.safetensors", "inverse")  # present and whole; steering never reads it
     try:
         summary = json.loads((path / "summary.json").read_text("utf-8"))
     except (FileNotFoundError, json.JSONDecodeError):
         summary = {}
-    run = MapsRun(path, config, weights, summary)
+    run = MapsRun(path, config, weights, summary, inverse, read_metrics(path / "metrics.jsonl"))
     if not planner:
         _ = run.net  # the patch network steers with torch: its weights are checked against it now
     return run

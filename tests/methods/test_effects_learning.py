@@ -9,13 +9,15 @@ import pytest
 
 from steerable.agent.effects import KindEffectsLearner
 from steerable.cli import main
-from steerable.config import TerrainConfig
 from steerable.envs.world import world_of
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import rollout_rows, rollout_summary
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
 from steerable.maps.terrain import read_terrain
-from steerable.training.terrain import load_terrain_run, save_terrain_run, train_terrain
+from steerable.methods.registry import load_run, save_run
+from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.run import terrain_run
+from steerable.methods.terrain.train import train_terrain
 
 ROWS = [  # ice under lava on the short way across; a ledge (entered only moving south) in the way up
     "S.............",
@@ -73,7 +75,7 @@ def test_a_small_world_is_learned_end_to_end_and_its_policy_steers_at_the_optimu
     assert learned["L"]["hazard"] and not learned["I"]["hazard"] and not learned["."]["hazard"]
     assert learned["R"]["one_way"] == "S" and learned["."]["one_way"] is None and learned["I"]["one_way"] is None
     assert abs(learned["I"]["slip"] - 0.25) < 0.12 and learned["."]["slip"] == 0.0 and learned["F"]["slip"] == 0.0
-    run = load_terrain_run(save_terrain_run(result, map_file.parent / f"run{seed}"))
+    run = load_run(save_run(terrain_run(result), map_file.parent / f"run{seed}"))
     truth = world.cell_effects(terrain, 4)
     scenario_set = scenarios_on(terrain, truth)
     ours = rollout_rows(lambda: run.controller("policy", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
@@ -196,7 +198,7 @@ def test_an_ascii_map_of_swamp_in_a_world_that_names_s_is_learned_and_steered_as
     run = tmp_path / "run"
     argv = ["train", "terrain", "--map", str(map_file), "--world", "thaw", "--start", "0,0", "--out", str(run)]
     assert main(argv) == 0
-    loaded = load_terrain_run(run)
+    loaded = load_run(run)
     assert loaded.terrain.labels == (".", "S", "W") and loaded.terrain.grid_map.start is None
     table = loaded.effects.table()
     assert table["W"]["hazard"] and abs(table["S"]["slip"] - 0.3) < 0.12

@@ -6,13 +6,14 @@ import torch
 
 import steerable.subgoals.learner as learner_module
 from steerable.config import TrainConfig
-from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.scenarios import parse_scenarios
 from steerable.maps.grid_map import GridMap, tabulate
+from steerable.methods.paper.controllers import PolicyController, SubgoalController
+from steerable.methods.paper.run import paper_run
+from steerable.methods.paper.train import train
+from steerable.methods.registry import load_run, save_run
 from steerable.subgoals.editing import edit_walks, wrong_moves
-from steerable.training.loop import train
-from steerable.training.runs import load_run, save_run
 
 SMALL_MAP = GridMap.open(8, 8, start=(7, 7), target=(0, 0))
 # The paper's loop: SIL on the edited D_s (the default objective, "paths", is tested in tests/subgoals/test_paths.py)
@@ -85,7 +86,7 @@ def test_same_seed_same_numbers():
 
 
 def test_save_and_load_give_identical_actions(small_run, tmp_path):
-    save_run(small_run, tmp_path / "run")
+    save_run(paper_run(small_run), tmp_path / "run")
     run = load_run(tmp_path / "run")
     assert run.config == small_run.config and run.grid_map == SMALL_MAP
     assert (run.visits_subgoal == small_run.visits_subgoal).all()

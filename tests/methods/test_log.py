@@ -2,7 +2,7 @@
 
 import pytest
 
-from steerable.training.log import METRICS, TrainingLog
+from steerable.methods.log import METRICS, TrainingLog
 
 
 def test_rows_have_the_documented_columns_and_recent_means():

@@ -22,11 +22,11 @@ from steerable.experiments.keydoor import (
     trial_training,
 )
 from steerable.maps.stages import default_stages
+from steerable.methods.paper.rollout import Episode, split_stages
+from steerable.methods.paper.train import train
 from steerable.planning.bfs import next_action
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import read_walks, write_walks
-from steerable.training.loop import train
-from steerable.training.rollout import Episode, split_stages
 
 TASK = keydoor_task()
 STAGES = default_stages()
@@ -231,7 +231,7 @@ def test_keydoor_learning_clears_the_first_stage():
     result = train(config, TASK)
     assert result.summary["max_stage_reached"] >= 1
     assert result.metrics[-1]["charts/last_stage"] >= 0.9, "late episodes end in stage 2 or later"
-    from steerable.evaluation.network_controllers import subgoal_stages
+    from steerable.methods.paper.controllers import subgoal_stages
 
     scenario_set = load_keydoor_scenarios("keydoor")
     report = evaluate_keydoor(subgoal_stages(result.nets.subgoal, STAGES), scenario_set)
@@ -294,7 +294,7 @@ def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp
 
 def test_training_resumed_from_a_checkpoint_ends_with_the_numbers_of_an_uninterrupted_run(tmp_path):
     from steerable.files import read_arrays, write_arrays
-    from steerable.training.checkpoint import STATE_FORMAT, Checkpointing
+    from steerable.methods.paper.checkpoint import STATE_FORMAT, Checkpointing
 
     config = default_config("keydoor").replace(
         **PAPER_AGENT,
@@ -361,7 +361,7 @@ def test_reproduce_keydoor_refuses_an_existing_folder_without_resume_or_force(tm
 
 
 def test_the_wall_mask_never_chooses_a_move_into_a_wall():
-    from steerable.evaluation.network_controllers import SubgoalController
+    from steerable.methods.paper.controllers import SubgoalController
 
     class PrefersUp(torch.nn.Module):  # logits: up strongly, then down, left, right
         def forward(self, features):

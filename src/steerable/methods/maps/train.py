@@ -30,9 +30,9 @@ from torch.nn import functional
 from steerable.agent.explore import novelty_walk
 from steerable.agent.inverse import CrossMapInverseLearner
 from steerable.agent.networks import InverseModule
-from steerable.config import MapsConfig
 from steerable.maps.generate import family_map
 from steerable.maps.grid_map import GridMap
+from steerable.methods.maps.config import MapsConfig
 from steerable.seeding import derive_seed, seed_everything
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
 from steerable.subgoals.transitions import (

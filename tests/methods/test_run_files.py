@@ -5,7 +5,7 @@ import pytest
 from safetensors.numpy import save_file
 
 from steerable.errors import InputError
-from steerable.training.run_files import RUN_FORMAT, read_weights
+from steerable.methods.run_files import RUN_FORMAT, read_weights
 
 
 def write(path, tensors, network="subgoal", fmt=RUN_FORMAT):

@@ -4,13 +4,13 @@ seed gives the same network, and the measured ablation (the paper's SIL loss) st
 import pytest
 import torch
 
-from steerable.config import MapsConfig
 from steerable.evaluation.controllers import MapController, StepByStep
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.maps.generate import family_map
+from steerable.methods.maps.config import MapsConfig
+from steerable.methods.maps.train import train_maps
 from steerable.subgoals.maps_net import move_model_errors
-from steerable.training.maps import train_maps
 
 SMALL = MapsConfig(episodes=300, seed=0)
 

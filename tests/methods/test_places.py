@@ -13,7 +13,7 @@ from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import _steer
 from steerable.evaluation.scenarios import Scenario
 from steerable.maps.grid_map import GridMap
-from steerable.training.run_kinds import open_run
+from steerable.methods.registry import load_run
 from tests.helpers import movingai, needs_movingai
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -45,7 +45,7 @@ def test_train_grid_on_a_movingai_map_with_a_start_and_no_target(tmp_path, capsy
         )
         == 0
     )
-    opened = open_run(run)
+    opened = load_run(run)
     assert opened.grid_map.start == (0, 0) and opened.grid_map.target is None
     metrics = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
     coverage = [row["charts/coverage"] for row in metrics]
@@ -62,14 +62,14 @@ def test_the_start_and_target_flags_refuse_in_one_line(cli_exit_2, tmp_path):
     cli_exit_2(["train", "grid", "--map", grid, "--start", "2,1", "--out", out], "[2, 1] is off the map or on a wall")
     cli_exit_2(["train", "grid", "--map", grid, "--start", "a,1", "--out", out], "argument --start: a position is X,Y")
     cli_exit_2(["train", "grid", "--map", grid, "--start", "0,0", "--target", "9,9", "--out", out], "target [9, 9]")
-    cli_exit_2(["train", "keydoor", "--start", "1,1", "--out", out], "--start and --target are for train grid")
+    cli_exit_2(["train", "keydoor", "--start", "1,1", "--out", out], "--start is not a flag of it")
     assert not (tmp_path / "out").exists()
 
 
 def test_the_agent_acts_on_what_it_sensed_not_on_the_walls(small_grid_run):
     """The same run steered on its map and on that map with a wall put across its path: the moves agree until
     the agent meets the new wall (its network reads its position and the goal, nothing of the map)."""
-    run = open_run(small_grid_run)
+    run = load_run(small_grid_run)
     grid_map = run.grid_map
     scenario = Scenario("across", grid_map.start, (), grid_map.target)
     controller = run.controller("subgoal", grid_map)
@@ -104,8 +104,8 @@ def test_exploring_with_memory_covers_a_maze_that_the_paper_s_agent_does_not():
     from steerable.config import TrainConfig
     from steerable.envs.vector import grid_task
     from steerable.maps.generate import generate_map
+    from steerable.methods.paper.train import train
     from steerable.planning.bfs import regions
-    from steerable.training.loop import train
 
     grid_map = generate_map("maze", 32, 32, 4)
     labels, sizes = regions(grid_map)
@@ -132,8 +132,8 @@ def test_exploring_with_memory_stops_when_nothing_is_left_and_keeps_each_cell_s_
     from steerable.config import TrainConfig
     from steerable.envs.vector import grid_task
     from steerable.maps.generate import generate_map
+    from steerable.methods.paper.train import train
     from steerable.planning.bfs import bfs_distances, regions
-    from steerable.training.loop import train
 
     grid_map = generate_map("rooms", 24, 24, 2)
     labels, sizes = regions(grid_map)
@@ -180,8 +180,8 @@ def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(s
     from steerable.evaluation.controllers import MapController
     from steerable.evaluation.protocol import evaluate
     from steerable.evaluation.random_scenarios import random_scenarios
+    from steerable.methods.paper.train import train
     from steerable.planning.bfs import regions
-    from steerable.training.loop import train
 
     grid_map = GridMap.from_file(movingai("maze-32-32-2.map"))
     labels, sizes = regions(grid_map)
@@ -197,7 +197,7 @@ def test_a_real_32_x_32_map_learned_by_moving_through_it_then_steered_anywhere(s
     drawn = random_scenarios(grid_map, count=60, seed=26)
     held_out = [s for s in drawn.scenarios if all(region[c[1], c[0]] for c in (s.start, *s.subgoals, s.target))]
     assert len(held_out) >= 20
-    controller = MapController(open_run(small_maps_run).move_table, belief.grid_map())
+    controller = MapController(load_run(small_maps_run).move_table, belief.grid_map())
     report = evaluate(controller, replace(drawn, scenarios=tuple(held_out[:30])))
     assert report.summary.success_rate >= 0.99
     assert report.summary.mean_optimal_ratio <= 1.05
@@ -211,7 +211,7 @@ def test_a_run_that_explored_with_memory_keeps_its_belief_and_steers_on_it(tmp_p
 
     from steerable.experiments.places import MEMORY
     from steerable.maps.generate import generate_map
-    from steerable.training.runs import BELIEF_FILE
+    from steerable.methods.paper.run import BELIEF_FILE
 
     assert read_settings_file("places") == MEMORY  # the preset that ships with the package
     grid_map = generate_map("maze", 24, 24, 5)
