@@ -12,7 +12,7 @@ from steerable.cli import main
 from steerable.config import TerrainConfig
 from steerable.envs.world import world_of
 from steerable.evaluation.random_scenarios import random_scenarios
-from steerable.evaluation.rollouts import rollout_rows, rollout_summary
+from steerable.evaluation.rollouts import play_scenarios, rollout_summary
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
 from steerable.maps.terrain import read_terrain
 from steerable.training.terrain import load_terrain_run, save_terrain_run, train_terrain
@@ -76,14 +76,14 @@ def test_a_small_world_is_learned_end_to_end_and_its_policy_steers_at_the_optimu
     run = load_terrain_run(save_terrain_run(result, map_file.parent / f"run{seed}"))
     truth = world.cell_effects(terrain, 4)
     scenario_set = scenarios_on(terrain, truth)
-    ours = rollout_rows(lambda: run.controller("policy", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
+    ours = play_scenarios(lambda: run.controller("policy", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
     summary = rollout_summary(ours)
     assert summary["sure_scenarios"] == len(scenario_set.scenarios)
     assert summary["success_share"] >= 0.99 and summary["mean_cost_ratio"] <= 1.03, summary
-    ice = next(r for r in ours if r["name"] == "along the ice")
-    assert ice["optimal_expected_cost"] == pytest.approx(15.0) and ice["mean_cost"] == pytest.approx(15.0)
+    ice = next(r for r in ours if r.name == "along the ice")
+    assert ice.optimal_cost == pytest.approx(15.0) and ice.cost == pytest.approx(15.0)
     # A* over the same learned costs, blind to the slip, walks the ice and dies on many rollouts
-    astar = rollout_rows(lambda: run.controller("costs", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
+    astar = play_scenarios(lambda: run.controller("costs", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
     assert rollout_summary(astar)["hazard_share"] > 0.2
 
 

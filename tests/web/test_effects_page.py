@@ -12,6 +12,12 @@ from steerable.training.run_kinds import open_run
 from tests.web.serving import client_of, serving
 from tests.web.test_terrain_page import _clicker, _pixel, browser  # noqa: F401  (the fixture)
 
+
+def json_rows(report):
+    """A rollouts report's rows as ``evaluate --rollouts`` and the API write them."""
+    return [row.to_json() for row in report.scenarios]
+
+
 START, TARGET = (1, 3), (10, 3)
 """Either end of the bridge: across it is 9 moves on slippery swamp between lakes, round it 13 over the ledge."""
 FILE = {"scenarios": [{"name": "bridge", "start": list(START), "subgoals": [], "target": list(TARGET)}]}
@@ -59,14 +65,16 @@ def test_rollouts_through_the_api_are_those_of_evaluate(effects_served, api):
     answer = api.post("/api/steer", json=body)
     assert answer.status_code == 200, answer.text
     got = answer.json()
-    rows, _ = steer_rollouts(
-        FILE, run=open_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
+    rows = json_rows(
+        steer_rollouts(FILE, run=open_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3)
     )
     assert got["rollouts"] == 12 and got["scenarios"] == rows
     assert rows[0]["success_share"] == 1.0 and rows[0]["cost_ratio"] == pytest.approx(1.0, abs=0.03)
     answer = api.post("/api/steer", json={**body, "scenarios": BOTH_WAYS})  # each play seeded as evaluate seeds it
-    rows, _ = steer_rollouts(
-        BOTH_WAYS, run=open_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
+    rows = json_rows(
+        steer_rollouts(
+            BOTH_WAYS, run=open_run(runs / "bridge"), world=read_world(worlds / "thaw.json"), rollouts=12, seed=3
+        )
     )
     assert answer.json()["scenarios"] == rows and [r["name"] for r in rows] == ["bridge", "back"]
 
@@ -126,7 +134,7 @@ def test_the_page_draws_the_policy_from_any_cell_and_plays_with_the_worlds_chanc
         before = _pixel(page, (5, 1), size)
         page.click("#roll")
         page.wait_for_selector("#result[data-rollouts='12']")
-        rows, _ = steer_rollouts(FILE, run=run, world=read_world(worlds / "thaw.json"), rollouts=12, seed=3)
+        rows = json_rows(steer_rollouts(FILE, run=run, world=read_world(worlds / "thaw.json"), rollouts=12, seed=3))
         assert float(page.get_attribute("#result", "data-success-share")) == rows[0]["success_share"]
         assert page.get_attribute("#result", "data-mean-cost") == f"{rows[0]['mean_cost']:.4f}"
         assert page.get_attribute("#result", "data-optimal-expected") == f"{rows[0]['optimal_expected_cost']:.4f}"
@@ -139,8 +147,10 @@ def test_the_page_draws_the_policy_from_any_cell_and_plays_with_the_worlds_chanc
         page.fill("#rollouts", "20")
         page.click("#roll")
         page.wait_for_selector("#result[data-rollouts='20']")
-        rows, _ = steer_rollouts(
-            FILE, run=run, controller="costs", world=read_world(worlds / "thaw.json"), rollouts=20, seed=3
+        rows = json_rows(
+            steer_rollouts(
+                FILE, run=run, controller="costs", world=read_world(worlds / "thaw.json"), rollouts=20, seed=3
+            )
         )
         assert float(page.get_attribute("#result", "data-hazard-share")) == rows[0]["hazard_share"] > 0.3
         assert "A* over the costs it learned" in page.inner_text("#result")

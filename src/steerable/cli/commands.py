@@ -8,6 +8,7 @@ import argparse
 import os
 import re
 import sys
+from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,7 +27,7 @@ from steerable.maps.stages import stages_or_default
 
 if TYPE_CHECKING:
     from steerable.envs.world import World
-    from steerable.evaluation.protocol import ScenarioResult
+    from steerable.evaluation.results import ScenarioResult
     from steerable.evaluation.steerable_run import SteerableRun
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT = 0, 1, 2
@@ -250,7 +251,6 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def _evaluate_rollouts(args: argparse.Namespace, run: Any) -> int:
     from steerable.envs.world import read_world
-    from steerable.evaluation.rollouts import rollout_summary
     from steerable.evaluation.steering import steer_rollouts
 
     if not args.rollouts:
@@ -261,7 +261,7 @@ def _evaluate_rollouts(args: argparse.Namespace, run: Any) -> int:
         raise InputError("evaluate: --rollouts is for --scenarios on a terrain map, not --scen or --weights")
     if args.order and args.order != "given":
         raise InputError("evaluate: --rollouts plays the sub-goals in the file's order (--order given)")
-    rows, meta = steer_rollouts(
+    report = steer_rollouts(
         args.scenarios,
         run=run,
         controller=args.controller,
@@ -272,26 +272,10 @@ def _evaluate_rollouts(args: argparse.Namespace, run: Any) -> int:
         moves=args.moves or 4,
         label=str(args.scenarios),
     )
-    summary = rollout_summary(rows)
     if args.json:
-        write_json_atomic(args.json, {"scenarios": rows, "summary": summary, **meta}, indent=None)
-    width = max([len(r["name"]) for r in rows] + [8])
-    print(f"{'scenario':<{width}}  success  mean cost  std     optimal expected  ratio")
-    for r in rows:
-        optimal = f"{r['optimal_expected_cost']:.2f}" if r["optimal_expected_cost"] is not None else "unsure"
-        mean = f"{r['mean_cost']:.2f}" if r["mean_cost"] is not None else "-"
-        std = f"{r['cost_std']:.2f}" if r["cost_std"] is not None else "-"
-        ratio = f"{r['cost_ratio']:.4f}" if r["cost_ratio"] is not None else "-"
-        print(f"{r['name']:<{width}}  {r['success_share']:>6.1%}  {mean:>9}  {std:<6}  {optimal:>16}  {ratio}")
-    share = summary["success_share"]
-    ratio = summary["mean_cost_ratio"]
-    print(
-        f"{meta['controller']}, {args.rollouts} rollout(s) a scenario: success "
-        + (f"{share:.1%}" if share is not None else "-")
-        + f" where the optimal policy is sure to arrive ({summary['sure_scenarios']} of {summary['scenarios']}), "
-        + "mean cost / optimal expected "
-        + (f"{ratio:.4f}" if ratio is not None else "-")
-    )
+        rows = [r.to_json() for r in report.scenarios]
+        write_json_atomic(args.json, {"scenarios": rows, "summary": asdict(report.summary), **report.meta}, indent=None)
+    print(format_eval_table(report))
     if args.json:
         print(f"wrote {args.json}")
     return EXIT_OK
@@ -315,6 +299,7 @@ def _world_and_weights(args: argparse.Namespace) -> tuple[World | None, np.ndarr
 def steer_command(args: argparse.Namespace) -> int:
     from steerable.evaluation.drawing import draw_steered, path_ascii
     from steerable.evaluation.protocol import run_scenario
+    from steerable.evaluation.results import EvalReport, EvalSummary
     from steerable.evaluation.scenarios import parse_scenarios
     from steerable.evaluation.steering import refuse_controller
     from steerable.training.run_kinds import open_run
@@ -361,6 +346,8 @@ def steer_command(args: argparse.Namespace) -> int:
         print(f"FAILED: {result.reason}")
         return EXIT_OK
     costed = _costed(run, args, result, steerer.num_moves) if args.world else None
+    row = costed or result
+    print(format_eval_table(EvalReport([row], EvalSummary.of([row]), controller, args.order, "steer"), summary=False))
     if costed is not None:
         ratio = f"{costed.optimal_ratio:.4f}" if costed.optimal_ratio is not None else "n/a"
         print(f"cost {costed.cost:.3f} in {args.world}, optimal cost {costed.optimal_cost:.3f} (ratio {ratio})")

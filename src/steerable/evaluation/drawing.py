@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from steerable.evaluation.protocol import EvalReport, ScenarioResult
+from steerable.evaluation.results import EvalReport, RolloutSummary, ScenarioResult
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, Scenario, ScenarioSet
 from steerable.maps.grid_map import GridMap, Pos
 
@@ -28,33 +28,71 @@ def format_value(value: float | None, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
-def format_eval_table(report: EvalReport) -> str:
-    """A readable table of an evaluation: one row a scenario, then the summary. Benchmark queries (rows with a
-    cost: `steerable evaluate --scen`) show the cost and the optimal cost rather than steps."""
-    name_width = max([len("scenario"), *(len(r.name) for r in report.scenarios)])
-    costs = any(getattr(r, "cost", None) is not None for r in report.scenarios)  # key-door results have none
-    measure = "     cost   optimal" if costs else "  steps  optimal"
-    header = f"{'scenario':<{name_width}}  success  subgoals{measure}  ratio"
+def format_eval_table(report: EvalReport, *, summary: bool = True) -> str:
+    """The one table of steered scenarios (`evaluate`, `evaluate --rollouts`, `steer`): a row a scenario, then
+    the summary line (``summary``). Its measure follows the rows: steps against the oracle's; the cost against
+    the optimal cost where rows have one (a benchmark query, a terrain run in a world, 8 moves); over rollouts,
+    the share of plays that succeeded and their mean cost against the optimal expected cost."""
+    rows = report.scenarios
+    name_width = max([len("scenario"), *(len(r.name) for r in rows)])
+    played = any(r.rollouts is not None for r in rows)
+    costs = not played and any(r.cost is not None for r in rows)
+    measure = MEASURES["rollouts" if played else "cost" if costs else "steps"]
+    header = f"{'scenario':<{name_width}}  success  subgoals{measure[0]}  ratio"
     lines = [header, "-" * len(header)]
-    for r in report.scenarios:
-        if costs:
-            amounts = f"  {format_value(r.cost, '.2f'):>7}  {format_value(r.optimal_cost, '.2f'):>8}"
-        else:
-            amounts = f"  {r.steps:>5}  {format_value(r.optimal_steps, 'd'):>7}"
-        lines.append(
-            f"{r.name:<{name_width}}  {'yes' if r.success else 'NO':>7}  {r.subgoals_reached:>4}/{r.subgoals_total:<3}"
-            f"{amounts}  {format_value(r.optimal_ratio, '.2f'):>5}"
-            + (f"  {r.reason}" if getattr(r, "reason", None) else "")
+    for r in rows:
+        success = (
+            f"{r.rollouts.success_share:>7.1%}" if r.rollouts is not None else f"{'yes' if r.success else 'NO':>7}"
         )
+        lines.append(
+            f"{r.name:<{name_width}}  {success}  {r.subgoals_reached:>4}/{r.subgoals_total:<3}{measure[1](r)}"
+            f"  {format_value(r.optimal_ratio, '.4f' if played else '.2f'):>5}" + (f"  {r.reason}" if r.reason else "")
+        )
+    if summary:
+        lines += ["-" * len(header), table_summary(report)]
+    return "\n".join(lines)
+
+
+def _steps_cells(r: ScenarioResult) -> str:
+    return f"  {format_value(r.steps, 'd'):>5}  {format_value(r.optimal_steps, 'd'):>7}"
+
+
+def _cost_cells(r: ScenarioResult) -> str:
+    return f"  {format_value(r.cost, '.2f'):>7}  {format_value(r.optimal_cost, '.2f'):>8}"
+
+
+def _rollout_cells(r: ScenarioResult) -> str:
+    std = format_value(r.rollouts.cost_std if r.rollouts is not None else None, ".2f")
+    optimal = "unsure" if r.optimal_cost is None else f"{r.optimal_cost:.2f}"
+    return f"  {format_value(r.cost, '.2f'):>9}  {std:>6}  {optimal:>16}"
+
+
+MEASURES = {
+    "steps": ("  steps  optimal", _steps_cells),
+    "cost": ("     cost   optimal", _cost_cells),
+    "rollouts": ("  mean cost     std  optimal expected", _rollout_cells),
+}
+"""The table's measure columns: a header and a row's cells."""
+
+
+def table_summary(report: EvalReport) -> str:
+    """The report's summary in one line (the table's last)."""
     s = report.summary
-    lines.append("-" * len(header))
-    lines.append(
+    if isinstance(s, RolloutSummary):
+        plays = len(report.scenarios[0].rollouts.plays) if report.scenarios and report.scenarios[0].rollouts else 0
+        return (
+            f"{report.controller or 'controller'}, {plays} rollout(s) a scenario: success "
+            f"{format_value(s.success_share, '.1%')} where the optimal policy is sure to arrive "
+            f"({s.sure_scenarios} of {s.scenarios}), mean cost / optimal expected "
+            f"{format_value(s.mean_cost_ratio, '.4f')}"
+        )
+    costs = any(r.cost is not None for r in report.scenarios)
+    return (
         f"{report.source} ({report.controller or 'controller'}, order {report.order}): {s.n} scenarios, "
         f"success {s.success_rate:.0%}, sub-goals hit {s.subgoal_hit_rate:.0%}, "
         f"mean steps {format_value(s.mean_steps, '.2f')}, "
         f"mean {'cost' if costs else 'steps'}/optimal {format_value(s.mean_optimal_ratio, '.3f')}"
     )
-    return "\n".join(lines)
 
 
 def format_diagnosis_table(diagnoses: Sequence[StageDiagnosis]) -> str:
@@ -239,6 +277,6 @@ def draw_keydoor_scenarios(
     """A key-door scenario set, a row per scenario with its user sub-goals, and the paths of ``report``."""
     rows = []
     for k, scenario in enumerate(scenario_set.scenarios):
-        paths = [stage.path for stage in report.scenarios[k].stages] if report else []  # type: ignore[attr-defined]
+        paths = [stage.path for stage in report.scenarios[k].stages or []] if report else []
         rows.append((scenario.name, paths, [stage.subgoals[:-1] for stage in scenario.stages]))
     return draw_keydoor_stages(scenario_set.stages, out, rows=rows)

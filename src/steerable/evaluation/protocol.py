@@ -14,123 +14,20 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
-from typing import Any
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from steerable.evaluation.controllers import Controller, KeyAware, OracleController, StageControllers
 from steerable.evaluation.planning import Order, optimal_order, tour_steps
+from steerable.evaluation.results import EvalReport, EvalSummary, ScenarioResult, ratio_to_optimum
+from steerable.evaluation.results import mean_of as mean_of  # where the reports read it
 from steerable.evaluation.scenarios import KeyDoorScenario, KeyDoorScenarioSet, Scenario, ScenarioSet
 from steerable.maps.grid_map import DIAGONAL_COST, GridMap, Pos
 from steerable.maps.stages import Stage
 from steerable.planning.astar import astar_path
 from steerable.planning.bfs import distance, regions
 from steerable.planning.walk import play_moves
-
-
-@dataclass(frozen=True)
-class ScenarioResult:
-    """One scenario steered by one controller."""
-
-    name: str
-    success: bool
-    """Target reached, and every sub-goal reached on the way."""
-    subgoals_reached: int
-    subgoals_total: int
-    steps: int
-    optimal_steps: int | None
-    """Steps of the BFS oracle under the same protocol and order: the physical limit through that order (None
-    when no path answers the scenario)."""
-    optimal_ratio: float | None
-    """``steps / optimal_steps``; with 0 optimal steps, ``steps + 1``."""
-    optimal_tour_steps: int | None
-    """BFS length through the best order of sub-goals (with none, the oracle's steps: with 8 moves, those of
-    its least-cost path)."""
-    path: list[Pos]
-    left_grid: bool
-    reached: list[bool]
-    """Per sub-goal, in listed order."""
-    goals_given: list[Pos]
-    """Every goal the controller was given, in order (the target last, if it was given)."""
-    subgoals_visited_in_training: list[bool] | None = None
-    """Per sub-goal: was the cell visited in the trajectories the controller learned from (None: unknown)."""
-    reason: str | None = None
-    """Why the scenario was not steered: no path joins its cells (None: it was steered)."""
-    cost: float | None = None
-    """A benchmark query's (`steerable evaluate --scen`): the path's cost, every move's cost added."""
-    optimal_cost: float | None = None
-    """A benchmark query's optimum: the scenario file's for 8 moves, BFS for 4 (None: no path)."""
-
-    def to_json(self) -> dict[str, Any]:
-        # field by field (asdict deep-copies every cell of a path: 0.4 s for 100 long benchmark paths)
-        data = {f.name: getattr(self, f.name) for f in fields(self)}
-        data["path"] = [list(p) for p in self.path]
-        data["goals_given"] = [list(p) for p in self.goals_given]
-        data["reached"] = list(self.reached)
-        if self.subgoals_visited_in_training is not None:
-            data["subgoals_visited_in_training"] = list(self.subgoals_visited_in_training)
-        for key in ("reason", "cost", "optimal_cost"):
-            if data[key] is None and not (key == "optimal_cost" and self.cost is not None):
-                del data[key]  # only where they say something: other files stay as they were
-        return data
-
-
-@dataclass(frozen=True)
-class EvalSummary:
-    """Aggregates over the scenarios of one evaluation.
-
-    ``mean_steps`` and ``mean_optimal_ratio`` average the successful scenarios only (None when none succeeded),
-    since a run cut short by leaving the grid has few steps without being efficient.
-    """
-
-    n: int
-    success_rate: float
-    subgoal_hit_rate: float
-    mean_steps: float | None
-    mean_optimal_ratio: float | None
-
-    @classmethod
-    def of(cls, results: Sequence[ScenarioResult]) -> EvalSummary:
-        wins = [r for r in results if r.success]
-        total_subgoals = sum(r.subgoals_total for r in results)
-        hits = sum(r.subgoals_reached for r in results)
-        ratios = [r.optimal_ratio for r in wins if r.optimal_ratio is not None]  # none without the yardstick
-        return cls(
-            n=len(results),
-            success_rate=len(wins) / len(results) if results else 0.0,
-            subgoal_hit_rate=hits / total_subgoals if total_subgoals else 1.0,
-            mean_steps=float(np.mean([r.steps for r in wins])) if wins else None,
-            mean_optimal_ratio=float(np.mean(ratios)) if ratios else None,
-        )
-
-
-def mean_of(values: Sequence[float | None]) -> float | None:
-    """The mean of the values that are there (None when none is: a seed that steered no scenario)."""
-    known = [v for v in values if v is not None]
-    return sum(known) / len(known) if known else None
-
-
-@dataclass(frozen=True)
-class EvalReport:
-    """Every scenario's result and the summary; ``to_json`` is the ``evaluate --json`` file (docs/protocol.md)."""
-
-    scenarios: list[ScenarioResult]
-    summary: EvalSummary
-    controller: str = ""
-    order: str = Order.NEAREST.value
-    source: str = ""
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "scenarios": [r.to_json() for r in self.scenarios],
-            "summary": asdict(self.summary),
-            "controller": self.controller,
-            "order": self.order,
-            "source": self.source,
-            **({"meta": self.meta} if self.meta else {}),
-        }
 
 
 @dataclass
@@ -337,11 +234,6 @@ def _result(
     )
 
 
-def ratio_to_optimum(steps: float, optimal_steps: float) -> float:
-    """Steps (or costs) over the physical limit; a scenario with nothing to walk (0 optimal) counts steps + 1."""
-    return steps / optimal_steps if optimal_steps else float(steps + 1)
-
-
 def evaluate(
     controller: Controller,
     scenario_set: ScenarioSet,
@@ -350,7 +242,7 @@ def evaluate(
     visit_counts: np.ndarray | None = None,
     controller_name: str = "",
     yardstick: bool = True,
-) -> EvalReport:
+) -> EvalReport[EvalSummary]:
     """Run every scenario of ``scenario_set``; ``order`` overrides the file's order (``yardstick``: see
     `run_scenario`)."""
     order = order or scenario_set.order
@@ -369,31 +261,6 @@ def evaluate(
     return EvalReport(results, EvalSummary.of(results), controller_name, order.value, scenario_set.source)
 
 
-@dataclass(frozen=True)
-class KeyDoorResult:
-    """One key-door scenario: every stage steered by the protocol, one after the other."""
-
-    name: str
-    success: bool
-    """Every stage cleared and every sub-goal (the user's and the keys) reached."""
-    stages_cleared: int
-    subgoals_reached: int
-    subgoals_total: int
-    """The user's sub-goals and the keys of all stages."""
-    steps: int
-    optimal_steps: int
-    """Steps of the BFS oracle under the same protocol, all stages."""
-    optimal_ratio: float
-    stages: list[ScenarioResult]
-    """The stages played (a stage not cleared is the last)."""
-
-    def to_json(self) -> dict[str, Any]:
-        data = asdict(self)
-        data["stages"] = [r.to_json() for r in self.stages]
-        data["path"] = [[*p, k] for k, r in enumerate(self.stages) for p in r.path]  # [x, y, stage]
-        return data
-
-
 def run_keydoor_scenario(
     controllers: StageControllers,
     scenario: KeyDoorScenario,
@@ -401,10 +268,12 @@ def run_keydoor_scenario(
     *,
     budget_per_subgoal: int = 100,
     visit_counts: np.ndarray | None = None,
-) -> KeyDoorResult:
-    """Steer through every stage in the given order (user sub-goals, key, door) until a stage is not cleared.
+) -> ScenarioResult:
+    """Steer through every stage in the given order (user sub-goals, key, door) until a stage is not cleared:
+    a result with ``stages``, one a stage played, its sub-goals every stage's (the user's and the keys).
 
-    ``optimal_steps`` is the BFS oracle's walk through every stage under the same protocol.
+    ``optimal_steps`` is the BFS oracle's walk through every stage under the same protocol (the order is given:
+    it is also the tour's).
     """
 
     def walk_stage(controller: Controller, k: int, budget: int) -> _Walk:
@@ -427,17 +296,23 @@ def run_keydoor_scenario(
             break
         cleared += 1
     oracle = sum(len(limit.path) - 1 for limit in limits)
-    steps = sum(r.steps for r in played)
-    return KeyDoorResult(
+    steps = sum(len(r.path) - 1 for r in played)
+    unplayed = [False for s in scenario.stages[len(played) :] for _ in s.subgoals]
+    return ScenarioResult(
         name=scenario.name,
         success=cleared == len(stages) and all(r.success for r in played),
-        stages_cleared=cleared,
         subgoals_reached=sum(r.subgoals_reached for r in played),
         subgoals_total=sum(len(s.subgoals) for s in scenario.stages),
         steps=steps,
         optimal_steps=oracle,
         optimal_ratio=ratio_to_optimum(steps, oracle),
+        optimal_tour_steps=oracle,
+        path=[p for r in played for p in r.path],
+        left_grid=any(r.left_grid for r in played),
+        reached=[hit for r in played for hit in r.reached] + unplayed,
+        goals_given=[g for r in played for g in r.goals_given],
         stages=played,
+        stages_cleared=cleared,
     )
 
 
@@ -447,7 +322,7 @@ def evaluate_keydoor(
     *,
     visit_counts: np.ndarray | None = None,
     controller_name: str = "",
-) -> EvalReport:
+) -> EvalReport[EvalSummary]:
     """Run every key-door scenario; the report's summary counts the user's sub-goals and the keys."""
     results = [
         run_keydoor_scenario(
@@ -460,8 +335,8 @@ def evaluate_keydoor(
         for s in scenario_set.scenarios
     ]
     return EvalReport(
-        results,  # type: ignore[arg-type]
-        EvalSummary.of(results),  # type: ignore[arg-type]
+        results,
+        EvalSummary.of(results),
         controller_name,
         Order.GIVEN.value,
         scenario_set.source,

@@ -12,7 +12,8 @@ from typing import TYPE_CHECKING, Any
 from steerable.errors import InputError
 from steerable.evaluation.controllers import Controller, OracleController
 from steerable.evaluation.planning import Order
-from steerable.evaluation.protocol import EvalReport, evaluate, evaluate_keydoor, mean_of, ratio_to_optimum
+from steerable.evaluation.protocol import evaluate, evaluate_keydoor
+from steerable.evaluation.results import EvalReport, RolloutSummary, mean_of, ratio_to_optimum
 from steerable.evaluation.scenarios import (
     load_keydoor_scenarios,
     load_scenarios,
@@ -282,9 +283,9 @@ def steer_queries(
     rows = []
     for query, r in zip(queries, report.scenarios, strict=True):
         if r.reason is not None:  # no path
-            rows.append(replace(r, cost=float(r.steps), optimal_cost=None, optimal_ratio=None))
+            rows.append(replace(r, cost=float(r.steps or 0), optimal_cost=None, optimal_ratio=None))
             continue
-        cost = float(r.steps) if num_moves == 4 else float(r.cost or 0.0)
+        cost = float(r.steps or 0) if num_moves == 4 else float(r.cost or 0.0)
         assert num_moves == 8 or r.optimal_steps is not None
         optimal = float(r.optimal_steps or 0) if num_moves == 4 else query.optimal
         rows.append(replace(r, cost=cost, optimal_cost=optimal, optimal_ratio=ratio_to_optimum(cost, optimal)))
@@ -304,13 +305,14 @@ def steer_rollouts(
     seed: int = 0,
     moves: int = 4,
     label: str = "<request>",
-) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+) -> EvalReport[RolloutSummary]:
     """Play every scenario of ``source`` ``rollouts`` times in ``world``, with its chance
     (`steerable.evaluation.rollouts`): by a terrain run's ``controller`` (default: its policy where it learned
     what ground does, else A* over its costs), or with no run the optimal policy over the world's truth (the
-    yardstick, ``moves``). Returns the rows and what they were measured on."""
+    yardstick, ``moves``). The report's rows carry their plays, its summary is a `RolloutSummary`, and its
+    ``meta`` says what they were measured on."""
     from steerable.evaluation.policies import PolicyController
-    from steerable.evaluation.rollouts import rollout_rows
+    from steerable.evaluation.rollouts import play_scenarios
     from steerable.maps.terrain import read_terrain
 
     if source_env(source) == "keydoor":
@@ -339,6 +341,6 @@ def steer_rollouts(
             return PolicyController(grid_map, truth)
         return run.controller(which, grid_map)
 
-    rows = rollout_rows(make, truth, scenario_set, rollouts=rollouts, seed=seed)
+    rows = play_scenarios(make, truth, scenario_set, rollouts=rollouts, seed=seed)
     meta = {"controller": which, "map": terrain.describe(), "moves": num_moves, "world": world.name, "seed": seed}
-    return rows, meta
+    return EvalReport(rows, RolloutSummary.of(rows), which, Order.GIVEN.value, scenario_set.source, meta)

@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from steerable.evaluation.controllers import Controller
-from steerable.evaluation.protocol import EvalReport, ScenarioResult, evaluate, mean_of, ratio_to_optimum
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.results import EvalReport, ScenarioResult, mean_of, ratio_to_optimum
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.maps.grid_map import Pos
 from steerable.planning.astar import astar_path

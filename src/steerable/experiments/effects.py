@@ -40,7 +40,7 @@ from steerable.envs.world import shipped_world_path, world_of
 from steerable.evaluation.controllers import Controller, WeightedController
 from steerable.evaluation.policies import PolicyController
 from steerable.evaluation.random_scenarios import random_scenarios
-from steerable.evaluation.rollouts import optimal_expected, rollout_rows, rollout_summary
+from steerable.evaluation.rollouts import optimal_expected, play_scenarios, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.experiments.effects_sb3 import SmallBudget, small_world
 from steerable.experiments.machine import machine
@@ -122,12 +122,12 @@ def steered(
     out: dict[str, Any] = {}
     for name, make in controllers_for(terrain, learned, truth).items():
         began = time.perf_counter()
-        rows = rollout_rows(make, truth, scenario_set, rollouts=budget.rollouts, seed=SCENARIO_SEED, optima=optima)
+        rows = play_scenarios(make, truth, scenario_set, rollouts=budget.rollouts, seed=SCENARIO_SEED, optima=optima)
         seconds = time.perf_counter() - began
         out[name] = {
             **rollout_summary(rows),
             "ms_per_rollout": 1000 * seconds / max(len(rows) * budget.rollouts, 1),
-            "shown": rows[:keep],
+            "shown": [r.to_json() for r in rows[:keep]],
         }
     return out
 

@@ -66,7 +66,7 @@ def split_request(data: Any) -> list[Any]:
 def merge_reports(reports: list[Any]) -> dict[str, Any]:
     """The chunks' `EvalReport`s as the one report of the whole request (what ``evaluate --json`` writes); the
     answer of a request of one chunk only (rollouts, a policy) as it came."""
-    from steerable.evaluation.protocol import EvalReport, EvalSummary
+    from steerable.evaluation.results import EvalReport, EvalSummary
 
     first = reports[0]
     if isinstance(first, dict):  # rollouts, or a policy: one chunk each

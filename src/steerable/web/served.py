@@ -14,7 +14,8 @@ from steerable.envs.world import World, read_world
 from steerable.errors import InputError
 from steerable.evaluation.controllers import OracleController
 from steerable.evaluation.planning import Order
-from steerable.evaluation.protocol import EvalReport, evaluate
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.results import EvalReport
 from steerable.evaluation.scenarios import parse_scenarios
 from steerable.evaluation.steerable_run import SteerableRun
 from steerable.evaluation.steering import steer_scenarios
@@ -277,7 +278,7 @@ def _rollouts(
     if world is None or run is None or not run.plans_costs:
         raise InputError("rollouts: play a terrain run (train terrain) in a world; name both ('run', 'world')")
     if controller == "oracle":  # on the run's map as it was read in training: no file read again
-        rows, meta = steer_rollouts(
+        report = steer_rollouts(
             scenarios,
             map_file=run.terrain_map(None),
             world=world,
@@ -287,10 +288,10 @@ def _rollouts(
             label="scenarios",
         )
     else:
-        rows, meta = steer_rollouts(
+        report = steer_rollouts(
             scenarios, run=run, controller=controller, world=world, rollouts=rollouts, seed=seed, label="scenarios"
         )
-    return {"rollouts": rollouts, "scenarios": rows, "meta": meta}
+    return {"rollouts": rollouts, "scenarios": [r.to_json() for r in report.scenarios], "meta": report.meta}
 
 
 def _position(data: dict[str, Any], key: str) -> tuple[int, int]:
