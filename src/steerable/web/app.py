@@ -232,11 +232,10 @@ def create_app(
     limits: Limits = Limits(),
 ) -> FastAPI:
     """The API and page over the runs in ``root`` (and the maps in ``maps_dir``, the worlds in ``worlds_dir``,
-    each by name). Steering runs in ``workers``
-    worker processes (default: one a core; `steerable.web.pool`, ``app.state.workers``), started with the app
-    (or on the first steer request, where the app is not started) and stopped with it. With ``token``, every
-    API call must carry ``Authorization: Bearer TOKEN`` (401 otherwise). Sets torch to one thread here too:
-    the runs' pages are read in this process."""
+    each by name). Steering runs in ``workers`` worker processes (default: one a core; `steerable.web.pool`,
+    ``app.state.workers``), started with the app (or on the first steer request, where the app is not started)
+    and stopped with it. With ``token``, every API call must carry ``Authorization: Bearer TOKEN`` (401
+    otherwise). Sets torch to one thread here too: the runs' pages are read in this process."""
     import torch
 
     torch.set_num_threads(1)
@@ -246,45 +245,81 @@ def create_app(
     pool_workers = workers if workers is not None else (os.cpu_count() or 1)
     if pool_workers < 1:
         raise InputError(f"--workers must be 1 or more, got {pool_workers}")
-    pools: list[SteerPool] = []
-    pool_lock = threading.Lock()
-
-    def steer_pool() -> SteerPool:
-        with pool_lock:
-            if not pools:
-                pools.append(
-                    SteerPool(
-                        runs.root,
-                        maps.folder,
-                        workers=pool_workers,
-                        max_waiting=limits.max_waiting,
-                        time_budget=limits.time_budget,
-                        worlds_dir=worlds.folder,
-                    )
-                )
-            return pools[0]
+    pool = LazyPool(runs, maps, worlds, workers=pool_workers, limits=limits)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        await run_in_threadpool(steer_pool().wait_ready)  # the workers up before the first request
+        await run_in_threadpool(pool.get().wait_ready)  # the workers up before the first request
         yield
-        with pool_lock:  # after uvicorn has drained the requests in flight
-            for pool in pools:
-                pool.close()
-            pools.clear()
+        pool.close()  # after uvicorn has drained the requests in flight
 
     app = FastAPI(title="steerable", version=__version__, docs_url=None, redoc_url=None, lifespan=lifespan)
-    app.state.steer_pool = steer_pool
+    app.state.steer_pool = pool.get
     app.state.workers = pool_workers
-    static = resources.files("steerable") / "web" / "static"
     if token is not None:
         require_token(app, token)
-
     answer_errors_in_one_line(app)
+    serve_runs_and_scenarios(app, runs)
+    serve_maps_and_worlds(app, maps, worlds)
+    serve_steering(app, pool, maps, limits)
+    serve_page(app)
+    return app
+
+
+class LazyPool:
+    """The app's `SteerPool`, started on first use (the app's start, or the first steer request where the app is
+    not started) and closed with the app."""
+
+    def __init__(self, runs: Runs, maps: Maps, worlds: Worlds, *, workers: int, limits: Limits) -> None:
+        self.runs, self.maps, self.worlds = runs, maps, worlds
+        self.workers, self.limits = workers, limits
+        self.pool: SteerPool | None = None
+        self.lock = threading.Lock()
+
+    def get(self) -> SteerPool:
+        with self.lock:
+            if self.pool is None:
+                self.pool = SteerPool(
+                    self.runs.root,
+                    self.maps.folder,
+                    workers=self.workers,
+                    max_waiting=self.limits.max_waiting,
+                    time_budget=self.limits.time_budget,
+                    worlds_dir=self.worlds.folder,
+                )
+            return self.pool
+
+    def close(self) -> None:
+        with self.lock:
+            if self.pool is not None:
+                self.pool.close()
+                self.pool = None
+
+
+def serve_runs_and_scenarios(app: FastAPI, runs: Runs) -> None:
+    """``GET /api/runs``, ``/api/runs/{id}``, ``/api/scenarios`` and ``/api/scenarios/{name}``."""
 
     @app.get("/api/runs")
     def list_runs() -> list[dict[str, Any]]:
         return runs.listing()
+
+    @app.get("/api/runs/{run_id:path}")
+    def get_run(run_id: str) -> dict[str, Any]:
+        return run_info(run_id, runs.get(run_id))
+
+    @app.get("/api/scenarios")
+    def list_scenarios() -> list[dict[str, str]]:
+        return [{"name": name, "env": env} for env in ("grid", "keydoor") for name in shipped_sets(env)]
+
+    @app.get("/api/scenarios/{name}")
+    def get_scenarios(name: str) -> Response:
+        if name not in shipped_sets():
+            raise LookupError(f"no shipped scenario set {name!r} (shipped: {', '.join(shipped_sets())})")
+        return Response(shipped_set_text(name), media_type="application/json")
+
+
+def serve_maps_and_worlds(app: FastAPI, maps: Maps, worlds: Worlds) -> None:
+    """``GET /api/maps/generate``, ``/api/maps``, ``/api/maps/{name}`` and ``/api/worlds``."""
 
     @app.get("/api/maps/generate")
     def generate(kind: str = "rooms", size: str = "16", seed: str = "0", loops: str = "0") -> dict[str, Any]:
@@ -313,30 +348,25 @@ def create_app(
     def list_worlds() -> list[dict[str, Any]]:
         return worlds.listing()
 
-    @app.get("/api/runs/{run_id:path}")
-    def get_run(run_id: str) -> dict[str, Any]:
-        return run_info(run_id, runs.get(run_id))
 
-    @app.get("/api/scenarios")
-    def list_scenarios() -> list[dict[str, str]]:
-        return [{"name": name, "env": env} for env in ("grid", "keydoor") for name in shipped_sets(env)]
-
-    @app.get("/api/scenarios/{name}")
-    def get_scenarios(name: str) -> Response:
-        if name not in shipped_sets():
-            raise LookupError(f"no shipped scenario set {name!r} (shipped: {', '.join(shipped_sets())})")
-        return Response(shipped_set_text(name), media_type="application/json")
+def serve_steering(app: FastAPI, pool: LazyPool, maps: Maps, limits: Limits) -> None:
+    """``POST /api/steer`` and ``POST /api/policy``, answered by the worker pool."""
 
     @app.post("/api/steer")
     async def steer(request: Request) -> dict[str, Any]:
         data = await _json_body(request)
         await run_in_threadpool(check_limits, data, maps, limits)  # it may read a map: not on the event loop
-        return await steer_pool().steer(data)
+        return await pool.get().steer(data)
 
     @app.post("/api/policy")
     async def policy(request: Request) -> dict[str, Any]:
         data = await _json_body(request)
-        return await steer_pool().steer({"policy": data})
+        return await pool.get().steer({"policy": data})
+
+
+def serve_page(app: FastAPI) -> None:
+    """The page (``/``) and its files (``/static``)."""
+    static = resources.files("steerable") / "web" / "static"
 
     @app.get("/favicon.ico")
     def no_icon() -> Response:
@@ -347,4 +377,3 @@ def create_app(
         return FileResponse(str(static / "index.html"))
 
     app.mount("/static", StaticFiles(directory=str(static)), name="static")
-    return app
