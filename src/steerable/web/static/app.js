@@ -364,22 +364,7 @@ async function rollOut() {  // the scenario played N times with the world's chan
     const row = (await api("/api/steer", body)).scenarios[0];
     state.path = state.optimal = state.result = null;
     state.plays = row.rollouts;
-    const fmt = (v) => (v === null || v === undefined ? "-" : v.toFixed(2));
-    const arrived = row.rollouts.filter((r) => r.success).length;
-    panel.className = row.success_share === 1 ? "ok" : "failed";
-    panel.dataset.rollouts = String(row.rollouts.length);
-    panel.dataset.successShare = String(row.success_share);
-    panel.dataset.hazardShare = String(row.hazard_share);
-    panel.dataset.meanCost = row.mean_cost === null ? "" : row.mean_cost.toFixed(4);
-    panel.dataset.optimalExpected = row.optimal_expected_cost === null ? "" : row.optimal_expected_cost.toFixed(4);
-    panel.textContent = [
-      `${arrived} of ${row.rollouts.length} plays arrived (${Math.round(100 * row.hazard_share)}% met a hazard), seed ${seed}`,
-      `mean cost ${fmt(row.mean_cost)} (sd ${fmt(row.cost_std)}); optimal expected ${fmt(row.optimal_expected_cost)}` +
-        (row.cost_ratio === null ? "" : `, ratio ${row.cost_ratio.toFixed(3)}`),
-      {oracle: "the optimal policy over the world's truth",
-        policy: "the policy over what it learned (cost, slip, hazard, one way), acting from wherever it lands",
-        costs: "A* over the costs it learned, planned again after every slip"}[body.controller] || body.controller,
-    ].join("\n");
+    describe(panel, row, {controller: body.controller, seed});
     document.body.dataset.steered = "done";
     draw();
   } catch (err) { showError(err.message); }
@@ -531,6 +516,56 @@ function flatPath(result) {
   return result ? result.path : null;
 }
 
+// The result panel: one row of the one result type (docs/protocol.md), walked once or played many times
+// (rollouts), in the words and numbers of `steerable evaluate`'s table.
+function describe(panel, row, {controller, seed = null}) {
+  const fmt = (v) => (v === null || v === undefined ? "-" : v.toFixed(2));
+  if (row.rollouts) {
+    const arrived = row.rollouts.filter((r) => r.success).length;
+    panel.className = row.success_share === 1 ? "ok" : "failed";
+    panel.dataset.rollouts = String(row.rollouts.length);
+    panel.dataset.successShare = String(row.success_share);
+    panel.dataset.hazardShare = String(row.hazard_share);
+    panel.dataset.meanCost = row.mean_cost === null ? "" : row.mean_cost.toFixed(4);
+    panel.dataset.optimalExpected = row.optimal_expected_cost === null ? "" : row.optimal_expected_cost.toFixed(4);
+    panel.textContent = [
+      `${arrived} of ${row.rollouts.length} plays arrived (${Math.round(100 * row.hazard_share)}% met a hazard), seed ${seed}`,
+      `mean cost ${fmt(row.mean_cost)} (sd ${fmt(row.cost_std)}); optimal expected ${fmt(row.optimal_expected_cost)}` +
+        (row.cost_ratio === null ? "" : `, ratio ${row.cost_ratio.toFixed(3)}`),
+      {oracle: "the optimal policy over the world's truth",
+        policy: "the policy over what it learned (cost, slip, hazard, one way), acting from wherever it lands",
+        costs: "A* over the costs it learned, planned again after every slip"}[controller] || controller,
+    ].join("\n");
+    return;
+  }
+  const unvisited = [];
+  const goals = row.goals_given || [];
+  (row.subgoals_visited_in_training || []).forEach((seen, i) => { if (!seen) unvisited.push(goals[i]); });
+  const ratio = row.optimal_ratio === null || row.optimal_ratio === undefined ? "-" : row.optimal_ratio.toFixed(2);
+  panel.className = row.success ? "ok" : "failed";
+  panel.dataset.steps = String(row.steps);
+  panel.dataset.success = String(row.success);
+  const costs = typeof row.cost === "number" && typeof row.optimal_cost === "number";
+  panel.dataset.cost = costs ? row.cost.toFixed(4) : "";
+  panel.dataset.optimalCost = costs ? row.optimal_cost.toFixed(4) : "";
+  const world = state.info.task === "terrain" ? $("world").value : "";
+  panel.textContent = [
+    row.success ? "success" : "FAILED",
+    `sub-goals reached: ${row.subgoals_reached}/${row.subgoals_total}`,
+    costs
+      ? `cost: ${row.cost.toFixed(2)} (optimal ${row.optimal_cost.toFixed(2)}, ratio ${ratio}), ${row.steps} steps`
+      : row.optimal_steps === null || row.optimal_steps === undefined
+      ? `steps: ${row.steps}`
+      : `steps: ${row.steps} (optimal ${row.optimal_steps}, ratio ${ratio})`,
+    state.info.task === "terrain"
+      ? `${controller === "policy" ? "the policy over what it learned, played without chance (Roll out plays the world's)" : "A* over the costs it learned"}` +
+        (world ? `; cost and optimum over the true costs of world ${world}` : ": choose a world to measure the path's true cost")
+      : state.info.task === "maps"
+      ? "on a map this run never trained on"
+      : `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
+  ].join("\n");
+}
+
 function show(result, oracle) {
   state.result = result;
   state.oracle = oracle;
@@ -541,32 +576,7 @@ function show(result, oracle) {
   panel.className = "";
   panel.textContent = "steering...";
   const finish = () => {
-    const unvisited = [];
-    const goals = result.goals_given || [];
-    (result.subgoals_visited_in_training || []).forEach((seen, i) => { if (!seen) unvisited.push(goals[i]); });
-    const ratio = result.optimal_ratio === null || result.optimal_ratio === undefined ? "-" : result.optimal_ratio.toFixed(2);
-    panel.className = result.success ? "ok" : "failed";
-    panel.dataset.steps = String(result.steps);
-    panel.dataset.success = String(result.success);
-    const costs = typeof result.cost === "number" && typeof result.optimal_cost === "number";
-    panel.dataset.cost = costs ? result.cost.toFixed(4) : "";
-    panel.dataset.optimalCost = costs ? result.optimal_cost.toFixed(4) : "";
-    const world = state.info.task === "terrain" ? $("world").value : "";
-    panel.textContent = [
-      result.success ? "success" : "FAILED",
-      `sub-goals reached: ${result.subgoals_reached}/${result.subgoals_total}`,
-      costs
-        ? `cost: ${result.cost.toFixed(2)} (optimal ${result.optimal_cost.toFixed(2)}, ratio ${ratio}), ${result.steps} steps`
-        : result.optimal_steps === null || result.optimal_steps === undefined
-        ? `steps: ${result.steps}`
-        : `steps: ${result.steps} (optimal ${result.optimal_steps}, ratio ${ratio})`,
-      state.info.task === "terrain"
-        ? `${$("controller").value === "policy" ? "the policy over what it learned, played without chance (Roll out plays the world's)" : "A* over the costs it learned"}` +
-          (world ? `; cost and optimum over the true costs of world ${world}` : ": choose a world to measure the path's true cost")
-        : state.info.task === "maps"
-        ? "on a map this run never trained on"
-        : `sub-goals in cells never visited in training: ${unvisited.length ? unvisited.map((p) => p.join(",")).join(" ") : "none"}`,
-    ].join("\n");
+    describe(panel, result, {controller: $("controller").value});
     document.body.dataset.steered = "done";
   };
   document.body.dataset.steered = "running";
