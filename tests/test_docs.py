@@ -14,7 +14,7 @@ import update_readme  # noqa: E402
 
 README = ROOT / "README.md"
 MAIN_JOB = ".venv/bin/steerable reproduce grid --out runs/grid --force"
-README_MAX_BYTES = 12_500
+README_MAX_BYTES = 10_240
 
 
 def _setup_commands():
@@ -342,3 +342,27 @@ def test_nothing_cites_a_ticket_or_a_place_outside_the_repository():
         if ticket.search(line) or outside.search(line)
     ]
     assert not cited, cited
+
+
+def test_the_readme_first_try_trains_steers_and_draws(tmp_path, capsys):
+    """The commands under "A first try", run as written (in a fresh folder): the run steers through both
+    waypoints at the BFS optimum and writes its picture."""
+    import os
+    import shlex
+
+    from steerable.cli import main
+
+    section = README.read_text().split("## A first try", 1)[1].split("\n## ", 1)[0]
+    (block,) = re.findall(r"```bash\n(.*?)\n```", section, flags=re.S)
+    commands = block.splitlines()
+    assert len(commands) == 2 and all(c.startswith(".venv/bin/steerable ") for c in commands)
+    here = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        for command in commands:
+            assert main(shlex.split(command)[1:]) == 0, command
+    finally:
+        os.chdir(here)
+    out = capsys.readouterr().out
+    assert "success: sub-goals 2/2" in out and "(ratio 1.00)" in out
+    assert (tmp_path / "first.png").stat().st_size > 1000

@@ -20,7 +20,7 @@ from typing import Any, Literal, get_args, get_origin, get_type_hints
 
 from steerable.errors import InputError
 
-Task = Literal["grid", "keydoor"]
+PaperTask = Literal["grid", "keydoor"]
 RndInput = Literal["obs", "one_hot", "state"]
 EditingMode = Literal["bidirectional", "forward", "none"]
 ReverseCost = Literal["entered", "forward"]
@@ -28,7 +28,7 @@ Schedule = Literal["during", "after"]
 SubgoalObjective = Literal["paths", "sil"]
 InverseInputs = Literal["offset", "pair"]
 PathsTies = Literal["all", "first"]
-TASKS: tuple[str, ...] = get_args(Task)
+PAPER_TASKS: tuple[str, ...] = get_args(PaperTask)
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class TrainConfig:
     """Everything `steerable.methods.paper.train.train` needs besides the map."""
 
     # --- the run
-    task: Task = "grid"
+    task: PaperTask = "grid"
     """What is trained: grid (`steerable/Grid-v0`) or keydoor (`steerable/KeyDoor-v0`; see `KEYDOOR_DEFAULTS`)."""
     episodes: int = 10_000
     """Training episodes of the policy network (the paper: 10,000 on the grid)."""

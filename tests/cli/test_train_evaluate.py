@@ -107,7 +107,6 @@ def test_damaged_checkpoints_exit_2_and_name_the_file(trained, tmp_path, cli_exi
         (["train", "grid"], "--out"),
         (["train", "grid", "--out", "X", "--map", "missing.txt"], "no such map file"),
         (["train", "grid", "--out", "X", "--config", "missing.json"], "no such config file"),
-        (["evaluate", "RUN", "--scenarios", "grid-26", "--controller", "brain"], "invalid choice"),
     ],
 )
 def test_bad_train_flags_exit_2(cli_exit_2, argv, fragment):

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from steerable.agent.effects import KindEffectsLearner
 from steerable.cli import main
 from steerable.envs.world import world_of
 from steerable.evaluation.random_scenarios import random_scenarios
@@ -16,6 +15,7 @@ from steerable.evaluation.scenarios import Scenario, ScenarioSet
 from steerable.maps.terrain import read_terrain
 from steerable.methods.registry import load_run, save_run
 from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.effects import KindEffectsLearner
 from steerable.methods.terrain.run import terrain_run
 from steerable.methods.terrain.train import train_terrain
 
@@ -78,7 +78,9 @@ def test_a_small_world_is_learned_end_to_end_and_its_policy_steers_at_the_optimu
     run = load_run(save_run(terrain_run(result), map_file.parent / f"run{seed}"))
     truth = world.cell_effects(terrain, 4)
     scenario_set = scenarios_on(terrain, truth)
-    ours = play_scenarios(lambda: run.controller("policy", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1)
+    ours = play_scenarios(
+        lambda: run.controller("expected", terrain.grid_map), truth, scenario_set, rollouts=30, seed=1
+    )
     summary = rollout_summary(ours)
     assert summary["sure_scenarios"] == len(scenario_set.scenarios)
     assert summary["success_share"] >= 0.99 and summary["mean_cost_ratio"] <= 1.03, summary
@@ -141,7 +143,7 @@ def test_the_command_line_learns_diagnoses_and_measures_over_rollouts(world_map,
     assert main([*argv, "--rollouts", "20", "--seed", "3", "--json", str(out_json)]) == 0
     data = json.loads(out_json.read_text())
     row = data["scenarios"][0]
-    assert data["controller"] == "policy" and len(row["rollouts"]) == 20
+    assert data["controller"] == "expected" and len(row["rollouts"]) == 20
     assert {"success_share", "mean_cost", "cost_std", "optimal_expected_cost", "rollouts"} <= set(row)
     assert row["success_share"] == 1.0 and set(row["rollouts"][0]) == {"path", "success", "cost"}
     assert row["success"] and row["subgoals_total"] == 1 and row["goals_given"] == [[5, 7], [13, 3]]

@@ -11,8 +11,6 @@ import numpy as np
 import pytest
 
 import steerable
-from steerable.agent.shade_costs import ShadeCosts
-from steerable.agent.terrain import KindCosts, TerrainExplorer
 from steerable.cli import main
 from steerable.envs.terrain import TerrainEnv
 from steerable.envs.world import world_of
@@ -25,8 +23,10 @@ from steerable.experiments.terrain import colour_table, shaded_terrain
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import paint_terrain, read_terrain, terrain_of_colours, write_terrain
 from steerable.methods.registry import load_run, save_run
+from steerable.methods.terrain.agent import KindCosts, TerrainExplorer
 from steerable.methods.terrain.config import TerrainConfig
 from steerable.methods.terrain.run import terrain_run
+from steerable.methods.terrain.shade import ShadeCosts
 from steerable.methods.terrain.train import train_terrain
 from steerable.planning.reach import path_to_nearest
 
@@ -129,9 +129,9 @@ def test_what_it_learned_transfers_to_a_map_never_stepped_on(tmp_path):
 def test_the_agent_never_imports_the_world():
     src = Path(steerable.__file__).parent
     agent_modules = [  # what learns, and what steers by what it learned
-        "steerable.agent.terrain",
-        "steerable.agent.shade_costs",
-        "steerable.agent.effects",
+        "steerable.methods.terrain.agent",
+        "steerable.methods.terrain.shade",
+        "steerable.methods.terrain.effects",
         "steerable.evaluation.policies",
     ]
     seen, todo = set(), list(agent_modules)

@@ -18,7 +18,7 @@ from steerable.errors import InputError
 from steerable.evaluation.controllers import Controller, OracleController
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
-from steerable.methods.flags import SEED, Flag, whole_number
+from steerable.methods.flags import SEED_FLAG, Flag, whole_number
 from steerable.methods.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir
 
 
@@ -78,7 +78,10 @@ class ToyMethod:
     name = "toy"
     help = "a toy: walk at random, steer by BFS over the cells stood on"
     settings_type = None
-    flags = (Flag("--steps", {"type": whole_number(1), "metavar": "N", "help": "steps to walk (default 20,000)"}), SEED)
+    flags = (
+        Flag("--steps", {"type": whole_number(1), "metavar": "N", "help": "steps to walk (default 20,000)"}),
+        SEED_FLAG,
+    )
 
     def settings(self, args: argparse.Namespace) -> dict[str, int]:
         return {"steps": args.steps or 20000, "seed": args.seed or 0}

@@ -8,7 +8,7 @@ from steerable.envs.terrain import TerrainEnv
 from steerable.envs.world import world_of
 from steerable.errors import InputError
 from steerable.evaluation.controllers import WeightedController
-from steerable.evaluation.policies import PolicyController
+from steerable.evaluation.policies import ExpectedCostController
 from steerable.evaluation.rollouts import optimal_expected, rollout_rows
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
 from steerable.maps.grid_map import GridMap
@@ -128,7 +128,7 @@ def test_the_policy_goes_round_where_a_planner_that_ignores_slip_dies(tmp_path):
     truth = world.cell_effects(terrain, 4)
     grid_map: GridMap = terrain.grid_map
     scenarios = ScenarioSet((Scenario("along the ice", (0, 2), (), (11, 2)),), grid_map, budget_per_subgoal=200)
-    ours = rollout_rows(lambda: PolicyController(grid_map, truth), truth, scenarios, rollouts=100, seed=1)[0]
+    ours = rollout_rows(lambda: ExpectedCostController(grid_map, truth), truth, scenarios, rollouts=100, seed=1)[0]
     optimal, sure = optimal_expected(truth, scenarios.scenarios[0])
     assert sure and ours["success_share"] == 1.0 and ours["hazard_share"] == 0.0
     assert optimal == pytest.approx(13.0) and ours["mean_cost"] == pytest.approx(13.0)  # round below, surely
@@ -154,5 +154,5 @@ def test_where_no_way_is_sure_the_policy_takes_the_least_risk_and_arrives_most_t
     policy = leg_policy(effects, (0, 1), (8, 1))
     assert not policy.sure and [policy.act((x, 1)) for x in range(8)] == [3] * 8  # straight on, over the ice
     scenarios = ScenarioSet((Scenario("risk", (0, 1), (), (8, 1)),), grid_map, budget_per_subgoal=60)
-    row = rollout_rows(lambda: PolicyController(grid_map, effects), effects, scenarios, rollouts=200, seed=1)[0]
+    row = rollout_rows(lambda: ExpectedCostController(grid_map, effects), effects, scenarios, rollouts=200, seed=1)[0]
     assert not row["optimal_success"] and abs(row["success_share"] - 0.81) < 0.08 and row["hazard_share"] > 0.1

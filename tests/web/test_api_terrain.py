@@ -52,7 +52,7 @@ def test_worlds_are_listed_by_name_and_a_terrain_run_by_its_kinds_and_moves(serv
         {"name": "plain", "kinds": [".", "F", "M", "R", "W"]},
     ]
     info = client.get("/api/runs/t8").json()
-    assert info["task"] == "terrain" and info["controllers"] == ["costs", "policy"] and info["moves"] == 8
+    assert info["task"] == "terrain" and info["controllers"] == ["expected", "costs"] and info["moves"] == 8
     assert len(info["colours"]) == 8 and len(info["colours"][0]) == 14 and len(info["colours"][0][0]) == 3
     assert info["colours"][1][1] != info["colours"][0][0]  # forest is drawn apart from ground
     assert info["learned_costs"][1][1] == 2.0 and info["learned_costs"][3][5] == -1  # a forest cell; a wall
@@ -79,7 +79,7 @@ def test_a_terrain_run_steers_with_its_cost_beside_the_optimum_of_the_world(serv
     without = _steer(client, run="t4", controller="costs")["scenarios"][0]
     assert without["path"] == plain["path"] and "optimal_cost" not in without
     # in a world without slip its policy over what it learned walks a least-cost path too
-    policy = _steer(client, run="t4", controller="policy", world="plain")["scenarios"][0]
+    policy = _steer(client, run="t4", controller="expected", world="plain")["scenarios"][0]
     assert policy["cost"] == policy["optimal_cost"] == 8.0
 
 
@@ -132,7 +132,9 @@ def test_bad_terrain_requests_are_one_line(served, small_maps_run):
     assert "field 'start': [5, 3] is on a wall" in message
     oracle = {"run": "t4", "controller": "oracle", "world": "plain", "scenarios": on_wall}
     assert "is on a wall" in one_line_error(client.post("/api/steer", json=oracle), 400)
-    assert "controller costs" in one_line_error(client.post("/api/steer", json={"run": "t4", "scenarios": FILE}), 400)
+    assert "controller expected|costs" in one_line_error(
+        client.post("/api/steer", json={"run": "t4", "scenarios": FILE}), 400
+    )
     assert "moves: 4 or 8, got 6" in one_line_error(
         client.post("/api/steer", json={"run": "t4", "controller": "oracle", "scenarios": FILE, "moves": 6}), 400
     )

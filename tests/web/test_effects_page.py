@@ -37,7 +37,7 @@ def test_the_policy_api_answers_the_move_from_a_cell_and_its_neighbours(effects_
     answer = api.post("/api/policy", json={"run": "bridge", "from": list(START), "goal": list(TARGET)})
     assert answer.status_code == 200, answer.text
     got = answer.json()
-    leg = run.controller("policy", run.terrain.grid_map).policy(START, TARGET)
+    leg = run.controller("expected", run.terrain.grid_map).policy(START, TARGET)
     assert got["action"] == leg.act(START)
     assert got["moves"][got["action"]] == [0, -1]  # round the bridge (up), not onto it (right)
     assert got["sure"] and got["expected_cost"] == pytest.approx(leg.value(START))
@@ -61,7 +61,7 @@ def test_the_policy_api_answers_the_move_from_a_cell_and_its_neighbours(effects_
 
 def test_rollouts_through_the_api_are_those_of_evaluate(effects_served, api):
     runs, worlds = effects_served
-    body = {"run": "bridge", "controller": "policy", "world": "thaw", "rollouts": 12, "seed": 3, "scenarios": FILE}
+    body = {"run": "bridge", "controller": "expected", "world": "thaw", "rollouts": 12, "seed": 3, "scenarios": FILE}
     answer = api.post("/api/steer", json=body)
     assert answer.status_code == 200, answer.text
     got = answer.json()
@@ -111,7 +111,7 @@ def test_the_page_draws_the_policy_from_any_cell_and_plays_with_the_worlds_chanc
         for cell in [(5, 6), (10, 5), (1, 1)]:
             click(cell)
             page.wait_for_selector(f"#policy-at[data-from='{cell[0]},{cell[1]}']")
-            leg = run.controller("policy", run.terrain.grid_map).policy(cell, TARGET)
+            leg = run.controller("expected", run.terrain.grid_map).policy(cell, TARGET)
             assert page.get_attribute("#policy-at", "data-action") == str(leg.act(cell))
             x, y = cell[0] * size + size // 2, cell[1] * size + size // 2
             dx, dy = [(0, -1), (0, 1), (-1, 0), (1, 0)][leg.act(cell)]
@@ -128,7 +128,7 @@ def test_the_page_draws_the_policy_from_any_cell_and_plays_with_the_worlds_chanc
         page.click("#roll")  # without a world there is no chance to play
         assert page.inner_text("#error") == "choose a world: its chance decides where a move slips"
         page.select_option("#world", "thaw")
-        page.select_option("#controller", "policy")
+        page.select_option("#controller", "expected")
         page.fill("#rollouts", "12")
         page.fill("#roll-seed", "3")
         before = _pixel(page, (5, 1), size)

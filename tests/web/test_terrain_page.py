@@ -55,7 +55,9 @@ def test_a_terrain_run_in_colour_steered_and_measured_in_a_world(terrain_served,
         page = browser
         page.goto(url + "#run=t4")
         page.wait_for_selector("body[data-ready=yes]", timeout=20_000)
-        assert page.input_value("#controller") == "costs" and page.is_visible("#world-pick")
+        # it learned effects: its default is the policy of least expected cost; A* over its costs beside it
+        assert page.input_value("#controller") == "expected" and page.is_visible("#world-pick")
+        page.select_option("#controller", "costs")
         assert page.eval_on_selector_all("#world option", "os => os.map((o) => o.value)") == ["", "heavy", "plain"]
         click, size = _clicker(page, 14, 8)
         colours = run.terrain.colours

@@ -95,10 +95,10 @@ def add_evaluate_parser(sub: Subparsers) -> None:
     ev.add_argument("--oracle", action="store_true", help="the BFS shortest-path controller (no training)")
     ev.add_argument(
         "--controller",
-        choices=["subgoal", "policy", "belief", "costs"],
-        help="with RUN: what steers: the sub-goal network, the policy network, A* over what the walks sensed "
-        "(a run that explored with memory; its default), or A* over a terrain run's learned costs; default: the "
-        "run's first",
+        metavar="NAME",
+        help="with RUN: what steers, one of the run's own (the first its default): subgoal (the sub-goal network), "
+        "policy (the policy network), belief (A* over what the walks sensed), costs (A* over a terrain run's "
+        "learned costs), expected (the policy of least expected cost over what a terrain run learned ground does)",
     )
     which = ev.add_mutually_exclusive_group(required=True)
     which.add_argument("--scenarios", metavar="FILE|NAME", help="scenario file, or a shipped set")
@@ -249,8 +249,8 @@ def add_steer_parser(sub: Subparsers) -> None:
     st.add_argument("--order", choices=[o.value for o in Order], default=Order.NEAREST.value)
     st.add_argument(
         "--controller",
-        choices=["subgoal", "policy", "belief", "costs"],
-        help="what steers (default: subgoal; belief for a run that explored with memory; costs for a terrain run)",
+        metavar="NAME",
+        help="what steers, one of the run's own (as for evaluate; default: the run's first)",
     )
     st.add_argument(
         "--budget",

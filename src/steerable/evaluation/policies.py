@@ -1,7 +1,7 @@
 """Steering by a policy, not a path (docs/protocol.md, Effects): per leg, the move of least expected cost from
 wherever the agent stands (`steerable.planning.effects.leg_policy`), over what a run learned ground does.
 
-`PolicyController` is a `steerable.evaluation.controllers.Controller` that acts one step at a time: the policy
+`ExpectedCostController` is a `steerable.evaluation.controllers.Controller` that acts one step at a time: the policy
 covers the cells the leg can need, so a slip lands where it already knows what to do; it solves again when it
 lands off them, and when a move it thought open bumps (it learns the move closed, then replans). Over a model
 with no slip, no hazard and no one-way cell its policy follows a least-cost path, as A* does.
@@ -19,7 +19,7 @@ from steerable.planning.effects import Effects, LegPolicy, leg_policy
 
 
 @dataclass
-class PolicyController:
+class ExpectedCostController:
     """Acts by the least-expected-cost policy to each goal over ``effects`` (learned, or a world's truth for
     the yardstick), on ``grid_map``'s walls."""
 

@@ -51,7 +51,13 @@ def source_env(source: ScenarioSource) -> str:
 def refuse_controller(run: SteerableRun, which: str, *, flag: str = "controller") -> None:
     """Refuse a controller ``run`` does not have (a map-conditioned run has no policy network)."""
     if which not in run.controllers:
-        names = {"subgoal": "sub-goal network", "policy": "policy network", "belief": "belief"}
+        names = {
+            "subgoal": "sub-goal network",
+            "policy": "policy network",
+            "belief": "belief",
+            "costs": "A* over its learned costs",
+            "expected": "policy of least expected cost",
+        }
         networks = " and ".join(names.get(name, name) for name in run.controllers)
         raise InputError(f"a {run.kind} run steers only by its {networks} ({flag} {'|'.join(run.controllers)})")
 
@@ -166,8 +172,7 @@ def steer_terrain(
             raise InputError("--weights plans on given costs with no run: give the weights or a run, not both")
         if not isinstance(run, CostSteering):
             raise InputError(f"--world measures a terrain run; a {run.kind} run learned no costs (train terrain)")
-        if controller not in run.controllers:
-            raise InputError(f"a {run.kind} run steers by A* over its learned costs (controller costs)")
+        refuse_controller(run, controller)
         terrain = run.terrain_map(map_file)
     else:
         if controller != "oracle":
@@ -314,7 +319,7 @@ def steer_rollouts(
     what ground does, else A* over its costs), or with no run the optimal policy over the world's truth (the
     yardstick, ``moves``). The report's rows carry their plays, its summary is a `RolloutSummary`, and its
     ``meta`` says what they were measured on."""
-    from steerable.evaluation.policies import PolicyController
+    from steerable.evaluation.policies import ExpectedCostController
     from steerable.evaluation.rollouts import play_scenarios
     from steerable.maps.terrain import read_terrain
 
@@ -323,7 +328,7 @@ def steer_rollouts(
     if run is not None:
         if not isinstance(run, CostSteering):
             raise InputError(f"--rollouts measures a terrain run; a {run.kind} run learned no ground (train terrain)")
-        which = controller or ("policy" if "policy" in run.controllers else run.controllers[0])
+        which = controller or run.controllers[0]
         refuse_controller(run, which)
         terrain = run.terrain_map(map_file)
     else:
@@ -341,7 +346,7 @@ def steer_rollouts(
 
     def make() -> Controller:
         if run is None:
-            return PolicyController(grid_map, truth)
+            return ExpectedCostController(grid_map, truth)
         return run.controller(which, grid_map)
 
     rows = play_scenarios(make, truth, scenario_set, rollouts=rollouts, seed=seed)

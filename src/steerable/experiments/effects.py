@@ -37,7 +37,7 @@ import numpy as np
 
 from steerable.envs.world import shipped_world_path, world_of
 from steerable.evaluation.controllers import Controller, WeightedController
-from steerable.evaluation.policies import PolicyController
+from steerable.evaluation.policies import ExpectedCostController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import optimal_expected, play_scenarios, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
@@ -105,11 +105,11 @@ def controllers_for(terrain: TerrainMap, learned: Effects, truth: Effects) -> di
     solved: dict[str, dict[Any, Any]] = {"ours": {}, "no_slip": {}, "oracle": {}}
     blind = np.where(terrain.passable, 1.0, np.inf)
     return {
-        "ours": lambda: PolicyController(grid_map, learned, shared=solved["ours"]),
-        "no_slip": lambda: PolicyController(grid_map, no_slip, shared=solved["no_slip"]),
+        "ours": lambda: ExpectedCostController(grid_map, learned, shared=solved["ours"]),
+        "no_slip": lambda: ExpectedCostController(grid_map, no_slip, shared=solved["no_slip"]),
         "costs": lambda: WeightedController(grid_map, learned.costs, moves),
         "blind": lambda: WeightedController(grid_map, blind, moves),
-        "oracle": lambda: PolicyController(grid_map, truth, shared=solved["oracle"]),
+        "oracle": lambda: ExpectedCostController(grid_map, truth, shared=solved["oracle"]),
     }
 
 

@@ -38,7 +38,7 @@ import numpy as np
 from steerable.envs.terrain import TerrainEnv, shipped_map_path
 from steerable.envs.world import World
 from steerable.evaluation.controllers import StepByStep
-from steerable.evaluation.policies import PolicyController
+from steerable.evaluation.policies import ExpectedCostController
 from steerable.evaluation.rollouts import optimal_expected, rollout_rows
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
 from steerable.maps.grid_map import Pos
@@ -188,7 +188,7 @@ def ours_small(terrain: TerrainMap, world: World, truth: Effects, budget: SmallB
         scenarios = _task_set(terrain, name, start, target)
         optimum = optimal_expected(truth, scenarios.scenarios[0])
         played = _played(
-            lambda: PolicyController(terrain.grid_map, learned, shared=solved),
+            lambda: ExpectedCostController(terrain.grid_map, learned, shared=solved),
             truth,
             scenarios,
             budget.rollouts,

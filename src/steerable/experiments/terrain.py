@@ -13,7 +13,7 @@ moves:
 3. **Transfer**: the run learned on a map steers maps it never stepped on, painted with the same kinds, with
    no new steps.
 4. **Appearance**: a PNG of the first map whose kinds vary in shade cell by cell, and a world whose costs vary
-   with the shade (a ``costs`` grid): the shade network (`steerable.agent.shade_costs`) against a table of
+   with the shade (a ``costs`` grid): the shade network (`steerable.methods.terrain.shade`) against a table of
    colours fitted to the same walk (a colour it never stepped on: the mean of all it saw).
 5. **The paper's agent**: ASIL + RND with the step costs in its reward, bi-directional editing and the SIL
    sub-goal network, on the shipped 24 x 16 terrain map, its editing's reversed costs as the paper assumes
@@ -36,7 +36,6 @@ from typing import Any
 
 import numpy as np
 
-from steerable.agent.shade_costs import ShadeCosts
 from steerable.envs.world import COST_WORLDS, World, shipped_world_path, world_of
 from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.random_scenarios import random_scenarios
@@ -47,6 +46,7 @@ from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
 from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.shade import ShadeCosts
 from steerable.methods.terrain.train import first_cell_of_largest, train_terrain
 
 WORLDS: dict[str, dict[str, Any]] = {

@@ -21,9 +21,7 @@ from steerable.errors import InputError
 from steerable.files import read_text_file
 from steerable.maps.movingai import is_movingai_map
 from steerable.maps.movingai import parse_map as parse_movingai_map
-from steerable.maps.wallset import WallSet
-
-Pos = tuple[int, int]
+from steerable.maps.wallset import Pos, WallSet
 
 GRID_CHARS = frozenset(".#SG")
 

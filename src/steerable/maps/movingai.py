@@ -24,9 +24,8 @@ import numpy as np
 
 from steerable.errors import InputError
 from steerable.files import read_text_file
-from steerable.maps.wallset import WallSet
+from steerable.maps.wallset import Pos, WallSet
 
-Pos = tuple[int, int]
 """``(x, y)``: x the column, y the row, (0, 0) the top left (as `steerable.maps.grid_map.Pos`)."""
 
 PASSABLE_CHARS = ".GS"

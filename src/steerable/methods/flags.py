@@ -43,8 +43,8 @@ def position(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
 
 
-SEED = Flag("--seed", {"type": whole_number(0), "metavar": "S", "help": "random seed (default 0)"})
-MOVES = Flag(
+SEED_FLAG = Flag("--seed", {"type": whole_number(0), "metavar": "S", "help": "random seed (default 0)"})
+MOVES_FLAG = Flag(
     "--moves",
     {
         "type": int,

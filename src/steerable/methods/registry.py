@@ -70,10 +70,10 @@ class Method(Protocol):
 
 
 BUILT_IN = {
-    "grid": "steerable.methods.paper.method:GRID",
-    "keydoor": "steerable.methods.paper.method:KEYDOOR",
-    "maps": "steerable.methods.maps.method:MAPS",
-    "terrain": "steerable.methods.terrain.method:TERRAIN",
+    "grid": "steerable.methods.paper.method:GRID_METHOD",
+    "keydoor": "steerable.methods.paper.method:KEYDOOR_METHOD",
+    "maps": "steerable.methods.maps.method:MAPS_METHOD",
+    "terrain": "steerable.methods.terrain.method:TERRAIN_METHOD",
 }
 """The methods that ship, by name: where each is defined, imported only when asked for."""
 

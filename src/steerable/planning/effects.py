@@ -3,7 +3,7 @@ over them, and the expected-cost-optimal policy to a goal (value iteration).
 
 `Effects` says, cell by cell, what ground does. The terrain env samples its moves from the `Effects` of its
 world (the truth: `steerable.envs.world.World.effects`); a terrain run plans over the `Effects` it learned
-(`steerable.agent.effects`). This module knows neither a world nor a learner. The rule, for a move ``a`` made
+(`steerable.methods.terrain.effects`). This module knows neither a world nor a learner. The rule, for a move ``a`` made
 from the cell ``c``:
 
 - the move made is ``a`` with probability ``1 - slip[c]``, and each of the two moves at right angles to it

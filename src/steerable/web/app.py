@@ -12,7 +12,7 @@ The API (the page and the tests both use it):
 - ``GET /api/worlds``: with ``steerable serve --worlds DIR``, the worlds in DIR (each ``*.json``) by name, with
   their kinds of ground;
 - ``GET /api/scenarios`` and ``GET /api/scenarios/{name}``: the shipped scenario sets, as the files the CLI reads;
-- ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "belief" | "costs" |
+- ``POST /api/steer``: ``{"run": ID or null, "controller": "subgoal" | "policy" | "belief" | "costs" | "expected" |
   "oracle", "order": ..., "scenarios": {a scenario file}, "map_name": a name from /api/maps (optional),
   "world": a name from /api/worlds (optional), "moves": 4 | 8 (optional)}``; the answer is what ``steerable
   evaluate --json`` writes for the same scenarios (`steerable.evaluation.steering.steer_scenarios`, the same

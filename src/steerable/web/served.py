@@ -320,13 +320,13 @@ def policy_report(runs: Runs, data: Any) -> dict[str, Any]:
         raise InputError("run: a run id from /api/runs")
     here, goal = _position(data, "from"), _position(data, "goal")
     run = steering_costs(runs.get(run_id))
-    if run is None or "policy" not in run.controllers:
+    if run is None or "expected" not in run.controllers:
         raise InputError(f"run: {run_id} has no policy over effects (a train-terrain run that learned them)")
     grid_map = run.terrain_map(None).grid_map
     for label, (x, y) in (("from", here), ("goal", goal)):
         if not grid_map.is_free((x, y)):
             raise InputError(f"{label}: {[x, y]} is off the map or on a wall")
-    leg = run.controller("policy", grid_map).policy(here, goal)  # type: ignore[attr-defined]
+    leg = run.controller("expected", grid_map).policy(here, goal)  # type: ignore[attr-defined]
     x0, y0 = max(0, here[0] - POLICY_WINDOW), max(0, here[1] - POLICY_WINDOW)
     x1 = min(grid_map.width, here[0] + POLICY_WINDOW + 1)
     y1 = min(grid_map.height, here[1] + POLICY_WINDOW + 1)

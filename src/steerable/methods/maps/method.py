@@ -1,4 +1,4 @@
-"""The map-conditioned method as the registry sees it: `MAPS` (`steerable train maps`)."""
+"""The map-conditioned method as the registry sees it: `MAPS_METHOD` (`steerable train maps`)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from steerable.methods.flags import MOVES, SEED, Flag, config_flag, whole_number
+from steerable.methods.flags import MOVES_FLAG, SEED_FLAG, Flag, config_flag, whole_number
 from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
 
 if TYPE_CHECKING:
@@ -26,8 +26,8 @@ class MapsMethod:
             "--episodes",
             {"type": whole_number(1), "metavar": "N", "help": "training maps, one walk each (default 1,500)"},
         ),
-        SEED,
-        MOVES,
+        SEED_FLAG,
+        MOVES_FLAG,
     )
 
     def settings(self, args: argparse.Namespace) -> MapsConfig:
@@ -66,4 +66,4 @@ class MapsMethod:
         return read_maps_run(path, header)
 
 
-MAPS = MapsMethod()
+MAPS_METHOD = MapsMethod()

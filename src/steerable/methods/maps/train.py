@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import copy
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,6 +31,7 @@ from steerable.agent.inverse import CrossMapInverseLearner
 from steerable.agent.networks import InverseModule
 from steerable.maps.generate import family_map
 from steerable.maps.grid_map import GridMap
+from steerable.methods.log import ProgressFn
 from steerable.methods.maps.config import MapsConfig
 from steerable.seeding import derive_seed, seed_everything
 from steerable.subgoals.maps_net import MapsSubgoalNet, PatchNet
@@ -42,8 +42,6 @@ from steerable.subgoals.transitions import (
     shaped_returns,
     wrong_reverse_moves,
 )
-
-ProgressFn = Callable[[dict[str, float]], None]
 
 
 @dataclass

@@ -1,5 +1,5 @@
-"""The paper's method as the registry sees it: `GRID` (`steerable train grid`) and `KEYDOOR` (`steerable train
-keydoor`), one `PaperMethod` each."""
+"""The paper's method as the registry sees it: `GRID_METHOD` (`steerable train grid`) and `KEYDOOR_METHOD`
+(`steerable train keydoor`), one `PaperMethod` each."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from steerable.config import TrainConfig, default_config, load_config
 from steerable.errors import InputError
-from steerable.methods.flags import SEED, Flag, position, whole_number
+from steerable.methods.flags import SEED_FLAG, Flag, position, whole_number
 
 if TYPE_CHECKING:
     from steerable.envs.vector import Task
@@ -128,7 +128,7 @@ def _large_map_notice(grid_map: GridMap, config: TrainConfig) -> str:
     )
 
 
-GRID = PaperMethod(
+GRID_METHOD = PaperMethod(
     "grid",
     "the paper's method on its 2D grid (or any map with a start)",
     (
@@ -158,11 +158,11 @@ GRID = PaperMethod(
             },
         ),
         _episodes("10,000"),
-        SEED,
+        SEED_FLAG,
     ),
 )
 
-KEYDOOR = PaperMethod(
+KEYDOOR_METHOD = PaperMethod(
     "keydoor",
     "the paper's method on its four-stage key-door domain",
     (
@@ -172,6 +172,6 @@ KEYDOOR = PaperMethod(
             {"metavar": "FILE", "help": "stages with S K P D, separated by blank lines (default: the shipped four)"},
         ),
         _episodes("50,000"),
-        SEED,
+        SEED_FLAG,
     ),
 )

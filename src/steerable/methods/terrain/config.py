@@ -14,7 +14,7 @@ from steerable.errors import InputError
 @dataclass(frozen=True)
 class TerrainConfig:
     """Everything `steerable.methods.terrain.train.train_terrain` needs (`steerable train terrain`): learning what
-    each kind of ground of a map costs from the agent's own steps (`steerable.agent.terrain`)."""
+    each kind of ground of a map costs from the agent's own steps (`steerable.methods.terrain.agent`)."""
 
     moves: int = 4
     """4, or 8 (diagonals: sqrt 2 times the cost of the cell entered, no corner cut)."""
@@ -30,7 +30,7 @@ class TerrainConfig:
     seed: int = 0
     """Seeds the environment's noise (and the shade network) (`steerable.seeding`)."""
     effects: bool = True
-    """Learn what ground does besides its cost too (`steerable.agent.effects`; model ``table`` only): each
+    """Learn what ground does besides its cost too (`steerable.methods.terrain.effects`; model ``table`` only): each
     kind's slip chance, whether it kills, the one way it is entered; the step budget is then two steps per free
     cell. False: costs alone, the walk of a world known to have no effects (`reproduce terrain`'s)."""
     slip_error: float = 0.03

@@ -1,4 +1,4 @@
-"""The terrain method as the registry sees it: `TERRAIN` (`steerable train terrain`)."""
+"""The terrain method as the registry sees it: `TERRAIN_METHOD` (`steerable train terrain`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from steerable.errors import InputError
-from steerable.methods.flags import MOVES, SEED, Flag, config_flag, position, whole_number
+from steerable.methods.flags import MOVES_FLAG, SEED_FLAG, Flag, config_flag, position, whole_number
 from steerable.methods.terrain.config import TerrainConfig, terrain_config_from_dict
 
 if TYPE_CHECKING:
@@ -39,8 +39,8 @@ class TerrainMethod:
                 "help": "the step budget (default: one step per free cell of the start's region)",
             },
         ),
-        SEED,
-        MOVES,
+        SEED_FLAG,
+        MOVES_FLAG,
     )
 
     def settings(self, args: argparse.Namespace) -> TerrainConfig:
@@ -84,4 +84,4 @@ class TerrainMethod:
         return read_terrain_run(path, header)
 
 
-TERRAIN = TerrainMethod()
+TERRAIN_METHOD = TerrainMethod()

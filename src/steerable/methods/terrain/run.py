@@ -23,14 +23,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from steerable.agent.effects import DIRECTIONS, KindEffectsLearner
-from steerable.agent.terrain import CostModel, KindCosts
 from steerable.errors import InputError
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.terrain import MARKS, TerrainMap, kinds_of_marks, read_terrain
 from steerable.methods.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir
+from steerable.methods.terrain.agent import CostModel, KindCosts
 from steerable.methods.terrain.config import TerrainConfig, terrain_config_from_dict
+from steerable.methods.terrain.effects import DIRECTIONS, KindEffectsLearner
 from steerable.planning.effects import Effects
 from steerable.version import __version__
 
@@ -54,7 +54,7 @@ def load_model(data: Any, *, source: str) -> CostModel:
     if not isinstance(data, dict):
         raise InputError(f"{source}: corrupt cost model")
     if data.get("model") == "shade":
-        from steerable.agent.shade_costs import ShadeCosts
+        from steerable.methods.terrain.shade import ShadeCosts
 
         return ShadeCosts.from_dict(data, source=source)
     return KindCosts.from_dict(data, source=source)
@@ -115,9 +115,10 @@ class TerrainRun:
 
     @property
     def controllers(self) -> tuple[str, ...]:
-        """A* over the learned costs (``costs``, the default), and where it learned effects the policy of least
-        expected cost over them (``policy``, `steerable.evaluation.policies`)."""
-        return ("costs", "policy") if self.effects is not None else ("costs",)
+        """Where it learned effects, the policy of least expected cost over them first (``expected``, the
+        default: the ground may slip; `steerable.evaluation.policies`), then A* over the learned costs
+        (``costs``); a run that learned costs alone, A* over them."""
+        return ("expected", "costs") if self.effects is not None else ("costs",)
 
     def learned_effects(self, grid_map: GridMap) -> Effects:
         """What it learned of ``grid_map``'s terrain, cell by cell: costs, and slip, hazards and one-way cells
@@ -183,14 +184,14 @@ class TerrainRun:
                 f"a train-terrain run steers by {' or '.join(self.controllers)} (A* over its learned costs"
                 + (", or the policy over what it learned ground does)" if self.effects is not None else ")")
             )
-        if which == "policy":
-            from steerable.evaluation.policies import PolicyController
+        if which == "expected":
+            from steerable.evaluation.policies import ExpectedCostController
 
             # every controller of a map shares the policies solved over what the run learned of it
             if grid_map not in self._solved:
                 self._solved[grid_map] = (self.learned_effects(grid_map), {})
             effects, solved = self._solved[grid_map]
-            return PolicyController(grid_map, effects, shared=solved)
+            return ExpectedCostController(grid_map, effects, shared=solved)
         from steerable.evaluation.controllers import WeightedController
 
         costs = self.model.cost_grid(self._terrain_of(grid_map))

@@ -3,7 +3,7 @@ hazard, one way), from the agent's own steps (docs/protocol.md, Terrain). The ru
 `steerable.methods.terrain.run.TerrainRun`.
 
 The environment (`steerable.envs.terrain.TerrainEnv`) holds the world; the agent
-(`steerable.agent.terrain.TerrainExplorer` and its cost model) sees only the map, where it stands and each
+(`steerable.methods.terrain.agent.TerrainExplorer` and its cost model) sees only the map, where it stands and each
 step's observed cost.
 """
 
@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from steerable.agent.effects import KindEffectsLearner
-from steerable.agent.terrain import CostModel, KindCosts, TerrainExplorer
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.terrain import TerrainMap, read_terrain
+from steerable.methods.terrain.agent import CostModel, KindCosts, TerrainExplorer
 from steerable.methods.terrain.config import TerrainConfig
+from steerable.methods.terrain.effects import KindEffectsLearner
 from steerable.planning.bfs import regions
 
 if TYPE_CHECKING:
@@ -46,7 +46,7 @@ class TerrainResult:
 def make_model(config: TerrainConfig) -> CostModel:
     """The cost model ``config`` names, untrained."""
     if config.model == "shade":
-        from steerable.agent.shade_costs import ShadeCosts
+        from steerable.methods.terrain.shade import ShadeCosts
 
         return ShadeCosts(seed=config.seed)
     return KindCosts(precision=config.precision, least=config.least)

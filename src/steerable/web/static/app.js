@@ -559,7 +559,7 @@ function describe(panel, row, {controller, seed = null}) {
       ? `steps: ${row.steps}`
       : `steps: ${row.steps} (optimal ${row.optimal_steps}, ratio ${ratio})`,
     state.info.task === "terrain"
-      ? `${controller === "policy" ? "the policy over what it learned, played without chance (Roll out plays the world's)" : "A* over the costs it learned"}` +
+      ? `${controller === "expected" ? "the policy over what it learned, played without chance (Roll out plays the world's)" : "A* over the costs it learned"}` +
         (world ? `; cost and optimum over the true costs of world ${world}` : ": choose a world to measure the path's true cost")
       : state.info.task === "maps"
       ? "on a map this run never trained on"
@@ -649,7 +649,7 @@ async function pickRun(id) {
   $("map-tools").hidden = $("wall-mode").hidden = !anyMap;
   $("real-maps").hidden = !anyMap || !state.maps.length;
   $("world-pick").hidden = state.info.task !== "terrain" || !state.worlds.length;
-  const hasPolicy = (state.info.controllers || []).includes("policy") && state.info.task === "terrain";
+  const hasPolicy = (state.info.controllers || []).includes("expected");
   $("policy-tools").hidden = $("ask-mode").hidden = !hasPolicy;
   state.policy = null;
   if (!hasPolicy) $("arrows").checked = false;

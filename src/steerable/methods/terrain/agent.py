@@ -8,7 +8,7 @@ What is learned is a cost model, estimated from the steps' observed costs (each 
 one observation of the cost of the cell entered):
 
 - `KindCosts`: a table, each kind's mean observed cost, with its spread;
-- `ShadeCosts` (`steerable.agent.shade_costs`): a small network from a cell's colour to its cost, for maps
+- `ShadeCosts` (`steerable.methods.terrain.shade`): a small network from a cell's colour to its cost, for maps
   whose kinds vary in shade cell by cell, where a table of colours cannot say what a shade it never stepped
   on costs.
 
@@ -26,10 +26,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from steerable.agent.effects import KindEffectsLearner, shifted
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos, move_cost, moves_of
 from steerable.maps.terrain import TerrainMap
+from steerable.methods.terrain.effects import KindEffectsLearner, shifted
 from steerable.planning.reach import path_to_nearest
 
 
@@ -164,7 +164,7 @@ class KindCosts:
 @dataclass
 class TerrainExplorer:
     """Walks where its cost model wants to learn: the nearest wanted cell (fewest moves), a wanted neighbour
-    first; then, with ``effects`` (`steerable.agent.effects`), the moves that teach what ground does besides
+    first; then, with ``effects`` (`steerable.methods.terrain.effects`), the moves that teach what ground does besides
     its cost. It never walks into a kind known to kill, and from slippery ground makes no move whose slip
     could enter one, unless no other way leads on; nor onto a trap (slippery ground from which every move
     could slip into one: a swamp bridge between two lakes) while anything it wants lies elsewhere. `act`

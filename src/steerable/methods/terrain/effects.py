@@ -1,7 +1,7 @@
 """What ground does besides its cost, learned from the agent's own steps (docs/protocol.md, Effects): each kind's
 slip chance, whether it is a hazard, and the one way it is entered, if only one.
 
-It sees what the terrain agent sees (`steerable.agent.terrain`): the map (which kind lies where), where it
+It sees what the terrain agent sees (`steerable.methods.terrain.agent`): the map (which kind lies where), where it
 stood, the move it chose, where it landed, what the step was observed to cost, and whether the run ended.
 It never reads the world. From a step it tells (the rule of `steerable.planning.effects`):
 
