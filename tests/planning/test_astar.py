@@ -12,7 +12,7 @@ import pytest
 from steerable.errors import InputError
 from steerable.maps.generate import FAMILIES, KINDS, family_map, generate_map
 from steerable.maps.grid_map import MOVES_8, GridMap, move_cost, moves_of
-from steerable.planning import astar_kernels, dijkstra, move_counts
+from steerable.planning import astar_kernels, heap, move_counts
 from steerable.planning.astar import astar_path, cost_field
 from steerable.planning.bfs import UNREACHABLE, distance
 from steerable.planning.bfs import distance_field as bfs_field
@@ -213,14 +213,14 @@ def test_workspace_is_reused_across_map_sizes_and_stamp_resets():
     assert astar_path(small, (0, 0), (2, 2), moves=8).cost == 4.0  # every diagonal would cut the middle
     assert astar_path(big, start, goal, moves=8).cost == first.cost
     work = thread_workspace(big.size)
-    work.next_base8 = 2**31 - 3  # the next search clears its int32 stamps and starts over
+    work.next_base = 2**31 - 3  # the next search clears its int32 stamps and starts over
     again = astar_path(big, start, goal, moves=8)
     assert again.cost == first.cost and again.path.tolist() == first.path.tolist()
-    assert work.next_base8 == 3
+    assert work.next_base == 3
     field = cost_field(big, goal, moves=8)
-    work.next_base = 2**62 + 1  # Dijkstra's int64 stamps start over the same way
+    work.heap_f, work.heap_cell = work.heap_f[:4], work.heap_cell[:4]  # Dijkstra's heap grows within a search
     np.testing.assert_array_equal(cost_field(big, goal, moves=8), field)
-    assert work.next_base == 1 + work.capacity + 2
+    assert len(work.heap_f) > 4
 
 
 def test_the_four_move_stamps_start_over_when_int32_runs_out():
@@ -269,17 +269,13 @@ def test_the_edge_masks_name_the_moves_that_leave_the_map():
         assert mask == sum(1 << m for m, (dx, dy) in enumerate(MOVES_8) if leaves(dx, dy))
 
 
-def test_dijkstras_heap_pops_by_smaller_f_then_larger_g():
-    entries = [(float(f), float(g)) for f, g in np.random.default_rng(0).integers(0, 4, size=(50, 2))]
-    heap = np.empty((50, 3), dtype=np.float64)
-    table = np.zeros((50, 2), dtype=np.int64)
-    base = 7
-    for cell, (f, g) in enumerate(entries):  # a new cell enters at the heap's end, its position its count
-        dijkstra._sift_up(cell, f, g, cell, heap, table, base)
-    order = [dijkstra._pop(heap, table, base, size) for size in range(50, 0, -1)]
-    keys = [(entries[cell][0], -entries[cell][1]) for cell in order]
-    assert keys == sorted(keys) and sorted(order) == list(range(50))
-    assert (table[:, dijkstra.TABLE_STAMP] == base).all()  # every cell popped is stamped closed
+def test_the_heap_pops_by_smaller_f():
+    keys = np.random.default_rng(0).integers(0, 6, size=50).astype(np.float64)
+    heap_f, heap_cell = np.empty(50), np.empty(50, dtype=np.int32)
+    for cell, f in enumerate(keys):  # a new cell enters at the heap's end
+        heap.sift_up(cell, f, cell, heap_f, heap_cell)
+    order = [heap.pop(heap_f, heap_cell, size) for size in range(50, 0, -1)]
+    assert [keys[cell] for cell in order] == sorted(keys) and sorted(order) == list(range(50))
 
 
 def test_a_packed_move_model_plans_as_the_unpacked_one():

@@ -14,6 +14,7 @@ from steerable.maps.grid_map import moves_of
 from steerable.planning import weighted
 from steerable.planning.astar import astar_path, cost_field
 from steerable.planning.weighted import weighted_cost_field, weighted_path, weighted_path_cost
+from steerable.planning.workspace import thread_workspace
 
 SQRT2 = math.sqrt(2.0)
 
@@ -193,7 +194,7 @@ def test_the_heap_grows_and_the_stamps_wrap_within_a_search():
     rng = np.random.default_rng(7)
     passable = np.ones((300, 300), bool)
     costs = rng.uniform(0.5, 4.0, size=passable.shape)
-    work = weighted._thread_workspace(passable.size)
+    work = thread_workspace(passable.size)
     work.next_base = 2**31 - 3  # the next search clears the stamps and starts again from 1
     work.heap_f, work.heap_cell = np.empty(4), np.empty(4, dtype=np.int32)
     found = weighted_path(passable, costs, (0, 0), (299, 299), moves=8)

@@ -1,4 +1,5 @@
-"""Grid maps: ASCII parsing, geometry and the one-step dynamics every env and planner shares.
+"""Grid maps: ASCII parsing, geometry and the one-step dynamics every env and planner shares (the rule of a
+move itself is `steerable.maps.moves`).
 
 Positions are ``(x, y)`` tuples: x is the column (0 at the left), y the row (0 at the top), as in Minigrid.
 Map rows use ``.`` for a free cell, ``#`` for a wall, ``S`` for the start and ``G`` for the target.
@@ -19,6 +20,9 @@ import numpy as np
 
 from steerable.errors import InputError
 from steerable.files import read_text_file
+from steerable.maps.moves import DIAGONAL_COST as DIAGONAL_COST
+from steerable.maps.moves import MOVES, MOVES_8, step_on
+from steerable.maps.moves import move_cost as move_cost
 from steerable.maps.movingai import is_movingai_map
 from steerable.maps.movingai import parse_map as parse_movingai_map
 from steerable.maps.wallset import WallSet
@@ -37,26 +41,11 @@ class Actions(IntEnum):
     RIGHT = 3
 
 
-# (dx, dy) for each action, indexed by its value.
-MOVES: tuple[Pos, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))
-
-MOVES_8: tuple[Pos, ...] = (*MOVES, (-1, -1), (1, -1), (-1, 1), (1, 1))
-"""The eight moves of the Moving AI benchmark: the four of `MOVES` (same indices), then up-left, up-right,
-down-left, down-right. A diagonal costs sqrt 2 and may not cut a corner: both cells beside it must be free."""
-
-DIAGONAL_COST = float(np.sqrt(2.0))
-
-
 def moves_of(num_moves: int) -> tuple[Pos, ...]:
     """`MOVES` (4) or `MOVES_8` (8)."""
     if num_moves not in (4, 8):
         raise InputError(f"moves are 4 or 8, got {num_moves}")
     return MOVES if num_moves == 4 else MOVES_8
-
-
-def move_cost(action: int) -> float:
-    """1 for the four straight moves, sqrt 2 for a diagonal."""
-    return 1.0 if action < 4 else DIAGONAL_COST
 
 
 def parse_rows(rows: Sequence[str], *, allowed: Iterable[str] = GRID_CHARS) -> dict[str, list[Pos]]:
@@ -202,20 +191,15 @@ class GridMap:
         return (self.width, self.height, self.walls_digest) == (other.width, other.height, other.walls_digest)
 
     def step(self, pos: Pos, action: int) -> tuple[Pos, bool]:
-        """One move of `MOVES_8` (0-3 are the four of `MOVES`): returns ``(next_pos, left_grid)``.
+        """One move of `MOVES_8` (0-3 are the four of `MOVES`): returns ``(next_pos, left_grid)``, by the rule
+        of `steerable.maps.moves.step_on`.
 
         A move off the grid returns the old position with ``left_grid=True``; a move into a wall stays put, and
         so does a diagonal that would cut a corner (a wall beside it).
         """
         dx, dy = MOVES_8[action]
-        nxt = (pos[0] + dx, pos[1] + dy)
-        if not self.in_bounds(nxt):
-            return pos, True
-        if nxt in self.walls:
-            return pos, False
-        if dx and dy and ((pos[0] + dx, pos[1]) in self.walls or (pos[0], pos[1] + dy) in self.walls):
-            return pos, False
-        return nxt, False
+        nx, ny, left = step_on.py_func(self.wall_mask, pos[0], pos[1], dx, dy)
+        return (int(nx), int(ny)), bool(left)
 
     def cells_of(self, positions: np.ndarray) -> np.ndarray:
         """Cell numbers ``y * width + x`` of positions (N, 2): the index of the tabulated dynamics and of D_s."""

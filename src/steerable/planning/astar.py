@@ -33,7 +33,6 @@ from steerable.errors import InputError
 from steerable.maps.grid_map import Pos
 from steerable.planning.astar_kernels import FULL, astar4, astar8
 from steerable.planning.dijkstra import fill_costs
-from steerable.planning.move_counts import MOVE_DX, MOVE_DY
 from steerable.planning.weighted import PathResult, weighted_cost_field, weighted_path
 from steerable.planning.workspace import thread_workspace
 
@@ -95,9 +94,9 @@ def _search(
                 height,
                 start,
                 goal,
-                work.stamps8,
-                work.counts8,
-                work.take_base8(),
+                work.stamps,
+                work.counts,
+                work.take_base(),
                 work.ring,
                 work.entries8,
                 work.band_f,
@@ -161,17 +160,7 @@ def cost_field(passable: np.ndarray, goal: Pos, *, moves: int = 8, costs: np.nda
     goal_cell = _checked_cell(grid, goal, "goal")
     dist = np.full(grid.size, np.inf)
     work = thread_workspace(grid.size)
-    fill_costs(
-        grid.reshape(-1),
-        width,
-        height,
-        goal_cell,
-        moves,
-        MOVE_DX,
-        MOVE_DY,
-        dist,
-        work.table,
-        work.take_base(),
-        work.heap,
+    work.heap_f, work.heap_cell = fill_costs(
+        grid.reshape(-1), width, height, goal_cell, moves, dist, work.counts, work.heap_f, work.heap_cell
     )
     return dist.reshape(height, width)

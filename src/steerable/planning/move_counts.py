@@ -1,5 +1,5 @@
 """A path's cost as whole counts of its straight and diagonal moves, for the compiled A* and Dijkstra
-(`steerable.planning.astar_kernels`, `steerable.planning.dijkstra`), and the offsets of `MOVES_8`.
+(`steerable.planning.astar_kernels`, `steerable.planning.dijkstra`).
 
 The counts are packed in one int64, straight moves in the high 32 bits and diagonal ones in the low, and read
 as ``straight + sqrt 2 * diagonal`` in float64: equal costs are then equal floats whatever order their moves
@@ -15,14 +15,11 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
-from steerable.maps.grid_map import MOVES_8
+from steerable.maps.moves import MOVE_DX as MOVE_DX
+from steerable.maps.moves import MOVE_DY as MOVE_DY
 
 SQRT2 = math.sqrt(2.0)
-
-MOVE_DX = np.array([dx for dx, _ in MOVES_8], dtype=np.int64)
-MOVE_DY = np.array([dy for _, dy in MOVES_8], dtype=np.int64)
 
 STRAIGHT = 1 << 32
 """One straight move in packed counts."""

@@ -1,8 +1,9 @@
 """Moves played on the true walls in compiled code: a controller's planned moves, executed by the test
 protocol without a Python call a step (`steerable.evaluation.protocol`).
 
-Each move follows `GridMap.step` exactly: off the grid ends the walk where it stood, a wall or a cut corner
-(a diagonal with a wall beside it) stays put, anything else moves. The walk stops after the first move that
+Each move follows the rule of a move (`steerable.maps.moves.step_on`, which `GridMap.step` reads): off the
+grid ends the walk where it stood, a wall or a cut corner (a diagonal with a wall beside it) stays put, anything
+else moves. The walk stops after the first move that
 leaves the grid, stays put, or lands on one of the ``stops`` (cells where the protocol has something to do:
 a sub-goal not yet reached, the target).
 """
@@ -14,23 +15,9 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 
-from steerable.maps.grid_map import MOVES_8, Pos
-
-_DX = np.array([dx for dx, _ in MOVES_8], dtype=np.int64)
-_DY = np.array([dy for _, dy in MOVES_8], dtype=np.int64)
-
-
-@numba.njit(cache=True, inline="always")
-def step_on(walls: np.ndarray, x: int, y: int, dx: int, dy: int) -> tuple[int, int, bool]:  # pragma: no cover
-    """`GridMap.step`, compiled: the position after the move ``(dx, dy)`` from ``(x, y)`` on the wall mask, and
-    whether it left the grid (the position then stays, as it does into a wall or across a corner)."""
-    height, width = walls.shape
-    nx, ny = x + dx, y + dy
-    if nx < 0 or nx >= width or ny < 0 or ny >= height:
-        return x, y, True
-    if walls[ny, nx] or (dx != 0 and dy != 0 and (walls[y, nx] or walls[ny, x])):
-        return x, y, False
-    return nx, ny, False
+from steerable.maps.grid_map import Pos
+from steerable.maps.moves import MOVE_DX, MOVE_DY
+from steerable.maps.moves import step_on as step_on
 
 
 @numba.njit(cache=True, nogil=True)
@@ -55,5 +42,5 @@ def play_moves(walls: np.ndarray, start: Pos, actions: np.ndarray, stops: Sequen
     stays put or lands on a stop. Returns the position after each move played, and whether the last left the
     grid."""
     stop_cells = np.array(stops, dtype=np.int64).reshape(-1, 2)
-    played, left = _play(walls, start[0], start[1], np.asarray(actions, dtype=np.int64), stop_cells, _DX, _DY)
+    played, left = _play(walls, start[0], start[1], np.asarray(actions, dtype=np.int64), stop_cells, MOVE_DX, MOVE_DY)
     return [(x, y) for x, y in played.tolist()], bool(left)

@@ -13,11 +13,12 @@ even where costs fall below 1. `weighted_cost_field` is Dijkstra backwards from 
 cell to it. Costs are float sums taken in path order, so A* (forwards) and the field (backwards) agree to
 rounding, and `weighted_path_cost` of A*'s path gives A*'s cost exactly.
 
-Both search on a 4-ary heap of (f, cell) in two flat arrays with stale entries skipped (a cell whose cost
-improves is pushed again). Memory, per cell of the largest map a thread has searched, kept between queries: an
-int32 stamp, a float64 g and an int32 parent (16 bytes; a search stamps its cells from its own base, so a query
-neither allocates nor clears, and writes only what it reaches); the heap's rows, 12 bytes each, from 65,536 and
-doubled inside a search that runs out. The field returns a float64 answer (8 bytes a cell). Each query also
+Moves follow the rule of a move (`steerable.maps.moves.entered`). Both search on the planners' heap
+(`steerable.planning.heap`), stale entries skipped. Memory, per cell of the largest map a thread has searched,
+kept between queries in its workspace (`steerable.planning.workspace`): an int32 stamp, a float64 g and an
+int32 parent (16 bytes; a search stamps its cells from its own base, so a query neither allocates nor clears,
+and writes only what it reaches); the heap's rows, 12 bytes each, from 65,536 and doubled inside a search that
+runs out. The field returns a float64 answer (8 bytes a cell). Each query also
 reads every cell once to find the least cost and refuse bad ones (0.6 ms on a million cells), as pyastar2d's
 wrapper does to check its weights. The kernels compile on their first calls in a fresh environment (``cache=True``
 keeps the machine code for later processes) and release the GIL (``nogil``): threads search at once, each in its
@@ -27,7 +28,6 @@ own workspace.
 from __future__ import annotations
 
 import math
-import threading
 from typing import NamedTuple
 
 import numba
@@ -35,7 +35,10 @@ import numpy as np
 
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos
+from steerable.maps.moves import entered
+from steerable.planning.heap import grown, pop, sift_up
 from steerable.planning.move_counts import MOVE_DX, MOVE_DY, SQRT2
+from steerable.planning.workspace import thread_workspace
 
 
 class PathResult(NamedTuple):
@@ -50,65 +53,12 @@ class PathResult(NamedTuple):
 
 
 @numba.njit(cache=True, inline="always")
-def _sift_up(pos: int, f: float, cell: int, heap_f: np.ndarray, heap_cell: np.ndarray) -> None:
-    """Place ``(f, cell)`` at position ``pos`` of the 4-ary heap or above (the parent of k is (k - 1) // 4)."""
-    while pos > 0:
-        parent = (pos - 1) >> 2
-        if heap_f[parent] <= f:
-            break
-        heap_f[pos] = heap_f[parent]
-        heap_cell[pos] = heap_cell[parent]
-        pos = parent
-    heap_f[pos] = f
-    heap_cell[pos] = cell
-
-
-@numba.njit(cache=True, inline="always")
-def _pop(heap_f: np.ndarray, heap_cell: np.ndarray, size: int) -> int:
-    """Remove the first cell of a 4-ary heap of ``size`` > 0 and return it: the last entry sifts down from the
-    top by the least of each four children, whose f share a cache line (half the levels of a binary heap: A* on
-    1024 x 1024 maps with 4 moves measured 1.3 to 1.45 x faster than with one)."""
-    top = heap_cell[0]
-    size -= 1
-    if size == 0:
-        return top
-    last_f, last_cell = heap_f[size], heap_cell[size]
-    pos = 0
-    while True:
-        first = 4 * pos + 1
-        if first >= size:
-            break
-        least, least_f = first, heap_f[first]
-        for child in range(first + 1, min(first + 4, size)):
-            if heap_f[child] < least_f:
-                least, least_f = child, heap_f[child]
-        if least_f >= last_f:
-            break
-        heap_f[pos] = least_f
-        heap_cell[pos] = heap_cell[least]
-        pos = least
-    heap_f[pos] = last_f
-    heap_cell[pos] = last_cell
-    return top
-
-
-@numba.njit(cache=True)
-def _grown(heap: np.ndarray) -> np.ndarray:
-    """A heap array of twice the rows, its entries copied."""
-    bigger = np.empty(2 * heap.shape[0], dtype=heap.dtype)
-    bigger[: heap.shape[0]] = heap
-    return bigger
-
-
-@numba.njit(cache=True, inline="always")
-def _move_tables(width: int) -> tuple[np.ndarray, np.ndarray]:
-    """Each move's offset in cells and its length."""
-    offsets = np.empty(8, dtype=np.int64)
+def _lengths() -> np.ndarray:
+    """Each move's length (`steerable.maps.moves.move_cost`)."""
     lengths = np.empty(8, dtype=np.float64)
     for move in range(8):
-        offsets[move] = MOVE_DY[move] * width + MOVE_DX[move]
         lengths[move] = 1.0 if move < 4 else SQRT2
-    return offsets, lengths
+    return lengths
 
 
 @numba.njit(cache=True, inline="always")
@@ -142,16 +92,16 @@ def _astar(
     parent set), ``base + 1`` closed."""
     closed = base + 1
     goal_x, goal_y = goal % width, goal // width
-    offsets, lengths = _move_tables(width)
+    lengths = _lengths()
     stamps[start] = base
     g[start] = 0.0
     parents[start] = start
-    _sift_up(0, _h(start % width, start // width, goal_x, goal_y, num_moves, least), start, heap_f, heap_cell)
+    sift_up(0, _h(start % width, start // width, goal_x, goal_y, num_moves, least), start, heap_f, heap_cell)
     size = 1
     expanded = 0
     found = False
     while size > 0:
-        cell = _pop(heap_f, heap_cell, size)
+        cell = pop(heap_f, heap_cell, size)
         size -= 1
         if stamps[cell] == closed:
             continue  # stale: its cost improved after this entry was pushed
@@ -164,17 +114,11 @@ def _astar(
         x = cell - y * width
         here = g[cell]
         for move in range(num_moves):
-            dx, dy = MOVE_DX[move], MOVE_DY[move]
-            nx, ny = x + dx, y + dy
-            if nx < 0 or nx >= width or ny < 0 or ny >= height:
-                continue
-            nxt = cell + offsets[move]
-            if not free[nxt]:
+            nxt = entered(free, width, height, x, y, move)
+            if nxt < 0:
                 continue
             stamp = stamps[nxt]
             if stamp == closed:
-                continue
-            if move >= 4 and not (free[cell + dx] and free[cell + dy * width]):
                 continue
             new_g = here + lengths[move] * costs[nxt]
             if stamp == base and new_g >= g[nxt]:
@@ -183,8 +127,9 @@ def _astar(
             g[nxt] = new_g
             parents[nxt] = cell
             if size == heap_f.shape[0]:
-                heap_f, heap_cell = _grown(heap_f), _grown(heap_cell)
-            _sift_up(size, new_g + _h(nx, ny, goal_x, goal_y, num_moves, least), nxt, heap_f, heap_cell)
+                heap_f, heap_cell = grown(heap_f), grown(heap_cell)
+            f = new_g + _h(x + MOVE_DX[move], y + MOVE_DY[move], goal_x, goal_y, num_moves, least)
+            sift_up(size, f, nxt, heap_f, heap_cell)
             size += 1
     if not found:
         return math.inf, np.empty((0, 2), dtype=np.int64), expanded, heap_f, heap_cell
@@ -217,36 +162,30 @@ def _fill_to_goal(
     """Fill ``dist`` (flat, all inf on entry) with the costs from every cell to ``goal``: Dijkstra over the
     moves reversed, a predecessor p of a cell u paying the move's length times ``costs[u]``. Returns the heap's
     arrays, grown if it needed more rows."""
-    offsets, lengths = _move_tables(width)
+    lengths = _lengths()
     dist[goal] = 0.0
-    _sift_up(0, 0.0, goal, heap_f, heap_cell)
+    sift_up(0, 0.0, goal, heap_f, heap_cell)
     size = 1
     while size > 0:
         here = heap_f[0]
-        cell = _pop(heap_f, heap_cell, size)
+        cell = pop(heap_f, heap_cell, size)
         size -= 1
         if here > dist[cell]:
             continue  # stale
         y = cell // width
         x = cell - y * width
-        entered = costs[cell]
+        paid = costs[cell]
         for move in range(num_moves):
-            dx, dy = MOVE_DX[move], MOVE_DY[move]
-            px, py = x + dx, y + dy
-            if px < 0 or px >= width or py < 0 or py >= height:
+            prev = entered(free, width, height, x, y, move)  # the move back from it opens as this one does
+            if prev < 0:
                 continue
-            prev = cell + offsets[move]
-            if not free[prev]:
-                continue
-            if move >= 4 and not (free[cell + dx] and free[cell + dy * width]):
-                continue  # the two cells beside a diagonal are the same both ways
-            new_d = here + lengths[move] * entered
+            new_d = here + lengths[move] * paid
             if new_d >= dist[prev]:
                 continue
             dist[prev] = new_d
             if size == heap_f.shape[0]:
-                heap_f, heap_cell = _grown(heap_f), _grown(heap_cell)
-            _sift_up(size, new_d, prev, heap_f, heap_cell)
+                heap_f, heap_cell = grown(heap_f), grown(heap_cell)
+            sift_up(size, new_d, prev, heap_f, heap_cell)
             size += 1
     return heap_f, heap_cell
 
@@ -268,43 +207,6 @@ def _least_cost_bits(free: np.ndarray, bits: np.ndarray) -> tuple[int, bool]:
         bad |= (here <= 0) | (here >= _INF_BITS)
         least = min(least, bits[cell] if free[cell] else _INF_BITS)
     return least, bad
-
-
-class _Workspace:
-    """One thread's arrays for maps of up to ``capacity`` cells, kept between queries (pages untouched by a
-    search cost nothing: numpy's zeros and empty are mapped on first write)."""
-
-    def __init__(self, capacity: int) -> None:
-        self.capacity = capacity
-        self.stamps = np.zeros(capacity, dtype=np.int32)  # below every base
-        self.g = np.empty(capacity, dtype=np.float64)
-        self.parents = np.empty(capacity, dtype=np.int32)
-        rows = min(capacity + 16, 1 << 16)
-        self.heap_f = np.empty(rows, dtype=np.float64)
-        self.heap_cell = np.empty(rows, dtype=np.int32)
-        self.next_base = 1
-
-    def take_base(self) -> int:
-        """A stamp base above every stamp so far (a search takes two values); the stamps are cleared where
-        int32 would run out."""
-        if self.next_base > 2**31 - 4:
-            self.stamps[:] = 0
-            self.next_base = 1
-        base = self.next_base
-        self.next_base += 2
-        return base
-
-
-_local = threading.local()
-
-
-def _thread_workspace(num_cells: int) -> _Workspace:
-    """This thread's workspace, replaced by a larger one when a map has more cells."""
-    workspace: _Workspace | None = getattr(_local, "workspace", None)
-    if workspace is None or workspace.capacity < num_cells:
-        workspace = _Workspace(num_cells)
-        _local.workspace = workspace
-    return workspace
 
 
 def _checked(passable: np.ndarray, costs: np.ndarray, moves: int) -> tuple[np.ndarray, np.ndarray, float]:
@@ -347,7 +249,7 @@ def weighted_path(passable: np.ndarray, costs: np.ndarray, start: Pos, goal: Pos
     height, width = grid.shape
     start_cell = _checked_cell(grid, start, "start")
     goal_cell = _checked_cell(grid, goal, "goal")
-    work = _thread_workspace(grid.size)
+    work = thread_workspace(grid.size)
     cost, path, expanded, work.heap_f, work.heap_cell = _astar(
         grid.reshape(-1),
         cell_costs.reshape(-1),
@@ -374,7 +276,7 @@ def weighted_cost_field(passable: np.ndarray, costs: np.ndarray, goal: Pos, *, m
     height, width = grid.shape
     goal_cell = _checked_cell(grid, goal, "goal")
     dist = np.full(grid.size, np.inf)
-    work = _thread_workspace(grid.size)
+    work = thread_workspace(grid.size)
     work.heap_f, work.heap_cell = _fill_to_goal(
         grid.reshape(-1), cell_costs.reshape(-1), width, height, goal_cell, moves, dist, work.heap_f, work.heap_cell
     )

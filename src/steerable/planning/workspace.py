@@ -1,15 +1,17 @@
-"""One thread's search arrays, kept between queries: the A* kernels' (`steerable.planning.astar_kernels`) and
-Dijkstra's (`steerable.planning.dijkstra`).
+"""One thread's search arrays, kept between queries: every search of `steerable.planning` takes its arrays
+here (the A* kernels of `steerable.planning.astar_kernels`, Dijkstra's `steerable.planning.dijkstra`, the
+weighted searches of `steerable.planning.weighted`).
 
 A thread's workspace is sized for the largest map it has searched (a map with more cells replaces it), and
 makes each per-cell array on a search's first need. A search tells its own cells from older ones by their
 stamps, taking a base above every stamp so far, so a query neither allocates nor clears, and writes only what
 it reaches: first touches of fresh pages cost a fault each, about half a query's time on a 1491 x 656 map.
 
-Memory per cell of its capacity, once used: 12 bytes for 8-move A* (int32 stamp, int64 counts), 16 for 4-move
-A* (int32 stamp and g, int32 stack tops up to twice the cells), 40 for Dijkstra (int64 stamp and counts, a
-float64 heap of three columns); and the open lists' rows, from 65,536 and doubled whenever a search runs out
-(24 bytes a row with 8 moves, 8 with 4: about one a cell reached, up to twice what a search needs).
+Memory per cell of its capacity, once used: an int32 stamp (8-move and weighted A*), int64 packed move counts
+(8-move A*, Dijkstra), a float64 g and an int32 parent (weighted A*), an int32 (stamp, g) and int32 stack tops
+up to twice the cells (4-move A*); and the open lists' rows, from 65,536 and doubled whenever a search runs out
+(24 bytes a row with 8 moves, 8 with 4, 12 on the heap: about one a cell reached, up to twice what a search
+needs).
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ import threading
 import numpy as np
 
 from steerable.planning.astar_kernels import NODE_STAMP, RING
-from steerable.planning.dijkstra import TABLE_STAMP
 
 
 class Workspace:
@@ -28,11 +29,11 @@ class Workspace:
 
     def __init__(self, capacity: int) -> None:
         self.capacity = capacity
-        self._table: np.ndarray | None = None
-        self._heap: np.ndarray | None = None
+        self._stamps: np.ndarray | None = None
+        self._counts: np.ndarray | None = None
+        self._g: np.ndarray | None = None
+        self._parents: np.ndarray | None = None
         self._nodes: np.ndarray | None = None
-        self._stamps8: np.ndarray | None = None
-        self._counts8: np.ndarray | None = None
         self._heads: np.ndarray | None = None
         rows = min(capacity + 16, 1 << 16)
         self.entries4 = np.empty((rows, 2), dtype=np.int32)
@@ -40,23 +41,40 @@ class Workspace:
         self.ring = np.empty(RING, dtype=np.int32)
         self.band_f = np.empty(1024, dtype=np.float64)
         self.band_top = np.empty(1024, dtype=np.int64)
+        self.heap_f = np.empty(rows, dtype=np.float64)
+        """The heap's f (`steerable.planning.heap`): Dijkstra's and the weighted searches'."""
+        self.heap_cell = np.empty(rows, dtype=np.int32)
         self.next_base = 1
         self.next_base4 = 1
-        self.next_base8 = 1
 
     @property
-    def table(self) -> np.ndarray:
-        """(stamp, packed move counts) int64 a cell: Dijkstra's (a stamp also places its cell on the heap)."""
-        if self._table is None:
-            self._table = np.zeros((self.capacity, 2), dtype=np.int64)  # stamps start below every base
-        return self._table
+    def stamps(self) -> np.ndarray:
+        """int32 stamps a cell, two values a search: the 8-move A*'s (apart from its counts: the one array every
+        neighbour reads) and the weighted A*'s."""
+        if self._stamps is None:
+            self._stamps = np.zeros(self.capacity, dtype=np.int32)  # below every base
+        return self._stamps
 
     @property
-    def heap(self) -> np.ndarray:
-        """Dijkstra's heap: (f, g, cell) float64, at most one entry a cell."""
-        if self._heap is None:
-            self._heap = np.empty((self.capacity, 3), dtype=np.float64)
-        return self._heap
+    def counts(self) -> np.ndarray:
+        """Packed move counts, int64 a cell: the 8-move A*'s and Dijkstra's."""
+        if self._counts is None:
+            self._counts = np.zeros(self.capacity, dtype=np.int64)
+        return self._counts
+
+    @property
+    def g(self) -> np.ndarray:
+        """The weighted A*'s float64 cost a cell."""
+        if self._g is None:
+            self._g = np.empty(self.capacity, dtype=np.float64)
+        return self._g
+
+    @property
+    def parents(self) -> np.ndarray:
+        """The weighted A*'s int32 parent a cell."""
+        if self._parents is None:
+            self._parents = np.empty(self.capacity, dtype=np.int32)
+        return self._parents
 
     @property
     def nodes(self) -> np.ndarray:
@@ -72,22 +90,8 @@ class Workspace:
             self._heads = np.empty(2 * self.capacity + 4, dtype=np.int32)
         return self._heads
 
-    @property
-    def stamps8(self) -> np.ndarray:
-        """The 8-move search's int32 stamps, apart from its counts: the one array every neighbour reads."""
-        if self._stamps8 is None:
-            self._stamps8 = np.zeros(self.capacity, dtype=np.int32)
-        return self._stamps8
-
-    @property
-    def counts8(self) -> np.ndarray:
-        """The 8-move search's packed move counts, int64 a cell."""
-        if self._counts8 is None:
-            self._counts8 = np.zeros(self.capacity, dtype=np.int64)
-        return self._counts8
-
     def grow(self, moves: int) -> None:
-        """Double the open list's rows of the search with ``moves`` (it ran out of them); the other's stay."""
+        """Double the open list's rows of the A* with ``moves`` (it ran out of them); the other's stay."""
         if moves == 4:
             self.entries4 = np.empty((2 * len(self.entries4), 2), dtype=np.int32)
             return
@@ -96,22 +100,13 @@ class Workspace:
         self.band_top = np.empty(2 * len(self.band_top), dtype=np.int64)
 
     def take_base(self) -> int:
-        """A stamp base above every stamp so far, for Dijkstra: it stamps its cells from its own base up."""
-        if self.next_base > 2**62:
-            self.table[:, TABLE_STAMP] = 0
-            self.next_base = 1
-        base = self.next_base
-        self.next_base += self.capacity + 2
+        """A base for `stamps` above every stamp so far (a search takes two values)."""
+        base, self.next_base = _int32_base(self.stamps, self.next_base)
         return base
 
     def take_base4(self) -> int:
-        """The same for the 4-move search, whose stamps are int32 and take two values a search."""
+        """The same for the 4-move search's stamps (`nodes`)."""
         base, self.next_base4 = _int32_base(self.nodes[:, NODE_STAMP], self.next_base4)
-        return base
-
-    def take_base8(self) -> int:
-        """The same for the 8-move search's int32 stamps."""
-        base, self.next_base8 = _int32_base(self.stamps8, self.next_base8)
         return base
 
 
