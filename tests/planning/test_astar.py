@@ -12,7 +12,7 @@ import pytest
 from steerable.errors import InputError
 from steerable.maps.generate import FAMILIES, KINDS, family_map, generate_map
 from steerable.maps.grid_map import MOVES_8, GridMap, move_cost, moves_of
-from steerable.planning import astar_kernels, heap, move_counts
+from steerable.planning import astar_kernels, dijkstra, heap, move_counts
 from steerable.planning.astar import astar_path, cost_field
 from steerable.planning.bfs import UNREACHABLE, distance
 from steerable.planning.bfs import distance_field as bfs_field
@@ -276,6 +276,14 @@ def test_the_heap_pops_by_smaller_f():
         heap.sift_up(cell, f, cell, heap_f, heap_cell)
     order = [heap.pop(heap_f, heap_cell, size) for size in range(50, 0, -1)]
     assert [keys[cell] for cell in order] == sorted(keys) and sorted(order) == list(range(50))
+
+
+def test_dijkstra_grows_its_heap_within_a_search():
+    free = grid("...", ".#.", "...").reshape(-1)
+    dist, counts = np.full(9, np.inf), np.zeros(9, dtype=np.int64)
+    heap_f, heap_cell = dijkstra.fill_costs(free, 3, 3, 0, 8, dist, counts, np.empty(1), np.empty(1, dtype=np.int32))
+    assert len(heap_f) == len(heap_cell) > 1  # it ran out of its one row
+    assert dist.reshape(3, 3).tolist() == [[0, 1, 2], [1, math.inf, 3], [2, 3, 4]]  # no diagonal cuts the wall
 
 
 def test_a_packed_move_model_plans_as_the_unpacked_one():

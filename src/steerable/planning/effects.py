@@ -37,14 +37,16 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from steerable.errors import InputError
 from steerable.maps.grid_map import MOVES_8, Pos, move_cost
+from steerable.maps.moves import step_on
 from steerable.planning.move_counts import MOVE_DX, MOVE_DY
+from steerable.planning.value_iteration import DEAD, OUT, solve
 
 ONE_WAY = {"N": 0, "S": 1, "W": 2, "E": 3}
 """A one-way direction's letter -> the straight move (`steerable.maps.grid_map.MOVES` index) that enters."""
@@ -54,8 +56,6 @@ PERPENDICULAR = np.array([[MOVES_8.index((-dy, dx)), MOVES_8.index((dy, -dx))] f
 
 DEATH_COST = 1e6
 """What entering a hazard adds where no policy is sure to arrive (`leg_policy`)."""
-
-_DEAD, _OUT = -1, -2
 
 
 class Outcome(NamedTuple):
@@ -113,17 +113,20 @@ class Effects:
     def shape(self) -> tuple[int, int]:
         return self.costs.shape
 
+    @cached_property
+    def walls(self) -> np.ndarray:
+        """(height, width) bool: the cells that are not passable (the effects' arrays are not changed once
+        made, so this is read once)."""
+        return ~np.isfinite(self.costs)
+
     def opens(self, pos: Pos, move: int) -> bool:
-        """Whether ``move`` (a `MOVES_8` index) from ``pos`` enters the cell it points to (`_open_moves`, for
-        one cell: a rollout asks it every step)."""
+        """Whether ``move`` (a `MOVES_8` index) from ``pos`` enters the cell it points to: the rule of a move
+        (`steerable.maps.moves.step_on`), then one-way cells and the moves closed besides (`_open_moves`
+        answers the same for many cells at once; a rollout asks this every step)."""
         x, y = pos
         dx, dy = MOVES_8[move]
-        nx, ny = x + dx, y + dy
-        height, width = self.costs.shape
-        costs = self.costs
-        if not (0 <= nx < width and 0 <= ny < height) or costs[ny, nx] == math.inf:
-            return False
-        if dx and dy and (costs[y, nx] == math.inf or costs[ny, x] == math.inf):
+        nx, ny, _ = step_on.py_func(self.walls, x, y, dx, dy)
+        if nx == x and ny == y:
             return False
         way = self.one_way[ny, nx]
         if way >= 0 and way != move:
@@ -166,7 +169,8 @@ class Effects:
 
 
 def _open_moves(effects: Effects, ys: np.ndarray, xs: np.ndarray, move: int) -> np.ndarray:
-    """Whether ``move`` opens from each cell ``(xs, ys)`` (the rule in the module's doc)."""
+    """Whether ``move`` opens from each cell ``(xs, ys)``: `Effects.opens` over many cells at once, in numpy
+    (``tests/planning/test_move_rule.py`` holds the two equal on every cell and move of random worlds)."""
     height, width = effects.shape
     dx, dy = MOVES_8[move]
     nx, ny = xs + dx, ys + dy
@@ -302,10 +306,10 @@ def _solve_over(
     region[goal[1], goal[0]] = True
     region[start[1], start[0]] = True
     ys, xs = np.nonzero(region)
-    index = np.full(effects.shape, _OUT, dtype=np.int64)
+    index = np.full(effects.shape, OUT, dtype=np.int64)
     index[ys, xs] = np.arange(len(ys))
     dest, prob, cost, valid = _tables(effects, ys, xs, index)
-    values, actions = _solve(dest, prob, cost, valid, int(index[goal[1], goal[0]]), to_goal[ys, xs], sure, DEATH_COST)
+    values, actions = solve(dest, prob, cost, valid, int(index[goal[1], goal[0]]), to_goal[ys, xs], sure, DEATH_COST)
     value_grid = np.full(effects.shape, np.inf)
     value_grid[ys, xs] = values
     action_grid = np.full(effects.shape, -1, dtype=np.int8)
@@ -317,7 +321,7 @@ def _tables(
     effects: Effects, ys: np.ndarray, xs: np.ndarray, index: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per region cell and action, its three outcomes (the move chosen, the two slips): where each lands (a
-    region index; ``_DEAD``: a hazard; ``_OUT``: off the region), its probability and its cost; and whether
+    region index; ``DEAD``: a hazard; ``OUT``: off the region), its probability and its cost; and whether
     the move chosen opens (a bump is never worth choosing)."""
     n, moves = len(ys), effects.moves
     height, width = effects.shape
@@ -328,7 +332,7 @@ def _tables(
         opens[m] = _open_moves(effects, ys, xs, m)
         nx = np.clip(xs + MOVE_DX[m], 0, width - 1)
         ny = np.clip(ys + MOVE_DY[m], 0, height - 1)
-        land[m] = np.where(effects.hazard[ny, nx], _DEAD, index[ny, nx])
+        land[m] = np.where(effects.hazard[ny, nx], DEAD, index[ny, nx])
         pay[m] = move_cost(m) * np.where(opens[m], effects.costs[ny, nx], 0.0)
     slip = effects.slip[ys, xs]
     here = np.arange(n)
@@ -344,141 +348,3 @@ def _tables(
             prob[:, a, o] = slip / 2
             cost[:, a, o] = np.where(opens[m], pay[m], effects.costs[ys, xs])
     return dest, prob, cost, opens[:moves].T.copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def _solve(
-    dest: np.ndarray,
-    prob: np.ndarray,
-    cost: np.ndarray,
-    valid: np.ndarray,
-    goal: int,
-    init: np.ndarray,
-    sure: bool,
-    death: float,
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover  (compiled)
-    n, moves = valid.shape
-    alive = np.ones(n, dtype=np.bool_)
-    allowed = np.zeros((n, moves), dtype=np.bool_)
-    dist = np.full(n, -1, dtype=np.int64)
-    queue = np.empty(n, dtype=np.int64)
-    # reverse edges, once: for each cell the (cell, action) pairs with an outcome landing on it
-    counts = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        for a in range(moves):
-            for o in range(3):
-                d = dest[i, a, o]
-                if prob[i, a, o] > 0 and d >= 0 and d != i:
-                    counts[d + 1] += 1
-    for i in range(n):
-        counts[i + 1] += counts[i]
-    into = np.empty(counts[n], dtype=np.int64)
-    fill = counts[:n].copy()
-    for i in range(n):
-        for a in range(moves):
-            for o in range(3):
-                d = dest[i, a, o]
-                if prob[i, a, o] > 0 and d >= 0 and d != i:
-                    into[fill[d]] = i * moves + a
-                    fill[d] += 1
-    # the actions kept: the move chosen opens, no outcome leaves the cells (nor, to arrive surely, kills)
-    kept = np.zeros(n, dtype=np.int64)
-    for i in range(n):
-        for a in range(moves):
-            ok = valid[i, a] and i != goal
-            for o in range(3):
-                d = dest[i, a, o]
-                if prob[i, a, o] > 0 and (d == -2 or (d == -1 and sure)):
-                    ok = False
-            allowed[i, a] = ok
-            kept[i] += ok
-    dead = np.empty(n, dtype=np.int64)  # a worklist of cells just dropped
-    top = 0
-    for i in range(n):
-        if kept[i] == 0 and i != goal:
-            alive[i] = False
-            dead[top] = i
-            top += 1
-    while True:
-        while top > 0:  # a dropped cell drops every action that can land on it, and a cell left with none
-            top -= 1
-            c = dead[top]
-            for k in range(counts[c], counts[c + 1]):
-                i = into[k] // moves
-                a = into[k] % moves
-                if allowed[i, a]:
-                    allowed[i, a] = False
-                    kept[i] -= 1
-                    if kept[i] == 0 and alive[i]:
-                        alive[i] = False
-                        dead[top] = i
-                        top += 1
-        dist[:] = -1  # then the cells that reach the goal at all by what is kept; the others are dropped too
-        dist[goal] = 0
-        queue[0] = goal
-        head, tail = 0, 1
-        while head < tail:
-            c = queue[head]
-            head += 1
-            for k in range(counts[c], counts[c + 1]):
-                i = into[k] // moves
-                a = into[k] % moves
-                if dist[i] < 0 and allowed[i, a]:
-                    dist[i] = dist[c] + 1
-                    queue[tail] = i
-                    tail += 1
-        for i in range(n):
-            if alive[i] and dist[i] < 0:
-                alive[i] = False
-                dead[top] = i
-                top += 1
-        if top == 0:
-            break
-    order = queue[:tail]
-    # value iteration, Gauss-Seidel in order of moves to the goal, from the least cost with no effects (any
-    # start converges where every cost is positive: each sweep is a contraction over the policies that arrive).
-    # With deaths priced, from above (that cost plus a death): started below, the capped sweeps would leave a
-    # walk that never arrives looking cheaper than a risk of death, and the policy would wander
-    big = 1e15
-    values = np.full(n, np.inf)
-    actions = np.full(n, -1, dtype=np.int8)
-    for k in range(tail):
-        i = order[k]
-        start_value = init[i] if sure else init[i] + death
-        values[i] = start_value if start_value < big else big
-    values[goal] = 0.0
-    for _ in range(100_000 if sure else 300):  # priced deaths: the values only rank the risks, roughly
-        delta = 0.0
-        for k in range(1, tail):
-            i = order[k]
-            best, best_a = np.inf, -1
-            for a in range(moves):
-                if not allowed[i, a]:
-                    continue
-                stay, total = 0.0, 0.0
-                for o in range(3):
-                    p = prob[i, a, o]
-                    if p <= 0:
-                        continue
-                    d = dest[i, a, o]
-                    if d == i:
-                        stay += p
-                        total += p * cost[i, a, o]
-                    elif d == -1:
-                        total += p * (cost[i, a, o] + death)
-                    else:
-                        total += p * (cost[i, a, o] + values[d])
-                if stay < 1.0:
-                    v = total / (1.0 - stay)
-                    if v < best:
-                        best, best_a = v, a
-            if best_a >= 0:
-                delta = max(delta, abs(best - values[i]) / max(best, 1e-300))
-                values[i], actions[i] = best, best_a
-        if delta < (1e-8 if sure else 1e-6):
-            break
-    for k in range(tail):
-        if values[order[k]] >= big / 2:
-            values[order[k]] = np.inf
-            actions[order[k]] = -1
-    return values, actions
