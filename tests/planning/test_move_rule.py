@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from steerable.maps.grid_map import GridMap, tabulate
-from steerable.maps.moves import MOVE_DX, MOVE_DY, MOVES_8, entered, move_cost, step_on
+from steerable.maps.moves import MOVE_DX, MOVE_DY, MOVES_8, move_cost, step_on
 from steerable.planning.astar import astar_path, astar_path_over, cost_field, pack_moves
+from steerable.planning.bfs import bfs_distances
 from steerable.planning.effects import PERPENDICULAR, Effects, _open_moves, _tables, closed_moves
 from steerable.planning.reach import path_to_nearest
 from steerable.planning.value_iteration import DEAD, OUT
@@ -56,14 +57,11 @@ def every_move(walls: np.ndarray, moves: int = 8):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_the_rule_compiled_and_in_python_and_over_flat_cells_agree(seed):
+def test_the_rule_compiled_and_in_python_agree(seed):
     walls = random_walls(seed)
-    height, width = walls.shape
-    free = np.ascontiguousarray(~walls).reshape(-1)
-    for x, y, move, nx, ny, left, opens in every_move(walls):
+    for x, y, move, nx, ny, left, _ in every_move(walls):
         dx, dy = MOVES_8[move]
         assert step_on.py_func(walls, x, y, dx, dy) == (nx, ny, left)
-        assert entered(free, width, height, x, y, move) == (ny * width + nx if opens else -1)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -113,6 +111,8 @@ def test_every_search_takes_a_move_exactly_where_the_rule_opens_it(seed, moves):
                 cost_field(free, (tx, ty), moves=moves),
                 weighted_cost_field(free, ones, (tx, ty), moves=moves),
             )
+            if moves == 4:
+                fields[tx, ty] += (bfs_distances(walls, (tx, ty)).astype(np.float64),)
         for field in fields[tx, ty]:  # the moves are symmetric: the cost to (tx, ty) from (x, y)
             assert (field[y, x] == length) == opens
         wanted = np.zeros_like(free)

@@ -48,10 +48,10 @@ class TerrainEnv(gym.Env[np.ndarray, np.int64]):
     ## Rewards
     Minus the observed cost of the step: its length (1, or sqrt 2 for a diagonal) times the cost of the cell
     entered, times a factor uniform in [1 - noise, 1 + noise]. A move into a wall, across a corner or off the
-    map stays put and costs 0 (``info["bumped"]``). Where the world's kinds slip, kill or are one-way, a move
-    follows `steerable.planning.effects` (a slip drawn from the env's own generator; a slip against a wall
-    stays and pays a straight step's cost of the cell stood on; a one-way cell entered against its way is a
-    bump).
+    map stays put and costs 0 (``info["bumped"]``; the rule of a move, `steerable.maps.moves`). Where the
+    world's kinds slip, kill or are one-way, a move follows `steerable.planning.effects` (a slip drawn from the
+    env's own generator; a slip against a wall stays and pays a straight step's cost of the cell stood on; a
+    one-way cell entered against its way is a bump).
 
     ## Termination
     Reaching the target, if there is one; entering a hazard (``info["hazard"]``, a failure). Truncation after

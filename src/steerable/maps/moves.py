@@ -7,10 +7,12 @@ Positions are ``(x, y)``, x the column and y the row (0 at the top). A move from
 - else lands on the cell it points to, and costs its length (`move_cost`: 1 straight, sqrt 2 diagonal) times
   the cost of the cell entered, where cells have costs (1 each where they have none).
 
-`step_on` is that rule, compiled and callable from Python (``step_on.py_func``) alike; `GridMap.step`, the
-envs, the planners' kernels and the effects of the ground (`steerable.planning.effects`, which add slip,
-hazards and one-way cells on top of it) read it. A compiled search that keeps its own inner loop for speed is
-held equal to it on every move of random worlds (``tests/planning/test_move_rule.py``).
+`step_on` is that rule, compiled and callable from Python (``step_on.py_func``) alike: `GridMap.step` (and so
+the envs and the tabulated task), the walk on the true walls, the explorer and the effects of the ground
+(`steerable.planning.effects`, which add slip, hazards and one-way cells on top of it) read it. The compiled
+searches (A*, Dijkstra, BFS, the weighted ones) keep the rule inlined by hand in their inner loops, over flat
+cells, since a shared helper measured slower there; ``tests/planning/test_move_rule.py`` holds every one of
+them equal to `step_on` on every move of random worlds.
 """
 
 from __future__ import annotations
@@ -52,19 +54,3 @@ def step_on(walls: np.ndarray, x: int, y: int, dx: int, dy: int) -> tuple[int, i
         return x, y, False
     return nx, ny, False
 
-
-@numba.njit(cache=True, inline="always")
-def entered(free: np.ndarray, width: int, height: int, x: int, y: int, move: int) -> int:  # pragma: no cover
-    """`step_on` over a flat free mask (cells ``y * width + x``, True free), for the searches: the cell that
-    move ``move`` of `MOVES_8` from ``(x, y)`` enters, or -1 where it leaves the grid, meets a wall or cuts a
-    corner."""
-    dx, dy = MOVE_DX[move], MOVE_DY[move]
-    nx, ny = x + dx, y + dy
-    if nx < 0 or nx >= width or ny < 0 or ny >= height:
-        return -1
-    nxt = ny * width + nx
-    if not free[nxt]:
-        return -1
-    if dx != 0 and dy != 0 and not (free[y * width + nx] and free[ny * width + x]):
-        return -1
-    return nxt

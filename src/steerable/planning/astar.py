@@ -1,9 +1,10 @@
 """A* and Dijkstra on boolean grids with 4 or 8 moves, compiled: the exact planner for real maps (Moving AI
 sizes, 2048 x 2048 and beyond) and the yardstick that evaluations measure by. This module is their Python face:
 it checks the input, takes this thread's workspace and calls the kernels (`steerable.planning.astar_kernels`
-for A*, `steerable.planning.dijkstra` for `cost_field`). Given ``costs`` (one a cell), `astar_path` and
-`cost_field` hand over to the weighted kernels (`steerable.planning.weighted`: a move costs its length times the
-cost of the cell it enters); without, the unit-cost kernels answer as before. `PathResult` lives there too.
+for A*, `steerable.planning.dijkstra` for `cost_field`), whose moves follow the rule of a move
+(`steerable.maps.moves`). Given ``costs`` (one a cell), `astar_path` and `cost_field` hand over to the weighted
+kernels (`steerable.planning.weighted`: a move costs its length times the cost of the cell it enters); without,
+the unit-cost kernels answer. `PathResult` lives there too.
 
 Positions are ``(x, y)``: x the column, y the row (0 at the top), as in `steerable.maps.grid_map`. Moves are
 `MOVES` (4, each costing 1) or `MOVES_8` (8, in that order): a diagonal costs sqrt 2 and may not cut a
@@ -21,8 +22,9 @@ Memory, per cell of the map (nothing holds a cells x cells table), in the worksp
 between queries, sized for the largest map it has searched: about 37 bytes a cell for A* with 8 moves and 25
 with 4 (up to 61 and 33 with the open lists' rows doubled), counting the caller's ``passable`` (1 byte; copied
 only if it is not a C-ordered bool array) or the move model packed one byte a cell (`pack_moves`): 155 MB for
-2048 x 2048 at 8 moves, of which a query writes only what it reaches. `cost_field` keeps 40 bytes a cell of
-its own and returns a float64 answer (8 bytes).
+2048 x 2048 at 8 moves, of which a query writes only what it reaches. `cost_field` keeps int64 counts a cell (8
+bytes, shared with 8-move A*) and the heap's rows (12 bytes each, about one a cell reached), and returns a
+float64 answer (8 bytes).
 """
 
 from __future__ import annotations

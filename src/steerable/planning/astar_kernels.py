@@ -30,7 +30,6 @@ import math
 import numba
 import numpy as np
 
-from steerable.maps.moves import entered
 from steerable.planning.move_counts import DIAGONAL, LOW, MOVE_DX, MOVE_DY, SQRT2, STRAIGHT, counts_cost
 
 FULL = -1
@@ -307,15 +306,15 @@ def astar4(
             return float(g), path, expanded
         g += 1  # every neighbour's g through this cell
         for move in range(4):
+            dx, dy = _step4(move, x, y, width, height)
+            if dx == 0 and dy == 0:
+                continue  # off the map
+            nxt = cell + dy * width + dx
             if open_moves.shape[0] > 0:  # a learned model's bit, else the grid
-                dx, dy = _step4(move, x, y, width, height)
-                if (dx == 0 and dy == 0) or not (open_moves[cell] >> move) & 1:
-                    continue  # off the map, or closed
-                nxt = cell + dy * width + dx
-            else:
-                nxt = entered(free, width, height, x, y, move)
-                if nxt < 0:
+                if not (open_moves[cell] >> move) & 1:
                     continue
+            elif not free[nxt]:
+                continue
             stamp = nodes[nxt, NODE_STAMP]
             if stamp == base or (stamp == base + 1 and g >= nodes[nxt, NODE_G]):
                 continue
@@ -323,7 +322,7 @@ def astar4(
                 return _no_path(FULL)
             nodes[nxt, NODE_G] = g
             nodes[nxt, NODE_STAMP] = base + 1
-            bucket = (g + abs(x + MOVE_DX[move] - goal_x) + abs(y + MOVE_DY[move] - goal_y) - h_start) >> 1
+            bucket = (g + abs(x + dx - goal_x) + abs(y + dy - goal_y) - h_start) >> 1
             while used <= bucket:
                 heads[used] = -1
                 used += 1
@@ -335,13 +334,18 @@ def astar4(
 
 
 @numba.njit(cache=True, inline="always")
-def _opens(free: np.ndarray, open_moves: np.ndarray, cell: int, nxt: int, move: int, width: int, height: int) -> bool:
+def _opens(
+    free: np.ndarray, open_moves: np.ndarray, cell: int, nxt: int, move: int, dx: int, dy: int, width: int
+) -> bool:
     """Whether ``move`` takes ``cell`` to ``nxt`` (on the map): as ``open_moves`` says where it is given (a
-    learned move model), else by the rule of a move (`steerable.maps.moves.entered`)."""
+    learned move model), else by ``free`` and the corner rule."""
     if open_moves.shape[0] > 0:
         return (open_moves[cell] >> move) & 1 != 0
-    y = cell // width
-    return entered(free, width, height, cell - y * width, y, move) == nxt
+    if not free[nxt]:
+        return False
+    if dx != 0 and dy != 0:
+        return free[cell + dx] and free[cell + dy * width]  # a diagonal may not cut a corner
+    return True
 
 
 @numba.njit(cache=True, nogil=True)
@@ -380,7 +384,7 @@ def _trace(
                 continue
             if costs[previous] != cost - (1 if dx != 0 and dy != 0 else straight):
                 continue
-            if not _opens(free, open_moves, previous, cell, move, width, height):
+            if not _opens(free, open_moves, previous, cell, move, dx, dy, width):
                 continue
             cell, cost = previous, costs[previous]
             break

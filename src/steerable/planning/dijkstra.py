@@ -1,12 +1,12 @@
 """Compiled Dijkstra from one cell over a boolean grid with 4 or 8 moves: the search behind
 `steerable.planning.astar.cost_field`.
 
-Cells are numbered ``y * width + x``; moves follow the rule of a move (`steerable.maps.moves.entered`: a
-diagonal may not cut a corner). Costs are packed move counts (`steerable.planning.move_counts`) read as floats,
-so a cell's cost is the same float as A*'s for the same pair. The open list is the planners' heap
-(`steerable.planning.heap`), stale entries skipped. Memory per cell of the map: the int64 counts (8 bytes) and
-the heap's rows (12 bytes each, about one a cell reached), both kept between queries
-(`steerable.planning.workspace`), and the float64 answer (8 bytes).
+Cells are numbered ``y * width + x``; moves follow the rule of a move (`steerable.maps.moves`: a diagonal may not
+cut a corner), inlined by hand. Costs are packed move counts (`steerable.planning.move_counts`) read as floats, so a
+cell's cost is the same float as A*'s for the same pair. The open list is the planners' heap
+(`steerable.planning.heap`), stale entries skipped. Memory per cell of the map: the int64 counts (8 bytes) and the
+heap's rows (12 bytes each, about one a cell reached), both kept between queries (`steerable.planning.workspace`),
+and the float64 answer (8 bytes).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from steerable.maps.moves import entered
+from steerable.maps.moves import MOVE_DX, MOVE_DY
 from steerable.planning.heap import grown, pop, sift_up
 from steerable.planning.move_counts import DIAGONAL, STRAIGHT, counts_cost
 
@@ -47,11 +47,20 @@ def fill_costs(
         y = cell // width
         x = cell - y * width
         here = counts[cell]
-        for move in range(num_moves):
-            nxt = entered(free, width, height, x, y, move)
-            if nxt < 0:
+        for move in range(num_moves):  # the rule of a move, inlined by hand
+            dx, dy = MOVE_DX[move], MOVE_DY[move]
+            nx, ny = x + dx, y + dy
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
                 continue
-            c = here + (DIAGONAL if move >= 4 else STRAIGHT)
+            nxt = cell + dy * width + dx
+            if not free[nxt]:
+                continue
+            if dx != 0 and dy != 0:
+                if not (free[cell + dx] and free[cell + dy * width]):
+                    continue
+                c = here + DIAGONAL
+            else:
+                c = here + STRAIGHT
             new_g = counts_cost(c)
             if new_g >= dist[nxt]:
                 continue

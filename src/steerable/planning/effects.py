@@ -9,9 +9,9 @@ from the cell ``c``:
 - the move made is ``a`` with probability ``1 - slip[c]``, and each of the two moves at right angles to it
   (``(-dy, dx)`` and ``(dy, -dx)``: for a straight move the two sideways ones, for a diagonal the two other
   diagonals) with ``slip[c] / 2``;
-- a move *opens* where the cell it reaches is on the map and passable, a diagonal cuts no corner (both cells
-  beside it passable), and a one-way cell is entered by exactly the straight move its direction names (a
-  diagonal never enters a one-way cell);
+- a move *opens* where the rule of a move lets it (`steerable.maps.moves`: the cell it reaches is on the map
+  and passable, a diagonal cuts no corner), and a one-way cell is entered by exactly the straight move its
+  direction names (a diagonal never enters a one-way cell);
 - an open move lands there and costs its length (1, or sqrt 2) times the cost of the cell entered; a hazard
   entered ends the run there, a failure;
 - the move chosen, closed, is a bump: the agent stays and pays nothing, as on every map;
@@ -19,14 +19,13 @@ from the cell ``c``:
 
 With no slip, no hazard and no one-way cell this is the cost rule of every map (`steerable.planning.weighted`).
 
-`leg_policy` is the policy of least expected cost to a goal, over the cells the leg can need (an ellipse round
-the least-cost path of the same costs with no effects, 1.2 times its cost, then 2 times; the whole map where
-that is not enough). It keeps the
-cells from which the goal is reached with certainty: no outcome of the actions kept there enters a hazard or
-leaves those cells. It then finds each one's least expected cost by Gauss-Seidel sweeps of value iteration, in
-order of moves to the goal, starting from the least cost with no effects, until no value moves by more than
-``1e-8`` of itself in a sweep (every cost is positive, so any start converges; where death is priced, ``1e-6``
-or 300 sweeps, whichever comes first).
+`leg_policy` is the policy of least expected cost to a goal, over the cells the leg can need (an ellipse round the
+least-cost path of the same costs with no effects, 1.2 times its cost, then 2 times; the whole map where that is not
+enough), solved by `steerable.planning.value_iteration`. It keeps the cells from which the goal is reached with
+certainty: no outcome of the actions kept there enters a hazard or leaves those cells. It then finds each one's
+least expected cost by Gauss-Seidel sweeps of value iteration, in order of moves to the goal, starting from the
+least cost with no effects, until no value moves by more than ``1e-8`` of itself in a sweep (every cost is positive,
+so any start converges; where death is priced, ``1e-6`` or 300 sweeps, whichever comes first).
 Where the start is not among them (no policy is sure to arrive), the cells that reach the goal at all are kept,
 and entering a hazard costs ``DEATH_COST`` more: the policy then trades risk for cost, and its values are not
 expected costs (`LegPolicy.sure` says which).
@@ -322,7 +321,8 @@ def _tables(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per region cell and action, its three outcomes (the move chosen, the two slips): where each lands (a
     region index; ``DEAD``: a hazard; ``OUT``: off the region), its probability and its cost; and whether
-    the move chosen opens (a bump is never worth choosing)."""
+    the move chosen opens (a bump is never worth choosing). `Effects.resolve` over many cells at once, in numpy
+    (held equal to it by ``tests/planning/test_move_rule.py``)."""
     n, moves = len(ys), effects.moves
     height, width = effects.shape
     land = np.empty((8, n), dtype=np.int64)

@@ -1,6 +1,5 @@
 """The fewest moves to the nearest of a set of cells (breadth-first, compiled): how an explorer goes where it
-wants to learn something. Moves by the rule of a move (`steerable.maps.moves.entered`): 4, or 8 with no corner
-cut."""
+wants to learn something. Moves as everywhere (`steerable.maps.grid_map`): 4, or 8 with no corner cut."""
 
 from __future__ import annotations
 
@@ -9,7 +8,7 @@ import numpy as np
 
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos
-from steerable.maps.moves import entered
+from steerable.planning.move_counts import MOVE_DX, MOVE_DY
 
 
 @numba.njit(cache=True, nogil=True)
@@ -20,6 +19,8 @@ def _nearest(
     height: int,
     start: int,
     moves: int,
+    dx: np.ndarray,
+    dy: np.ndarray,
     closed: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover  (compiled)
     size = width * height
@@ -33,8 +34,13 @@ def _nearest(
         head += 1
         x, y = cell % width, cell // width
         for m in range(moves):
-            nxt = entered(passable, width, height, x, y, m)
-            if nxt < 0 or parent[nxt] >= 0:
+            nx, ny = x + dx[m], y + dy[m]
+            if nx < 0 or ny < 0 or nx >= width or ny >= height:
+                continue
+            nxt = ny * width + nx
+            if not passable[nxt] or parent[nxt] >= 0:
+                continue
+            if m >= 4 and (not passable[y * width + nx] or not passable[ny * width + x]):
                 continue
             if closed.size > 1 and (closed[cell] >> m) & 1:
                 continue
@@ -80,5 +86,5 @@ def path_to_nearest(
             raise InputError(f"closed moves are one (height, width) array like the map, got {np.shape(closed)}")
         bits = np.ascontiguousarray(closed, dtype=np.uint8).reshape(-1)
     start_cell = y * width + x
-    cells = _nearest(grid.reshape(-1), want.reshape(-1), width, height, start_cell, moves, bits)
+    cells = _nearest(grid.reshape(-1), want.reshape(-1), width, height, start_cell, moves, MOVE_DX, MOVE_DY, bits)
     return np.stack([cells % width, cells // width], axis=1) if cells.size else np.zeros((0, 2), dtype=np.int64)

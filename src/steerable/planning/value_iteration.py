@@ -1,10 +1,11 @@
 """The compiled solver behind `steerable.planning.effects.leg_policy`: over a region's outcome tables (each
-cell's actions, each action's three outcomes: where it lands, its probability, its cost), the cells from which
-the goal is reached with certainty, then their least expected costs by Gauss-Seidel value iteration.
+cell's actions, each action's outcomes, as many as the tables have: where it lands, its probability, its
+cost), the cells from which the goal is reached with certainty, then their least expected costs by Gauss-Seidel
+value iteration.
 
 It knows no map and no effect: `steerable.planning.effects` tabulates the outcomes by the rule of a move with
 the ground's effects, and this reads the tables only. Cells are region indices; a landing of -1 is a hazard
-entered (the run ends), -2 off the region. Memory: the tables (``n * moves * 3`` int64, float64, float64) and
+entered (the run ends), -2 off the region. Memory: the tables (``n * moves * outcomes`` int64, float64, float64) and
 the reverse edges (one int64 an outcome).
 """
 
@@ -29,7 +30,7 @@ def solve(
     death: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover  (compiled)
     """The values (float64, inf where no action is kept) and actions (int8, -1 at the goal and where none is)
-    of each of the ``n`` cells of the tables ``dest``, ``prob``, ``cost`` (n, moves, 3) and ``valid`` (n, moves:
+    of each of the ``n`` cells of the tables ``dest``, ``prob``, ``cost`` (n, moves, outcomes) and ``valid`` (n, moves:
     the move chosen opens). ``init``: each cell's value to start from (the least cost with no effects);
     ``sure``: whether an action that can enter a hazard is dropped (else a hazard costs ``death`` more)."""
     counts, into = _reverse_edges(dest, prob)
@@ -41,11 +42,11 @@ def solve(
 def _reverse_edges(dest: np.ndarray, prob: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
     """For each cell the (cell, action) pairs with an outcome landing on it, as ``i * moves + a``: those of cell
     ``d`` are ``into[counts[d]:counts[d + 1]]``."""
-    n, moves = dest.shape[0], dest.shape[1]
+    n, moves, outcomes = dest.shape
     counts = np.zeros(n + 1, dtype=np.int64)
     for i in range(n):
         for a in range(moves):
-            for o in range(3):
+            for o in range(outcomes):
                 d = dest[i, a, o]
                 if prob[i, a, o] > 0 and d >= 0 and d != i:
                     counts[d + 1] += 1
@@ -55,7 +56,7 @@ def _reverse_edges(dest: np.ndarray, prob: np.ndarray) -> tuple[np.ndarray, np.n
     fill = counts[:n].copy()
     for i in range(n):
         for a in range(moves):
-            for o in range(3):
+            for o in range(outcomes):
                 d = dest[i, a, o]
                 if prob[i, a, o] > 0 and d >= 0 and d != i:
                     into[fill[d]] = i * moves + a
@@ -77,6 +78,7 @@ def _kept(
     surely, kills), and the cell reaches the goal by what is kept; and the cells kept in order of moves to the
     goal (the goal first)."""
     n, moves = valid.shape
+    outcomes = dest.shape[2]
     alive = np.ones(n, dtype=np.bool_)
     allowed = np.zeros((n, moves), dtype=np.bool_)
     dist = np.full(n, -1, dtype=np.int64)
@@ -85,7 +87,7 @@ def _kept(
     for i in range(n):
         for a in range(moves):
             ok = valid[i, a] and i != goal
-            for o in range(3):
+            for o in range(outcomes):
                 d = dest[i, a, o]
                 if prob[i, a, o] > 0 and (d == OUT or (d == DEAD and sure)):
                     ok = False
@@ -153,6 +155,7 @@ def _sweep(
     deaths priced, from above (``init`` plus a death): started below, the capped sweeps would leave a walk that
     never arrives looking cheaper than a risk of death, and the policy would wander."""
     n, moves = allowed.shape
+    outcomes = dest.shape[2]
     tail = order.shape[0]
     big = 1e15
     values = np.full(n, np.inf)
@@ -171,7 +174,7 @@ def _sweep(
                 if not allowed[i, a]:
                     continue
                 stay, total = 0.0, 0.0
-                for o in range(3):
+                for o in range(outcomes):
                     p = prob[i, a, o]
                     if p <= 0:
                         continue

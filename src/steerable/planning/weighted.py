@@ -13,7 +13,8 @@ even where costs fall below 1. `weighted_cost_field` is Dijkstra backwards from 
 cell to it. Costs are float sums taken in path order, so A* (forwards) and the field (backwards) agree to
 rounding, and `weighted_path_cost` of A*'s path gives A*'s cost exactly.
 
-Moves follow the rule of a move (`steerable.maps.moves.entered`). Both search on the planners' heap
+Moves follow the rule of a move (`steerable.maps.moves`), inlined by hand in each search (a shared helper
+measured slower; ``tests/planning/test_move_rule.py`` holds them to the rule). Both search on the planners' heap
 (`steerable.planning.heap`), stale entries skipped. Memory, per cell of the largest map a thread has searched,
 kept between queries in its workspace (`steerable.planning.workspace`): an int32 stamp, a float64 g and an
 int32 parent (16 bytes; a search stamps its cells from its own base, so a query neither allocates nor clears,
@@ -35,7 +36,6 @@ import numpy as np
 
 from steerable.errors import InputError
 from steerable.maps.grid_map import Pos
-from steerable.maps.moves import entered
 from steerable.planning.heap import grown, pop, sift_up
 from steerable.planning.move_counts import MOVE_DX, MOVE_DY, SQRT2
 from steerable.planning.workspace import thread_workspace
@@ -53,12 +53,14 @@ class PathResult(NamedTuple):
 
 
 @numba.njit(cache=True, inline="always")
-def _lengths() -> np.ndarray:
-    """Each move's length (`steerable.maps.moves.move_cost`)."""
+def _move_tables(width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each move's offset in cells and its length."""
+    offsets = np.empty(8, dtype=np.int64)
     lengths = np.empty(8, dtype=np.float64)
     for move in range(8):
+        offsets[move] = MOVE_DY[move] * width + MOVE_DX[move]
         lengths[move] = 1.0 if move < 4 else SQRT2
-    return lengths
+    return offsets, lengths
 
 
 @numba.njit(cache=True, inline="always")
@@ -92,7 +94,7 @@ def _astar(
     parent set), ``base + 1`` closed."""
     closed = base + 1
     goal_x, goal_y = goal % width, goal // width
-    lengths = _lengths()
+    offsets, lengths = _move_tables(width)
     stamps[start] = base
     g[start] = 0.0
     parents[start] = start
@@ -113,12 +115,18 @@ def _astar(
         y = cell // width
         x = cell - y * width
         here = g[cell]
-        for move in range(num_moves):
-            nxt = entered(free, width, height, x, y, move)
-            if nxt < 0:
+        for move in range(num_moves):  # the rule of a move (`entered`), inlined by hand: it measured faster
+            dx, dy = MOVE_DX[move], MOVE_DY[move]
+            nx, ny = x + dx, y + dy
+            if nx < 0 or nx >= width or ny < 0 or ny >= height:
+                continue
+            nxt = cell + offsets[move]
+            if not free[nxt]:
                 continue
             stamp = stamps[nxt]
             if stamp == closed:
+                continue
+            if move >= 4 and not (free[cell + dx] and free[cell + dy * width]):
                 continue
             new_g = here + lengths[move] * costs[nxt]
             if stamp == base and new_g >= g[nxt]:
@@ -128,7 +136,7 @@ def _astar(
             parents[nxt] = cell
             if size == heap_f.shape[0]:
                 heap_f, heap_cell = grown(heap_f), grown(heap_cell)
-            f = new_g + _h(x + MOVE_DX[move], y + MOVE_DY[move], goal_x, goal_y, num_moves, least)
+            f = new_g + _h(nx, ny, goal_x, goal_y, num_moves, least)
             sift_up(size, f, nxt, heap_f, heap_cell)
             size += 1
     if not found:
@@ -162,7 +170,7 @@ def _fill_to_goal(
     """Fill ``dist`` (flat, all inf on entry) with the costs from every cell to ``goal``: Dijkstra over the
     moves reversed, a predecessor p of a cell u paying the move's length times ``costs[u]``. Returns the heap's
     arrays, grown if it needed more rows."""
-    lengths = _lengths()
+    offsets, lengths = _move_tables(width)
     dist[goal] = 0.0
     sift_up(0, 0.0, goal, heap_f, heap_cell)
     size = 1
@@ -175,10 +183,16 @@ def _fill_to_goal(
         y = cell // width
         x = cell - y * width
         paid = costs[cell]
-        for move in range(num_moves):
-            prev = entered(free, width, height, x, y, move)  # the move back from it opens as this one does
-            if prev < 0:
+        for move in range(num_moves):  # the rule of a move, inlined by hand as in `_astar`
+            dx, dy = MOVE_DX[move], MOVE_DY[move]
+            px, py = x + dx, y + dy
+            if px < 0 or px >= width or py < 0 or py >= height:
                 continue
+            prev = cell + offsets[move]
+            if not free[prev]:
+                continue
+            if move >= 4 and not (free[cell + dx] and free[cell + dy * width]):
+                continue  # the two cells beside a diagonal are the same both ways
             new_d = here + lengths[move] * paid
             if new_d >= dist[prev]:
                 continue
