@@ -58,9 +58,7 @@ def read_movingai_map(path: Path) -> np.ndarray:
     except ImportError:
         return read_map_here(path)
     layout = parse_map(path.read_text(), source=path)
-    if layout.wall_mask is None:
-        return read_map_here(path)
-    return ~layout.wall_mask
+    return ~layout.walls.mask
 
 
 def read_map_here(path: Path) -> np.ndarray:
