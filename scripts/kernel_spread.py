@@ -28,15 +28,16 @@ def main() -> None:
     args = parser.parse_args()
     os.environ["OPENBLAS_CORETYPE"] = args.kernels  # before numpy loads, here and in the worker processes
 
-    from steerable.experiments.grid import GridBudget, reproduce_grid
+    from steerable.experiments.grid import BUDGETS, reproduce_grid
     from steerable.experiments.grid_report import KERNEL_SPREAD_FILE, write_grid_report
+    from steerable.experiments.parallel import budget_of
     from steerable.files import write_json_atomic
 
     if args.source:
         other = json.loads(args.source.read_text())
     else:
         started = time.time()
-        other = reproduce_grid(budget=GridBudget.of(quick=False, seeds=None), log=lambda line: print(line, flush=True))
+        other = reproduce_grid(budget=budget_of(BUDGETS, quick=False), log=lambda line: print(line, flush=True))
         print(f"reproduced in {time.time() - started:.0f} s", file=sys.stderr)
     spread = {key: other[key] for key in KEEP}
     spread["kernels"] = args.kernels

@@ -1,15 +1,21 @@
 """`reproduce effects` on a tiny budget: what was learned beside the truth, every controller over rollouts, the
 bars, the report and its figure."""
 
-from steerable.experiments.effects import CONTROLLERS, EffectsBudget, reproduce_effects
+from steerable.experiments.effects import CONTROLLERS, reproduce_effects
 from steerable.experiments.effects_report import effects_bars, effects_headline, write_effects_report
-from steerable.experiments.effects_sb3 import SmallBudget
+from steerable.experiments.parallel import Budget
 from tests.helpers import MOVINGAI, needs_movingai
 
 
 @needs_movingai
 def test_a_tiny_reproduction_learns_the_world_and_its_policy_beats_the_paths(tmp_path):
-    budget = EffectsBudget(("empty-48-48",), ("empty-32-32",), 8, 6, SmallBudget(2000, 1000, 4))
+    budget = Budget(
+        learn_maps=("empty-48-48",),
+        transfer_maps=("empty-32-32",),
+        scenarios=8,
+        rollouts=6,
+        small=Budget(sb3_steps=2000, eval_every=1000, rollouts=4),
+    )
     results = reproduce_effects(MOVINGAI, tmp_path, budget=budget, log=lambda line: None)
     row = results["rows"][0]
     assert row["env_steps"] <= 2 * row["region_cells"]

@@ -5,8 +5,9 @@ import shutil
 
 import pytest
 
-from steerable.experiments.movingai import MovingAIBudget, family_of, illegal_moves, reproduce_movingai, spread_queries
+from steerable.experiments.movingai import family_of, illegal_moves, reproduce_movingai, spread_queries
 from steerable.experiments.movingai_report import family_rows, overall, write_movingai_report
+from steerable.experiments.parallel import Budget
 from steerable.maps.grid_map import GridMap
 from tests.helpers import movingai, needs_movingai
 
@@ -52,7 +53,7 @@ def test_the_reproduction_end_to_end_on_two_small_maps(tmp_path):
     for name in ("maze-32-32-2", "empty-32-32"):
         shutil.copy(movingai(f"{name}.map"), maps)
         shutil.copy(movingai(f"{name}-random-1.scen"), maps)
-    results = reproduce_movingai(maps, budget=MovingAIBudget(episodes=200, queries=6))
+    results = reproduce_movingai(maps, budget=Budget(episodes=200, queries=6))
     assert [f["map"] for f in results["files"]] == ["empty-32-32", "maze-32-32-2"]
     rows = {r["family"]: r for r in family_rows(results)}
     assert set(rows) == {"empty", "maze"} and rows["empty"]["queries"] == 6

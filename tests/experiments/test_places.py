@@ -6,9 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from steerable.experiments.parallel import Runner
+from steerable.experiments.parallel import Budget, Runner
 from steerable.experiments.places import (
-    PlacesBudget,
     first_visit_curve,
     reproduce_places,
     start_of,
@@ -53,7 +52,7 @@ def test_a_small_map_learned_by_moving_through_it_then_steered(small_maps_run, t
     maps = tmp_path / "maps"
     maps.mkdir()
     _write_movingai(generate_map("maze", 24, 24, 5), maps / "maze-24.map")
-    budget = PlacesBudget(("maze-24",), seeds=1, scenarios=8, maps_episodes=300, variants=False)
+    budget = Budget(maps=("maze-24",), seeds=1, scenarios=8, maps_episodes=300, variants=False)
     lines: list[str] = []
     results = reproduce_places(
         maps, budget=budget, runner=Runner(workers=1), runs={0: small_maps_run}, log=lines.append

@@ -5,10 +5,11 @@ import json
 import pytest
 
 from steerable.cli import main
-from steerable.experiments.grid import ABLATIONS, GridBudget, reproduce_grid
+from steerable.experiments.grid import ABLATIONS, reproduce_grid
 from steerable.experiments.grid_report import write_grid_report
+from steerable.experiments.parallel import Budget
 
-TINY = GridBudget(episodes=120, subgoal_updates=20, seeds=1)
+TINY = Budget(episodes=120, subgoal_updates=20, seeds=1)
 
 
 @pytest.fixture(scope="module")

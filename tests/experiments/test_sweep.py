@@ -8,8 +8,8 @@ import pytest
 
 from steerable.cli import main
 from steerable.errors import InputError
-from steerable.experiments.grid import GridBudget, reproduce_grid
-from steerable.experiments.parallel import Runner, run_jobs
+from steerable.experiments.grid import reproduce_grid
+from steerable.experiments.parallel import Budget, Runner, run_jobs
 from steerable.experiments.sweep import mean_ci, parse_sweep_spec, run_sweep
 
 TINY = {
@@ -19,7 +19,7 @@ TINY = {
     "base": {"episodes": 200, "subgoal_updates_after": 100},
     "grid": {"subgoal_objective": ["paths", "sil"]},
 }
-TINY_GRID = GridBudget(episodes=120, subgoal_updates=20, seeds=1)
+TINY_GRID = Budget(episodes=120, subgoal_updates=20, seeds=1)
 TIMINGS = ("train_seconds", "seconds", "started_at", "queued_seconds")
 
 

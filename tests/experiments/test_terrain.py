@@ -3,14 +3,22 @@
 import pytest
 
 from steerable.errors import InputError
-from steerable.experiments.terrain import TerrainBudget, check_terrain_maps, reproduce_terrain
+from steerable.experiments.parallel import Budget, budget_of
+from steerable.experiments.terrain import BUDGETS, check_terrain_maps, reproduce_terrain
 from steerable.experiments.terrain_report import terrain_bars, terrain_headline, write_terrain_report
 from tests.helpers import MOVINGAI, needs_movingai
 
 
 @needs_movingai
 def test_a_tiny_reproduction_learns_steers_and_reports(tmp_path):
-    budget = TerrainBudget(("empty-32-32",), ("empty-48-48",), 12)
+    budget = Budget(
+        learn_maps=("empty-32-32",),
+        transfer_maps=("empty-48-48",),
+        scenarios=12,
+        moves=(4, 8),
+        paper_episodes=10_000,
+        paper_seeds=3,
+    )
     results = reproduce_terrain(MOVINGAI, tmp_path, budget=budget, log=lambda line: None)
     assert [(r["world"], r["moves"]) for r in results["rows"]] == [
         ("lakes", 4),
@@ -35,4 +43,4 @@ def test_a_tiny_reproduction_learns_steers_and_reports(tmp_path):
 
 def test_a_folder_without_the_maps_is_refused(tmp_path):
     with pytest.raises(InputError, match=r"no Berlin_1_256\.map"):
-        check_terrain_maps(tmp_path, TerrainBudget.of(quick=False).learn_maps)
+        check_terrain_maps(tmp_path, budget_of(BUDGETS, quick=False).learn_maps)

@@ -17,10 +17,10 @@ from steerable.evaluation.scenarios import load_keydoor_scenarios, parse_keydoor
 from steerable.experiments.keydoor import (
     LATE_EPISODES,
     PAPER_AGENT,
-    KeyDoorBudget,
     reproduce_keydoor,
     trial_training,
 )
+from steerable.experiments.parallel import Budget
 from steerable.maps.stages import default_stages
 from steerable.planning.bfs import next_action
 from steerable.subgoals.learn import learn_subgoals
@@ -255,7 +255,7 @@ def test_trajectories_round_trip_and_damage_is_refused(tmp_path):
 
 
 def test_an_interrupted_reproduction_resumes_without_redoing_finished_trials(tmp_path):
-    budget = KeyDoorBudget(trials=2, episodes=80, subgoal_updates=20, held_out=4)
+    budget = Budget(trials=2, episodes=80, subgoal_updates=20, held_out=4)
     first = reproduce_keydoor(tmp_path / "a", budget=budget, workers=1)
     # Interrupted: trial 0 finished (its result marked, to see that it is read back, not recomputed); trial 1
     # killed after its policy run was saved; in a second folder, killed before anything of trial 1 was saved.

@@ -14,7 +14,7 @@ from typing import Any, NamedTuple
 
 from steerable.config import load_config, maps_config_from_dict, read_settings_file
 from steerable.errors import InputError, require_extra
-from steerable.experiments.parallel import Runner
+from steerable.experiments.parallel import Runner, budget_of
 from steerable.maps.movingai import benchmark_folder
 
 OPTIONAL_FLAGS = ("seeds", "trials", "resume", "config", "maps")
@@ -83,10 +83,10 @@ def runner_of(args: argparse.Namespace) -> Runner:
 
 
 def _grid(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.grid import GridBudget, reproduce_grid
+    from steerable.experiments.grid import BUDGETS, reproduce_grid
     from steerable.experiments.grid_report import ablation_markdown, write_grid_report
 
-    budget = GridBudget.of(quick=args.quick, seeds=args.seeds)
+    budget = budget_of(BUDGETS, quick=args.quick, seeds=args.seeds)
     log(f"reproducing the grid experiment: {budget.seeds} seed(s) x {budget.episodes} episodes")
     base = load_config(args.config, task="grid") if args.config else None
     results = reproduce_grid(budget=budget, base=base, runner=runner_of(args), log=log)
@@ -94,10 +94,10 @@ def _grid(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _walls(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.walls import WallsBudget, reproduce_walls
+    from steerable.experiments.walls import BUDGETS, reproduce_walls
     from steerable.experiments.walls_report import walls_markdown, write_walls_report
 
-    budget = WallsBudget.of(quick=args.quick, seeds=args.seeds)
+    budget = budget_of(BUDGETS, quick=args.quick, seeds=args.seeds)
     log(f"reproducing the walls experiment: 2 maps x {budget.seeds} seed(s) x {budget.episodes} episodes")
     base = load_config(args.config, task="grid") if args.config else None
     results = reproduce_walls(budget=budget, base=base, runner=runner_of(args), log=log)
@@ -105,10 +105,10 @@ def _walls(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _unseen(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.unseen import VARIANTS, UnseenBudget, reproduce_unseen
+    from steerable.experiments.unseen import BUDGETS, VARIANTS, reproduce_unseen
     from steerable.experiments.unseen_report import unseen_markdown, write_unseen_report
 
-    budget = UnseenBudget.of(quick=args.quick, seeds=args.seeds)
+    budget = budget_of(BUDGETS, quick=args.quick, seeds=args.seeds)
     log(
         f"reproducing the unseen experiment: {len(VARIANTS)} variants x {budget.seeds} seed(s) x "
         f"{budget.episodes} training maps"
@@ -119,12 +119,12 @@ def _unseen(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _keydoor(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.keydoor import KeyDoorBudget, reproduce_keydoor
+    from steerable.experiments.keydoor import BUDGETS, reproduce_keydoor
     from steerable.experiments.keydoor_report import keydoor_markdown, write_keydoor_report
 
     if args.seeds and args.trials and args.seeds != args.trials:
         raise InputError("reproduce keydoor: --seeds and --trials are the same setting here; give one")
-    budget = KeyDoorBudget.of(quick=args.quick, trials=args.trials or args.seeds)  # each trial is one seed
+    budget = budget_of(BUDGETS, quick=args.quick, trials=args.trials or args.seeds)  # each trial is one seed
     log(
         f"reproducing the key-door experiment: {budget.trials} trial(s) x {budget.episodes:,} episodes"
         + (" (resuming)" if args.resume else "")
@@ -136,10 +136,10 @@ def _keydoor(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _movingai(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.movingai import MovingAIBudget, reproduce_movingai
+    from steerable.experiments.movingai import BUDGETS, reproduce_movingai
     from steerable.experiments.movingai_report import movingai_markdown, write_movingai_report
 
-    budget = MovingAIBudget.of(quick=args.quick)
+    budget = budget_of(BUDGETS, quick=args.quick)
     log(f"reproducing the Moving AI benchmark: {budget.queries} queries a file, 4 and 8 moves, from {args.maps}")
     results = reproduce_movingai(args.maps, budget=budget, log=log)
     report = write_movingai_report(results, args.out, command=_command(args), maps_dir=args.maps)
@@ -147,10 +147,10 @@ def _movingai(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _places(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.places import PlacesBudget, check_maps, reproduce_places
+    from steerable.experiments.places import BUDGETS, check_maps, reproduce_places
     from steerable.experiments.places_report import places_markdown, write_places_report
 
-    budget = PlacesBudget.of(quick=args.quick, seeds=args.seeds)
+    budget = budget_of(BUDGETS, quick=args.quick, seeds=args.seeds)
     check_maps(args.maps, budget)
     log(
         f"reproducing the paper's setting on real maps: {len(budget.maps)} maps x {budget.seeds} seed(s), "
@@ -162,10 +162,10 @@ def _places(args: argparse.Namespace, log: Log) -> Reproduced:
 
 
 def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
-    from steerable.experiments.terrain import TerrainBudget, check_terrain_maps, reproduce_terrain
+    from steerable.experiments.terrain import BUDGETS, check_terrain_maps, reproduce_terrain
     from steerable.experiments.terrain_report import terrain_markdown, write_terrain_report
 
-    budget = TerrainBudget.of(quick=args.quick)
+    budget = budget_of(BUDGETS, quick=args.quick)
     check_terrain_maps(args.maps, (*budget.learn_maps, *budget.transfer_maps))
     log(
         f"reproducing terrain: {len(budget.learn_maps)} map(s) learned, {len(budget.transfer_maps)} for transfer, "
@@ -178,11 +178,11 @@ def _terrain(args: argparse.Namespace, log: Log) -> Reproduced:
 
 def _effects(args: argparse.Namespace, log: Log) -> Reproduced:
     require_extra("stable_baselines3", "bench", "reproduce effects (SB3 DQN is measured beside ours)")
-    from steerable.experiments.effects import EffectsBudget, reproduce_effects
+    from steerable.experiments.effects import BUDGETS, reproduce_effects
     from steerable.experiments.effects_report import effects_markdown, write_effects_report
     from steerable.experiments.terrain import check_terrain_maps
 
-    budget = EffectsBudget.of(quick=args.quick)
+    budget = budget_of(BUDGETS, quick=args.quick)
     check_terrain_maps(args.maps, (*budget.learn_maps, *budget.transfer_maps), "effects")
     log(
         f"reproducing effects: {len(budget.learn_maps)} map(s) learned, {len(budget.transfer_maps)} for transfer, "

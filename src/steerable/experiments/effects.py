@@ -29,7 +29,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +42,9 @@ from steerable.evaluation.policies import PolicyController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import optimal_expected, rollout_rows, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
-from steerable.experiments.effects_sb3 import SmallBudget, small_world
+from steerable.experiments.effects_sb3 import SMALL_BUDGETS, small_world
 from steerable.experiments.machine import machine
+from steerable.experiments.parallel import Budget, budget_of
 from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
@@ -65,21 +66,24 @@ CONTROLLERS = {
 """What steers each scenario's rollouts, ours first."""
 
 
-@dataclass(frozen=True)
-class EffectsBudget:
-    learn_maps: tuple[str, ...]
-    transfer_maps: tuple[str, ...]
-    scenarios: int
-    rollouts: int
-    small: SmallBudget
-    """Ours beside SB3 DQN on the small world (`steerable.experiments.effects_sb3`)."""
-
-    @classmethod
-    def of(cls, *, quick: bool) -> EffectsBudget:
-        small = SmallBudget.of(quick=quick)
-        if quick:
-            return cls(("empty-48-48",), ("empty-32-32",), 16, 10, small)
-        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 30, 10, small)
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {
+        "learn_maps": ("Berlin_1_256", "den312d"),
+        "transfer_maps": ("Boston_0_256", "Paris_1_256"),
+        "scenarios": 30,
+        "rollouts": 10,
+        "small": budget_of(SMALL_BUDGETS, quick=False),
+    },
+    "quick": {
+        "learn_maps": ("empty-48-48",),
+        "transfer_maps": ("empty-32-32",),
+        "scenarios": 16,
+        "rollouts": 10,
+        "small": budget_of(SMALL_BUDGETS, quick=True),
+    },
+}
+"""How much (`budget_of`): the maps learned and those for transfer, scenarios a map, rollouts a scenario, and
+``small``: ours beside SB3 DQN on the small world (`steerable.experiments.effects_sb3`)."""
 
 
 def _without_hazards(truth: Effects) -> GridMap:
@@ -112,9 +116,7 @@ def controllers_for(terrain: TerrainMap, learned: Effects, truth: Effects) -> di
     }
 
 
-def steered(
-    terrain: TerrainMap, learned: Effects, truth: Effects, budget: EffectsBudget, *, keep: int = 1
-) -> dict[str, Any]:
+def steered(terrain: TerrainMap, learned: Effects, truth: Effects, budget: Budget, *, keep: int = 1) -> dict[str, Any]:
     """Every controller's rollouts on the map's held-out scenarios: each one's summary and seconds, and the rows
     of the first ``keep`` scenarios with their rollouts' paths (for the figures)."""
     scenario_set = safe_scenarios(terrain, truth, budget.scenarios)
@@ -132,7 +134,7 @@ def steered(
     return out
 
 
-def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: Log) -> dict[str, Any]:
+def reproduce_effects(maps_dir: Path, out: Path, *, budget: Budget, log: Log) -> dict[str, Any]:
     """Run the experiment (see the module's docstring); the painted maps and the world are written under ``out``."""
     began = time.perf_counter()
     data = json.loads(shipped_world_path(WORLD).read_text("utf-8"))
@@ -166,7 +168,7 @@ def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: 
     log(_small_line(small))
     return {
         "experiment": "effects",
-        "budget": asdict(budget),
+        "budget": dict(budget),
         "world": {"name": WORLD, **data},
         "rows": rows,
         "transfer": transfers,

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -42,6 +42,7 @@ from steerable.evaluation.controllers import StepByStep
 from steerable.evaluation.policies import PolicyController
 from steerable.evaluation.rollouts import optimal_expected, rollout_rows
 from steerable.evaluation.scenarios import Scenario, ScenarioSet
+from steerable.experiments.parallel import Budget
 from steerable.maps.grid_map import Pos
 from steerable.maps.terrain import TerrainMap, read_terrain
 from steerable.planning.effects import Effects
@@ -66,15 +67,11 @@ DQN_PARAMS: dict[str, Any] = {
 }
 
 
-@dataclass(frozen=True)
-class SmallBudget:
-    sb3_steps: int
-    eval_every: int
-    rollouts: int
-
-    @classmethod
-    def of(cls, *, quick: bool) -> SmallBudget:
-        return cls(3000, 1000, 5) if quick else cls(50_000, 2500, 20)
+SMALL_BUDGETS = {
+    "full": {"sb3_steps": 50_000, "eval_every": 2500, "rollouts": 20},
+    "quick": {"sb3_steps": 3000, "eval_every": 1000, "rollouts": 5},
+}
+"""The small world's settings (`budget_of`): SB3's env steps, how often it is evaluated, rollouts a task."""
 
 
 class SB3Task(gym.Wrapper[Any, Any, Any, Any]):
@@ -133,7 +130,7 @@ def _played(make: Callable[[], Any], truth: Effects, scenarios: ScenarioSet, rol
 
 
 def sb3_task(
-    terrain: TerrainMap, world: World, truth: Effects, task: tuple[str, Pos, Pos], budget: SmallBudget, seed: int
+    terrain: TerrainMap, world: World, truth: Effects, task: tuple[str, Pos, Pos], budget: Budget, seed: int
 ) -> dict[str, Any]:
     """DQN trained on one task for ``budget.sb3_steps``, its greedy policy played every ``eval_every`` steps."""
     import torch
@@ -176,7 +173,7 @@ def sb3_task(
     }
 
 
-def ours_small(terrain: TerrainMap, world: World, truth: Effects, budget: SmallBudget, seed: int) -> dict[str, Any]:
+def ours_small(terrain: TerrainMap, world: World, truth: Effects, budget: Budget, seed: int) -> dict[str, Any]:
     """Ours: one walk from the first task's start, then its policy over what it learned plays every task."""
     began = time.perf_counter()
     result = train_terrain(terrain, world, TerrainConfig(moves=4, steps=OURS_STEPS, seed=seed), start=TASKS[0][1])
@@ -204,13 +201,13 @@ def ours_small(terrain: TerrainMap, world: World, truth: Effects, budget: SmallB
     }
 
 
-def small_world(world: World, budget: SmallBudget, *, seed: int = 0) -> dict[str, Any]:
+def small_world(world: World, budget: Budget, *, seed: int = 0) -> dict[str, Any]:
     """Ours and SB3 DQN on `SMALL_MAP` in ``world`` (the module's doc)."""
     terrain = read_terrain(shipped_map_path(SMALL_MAP))
     truth = world.cell_effects(terrain, 4)
     return {
         "map": SMALL_MAP,
-        "budget": asdict(budget),
+        "budget": dict(budget),
         "dqn": DQN_PARAMS,
         "ours": ours_small(terrain, world, truth, budget, seed),
         "sb3_dqn": [sb3_task(terrain, world, truth, task, budget, seed) for task in TASKS],

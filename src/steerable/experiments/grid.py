@@ -20,7 +20,7 @@ from steerable.evaluation.controllers import Controller
 from steerable.evaluation.network_controllers import PolicyController, SubgoalController
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.scenarios import ScenarioSet
-from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.experiments.parallel import Budget, Runner, machine_info, run_all
 from steerable.maps.grid_map import GridMap
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
@@ -219,19 +219,11 @@ PAPER_GRID = {
 }
 
 
-@dataclass(frozen=True)
-class GridBudget:
-    """How big a reproduction is: the paper's budgets, or a quick run of the same shape."""
-
-    episodes: int
-    subgoal_updates: int
-    seeds: int
-
-    @classmethod
-    def of(cls, *, quick: bool, seeds: int | None) -> GridBudget:
-        if quick:
-            return cls(episodes=3000, subgoal_updates=1500, seeds=seeds or 1)
-        return cls(episodes=10_000, subgoal_updates=3000, seeds=seeds or 3)
+BUDGETS = {
+    "full": {"episodes": 10_000, "subgoal_updates": 3000, "seeds": 3},
+    "quick": {"episodes": 3000, "subgoal_updates": 1500, "seeds": 1},
+}
+"""How big a reproduction is (`budget_of`): the paper's budgets, or a quick run of the same shape."""
 
 
 def _seed_job(payload: tuple[dict[str, Any], list[str], int]) -> dict[str, Any]:
@@ -247,7 +239,7 @@ def _seed_job(payload: tuple[dict[str, Any], list[str], int]) -> dict[str, Any]:
 
 def reproduce_grid(
     *,
-    budget: GridBudget,
+    budget: Budget,
     base: TrainConfig | None = None,
     workers: int = 2,
     runner: Runner | None = None,
@@ -262,17 +254,15 @@ def reproduce_grid(
     started = time.perf_counter()
     base = (base or TrainConfig()).replace(episodes=budget.episodes, subgoal_updates_after=budget.subgoal_updates)
     payloads = [(base.replace(seed=seed).to_dict(), list(SET_KEYS), LATE_EPISODES) for seed in range(budget.seeds)]
-    seed_results: list[dict[str, Any]] = [{} for _ in payloads]
 
-    def finished(k: int, result: dict[str, Any]) -> None:
-        seed_results[k] = result
+    def finished(result: dict[str, Any]) -> None:
         s = result["train"]
         log(
-            f"seed {k}: {s['episodes']} episodes, policy reaches the target: "
+            f"seed {result['seed']}: {s['episodes']} episodes, policy reaches the target: "
             f"{'yes' if s['policy_reaches_target'] else 'no'}, {result['seconds']:.0f} s"
         )
 
-    run_jobs(_seed_job, list(enumerate(payloads)), workers=workers, on_done=finished, runner=runner)
+    seed_results = run_all(_seed_job, payloads, workers=workers, log=finished, runner=runner)
 
     return {
         "experiment": "grid",

@@ -17,7 +17,6 @@ import json
 import shutil
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,7 @@ from steerable.evaluation.network_controllers import subgoal_stages
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
-from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.experiments.parallel import Budget, Runner, machine_info, run_jobs
 from steerable.files import write_json_atomic
 from steerable.maps.stages import Stage, default_stages
 from steerable.subgoals.learn import SubgoalLearning, learn_subgoals
@@ -81,21 +80,12 @@ PAPER_KEYDOOR = {
 }
 
 
-@dataclass(frozen=True)
-class KeyDoorBudget:
-    """How big a reproduction is: the paper's (10 trials x 50,000 episodes) or a quick run of the same shape."""
-
-    trials: int
-    episodes: int
-    subgoal_updates: int
-    held_out: int = HELD_OUT["count"]
-    """How many held-out scenarios (`HELD_OUT`'s seed) each trial is steered through."""
-
-    @classmethod
-    def of(cls, *, quick: bool, trials: int | None) -> KeyDoorBudget:
-        if quick:
-            return cls(trials=trials or 2, episodes=3000, subgoal_updates=1500)
-        return cls(trials=trials or 10, episodes=50_000, subgoal_updates=3000)
+BUDGETS = {
+    "full": {"trials": 10, "episodes": 50_000, "subgoal_updates": 3000, "held_out": HELD_OUT["count"]},
+    "quick": {"trials": 2, "episodes": 3000, "subgoal_updates": 1500, "held_out": HELD_OUT["count"]},
+}
+"""How big a reproduction is (`budget_of`): the paper's (10 trials x 50,000 episodes) or a quick run of the same
+shape; ``held_out``: the held-out scenarios (`HELD_OUT`'s seed) each trial is steered through."""
 
 
 def trial_training(config: TrainConfig, folder: Path) -> tuple[TrainConfig, Checkpointing]:
@@ -263,7 +253,7 @@ def _trial_job(payload: tuple[dict[str, Any], str, int]) -> dict[str, Any]:
 def reproduce_keydoor(
     out: Path,
     *,
-    budget: KeyDoorBudget,
+    budget: Budget,
     base: TrainConfig | None = None,
     workers: int = 2,
     runner: Runner | None = None,
@@ -315,7 +305,7 @@ def reproduce_keydoor(
     return {
         "experiment": "keydoor",
         "machine": machine_info(),
-        "budget": asdict(budget),
+        "budget": dict(budget),
         "config": base.to_dict(),
         "wall_seconds": time.perf_counter() - started,
         "resumed_trials": budget.trials - len(jobs),

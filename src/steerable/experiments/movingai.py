@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +25,7 @@ import torch
 
 from steerable.config import MapsConfig
 from steerable.errors import InputError
-from steerable.experiments.parallel import machine_info
+from steerable.experiments.parallel import Budget, machine_info
 from steerable.maps.grid_map import MOVES_8, GridMap
 from steerable.maps.movingai import read_scen, scen_map_path
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
@@ -39,16 +38,8 @@ VARIANTS = {"moves_8": (8, 1.0), "moves_4": (4, 1.0), "moves_8_bellman": (8, 0.0
 FIGURE_MAPS = ("den312d", "Berlin_1_256", "maze-128-128-2")
 
 
-@dataclass(frozen=True)
-class MovingAIBudget:
-    """How much of the benchmark: training maps per run and queries per scenario file."""
-
-    episodes: int
-    queries: int
-
-    @classmethod
-    def of(cls, *, quick: bool) -> MovingAIBudget:
-        return cls(episodes=700, queries=20) if quick else cls(episodes=1500, queries=100)
+BUDGETS = {"full": {"episodes": 1500, "queries": 100}, "quick": {"episodes": 700, "queries": 20}}
+"""How much of the benchmark (`budget_of`): training maps per run and queries per scenario file."""
 
 
 def family_of(map_name: str) -> str:
@@ -89,7 +80,7 @@ def illegal_moves(grid_map: GridMap, path: list[list[int]], num_moves: int) -> i
 
 
 def reproduce_movingai(
-    maps_dir: str | Path, *, budget: MovingAIBudget, log: Callable[[str], None] = lambda line: None
+    maps_dir: str | Path, *, budget: Budget, log: Callable[[str], None] = lambda line: None
 ) -> dict[str, Any]:
     """Train the two runs, steer every scenario file of ``maps_dir``; returns the ``results.json`` data."""
     from steerable.evaluation.steering import steer_queries

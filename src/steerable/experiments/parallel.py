@@ -1,4 +1,5 @@
-"""Jobs in worker processes on this machine: the one place experiments fan out (Ray sweeps can replace it)."""
+"""The experiments' one runner: their settings (`Budget`, a row of each experiment's table), and their jobs in
+worker processes on this machine or as Ray tasks (`run_all`), the one place experiments fan out."""
 
 from __future__ import annotations
 
@@ -9,6 +10,22 @@ from typing import Any, TypeVar
 from steerable.errors import InputError, require_extra
 
 T = TypeVar("T")
+
+
+class Budget(dict[str, Any]):
+    """How big a reproduction is: one row of an experiment's table of settings, its keys read as attributes.
+    Plain data: it goes into ``results.json`` as it is and travels to worker processes."""
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+def budget_of(table: dict[str, dict[str, Any]], *, quick: bool, **given: Any) -> Budget:
+    """The ``"quick"`` or ``"full"`` row of ``table``, with each setting ``given`` (not None) in its place."""
+    return Budget({**table["quick" if quick else "full"], **{k: v for k, v in given.items() if v is not None}})
 
 
 def machine_info() -> dict[str, Any]:
@@ -86,6 +103,28 @@ def run_jobs(
             on_done(futures[future], result)
     if failure is not None:
         raise failure
+
+
+def run_all(
+    fn: Callable[[Any], T],
+    payloads: Sequence[Any],
+    *,
+    runner: Runner | None = None,
+    workers: int = 2,
+    log: Callable[[T], None] = lambda result: None,
+    fresh_processes: bool = False,
+) -> list[T]:
+    """``fn(payload)`` for every payload on ``runner`` (`run_jobs`), the results in the payloads' order;
+    ``log(result)`` as each lands."""
+    done: dict[int, T] = {}
+
+    def landed(key: int, result: T) -> None:
+        done[key] = result
+        log(result)
+
+    jobs = list(enumerate(payloads))
+    run_jobs(fn, jobs, workers=workers, on_done=landed, runner=runner, fresh_processes=fresh_processes)
+    return [done[key] for key, _ in jobs]
 
 
 def _run_on_ray(

@@ -36,7 +36,7 @@ import math
 import resource
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,7 @@ from steerable.config import MapsConfig, TrainConfig
 from steerable.envs.vector import grid_task
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import ScenarioSet
-from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.experiments.parallel import Budget, Runner, machine_info, run_all
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.planning.bfs import regions
 from steerable.seeding import derive_seed
@@ -75,22 +75,12 @@ SHARES = (0.5, 0.9, 0.95)
 TARGET_SHARE = 0.95
 
 
-@dataclass(frozen=True)
-class PlacesBudget:
-    """How much: which maps, seeds per map, held-out scenarios per set, and the `train maps` run's maps."""
-
-    maps: tuple[str, ...]
-    seeds: int
-    scenarios: int
-    maps_episodes: int
-    variants: bool = True
-    """Steer the paper's agent and its sub-goal network on `VARIANT_MAP` (when it is among the maps)."""
-
-    @classmethod
-    def of(cls, *, quick: bool, seeds: int | None = None) -> PlacesBudget:
-        if quick:
-            return cls(("room-64-64-8", "den312d"), seeds or 1, 20, 700)
-        return cls(MAPS, seeds or 3, 100, MapsConfig().episodes)
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {"maps": MAPS, "seeds": 3, "scenarios": 100, "maps_episodes": MapsConfig().episodes, "variants": True},
+    "quick": {"maps": ("room-64-64-8", "den312d"), "seeds": 1, "scenarios": 20, "maps_episodes": 700, "variants": True},
+}
+"""How much (`budget_of`): which maps, seeds per map, held-out scenarios per set, the `train maps` run's maps, and
+whether to steer the paper's agent and its sub-goal network on `VARIANT_MAP` (when it is among the maps)."""
 
 
 def start_of(labels: np.ndarray, region: int, seed: int) -> Pos:
@@ -210,7 +200,7 @@ def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: i
 
 
 def measure_place(
-    grid_map: GridMap, name: str, seed: int, run: Any, budget: PlacesBudget, log: Callable[[str], None]
+    grid_map: GridMap, name: str, seed: int, run: Any, budget: Budget, log: Callable[[str], None]
 ) -> dict[str, Any]:
     """One map and seed: coverage of the three walkers, and steering on the beliefs (the module's doc)."""
     from steerable.evaluation.controllers import MapController
@@ -329,7 +319,7 @@ def paper_variants(
     return out
 
 
-def check_maps(maps_dir: Path, budget: PlacesBudget) -> None:
+def check_maps(maps_dir: Path, budget: Budget) -> None:
     """`InputError` naming the first map of ``budget`` that ``maps_dir`` lacks."""
     missing = [name for name in budget.maps if not (maps_dir / f"{name}.map").is_file()]
     if missing:
@@ -344,7 +334,7 @@ def place_job(payload: dict[str, Any]) -> dict[str, Any]:
     from steerable.training.run_kinds import open_run
 
     grid_map = GridMap.from_file(payload["map_path"])
-    budget = PlacesBudget(**payload["budget"])
+    budget = Budget(payload["budget"])
     run = open_run(payload["run"])
     return measure_place(
         grid_map, payload["name"], payload["seed"], run, budget, lambda line: print(line, file=sys.stderr, flush=True)
@@ -354,7 +344,7 @@ def place_job(payload: dict[str, Any]) -> dict[str, Any]:
 def reproduce_places(
     maps_dir: str | Path,
     *,
-    budget: PlacesBudget,
+    budget: Budget,
     runner: Runner | None = None,
     runs: Mapping[int, str | Path] | None = None,
     log: Callable[[str], None] = lambda line: None,
@@ -370,7 +360,7 @@ def reproduce_places(
     maps_dir = Path(maps_dir)
     check_maps(maps_dir, budget)
     started = time.perf_counter()
-    summaries, places = {}, {}
+    summaries: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="steerable-places-") as scratch:
         paths = {seed: str(path) for seed, path in (runs or {}).items()}
         for seed in range(budget.seeds):
@@ -381,24 +371,22 @@ def reproduce_places(
             summaries[str(seed)] = trained.summary
             log(f"trained the map-conditioned run, seed {seed}: {budget.maps_episodes} maps")
         jobs = [
-            (
-                i,
-                {
-                    "map_path": str(maps_dir / f"{name}.map"),
-                    "name": name,
-                    "seed": seed,
-                    "run": paths[seed],
-                    "budget": asdict(budget),
-                },
-            )
-            for i, (name, seed) in enumerate(itertools.product(budget.maps, range(budget.seeds)))
+            {
+                "map_path": str(maps_dir / f"{name}.map"),
+                "name": name,
+                "seed": seed,
+                "run": paths[seed],
+                "budget": budget,
+            }
+            for name, seed in itertools.product(budget.maps, range(budget.seeds))
         ]
+        landed = []
 
-        def done(key: int, entry: dict[str, Any]) -> None:
-            places[key] = entry
-            log(f"done: {entry['map']} seed {entry['seed']} ({len(places)} of {len(jobs)})")
+        def done(entry: dict[str, Any]) -> None:
+            landed.append(entry)
+            log(f"done: {entry['map']} seed {entry['seed']} ({len(landed)} of {len(jobs)})")
 
-        run_jobs(place_job, jobs, on_done=done, runner=runner, fresh_processes=True)
+        places = run_all(place_job, jobs, log=done, runner=runner, fresh_processes=True)
     return {
         "experiment": "places",
         "budget": {
@@ -409,7 +397,7 @@ def reproduce_places(
             "memory": MEMORY,
             "paper_budget": PAPER_BUDGET,
         },
-        "places": [places[key] for key in sorted(places)],
+        "places": places,
         "train": summaries,
         "wall_seconds": time.perf_counter() - started,
         "machine": machine_info(),

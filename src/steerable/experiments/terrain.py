@@ -30,7 +30,6 @@ import json
 import resource
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +43,7 @@ from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.evaluation.terrain_costs import measured
 from steerable.experiments.machine import machine
+from steerable.experiments.parallel import Budget
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
@@ -61,21 +61,26 @@ PAINT_SEED, TRANSFER_SEED, SCENARIO_SEED = 1, 2, 3000
 Log = Callable[[str], None]
 
 
-@dataclass(frozen=True)
-class TerrainBudget:
-    learn_maps: tuple[str, ...]
-    transfer_maps: tuple[str, ...]
-    scenarios: int
-    moves: tuple[int, ...] = (4, 8)
-    paper_episodes: int = 10_000
-    """The paper's agent (`steerable.experiments.terrain_paper`): its episodes a seed (the paper's grid budget)."""
-    paper_seeds: int = 3
-
-    @classmethod
-    def of(cls, *, quick: bool) -> TerrainBudget:
-        if quick:
-            return cls(("32room_000",), ("empty-32-32",), 40, paper_episodes=2000, paper_seeds=1)
-        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 200)
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {
+        "learn_maps": ("Berlin_1_256", "den312d"),
+        "transfer_maps": ("Boston_0_256", "Paris_1_256"),
+        "scenarios": 200,
+        "moves": (4, 8),
+        "paper_episodes": 10_000,
+        "paper_seeds": 3,
+    },
+    "quick": {
+        "learn_maps": ("32room_000",),
+        "transfer_maps": ("empty-32-32",),
+        "scenarios": 40,
+        "moves": (4, 8),
+        "paper_episodes": 2000,
+        "paper_seeds": 1,
+    },
+}
+"""How much (`budget_of`): the maps learned and those for transfer, scenarios a map, the moves, and the paper's
+agent's episodes and seeds (`steerable.experiments.terrain_paper`; the full row: the paper's grid budget)."""
 
 
 def check_terrain_maps(maps_dir: Path, names: Iterable[str], experiment: str = "terrain") -> None:
@@ -113,7 +118,7 @@ def steered_three(
     }
 
 
-def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: Log) -> dict[str, Any]:
+def reproduce_terrain(maps_dir: Path, out: Path, *, budget: Budget, log: Log) -> dict[str, Any]:
     """Run the experiment (see the module's docstring); the painted maps and the worlds are written under
     ``out`` so that every number can be checked against them."""
     began = time.perf_counter()
@@ -144,7 +149,7 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: 
     paper = paper_case(worlds["lakes"], budget, log)
     return {
         "experiment": "terrain",
-        "budget": asdict(budget),
+        "budget": dict(budget),
         "worlds": WORLDS,
         "rows": rows,
         "transfer": transfers,
@@ -160,7 +165,7 @@ PAPER_START, PAPER_TARGET = (12, 6), (23, 12)
 """The paper's agent's task on the shipped 24 x 16 terrain map: from its middle to its far corner."""
 
 
-def paper_case(world: World, budget: TerrainBudget, log: Log) -> list[dict[str, Any]]:
+def paper_case(world: World, budget: Budget, log: Log) -> list[dict[str, Any]]:
     """The paper's agent on the shipped small terrain map in ``world``, one entry a seed
     (`steerable.experiments.terrain_paper.terrain_paper`)."""
     from steerable.envs.registry import TERRAIN

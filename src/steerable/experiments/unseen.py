@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from importlib.util import find_spec
 from typing import Any
 
@@ -24,7 +24,7 @@ from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget, scenario_set_to_json
-from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.experiments.parallel import Budget, Runner, machine_info, run_all
 from steerable.maps.generate import family_map
 from steerable.maps.grid_map import GridMap
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
@@ -60,25 +60,28 @@ HELD_OUT_SEED = 10_000
 """Held-out maps and their scenarios are drawn from seeds 10,000 on, on a stream of their own."""
 
 
-@dataclass(frozen=True)
-class UnseenBudget:
-    """How big a reproduction is."""
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {
+        "episodes": MapsConfig().episodes,
+        "seeds": 3,
+        "sizes": [[12, 12], [24, 16], [32, 32]],
+        "maps_per_size": 3,
+        "scenarios_per_map": 10,
+        "minigrid_maps": 5,
+    },
+    "quick": {
+        "episodes": 400,
+        "seeds": 1,
+        "sizes": [[12, 12], [32, 32]],
+        "maps_per_size": 1,
+        "scenarios_per_map": 5,
+        "minigrid_maps": 1,
+    },
+}
+"""How big a reproduction is (`budget_of`): training maps, seeds, and the held-out maps and scenarios."""
 
-    episodes: int
-    seeds: int
-    sizes: tuple[tuple[int, int], ...]
-    maps_per_size: int
-    scenarios_per_map: int
-    minigrid_maps: int
 
-    @classmethod
-    def of(cls, *, quick: bool, seeds: int | None) -> UnseenBudget:
-        if quick:
-            return cls(400, seeds or 1, ((12, 12), (32, 32)), 1, 5, 1)
-        return cls(MapsConfig().episodes, seeds or 3, ((12, 12), (24, 16), (32, 32)), 3, 10, 5)
-
-
-def held_out_sets(budget: UnseenBudget) -> list[tuple[str, str, ScenarioSet]]:
+def held_out_sets(budget: Budget) -> list[tuple[str, str, ScenarioSet]]:
     """``(family, map name, scenarios)`` of every held-out map; Minigrid's only with the ``minigrid`` extra."""
     out = []
     for family in GENERATED:
@@ -98,12 +101,12 @@ def held_out_sets(budget: UnseenBudget) -> list[tuple[str, str, ScenarioSet]]:
     return out
 
 
-def _scenarios(grid_map: GridMap, budget: UnseenBudget, seed: int) -> ScenarioSet:
+def _scenarios(grid_map: GridMap, budget: Budget, seed: int) -> ScenarioSet:
     drawn = random_scenarios(grid_map, count=budget.scenarios_per_map, seed=seed)
     return replace(drawn, budget_per_subgoal=map_budget(grid_map))
 
 
-def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
+def unseen_trial(config: MapsConfig, budget: Budget) -> dict[str, Any]:
     """Train one variant for one seed and steer it on every held-out map."""
     result = train_maps(config)  # seeds everything, and sets torch to one thread
     sets = held_out_sets(budget)
@@ -133,14 +136,14 @@ def unseen_trial(config: MapsConfig, budget: UnseenBudget) -> dict[str, Any]:
 
 def _job(payload: tuple[str, dict[str, Any], dict[str, Any]]) -> dict[str, Any]:
     name, config_data, budget_data = payload
-    budget = UnseenBudget(**{**budget_data, "sizes": tuple(tuple(s) for s in budget_data["sizes"])})
+    budget = Budget(budget_data)
     config = maps_config_from_dict(config_data)
     return {"variant": name, "seed": config.seed, **unseen_trial(config, budget)}
 
 
 def reproduce_unseen(
     *,
-    budget: UnseenBudget,
+    budget: Budget,
     base: MapsConfig | None = None,
     workers: int = 2,
     runner: Runner | None = None,
@@ -149,23 +152,21 @@ def reproduce_unseen(
     """Every variant x seed in worker processes; returns the ``results.json`` data."""
     started = time.perf_counter()
     base = replace(base or MapsConfig(), episodes=budget.episodes)
-    budget_data = {**budget.__dict__, "sizes": [list(s) for s in budget.sizes]}
+    budget_data = {**budget, "sizes": [list(s) for s in budget.sizes]}
     payloads = [
         (name, replace(base, seed=seed, **overrides).to_dict(), budget_data)
         for name, overrides in VARIANTS.items()
         for seed in range(budget.seeds)
     ]
-    done: list[dict[str, Any]] = [{} for _ in payloads]
 
-    def finished(k: int, trial: dict[str, Any]) -> None:
-        done[k] = trial
+    def finished(trial: dict[str, Any]) -> None:
         rate = np.mean([s["summary"]["success_rate"] for s in trial["sets"]])
         log(
             f"{trial['variant']} seed {trial['seed']}: mean success {rate:.0%} "
             f"({trial['train']['train_seconds']:.0f} s)"
         )
 
-    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished, runner=runner)
+    done = run_all(_job, payloads, workers=workers, log=finished, runner=runner)
     families = list(dict.fromkeys(s["family"] for s in done[0]["sets"]))
     return {
         "experiment": "unseen",

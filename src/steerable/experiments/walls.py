@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from importlib import resources
 from typing import Any
 
@@ -23,7 +22,7 @@ from steerable.evaluation.network_controllers import SubgoalController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import load_scenarios
-from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.experiments.parallel import Budget, Runner, machine_info, run_all
 from steerable.maps.grid_map import GridMap
 from steerable.subgoals.learn import learn_subgoals
 from steerable.training.loop import train
@@ -52,18 +51,8 @@ def shipped_map(name: str) -> GridMap:
     return GridMap.from_file(str(resources.files("steerable") / "data" / "maps" / f"{name}.txt"))
 
 
-@dataclass(frozen=True)
-class WallsBudget:
-    """How big a reproduction is: 3 seeds of `steerable train grid --map` defaults, or a quick run."""
-
-    episodes: int
-    seeds: int
-
-    @classmethod
-    def of(cls, *, quick: bool, seeds: int | None) -> WallsBudget:
-        if quick:
-            return cls(episodes=3000, seeds=seeds or 1)
-        return cls(episodes=TrainConfig().episodes, seeds=seeds or 3)
+BUDGETS = {"full": {"episodes": TrainConfig().episodes, "seeds": 3}, "quick": {"episodes": 3000, "seeds": 1}}
+"""How big a reproduction is (`budget_of`): 3 seeds of `steerable train grid --map` defaults, or a quick run."""
 
 
 def walls_seed(config: TrainConfig, map_name: str) -> dict[str, Any]:
@@ -124,7 +113,7 @@ def _job(payload: tuple[str, str, dict[str, Any]]) -> dict[str, Any]:
 
 def reproduce_walls(
     *,
-    budget: WallsBudget,
+    budget: Budget,
     base: TrainConfig | None = None,
     workers: int = 2,
     runner: Runner | None = None,
@@ -137,10 +126,8 @@ def reproduce_walls(
     base = (base or TrainConfig()).replace(episodes=budget.episodes)
     payloads = [("bound", name, base.to_dict()) for name in MAPS]
     payloads += [("seed", name, base.replace(seed=seed).to_dict()) for name in MAPS for seed in range(budget.seeds)]
-    done: list[dict[str, Any]] = [{} for _ in payloads]
 
-    def finished(k: int, result: dict[str, Any]) -> None:
-        done[k] = result
+    def finished(result: dict[str, Any]) -> None:
         if "variants" in result:
             held = {n: v["held_out"]["summary"]["success_rate"] for n, v in result["variants"].items()}
             log(
@@ -149,7 +136,7 @@ def reproduce_walls(
                 + f" ({result['seconds']:.0f} s)"
             )
 
-    run_jobs(_job, list(enumerate(payloads)), workers=workers, on_done=finished, runner=runner)
+    done = run_all(_job, payloads, workers=workers, log=finished, runner=runner)
     seeds = [r for r in done if "variants" in r]
     return {
         "experiment": "walls",
