@@ -17,7 +17,7 @@ from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
 from steerable.experiments.figures import draw_heatmaps, draw_training_curves
 from steerable.experiments.grid import ABLATIONS, LABELS, PAPER_GRID, SET_KEYS
 from steerable.experiments.grid_contrasts import contrasts, spread_section
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.experiments.report import render, write_report
 
 # The scenarios shown for the failure modes (the paper's Fig. 6).
 FIG6_SCENARIOS = ("swap-direct", "round-trip-top-right", "unvisited-bottom-left", "border-walk-right")
@@ -111,11 +111,12 @@ def read_kernel_spread(out_dir: str | Path) -> dict[str, Any] | None:
 
 def write_grid_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    draw_grid_figures(results, out_dir / "figures")
-    write_json_atomic(out_dir / "results.json", without_later_paths(results, list(SET_KEYS)), indent=None)
-    markdown = grid_report_markdown(results, command=command, spread=read_kernel_spread(out_dir))
-    return write_text_atomic(out_dir / "report.md", markdown)
+
+    def markdown(figures: Path) -> str:
+        draw_grid_figures(results, figures)
+        return grid_report_markdown(results, command=command, spread=read_kernel_spread(out_dir))
+
+    return write_report(out_dir, without_later_paths(results, list(SET_KEYS)), markdown)
 
 
 def _scenario_paths(seed: dict[str, Any], variant: str, set_name: str) -> tuple[list[Any], list[str]]:
@@ -180,67 +181,18 @@ KERNEL_SPREAD_FILE = "kernel-spread.json"
 def grid_report_markdown(results: dict[str, Any], *, command: str, spread: dict[str, Any] | None = None) -> str:
     """report.md: the budget, the ablation table, the paper's contrasts, unvisited sub-goals, the figures; and
     with ``spread`` (the same reproduction under other BLAS kernels) how far its numbers move."""
-    seed0 = results["seeds"][0]
-    budget = results["budget"]
-    lines = [
-        "# Reproduction: the 2D grid experiment",
-        "",
-        f"Command: `{command}`. Budget: {budget['episodes']} training episodes per seed, {budget['seeds']} seed(s), "
-        f"{budget['subgoal_updates']} sub-goal network updates per variant. Wall time {results['wall_seconds']:.0f} s "
-        f"on {os.cpu_count()} CPU cores ({platform.machine()}, Python {platform.python_version()}).",
-        "",
-        "Training task: the 20 x 20 grid, start [19, 19], target [0, 0], +30 at the target (docs/protocol.md). "
-        "Test sets: `grid-26` and `grid-20` (shipped with steerable, designed by us: the paper shows its scenarios "
-        "only as pictures). Every variant of a seed is learned from the same policy run's trajectories.",
-        "",
-        "## Results" + (" (mean over seeds, range in brackets)" if budget["seeds"] > 1 else ""),
-        "",
-        ablation_markdown(results),
-        "",
-        "Steps/optimal divides the steps taken by the BFS oracle's steps under the same protocol (1.000 is the "
-        "physical limit); mean steps and steps/optimal average the successful scenarios.",
-        "",
-        "## The paper's contrasts in our numbers",
-        "",
-        *[f"- {line}" for line in contrasts(results)],
-        "",
-        *(spread_section(results, spread) if spread else []),
-        "## Sub-goals in cells never visited",
-        "",
-        f"The sub-goal networks above (`forward`, `bidirectional`, `bidirectional_shaped`) learn only from the last "
-        f"{results['late']['bidirectional_shaped']['episodes']} training episodes, after the policy has converged "
-        "and its trajectories run up and left from the start to the target (D_s from the policy's trajectories, as "
-        "in the paper). "
-        f"`bidirectional_shaped`: {late_markdown(results, 'bidirectional_shaped')} The `*_all` rows learn from "
-        f"every episode, RND's early exploration included: {late_markdown(results, 'bidirectional_shaped_all')}",
-        "",
-        "Sub-goal cells never visited by the last episodes, seed 0 (`bidirectional_shaped`):",
-        "",
-        *unvisited_details(seed0, "bidirectional_shaped"),
-        "",
-        "## Figures",
-        "",
-        "Visit heat maps of the policy network without and with sub-goal learning (the paper's Fig. 4):",
-        "",
-        "![heat maps](figures/fig4_heatmaps.png)",
-        "",
-        "Paths of the shared network and of forward-only editing on test scenarios (Fig. 6):",
-        "",
-        "![failures](figures/fig6_failures.png)",
-        "",
-        "grid-26 without and with reward shaping (Fig. 5):",
-        "",
-        "![grid-26 unshaped](figures/fig5_grid-26_unshaped.png)",
-        "![grid-26 shaped](figures/fig5_grid-26_shaped.png)",
-        "",
-        "grid-20 without and with reward shaping, steps on each panel (Fig. 7):",
-        "",
-        "![grid-20 unshaped](figures/fig7_grid-20_unshaped.png)",
-        "![grid-20 shaped](figures/fig7_grid-20_shaped.png)",
-        "",
-        "Training curves:",
-        "",
-        "![training](figures/training_curves.png)",
-        "",
-    ]
-    return "\n".join(lines)
+    return render(
+        "grid",
+        results,
+        command=command,
+        cpus=os.cpu_count(),
+        machine=platform.machine(),
+        python=platform.python_version(),
+        over_seeds=" (mean over seeds, range in brackets)" if results["budget"]["seeds"] > 1 else "",
+        ablations=ablation_markdown(results),
+        contrasts="\n".join(f"- {line}" for line in contrasts(results)),
+        spread="\n".join(spread_section(results, spread)) + "\n" if spread else "",
+        late_shaped=late_markdown(results, "bidirectional_shaped"),
+        late_all=late_markdown(results, "bidirectional_shaped_all"),
+        unvisited="\n".join(unvisited_details(results["seeds"][0], "bidirectional_shaped")),
+    )

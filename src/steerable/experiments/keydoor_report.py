@@ -14,7 +14,7 @@ from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.figures import format_spread, shaping_verdict
 from steerable.experiments.keydoor import HELD_OUT, VARIANT_LABELS, keydoor_summary
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.experiments.report import render, write_report
 from steerable.maps.stages import Stage, default_stages
 
 
@@ -190,12 +190,12 @@ def _held_out_without_paths(results: dict[str, Any]) -> dict[str, Any]:
 
 def write_keydoor_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, figures/ and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    draw_keydoor_figures(results, out_dir / "figures")
-    write_json_atomic(out_dir / "results.json", _held_out_without_paths(results), indent=None)
-    report = out_dir / "report.md"
-    write_text_atomic(report, keydoor_report_markdown(results, command=command))
-    return report
+
+    def markdown(figures: Path) -> str:
+        draw_keydoor_figures(results, figures)
+        return keydoor_report_markdown(results, command=command)
+
+    return write_report(out_dir, _held_out_without_paths(results), markdown)
 
 
 def draw_keydoor_figures(results: dict[str, Any], figures: Path) -> None:
@@ -232,63 +232,16 @@ def draw_keydoor_figures(results: dict[str, Any], figures: Path) -> None:
 
 def keydoor_report_markdown(results: dict[str, Any], *, command: str) -> str:
     """report.md: the budget, the tables, how to read them, the diagnostic, shaping, the figures."""
-    budget = results["budget"]
-    lines = [
-        "# Reproduction: the key-door domain",
-        "",
-        f"Command: `{command}`. Budget: {budget['trials']} trial(s) x {budget['episodes']:,} episodes of at most "
-        f"{results['config']['max_steps']} steps; sub-goal networks ({budget['subgoal_updates']} updates each) "
-        "from each trial's last 300 episodes and from every 10th episode of the run. "
-        f"Wall time {results['wall_seconds']:.0f} s on "
-        f"{results['machine']['cpus']} CPU cores ({results['machine']['machine']}, Python "
-        f"{results['machine']['python']})"
-        + (f"; {results['resumed_trials']} trial(s) read back from an earlier run" if results["resumed_trials"] else "")
-        + (
-            f"; {results['reused_policy_runs']} policy run(s) reused from an earlier run"
-            if results.get("reused_policy_runs")
-            else ""
-        )
-        + ". The four stages are pictured in docs/keydoor.png.",
-        "",
-        keydoor_markdown(results),
-        "",
-        "Reading the tables: the policy network's numbers are the paper's experiment on our stages. The sub-goal "
-        "networks are steered greedily by the paper's protocol: one goal at a time, 100 steps each, and a stage "
-        "whose door is not passed ends the run. Held-out scenarios: "
-        f"{budget.get('held_out', HELD_OUT['count'])} drawn by `steerable scenarios random --env keydoor --seed "
-        f"{HELD_OUT['seed']}` (1-3 "
-        "user sub-goals per stage on free cells), a seed nobody tuned on. The paper's SIL walks towards the given "
-        "goal and stops against a wall or steps back and forth beside it until the budget runs out "
-        "(figures/fig8_subgoal.png), with the wall mask too. Ours (`memory`, the default of `steerable train "
-        "keydoor`) learns the shortest paths of what the walks saw: their moves, and the walls they bumped "
-        "against, with unknown space assumed free; holding the key, the cell where the walks that cleared a stage "
-        "ended (the door) ends the stage, so its paths to any other goal go round it. It needs walks that "
-        "explore the rooms, and a stage no walk reached leaves it nothing to learn: the paper's agent's walks "
-        "(`paths`, `paths_last300`) reach a stage only where its policy got there, so what they steer depends on "
-        "the policy's luck; ours explore with memory over (cell, stage, key), walking by BFS over what their own "
-        "moves told them to the nearest state with a move not tried yet, and stop when none is left, so every "
-        "trial's walks reach every stage whatever its policy does (its policy network, barely trained, is not "
-        "what steers). The oracle every row is held to is BFS that, once the key is held, goes round the door "
-        "to any other goal (the env ends the stage there).",
-        "",
-        "## The diagnostic (`steerable diagnose`), per stage over every (cell, goal) pair",
-        "",
-        "Mean over trials of the share of pairs steered greedily from cell to goal within 100 "
-        "steps, and of the pairs D_s holds a sample of whose move is BFS-shortest (ours: pairs whose label from the "
-        "walks' graph, unknown moves assumed free, is a BFS-shortest move; the rest is where the walks' belief "
-        "about the walls misleads).",
-        "",
-        keydoor_diagnosis_markdown(results),
-        "",
-        shaping_line(results),
-        "",
-        "## Figures",
-        "",
-        "- `figures/fig8ab_policy.png`: the greedy policy network per stage (a: a trial that cleared all "
-        "four, if any; b: the failed trial that got furthest).",
-        "- `figures/fig8_subgoal.png`: the sub-goal networks of that failed trial (c, d: the paper's SIL from the "
-        "last 300 episodes; e, f: ours, exploring with memory) steered through both scenarios (numbered: the "
-        "user's sub-goals).",
-        "",
-    ]
-    return "\n".join(lines)
+    resumed, reused = results["resumed_trials"], results.get("reused_policy_runs")
+    return render(
+        "keydoor",
+        results,
+        command=command,
+        resumed=f"; {resumed} trial(s) read back from an earlier run" if resumed else "",
+        reused=f"; {reused} policy run(s) reused from an earlier run" if reused else "",
+        tables=keydoor_markdown(results),
+        held_out=results["budget"].get("held_out", HELD_OUT["count"]),
+        held_out_seed=HELD_OUT["seed"],
+        diagnosis=keydoor_diagnosis_markdown(results),
+        shaping=shaping_line(results),
+    )

@@ -8,7 +8,7 @@ from typing import Any
 
 from steerable.experiments.figures import draw_paths_on_maps
 from steerable.experiments.movingai import FAMILIES, VARIANTS
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.experiments.report import render, write_report
 from steerable.maps.grid_map import GridMap
 
 BAR = 0.999
@@ -103,51 +103,22 @@ def draw_movingai_paths(results: dict[str, Any], maps_dir: Path, out: Path) -> P
 
 def write_movingai_report(results: dict[str, Any], out_dir: str | Path, *, command: str, maps_dir: Path) -> Path:
     """Write results.json, the figure and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    write_json_atomic(out_dir / "results.json", results, indent=None)
-    figure = draw_movingai_paths(results, maps_dir, out_dir / "figures" / "movingai_paths.png")
-    total = overall(results)
-    budget = results["budget"]
-    lines = [
-        "# Reproduction: the Moving AI benchmark",
-        "",
-        f"Command: `{command}`. Two `train maps` runs ({budget['episodes']} generated maps of 7-12 cells a side "
-        "each, seed 0; one with 4 moves, one with the benchmark's 8) and the ablation (8 moves, the move model "
-        "learned from the Bellman error alone), never shown a benchmark map, steer up to "
-        f"{budget['queries']} queries of each of the {len(results['files'])} scenario files (spread over each "
-        "file, its longest bucket included) by A* over the move model they learned. Optimal: the cost equals "
-        "the file's length to its tolerance (8 moves) or BFS's (4 moves). Wall time "
-        f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores.",
-        "",
-        movingai_markdown(results),
-        "",
-        f"All {total['queries']} queries: {total['optimal_moves_8']:.1%} optimal with 8 moves, "
-        f"{total['optimal_moves_4']:.1%} with 4; {total['illegal_moves_8'] + total['illegal_moves_4']} illegal "
-        f"moves. The bar (99.9% optimal, no illegal move) is {'met' if total['bar_met'] else 'NOT met'}. The "
-        f"ablation: {total['optimal_moves_8_bellman']:.1%} optimal with 8 moves.",
-        "",
-        "The time per query is `steerable evaluate --scen`'s in this process (the yardstick included: with 4 "
-        "moves the oracle's A* on the true walls, with 8 the file's length; and the learned model's one pass "
-        "over each map spread over the queries; not the process's start-up); pyastar2d's on the same queries, "
-        "with its 8 moves (a diagonal costs 1 and cuts corners: not the benchmark's, timed only beside ours) "
-        "and its 4.",
-        "",
-        "## Why the ablation falls short: the move model",
-        "",
-        "What is learned is the move model: from the 3 x 3 cells around a cell, which moves leave it. With 8 "
-        "moves a diagonal's outcome reads three cells, and some arrangements are rare on the training maps. "
-        "Taught only through the Bellman error, a wrong belief about a diagonal moves a value by 2 - sqrt 2 at "
-        "most, and rare arrangements stay wrong; taught also by what each experienced move did (left its cell "
-        "or bumped: `MapsConfig.move_supervision`), every arrangement that occurs is learned. Moves from the "
-        "free cells of every benchmark map, that each model gets wrong:",
-        "",
-        model_errors_markdown(results),
-        "",
-        "A wall believed open costs one bump, after which the agent believes the wall (`MapController.bumped`) "
-        "and plans again; only an open move believed blocked can lengthen a path for good, and those are what "
-        "kept the ablation from the optimum.",
-        "",
-    ]
-    if figure is not None:
-        lines += ["![steered paths, 8 moves](figures/movingai_paths.png)", ""]
-    return write_text_atomic(out_dir / "report.md", "\n".join(lines))
+
+    def markdown(figures: Path) -> str:
+        figure = draw_movingai_paths(results, maps_dir, figures / "movingai_paths.png")
+        total = overall(results)
+        return render(
+            "movingai",
+            results,
+            command=command,
+            num_files=len(results["files"]),
+            cpus=results["machine"].get("cpus", "?"),
+            table=movingai_markdown(results),
+            total=total,
+            illegal=total["illegal_moves_8"] + total["illegal_moves_4"],
+            bar="met" if total["bar_met"] else "NOT met",
+            model_errors=model_errors_markdown(results),
+            figure="\n\n![steered paths, 8 moves](figures/movingai_paths.png)" if figure is not None else "",
+        )
+
+    return write_report(out_dir, results, markdown)

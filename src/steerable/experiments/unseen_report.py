@@ -11,18 +11,8 @@ from matplotlib.figure import Figure
 from steerable.evaluation.drawing import draw_scenario, save_figure
 from steerable.evaluation.scenarios import parse_scenarios
 from steerable.experiments.figures import format_spread
+from steerable.experiments.report import render, write_report
 from steerable.experiments.unseen import FAMILY_LABELS, VARIANT_LABELS, VARIANTS
-from steerable.files import write_json_atomic, write_text_atomic
-
-ANCHORS = (
-    "Anchors, all trained by imitating BFS-optimal paths: Value Iteration Networks (reruns) reach 99.7% / 97.0% / "
-    "91.1% of unseen 8 x 8 / 16 x 16 / 28 x 28 maps; Gated Path Planning Networks 99.8% success and 99.7% optimal "
-    "on 15 x 15 mazes with 100,000 training mazes, about 97.8% on 28 x 28. These compare settings, not like with "
-    "like: VIN and GPPN iterate a fixed number of times and learn the whole planner (transition model and values) "
-    "from optimal paths; ours runs value iteration to its fixed point over a learned 3 x 3 wall rule, the only "
-    "learned part, trained on its own walks with no BFS label (docs/method.md). Our bar: at least 90% success at "
-    "mean steps/optimal <= 1.15 on every kind of map; our aim: 97% at <= 1.05."
-)
 
 
 def _verdict(success: list[float | None], ratio: list[float | None]) -> str:
@@ -111,43 +101,20 @@ def draw_unseen_figures(results: dict[str, Any], figures: Path) -> list[Path]:
 
 def unseen_report_markdown(results: dict[str, Any], *, command: str) -> str:
     budget = results["budget"]
-    sizes = ", ".join(f"{w} x {h}" for w, h in budget["sizes"])
     minigrid = [f for f in results["families"] if f.startswith("MiniGrid")]
-    imported = (
-        f" and {budget['minigrid_maps']} layouts each of {', '.join(minigrid)} (`steerable maps from-minigrid`)"
-        if minigrid
-        else " (Minigrid layouts left out: the `minigrid` extra was not installed)"
-    )
-    return "\n".join(
-        [
-            "# Steering on maps never seen",
-            "",
-            f"`{command}`: {budget['seeds']} seed(s) per variant, each `steerable train maps --episodes "
-            f"{budget['episodes']}` (square training maps of {results['config']['min_side']} to "
-            f"{results['config']['max_side']} cells a side: rooms, mazes with and without "
-            f"loops, obstacles), {results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores. "
-            f"Held-out maps, from a seed stream no training map comes from: {budget['maps_per_size']} of each kind "
-            f"at {sizes}{imported}; {budget['scenarios_per_map']} random scenarios on each (1-3 sub-goals, a quarter "
-            "round trips), a sub-goal budget of the map's free cells. Means over seeds, range in brackets.",
-            "",
-            "## Ours, per kind of map",
-            "",
-            families_markdown(results),
-            "",
-            ANCHORS,
-            "",
-            "## What we tried, on the same maps",
-            "",
-            variants_markdown(results),
-            "",
-            "'Wall moves it believes open': the share of moves into a wall that the network's move model "
-            "(thresholded at 0.5) takes for open, on the held-out maps (value-iteration variants only).",
-            "",
-            "## Steered paths (ours, seed 0)",
-            "",
-            "![steered paths on unseen maps](figures/unseen_paths.png)",
-            "",
-        ]
+    return render(
+        "unseen",
+        results,
+        command=command,
+        cpus=results["machine"].get("cpus", "?"),
+        sizes=", ".join(f"{w} x {h}" for w, h in budget["sizes"]),
+        imported=(
+            f" and {budget['minigrid_maps']} layouts each of {', '.join(minigrid)} (`steerable maps from-minigrid`)"
+            if minigrid
+            else " (Minigrid layouts left out: the `minigrid` extra was not installed)"
+        ),
+        families=families_markdown(results),
+        variants=variants_markdown(results),
     )
 
 
@@ -168,7 +135,9 @@ def _trimmed(results: dict[str, Any]) -> dict[str, Any]:
 
 def write_unseen_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    draw_unseen_figures(results, out_dir / "figures")
-    write_json_atomic(out_dir / "results.json", _trimmed(results), indent=None)
-    return write_text_atomic(out_dir / "report.md", unseen_report_markdown(results, command=command))
+
+    def markdown(figures: Path) -> str:
+        draw_unseen_figures(results, figures)
+        return unseen_report_markdown(results, command=command)
+
+    return write_report(out_dir, _trimmed(results), markdown)

@@ -14,8 +14,8 @@ from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.experiments.figures import format_spread, shaping_verdict
 from steerable.experiments.grid_report import without_later_paths
+from steerable.experiments.report import render, write_report
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
-from steerable.files import write_json_atomic, write_text_atomic
 
 DIAGNOSIS_COLUMNS = {
     "greedy_shortest": ".1%",
@@ -121,54 +121,25 @@ def walls_markdown(results: dict[str, Any]) -> str:
 
 
 def walls_report_markdown(results: dict[str, Any], *, command: str) -> str:
-    budget, held = results["budget"], results["held_out"]
-    figures = "\n".join(
-        f"![{m} {n}](figures/{m}_{n}.png)" for m in MAPS for n in VARIANT_LABELS if m in results["summary"]
-    )
-    return "\n".join(
-        [
-            "# Steering through walls: four rooms and two rooms joined by one door",
-            "",
-            f"`{command}`: {budget['seeds']} seed(s) x {budget['episodes']:,} episodes per map, "
-            f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores. Each seed's "
-            "policy network trains once (`steerable train grid --map` defaults); every sub-goal network learns from "
-            f"its walks. Held-out scenarios: {held['count']} per map, `steerable scenarios random --seed "
-            f"{held['seed']}` (1-3 sub-goals, a quarter round trips). Means over seeds, range in brackets.",
-            "",
-            "## Steering",
-            "",
-            steering_markdown(results),
-            "",
-            "## The diagnostic (`steerable diagnose`), over every (cell, goal) pair",
-            "",
-            "Greedy steering with a budget of 100 steps. D_s holds: the share of pairs the sub-goal network has a "
-            "sample of, and of those whose move is BFS-shortest (ours: a label from the walks' graph, where "
-            "unknown space is assumed free, so nearly every pair has one; the shortest-move share says how often "
-            "the walks' belief about the walls is right).",
-            "",
-            diagnosis_markdown(results),
-            "",
-            "## Shaping",
-            "",
-            *[f"- {line}" for line in shaping_lines(results)],
-            "",
-            "## Steered paths (seed 0)",
-            "",
-            figures,
-            "",
-            "## Key-door",
-            "",
-            "The paper's walled rooms are the key-door stages: `steerable reproduce keydoor` (10 trials, about 20 "
-            "minutes on 2 cores) steers the same two objectives through them, with held-out scenarios, the "
-            "diagnostic per stage and the panels of the paper's Fig. 8 (`results/keydoor/report.md`).",
-            "",
-        ]
+    return render(
+        "walls",
+        results,
+        command=command,
+        cpus=results["machine"].get("cpus", "?"),
+        steering=steering_markdown(results),
+        diagnosis=diagnosis_markdown(results),
+        shaping="\n".join(f"- {line}" for line in shaping_lines(results)),
+        figures="\n".join(
+            f"![{m} {n}](figures/{m}_{n}.png)" for m in MAPS for n in VARIANT_LABELS if m in results["summary"]
+        ),
     )
 
 
 def write_walls_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    draw_walls_figures(results, out_dir / "figures")
-    write_json_atomic(out_dir / "results.json", without_later_paths(results, ["held_out", "shipped"]), indent=None)
-    return write_text_atomic(out_dir / "report.md", walls_report_markdown(results, command=command))
+
+    def markdown(figures: Path) -> str:
+        draw_walls_figures(results, figures)
+        return walls_report_markdown(results, command=command)
+
+    return write_report(out_dir, without_later_paths(results, ["held_out", "shipped"]), markdown)

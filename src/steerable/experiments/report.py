@@ -1,0 +1,42 @@
+"""The one way a reproduction writes its report: ``results.json``, then ``figures/`` and ``report.md``, the text a
+Markdown template of its own (``steerable/data/reports/NAME.md``) filled with its numbers and tables."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from steerable.files import write_json_atomic, write_text_atomic
+
+
+def render(name: str, results: Mapping[str, Any] | None = None, **values: Any) -> str:
+    """The report template ``name`` with its ``{placeholders}`` filled from ``results`` and ``values`` (these
+    first), as `str.format` fills them: ``{budget[seeds]}``, ``{wall_seconds:.0f}``."""
+    text = (resources.files("steerable") / "data" / "reports" / f"{name}.md").read_text("utf-8")
+    return text.format_map({**(results or {}), **values})
+
+
+def write_report(out_dir: str | Path, data: Any, markdown: Callable[[Path], str], *, name: str = "report.md") -> Path:
+    """Write ``data`` as ``results.json`` into ``out_dir``, then ``markdown(figures)`` (which draws into
+    ``figures/`` what its text shows) as the report; returns the report's path."""
+    out_dir = Path(out_dir)
+    write_json_atomic(out_dir / "results.json", data, indent=None)
+    return write_text_atomic(out_dir / name, markdown(out_dir / "figures"))
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A Markdown table: the header's cells, a rule, a row of cells each."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows])
+
+
+def lines(*blocks: str | Sequence[str] | None) -> str:
+    """Blocks of text one under the other, a block that is a list as its lines, None and empty lists left out."""
+    out: list[str] = []
+    for block in blocks:
+        if block is None or (not isinstance(block, str) and not block):
+            continue
+        out += [block] if isinstance(block, str) else list(block)
+    return "\n".join(out)
