@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from steerable.experiments.effects import CONTROLLERS, WORLD
-from steerable.files import write_json_atomic
+from steerable.experiments.report import render, write_report
 
 SUCCESS_BAR, RATIO_BAR = 0.99, 1.03
 """Ours where the optimal policy is sure to arrive: success at least this, mean cost over the optimal expected
@@ -223,76 +223,36 @@ def effects_markdown(results: dict[str, Any]) -> str:
 
 def write_effects_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figure and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    write_json_atomic(out_dir / "results.json", results, indent=None)
-    figure = draw_rollouts(results, out_dir, out_dir / "figures" / "rollouts.png")
-    small_figure = draw_small_world(results, out_dir / "figures" / "small-world.png")
-    small = results["small_world"]
-    budget, met = results["budget"], effects_bars(results)
-    world = ", ".join(
-        f"`{k}` cost {v['cost']:g}"
-        + (f" slip {v['slip']:g}" if v.get("slip") else "")
-        + (" hazard" if v.get("hazard") else "")
-        + (f" one way {v['one_way']}" if v.get("one_way") else "")
-        for k, v in results["world"]["terrain"].items()
-    )
-    lines = [
-        "# Reproduction: worlds that push back, learned and steered by a policy",
-        "",
-        f"Command: `{command}`. Maps: {', '.join(budget['learn_maps'])} (learned), "
-        f"{', '.join(budget['transfer_maps'])} (never stepped on), from the Moving AI benchmark with kinds of "
-        f"ground painted (`steerable maps terrain`, seed 1; transfer maps seed 2), in the world `{WORLD}`: "
-        f"{world}, noise {results['world'].get('noise', 0):g}. {budget['scenarios']} held-out scenarios a map "
-        f"(0-2 sub-goals, a fifth round trips, on cells that do not kill), each played {budget['rollouts']} "
-        f"times with the world's chance, 4 moves. Wall time {results['wall_seconds']:.0f} s on "
-        f"{results['machine'].get('cpus', '?')} CPU cores.",
-        "",
-        "What is learned: per kind of ground, its cost (the mean of its steps' observed costs), its slip chance "
-        "(its slips over its moves), whether it kills (a step onto it ended the run) and the one way it is "
-        "entered (a straight move refused, one entered). The agent sees the map, where it stands, where each "
-        "move landed and what it cost, never the world. What the planner adds: per leg, the policy of least "
-        "expected cost over that model (value iteration over the cells the leg can need), kept to cells from "
-        "which the goal is reached with certainty; it acts from wherever the agent lands. The optimal policy "
-        "over the true world is what a user with the world file would run (the physical limit).",
-        "",
-        "## Learning",
-        "",
-        learning_markdown(results),
-        "",
-        "## Steering, over rollouts",
-        "",
-        "Success: the mean share of rollouts that reach every goal with no hazard entered, over the scenarios "
-        "whose optimal policy is sure to arrive. Cost / optimal expected: each scenario's mean cost over its "
-        "successful rollouts, over the optimal policy's expected cost, averaged.",
-        "",
-        rollouts_markdown(results),
-        "",
-        f"Ours at success >= {SUCCESS_BAR:.0%} and mean cost <= {RATIO_BAR} x the optimal expected cost: "
-        f"learned maps {'met' if met['learned'] else 'NOT met'}, maps never stepped on "
-        f"{'met' if met['transfer'] else 'NOT met'}.",
-        "",
-        f"![rollouts](figures/{figure.name})",
-        "",
-        "## Beside SB3, on a small world",
-        "",
-        f"`{small['map']}` (shipped) in `{WORLD}`: a bridge of slippery swamp between two lakes, the way round "
-        "over the top and down a ledge entered only southwards, a longer way round below. Task `across` goes west "
-        "to east (the optimum: round the top and down the ledge), `back` east to west (the ledge cannot be "
-        "climbed: round below). Ours walks once from the west end and one policy over what it learned steers "
-        "both. SB3 DQN gets its best shot: a model a task (its goal fixed while it learns), on the same env "
-        "(`steerable/Terrain-v0`, the same slips), its cell one-hot, a random start each episode on a cell that "
-        "does not kill, a bump priced -1 and a hazard -100 (its settings in results.json, and how they were "
-        "chosen in `steerable.experiments.effects_sb3`). "
-        f"Every {small['budget']['eval_every']:,} steps its greedy policy plays each task "
-        f"{small['budget']['rollouts']} times with the world's chance, as ours does (same seeds); its best is "
-        "the highest success, then the lowest cost, and its steps to its best the first evaluation that reached "
-        "it. Deaths: runs that ended in a lake while learning.",
-        "",
-        small_world_markdown(results),
-        "",
-        f"![SB3 beside ours](figures/{small_figure.name})",
-        "",
-    ]
-    report = out_dir / "report.md"
-    report.write_text("\n".join(lines), encoding="utf-8")
-    return report
+
+    def markdown(figures: Path) -> str:
+        figure = draw_rollouts(results, Path(out_dir), figures / "rollouts.png")
+        small_figure = draw_small_world(results, figures / "small-world.png")
+        budget, met = results["budget"], effects_bars(results)
+        return render(
+            "effects",
+            results,
+            command=command,
+            learn_maps=", ".join(budget["learn_maps"]),
+            transfer_maps=", ".join(budget["transfer_maps"]),
+            world_name=WORLD,
+            world_line=", ".join(
+                f"`{k}` cost {v['cost']:g}"
+                + (f" slip {v['slip']:g}" if v.get("slip") else "")
+                + (" hazard" if v.get("hazard") else "")
+                + (f" one way {v['one_way']}" if v.get("one_way") else "")
+                for k, v in results["world"]["terrain"].items()
+            ),
+            noise=results["world"].get("noise", 0),
+            cpus=results["machine"].get("cpus", "?"),
+            learning=learning_markdown(results),
+            rollouts=rollouts_markdown(results),
+            success_bar=SUCCESS_BAR,
+            ratio_bar=RATIO_BAR,
+            learned_met="met" if met["learned"] else "NOT met",
+            transfer_met="met" if met["transfer"] else "NOT met",
+            figure=figure.name,
+            small=small_world_markdown(results),
+            small_figure=small_figure.name,
+        )
+
+    return write_report(out_dir, results, markdown)

@@ -11,7 +11,7 @@ import numpy as np
 from steerable.evaluation.drawing import new_figure, save_figure
 from steerable.experiments.figures import draw_paths_on_maps, format_spread
 from steerable.experiments.places import TARGET_SHARE
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.experiments.report import render, write_report
 from steerable.maps.grid_map import GridMap
 
 COVERAGE_GOAL = 2.0
@@ -163,67 +163,27 @@ def draw_places_paths(results: dict[str, Any], maps_dir: Path, out: Path) -> Pat
 
 def write_places_report(results: dict[str, Any], out_dir: str | Path, *, command: str, maps_dir: Path) -> Path:
     """Write results.json, the figures and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    write_json_atomic(out_dir / "results.json", results, indent=None)
-    coverage_figure = draw_coverage(results, out_dir / "figures" / "places_coverage.png")
-    paths_figure = draw_places_paths(results, maps_dir, out_dir / "figures" / "places_paths.png")
-    budget, met = results["budget"], bars(results)
-    variants = places_variants_markdown(results)
-    lines = [
-        "# Reproduction: the paper's setting on real maps",
-        "",
-        f"Command: `{command}`. {len(budget['maps'])} Moving AI maps x {budget['seeds']} seed(s), the map never "
-        "given: each walker senses its position and where each move took it. The start is a cell of the map's "
-        "largest region (seed 0 its first, row by row; other seeds one drawn from the seed), and there is no "
-        "training target. Wall time "
-        f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores.",
-        "",
-        "## Coverage",
-        "",
-        "Ours is `train grid` exploring with memory (`TrainConfig.explore_memory`, one copy of the env, "
-        "4,000-step episodes): the rollout remembers where each move led and the move back, and walks to the "
-        "nearest untried move by BFS over that memory. That rule is not learned; it is the frontier explorer's, "
-        "run on the agent's own moves inside the paper's training loop. The paper's ASIL + RND (its defaults, "
-        "the policy alone exploring) is given twice the frontier explorer's steps to 95%, the issue's budget "
-        "for ours. Peak resident memory is this process's high-water mark after the map (it never falls, so a "
-        "map's is an upper bound).",
-        "",
-        coverage_markdown(results),
-        "",
-        f"Ours within {COVERAGE_GOAL:g} x the frontier's steps to 95% on every map and seed: "
-        f"{'met' if met['coverage'] else 'NOT met'}.",
-        "",
-        f"![coverage against env steps](figures/{coverage_figure.name})",
-        "",
-        "## Steering on what the walks sensed",
-        "",
-        f"A `train maps` run (4 moves, {budget['maps_episodes']} generated maps, the seed's; never shown these "
-        "maps) steers on a belief: the cells a walk stood on and the walls it bumped into, unknown cells taken "
-        "for free, each bump believed from then on and the path planned again. Held-out scenarios (1-3 "
-        "sub-goals, a quarter round trips; seeds 1000 + seed inside the part ours explored, 2000 + seed anywhere "
-        "in the region): success, and mean steps over the true map's optimum with bumps counted. Beside it the "
-        "frontier explorer's walk cut at half the region: the same planner on its belief, and its known-map "
-        "route (the planner over the explored part alone; a scenario with a cell it never stood on fails).",
-        "",
-        places_steering_markdown(results),
-        "",
-        f"Explored part at {SUCCESS_BAR:.0%} success and at most {RATIO_BAR} x optimal on every map and seed: "
-        f"{'met' if met['explored_steering'] else 'NOT met'}. The last column says whether the learned move "
-        "model, over ours' belief, gives exactly the moves the belief's walls give: where it does, the network "
-        "adds nothing over the belief, and the table measures the belief and the replanning.",
-        "",
-    ]
-    if paths_figure is not None:
-        lines += [f"![steered paths on ours' belief](figures/{paths_figure.name})", ""]
-    if variants:
-        lines += [
-            "## The paper's sub-goal network, beside ours",
-            "",
-            "The paper's agent whole (ASIL + RND with bidirectional memory editing, its SIL sub-goal network "
-            "steered), and the paper's SIL sub-goal network learned from our memory's walks, on the same "
-            "scenarios as ours' belief planner:",
-            "",
-            variants,
-            "",
-        ]
-    return write_text_atomic(out_dir / "report.md", "\n".join(lines))
+
+    def markdown(figures: Path) -> str:
+        coverage_figure = draw_coverage(results, figures / "places_coverage.png")
+        paths_figure = draw_places_paths(results, maps_dir, figures / "places_paths.png")
+        met, variants = bars(results), places_variants_markdown(results)
+        return render(
+            "places",
+            results,
+            command=command,
+            num_maps=len(results["budget"]["maps"]),
+            cpus=results["machine"].get("cpus", "?"),
+            coverage=coverage_markdown(results),
+            goal=COVERAGE_GOAL,
+            coverage_met="met" if met["coverage"] else "NOT met",
+            coverage_figure=coverage_figure.name,
+            steering=places_steering_markdown(results),
+            success_bar=SUCCESS_BAR,
+            ratio_bar=RATIO_BAR,
+            steering_met="met" if met["explored_steering"] else "NOT met",
+            paths=f"\n\n![steered paths on ours' belief](figures/{paths_figure.name})" if paths_figure else "",
+            variants="\n\n" + render("places-variants", variants=variants).rstrip("\n") if variants else "",
+        )
+
+    return write_report(out_dir, results, markdown)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from steerable.evaluation.drawing import format_value
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.experiments.report import render, write_report
 
 RATIO_BAR, WITHIN_BAR = 1.01, 0.99
 """The bars: mean cost over optimal at most 1.01, and at least 99% of scenarios within 1.02."""
@@ -185,34 +185,19 @@ def paper_section(results: dict[str, Any]) -> list[str]:
     seeds = results.get("paper") or []
     if not seeds:
         return []
-    first = seeds[0]
-    error = first["reverse_cost_error"]
-    policy = sum(s["policy_reaches_target"] for s in seeds)
-    return [
-        "## The paper's agent beside it",
-        "",
-        f"The paper's agent on the shipped 24 x 16 terrain map in `lakes` ({len(seeds)} seed(s), "
-        f"{first['episodes']:,} episodes each, from the middle to the far corner): ASIL + RND with each step's "
-        "reward minus the cost of the cell it enters, every episode's walk edited into D_s with each return the "
-        "sub-goal reward minus the segment's cost, and the paper's SIL sub-goal network steering 40 held-out "
-        f"scenarios. Its greedy policy reached the target in {policy} of {len(seeds)} seed(s); its walks took "
-        f"{_spread([float(s['env_steps']) for s in seeds], ',.0f')} env steps "
-        f"({_spread([s['policy_seconds'] for s in seeds], '.1f')} s of policy training a seed), ours "
-        f"{_spread([float(s['ours']['env_steps']) for s in seeds], ',.0f')}.",
-        "",
-        "What breaks: bi-directional editing assumes a reversed walk costs what the walk cost. With the cost on "
-        "the cell entered, the reversed step p_{k+1} -> p_k pays for p_k while the step it reverses paid for "
-        f"p_{{k+1}}: {error['forward_wrong_share']:.1%} of the reversed steps (seed 0) carry a wrong cost, off by "
-        f"{error['forward_mean_abs_error']:.3f} on average, wherever two kinds meet. Costing each reversed step as "
-        "entering its cell was observed to cost fixes every one of them, at the price of the step into a "
-        f"walk's first cell, never entered and so unknown ({error['entered_unknown_share']:.1%} of reversed "
-        "steps: the samples over them are dropped).",
-        "",
-        _paper_finding(seeds),
-        "",
-        paper_markdown(results),
-        "",
-    ]
+    text = render(
+        "terrain-paper",
+        seeds=len(seeds),
+        first=seeds[0],
+        error=seeds[0]["reverse_cost_error"],
+        policy=sum(s["policy_reaches_target"] for s in seeds),
+        env_steps=_spread([float(s["env_steps"]) for s in seeds], ",.0f"),
+        policy_seconds=_spread([s["policy_seconds"] for s in seeds], ".1f"),
+        ours_steps=_spread([float(s["ours"]["env_steps"]) for s in seeds], ",.0f"),
+        finding=_paper_finding(seeds),
+        table=paper_markdown(results),
+    )
+    return text.split("\n")[:-1]
 
 
 def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
@@ -259,61 +244,33 @@ def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Pat
 
 def write_terrain_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figure and report.md into ``out_dir``; returns the report's path."""
-    out_dir = Path(out_dir)
-    write_json_atomic(out_dir / "results.json", results, indent=None)
-    figure = draw_terrain_paths(results, out_dir, out_dir / "figures" / "terrain_paths.png")
-    met = terrain_bars(results)
-    budget = results["budget"]
-    worlds = "; ".join(
-        f"`{name}`: " + ", ".join(f"{k} {v['cost']:g}" for k, v in w["terrain"].items()) + f", noise {w['noise']:g}"
-        for name, w in results["worlds"].items()
-    )
-    lines = [
-        "# Reproduction: terrain whose costs are learned from the agent's own steps",
-        "",
-        f"Command: `{command}`. Maps: {', '.join(budget['learn_maps'])} (learned), "
-        f"{', '.join(budget['transfer_maps'])} (never stepped on), from the Moving AI benchmark with kinds of "
-        f"ground painted (`steerable maps terrain`, seed 1; transfer maps seed 2). Worlds: {worlds}. "
-        f"{budget['scenarios']} held-out scenarios a map (0-2 sub-goals, a fifth round trips). Wall time "
-        f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores; peak memory "
-        f"{results['peak_rss_mb']:.0f} MB.",
-        "",
-        "What is learned: each kind's cost, as the mean of the costs its steps were observed to take (the "
-        "world's noise on each). The agent sees the map (which kind lies where), its position and each step's "
-        "observed cost, never the world; it walks to the nearest kind whose mean is not yet known to 0.5% and "
-        "stops when none is left. What the planner adds: A* over the learned costs (a move costs its length "
-        "times the cost of the cell entered). The oracle is A* over the world's true costs, what a user who had "
-        "the weights would run; the terrain-blind planner is A* with every move 1 (or sqrt 2).",
-        "",
-        "## Learned maps",
-        "",
-        "Cost / optimal: the mean of each successful scenario's true cost over the least cost through the same "
-        "goals in the same order (with the share within 1.02 and the worst).",
-        "",
-        terrain_markdown(results),
-        "",
-        f"Ours at mean <= {RATIO_BAR} and >= {WITHIN_BAR:.0%} within 1.02 on every learned map: "
-        f"{'met' if met['learned'] else 'NOT met'}.",
-        "",
-        "## Transfer: maps never stepped on, the same kinds",
-        "",
-        transfer_markdown(results),
-        "",
-        f"Ours at the same bars on every transfer map: {'met' if met['transfer'] else 'NOT met'}.",
-        "",
-        "## Appearance, not labels",
-        "",
-        f"{results['appearance']['map']} as a PNG whose every kind varies in shade cell by cell "
-        f"({results['appearance']['colours']:,} colours), in a world whose costs vary with the shade. The shade "
-        f"network walked {results['appearance']['env_steps']:,} steps (a few in every part of colour space the "
-        "map holds); the table of colours is fitted to the same steps.",
-        "",
-        appearance_markdown(results),
-        "",
-        *paper_section(results),
-        f"![paths over coloured terrain](figures/{figure.name})",
-        "",
-    ]
-    path = out_dir / "report.md"
-    write_text_atomic(path, "\n".join(lines))
-    return path
+
+    def markdown(figures: Path) -> str:
+        figure = draw_terrain_paths(results, Path(out_dir), figures / "terrain_paths.png")
+        met, budget = terrain_bars(results), results["budget"]
+        section = paper_section(results)
+        return render(
+            "terrain",
+            results,
+            command=command,
+            learn_maps=", ".join(budget["learn_maps"]),
+            transfer_maps=", ".join(budget["transfer_maps"]),
+            worlds_line="; ".join(
+                f"`{name}`: "
+                + ", ".join(f"{k} {v['cost']:g}" for k, v in w["terrain"].items())
+                + f", noise {w['noise']:g}"
+                for name, w in results["worlds"].items()
+            ),
+            cpus=results["machine"].get("cpus", "?"),
+            learned=terrain_markdown(results),
+            ratio_bar=RATIO_BAR,
+            within_bar=WITHIN_BAR,
+            learned_met="met" if met["learned"] else "NOT met",
+            transfer_table=transfer_markdown(results),
+            transfer_met="met" if met["transfer"] else "NOT met",
+            appearance_table=appearance_markdown(results),
+            paper_section="\n".join(section) + "\n" if section else "",
+            figure=figure.name,
+        )
+
+    return write_report(out_dir, results, markdown)
