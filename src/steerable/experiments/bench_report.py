@@ -7,55 +7,24 @@ from typing import Any
 from steerable.config import TrainConfig
 from steerable.experiments.bench_steer import CHECK_EVERY, HELD_OUT
 from steerable.experiments.bench_throughput import PEERS
+from steerable.experiments.report import render
 
 
 def bench_markdown(results: dict[str, Any], *, command: str) -> str:
-    m, t = results["machine"], results["throughput"]
-    tr = results["training"]
-    return "\n".join(
-        [
-            "# Benchmarks",
-            "",
-            f"Command: `{command}` ({'quick' if results['quick'] else 'full'}), "
-            f"{results['seconds']:.0f} s. Machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, "
-            f"torch {m['torch']} ({m['torch_threads']} thread), numpy {m['numpy']}, steerable {m['steerable']}.",
-            "",
-            "| measurement | value |",
-            "|---|---|",
-            f"| training throughput: policy network (A2C + SIL + RND), inverse module, editing into D_s | "
-            f"{t['steerable']:,.0f} env steps/s |",
-            f"| training throughput, end to end (with the sub-goal network's updates) | "
-            f"{t['steerable_end_to_end']:,.0f} env steps/s |",
-            *_peer_rows(results),
-            *_round_rows(results),
-            f"| batched env alone (limit) | {t['env_limit']:,.0f} env steps/s |",
-            f"| policy forward pass alone, batch of {TrainConfig().num_envs} (limit) | "
-            f"{t['forward_limit']:,.0f} samples/s |",
-            f"| training run measured (the median round) | {tr['episodes']:,.0f} episodes, "
-            f"{tr['env_steps']:,.0f} env steps: policy network {tr['policy_seconds']:.1f} s, editing "
-            f"{tr['edit_seconds']:.1f} s, {tr['train_seconds']:.1f} s in all |",
-            f"| peak resident memory of `steerable train grid` | "
-            f"{results['memory']['peak_rss_mib_train_grid']:,.0f} MiB |",
-            *_steer_rows(results["time_to_steer"]),
-            *_update_rows(results),
-            "",
-            "Throughput: env steps per second of training on `steerable/Grid-v0`, one torch thread each, the same "
-            f"number of envs; the median of {_rounds(results)} rounds, ours and each peer in turn (PPO on half "
-            "A2C's steps), as this machine's speed drifts within minutes. The rows on our tabulated env step SB3 "
-            "through `steerable.envs.sb3.TaskVecEnv`, the same tables ours steps (tested move for move against "
-            "the Python env): their ratio is the learning loops' alone. Time to steer: training wall time "
-            "(evaluations left out) and env steps until each set succeeds on the share above, checked through the "
-            f"same evaluator every {CHECK_EVERY:,} env steps, for both learners, over seeds 0 to "
-            f"{len(results['time_to_steer']['steerable']['runs']) - 1}; the held-out set is `steerable scenarios "
-            f"random --count {HELD_OUT['count']} --seed {HELD_OUT['seed']}` on the default grid. SB3 DQN + HER "
-            "trains on `steerable/GoalGrid-v0` with random starts and goals, HER's reward design (-1 a step, 0 at "
-            "the goal, leaving the grid -100) and our goal features (the position and the offset to the goal in "
-            "cells), with the settings the search below found best; ours trains on the training task with the "
-            'sub-goal network (the paper\'s SIL) learning alongside (`subgoal_schedule = "during"`).',
-            *_search_rows(results["time_to_steer"]),
-            *_update_note(results),
-            "",
-        ]
+    rows = [*_steer_rows(results["time_to_steer"]), *_update_rows(results)]
+    return render(
+        "bench",
+        results,
+        command=command,
+        size="quick" if results["quick"] else "full",
+        peer_rows="".join(f"{row}\n" for row in [*_peer_rows(results), *_round_rows(results)]),
+        num_envs=TrainConfig().num_envs,
+        steer_rows="".join(f"{row}\n" for row in rows),
+        rounds=_rounds(results),
+        check_every=CHECK_EVERY,
+        last_seed=len(results["time_to_steer"]["steerable"]["runs"]) - 1,
+        held_out=HELD_OUT,
+        notes="".join(f"\n{line}" for line in [*_search_rows(results["time_to_steer"]), *_update_note(results)]),
     )
 
 

@@ -8,7 +8,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from steerable.evaluation.drawing import save_figure
-from steerable.files import write_json_atomic, write_text_atomic
+from steerable.experiments.report import render, write_report
 
 
 def _cell(stat: dict[str, Any], spec: str) -> str:
@@ -82,35 +82,30 @@ def draw_sweep_figure(results: dict[str, Any], out: Path) -> Path | None:
 
 
 def sweep_report_markdown(results: dict[str, Any], *, command: str, figure: Path | None) -> str:
-    spec, backend = results["spec"], results["backend"]
-    trials = len(results["trials"])
-    lines = [
-        "# Sweep",
-        "",
-        f"`{command}`: task `{spec['task']}`{_on_map(spec)}, {len(results['summary'])} "
-        f"setting(s) x {len(spec['seeds'])} seed(s) = {trials} trials on the `{backend['backend']}` backend "
-        f"({backend['workers']} workers{', at ' + backend['address'] if backend['address'] else ''}), "
-        f"{results['wall_seconds']:.0f} s on {results['machine'].get('cpus', '?')} CPU cores"
-        + (f", {results['resumed_trials']} trial(s) read back from an earlier run" if results["resumed_trials"] else "")
-        + ".",
-        "",
-        f"Base settings: `{spec['base']}` over the task's defaults. Steered on: "
-        f"{', '.join(f'`{s}`' for s in spec['scenarios'])}. Success is the mean over these sets, and steps/optimal "
-        "the mean over them for a trial that succeeded somewhere in each ('-' when a setting never did). Each cell: "
-        "mean ± the half-width of the 95% confidence interval over seeds (Student's t).",
-        "",
-        sweep_markdown(results),
-        "",
-    ]
-    if figure is not None:
-        lines += [f"![the sweep against {varied_keys(results)[0]}]({figure.name})", ""]
-    return "\n".join(lines)
+    spec, backend, resumed = results["spec"], results["backend"], results["resumed_trials"]
+    return render(
+        "sweep",
+        results,
+        command=command,
+        on_map=_on_map(spec),
+        num_settings=len(results["summary"]),
+        num_seeds=len(spec["seeds"]),
+        trials=len(results["trials"]),
+        address=", at " + backend["address"] if backend["address"] else "",
+        cpus=results["machine"].get("cpus", "?"),
+        resumed=f", {resumed} trial(s) read back from an earlier run" if resumed else "",
+        scenarios=", ".join(f"`{s}`" for s in spec["scenarios"]),
+        table=sweep_markdown(results),
+        figure=f"\n\n![the sweep against {varied_keys(results)[0]}]({figure.name})" if figure is not None else "",
+    )
 
 
 def write_sweep_report(results: dict[str, Any], out_dir: str | Path, *, command: str) -> Path:
     """Write results.json, the figure (when one setting varies) and report.md into ``out_dir``."""
-    out_dir = Path(out_dir)
     results = {**results, "command": command}
-    figure = draw_sweep_figure(results, out_dir / "sweep.png")
-    write_json_atomic(out_dir / "results.json", results, indent=None)
-    return write_text_atomic(out_dir / "report.md", sweep_report_markdown(results, command=command, figure=figure))
+
+    def markdown(figures: Path) -> str:
+        figure = draw_sweep_figure(results, figures.parent / "sweep.png")  # beside the report, not in figures/
+        return sweep_report_markdown(results, command=command, figure=figure)
+
+    return write_report(out_dir, results, markdown)
