@@ -2,26 +2,11 @@
 steps and steered by a policy that acts from wherever it lands (docs/protocol.md, Effects).
 
 Per map of the Moving AI benchmark (``--maps``), kinds of ground painted by `paint_terrain` (seed 1; the
-transfer maps seed 2), in the shipped world ``thaw``: lakes that drown (``W``, a hazard), slippery swamp round
-them (``S``, slip 0.3: ice beside lava), rock ledges entered only moving south (``R``), fields that cost 2:
-
-1. **Learning**: `train_terrain` with effects walks from the first cell of the map's largest region of cells
-   that do not kill (the experiment's choice of start: on den312d the largest region's first cell is on a
-   swamp island in a lake, from which a walk learns the island alone): its steps, against two a free cell, and
-   its deaths; each kind's learned slip, hazard and one way beside the truth.
-2. **Steering over rollouts**: held-out scenarios (0-2 sub-goals, a fifth round trips, on cells that do not
-   kill; seed 4000), each played ``rollouts`` times with the world's chance, by ours (the policy of least
-   expected cost over what was learned) and beside it: the same learned model planned as if nothing slipped
-   (its deterministic path, planned again after every slip), A* over the learned costs alone (what the terrain
-   run of costs steers by), the terrain-blind planner, and the optimal policy over the true world (value
-   iteration: the physical limit).
-3. **Transfer**: what was learned on a map steers maps it never stepped on, painted with the same kinds.
-4. **Beside SB3**, on a small world (`steerable.experiments.effects_sb3`): ours and SB3 DQN, its best shot, on
-   the same env, with the env steps each takes to its best and the deaths on the way.
-
-What is learned, plainly: per kind a cost, a slip chance, whether it kills and its one way; the planner (value
-iteration) adds the policy. The optimal policy over the truth is what a user who had the world file would run;
-the learned part's job is to reach it without the file.
+transfer maps seed 2), in the shipped world ``thaw``: **learning** (`train_terrain` with effects, from the
+first cell of the largest region of cells that do not kill: on den312d the largest region's first cell is on a
+swamp island), **steering over rollouts** by every controller of `CONTROLLERS`, **transfer** to maps never
+stepped on, and ours **beside SB3** on a small world (`steerable.experiments.effects_sb3`). The report's text
+(``data/reports/effects.md``) says how each is measured.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from steerable.experiments.effects import CONTROLLERS, WORLD
-from steerable.experiments.report import render, write_report
+from steerable.experiments.report import render, table, write_report
 
 SUCCESS_BAR, RATIO_BAR = 0.99, 1.03
 """Ours where the optimal policy is sure to arrive: success at least this, mean cost over the optimal expected
@@ -31,18 +31,16 @@ def _kinds(row: dict[str, Any]) -> str:
     return "; ".join(parts)
 
 
+def _steps(row: dict[str, Any]) -> str:
+    return f"{row['env_steps']:,} ({row['steps_per_free_cell']:.2f})"
+
+
 def learning_markdown(results: dict[str, Any]) -> str:
     """Per learned map: the walk's steps and deaths, and each kind as learned (the truth in brackets)."""
-    lines = [
-        "| map | env steps (per free cell) | deaths | learn s | each kind as learned (the truth) |",
-        "|---|---|---|---|---|",
-    ]
-    for row in results["rows"]:
-        lines.append(
-            f"| {row['map']} | {row['env_steps']:,} ({row['steps_per_free_cell']:.2f}) | {row['deaths']} | "
-            f"{row['train_seconds']:.1f} | {_kinds(row)} |"
-        )
-    return "\n".join(lines)
+    return table(
+        ["map", "env steps (per free cell)", "deaths", "learn s", "each kind as learned (the truth)"],
+        ((r["map"], _steps(r), r["deaths"], f"{r['train_seconds']:.1f}", _kinds(r)) for r in results["rows"]),
+    )
 
 
 def _cell(v: dict[str, Any]) -> str:
@@ -58,17 +56,11 @@ def _cell(v: dict[str, Any]) -> str:
 def rollouts_markdown(results: dict[str, Any]) -> str:
     """Every controller on every map, learned and never stepped on: success where the optimal policy is sure to
     arrive, the share that met a hazard, mean cost over the optimal expected cost, time a rollout."""
-    lines = [
-        "| map | steered by | success (where the optimum is sure) | met a hazard | cost / optimal expected "
-        "| ms a rollout |",
-        "|---|---|---|---|---|---|",
-    ]
     cases = [(row["map"], row["steered"]) for row in results["rows"]]
     cases += [(f"{t['learned_on']} -> {t['map']} (never stepped on)", t["steered"]) for t in results["transfer"]]
-    for name, steered in cases:
-        for key, v in steered.items():
-            lines.append(f"| {name} | {CONTROLLERS[key]} | {_cell(v)} |")
-    return "\n".join(lines)
+    header = "map, steered by, success (where the optimum is sure), met a hazard, cost / optimal expected, ms a rollout"
+    rows = ((name, CONTROLLERS[key], _cell(v)) for name, steered in cases for key, v in steered.items())
+    return table(header.split(", "), rows)
 
 
 def _at_steps(curve: list[dict[str, Any]], steps: int) -> dict[str, Any]:

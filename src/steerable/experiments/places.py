@@ -1,32 +1,11 @@
 """`steerable reproduce places`: the paper's own setting on real maps. Dropped into a Moving AI map
 it is not given, the agent learns the place by moving through it, then is steered anywhere.
 
-Per map and seed, from a start in the map's largest region (seed 0: its first cell, row by row; other seeds a
-cell of it drawn from the seed; a real map has no S or G, so there is no training target and every step
-explores):
-
-1. **Coverage** (the share of the start's region visited) against env steps, for three walkers that sense the
-   same things (their position, where each move took them):
-   - ours: `train grid` exploring with memory (`MEMORY`: `TrainConfig.explore_memory`, one copy of the env,
-     4,000-step episodes; docs/places-diagnosis.md measured why);
-   - the paper's ASIL + RND as it is (the defaults, no memory editing: the policy alone explores), given
-     twice the frontier explorer's steps to 95%, the issue's budget for ours;
-   - the frontier explorer (`steerable.agent.frontier`), the classical tool and the yardstick.
-2. **Steering** on what the walks sensed (`steerable.agent.belief.Belief`): a `train maps` run (4 moves, the
-   seed's, trained on generated maps and never shown these) steers held-out scenarios (1-3 sub-goals, a
-   quarter round trips) with its planner over the belief, unknown cells taken for free and each bump believed
-   from then on. Scenarios are drawn inside the part ours explored (seed 1000 + seed) and anywhere in the
-   region (2000 + seed). Beside it, on the frontier explorer's walk cut at half the region, the same planner
-   over the belief, against the known-map route (the planner over the explored part alone, which cannot reach
-   what it never saw). Steps count bumps; the optimum is the oracle's on the true map.
-3. **The paper's sub-goal network**, on one map (`VARIANT_MAP`, seed 0): the paper's agent whole (ASIL + RND,
-   bidirectional memory editing, SIL sub-goal network) and its SIL sub-goal network learned from our memory's
-   walks, steered on the same scenarios as ours: the variants beside ours, as the issue asks.
-
-What is learned, plainly: in ours the exploration is a rule on the agent's own memory (nothing learned), and
-the steering's learned part is the move model of the `train maps` run, which on a 4-move belief says what the
-belief says (the rows' ``model_equals_belief``). Memory and time are linear in cells; nothing holds a
-cells x cells table.
+Per map and seed, from a cell of the map's largest region (seed 0: its first, row by row): **coverage**
+against env steps of ours (`MEMORY`), the paper's ASIL + RND and the frontier explorer; **steering** on what
+the walks sensed (`steerable.agent.belief.Belief`) by a `train maps` run, beside the frontier's half walk;
+and **the paper's sub-goal network** on `VARIANT_MAP`. The report's text (``data/reports/places.md``) says
+how each is measured. Memory and time are linear in cells; nothing holds a cells x cells table.
 """
 
 from __future__ import annotations

@@ -30,13 +30,3 @@ def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     """A Markdown table: the header's cells, a rule, a row of cells each."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     return "\n".join(lines + ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows])
-
-
-def lines(*blocks: str | Sequence[str] | None) -> str:
-    """Blocks of text one under the other, a block that is a list as its lines, None and empty lists left out."""
-    out: list[str] = []
-    for block in blocks:
-        if block is None or (not isinstance(block, str) and not block):
-            continue
-        out += [block] if isinstance(block, str) else list(block)
-    return "\n".join(out)

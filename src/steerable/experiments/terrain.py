@@ -1,27 +1,11 @@
 """`steerable reproduce terrain`: costs learned from the agent's own steps, on real maps with kinds of ground.
 
 Per map of the Moving AI benchmark (``--maps``), kinds of ground painted by `paint_terrain` (seed 1; the
-transfer maps seed 2), two worlds (`WORLDS`: ``lakes``, and ``roads`` with forest cheaper than ground), 4 and 8
-moves:
-
-1. **Learning**: `train_terrain` (ours: each kind's mean observed cost, exploring the nearest kind not yet known
-   to 0.5%) walks from the map's first free cell of its largest region; ``env_steps`` against the region's cells.
-2. **Steering**: held-out scenarios (0-2 sub-goals, a fifth round trips; seed 3000) steered by A* over the
-   learned costs, beside the terrain-blind planner (every move 1 or sqrt 2: what a planner without costs
-   does) and the oracle (A* over the world's true costs); each path's true cost over the optimum through the
-   same goals.
-3. **Transfer**: the run learned on a map steers maps it never stepped on, painted with the same kinds, with
-   no new steps.
-4. **Appearance**: a PNG of the first map whose kinds vary in shade cell by cell, and a world whose costs vary
-   with the shade (a ``costs`` grid): the shade network (`steerable.agent.shade_costs`) against a table of
-   colours fitted to the same walk (a colour it never stepped on: the mean of all it saw).
-5. **The paper's agent**: ASIL + RND with the step costs in its reward, bi-directional editing and the SIL
-   sub-goal network, on the shipped 24 x 16 terrain map, its editing's reversed costs as the paper assumes
-   them, as observed, and with no reversed walks (`steerable.experiments.terrain_paper`), beside ours.
-
-What is learned, plainly: a cost per kind (or a colour-to-cost network); the planner (A*) adds the paths.
-The oracle is what a user with the true weights gets from A*; the learned part's job is to reach it
-without the weights.
+transfer maps seed 2), two worlds (`WORLDS`), 4 and 8 moves: **learning** (`train_terrain`), **steering**
+held-out scenarios by A* over the learned costs beside the terrain-blind planner and the oracle,
+**transfer** to maps never stepped on, **appearance** (a shaded PNG: `shaded_case`) and **the paper's agent**
+(`steerable.experiments.terrain_paper`). The report's text (``data/reports/terrain.md``) says how each is
+measured.
 """
 
 from __future__ import annotations

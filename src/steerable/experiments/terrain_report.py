@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from steerable.evaluation.drawing import format_value
-from steerable.experiments.report import render, write_report
+from steerable.experiments.report import render, table, write_report
 
 RATIO_BAR, WITHIN_BAR = 1.01, 0.99
 """The bars: mean cost over optimal at most 1.01, and at least 99% of scenarios within 1.02."""
@@ -24,49 +24,43 @@ def _ratios(cell: dict[str, Any]) -> str:
 
 def terrain_markdown(results: dict[str, Any]) -> str:
     """Per map, world and moves: the walk, then ours, the terrain-blind planner and the oracle."""
-    lines = [
-        "| map | world | moves | env steps (per free cell) | ours: cost / optimal | terrain-blind | oracle | "
-        "learn s | steer ms a scenario (ours) |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for row in results["rows"]:
-        lines.append(
-            f"| {row['map']} | {row['world']} | {row['moves']} | "
-            f"{row['env_steps']:,} ({row['steps_per_free_cell']:.3f}) | {_ratios(row['ours'])} | "
-            f"{_ratios(row['blind'])} | {_ratios(row['oracle'])} | "
-            f"{row['train_seconds']:.1f} | {row['ours']['steer_ms_per_scenario']:.1f} |"
-        )
-    return "\n".join(lines)
+    header = "map, world, moves, env steps (per free cell), ours: cost / optimal, terrain-blind, oracle, learn s"
+    return table(
+        [*header.split(", "), "steer ms a scenario (ours)"],
+        (
+            [r["map"], r["world"], r["moves"], f"{r['env_steps']:,} ({r['steps_per_free_cell']:.3f})"]
+            + [_ratios(r[name]) for name in ("ours", "blind", "oracle")]
+            + [f"{r['train_seconds']:.1f}", f"{r['ours']['steer_ms_per_scenario']:.1f}"]
+            for r in results["rows"]
+        ),
+    )
 
 
 def transfer_markdown(results: dict[str, Any]) -> str:
-    lines = [
-        "| learned on | steered on (never stepped on) | world | moves | ours: cost / optimal | terrain-blind |",
-        "|---|---|---|---|---|---|",
-    ]
-    for row in results["transfer"]:
-        lines.append(
-            f"| {row['learned_on']} | {Path(row['map']).stem} | {row['world']} | {row['moves']} | "
-            f"{_ratios(row['ours'])} | {_ratios(row['blind'])} |"
-        )
-    return "\n".join(lines)
+    return table(
+        ["learned on", "steered on (never stepped on)", "world", "moves", "ours: cost / optimal", "terrain-blind"],
+        (
+            (r["learned_on"], Path(r["map"]).stem, r["world"], r["moves"], _ratios(r["ours"]), _ratios(r["blind"]))
+            for r in results["transfer"]
+        ),
+    )
 
 
 def appearance_markdown(results: dict[str, Any]) -> str:
     a = results["appearance"]
-    lines = [
-        "| cost model | cost / optimal | mean cost error on cells never stepped on |",
-        "|---|---|---|",
-    ]
-    for label, name in (
-        ("network", "ours: shade network"),
-        ("table", "table of colours (unseen: mean)"),
-        ("blind", "terrain-blind"),
-        ("oracle", "oracle"),
-    ):
-        error = a[label].get("mean_cost_error_unstepped")
-        lines.append(f"| {name} | {_ratios(a[label])} | {format_value(error, '.1%')} |")
-    return "\n".join(lines)
+    names = {
+        "network": "ours: shade network",
+        "table": "table of colours (unseen: mean)",
+        "blind": "terrain-blind",
+        "oracle": "oracle",
+    }
+    return table(
+        ["cost model", "cost / optimal", "mean cost error on cells never stepped on"],
+        (
+            (name, _ratios(a[label]), format_value(a[label].get("mean_cost_error_unstepped"), ".1%"))
+            for label, name in names.items()
+        ),
+    )
 
 
 def terrain_bars(results: dict[str, Any]) -> dict[str, bool]:
