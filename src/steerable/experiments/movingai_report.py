@@ -8,7 +8,7 @@ from typing import Any
 
 from steerable.experiments.figures import draw_paths_on_maps
 from steerable.experiments.movingai import FAMILIES, VARIANTS
-from steerable.experiments.report import render, write_report
+from steerable.experiments.report import render, table, write_report
 from steerable.maps.grid_map import GridMap
 
 BAR = 0.999
@@ -45,39 +45,35 @@ def family_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
 
 def movingai_markdown(results: dict[str, Any]) -> str:
     """The family table."""
-    lines = [
-        "| family | maps | queries | 8 moves: optimal | 4 moves: optimal | 8 moves, Bellman error alone "
-        "(ablation): optimal | illegal moves | ms a query, 8 / 4 moves (evaluate, yardstick included) | "
-        "pyastar2d ms a query, 8 / 4 moves |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    header = (
+        "family; maps; queries; 8 moves: optimal; 4 moves: optimal; 8 moves, Bellman error alone (ablation): "
+        "optimal; illegal moves; ms a query, 8 / 4 moves (evaluate, yardstick included); pyastar2d ms a query, 8 / 4 "
+        "moves"
+    )
+    rows = []
     for r in family_rows(results):
         pyastar = " / ".join(
             "-" if r[f"ms_{name}"] is None else f"{r[f'ms_{name}']:.2f}" for name in ("pyastar2d_diagonal", "pyastar2d")
         )
+        optimal = [f"{r[f'optimal_{key}']:.1%}" for key in VARIANTS]
         illegal = sum(r[f"illegal_{key}"] for key in VARIANTS)
-        lines.append(
-            f"| {r['family']} | {r['maps']} | {r['queries']} | {r['optimal_moves_8']:.1%} | "
-            f"{r['optimal_moves_4']:.1%} | {r['optimal_moves_8_bellman']:.1%} | {illegal} | "
-            f"{r['ms_moves_8']:.1f} / {r['ms_moves_4']:.1f} | {pyastar} |"
-        )
-    return "\n".join(lines)
+        ms = f"{r['ms_moves_8']:.1f} / {r['ms_moves_4']:.1f}"
+        rows.append([r["family"], r["maps"], r["queries"], *optimal, illegal, ms, pyastar])
+    return table(header.split("; "), rows)
 
 
 def model_errors_markdown(results: dict[str, Any]) -> str:
     """Per family, the moves (from free cells) each 8-move model gets wrong, and of those the open moves it
     believes blocked (those lengthen paths; a wall it believes open costs a bump, and the agent learns it)."""
-    lines = [
-        "| family | moves of free cells | wrong: ours | of them open moves believed blocked | wrong: Bellman "
-        "error alone | of them open moves believed blocked |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in family_rows(results):
-        lines.append(
-            f"| {r['family']} | {r['moves_moves_8']:,} | {r['wrong_moves_8']:,} | {r['closed_wrongly_moves_8']:,} | "
-            f"{r['wrong_moves_8_bellman']:,} | {r['closed_wrongly_moves_8_bellman']:,} |"
-        )
-    return "\n".join(lines)
+    blocked = "of them open moves believed blocked"
+    keys = ("moves_moves_8", "wrong_moves_8", "closed_wrongly_moves_8", "wrong_moves_8_bellman")
+    return table(
+        ["family", "moves of free cells", "wrong: ours", blocked, "wrong: Bellman error alone", blocked],
+        (
+            [r["family"], *(f"{r[key]:,}" for key in (*keys, "closed_wrongly_moves_8_bellman"))]
+            for r in family_rows(results)
+        ),
+    )
 
 
 def overall(results: dict[str, Any]) -> dict[str, Any]:

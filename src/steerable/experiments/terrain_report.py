@@ -174,12 +174,12 @@ def _paper_finding(seeds: list[dict[str, Any]]) -> str:
     )
 
 
-def paper_section(results: dict[str, Any]) -> list[str]:
-    """The report's section on the paper's agent (empty where the results hold none)."""
+def paper_section(results: dict[str, Any]) -> str:
+    """The report's section on the paper's agent, a blank line after it (empty where the results hold none)."""
     seeds = results.get("paper") or []
     if not seeds:
-        return []
-    text = render(
+        return ""
+    return render(
         "terrain-paper",
         seeds=len(seeds),
         first=seeds[0],
@@ -191,7 +191,6 @@ def paper_section(results: dict[str, Any]) -> list[str]:
         finding=_paper_finding(seeds),
         table=paper_markdown(results),
     )
-    return text.split("\n")[:-1]
 
 
 def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
@@ -242,7 +241,6 @@ def write_terrain_report(results: dict[str, Any], out_dir: str | Path, *, comman
     def markdown(figures: Path) -> str:
         figure = draw_terrain_paths(results, Path(out_dir), figures / "terrain_paths.png")
         met, budget = terrain_bars(results), results["budget"]
-        section = paper_section(results)
         return render(
             "terrain",
             results,
@@ -263,7 +261,7 @@ def write_terrain_report(results: dict[str, Any], out_dir: str | Path, *, comman
             transfer_table=transfer_markdown(results),
             transfer_met="met" if met["transfer"] else "NOT met",
             appearance_table=appearance_markdown(results),
-            paper_section="\n".join(section) + "\n" if section else "",
+            paper_section=paper_section(results),
             figure=figure.name,
         )
 

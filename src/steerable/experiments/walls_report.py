@@ -14,7 +14,7 @@ from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.experiments.figures import format_spread, shaping_verdict
 from steerable.experiments.grid_report import without_later_paths
-from steerable.experiments.report import render, write_report
+from steerable.experiments.report import render, table, write_report
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
 
 DIAGNOSIS_COLUMNS = {
@@ -31,11 +31,8 @@ FIGURE_SCENARIOS = 12
 
 def steering_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
     """Per map and variant: the held-out scenarios, the shipped ones, and (``timings``) the training time."""
-    lines = [
-        "| map | sub-goal network | held-out success | sub-goals hit | steps/optimal | shipped set: success |"
-        + (" training seconds (policy + sub-goals) |" if timings else ""),
-        "|" + "---|" * (6 + timings),
-    ]
+    header = "map, sub-goal network, held-out success, sub-goals hit, steps/optimal, shipped set: success"
+    lines = []
     for map_name, variants in results["summary"].items():
         for name, entry in variants.items():
             held, shipped = entry["held_out"], entry.get("shipped")
@@ -46,8 +43,8 @@ def steering_markdown(results: dict[str, Any], *, timings: bool = True) -> str:
                 format_spread(shipped["success_rate"], ".0%") if shipped else "-",
                 *([format_spread(entry["train_seconds"], ".0f")] if timings else []),
             ]
-            lines.append(f"| {map_name} | {VARIANT_LABELS[name]} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+            lines.append([map_name, VARIANT_LABELS[name], *cells])
+    return table(header.split(", ") + ["training seconds (policy + sub-goals)"] * timings, lines)
 
 
 def diagnosis_markdown(results: dict[str, Any]) -> str:
