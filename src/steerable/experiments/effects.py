@@ -2,26 +2,11 @@
 steps and steered by a policy that acts from wherever it lands (docs/protocol.md, Effects).
 
 Per map of the Moving AI benchmark (``--maps``), kinds of ground painted by `paint_terrain` (seed 1; the
-transfer maps seed 2), in the shipped world ``thaw``: lakes that drown (``W``, a hazard), slippery swamp round
-them (``S``, slip 0.3: ice beside lava), rock ledges entered only moving south (``R``), fields that cost 2:
-
-1. **Learning**: `train_terrain` with effects walks from the first cell of the map's largest region of cells
-   that do not kill (the experiment's choice of start: on den312d the largest region's first cell is on a
-   swamp island in a lake, from which a walk learns the island alone): its steps, against two a free cell, and
-   its deaths; each kind's learned slip, hazard and one way beside the truth.
-2. **Steering over rollouts**: held-out scenarios (0-2 sub-goals, a fifth round trips, on cells that do not
-   kill; seed 4000), each played ``rollouts`` times with the world's chance, by ours (the policy of least
-   expected cost over what was learned) and beside it: the same learned model planned as if nothing slipped
-   (its deterministic path, planned again after every slip), A* over the learned costs alone (what the terrain
-   run of costs steers by), the terrain-blind planner, and the optimal policy over the true world (value
-   iteration: the physical limit).
-3. **Transfer**: what was learned on a map steers maps it never stepped on, painted with the same kinds.
-4. **Beside SB3**, on a small world (`steerable.experiments.effects_sb3`): ours and SB3 DQN, its best shot, on
-   the same env, with the env steps each takes to its best and the deaths on the way.
-
-What is learned, plainly: per kind a cost, a slip chance, whether it kills and its one way; the planner (value
-iteration) adds the policy. The optimal policy over the truth is what a user who had the world file would run;
-the learned part's job is to reach it without the file.
+transfer maps seed 2), in the shipped world ``thaw``: **learning** (`train_terrain` with effects, from the
+first cell of the largest region of cells that do not kill: on den312d the largest region's first cell is on a
+swamp island), **steering over rollouts** by every controller of `CONTROLLERS`, **transfer** to maps never
+stepped on, and ours **beside SB3** on a small world (`steerable.experiments.effects_sb3`). The report's text
+(``data/reports/effects.md``) says how each is measured.
 """
 
 from __future__ import annotations
@@ -29,7 +14,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +26,9 @@ from steerable.evaluation.policies import ExpectedCostController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import optimal_expected, play_scenarios, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
-from steerable.experiments.effects_sb3 import SmallBudget, small_world
+from steerable.experiments.effects_sb3 import SMALL_BUDGETS, small_world
 from steerable.experiments.machine import machine
+from steerable.experiments.parallel import Budget, budget_of
 from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
@@ -66,21 +52,24 @@ CONTROLLERS = {
 """What steers each scenario's rollouts, ours first."""
 
 
-@dataclass(frozen=True)
-class EffectsBudget:
-    learn_maps: tuple[str, ...]
-    transfer_maps: tuple[str, ...]
-    scenarios: int
-    rollouts: int
-    small: SmallBudget
-    """Ours beside SB3 DQN on the small world (`steerable.experiments.effects_sb3`)."""
-
-    @classmethod
-    def of(cls, *, quick: bool) -> EffectsBudget:
-        small = SmallBudget.of(quick=quick)
-        if quick:
-            return cls(("empty-48-48",), ("empty-32-32",), 16, 10, small)
-        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 30, 10, small)
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {
+        "learn_maps": ("Berlin_1_256", "den312d"),
+        "transfer_maps": ("Boston_0_256", "Paris_1_256"),
+        "scenarios": 30,
+        "rollouts": 10,
+        "small": budget_of(SMALL_BUDGETS, quick=False),
+    },
+    "quick": {
+        "learn_maps": ("empty-48-48",),
+        "transfer_maps": ("empty-32-32",),
+        "scenarios": 16,
+        "rollouts": 10,
+        "small": budget_of(SMALL_BUDGETS, quick=True),
+    },
+}
+"""How much (`budget_of`): the maps learned and those for transfer, scenarios a map, rollouts a scenario, and
+``small``: ours beside SB3 DQN on the small world (`steerable.experiments.effects_sb3`)."""
 
 
 def _without_hazards(truth: Effects) -> GridMap:
@@ -113,9 +102,7 @@ def controllers_for(terrain: TerrainMap, learned: Effects, truth: Effects) -> di
     }
 
 
-def steered(
-    terrain: TerrainMap, learned: Effects, truth: Effects, budget: EffectsBudget, *, keep: int = 1
-) -> dict[str, Any]:
+def steered(terrain: TerrainMap, learned: Effects, truth: Effects, budget: Budget, *, keep: int = 1) -> dict[str, Any]:
     """Every controller's rollouts on the map's held-out scenarios: each one's summary and seconds, and the rows
     of the first ``keep`` scenarios with their rollouts' paths (for the figures)."""
     scenario_set = safe_scenarios(terrain, truth, budget.scenarios)
@@ -133,7 +120,7 @@ def steered(
     return out
 
 
-def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: Log) -> dict[str, Any]:
+def reproduce_effects(maps_dir: Path, out: Path, *, budget: Budget, log: Log) -> dict[str, Any]:
     """Run the experiment (see the module's docstring); the painted maps and the world are written under ``out``."""
     began = time.perf_counter()
     data = json.loads(shipped_world_path(WORLD).read_text("utf-8"))
@@ -167,7 +154,7 @@ def reproduce_effects(maps_dir: Path, out: Path, *, budget: EffectsBudget, log: 
     log(_small_line(small))
     return {
         "experiment": "effects",
-        "budget": asdict(budget),
+        "budget": dict(budget),
         "world": {"name": WORLD, **data},
         "rows": rows,
         "transfer": transfers,

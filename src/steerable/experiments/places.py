@@ -1,32 +1,11 @@
 """`steerable reproduce places`: the paper's own setting on real maps. Dropped into a Moving AI map
 it is not given, the agent learns the place by moving through it, then is steered anywhere.
 
-Per map and seed, from a start in the map's largest region (seed 0: its first cell, row by row; other seeds a
-cell of it drawn from the seed; a real map has no S or G, so there is no training target and every step
-explores):
-
-1. **Coverage** (the share of the start's region visited) against env steps, for three walkers that sense the
-   same things (their position, where each move took them):
-   - ours: `train grid` exploring with memory (`MEMORY`: `TrainConfig.explore_memory`, one copy of the env,
-     4,000-step episodes; docs/places-diagnosis.md measured why);
-   - the paper's ASIL + RND as it is (the defaults, no memory editing: the policy alone explores), given
-     twice the frontier explorer's steps to 95%, the issue's budget for ours;
-   - the frontier explorer (`steerable.agent.frontier`), the classical tool and the yardstick.
-2. **Steering** on what the walks sensed (`steerable.agent.belief.Belief`): a `train maps` run (4 moves, the
-   seed's, trained on generated maps and never shown these) steers held-out scenarios (1-3 sub-goals, a
-   quarter round trips) with its planner over the belief, unknown cells taken for free and each bump believed
-   from then on. Scenarios are drawn inside the part ours explored (seed 1000 + seed) and anywhere in the
-   region (2000 + seed). Beside it, on the frontier explorer's walk cut at half the region, the same planner
-   over the belief, against the known-map route (the planner over the explored part alone, which cannot reach
-   what it never saw). Steps count bumps; the optimum is the oracle's on the true map.
-3. **The paper's sub-goal network**, on one map (`VARIANT_MAP`, seed 0): the paper's agent whole (ASIL + RND,
-   bidirectional memory editing, SIL sub-goal network) and its SIL sub-goal network learned from our memory's
-   walks, steered on the same scenarios as ours: the variants beside ours, as the issue asks.
-
-What is learned, plainly: in ours the exploration is a rule on the agent's own memory (nothing learned), and
-the steering's learned part is the move model of the `train maps` run, which on a 4-move belief says what the
-belief says (the rows' ``model_equals_belief``). Memory and time are linear in cells; nothing holds a
-cells x cells table.
+Per map and seed, from a cell of the map's largest region (seed 0: its first, row by row): **coverage**
+against env steps of ours (`MEMORY`), the paper's ASIL + RND and the frontier explorer; **steering** on what
+the walks sensed (`steerable.agent.belief.Belief`) by a `train maps` run, beside the frontier's half walk;
+and **the paper's sub-goal network** on `VARIANT_MAP`. The report's text (``data/reports/places.md``) says
+how each is measured. Memory and time are linear in cells; nothing holds a cells x cells table.
 """
 
 from __future__ import annotations
@@ -36,7 +15,7 @@ import math
 import resource
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +27,7 @@ from steerable.config import TrainConfig
 from steerable.envs.vector import grid_task
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import ScenarioSet
-from steerable.experiments.parallel import Runner, machine_info, run_jobs
+from steerable.experiments.parallel import Budget, Runner, machine_info, run_all
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.methods.maps.config import MapsConfig
 from steerable.planning.bfs import regions
@@ -76,22 +55,12 @@ SHARES = (0.5, 0.9, 0.95)
 TARGET_SHARE = 0.95
 
 
-@dataclass(frozen=True)
-class PlacesBudget:
-    """How much: which maps, seeds per map, held-out scenarios per set, and the `train maps` run's maps."""
-
-    maps: tuple[str, ...]
-    seeds: int
-    scenarios: int
-    maps_episodes: int
-    variants: bool = True
-    """Steer the paper's agent and its sub-goal network on `VARIANT_MAP` (when it is among the maps)."""
-
-    @classmethod
-    def of(cls, *, quick: bool, seeds: int | None = None) -> PlacesBudget:
-        if quick:
-            return cls(("room-64-64-8", "den312d"), seeds or 1, 20, 700)
-        return cls(MAPS, seeds or 3, 100, MapsConfig().episodes)
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {"maps": MAPS, "seeds": 3, "scenarios": 100, "maps_episodes": MapsConfig().episodes, "variants": True},
+    "quick": {"maps": ("room-64-64-8", "den312d"), "seeds": 1, "scenarios": 20, "maps_episodes": 700, "variants": True},
+}
+"""How much (`budget_of`): which maps, seeds per map, held-out scenarios per set, the `train maps` run's maps, and
+whether to steer the paper's agent and its sub-goal network on `VARIANT_MAP` (when it is among the maps)."""
 
 
 def start_of(labels: np.ndarray, region: int, seed: int) -> Pos:
@@ -211,7 +180,7 @@ def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: i
 
 
 def measure_place(
-    grid_map: GridMap, name: str, seed: int, run: Any, budget: PlacesBudget, log: Callable[[str], None]
+    grid_map: GridMap, name: str, seed: int, run: Any, budget: Budget, log: Callable[[str], None]
 ) -> dict[str, Any]:
     """One map and seed: coverage of the three walkers, and steering on the beliefs (the module's doc)."""
     from steerable.evaluation.controllers import MapController
@@ -330,7 +299,7 @@ def paper_variants(
     return out
 
 
-def check_maps(maps_dir: Path, budget: PlacesBudget) -> None:
+def check_maps(maps_dir: Path, budget: Budget) -> None:
     """`InputError` naming the first map of ``budget`` that ``maps_dir`` lacks."""
     missing = [name for name in budget.maps if not (maps_dir / f"{name}.map").is_file()]
     if missing:
@@ -345,7 +314,7 @@ def place_job(payload: dict[str, Any]) -> dict[str, Any]:
     from steerable.methods.registry import load_run
 
     grid_map = GridMap.from_file(payload["map_path"])
-    budget = PlacesBudget(**payload["budget"])
+    budget = Budget(payload["budget"])
     run = load_run(payload["run"])
     return measure_place(
         grid_map, payload["name"], payload["seed"], run, budget, lambda line: print(line, file=sys.stderr, flush=True)
@@ -355,7 +324,7 @@ def place_job(payload: dict[str, Any]) -> dict[str, Any]:
 def reproduce_places(
     maps_dir: str | Path,
     *,
-    budget: PlacesBudget,
+    budget: Budget,
     runner: Runner | None = None,
     runs: Mapping[int, str | Path] | None = None,
     log: Callable[[str], None] = lambda line: None,
@@ -372,7 +341,7 @@ def reproduce_places(
     maps_dir = Path(maps_dir)
     check_maps(maps_dir, budget)
     started = time.perf_counter()
-    summaries, places = {}, {}
+    summaries: dict[str, Any] = {}
     with tempfile.TemporaryDirectory(prefix="steerable-places-") as scratch:
         paths = {seed: str(path) for seed, path in (runs or {}).items()}
         for seed in range(budget.seeds):
@@ -383,24 +352,22 @@ def reproduce_places(
             summaries[str(seed)] = trained.summary
             log(f"trained the map-conditioned run, seed {seed}: {budget.maps_episodes} maps")
         jobs = [
-            (
-                i,
-                {
-                    "map_path": str(maps_dir / f"{name}.map"),
-                    "name": name,
-                    "seed": seed,
-                    "run": paths[seed],
-                    "budget": asdict(budget),
-                },
-            )
-            for i, (name, seed) in enumerate(itertools.product(budget.maps, range(budget.seeds)))
+            {
+                "map_path": str(maps_dir / f"{name}.map"),
+                "name": name,
+                "seed": seed,
+                "run": paths[seed],
+                "budget": budget,
+            }
+            for name, seed in itertools.product(budget.maps, range(budget.seeds))
         ]
+        landed = []
 
-        def done(key: int, entry: dict[str, Any]) -> None:
-            places[key] = entry
-            log(f"done: {entry['map']} seed {entry['seed']} ({len(places)} of {len(jobs)})")
+        def done(entry: dict[str, Any]) -> None:
+            landed.append(entry)
+            log(f"done: {entry['map']} seed {entry['seed']} ({len(landed)} of {len(jobs)})")
 
-        run_jobs(place_job, jobs, on_done=done, runner=runner, fresh_processes=True)
+        places = run_all(place_job, jobs, log=done, runner=runner, fresh_processes=True)
     return {
         "experiment": "places",
         "budget": {
@@ -411,7 +378,7 @@ def reproduce_places(
             "memory": MEMORY,
             "paper_budget": PAPER_BUDGET,
         },
-        "places": [places[key] for key in sorted(places)],
+        "places": places,
         "train": summaries,
         "wall_seconds": time.perf_counter() - started,
         "machine": machine_info(),

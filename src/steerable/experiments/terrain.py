@@ -1,27 +1,11 @@
 """`steerable reproduce terrain`: costs learned from the agent's own steps, on real maps with kinds of ground.
 
 Per map of the Moving AI benchmark (``--maps``), kinds of ground painted by `paint_terrain` (seed 1; the
-transfer maps seed 2), two worlds (`WORLDS`: ``lakes``, and ``roads`` with forest cheaper than ground), 4 and 8
-moves:
-
-1. **Learning**: `train_terrain` (ours: each kind's mean observed cost, exploring the nearest kind not yet known
-   to 0.5%) walks from the map's first free cell of its largest region; ``env_steps`` against the region's cells.
-2. **Steering**: held-out scenarios (0-2 sub-goals, a fifth round trips; seed 3000) steered by A* over the
-   learned costs, beside the terrain-blind planner (every move 1 or sqrt 2: what a planner without costs
-   does) and the oracle (A* over the world's true costs); each path's true cost over the optimum through the
-   same goals.
-3. **Transfer**: the run learned on a map steers maps it never stepped on, painted with the same kinds, with
-   no new steps.
-4. **Appearance**: a PNG of the first map whose kinds vary in shade cell by cell, and a world whose costs vary
-   with the shade (a ``costs`` grid): the shade network (`steerable.methods.terrain.shade`) against a table of
-   colours fitted to the same walk (a colour it never stepped on: the mean of all it saw).
-5. **The paper's agent**: ASIL + RND with the step costs in its reward, bi-directional editing and the SIL
-   sub-goal network, on the shipped 24 x 16 terrain map, its editing's reversed costs as the paper assumes
-   them, as observed, and with no reversed walks (`steerable.experiments.terrain_paper`), beside ours.
-
-What is learned, plainly: a cost per kind (or a colour-to-cost network); the planner (A*) adds the paths.
-The oracle is what a user with the true weights gets from A*; the learned part's job is to reach it
-without the weights.
+transfer maps seed 2), two worlds (`WORLDS`), 4 and 8 moves: **learning** (`train_terrain`), **steering**
+held-out scenarios by A* over the learned costs beside the terrain-blind planner and the oracle,
+**transfer** to maps never stepped on, **appearance** (a shaded PNG: `shaded_case`) and **the paper's agent**
+(`steerable.experiments.terrain_paper`). The report's text (``data/reports/terrain.md``) says how each is
+measured.
 """
 
 from __future__ import annotations
@@ -30,7 +14,6 @@ import json
 import resource
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +25,7 @@ from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.evaluation.terrain_costs import measured
 from steerable.experiments.machine import machine
+from steerable.experiments.parallel import Budget
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
@@ -61,21 +45,26 @@ PAINT_SEED, TRANSFER_SEED, SCENARIO_SEED = 1, 2, 3000
 Log = Callable[[str], None]
 
 
-@dataclass(frozen=True)
-class TerrainBudget:
-    learn_maps: tuple[str, ...]
-    transfer_maps: tuple[str, ...]
-    scenarios: int
-    moves: tuple[int, ...] = (4, 8)
-    paper_episodes: int = 10_000
-    """The paper's agent (`steerable.experiments.terrain_paper`): its episodes a seed (the paper's grid budget)."""
-    paper_seeds: int = 3
-
-    @classmethod
-    def of(cls, *, quick: bool) -> TerrainBudget:
-        if quick:
-            return cls(("32room_000",), ("empty-32-32",), 40, paper_episodes=2000, paper_seeds=1)
-        return cls(("Berlin_1_256", "den312d"), ("Boston_0_256", "Paris_1_256"), 200)
+BUDGETS: dict[str, dict[str, Any]] = {
+    "full": {
+        "learn_maps": ("Berlin_1_256", "den312d"),
+        "transfer_maps": ("Boston_0_256", "Paris_1_256"),
+        "scenarios": 200,
+        "moves": (4, 8),
+        "paper_episodes": 10_000,
+        "paper_seeds": 3,
+    },
+    "quick": {
+        "learn_maps": ("32room_000",),
+        "transfer_maps": ("empty-32-32",),
+        "scenarios": 40,
+        "moves": (4, 8),
+        "paper_episodes": 2000,
+        "paper_seeds": 1,
+    },
+}
+"""How much (`budget_of`): the maps learned and those for transfer, scenarios a map, the moves, and the paper's
+agent's episodes and seeds (`steerable.experiments.terrain_paper`; the full row: the paper's grid budget)."""
 
 
 def check_terrain_maps(maps_dir: Path, names: Iterable[str], experiment: str = "terrain") -> None:
@@ -113,7 +102,7 @@ def steered_three(
     }
 
 
-def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: Log) -> dict[str, Any]:
+def reproduce_terrain(maps_dir: Path, out: Path, *, budget: Budget, log: Log) -> dict[str, Any]:
     """Run the experiment (see the module's docstring); the painted maps and the worlds are written under
     ``out`` so that every number can be checked against them."""
     began = time.perf_counter()
@@ -144,7 +133,7 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: TerrainBudget, log: 
     paper = paper_case(worlds["lakes"], budget, log)
     return {
         "experiment": "terrain",
-        "budget": asdict(budget),
+        "budget": dict(budget),
         "worlds": WORLDS,
         "rows": rows,
         "transfer": transfers,
@@ -160,7 +149,7 @@ PAPER_START, PAPER_TARGET = (12, 6), (23, 12)
 """The paper's agent's task on the shipped 24 x 16 terrain map: from its middle to its far corner."""
 
 
-def paper_case(world: World, budget: TerrainBudget, log: Log) -> list[dict[str, Any]]:
+def paper_case(world: World, budget: Budget, log: Log) -> list[dict[str, Any]]:
     """The paper's agent on the shipped small terrain map in ``world``, one entry a seed
     (`steerable.experiments.terrain_paper.terrain_paper`)."""
     from steerable.envs.registry import TERRAIN
