@@ -1,11 +1,12 @@
-"""Each command is one function of `steerable.cli.commands`, which the parser routes to and `main` calls; the
-exit statuses; and a command run straight from its parsed arguments."""
+"""Each command is one function of `steerable.cli.commands` (bench and sweep: `steerable.cli.bench_commands`),
+which the parser routes to and `main` calls; the exit statuses; and a command run straight from its parsed
+arguments."""
 
 import argparse
 
 import pytest
 
-from steerable.cli import commands, main, reproduce
+from steerable.cli import bench_commands, commands, main, reproduce
 from steerable.cli.parser import build_parser
 from steerable.errors import InputError
 from steerable.maps.generate import generate_map
@@ -18,11 +19,11 @@ from steerable.maps.grid_map import GridMap
         (["train", "grid", "--out", "r"], commands.train_command),
         (["evaluate", "--oracle", "--scenarios", "grid-26"], commands.evaluate_command),
         (["reproduce", "grid", "--out", "o"], reproduce.reproduce_command),
-        (["sweep", "spec.toml", "--out", "o"], commands.sweep_command),
+        (["sweep", "spec.toml", "--out", "o"], bench_commands.sweep_command),
         (["serve", "runs"], commands.serve_command),
         (["steer", "run", "--start", "0,0", "--target", "1,1"], commands.steer_command),
         (["diagnose", "run"], commands.diagnose_command),
-        (["bench", "--out", "o"], commands.bench_command),
+        (["bench", "--out", "o"], bench_commands.bench_command),
         (["maps", "generate", "--kind", "maze", "--seed", "1", "--out", "m.txt"], commands.maps_generate_command),
         (
             ["maps", "from-minigrid", "MiniGrid-Empty-5x5-v0", "--seed", "0", "--out", "m.txt"],

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
+import steerable.cli.bench_commands as bench_commands
 import steerable.cli.commands as commands
 import steerable.cli.reproduce as reproduce
 import steerable.cli.scenarios_commands as scenarios_commands
@@ -197,7 +198,7 @@ def add_sweep_parser(sub: Subparsers) -> None:
     sw.add_argument("--out", required=True, type=Path, metavar="DIR", help="results.json, report.md, trials/")
     sw.add_argument("--resume", action="store_true", help="keep the trials already in DIR, run the rest")
     _runner_flags(sw)
-    sw.set_defaults(handler=commands.sweep_command)
+    sw.set_defaults(handler=bench_commands.sweep_command)
 
 
 def add_serve_parser(sub: Subparsers) -> None:
@@ -285,7 +286,7 @@ def add_bench_parser(sub: Subparsers) -> None:
     bn = sub.add_parser("bench", help="measure training throughput and the limits beside it; `bench planning`")
     bn.add_argument("--out", type=Path, metavar="DIR", help="where to write bench.json and bench.md (required)")
     bn.add_argument("--quick", action="store_true", help="shorter measurements, same keys")
-    bn.set_defaults(handler=commands.bench_command)
+    bn.set_defaults(handler=bench_commands.bench_command)
     what = bn.add_subparsers(dest="bench_what", metavar="planning")
     pl = what.add_parser("planning", help="a query's cost on a map: ours beside A*, pyastar2d, BFS, value iteration")
     pl.add_argument(
@@ -307,7 +308,7 @@ def add_bench_parser(sub: Subparsers) -> None:
     pl.add_argument("--seed", type=whole_number(0), default=0, metavar="S", help="random queries' seed (default 0)")
     pl.add_argument("--moves", type=int, choices=[4, 8], help="the run's moves, checked (4 or 8; default: the run's)")
     pl.add_argument("--json", required=True, type=Path, metavar="OUT", help="write every query's numbers to OUT")
-    pl.set_defaults(handler=commands.bench_planning_command)
+    pl.set_defaults(handler=bench_commands.bench_planning_command)
 
 
 def add_maps_parser(sub: Subparsers) -> None:

@@ -14,14 +14,12 @@ from typing import Any, NamedTuple
 
 from steerable.config import load_config, read_settings_file
 from steerable.errors import InputError, require_extra
-from steerable.experiments.parallel import Runner, budget_of
+from steerable.experiments.parallel import Log, Runner, budget_of
 from steerable.maps.movingai import benchmark_folder
 from steerable.methods.maps.config import maps_config_from_dict
 
 OPTIONAL_FLAGS = ("seeds", "trials", "resume", "config", "maps")
 """The flags an experiment may take or refuse (every one takes ``--out``, ``--quick`` and ``--force``)."""
-
-Log = Callable[[str], None]
 
 
 class Reproduced(NamedTuple):

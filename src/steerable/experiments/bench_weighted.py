@@ -9,8 +9,8 @@ costs not compared. pyastar2d takes ``(row, column)``; ours ``(x, y)``.
 
 The maps: Moving AI maps of at least 512 a side tiled to `SIDE` x `SIDE` (`tiled_passable`), with smooth random
 costs in [1, 6] (`smooth_costs`: white noise blurred by boxes, stretched to the range) and queries between
-cells of the largest region (`steerable.experiments.bench_planning.random_queries`). `main` runs it over the
-shared maps and prints the summary as JSON:
+cells of the largest region (`steerable.experiments.bench_planning.random_queries`). `bench_shared_maps` runs it over
+the shared maps and prints the summary as JSON:
 
     flock /tmp/cpu.lock python -m steerable.experiments.bench_weighted   # maps from $STEERABLE_MAPS
 """
@@ -152,7 +152,7 @@ def _box_blur(values: np.ndarray, radius: int, axis: int) -> np.ndarray:
     return (np.take(sums, range(width, width + n), axis=axis) - np.take(sums, range(n), axis=axis)) / width
 
 
-def main() -> None:
+def bench_shared_maps() -> None:
     """The benchmark over every shared map of at least `MIN_SIDE` a side, 100 queries each (seed 1), 4 moves."""
     from steerable.maps.movingai import benchmark_folder
 
@@ -171,4 +171,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    bench_shared_maps()

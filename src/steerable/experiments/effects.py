@@ -28,7 +28,7 @@ from steerable.evaluation.rollouts import optimal_expected, play_scenarios, roll
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.experiments.effects_sb3 import SMALL_BUDGETS, small_world
 from steerable.experiments.machine import machine
-from steerable.experiments.parallel import Budget, budget_of
+from steerable.experiments.parallel import Budget, Log, budget_of
 from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
@@ -41,7 +41,6 @@ from steerable.planning.effects import Effects
 
 WORLD = "thaw"
 SCENARIO_SEED = 4000
-Log = Callable[[str], None]
 CONTROLLERS = {
     "ours": "ours: the policy of least expected cost over what it learned",
     "no_slip": "the same learned model, planned as if nothing slipped (its path, planned again after a slip)",

@@ -11,6 +11,9 @@ from steerable.errors import InputError, require_extra
 
 T = TypeVar("T")
 
+Log = Callable[[str], None]
+"""Where an experiment says what it is doing: one line at a time."""
+
 
 class Budget(dict[str, Any]):
     """How big a reproduction is: one row of an experiment's table of settings, its keys read as attributes.

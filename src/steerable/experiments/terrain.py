@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import resource
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.evaluation.terrain_costs import measured
 from steerable.experiments.machine import machine
-from steerable.experiments.parallel import Budget
+from steerable.experiments.parallel import Budget, Log
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
@@ -42,7 +42,6 @@ optimality."""
 
 PAINT_SEED, TRANSFER_SEED, SCENARIO_SEED = 1, 2, 3000
 
-Log = Callable[[str], None]
 
 
 BUDGETS: dict[str, dict[str, Any]] = {
