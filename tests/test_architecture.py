@@ -209,13 +209,84 @@ def test_nothing_reads_a_controller_or_a_run_by_getattr():
     assert not reading, reading
 
 
+def _public_names(tree: ast.Module) -> list[str]:
+    """The public functions, classes and type aliases (``Pos = tuple[int, int]``: a CamelCase name assigned at
+    the top) a module defines."""
+    names = []
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.ClassDef):
+            names.append(node.name)
+        elif isinstance(node, ast.Assign | ast.AnnAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names += [t.id for t in targets if isinstance(t, ast.Name) and t.id[:1].isupper() and not t.id.isupper()]
+    return [name for name in names if not name.startswith("_")]
+
+
 def test_one_public_name_means_one_thing():
-    """No two modules define a public function of the same name (two ``shortest_path`` with different
-    arguments and answers once lived in the BFS and the A* modules)."""
+    """No two modules define a public function, class or type alias of the same name (two ``shortest_path``
+    with different arguments and answers once lived in the BFS and the A* modules; two ``PolicyController``,
+    the policy network's and value iteration's, in two controllers' modules)."""
     where: dict[str, list[str]] = {}
     for name, tree in _trees().items():
-        for node in tree.body:
-            if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
-                where.setdefault(node.name, []).append(name)
-    twice = {fn: files for fn, files in where.items() if len(files) > 1 and fn not in ("main",)}
+        for public in _public_names(tree):
+            where.setdefault(public, []).append(name)
+    twice = {name: files for name, files in where.items() if len(files) > 1}
     assert not twice, twice
+
+
+def test_the_check_for_one_meaning_would_catch_a_class_and_an_alias():
+    code = "Pos = tuple[int, int]\nMOVES = 4\nclass PolicyController:\n    pass\ndef plan():\n    pass\n_hidden = 1\n"
+    assert _public_names(ast.parse(code)) == ["Pos", "PolicyController", "plan"]
+
+
+MAX_MODULE_LINES, MAX_FUNCTION_LINES = 450, 100
+LONG_AS_MEASURED = {"astar8"}
+"""The 8-move A* search stays whole: split, its inner loop measured slower."""
+
+
+def test_no_module_or_function_grows_past_its_size():
+    too_long = []
+    for name, tree in _trees().items():
+        lines = len((SRC / name).read_text().splitlines())
+        if lines > MAX_MODULE_LINES:
+            too_long.append(f"{name}: {lines} lines")
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.name not in LONG_AS_MEASURED:
+                length = node.end_lineno - node.lineno + 1  # type: ignore[operator]
+                if length > MAX_FUNCTION_LINES:
+                    too_long.append(f"{name}.{node.name}: {length} lines")
+    assert not too_long, too_long
+
+
+def test_one_save_run_and_one_load_run():
+    """Every method's run is written by its own ``save`` and read through `steerable.methods.registry.load_run`:
+    no reader or writer of one kind of run beside them, and no question whether a directory holds one kind."""
+    found = [
+        f"{name}.{node.name}"
+        for name, tree in _trees().items()
+        for node in tree.body
+        if isinstance(node, ast.FunctionDef)
+        and node.name.startswith(("load_", "save_", "is_", "open_"))
+        and node.name.endswith("_run")
+        and node.name not in ("load_run", "save_run")
+    ]
+    assert not found, found
+    definers = {
+        name
+        for name, tree in _trees().items()
+        for node in tree.body
+        if isinstance(node, ast.FunctionDef) and node.name in ("load_run", "save_run")
+    }
+    assert definers == {"methods/registry.py"}
+
+
+def test_no_module_imports_the_packages_face():
+    """``steerable/__init__.py`` is the public face; the package's own modules import where things live."""
+    climbing = [
+        name
+        for name, tree in _trees().items()
+        if name != "__init__.py"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom) and node.module == "steerable"
+    ]
+    assert not climbing, climbing
