@@ -38,7 +38,7 @@ floor (the experiments and the web server) never import each other."""
 RUN_READERS = {"methods/paper/run.py", "methods/maps/run.py", "methods/registry.py", "methods/run_files.py"}
 """The modules that read run directories: the only ones that may ask what kind of run they hold."""
 
-RUN_CLASSES = {"Run", "MapsRun"}
+RUN_CLASSES = {"PaperRun", "GridRun", "KeyDoorRun", "MapsRun", "TerrainRun"}
 
 
 def _module_name(path: Path) -> str:
@@ -183,14 +183,14 @@ def test_no_caller_asks_which_kind_of_run_it_holds():
 def test_the_check_for_asking_which_run_would_catch_it():
     caught = [
         "isinstance(run, MapsRun)",
-        "isinstance(run, (Run, MapsRun))",
+        "isinstance(run, (GridRun, TerrainRun))",
         "run.kind != 'maps'",
         "self.run.kind == 'keydoor'",
         "run.kind in ('grid', 'keydoor')",
     ]
     for code in caught:
         assert any(_asks_which_run(node) for node in ast.walk(ast.parse(code))), code
-    for code in ("isinstance(x, GridMap)", "args.kind == 'rooms'", "run.steers_stages"):
+    for code in ("isinstance(x, GridMap)", "args.kind == 'rooms'", "isinstance(run, CostSteering)"):
         assert not any(_asks_which_run(node) for node in ast.walk(ast.parse(code))), code
 
 

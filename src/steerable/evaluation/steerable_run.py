@@ -152,6 +152,11 @@ def steering_maps(run: SteerableRun | None, label: str) -> MapSteering | None:
     raise InputError(f"{label}: a {run.kind} run does not steer on grid maps ({run.where})")
 
 
+def run_moves(run: SteerableRun) -> int | None:
+    """The move set a run steers with on cells (4 or 8), or None for a run that does not steer on cells."""
+    return run.moves if isinstance(run, MapSteering | StageSteering) else None
+
+
 def steering_costs(run: SteerableRun | None) -> CostSteering | None:
     """``run`` where it steers by learned costs, else None."""
     return run if isinstance(run, CostSteering) else None

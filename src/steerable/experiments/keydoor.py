@@ -150,14 +150,14 @@ def _trial_policy(
     log: Callable[[str], None],
 ) -> tuple[Networks, dict[str, Any], dict[str, list[Trajectory]], bool]:
     """A trial's policy run: its networks, summary and walks (`WALK_FILES`), and whether it was on disk."""
-    from steerable.methods.paper.run import paper_run
-    from steerable.methods.registry import load_run, save_run
-    from steerable.methods.run_files import CONFIG_FILE
+    from steerable.methods.paper.run import paper_run, read_paper_run
+    from steerable.methods.registry import save_run
+    from steerable.methods.run_files import CONFIG_FILE, read_header
 
     run_dir = folder / POLICY_RUN
     files = {name: folder / file for name, file in WALK_FILES.items()}
     if (run_dir / CONFIG_FILE).exists() and all(f.exists() for f in files.values()):
-        run = load_run(run_dir)
+        run = read_paper_run(run_dir, read_header(run_dir))  # this trial's own run of the paper's method
         log(f"trial {config.seed}: policy run found on disk, reused")
         return run.nets, run.summary, {name: read_walks(f) for name, f in files.items()}, True
     started = time.perf_counter()

@@ -43,7 +43,6 @@ optimality."""
 PAINT_SEED, TRANSFER_SEED, SCENARIO_SEED = 1, 2, 3000
 
 
-
 BUDGETS: dict[str, dict[str, Any]] = {
     "full": {
         "learn_maps": ("Berlin_1_256", "den312d"),

@@ -53,4 +53,3 @@ def step_on(walls: np.ndarray, x: int, y: int, dx: int, dy: int) -> tuple[int, i
     if walls[ny, nx] or (dx != 0 and dy != 0 and (walls[y, nx] or walls[ny, x])):
         return x, y, False
     return nx, ny, False
-

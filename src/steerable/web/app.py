@@ -57,7 +57,7 @@ from starlette.concurrency import run_in_threadpool
 
 from steerable.errors import InputError
 from steerable.evaluation.scenarios import shipped_set_text, shipped_sets
-from steerable.evaluation.steerable_run import SteerableRun
+from steerable.evaluation.steerable_run import SteerableRun, run_moves
 from steerable.version import __version__
 from steerable.web.pool import ChunkError, OverBudgetError, QueueFullError, SteerPool, WorkerDiedError
 from steerable.web.served import Maps, Runs, RunUnreadableError, Worlds
@@ -69,7 +69,7 @@ MAX_BODY = 256 * 1024
 def run_info(run_id: str, run: SteerableRun) -> dict[str, Any]:
     """What the page draws of a run: its map or stages, visit counts, what it was trained with, and its move set
     (the oracle the page asks for moves as the run does)."""
-    return {"id": run_id, "moves": run.moves, **run.describe()}
+    return {"id": run_id, "moves": run_moves(run), **run.describe()}
 
 
 def _error(status: int, message: str) -> JSONResponse:

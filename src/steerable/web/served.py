@@ -17,7 +17,14 @@ from steerable.evaluation.planning import Order
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.results import EvalReport
 from steerable.evaluation.scenarios import parse_scenarios
-from steerable.evaluation.steerable_run import MapSteering, StageSteering, SteerableRun, steering_costs
+from steerable.evaluation.steerable_run import (
+    CostSteering,
+    MapSteering,
+    StageSteering,
+    SteerableRun,
+    run_moves,
+    steering_costs,
+)
 from steerable.evaluation.steering import steer_scenarios
 from steerable.maps.grid_map import GridMap
 from steerable.methods.registry import load_run
@@ -231,10 +238,11 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
     run = runs.get(run_id) if run_id is not None else None
     if map_file is not None and run is not None and not (isinstance(run, MapSteering) and run.steers_any_map):
         raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
-    if run is not None and moves is not None and controller != "oracle" and moves != run.moves:
-        raise InputError(f"moves: a {run.kind} run steers with its own {run.moves} moves, not {moves}")
+    own = run_moves(run) if run is not None else None
+    if run is not None and moves is not None and controller != "oracle" and moves != own:
+        raise InputError(f"moves: a {run.kind} run steers with its own {own} moves, not {moves}")
     if moves is None:
-        moves = run.moves if run is not None else 4
+        moves = own or 4
     if world is not None and steering_costs(run) is None:
         raise InputError("world: a world measures a terrain run (train terrain); name one in 'run'")
     rollouts = data.get("rollouts")
@@ -242,8 +250,9 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
         return _rollouts(run, scenarios, controller, world, rollouts, data.get("seed", 0))
     if "seed" in data:
         raise InputError("seed: the seed of the world's chance, with rollouts")
-    if steering_costs(run) is not None:
-        return _steer_terrain_run(run, scenarios, controller, order, moves, world, map_name, maps)
+    costed = steering_costs(run)
+    if costed is not None:
+        return _steer_terrain_run(costed, scenarios, controller, order, moves, world, map_name, maps)
     stages = None
     if controller == "oracle" and run is not None and map_file is None:  # BFS where the run steers
         if isinstance(run, StageSteering):
@@ -355,7 +364,7 @@ def answer(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds | Non
 
 
 def _steer_terrain_run(
-    run: SteerableRun,
+    run: CostSteering,
     scenarios: dict[str, Any],
     controller: str,
     order: Any,
