@@ -2,9 +2,9 @@
 
 Usage: python scripts/fingerprint.py DIR > before.json   (DIR: run directories or reproductions, any depth)
 Each safetensors file is hashed array by array, each metrics.jsonl row by row and each other JSON file
-whole, with every key that holds a timing, the machine or the command removed. Run the same commands before
-and after a change (`steerable train grid --out DIR/grid`, `steerable reproduce keydoor --quick --out
-DIR/keydoor`, ...) and compare the two outputs with diff.
+whole, with every key that holds a timing, peak memory, the machine or the command removed. Run the same
+commands before and after a change, into the same DIR (the terrain and effects reproductions write the paths
+of the maps they paint into their results), and compare the two outputs with diff.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from typing import Any
 
 from safetensors.numpy import load_file
 
-TIMING = ("second", "sps", "machine", "elapsed", "command", "wall")
+TIMING = ("second", "sps", "machine", "elapsed", "command", "wall", "ms_per", "_ms", "rss")
+"""Keys that hold a measurement of the run (a time, a rate, memory) or where and how it ran: left out."""
 
 
 def untimed(value: Any) -> Any:

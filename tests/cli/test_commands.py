@@ -40,7 +40,7 @@ def test_exit_statuses():
 
 
 def test_main_returns_what_the_command_returns_and_exit_input_on_bad_input(monkeypatch, capsys):
-    monkeypatch.setattr(commands, "bench_command", lambda args: 7)
+    monkeypatch.setattr(bench_commands, "bench_command", lambda args: 7)
     assert (
         main(["bench", "--out", "o"]) == 7
     )  # the parser holds the function itself, looked up when the parser is built
@@ -48,7 +48,7 @@ def test_main_returns_what_the_command_returns_and_exit_input_on_bad_input(monke
     def refuse(args):
         raise InputError("no good")
 
-    monkeypatch.setattr(commands, "bench_command", refuse)
+    monkeypatch.setattr(bench_commands, "bench_command", refuse)
     assert main(["bench", "--out", "o"]) == commands.EXIT_INPUT
     assert capsys.readouterr().err == "steerable: error: no good\n"
 
