@@ -49,7 +49,7 @@ from steerable.methods.terrain.train import train_terrain
 from steerable.planning.effects import Effects
 
 SMALL_MAP = "bridge.map"
-TASKS: tuple[tuple[str, Pos, Pos], ...] = (("across", (1, 3), (10, 3)), ("back", (10, 3), (1, 3)))
+SMALL_WORLD_TASKS: tuple[tuple[str, Pos, Pos], ...] = (("across", (1, 3), (10, 3)), ("back", (10, 3), (1, 3)))
 """Each task: its name, start and target on `SMALL_MAP`."""
 OURS_STEPS = 3000
 """Ours walks until it has learned every kind (a tiny map asks more steps a cell than a big one: a slip chance
@@ -176,12 +176,14 @@ def sb3_task(
 def ours_small(terrain: TerrainMap, world: World, truth: Effects, budget: Budget, seed: int) -> dict[str, Any]:
     """Ours: one walk from the first task's start, then its policy over what it learned plays every task."""
     began = time.perf_counter()
-    result = train_terrain(terrain, world, TerrainConfig(moves=4, steps=OURS_STEPS, seed=seed), start=TASKS[0][1])
+    result = train_terrain(
+        terrain, world, TerrainConfig(moves=4, steps=OURS_STEPS, seed=seed), start=SMALL_WORLD_TASKS[0][1]
+    )
     assert result.effects is not None
     learned = result.effects.effects(terrain, result.model.cost_grid(terrain), 4)
     solved: dict[Any, Any] = {}
     tasks = []
-    for name, start, target in TASKS:
+    for name, start, target in SMALL_WORLD_TASKS:
         scenarios = _task_set(terrain, name, start, target)
         optimum = optimal_expected(truth, scenarios.scenarios[0])
         played = _played(
@@ -210,5 +212,5 @@ def small_world(world: World, budget: Budget, *, seed: int = 0) -> dict[str, Any
         "budget": dict(budget),
         "dqn": DQN_PARAMS,
         "ours": ours_small(terrain, world, truth, budget, seed),
-        "sb3_dqn": [sb3_task(terrain, world, truth, task, budget, seed) for task in TASKS],
+        "sb3_dqn": [sb3_task(terrain, world, truth, task, budget, seed) for task in SMALL_WORLD_TASKS],
     }

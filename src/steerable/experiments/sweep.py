@@ -38,7 +38,7 @@ from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 
 SPEC_KEYS = {"task", "seeds", "scenarios", "base", "grid"}
-TASKS = ("grid", "keydoor", "maps")
+SWEEP_TASKS = ("grid", "keydoor", "maps")
 SPEC_FILE, TRIALS_DIR = "spec.json", "trials"
 SHIPPED_MAPS = ("four-rooms", "two-rooms")
 """Walled maps shipped with the package, which a spec's task may name instead of a map file."""
@@ -101,7 +101,7 @@ def parse_sweep_spec(data: dict[str, Any], *, source: str = "<memory>", folder: 
     if not isinstance(task, str) or not task:
         raise fail("task", "missing: grid, keydoor, maps, or a map file")
     map_rows = None
-    if task not in TASKS:
+    if task not in SWEEP_TASKS:
         map_path = Path(task) if Path(task).is_absolute() else folder / task
         if task in SHIPPED_MAPS:
             map_path = Path(str(resources.files("steerable") / "data" / "maps" / f"{task}.txt"))
