@@ -124,3 +124,17 @@ def test_the_version_has_a_module_of_its_own():
     from steerable.version import __version__
 
     assert steerable.__version__ == __version__ == importlib.metadata.version("steerable")
+
+
+def test_a_method_kept_outside_its_module_is_refused_so_workers_can_find_every_one():
+    from tests.methods.toy_method import ToyMethod
+
+    loose = ToyMethod()
+    loose.name = "loose"
+    with pytest.raises(ValueError, match=r"keep it as a global of tests\.methods\.toy_method"):
+        registry.register(loose)
+    registry.register(TOY)
+    try:
+        assert registry.registered() == ["tests.methods.toy_method:TOY"]
+    finally:
+        registry.unregister(TOY.name)

@@ -133,8 +133,10 @@ def test_bad_terrain_requests_are_one_line(served, small_maps_run):
     oracle = {"run": "t4", "controller": "oracle", "world": "plain", "scenarios": on_wall}
     assert "is on a wall" in one_line_error(client.post("/api/steer", json=oracle), 400)
     assert "controller expected|costs" in one_line_error(
-        client.post("/api/steer", json={"run": "t4", "scenarios": FILE}), 400
+        client.post("/api/steer", json={"run": "t4", "controller": "subgoal", "scenarios": FILE}), 400
     )
+    by_default = client.post("/api/steer", json={"run": "t4", "scenarios": FILE})  # the run's first: expected
+    assert by_default.status_code == 200 and by_default.json()["controller"] == "expected"
     assert "moves: 4 or 8, got 6" in one_line_error(
         client.post("/api/steer", json={"run": "t4", "controller": "oracle", "scenarios": FILE, "moves": 6}), 400
     )

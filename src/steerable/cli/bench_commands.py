@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
 
 from steerable.cli.commands import EXIT_OK
 from steerable.cli.reproduce import runner_of
@@ -67,10 +66,10 @@ def _bench_planning_world(args: argparse.Namespace) -> int:
     costs = world.cell_costs(terrain)
     planned = "the world's true costs"
     if args.run is not None:
-        run: Any = steering_costs(load_run(args.run))
+        run = steering_costs(load_run(args.run))
         if run is None:
             raise InputError(f"bench planning --world: {args.run} learned no costs (a `train terrain` run does)")
-        costs = run.model.cost_grid(run.terrain_map(args.map))
+        costs = run.learned_costs(run.terrain_map(args.map))
         planned = f"{args.run}'s learned costs"
     moves = args.moves or 4
     if args.scen:

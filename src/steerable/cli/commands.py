@@ -18,7 +18,7 @@ from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import Controller
 from steerable.evaluation.drawing import format_eval_table
 from steerable.evaluation.planning import Order
-from steerable.evaluation.steerable_run import steering_costs
+from steerable.evaluation.steerable_run import CostSteering, steering_costs
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 
@@ -276,8 +276,9 @@ def diagnose_command(args: argparse.Namespace) -> int:
     from steerable.methods.registry import load_run
 
     run = load_run(args.run)
-    if steering_costs(run) is not None:
-        return _diagnose_terrain(args, run)
+    costed = steering_costs(run)
+    if costed is not None:
+        return _diagnose_terrain(args, costed)
     if args.world:
         raise InputError("diagnose: --world is for a train-terrain run")
     if not isinstance(run, SubgoalDiagnosis):
@@ -300,14 +301,13 @@ def diagnose_command(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _diagnose_terrain(args: argparse.Namespace, run: Any) -> int:
+def _diagnose_terrain(args: argparse.Namespace, run: CostSteering) -> int:
     """``diagnose RUN [--world WORLD]`` on a train-terrain run: each kind's learned cost and effects."""
     from steerable.envs.world import read_world
-    from steerable.methods.terrain.run import ground_table
 
     if args.upper_bound or args.mask_walls:
         raise InputError("diagnose: --upper-bound and --mask-walls are for a run with a sub-goal network")
-    rows = ground_table(run, read_world(args.world) if args.world else None)
+    rows = run.ground(read_world(args.world) if args.world else None)
 
     def cells(row: dict[str, Any]) -> list[str]:
         cost = f"{row['cost']:.3f}" if row["cost"] is not None else "never stepped on"
@@ -333,7 +333,11 @@ def _diagnose_terrain(args: argparse.Namespace, run: Any) -> int:
     print(
         f"learned from {summary.get('env_steps', 0):,} steps ({summary.get('steps_per_free_cell', 0):.2f} a free cell "
         f"of the start's region), {summary.get('deaths', 0)} death(s)"
-        + ("" if run.effects is not None else "; costs alone (trained with effects off, or by an older steerable)")
+        + (
+            ""
+            if "expected" in run.controllers
+            else "; costs alone (trained with effects off, or by an older steerable)"
+        )
     )
     if args.json:
         write_json_atomic(args.json, rows)

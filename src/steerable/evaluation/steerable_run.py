@@ -18,6 +18,7 @@ from steerable.maps.stages import Stage
 from steerable.maps.terrain import TerrainMap
 
 if TYPE_CHECKING:
+    from steerable.envs.world import World
     from steerable.evaluation.controllers import Controller, StageControllers
     from steerable.subgoals.maps_net import MapsSubgoalNet
 
@@ -128,6 +129,20 @@ class CostSteering(MapSteering, Protocol):
     def terrain_map(self, map_file: str | Path | TerrainMap | None) -> TerrainMap:
         """The terrain map it steers on: its own (``map_file`` None) or ``map_file``'s (a file, or a map read),
         refused where it holds a kind it never learned."""
+        ...
+
+    def learned_costs(self, terrain: TerrainMap) -> np.ndarray:
+        """What it learned each cell of ``terrain`` costs (inf on walls)."""
+        ...
+
+    def ground(self, world: World | None = None) -> list[dict[str, Any]]:
+        """What it learned of each kind of its map (cost; slip, hazard and one way where it learned them), with
+        ``world``'s truth beside it (read to measure: the run never had it)."""
+        ...
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """What its learning walk did (``env_steps``, ``steps_per_free_cell``, ``deaths``, ...)."""
         ...
 
 

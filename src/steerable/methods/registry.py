@@ -77,15 +77,20 @@ BUILT_IN = {
 }
 """The methods that ship, by name: where each is defined, imported only when asked for."""
 
-_registered: dict[str, Method] = {}
+_registered: dict[str, tuple[Method, str]] = {}
 
 
 def register(method: Method) -> Method:
-    """Add ``method`` to the table (a built-in name is refused); ``method``. It must be a module's global (a
-    process that starts anew, a served page's steering worker, registers it again from there: `registered`)."""
+    """Add ``method`` to the table; ``method``. It must be a global of the module that defines its class, so
+    that a process that starts anew (a served page's steering worker) registers it again from there
+    (`registered`); a built-in name, or a method kept elsewhere, is refused."""
     if method.name in BUILT_IN:
         raise ValueError(f"{method.name!r} is a built-in method")
-    _registered[method.name] = method
+    module = sys.modules[type(method).__module__]
+    names = [name for name, value in vars(module).items() if value is method]
+    if not names:
+        raise ValueError(f"method {method.name!r}: keep it as a global of {module.__name__}, where its class is")
+    _registered[method.name] = (method, f"{module.__name__}:{names[0]}")
     return method
 
 
@@ -96,11 +101,7 @@ def unregister(name: str) -> None:
 
 def registered() -> list[str]:
     """Where each method `register` added is defined, as ``module:name`` (`register_from` reads it)."""
-    found = []
-    for chosen in _registered.values():
-        module = sys.modules[type(chosen).__module__]
-        found += [f"{module.__name__}:{name}" for name, value in vars(module).items() if value is chosen][:1]
-    return found
+    return [where for _, where in _registered.values()]
 
 
 def register_from(where: str) -> Method:
@@ -118,7 +119,7 @@ def method_names() -> tuple[str, ...]:
 def method(name: str) -> Method:
     """The method called ``name``; an unknown name is an `InputError` naming the known ones."""
     if name in _registered:
-        return _registered[name]
+        return _registered[name][0]
     where = BUILT_IN.get(name)
     if where is None:
         raise InputError(f"no method {name!r} (methods: {', '.join(method_names())})")

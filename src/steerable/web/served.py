@@ -212,7 +212,6 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
     unknown = sorted(set(data) - STEER_KEYS)
     if unknown:
         raise InputError(f"request body: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(STEER_KEYS))})")
-    controller = data.get("controller", "subgoal")  # steer_scenarios checks it, and the order
     run_id = data.get("run")
     if run_id is not None and not isinstance(run_id, str):
         raise InputError("run: a run id from /api/runs, or null for the oracle")
@@ -236,6 +235,8 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
             raise InputError("scenarios: give the map by map_name or in the scenarios, not both")
         map_file = (maps or Maps(None)).get(map_name)  # read once a worker, not once a scenario
     run = runs.get(run_id) if run_id is not None else None
+    # a run steers by its first controller unless the body names one; with no run, the oracle
+    controller = data.get("controller") or (run.controllers[0] if run is not None else "oracle")
     if map_file is not None and run is not None and not (isinstance(run, MapSteering) and run.steers_any_map):
         raise InputError(f"map_name: a {run.kind} run steers on its own map; a train-maps run steers on any")
     own = run_moves(run) if run is not None else None

@@ -163,6 +163,14 @@ class TerrainRun:
         self._terrains[terrain.grid_map] = terrain
         return terrain
 
+    def learned_costs(self, terrain: TerrainMap) -> np.ndarray:
+        """What it learned each cell of ``terrain`` costs (inf on walls)."""
+        return self.model.cost_grid(terrain)
+
+    def ground(self, world: World | None = None) -> list[dict[str, Any]]:
+        """What it learned of each kind of its map, with ``world``'s truth beside it (`ground_table`)."""
+        return ground_table(self, world)
+
     def steering_map(self, map_file: str | Path | GridMap | None) -> GridMap:
         if isinstance(map_file, GridMap):
             return map_file

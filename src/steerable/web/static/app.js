@@ -315,6 +315,7 @@ function readHash() {
   state.kd = parts.get("kd") ? parts.get("kd").split("|").map((s) => (s ? s.split(";").map(pos).filter(Boolean) : [])) : [];
   for (const key of ["order", "controller", "budget"]) if (parts.get(key)) $(key).value = parts.get(key);
   state.hashBudget = parts.get("budget");
+  state.hashController = parts.get("controller");
   state.hashMap = parts.get("map") ? parts.get("map").split("/") : null;
   state.hashMapName = parts.get("mapname");
   state.hashWorld = parts.get("world");
@@ -534,7 +535,7 @@ function describe(panel, row, {controller, seed = null}) {
       `mean cost ${fmt(row.mean_cost)} (sd ${fmt(row.cost_std)}); optimal expected ${fmt(row.optimal_expected_cost)}` +
         (row.cost_ratio === null ? "" : `, ratio ${row.cost_ratio.toFixed(3)}`),
       {oracle: "the optimal policy over the world's truth",
-        policy: "the policy over what it learned (cost, slip, hazard, one way), acting from wherever it lands",
+        expected: "the policy over what it learned (cost, slip, hazard, one way), acting from wherever it lands",
         costs: "A* over the costs it learned, planned again after every slip"}[controller] || controller,
     ].join("\n");
     return;
@@ -659,7 +660,10 @@ async function pickRun(id) {
   if ($("world-pick").hidden) $("world").value = "";
   const offered = state.info.controllers || ["subgoal", "policy"];  // the run's own, its default first
   for (const option of $("controller").options) option.hidden = option.value !== "oracle" && !offered.includes(option.value);
-  if ($("controller").selectedOptions[0].hidden || offered[0] === "belief") $("controller").value = offered[0];
+  // each run opens on its own default, unless the link names one of its controllers
+  const linked = state.hashController && offered.includes(state.hashController);
+  $("controller").value = linked ? state.hashController : offered[0];
+  state.hashController = null;
   if (!anyMap && document.querySelector("input[name=mode]:checked").value === "wall") {
     document.querySelector("input[name=mode][value=start]").checked = true;
   }
