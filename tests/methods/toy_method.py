@@ -16,10 +16,9 @@ import numpy as np
 from steerable.envs.registry import default_map
 from steerable.errors import InputError
 from steerable.evaluation.controllers import Controller, OracleController
-from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.methods.flags import SEED_FLAG, Flag, whole_number
-from steerable.methods.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir
+from steerable.methods.run_files import CONFIG_FILE, new_run_dir, write_header
 
 
 @dataclass
@@ -68,8 +67,7 @@ class ToyRun:
 
     def save(self, out: str | Path) -> Path:
         out = new_run_dir(out)
-        header = {"format": RUN_FORMAT, "version": RUN_VERSION, "task": "toy", "seed": self.seed}
-        write_json_atomic(out / CONFIG_FILE, {**header, "walked": self.walked.to_rows(marks=False)})
+        write_header(out, {"task": "toy", "seed": self.seed, "walked": self.walked.to_rows(marks=False)})
         self.path = self.path or out
         return out
 

@@ -32,11 +32,6 @@ if TYPE_CHECKING:
     from steerable.evaluation.steerable_run import SteerableRun
     from steerable.maps.terrain import TerrainMap
 
-ORACLE = "oracle"
-"""The controller that steers with no run: BFS (over a world's true costs, A*). A run steers by one of its own
-`controllers` (the sub-goal network, the policy network, A* over what its walks sensed or over learned costs:
-each method names its own)."""
-
 ScenarioSource = str | Path | dict[str, Any]
 """A scenario file's path, a shipped set's name, or the file's parsed JSON."""
 
@@ -97,8 +92,6 @@ def steer_scenarios(
             moves=moves,
             label=label,
         )
-    if run is None and controller != "oracle":
-        raise InputError(f"steer either a run's network or the oracle (with no run), not {controller!r} alone")
     if (controller == "oracle") == (run is not None):
         raise InputError("steer either a run's network or the oracle (with no run)")
     if order is not None and order not in [o.value for o in Order]:  # a list: the order may be any JSON
@@ -261,8 +254,6 @@ def steer_queries(
     from steerable.evaluation.scenarios import Scenario, ScenarioSet, map_budget
     from steerable.maps.movingai import check_queries_fit, read_scen, scen_map_path
 
-    if run is None and controller != "oracle":
-        raise InputError(f"steer either a run's network or the oracle (with no run), not {controller!r} alone")
     if (controller == "oracle") == (run is not None):
         raise InputError("steer either a run's network or the oracle (with no run)")
     if limit is not None and limit < 1:

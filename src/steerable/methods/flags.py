@@ -43,6 +43,12 @@ def position(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"a position is X,Y (two whole numbers), got {text!r}") from None
 
 
+def given(args: argparse.Namespace, *names: str) -> dict[str, Any]:
+    """The flags among ``names`` given on the command line, by name (a flag not given is None and left out):
+    what overrides a config file's settings."""
+    return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+
+
 SEED_FLAG = Flag("--seed", {"type": whole_number(0), "metavar": "S", "help": "random seed (default 0)"})
 MOVES_FLAG = Flag(
     "--moves",

@@ -12,6 +12,8 @@ import numpy as np
 from safetensors import SafetensorError, safe_open
 
 from steerable.errors import InputError
+from steerable.files import write_json_atomic
+from steerable.version import __version__
 
 RUN_FORMAT = "steerable-run"
 RUN_VERSION = 1
@@ -38,6 +40,18 @@ def read_header(path: Path) -> dict[str, Any]:
             f"{config_path}: run format version {header.get('version')}, this steerable reads {RUN_VERSION}"
         )
     return header
+
+
+def write_header(out: Path, fields: dict[str, Any]) -> None:
+    """A run directory's config.json: format, version, the steerable that wrote it, then ``fields``. Written
+    last, its presence marks a complete run (`read_header` reads it)."""
+    header = {"format": RUN_FORMAT, "version": RUN_VERSION, "steerable": __version__, **fields}
+    write_json_atomic(out / CONFIG_FILE, header)
+
+
+def weights_metadata(name: str) -> dict[str, str]:
+    """The tags a network's safetensors file carries, which `read_weights` checks."""
+    return {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__, "network": name}
 
 
 def refuse_taken_run_dir(out: str | Path) -> Path:

@@ -244,14 +244,14 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
         raise InputError(f"moves: a {run.kind} run steers with its own {own} moves, not {moves}")
     if moves is None:
         moves = own or 4
-    if world is not None and steering_costs(run) is None:
+    costed = steering_costs(run)
+    if world is not None and costed is None:
         raise InputError("world: a world measures a terrain run (train terrain); name one in 'run'")
     rollouts = data.get("rollouts")
     if rollouts is not None:
-        return _rollouts(run, scenarios, controller, world, rollouts, data.get("seed", 0))
+        return _rollouts(costed, scenarios, controller, world, rollouts, data.get("seed", 0))
     if "seed" in data:
         raise InputError("seed: the seed of the world's chance, with rollouts")
-    costed = steering_costs(run)
     if costed is not None:
         return _steer_terrain_run(costed, scenarios, controller, order, moves, world, map_name, maps)
     stages = None
@@ -260,7 +260,6 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
             stages = run.stages
         elif isinstance(run, MapSteering) and run.layout is not None and scenarios.get("env", "grid") == "grid":
             scenarios = {**scenarios, "map": list(run.layout.to_rows(marks=False))}  # key-door: their own stages
-        run = None
     if controller == "oracle":
         run = None
         if moves == 8:
@@ -271,7 +270,7 @@ def steer_report(runs: Runs, data: Any, maps: Maps | None = None, worlds: Worlds
 
 
 def _rollouts(
-    run: SteerableRun | None, scenarios: dict[str, Any], controller: str, world: World | None, rollouts: Any, seed: Any
+    run: CostSteering | None, scenarios: dict[str, Any], controller: str, world: World | None, rollouts: Any, seed: Any
 ) -> dict[str, Any]:
     """A request with ``rollouts``: each scenario played that many times with the world's chance
     (`steer_rollouts`), by the terrain run's controller or, with ``controller: "oracle"``, by the optimal policy
@@ -283,7 +282,6 @@ def _rollouts(
         raise InputError(f"rollouts: a whole number of plays a scenario, 1 or more, got {rollouts!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed: a whole number, 0 or more, got {seed!r}")
-    run = steering_costs(run)
     if world is None or run is None:
         raise InputError("rollouts: play a terrain run (train terrain) in a world; name both ('run', 'world')")
     if controller == "oracle":  # on the run's map as it was read in training: no file read again

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from steerable.methods.flags import MOVES_FLAG, SEED_FLAG, Flag, config_flag, whole_number
+from steerable.methods.flags import MOVES_FLAG, SEED_FLAG, Flag, config_flag, given, whole_number
 from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
 
 if TYPE_CHECKING:
@@ -34,8 +34,9 @@ class MapsMethod:
         from steerable.config import read_settings_file
 
         data = read_settings_file(args.config) if args.config else {}
-        overrides = {k: getattr(args, k) for k in ("episodes", "seed", "moves") if getattr(args, k) is not None}
-        return maps_config_from_dict({**data, **overrides}, source=args.config or "train maps")
+        return maps_config_from_dict(
+            {**data, **given(args, "episodes", "seed", "moves")}, source=args.config or "train maps"
+        )
 
     def task(self, args: argparse.Namespace, config: MapsConfig) -> None:
         """None: it trains on the generated maps its config describes."""

@@ -27,14 +27,13 @@ from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
 from steerable.methods.run_files import (
     CONFIG_FILE,
     MAPS_TASK,
-    RUN_FORMAT,
-    RUN_VERSION,
     new_run_dir,
     read_metrics,
     read_weights,
+    weights_metadata,
+    write_header,
 )
 from steerable.subgoals.move_table import MoveTable, expected_shapes
-from steerable.version import __version__
 
 if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller
@@ -154,16 +153,7 @@ class MapsRun:
         _save_weights(out / "inverse.safetensors", "inverse", self.inverse)
         write_text_atomic(out / "metrics.jsonl", "".join(json.dumps(row) + "\n" for row in self.metrics))
         write_json_atomic(out / "summary.json", self.summary)
-        write_json_atomic(  # last: its presence marks a complete run
-            out / CONFIG_FILE,
-            {
-                "format": RUN_FORMAT,
-                "version": RUN_VERSION,
-                "steerable": __version__,
-                "task": MAPS_TASK,
-                "config": self.config.to_dict(),
-            },
-        )
+        write_header(out, {"task": MAPS_TASK, "config": self.config.to_dict()})
         self.path = self.path or out
         return out
 
@@ -173,11 +163,11 @@ def _numpy_state(module: Any) -> dict[str, np.ndarray]:
 
 
 def _save_weights(file: Path, name: str, weights: dict[str, np.ndarray]) -> None:
-    """One network's weights as safetensors, tagged as `steerable.methods.paper.run.save_module` tags them."""
+    """One network's weights (numpy arrays) as safetensors, tagged as `read_weights` reads them."""
     from safetensors.numpy import save_file
 
-    meta = {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__, "network": name}
-    save_file({key: np.ascontiguousarray(value) for key, value in weights.items()}, str(file), metadata=meta)
+    arrays = {key: np.ascontiguousarray(value) for key, value in weights.items()}
+    save_file(arrays, str(file), metadata=weights_metadata(name))
 
 
 def build_net(config: MapsConfig) -> MapsSubgoalNet | PatchNet:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from steerable.config import TrainConfig, default_config, load_config
 from steerable.errors import InputError
-from steerable.methods.flags import SEED_FLAG, Flag, position, whole_number
+from steerable.methods.flags import SEED_FLAG, Flag, given, position, whole_number
 
 if TYPE_CHECKING:
     from steerable.envs.vector import Task
@@ -52,7 +52,7 @@ class PaperMethod:
 
     def settings(self, args: argparse.Namespace) -> TrainConfig:
         config = load_config(args.config, task=self.name) if args.config else default_config(self.name)
-        overrides = {k: v for k, v in (("episodes", args.episodes), ("seed", args.seed)) if v is not None}
+        overrides = given(args, "episodes", "seed")
         return config.replace(**overrides) if overrides else config
 
     def task(self, args: argparse.Namespace, config: TrainConfig) -> Task | tuple[Stage, ...]:

@@ -39,13 +39,12 @@ from steerable.maps.stages import Stage, parse_stages, stage_rows
 from steerable.methods.paper.train import TrainResult
 from steerable.methods.run_files import (
     CONFIG_FILE,
-    RUN_FORMAT,
-    RUN_VERSION,
     new_run_dir,
     read_metrics,
     read_weights,
+    weights_metadata,
+    write_header,
 )
-from steerable.version import __version__
 
 if TYPE_CHECKING:
     from steerable.evaluation.controllers import Controller, StageControllers
@@ -102,6 +101,10 @@ class PaperRun:
     @property
     def where(self) -> str:
         return self.grid_map.describe()
+
+    def visit_counts(self, which: str) -> np.ndarray | None:
+        """How often the walks behind its sub-goal network visited each cell (each stage's, on key-door)."""
+        return self.visits_subgoal if which == "subgoal" else None
 
     def save(self, out: str | Path) -> Path:
         """Write the run to the new directory ``out`` (refused where ``out`` already holds a run)."""
@@ -173,9 +176,6 @@ class GridRun(PaperRun):
         # on a belief a leg may cross a real map: as many steps as the map has free cells
         return map_budget(grid_map) if self.belief is not None else DEFAULT_BUDGET
 
-    def visit_counts(self, which: str) -> np.ndarray | None:
-        return self.visits_subgoal if which == "subgoal" else None
-
     def describe(self) -> dict[str, Any]:
         """Its map, visit counts, and what it was trained with."""
         grid_map = self.grid_map
@@ -208,9 +208,6 @@ class KeyDoorRun(PaperRun):
         from steerable.methods.paper.controllers import subgoal_stages
 
         return subgoal_stages(self.nets.subgoal, stages)
-
-    def visit_counts(self, which: str) -> np.ndarray | None:
-        return self.visits_subgoal if which == "subgoal" else None
 
     def describe(self) -> dict[str, Any]:
         """Its stages, visit counts per stage, and what it was trained with."""
@@ -248,9 +245,8 @@ def task_layout(task: Task, stages: Sequence[Stage] | None) -> dict[str, Any]:
 
 def save_module(file: Path, name: str, module: torch.nn.Module) -> None:
     """One network's weights as safetensors, tagged with the run format and the network's name."""
-    meta = {"format": RUN_FORMAT, "version": str(RUN_VERSION), "steerable": __version__, "network": name}
     tensors = {k: v.detach().clone().contiguous() for k, v in module.state_dict().items()}
-    save_file(tensors, str(file), metadata=meta)
+    save_file(tensors, str(file), metadata=weights_metadata(name))
 
 
 def write_run(run: PaperRun, out: str | Path) -> Path:
@@ -269,17 +265,7 @@ def write_run(run: PaperRun, out: str | Path) -> Path:
         write_arrays(out / BELIEF_FILE, arrays, {}, kind=BELIEF_FORMAT)
     write_json_atomic(out / "summary.json", run.summary)
     stages = run.stages if isinstance(run, KeyDoorRun) else None
-    # config.json last: its presence marks a complete run.
-    write_json_atomic(
-        out / CONFIG_FILE,
-        {
-            "format": RUN_FORMAT,
-            "version": RUN_VERSION,
-            "steerable": __version__,
-            "config": run.config.to_dict(),
-            **task_layout(run.task, stages),
-        },
-    )
+    write_header(out, {"config": run.config.to_dict(), **task_layout(run.task, stages)})
     return out
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from steerable.errors import InputError
-from steerable.methods.flags import MOVES_FLAG, SEED_FLAG, Flag, config_flag, position, whole_number
+from steerable.methods.flags import MOVES_FLAG, SEED_FLAG, Flag, config_flag, given, position, whole_number
 from steerable.methods.terrain.config import TerrainConfig, terrain_config_from_dict
 
 if TYPE_CHECKING:
@@ -47,7 +47,7 @@ class TerrainMethod:
         from steerable.config import read_settings_file
 
         data = read_settings_file(args.config) if args.config else {}
-        overrides = {k: getattr(args, k) for k in ("seed", "moves", "steps") if getattr(args, k) is not None}
+        overrides = given(args, "seed", "moves", "steps")
         return terrain_config_from_dict({**data, **overrides}, source=args.config or "train terrain")
 
     def task(self, args: argparse.Namespace, config: TerrainConfig) -> tuple[str, str, Pos | None]:

@@ -27,12 +27,11 @@ from steerable.errors import InputError
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.terrain import MARKS, TerrainMap, kinds_of_marks, read_terrain
-from steerable.methods.run_files import CONFIG_FILE, RUN_FORMAT, RUN_VERSION, new_run_dir
+from steerable.methods.run_files import CONFIG_FILE, new_run_dir, write_header
 from steerable.methods.terrain.agent import CostModel, KindCosts
 from steerable.methods.terrain.config import TerrainConfig, terrain_config_from_dict
 from steerable.methods.terrain.effects import DIRECTIONS, KindEffectsLearner
 from steerable.planning.effects import Effects
-from steerable.version import __version__
 
 if TYPE_CHECKING:
     from steerable.envs.world import World
@@ -246,12 +245,9 @@ class TerrainRun:
         if self.effects is not None:
             write_json_atomic(out / "effects.json", self.effects.to_dict())
         write_json_atomic(out / "summary.json", self.summary)
-        write_json_atomic(
-            out / CONFIG_FILE,
+        write_header(
+            out,
             {
-                "format": RUN_FORMAT,
-                "version": RUN_VERSION,
-                "steerable": __version__,
                 "task": TERRAIN_TASK,
                 "config": self.config.to_dict(),
                 "start": list(self.start),
