@@ -81,9 +81,9 @@ def timed_evaluate(run: Path, scen: Path, *, limit: int | None = None) -> tuple[
 
 def pyastar_ms(scen: Path, *, diagonal: bool) -> float:
     """Mean ms a query of pyastar2d on the file's queries (its weights made once per map, counted)."""
-    from steerable.experiments.bench_planning import pyastar_planner
     from steerable.maps.grid_map import GridMap
     from steerable.maps.movingai import read_scen
+    from steerable.planning.pyastar import pyastar_planner
 
     queries = read_scen(scen).queries
     began = time.perf_counter()
@@ -106,7 +106,7 @@ def main() -> None:
     args.maps = benchmark_folder(args.maps)
 
     from steerable.cli import main as steerable
-    from steerable.experiments.parallel import machine_info
+    from steerable.machine import machine_info
 
     work = Path(tempfile.mkdtemp())
     runs = {4: args.run4, 8: args.run8}

@@ -111,7 +111,7 @@ def main() -> None:
     from steerable.maps.movingai import benchmark_folder
 
     args.maps = benchmark_folder(args.maps)
-    from steerable.experiments.parallel import machine_info
+    from steerable.machine import machine_info
 
     before = json.loads(args.out.read_text()) if args.append else {"commands": [], "maps": []}
     maps = before["maps"]

@@ -138,7 +138,7 @@ def main() -> None:
     args.maps = benchmark_folder(args.maps)
 
     from steerable.cli import main as steerable
-    from steerable.experiments.parallel import machine_info
+    from steerable.machine import machine_info
     from steerable.methods.registry import load_run
 
     run_dir = args.run

@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from steerable.experiments.parallel import Runner, machine
+from steerable.experiments.parallel import Runner
 from steerable.experiments.sweep import parse_sweep_spec, run_sweep
 from steerable.files import write_json_atomic
+from steerable.machine import machine
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "bench" / "sweep.json"

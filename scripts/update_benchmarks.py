@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from steerable.experiments.bench_report import bench_markdown
+from steerable.bench.tables import bench_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE = ROOT / "results" / "bench" / "bench.json"

@@ -30,8 +30,8 @@ import httpx
 import numpy as np
 
 from steerable.cli import main
-from steerable.experiments.parallel import machine
 from steerable.files import write_json_atomic
+from steerable.machine import machine
 from steerable.web.app import Limits
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -27,8 +27,8 @@ WORLDS = ("lakes", "roads", "smooth")
 
 
 def main() -> None:
+    from steerable.bench.weighted import MIN_SIDE, SIDE, smooth_costs, tiled_passable
     from steerable.envs.world import shipped_world_path
-    from steerable.experiments.bench_weighted import MIN_SIDE, SIDE, smooth_costs, tiled_passable
     from steerable.maps.grid_map import GridMap
     from steerable.maps.movingai import benchmark_folder
     from steerable.maps.terrain import paint_terrain, write_terrain

@@ -8,7 +8,8 @@ import pytest
 from steerable.experiments.effects_sb3 import SMALL_BUDGETS
 from steerable.experiments.grid import BUDGETS
 from steerable.experiments.parallel import Budget, budget_of
-from steerable.experiments.report import render, table, write_report
+from steerable.experiments.report import write_report
+from steerable.words import render, table
 
 
 def test_a_budget_is_a_row_of_the_table_with_the_settings_given_in_their_place():

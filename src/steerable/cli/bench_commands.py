@@ -15,8 +15,8 @@ from steerable.maps.grid_map import GridMap
 
 
 def bench_planning_command(args: argparse.Namespace) -> int:
+    from steerable.bench.planners import bench_planning, planning_table
     from steerable.evaluation.steerable_run import ModelSteering
-    from steerable.experiments.bench_planning import bench_planning, planning_table
     from steerable.methods.registry import load_run
 
     if args.world is not None:
@@ -45,7 +45,7 @@ def bench_planning_command(args: argparse.Namespace) -> int:
 def _queries(args: argparse.Namespace, grid_map: GridMap) -> list[tuple[tuple[int, int], tuple[int, int]]]:
     """``bench planning``'s queries on ``grid_map``: the first ``--queries`` of ``--scen`` (checked to fit), or
     as many random ones by ``--seed``."""
-    from steerable.experiments.bench_planning import random_queries
+    from steerable.bench.planners import random_queries
     from steerable.maps.movingai import check_queries_fit, read_scen
 
     if not args.scen:
@@ -58,9 +58,9 @@ def _queries(args: argparse.Namespace, grid_map: GridMap) -> list[tuple[tuple[in
 def _bench_planning_world(args: argparse.Namespace) -> int:
     """``bench planning [RUN] --map MAP --world WORLD``: our weighted A* beside pyastar2d, over a terrain run's
     learned costs of the map or, without a run, the world's true costs."""
+    from steerable.bench.weighted import bench_weighted, weighted_table
     from steerable.envs.world import read_world
-    from steerable.experiments.bench_weighted import bench_weighted, weighted_table
-    from steerable.experiments.parallel import machine
+    from steerable.machine import machine
     from steerable.maps.terrain import read_terrain
     from steerable.methods.registry import load_run
 
@@ -95,7 +95,7 @@ def bench_command(args: argparse.Namespace) -> int:
     if args.out is None:
         raise InputError("bench: --out DIR is required (or `steerable bench planning ...`)")
     require_extra("stable_baselines3", "bench", "steerable bench (its peers are Stable-Baselines3's)")
-    from steerable.experiments.bench import run_bench, write_bench
+    from steerable.bench.run import run_bench, write_bench
 
     print(
         f"benchmarking ({'quick' if args.quick else 'full'}): training, env and forward limits, memory", file=sys.stderr

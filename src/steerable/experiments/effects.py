@@ -27,10 +27,11 @@ from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.rollouts import optimal_expected, play_scenarios, rollout_summary
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.experiments.effects_sb3 import SMALL_BUDGETS, small_world
-from steerable.experiments.parallel import Budget, Log, budget_of, machine, results_of
+from steerable.experiments.parallel import Budget, Log, budget_of, results_of
 from steerable.experiments.report import labels
 from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
 from steerable.files import write_json_atomic
+from steerable.machine import machine
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import TerrainMap
 from steerable.maps.wallset import WallSet

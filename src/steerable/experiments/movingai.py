@@ -154,7 +154,7 @@ def _optimal(row: dict[str, Any], tolerance: float) -> bool:
 
 
 def _pyastar_seconds(grid_map: GridMap, queries: list[Any], *, diagonal: bool = False) -> float | None:
-    from steerable.experiments.bench_planning import pyastar_planner
+    from steerable.planning.pyastar import pyastar_planner
 
     try:
         plan = pyastar_planner(grid_map, diagonal=diagonal)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from steerable.errors import InputError, require_extra
+from steerable.machine import machine_info
 
 T = TypeVar("T")
 
@@ -30,34 +31,6 @@ class Budget(dict[str, Any]):
 def budget_of(table: dict[str, dict[str, Any]], *, quick: bool, **given: Any) -> Budget:
     """The ``"quick"`` or ``"full"`` row of ``table``, with each setting ``given`` (not None) in its place."""
     return Budget({**table["quick" if quick else "full"], **{k: v for k, v in given.items() if v is not None}})
-
-
-def machine_info() -> dict[str, Any]:
-    """Where an experiment ran: CPU count, architecture, Python version (stored with its results)."""
-    import os
-    import platform
-
-    return {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version()}
-
-
-def machine() -> dict[str, Any]:
-    """The machine a benchmark ran on, stored with its numbers: `machine_info` and the versions that set the
-    speed (the processor, torch and its threads, numpy, steerable)."""
-    import platform
-
-    import numpy as np
-    import torch
-
-    from steerable.version import __version__
-
-    return {
-        **machine_info(),
-        "processor": platform.processor() or platform.machine(),
-        "torch": torch.__version__,
-        "numpy": np.__version__,
-        "steerable": __version__,
-        "torch_threads": torch.get_num_threads(),
-    }
 
 
 def results_of(experiment: str, started: float, **data: Any) -> dict[str, Any]:

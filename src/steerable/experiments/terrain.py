@@ -24,8 +24,9 @@ from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.evaluation.terrain_costs import measured
-from steerable.experiments.parallel import Budget, Log, machine, results_of
+from steerable.experiments.parallel import Budget, Log, results_of
 from steerable.files import write_json_atomic
+from steerable.machine import machine
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
 from steerable.methods.terrain.config import TerrainConfig

@@ -26,4 +26,4 @@ def published_row(name: str) -> dict[str, tuple[float, float | None]]:
     for planner, entry in table["planners"].items():
         if full in entry["rows"]:
             row[planner] = tuple(entry["rows"][full])
-    return row  # type: ignore[return-value]
+    return row

@@ -84,7 +84,7 @@ class PointRun:
 
     def save(self, out: str | Path) -> Path:
         out = new_run_dir(out)
-        np.savez_compressed(out / MODEL_FILE, **self.model.arrays())
+        np.savez_compressed(out / MODEL_FILE, **self.model.arrays())  # type: ignore[arg-type]
         if self.subgoal is not None:
             np.savez_compressed(out / SUBGOAL_FILE, **self.subgoal.arrays())
         write_header(out, self.describe())

@@ -13,9 +13,9 @@ from steerable.agent.networks import ActorCritic
 from steerable.config import TrainConfig
 from steerable.envs.registry import GRID, default_map
 from steerable.envs.vector import VectorTask, grid_task
-from steerable.experiments.report import labels
 from steerable.methods.paper.train import train
 from steerable.seeding import seed_everything
+from steerable.words import labels
 
 
 def env_limit(*, num_envs: int, seconds: float) -> float:

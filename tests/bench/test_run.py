@@ -2,10 +2,10 @@
 
 import json
 
-from steerable.experiments.bench import write_bench
-from steerable.experiments.bench_report import bench_markdown
-from steerable.experiments.bench_throughput import env_limit, forward_limit
-from steerable.experiments.parallel import machine
+from steerable.bench.run import write_bench
+from steerable.bench.tables import bench_markdown
+from steerable.bench.throughput import env_limit, forward_limit
+from steerable.machine import machine
 
 
 def test_limits_measure_something():

@@ -27,10 +27,11 @@ import torch
 
 from steerable.errors import InputError, require_extra
 from steerable.evaluation.controllers import VALUE_ITERATION_MAX_SIDE
-from steerable.experiments.parallel import machine
+from steerable.machine import machine
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.planning.astar import astar_path, astar_path_over, cost_field
 from steerable.planning.bfs import UNREACHABLE, bfs_distances, regions
+from steerable.planning.pyastar import pyastar_planner
 from steerable.subgoals.maps_net import MapsSubgoalNet
 
 PLANNERS = ("ours", "astar", "pyastar2d", "bfs", "value_iteration")
@@ -50,21 +51,6 @@ def random_queries(grid_map: GridMap, count: int, seed: int) -> list[tuple[Pos, 
 
 def _pos(yx: np.ndarray) -> Pos:
     return int(yx[1]), int(yx[0])
-
-
-def pyastar_planner(grid_map: GridMap, *, diagonal: bool = False) -> Callable[[Pos, Pos], float]:
-    """pyastar2d on ``grid_map`` with 4 moves, weight 1 on free cells: a query's steps (inf with no path).
-    ``diagonal``: its 8 moves, which are not the benchmark's (a diagonal costs 1 and may cut a corner), timed
-    only beside our 8. `ImportError` without the `bench` extra."""
-    import pyastar2d
-
-    weights = np.where(grid_map.wall_mask, np.inf, 1.0).astype(np.float32)
-
-    def plan(start: Pos, goal: Pos) -> float:
-        path = pyastar2d.astar_path(weights, (start[1], start[0]), (goal[1], goal[0]), allow_diagonal=diagonal)
-        return float("inf") if path is None else float(len(path) - 1)
-
-    return plan
 
 
 def _timed(planner: Callable[[Pos, Pos], float], start: Pos, goal: Pos) -> tuple[float, float]:

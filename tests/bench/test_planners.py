@@ -32,7 +32,7 @@ def test_bad_input_is_one_line_and_exit_2(small_grid_run, small_maps_run, cli_ex
 
 
 def test_the_summary_counts_what_each_planner_timed():
-    from steerable.experiments.bench_planning import planning_summary
+    from steerable.bench.planners import planning_summary
 
     rows = [
         {

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
+from steerable.bench.update import build_update, make_batches, update_costs
 from steerable.config import TrainConfig
-from steerable.experiments.update_bench import build_update, make_batches, update_costs
 
 
 def _params(net):

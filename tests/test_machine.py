@@ -4,7 +4,7 @@ import numpy as np
 import torch
 
 from steerable import __version__
-from steerable.experiments.parallel import machine, machine_info
+from steerable.machine import machine, machine_info
 
 
 def test_machine_holds_machine_info_and_the_versions():

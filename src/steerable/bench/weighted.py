@@ -9,10 +9,10 @@ costs not compared. pyastar2d takes ``(row, column)``; ours ``(x, y)``.
 
 The maps: Moving AI maps of at least 512 a side tiled to `SIDE` x `SIDE` (`tiled_passable`), with smooth random
 costs in [1, 6] (`smooth_costs`: white noise blurred by boxes, stretched to the range) and queries between
-cells of the largest region (`steerable.experiments.bench_planning.random_queries`). `bench_shared_maps` runs it over
+cells of the largest region (`steerable.bench.planners.random_queries`). `bench_shared_maps` runs it over
 the shared maps and prints the summary as JSON:
 
-    flock /tmp/cpu.lock python -m steerable.experiments.bench_weighted   # maps from $STEERABLE_MAPS
+    flock /tmp/cpu.lock python -m steerable.bench.weighted   # maps from $STEERABLE_MAPS
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from steerable.bench.planners import random_queries
 from steerable.errors import require_extra
-from steerable.experiments.bench_planning import random_queries
-from steerable.experiments.parallel import machine
+from steerable.machine import machine
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.maps.wallset import WallSet
 from steerable.planning.weighted import weighted_path, weighted_path_cost

@@ -3,9 +3,9 @@ summary over seeds, against numbers worked out by hand."""
 
 import pytest
 
+from steerable.bench.steer import CHECK_EVERY, STEER_THRESHOLD, SteerChecks, seeds_summary
 from steerable.evaluation.controllers import OracleController, StepByStep
 from steerable.evaluation.scenarios import load_scenarios
-from steerable.experiments.bench_steer import CHECK_EVERY, STEER_THRESHOLD, SteerChecks, seeds_summary
 
 
 class StandStill(StepByStep):

@@ -4,7 +4,7 @@ and the summary holds the medians and means (not timed: no threshold on the seco
 import numpy as np
 import pytest
 
-from steerable.experiments.bench_weighted import SIDE, bench_weighted, smooth_costs, tiled_passable
+from steerable.bench.weighted import SIDE, bench_weighted, smooth_costs, tiled_passable
 from tests.helpers import movingai, needs_movingai
 
 pytest.importorskip("pyastar2d")

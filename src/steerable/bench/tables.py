@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from steerable.bench.steer import CHECK_EVERY, HELD_OUT
+from steerable.bench.throughput import PEERS
 from steerable.config import TrainConfig
-from steerable.experiments.bench_steer import CHECK_EVERY, HELD_OUT
-from steerable.experiments.bench_throughput import PEERS
-from steerable.experiments.report import labels, phrases, render
+from steerable.words import labels, phrases, render
 
 
 def bench_markdown(results: dict[str, Any], *, command: str) -> str:

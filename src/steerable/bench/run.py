@@ -1,8 +1,9 @@
 """Benchmarks: training throughput and the raw limits beside it. Numbers go to a file, never into a test.
 
 ``steerable bench --out DIR`` writes ``DIR/bench.json`` and ``DIR/bench.md`` (the table `BENCHMARKS.md` holds).
-The measurements live beside this entry point: throughput (`bench_throughput`), time to steer (`bench_steer`),
-the policy network's update (`update_bench`), the machine (`machine`); the markdown is `bench_report`'s.
+The measurements live beside this entry point: throughput (`steerable.bench.throughput`), time to steer
+(`steerable.bench.steer`), the policy network's update (`steerable.bench.update`), the machine
+(`steerable.machine.machine`); the markdown is `steerable.bench.tables`'s.
 """
 
 from __future__ import annotations
@@ -17,10 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from steerable.config import TrainConfig
-from steerable.experiments.bench_report import bench_markdown
-from steerable.experiments.bench_steer import time_to_steer
-from steerable.experiments.bench_throughput import (
+from steerable.bench.steer import time_to_steer
+from steerable.bench.tables import bench_markdown
+from steerable.bench.throughput import (
     PEERS,
     ROUNDS,
     env_limit,
@@ -28,8 +28,9 @@ from steerable.experiments.bench_throughput import (
     throughput_rounds,
     work_per_step,
 )
-from steerable.experiments.parallel import machine
-from steerable.experiments.update_bench import update_costs
+from steerable.bench.update import update_costs
+from steerable.config import TrainConfig
+from steerable.machine import machine
 
 
 def peak_memory_of_train(episodes: int) -> float:
