@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.config import TrainConfig, config_from_dict, default_config, read_settings_file, settings_path
+from steerable.config import config_from_dict, default_config, read_settings_file, settings_path
 from steerable.errors import InputError
 from steerable.experiments.parallel import Runner, results_of, run_jobs
 from steerable.files import write_json_atomic
@@ -178,27 +178,18 @@ def trial_name(setting_index: int, seed: int) -> str:
 
 
 def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
-    """One trial in a worker (plain data in and out): train, then steer every scenario set."""
+    """One trial in a worker (plain data in and out): the task's method (`steerable.methods.registry`) trains,
+    then steers every scenario set as ``steerable evaluate`` does."""
+    from steerable.evaluation.steering import steer_scenarios
+    from steerable.methods.registry import method
+
     started = time.time()
     clock = time.perf_counter()
     spec = SweepSpec(**payload["spec"])
     config_data = payload["config"]
-    sets: dict[str, Any] = {}
-    if spec.task == "maps":
-        from steerable.evaluation.steering import steer_scenarios
-        from steerable.methods.maps.config import maps_config_from_dict
-        from steerable.methods.maps.run import MapsRun
-        from steerable.methods.maps.train import train_maps
-
-        maps_config = maps_config_from_dict(config_data)
-        result = train_maps(maps_config)
-        run = MapsRun.of_result(result)
-        train_seconds = time.perf_counter() - clock
-        for name in spec.scenarios:
-            sets[name] = asdict(steer_scenarios(name, run=run).summary)
-    else:
-        config = config_from_dict(config_data)
-        train_seconds, sets = _train_and_steer(spec, config)
+    run = method(spec.task).train(_settings(spec.task, config_data), _training_task(spec))
+    train_seconds = time.perf_counter() - clock
+    sets = {name: asdict(steer_scenarios(name, run=run).summary) for name in spec.scenarios}
     rates = [s["success_rate"] for s in sets.values()]
     ratios = [s["mean_optimal_ratio"] for s in sets.values() if s["mean_optimal_ratio"] is not None]
     return {
@@ -215,33 +206,27 @@ def run_trial(payload: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _train_and_steer(spec: SweepSpec, config: TrainConfig) -> tuple[float, dict[str, Any]]:
-    from steerable.envs.registry import GRID, default_map
-    from steerable.envs.vector import grid_task, keydoor_task
-    from steerable.evaluation.protocol import evaluate, evaluate_keydoor
-    from steerable.evaluation.scenarios import load_keydoor_scenarios, load_scenarios
-    from steerable.maps.stages import default_stages
-    from steerable.methods.paper.controllers import SubgoalController, subgoal_stages
-    from steerable.methods.paper.train import train
+def _settings(task: str, data: dict[str, Any]) -> Any:
+    """A trial's config, read back from its plain data."""
+    if task == "maps":
+        from steerable.methods.maps.config import maps_config_from_dict
 
-    clock = time.perf_counter()
-    out = {}
+        return maps_config_from_dict(data)
+    return config_from_dict(data)
+
+
+def _training_task(spec: SweepSpec) -> Any:
+    """What the task's method trains on: key-door's stages, the grid's map with its goal, or nothing (maps)."""
     if spec.task == "keydoor":
-        stages = default_stages()
-        result = train(config, keydoor_task(stages))
-        seconds = time.perf_counter() - clock
-        for name in spec.scenarios:
-            stage_set = load_keydoor_scenarios(name, stages=stages)
-            report = evaluate_keydoor(subgoal_stages(result.nets.subgoal, stage_set.stages), stage_set)
-            out[name] = asdict(report.summary)
-        return seconds, out
-    grid_map = GridMap.from_rows(spec.map_rows) if spec.map_rows else default_map()
-    result = train(config, grid_task(grid_map, GRID.goal_reward))
-    seconds = time.perf_counter() - clock
-    for name in spec.scenarios:
-        scenario_set = load_scenarios(name, grid_map=grid_map)
-        out[name] = asdict(evaluate(SubgoalController(result.nets.subgoal, grid_map), scenario_set).summary)
-    return seconds, out
+        from steerable.maps.stages import default_stages
+
+        return default_stages()
+    if spec.task == "grid":
+        from steerable.envs.registry import GRID, default_map
+        from steerable.envs.vector import grid_task
+
+        return grid_task(GridMap.from_rows(spec.map_rows) if spec.map_rows else default_map(), GRID.goal_reward)
+    return None
 
 
 def run_sweep(
