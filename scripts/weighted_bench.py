@@ -3,11 +3,11 @@
 
 Usage: python scripts/weighted_bench.py [--maps DIR] [--queries N] [--out FILE]
 
-Each Moving AI map of at least 512 a side is tiled to 1024 x 1024 (`bench_weighted.tiled_passable`), its free
+Each Moving AI map of at least 512 a side is tiled to 1024 x 1024 (`steerable.bench.weighted.tiled_passable`), its free
 cells painted with kinds of ground (`steerable.maps.terrain.paint_terrain`, seed 1), and benched in three
 worlds: the shipped ``lakes`` (costs 1 to 6) and ``roads`` (0.5 to 8: a kind cheaper than ground, so the
 heuristic's scale below 1 is exercised), and ``smooth``, a cost grid in [1, 6] that changes cell by cell
-(`bench_weighted.smooth_costs`); each with 4 moves (pyastar2d's rule is then ours, and every cost is checked)
+(`steerable.bench.weighted.smooth_costs`); each with 4 moves (pyastar2d's rule is then ours, and every cost is checked)
 and 8 (its diagonals cut corners and pay the cell's weight alone: times only).
 """
 

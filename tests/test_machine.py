@@ -1,4 +1,4 @@
-"""The machine a benchmark ran on: the keys `bench_report` and the scripts' tables read."""
+"""The machine a benchmark ran on: the keys `steerable.bench.tables` and the scripts' tables read."""
 
 import numpy as np
 import torch
