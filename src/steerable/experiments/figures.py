@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,12 @@ def format_spread(values: Sequence[float | None], spec: str) -> str:
     if len(values) == 1 or not known:
         return mean
     return f"{mean} ({format_value(min(known), spec)}-{format_value(max(known), spec)})"
+
+
+def steered_paths(scenarios: Sequence[dict[str, Any]]) -> tuple[list[Any], list[str]]:
+    """The paths of steered scenarios (their results' JSON), and a label each: its steps, and whether it failed."""
+    labels = [f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios]
+    return [s["path"] for s in scenarios], labels
 
 
 def shaping_verdict(with_shaping: float, without: float) -> str:

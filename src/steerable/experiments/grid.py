@@ -9,8 +9,7 @@ stream of its own) from the same trajectories, so the variants differ only in ho
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,8 +17,9 @@ import numpy as np
 from steerable.config import TrainConfig
 from steerable.evaluation.controllers import Controller
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
+from steerable.evaluation.results import mean_of
 from steerable.evaluation.scenarios import ScenarioSet
-from steerable.experiments.parallel import Budget, Runner, results_of, run_all
+from steerable.experiments.parallel import SUMMARY_METRICS, Budget, Runner, over_runs, results_of, run_all
 from steerable.experiments.report import labels
 from steerable.maps.grid_map import GridMap
 from steerable.methods.paper.controllers import PolicyController, SubgoalController
@@ -39,36 +39,31 @@ SUBGOAL_VARIANTS: dict[str, tuple[str, str, bool]] = {
 LATE_EPISODES = 300
 
 
-@dataclass(frozen=True)
-class VariantResult:
-    """One controller evaluated on every scenario set."""
-
-    reports: dict[str, EvalReport]
-
-    def to_json(self) -> dict[str, Any]:
-        return {name: report.to_json() for name, report in self.reports.items()}
-
-
 def evaluate_sets(
-    controller: Controller, scenario_sets: dict[str, ScenarioSet], visits: np.ndarray | None, name: str
-) -> VariantResult:
-    return VariantResult(
-        {
-            set_name: evaluate(controller, scenario_set, visit_counts=visits, controller_name=name)
-            for set_name, scenario_set in scenario_sets.items()
-        }
-    )
+    controller: Controller,
+    scenario_sets: Mapping[str, Any],
+    *,
+    visits: np.ndarray | None = None,
+    name: str,
+    steer: Callable[..., EvalReport] = evaluate,
+) -> dict[str, Any]:
+    """``controller`` (named ``name``) steered through every scenario set by ``steer`` (`evaluate`, or
+    `evaluate_keydoor` for key-door sets): each set's report, as JSON."""
+    return {
+        set_name: steer(controller, scenario_set, visit_counts=visits, controller_name=name).to_json()
+        for set_name, scenario_set in scenario_sets.items()
+    }
 
 
-def unvisited_subgoals(report: EvalReport) -> tuple[int, int]:
+def unvisited_subgoals(report: dict[str, Any]) -> tuple[int, int]:
     """(sub-goals lying in cells never visited by the trajectories behind D_s, how many of those were reached)."""
-    total = reached = 0
-    for result in report.scenarios:
-        for visited, hit in zip(result.subgoals_visited_in_training or [], result.reached, strict=False):
-            if not visited:
-                total += 1
-                reached += int(hit)
-    return total, reached
+    flags = [
+        hit
+        for result in report["scenarios"]
+        for visited, hit in zip(result.get("subgoals_visited_in_training", []), result["reached"], strict=False)
+        if not visited
+    ]
+    return len(flags), sum(flags)
 
 
 def _subgoal_variant(
@@ -85,10 +80,9 @@ def _subgoal_variant(
     grid_map = result.grid_map
     learner = learn_subgoals(trajectories, inverse=result.nets.inverse, config=variant_config, task=result.task)
     controller = SubgoalController(learner.net, grid_map)
-    evaluation = evaluate_sets(controller, scenario_sets, learner.visits, name)
-    out: dict[str, Any] = evaluation.to_json()
+    out = evaluate_sets(controller, scenario_sets, visits=learner.visits, name=name)
     _, reached = greedy_rollout(controller, grid_map, max_steps=config.max_steps)
-    counts = [unvisited_subgoals(report) for report in evaluation.reports.values()]
+    counts = [unvisited_subgoals(report) for report in out.values()]
     out.update(
         {
             "edit_stats": learner.stats,
@@ -122,7 +116,7 @@ def grid_seed(
     result: TrainResult = train(config.replace(editing="none"), grid_map, progress=progress)
     out: dict[str, Any] = {"seed": config.seed, "train": result.summary, "variants": {}}
     policy = PolicyController(result.nets.policy, grid_map)
-    out["variants"]["policy"] = evaluate_sets(policy, scenario_sets, None, "policy").to_json()
+    out["variants"]["policy"] = evaluate_sets(policy, scenario_sets, name="policy")
     late = result.trajectories[-late_episodes:]
     for name in SUBGOAL_VARIANTS:
         out["variants"][name] = _subgoal_variant(name, late, result, config, scenario_sets)
@@ -131,28 +125,16 @@ def grid_seed(
     out["cells_free"] = len(grid_map.free_cells)
     out["visits_all"] = result.visits_all.tolist()
     out["metrics"] = result.metrics
-    if shared:
-        # The ablation: one goal-conditioned policy network that also imitates D_s.
-        shared_run = train(config.replace(shared=True, editing="bidirectional", subgoal_objective="sil"), grid_map)
-        controller = SubgoalController(shared_run.nets.policy, grid_map)
-        out["variants"]["shared"] = evaluate_sets(controller, scenario_sets, None, "shared").to_json()
-        out["shared_train"] = shared_run.summary
-        out["visits_shared"] = shared_run.visits_all.tolist()
-        # ... and with the dedicated network's width, value coefficient, learning rate and clipping for its D_s
-        # updates, so that the sharing is the only difference
-        matched_run = train(
-            config.replace(
-                shared=True,
-                shared_matched=True,
-                hidden=config.subgoal_hidden,
-                editing="bidirectional",
-                subgoal_objective="sil",
-            ),
-            grid_map,
-        )
-        controller = SubgoalController(matched_run.nets.policy, grid_map)
-        out["variants"]["shared_matched"] = evaluate_sets(controller, scenario_sets, None, "shared_matched").to_json()
-        out["shared_matched_train"] = matched_run.summary
+    # The ablation: one goal-conditioned policy network that also imitates D_s; and then with the dedicated
+    # network's width, value coefficient, learning rate and clipping for its D_s updates, so that the sharing is
+    # the only difference
+    sharing = {"shared": {}, "shared_matched": {"shared_matched": True, "hidden": config.subgoal_hidden}}
+    for name, changes in sharing.items() if shared else ():
+        run = train(config.replace(shared=True, editing="bidirectional", subgoal_objective="sil", **changes), grid_map)
+        out["variants"][name] = evaluate_sets(SubgoalController(run.nets.policy, grid_map), scenario_sets, name=name)
+        out[f"{name}_train"] = run.summary
+        if name == "shared":
+            out["visits_shared"] = run.visits_all.tolist()
     # The paper's inverse inputs [s, s']: the run again with only the inverse module changed, which moves
     # nothing else (its own Adam moments, no clipping with the policy, the same random draws), so the walks
     # are the same and the reverse walks come from that module
@@ -243,12 +225,7 @@ def reproduce_grid(
     return results_of(
         "grid",
         started,
-        budget={
-            "episodes": budget.episodes,
-            "subgoal_updates": budget.subgoal_updates,
-            "seeds": budget.seeds,
-            "late_episodes": LATE_EPISODES,
-        },
+        budget={**budget, "late_episodes": LATE_EPISODES},
         config=base.to_dict(),
         ablations=ablation_table(seed_results),
         late=late_table(seed_results),
@@ -277,11 +254,8 @@ def ablation_table(seed_results: Sequence[dict[str, Any]]) -> dict[str, Any]:
         for set_name, key in SET_KEYS.items():
             summaries = [seed["variants"][name][set_name]["summary"] for seed in seed_results]
             entry[key] = {}
-            for metric in ("success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio"):
-                values = [s[metric] for s in summaries]
-                known = [v for v in values if v is not None]
-                entry[key][metric] = float(np.mean(known)) if known else None
-                entry[key][f"{metric}_seeds"] = values
+            for metric, values in over_runs(summaries, SUMMARY_METRICS).items():
+                entry[key] |= {metric: mean_of(values), f"{metric}_seeds": values}
         table[name] = entry
     return table
 
@@ -291,10 +265,6 @@ def late_table(seed_results: Sequence[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {"cells_free": seed_results[0]["cells_free"]}
     for name in ("bidirectional_shaped", "bidirectional_shaped_all"):
         entries = [seed["variants"][name] for seed in seed_results]
-        out[name] = {
-            "episodes": entries[0]["episodes"],
-            "cells_visited_seeds": [e["cells_visited"] for e in entries],
-            "unvisited_subgoals_seeds": [e["unvisited_subgoals"] for e in entries],
-            "unvisited_reached_seeds": [e["unvisited_reached"] for e in entries],
-        }
+        seeds = over_runs(entries, ("cells_visited", "unvisited_subgoals", "unvisited_reached"))
+        out[name] = {"episodes": entries[0]["episodes"], **{f"{key}_seeds": v for key, v in seeds.items()}}
     return out

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import platform
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -14,9 +12,10 @@ import numpy as np
 from steerable.envs.registry import default_map
 from steerable.evaluation.drawing import draw_scenario_set
 from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
-from steerable.experiments.figures import draw_heatmaps, draw_training_curves, format_spread
+from steerable.experiments.figures import draw_heatmaps, draw_training_curves, format_spread, steered_paths
 from steerable.experiments.grid import ABLATIONS, LABELS, PAPER_GRID, SET_KEYS
 from steerable.experiments.grid_contrasts import contrasts, spread_section
+from steerable.experiments.parallel import machine_info
 from steerable.experiments.report import Report, table
 
 # The scenarios shown for the failure modes (the paper's Fig. 6).
@@ -99,13 +98,6 @@ def read_kernel_spread(out_dir: str | Path) -> dict[str, Any] | None:
     return json.loads(path.read_text("utf-8")) if path.is_file() else None
 
 
-def _scenario_paths(seed: dict[str, Any], variant: str, set_name: str) -> tuple[list[Any], list[str]]:
-    """A variant's paths on a scenario set, and their labels (steps, and whether it failed)."""
-    scenarios = seed["variants"][variant][set_name]["scenarios"]
-    labels = [f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios]
-    return [s["path"] for s in scenarios], labels
-
-
 def draw_grid_figures(results: dict[str, Any], figures: Path) -> None:
     """The paper's Figs. 4 to 7 from seed 0, and every seed's training curves."""
     seed0 = results["seeds"][0]
@@ -119,14 +111,9 @@ def draw_grid_figures(results: dict[str, Any], figures: Path) -> None:
     _draw_failures(seed0, grid26, figures / "fig6_failures.png")
     for fig, scenario_set, set_name in (("fig5", grid26, "grid-26"), ("fig7", grid20, "grid-20")):
         for variant, tag in (("bidirectional", "unshaped"), ("bidirectional_shaped", "shaped")):
-            p, labels = _scenario_paths(seed0, variant, set_name)
-            draw_scenario_set(
-                scenario_set,
-                figures / f"{fig}_{set_name}_{tag}.png",
-                paths=p,
-                labels=labels,
-                title=f"{set_name}: {LABELS[variant]}",
-            )
+            paths, labels = steered_paths(seed0["variants"][variant][set_name]["scenarios"])
+            out, title = figures / f"{fig}_{set_name}_{tag}.png", f"{set_name}: {LABELS[variant]}"
+            draw_scenario_set(scenario_set, out, paths=paths, labels=labels, title=title)
     draw_training_curves([seed["metrics"] for seed in results["seeds"]], figures / "training_curves.png")
 
 
@@ -138,7 +125,7 @@ def _draw_failures(seed: dict[str, Any], grid26: ScenarioSet, out: Path) -> None
     for variant in ("shared", "forward"):
         if variant not in seed["variants"]:
             continue
-        all_paths, all_labels = _scenario_paths(seed, variant, "grid-26")
+        all_paths, all_labels = steered_paths(seed["variants"][variant]["grid-26"]["scenarios"])
         fig6_paths += [all_paths[k] for k in index]
         fig6_labels += [f"{variant}: {all_labels[k]}" for k in index]
     if fig6_paths:
@@ -164,9 +151,7 @@ def _fill(results: dict[str, Any], figures: Path, *, out: Path) -> dict[str, Any
     draw_grid_figures(results, figures)
     spread = read_kernel_spread(out)
     return {
-        "cpus": os.cpu_count(),
-        "machine": platform.machine(),
-        "python": platform.python_version(),
+        **machine_info(),  # where the report was written
         "over_seeds": " (mean over seeds, range in brackets)" if results["budget"]["seeds"] > 1 else "",
         "ablations": ablation_markdown(results),
         "contrasts": "\n".join(f"- {line}" for line in contrasts(results)),

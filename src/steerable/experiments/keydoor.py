@@ -29,7 +29,8 @@ from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
-from steerable.experiments.parallel import Budget, Runner, results_of, run_jobs
+from steerable.experiments.grid import evaluate_sets
+from steerable.experiments.parallel import Budget, Runner, over_runs, results_of, run_jobs
 from steerable.experiments.report import labels
 from steerable.files import write_json_atomic
 from steerable.maps.stages import Stage, default_stages
@@ -209,16 +210,13 @@ def _trial_variants(
             learners[key] = learner, learner.pair_coverage()
         learner, coverage = learners[key]
         controller = subgoal_stages(learner.net, stages, mask_walls=mask)
-        reports = {
-            set_name: evaluate_keydoor(controller, scenario_set, visit_counts=learner.visits, controller_name=name)
-            for set_name, scenario_set in scenario_sets.items()
-        }
+        reports = evaluate_sets(controller, scenario_sets, visits=learner.visits, name=name, steer=evaluate_keydoor)
         variants[name] = {
             "walks": len(walks[data]),
             "stages_in_data": sorted({w.stage for w in walks[data]}),
             "edit_stats": learner.stats,
-            "evaluation": reports.pop("shipped").to_json(),
-            **{set_name: report.to_json() for set_name, report in reports.items()},
+            "evaluation": reports.pop("shipped"),
+            **reports,
             "diagnosis": [
                 d.to_json()
                 for d in diagnose(learner.net, [s.grid_map for s in stages], subgoal_pairs=coverage, mask_walls=mask)
@@ -316,6 +314,12 @@ def _clear_trial(folder: Path) -> None:
             target.unlink()
 
 
+SHIPPED_METRICS = ("success_rate", "subgoal_hit_rate", "mean_optimal_ratio", "mean_steps")
+"""The numbers of the shipped scenarios' summary that `keydoor_summary` keeps per trial."""
+DIAGNOSIS_KEYS = ("reached", "coverage", "shortest_coverage", "mean_ratio")
+"""The diagnostic's numbers that `keydoor_summary` keeps per stage and trial."""
+
+
 def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The numbers the paper reports, over trials: how many cleared all four stages, and each sub-goal variant
     (the shipped scenarios, the held-out ones where the trials have them, and the diagnostic per stage)."""
@@ -328,47 +332,30 @@ def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
             continue
         entries = [t["variants"][name] for t in trials]
         evaluations = [e["evaluation"] for e in entries]
-        names = [s["name"] for s in evaluations[0]["scenarios"]] if evaluations else []
-        both = [all(s["success"] for s in e["scenarios"]) for e in evaluations]
+        steered = [{s["name"]: s for s in e["scenarios"]} for e in evaluations]  # each trial's, by scenario
+        both = {t["trial"]: all(s["success"] for s in e["scenarios"]) for t, e in zip(trials, evaluations, strict=True)}
         entry: dict[str, Any] = {
-            "success_rate": [e["summary"]["success_rate"] for e in evaluations],
-            "subgoal_hit_rate": [e["summary"]["subgoal_hit_rate"] for e in evaluations],
-            "mean_optimal_ratio": [e["summary"]["mean_optimal_ratio"] for e in evaluations],
-            "mean_steps": [e["summary"]["mean_steps"] for e in evaluations],
-            "all_scenarios_trials": sum(both),
-            "all_scenarios_in_failed_trials": sum(
-                ok for t, ok in zip(trials, both, strict=True) if t["trial"] in failed
-            ),
-            "all_scenarios_in_reached_trials": sum(
-                ok for t, ok in zip(trials, both, strict=True) if t["trial"] in reached
-            ),
+            **over_runs([e["summary"] for e in evaluations], SHIPPED_METRICS),
+            "all_scenarios_trials": sum(both.values()),
+            "all_scenarios_in_failed_trials": sum(both[k] for k in failed),
+            "all_scenarios_in_reached_trials": sum(both[k] for k in reached),
             "scenarios": {
                 n: {
-                    "success_trials": sum(
-                        1 for e in evaluations for s in e["scenarios"] if s["name"] == n and s["success"]
-                    ),
-                    "final_door_trials": sum(
-                        1 for e in evaluations for s in e["scenarios"] if s["name"] == n and s["stages_cleared"] == 4
-                    ),
-                    "stages_cleared": [
-                        next(s for s in e["scenarios"] if s["name"] == n)["stages_cleared"] for e in evaluations
-                    ],
+                    "success_trials": sum(trial[n]["success"] for trial in steered),
+                    "final_door_trials": sum(trial[n]["stages_cleared"] == 4 for trial in steered),
+                    "stages_cleared": [trial[n]["stages_cleared"] for trial in steered],
                 }
-                for n in names
+                for n in steered[0]
             },
         }
         if "held_out" in entries[0]:
-            entry["held_out_success_rate"] = [e["held_out"]["summary"]["success_rate"] for e in entries]
-            entry["held_out_subgoal_hit_rate"] = [e["held_out"]["summary"]["subgoal_hit_rate"] for e in entries]
-        if "diagnosis" in entries[0]:
-            entry["diagnosis"] = [
-                {
-                    key: [e["diagnosis"][k][key] for e in entries]
-                    for key in ("reached", "coverage", "shortest_coverage", "mean_ratio")
-                }
-                for k in range(len(entries[0]["diagnosis"]))
-            ]
+            held = over_runs([e["held_out"]["summary"] for e in entries], ("success_rate", "subgoal_hit_rate"))
+            entry |= {f"held_out_{key}": values for key, values in held.items()}
+        if "diagnosis" in entries[0]:  # per stage
+            per_stage = zip(*(e["diagnosis"] for e in entries), strict=True)
+            entry["diagnosis"] = [over_runs(stage, DIAGNOSIS_KEYS) for stage in per_stage]
         variants[name] = entry
+    ours = [t.get("ours_train", {}) for t in trials]
     return {
         "trials": len(trials),
         "policy_cleared_all": sum(1 for t in trials if t["cleared_all"]),
@@ -378,8 +365,6 @@ def keydoor_summary(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "max_stage_reached": [int(t["train"]["max_stage_reached"]) + 1 for t in trials],
         "episodes_cleared": [int(t["train"]["episodes_cleared"]) for t in trials],
         "stage_first_steps": [t["train"].get("stage_first_steps") for t in trials],
-        "ours_stage_first_steps": [t.get("ours_train", {}).get("stage_first_steps") for t in trials],
-        "ours_env_steps": [t.get("ours_train", {}).get("env_steps") for t in trials],
-        "ours_train_seconds": [t.get("ours_train", {}).get("train_seconds") for t in trials],
+        **{f"ours_{key}": [o.get(key) for o in ours] for key in ("stage_first_steps", "env_steps", "train_seconds")},
         "variants": variants,
     }

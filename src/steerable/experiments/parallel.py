@@ -4,7 +4,7 @@ header of what each returns (`results_of`: the machine it ran on, its wall time)
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -66,6 +66,20 @@ def results_of(experiment: str, started: float, **data: Any) -> dict[str, Any]:
     import time
 
     return {"experiment": experiment, "machine": machine_info(), **data, "wall_seconds": time.perf_counter() - started}
+
+
+SUMMARY_METRICS = ("success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio")
+"""The numbers of an evaluation's summary that the reproductions keep per seed or trial."""
+
+
+def over_runs(runs: Sequence[Mapping[str, Any]], keys: Iterable[str]) -> dict[str, list[Any]]:
+    """Each of ``keys`` as a list over ``runs``, one value a seed or trial: the summaries' shape."""
+    return {key: [run[key] for run in runs] for key in keys}
+
+
+def runs_of(runs: Iterable[dict[str, Any]], order: str = "seed", **match: Any) -> list[dict[str, Any]]:
+    """The runs whose values are those of ``match`` (all of them without it), sorted by ``order``."""
+    return sorted((r for r in runs if all(r[k] == v for k, v in match.items())), key=lambda r: r[order])
 
 
 BACKENDS = ("local", "ray")

@@ -23,7 +23,7 @@ from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget, scenario_set_to_json
-from steerable.experiments.parallel import Budget, Runner, results_of, run_all
+from steerable.experiments.parallel import Budget, Runner, over_runs, results_of, run_all, runs_of
 from steerable.experiments.report import labels
 from steerable.maps.generate import family_map
 from steerable.maps.grid_map import GridMap
@@ -169,34 +169,34 @@ def reproduce_unseen(
     )
 
 
+FAMILY_METRICS = ("success_rate", "mean_optimal_ratio", "scenarios", "max_seconds_per_scenario", "wall_moves_wrong")
+"""What a summary keeps per seed of each variant on each kind of held-out map (`family_numbers`)."""
+
+
 def unseen_summary(trials: list[dict[str, Any]], families: list[str]) -> dict[str, Any]:
-    """``{VARIANT: {FAMILY: {metric: [per seed]}}}``: success over the family's scenarios, steps/optimal over its
-    successful ones, the slowest steering of a scenario, and the move model's wrong wall moves."""
+    """``{VARIANT: {FAMILY: {metric: [per seed]}}}`` (`family_numbers`), and each variant's training time."""
     out: dict[str, Any] = {}
     for name in VARIANTS:
-        runs = sorted((t for t in trials if t["variant"] == name), key=lambda t: t["seed"])
+        runs = runs_of(trials, variant=name)
         out[name] = {"train_seconds": [t["train"]["train_seconds"] for t in runs]}
         for family in [*families, "all"]:
-            metrics: dict[str, list[float | None]] = {
-                "success_rate": [],
-                "mean_optimal_ratio": [],
-                "scenarios": [],
-                "max_seconds_per_scenario": [],
-                "wall_moves_wrong": [],
-            }
-            for t in runs:
-                sets = [s for s in t["sets"] if family in ("all", s["family"])]
-                scenarios = [r for s in sets for r in s["scenarios"]]
-                ratios = [r["steps"] / r["optimal_steps"] for r in scenarios if r["success"] and r["optimal_steps"]]
-                metrics["success_rate"].append(float(np.mean([r["success"] for r in scenarios])))
-                metrics["mean_optimal_ratio"].append(float(np.mean(ratios)) if ratios else None)
-                metrics["scenarios"].append(len(scenarios))
-                metrics["max_seconds_per_scenario"].append(max(s["seconds_per_scenario"] for s in sets))
-                wrong = [
-                    s["move_model"]["wall_moves_wrong"] / max(1, s["move_model"]["wall_moves"])
-                    for s in sets
-                    if "move_model" in s
-                ]
-                metrics["wall_moves_wrong"].append(float(np.mean(wrong)) if wrong else None)
-            out[name][family] = metrics
+            out[name][family] = over_runs([family_numbers(t["sets"], family) for t in runs], FAMILY_METRICS)
     return out
+
+
+def family_numbers(sets: list[dict[str, Any]], family: str) -> dict[str, Any]:
+    """One trial on the held-out maps of ``family`` (``"all"``: every map): success over its scenarios,
+    steps/optimal over its successful ones, the slowest steering of a scenario, and the move model's wrong wall
+    moves."""
+    sets = [s for s in sets if family in ("all", s["family"])]
+    scenarios = [r for s in sets for r in s["scenarios"]]
+    ratios = [r["steps"] / r["optimal_steps"] for r in scenarios if r["success"] and r["optimal_steps"]]
+    models = [s["move_model"] for s in sets if "move_model" in s]
+    wrong = [m["wall_moves_wrong"] / max(1, m["wall_moves"]) for m in models]
+    return {
+        "success_rate": float(np.mean([r["success"] for r in scenarios])),
+        "mean_optimal_ratio": float(np.mean(ratios)) if ratios else None,
+        "scenarios": len(scenarios),
+        "max_seconds_per_scenario": max(s["seconds_per_scenario"] for s in sets),
+        "wall_moves_wrong": float(np.mean(wrong)) if wrong else None,
+    }

@@ -18,10 +18,10 @@ from typing import Any
 
 from steerable.config import TrainConfig
 from steerable.evaluation.diagnostics import Pairs, diagnose, supervised_upper_bound
-from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import load_scenarios
-from steerable.experiments.parallel import Budget, Runner, results_of, run_all
+from steerable.experiments.grid import evaluate_sets
+from steerable.experiments.parallel import SUMMARY_METRICS, Budget, Runner, over_runs, results_of, run_all, runs_of
 from steerable.experiments.report import labels
 from steerable.maps.grid_map import GridMap
 from steerable.methods.paper.controllers import SubgoalController
@@ -79,12 +79,7 @@ def walls_seed(config: TrainConfig, map_name: str) -> dict[str, Any]:
         out["variants"][name] = {
             "subgoal_seconds": seconds,
             "diagnosis": diagnosis.to_json(),
-            **{
-                set_name: evaluate(
-                    controller, scenario_set, visit_counts=learner.visits, controller_name=name
-                ).to_json()
-                for set_name, scenario_set in sets.items()
-            },
+            **evaluate_sets(controller, sets, visits=learner.visits, name=name),
         }
     out["seconds"] = time.perf_counter() - started
     return out
@@ -139,7 +134,7 @@ def reproduce_walls(
     return results_of(
         "walls",
         started,
-        budget={"episodes": budget.episodes, "seeds": budget.seeds},
+        budget=dict(budget),
         config=base.to_dict(),
         held_out=HELD_OUT,
         upper_bounds={r["map"]: r for r in done if "epochs" in r},
@@ -148,30 +143,29 @@ def reproduce_walls(
     )
 
 
+DIAGNOSIS_KEYS = ("greedy_shortest", "reached", "mean_ratio", "coverage", "shortest_coverage")
+"""The diagnostic's numbers a summary keeps per seed."""
+
+
 def walls_summary(seeds: list[dict[str, Any]]) -> dict[str, Any]:
     """``{MAP: {VARIANT: {SET: {metric: [per seed]}, "diagnosis": {...}, "train_seconds": [...]}}}``."""
     out: dict[str, Any] = {}
     for map_name in MAPS:
-        runs = sorted((s for s in seeds if s["map"] == map_name), key=lambda s: s["seed"])
+        runs = runs_of(seeds, map=map_name)
         if not runs:
             continue
         out[map_name] = {}
         for name in VARIANTS:
             entries = [r["variants"][name] for r in runs]
-            entry: dict[str, Any] = {
+            out[map_name][name] = {
                 "train_seconds": [
                     r["policy_seconds"] + e["subgoal_seconds"] for r, e in zip(runs, entries, strict=True)
                 ],
-                "diagnosis": {
-                    key: [e["diagnosis"][key] for e in entries]
-                    for key in ("greedy_shortest", "reached", "mean_ratio", "coverage", "shortest_coverage")
+                "diagnosis": over_runs([e["diagnosis"] for e in entries], DIAGNOSIS_KEYS),
+                **{
+                    set_name: over_runs([e[set_name]["summary"] for e in entries], SUMMARY_METRICS)
+                    for set_name in ("held_out", "shipped")
+                    if set_name in entries[0]
                 },
             }
-            for set_name in ("held_out", "shipped"):
-                if set_name in entries[0]:
-                    entry[set_name] = {
-                        metric: [e[set_name]["summary"][metric] for e in entries]
-                        for metric in ("success_rate", "subgoal_hit_rate", "mean_steps", "mean_optimal_ratio")
-                    }
-            out[map_name][name] = entry
     return out

@@ -12,7 +12,7 @@ from typing import Any
 from steerable.evaluation.drawing import draw_scenario_set, format_value
 from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.random_scenarios import random_scenarios
-from steerable.experiments.figures import format_spread, shaping_verdict
+from steerable.experiments.figures import format_spread, shaping_verdict, steered_paths
 from steerable.experiments.grid_report import without_later_paths
 from steerable.experiments.report import Report, phrases, table
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
@@ -93,16 +93,10 @@ def draw_walls_figures(results: dict[str, Any], figures: Path) -> list[Path]:
         drawn = random_scenarios(shipped_map(map_name), count=held["count"], seed=held["seed"])
         shown = dataclasses.replace(drawn, scenarios=drawn.scenarios[:FIGURE_SCENARIOS])
         for name in seed0["variants"]:
-            scenarios = seed0["variants"][name]["held_out"]["scenarios"][:FIGURE_SCENARIOS]
-            labels = [f"{s['steps']} steps" + ("" if s["success"] else " (failed)") for s in scenarios]
+            paths, labels = steered_paths(seed0["variants"][name]["held_out"]["scenarios"][:FIGURE_SCENARIOS])
+            title = f"{map_name}: {VARIANT_LABELS[name]}, held-out scenarios, seed 0"
             out.append(
-                draw_scenario_set(
-                    shown,
-                    figures / f"{map_name}_{name}.png",
-                    paths=[s["path"] for s in scenarios],
-                    labels=labels,
-                    title=f"{map_name}: {VARIANT_LABELS[name]}, held-out scenarios, seed 0",
-                )
+                draw_scenario_set(shown, figures / f"{map_name}_{name}.png", paths=paths, labels=labels, title=title)
             )
     return out
 
