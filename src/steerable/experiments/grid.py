@@ -155,23 +155,12 @@ def grid_seed(
     return out
 
 
-ABLATIONS = (
-    "policy",
-    "shared",
-    "shared_matched",
-    "forward",
-    "bidirectional",
-    "bidirectional_shaped",
-    "forward_all",
-    "bidirectional_shaped_all",
-    "paths",
-    "paths_all",
-    "bidirectional_pair_inverse",
-)
 SET_KEYS = {"grid-26": "grid26", "grid-20": "grid20"}
 
 LABELS = labels("grid")["labels"]
 """What each ablation is, in the reports' words."""
+ABLATIONS = tuple(LABELS)
+"""Every ablation, in the order the reports show them (``labels.toml``'s)."""
 
 PAPER_GRID = labels("grid")["paper"]
 """The protocol's table of the paper's claims (docs/protocol.md), printed beside ours."""

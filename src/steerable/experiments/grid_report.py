@@ -45,16 +45,19 @@ def ablation_markdown(results: dict[str, Any]) -> str:
 
 
 def late_markdown(results: dict[str, Any], name: str) -> str:
-    late = results["late"][name]
-    parts = []
-    for k, (visited, total, hits) in enumerate(
-        zip(late["cells_visited_seeds"], late["unvisited_subgoals_seeds"], late["unvisited_reached_seeds"], strict=True)
-    ):
-        parts.append(
-            f"seed {k}: {visited} of {results['late']['cells_free']} cells visited; {total} sub-goals of "
-            f"grid-26 and grid-20 in cells never visited, {hits} of them reached"
+    """Per seed, the cells the walks behind D_s visited, and the sub-goals in cells they never did."""
+    late, free = results["late"][name], results["late"]["cells_free"]
+    seeds = zip(
+        late["cells_visited_seeds"], late["unvisited_subgoals_seeds"], late["unvisited_reached_seeds"], strict=True
+    )
+    return (
+        "; ".join(
+            f"seed {k}: {visited} of {free} cells visited; {total} sub-goals of grid-26 and grid-20 in cells never "
+            f"visited, {hits} of them reached"
+            for k, (visited, total, hits) in enumerate(seeds)
         )
-    return "; ".join(parts) + "."
+        + "."
+    )
 
 
 def unvisited_details(seed: dict[str, Any], name: str) -> list[str]:
@@ -119,25 +122,17 @@ def draw_grid_figures(results: dict[str, Any], figures: Path) -> None:
 
 def _draw_failures(seed: dict[str, Any], grid26: ScenarioSet, out: Path) -> None:
     """Fig. 6: the shared network's and forward-only editing's paths on a few grid-26 scenarios."""
-    picked = ScenarioSet(tuple(s for s in grid26.scenarios if s.name in FIG6_SCENARIOS), grid26.grid_map)
     index = [k for k, s in enumerate(grid26.scenarios) if s.name in FIG6_SCENARIOS]
-    fig6_paths, fig6_labels = [], []
-    for variant in ("shared", "forward"):
-        if variant not in seed["variants"]:
-            continue
+    shown = [variant for variant in ("shared", "forward") if variant in seed["variants"]]
+    paths, labels = [], []
+    for variant in shown:
         all_paths, all_labels = steered_paths(seed["variants"][variant]["grid-26"]["scenarios"])
-        fig6_paths += [all_paths[k] for k in index]
-        fig6_labels += [f"{variant}: {all_labels[k]}" for k in index]
-    if fig6_paths:
-        doubled = ScenarioSet(picked.scenarios * (len(fig6_paths) // len(picked.scenarios)), grid26.grid_map)
-        draw_scenario_set(
-            doubled,
-            out,
-            paths=fig6_paths,
-            labels=fig6_labels,
-            title="shared network (top) and forward-only editing (bottom)",
-            columns=len(index),
-        )
+        paths += [all_paths[k] for k in index]
+        labels += [f"{variant}: {all_labels[k]}" for k in index]
+    if shown:  # a row of the picked scenarios each
+        picked = ScenarioSet(tuple(grid26.scenarios[k] for k in index) * len(shown), grid26.grid_map)
+        title = "shared network (top) and forward-only editing (bottom)"
+        draw_scenario_set(picked, out, paths=paths, labels=labels, title=title, columns=len(index))
 
 
 KERNEL_SPREAD_FILE = "kernel-spread.json"

@@ -28,7 +28,7 @@ from steerable.envs.vector import Task, keydoor_task
 from steerable.evaluation.diagnostics import diagnose
 from steerable.evaluation.protocol import evaluate_keydoor
 from steerable.evaluation.random_scenarios import random_keydoor_scenarios
-from steerable.evaluation.scenarios import KeyDoorScenarioSet, load_keydoor_scenarios
+from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.grid import evaluate_sets
 from steerable.experiments.parallel import Budget, Runner, over_runs, results_of, run_jobs
 from steerable.experiments.report import labels
@@ -179,11 +179,6 @@ def _trial_policy(
     return result.nets, result.summary, walks, False
 
 
-def held_out_scenarios(stages: Sequence[Stage], count: int = HELD_OUT["count"]) -> dict[str, KeyDoorScenarioSet]:
-    """The random key-door scenarios every trial is also steered through (`HELD_OUT`: a seed never tuned on)."""
-    return {"held_out": random_keydoor_scenarios(stages, count=count, seed=HELD_OUT["seed"])}
-
-
 def _trial_variants(
     config: TrainConfig,
     task: Task,
@@ -198,7 +193,7 @@ def _trial_variants(
     stage."""
     scenario_sets = {
         "shipped": load_keydoor_scenarios(SCENARIOS, stages=stages),
-        **held_out_scenarios(stages, held_out),
+        "held_out": random_keydoor_scenarios(stages, count=held_out, seed=HELD_OUT["seed"]),
     }
     learners: dict[tuple[str, bool, str], tuple[SubgoalLearning, np.ndarray]] = {}  # with its pair coverage
     variants = {}

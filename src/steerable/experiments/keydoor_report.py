@@ -106,21 +106,29 @@ def exploration_markdown(runs: dict[str, tuple[dict[str, Any], str]]) -> str:
     """Explorations side by side (label -> (results.json data, the sub-goal variant its walks feed)): how many
     trials' walks reached all four stages, whose greedy policy cleared them (the paper's agent's), and how the
     shortest paths of those walks steer."""
-    lines = [
-        "| exploration | walks reached stage 4 | the paper's agent's greedy policy clears all four | shortest paths "
-        "of the walks: both shipped scenarios | held-out scenarios steered |",
-        "|---|---|---|---|---|",
+    header = [
+        "exploration",
+        "walks reached stage 4",
+        "the paper's agent's greedy policy clears all four",
+        "shortest paths of the walks: both shipped scenarios",
+        "held-out scenarios steered",
     ]
+    rows = []
     for label, (results, name) in runs.items():
         s = keydoor_summary(results["trials"])
         n, variant = s["trials"], s["variants"][name]
-        held = variant.get("held_out_success_rate", [])
+        held = format_spread(variant.get("held_out_success_rate", []), ".0%")
         reached = _all_stages(s, "ours_stage_first_steps") if name == "memory" else len(s["reached_all_stages_trials"])
-        lines.append(
-            f"| {label} | {reached} of {n} trials | {s['policy_cleared_all']} of {n} | "
-            f"{variant['all_scenarios_trials']} of {n} | {format_spread(held, '.0%')} |"
+        rows.append(
+            [
+                label,
+                f"{reached} of {n} trials",
+                f"{s['policy_cleared_all']} of {n}",
+                f"{variant['all_scenarios_trials']} of {n}",
+                held,
+            ]
         )
-    return "\n".join(lines)
+    return table(header, rows)
 
 
 def keydoor_diagnosis_markdown(results: dict[str, Any]) -> str:
@@ -179,11 +187,12 @@ def draw_keydoor_figures(results: dict[str, Any], figures: Path) -> None:
     stages = default_stages()
     trials = results["trials"]
     cleared, failed = _pick_trials(trials)
-    rows = []
-    if cleared is not None:
-        rows.append((f"(a) policy network, trial {cleared['trial']} (cleared)", _policy_paths(cleared, stages), ()))
-    if failed is not None:
-        rows.append((f"(b) policy network, trial {failed['trial']} (failed)", _policy_paths(failed, stages), ()))
+    picked = {"cleared": cleared, "failed": failed}
+    rows = [
+        (f"({letter}) policy network, trial {trial['trial']} ({how})", _policy_paths(trial, stages), ())
+        for letter, (how, trial) in zip("ab", picked.items(), strict=True)
+        if trial is not None
+    ]
     draw_keydoor_stages(stages, figures / "fig8ab_policy.png", rows=rows)
     steered = failed or cleared
     scenario_set = load_keydoor_scenarios("keydoor", stages=stages)

@@ -72,22 +72,21 @@ BUDGETS: dict[str, dict[str, Any]] = {
 
 def held_out_sets(budget: Budget) -> list[tuple[str, str, ScenarioSet]]:
     """``(family, map name, scenarios)`` of every held-out map; Minigrid's only with the ``minigrid`` extra."""
-    out = []
-    for family in GENERATED:
-        for width, height in budget.sizes:
-            for k in range(budget.maps_per_size):
-                seed = HELD_OUT_SEED + k
-                grid_map = family_map(family, width, height, seed, stream="heldout")
-                out.append((family, f"{family}-{width}x{height}-{seed}", _scenarios(grid_map, budget, seed)))
+    generated = range(HELD_OUT_SEED, HELD_OUT_SEED + budget.maps_per_size)
+    drawn = [
+        (family, f"{family}-{width}x{height}-{seed}", family_map(family, width, height, seed, stream="heldout"), seed)
+        for family in GENERATED
+        for width, height in budget.sizes
+        for seed in generated
+    ]
     if find_spec("minigrid") is not None:
         from steerable.maps.minigrid_import import from_minigrid
 
-        for env_id in MINIGRID:
-            for k in range(budget.minigrid_maps):
-                seed = HELD_OUT_SEED + k
-                grid_map = from_minigrid(env_id, seed)
-                out.append((env_id, f"{env_id}-{seed}", _scenarios(grid_map, budget, seed)))
-    return out
+        layouts = range(HELD_OUT_SEED, HELD_OUT_SEED + budget.minigrid_maps)
+        drawn += [
+            (env_id, f"{env_id}-{seed}", from_minigrid(env_id, seed), seed) for env_id in MINIGRID for seed in layouts
+        ]
+    return [(family, name, _scenarios(grid_map, budget, seed)) for family, name, grid_map, seed in drawn]
 
 
 def _scenarios(grid_map: GridMap, budget: Budget, seed: int) -> ScenarioSet:
