@@ -7,7 +7,7 @@ import pytest
 
 from steerable.experiments.effects_sb3 import SMALL_BUDGETS
 from steerable.experiments.grid import BUDGETS
-from steerable.experiments.parallel import Budget, budget_of
+from steerable.experiments.parallel import Budget, budget_of, over_runs, runs_of
 from steerable.experiments.report import render, table, write_report
 
 
@@ -23,6 +23,13 @@ def test_a_budget_is_a_row_of_the_table_with_the_settings_given_in_their_place()
 
 def test_a_budget_is_plain_data_in_results_json():
     assert json.loads(json.dumps({"budget": budget_of(BUDGETS, quick=True)}))["budget"]["subgoal_updates"] == 1500
+
+
+def test_a_summary_lists_each_number_over_the_runs_in_seed_order():
+    runs = [{"map": "b", "seed": 1, "n": 3}, {"map": "a", "seed": 0, "n": 1}, {"map": "b", "seed": 0, "n": 2}]
+    assert [r["n"] for r in runs_of(runs)] == [1, 2, 3]
+    assert over_runs(runs_of(runs, map="b"), ["seed", "n"]) == {"seed": [0, 1], "n": [2, 3]}
+    assert over_runs(runs_of(runs, map="c"), ["n"]) == {"n": []}
 
 
 def test_a_table_has_its_header_a_rule_and_a_row_of_cells_each():

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from steerable.config import TrainConfig
-from steerable.evaluation.controllers import Controller
+from steerable.evaluation.controllers import Controller, StageControllers
 from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.results import mean_of
 from steerable.evaluation.scenarios import ScenarioSet
@@ -40,7 +40,7 @@ LATE_EPISODES = 300
 
 
 def evaluate_sets(
-    controller: Controller,
+    controller: Controller | StageControllers,
     scenario_sets: Mapping[str, Any],
     *,
     visits: np.ndarray | None = None,
