@@ -106,29 +106,19 @@ def exploration_markdown(runs: dict[str, tuple[dict[str, Any], str]]) -> str:
     """Explorations side by side (label -> (results.json data, the sub-goal variant its walks feed)): how many
     trials' walks reached all four stages, whose greedy policy cleared them (the paper's agent's), and how the
     shortest paths of those walks steer."""
-    header = [
-        "exploration",
-        "walks reached stage 4",
-        "the paper's agent's greedy policy clears all four",
-        "shortest paths of the walks: both shipped scenarios",
-        "held-out scenarios steered",
-    ]
+    header = (
+        "exploration; walks reached stage 4; the paper's agent's greedy policy clears all four; shortest paths of "
+        "the walks: both shipped scenarios; held-out scenarios steered"
+    )
     rows = []
     for label, (results, name) in runs.items():
         s = keydoor_summary(results["trials"])
         n, variant = s["trials"], s["variants"][name]
-        held = format_spread(variant.get("held_out_success_rate", []), ".0%")
         reached = _all_stages(s, "ours_stage_first_steps") if name == "memory" else len(s["reached_all_stages_trials"])
-        rows.append(
-            [
-                label,
-                f"{reached} of {n} trials",
-                f"{s['policy_cleared_all']} of {n}",
-                f"{variant['all_scenarios_trials']} of {n}",
-                held,
-            ]
-        )
-    return table(header, rows)
+        cleared, steered = s["policy_cleared_all"], variant["all_scenarios_trials"]
+        held = format_spread(variant.get("held_out_success_rate", []), ".0%")
+        rows.append([label, f"{reached} of {n} trials", f"{cleared} of {n}", f"{steered} of {n}", held])
+    return table(header.split("; "), rows)
 
 
 def keydoor_diagnosis_markdown(results: dict[str, Any]) -> str:

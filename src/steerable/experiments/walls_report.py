@@ -14,6 +14,7 @@ from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.experiments.figures import format_spread, shaping_verdict, steered_paths
 from steerable.experiments.grid_report import without_later_paths
+from steerable.experiments.parallel import runs_of
 from steerable.experiments.report import Report, phrases, table
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
 
@@ -84,20 +85,16 @@ def shaping_lines(results: dict[str, Any]) -> list[str]:
 
 def draw_walls_figures(results: dict[str, Any], figures: Path) -> list[Path]:
     """Seed 0's steered paths through the first held-out scenarios, per map and variant."""
-    out = []
-    held = results["held_out"]
+    out, held = [], results["held_out"]
     for map_name in MAPS:
-        seed0 = next((s for s in results["seeds"] if s["map"] == map_name and s["seed"] == 0), None)
-        if seed0 is None:
-            continue
-        drawn = random_scenarios(shipped_map(map_name), count=held["count"], seed=held["seed"])
-        shown = dataclasses.replace(drawn, scenarios=drawn.scenarios[:FIGURE_SCENARIOS])
-        for name in seed0["variants"]:
-            paths, labels = steered_paths(seed0["variants"][name]["held_out"]["scenarios"][:FIGURE_SCENARIOS])
-            title = f"{map_name}: {VARIANT_LABELS[name]}, held-out scenarios, seed 0"
-            out.append(
-                draw_scenario_set(shown, figures / f"{map_name}_{name}.png", paths=paths, labels=labels, title=title)
-            )
+        for seed0 in runs_of(results["seeds"], map=map_name, seed=0):  # none where the map was not run
+            drawn = random_scenarios(shipped_map(map_name), count=held["count"], seed=held["seed"])
+            shown = dataclasses.replace(drawn, scenarios=drawn.scenarios[:FIGURE_SCENARIOS])
+            for name, variant in seed0["variants"].items():
+                paths, labels = steered_paths(variant["held_out"]["scenarios"][:FIGURE_SCENARIOS])
+                title = f"{map_name}: {VARIANT_LABELS[name]}, held-out scenarios, seed 0"
+                file = figures / f"{map_name}_{name}.png"
+                out.append(draw_scenario_set(shown, file, paths=paths, labels=labels, title=title))
     return out
 
 
