@@ -62,24 +62,23 @@ def unseen_markdown(results: dict[str, Any]) -> str:
 def draw_unseen_figures(results: dict[str, Any], figures: Path) -> list[Path]:
     """Seed 0 of ours: the first scenario on the largest held-out map of every kind, with its steered path."""
     trial = next(t for t in results["trials"] if t["variant"] == "ours" and t["seed"] == 0)
-    panels = []
-    for family in results["families"]:
-        sets = [s for s in trial["sets"] if s["family"] == family]
-        largest = max(sets, key=lambda s: s["size"][0] * s["size"][1])
-        panels.append((family, largest))
+    panels = [  # the largest map of each kind
+        max((s for s in trial["sets"] if s["family"] == family), key=lambda s: s["size"][0] * s["size"][1])
+        for family in results["families"]
+    ]
     columns = min(3, len(panels))
     rows = -(-len(panels) // columns)
     fig = Figure(figsize=(3.4 * columns, 3.7 * rows))
     axes = fig.subplots(rows, columns, squeeze=False).ravel()
     for ax in axes[len(panels) :]:
         ax.set_axis_off()
-    for ax, (family, entry) in zip(axes, panels, strict=False):
+    for ax, entry in zip(axes, panels, strict=False):
         scenario_set = parse_scenarios(entry["scenario_file"], source=entry["map"])
         result = entry["scenarios"][0]
         draw_scenario(ax, scenario_set.grid_map, scenario_set.scenarios[0], path=result["path"])
         ok = "" if result["success"] else ", failed"
         ax.set_title(
-            f"{FAMILY_LABELS.get(family, family)}\n{entry['size'][0]} x {entry['size'][1]}: "
+            f"{FAMILY_LABELS.get(entry['family'], entry['family'])}\n{entry['size'][0]} x {entry['size'][1]}: "
             f"{result['steps']} steps (optimal {result['optimal_steps']}{ok})",
             fontsize=7,
         )
