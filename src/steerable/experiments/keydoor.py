@@ -276,13 +276,12 @@ def reproduce_keydoor(
 
     def finished(k: int, result: dict[str, Any]) -> None:
         results[k] = result
+        cleared = result["greedy_policy"]["stages_cleared"]
+        rates = ", ".join(
+            f"{n} {v['evaluation']['summary']['success_rate']:.0%}" for n, v in result["variants"].items()
+        )
         log(
-            f"trial {k}: done, policy cleared {result['greedy_policy']['stages_cleared']} of 4 stages; sub-goal "
-            "networks steered "
-            + ", ".join(
-                f"{name} {v['evaluation']['summary']['success_rate']:.0%}" for name, v in result["variants"].items()
-            )
-            + " of the scenarios"
+            f"trial {k}: done, policy cleared {cleared} of 4 stages; sub-goal networks steered {rates} of the scenarios"
         )
 
     run_jobs(_trial_job, jobs, workers=workers, on_done=finished, runner=runner)

@@ -149,10 +149,8 @@ def reproduce_unseen(
 
     def finished(trial: dict[str, Any]) -> None:
         rate = np.mean([s["summary"]["success_rate"] for s in trial["sets"]])
-        log(
-            f"{trial['variant']} seed {trial['seed']}: mean success {rate:.0%} "
-            f"({trial['train']['train_seconds']:.0f} s)"
-        )
+        seconds = trial["train"]["train_seconds"]
+        log(f"{trial['variant']} seed {trial['seed']}: mean success {rate:.0%} ({seconds:.0f} s)")
 
     done = run_all(_job, payloads, workers=workers, log=finished, runner=runner)
     families = list(dict.fromkeys(s["family"] for s in done[0]["sets"]))

@@ -122,12 +122,10 @@ def reproduce_walls(
 
     def finished(result: dict[str, Any]) -> None:
         if "variants" in result:
-            held = {n: v["held_out"]["summary"]["success_rate"] for n, v in result["variants"].items()}
-            log(
-                f"{result['map']} seed {result['seed']}: held-out success "
-                + ", ".join(f"{n} {rate:.0%}" for n, rate in held.items())
-                + f" ({result['seconds']:.0f} s)"
+            held = ", ".join(
+                f"{n} {v['held_out']['summary']['success_rate']:.0%}" for n, v in result["variants"].items()
             )
+            log(f"{result['map']} seed {result['seed']}: held-out success {held} ({result['seconds']:.0f} s)")
 
     done = run_all(_job, payloads, workers=workers, log=finished, runner=runner)
     seeds = [r for r in done if "variants" in r]
