@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -85,3 +86,10 @@ def draw_paths_on_maps(panels: Sequence[MapPaths], out: str | Path) -> Path:
         ax.set_yticks([])
     fig.tight_layout()
     return save_figure(fig, out)
+
+
+def draw_benchmark_paths(maps_dir: Path, shown: Sequence[tuple[str, Sequence[Any]]], out: str | Path) -> Path | None:
+    """`draw_paths_on_maps` over the benchmark maps of ``maps_dir``: a panel each ``(name, paths)`` of ``shown``
+    that has paths (None where none has)."""
+    panels = [(GridMap.from_file(maps_dir / f"{name}.map"), name, paths) for name, paths in shown if paths]
+    return draw_paths_on_maps(panels, out) if panels else None

@@ -6,41 +6,41 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from steerable.experiments.figures import draw_paths_on_maps
+from steerable.experiments.figures import draw_benchmark_paths
 from steerable.experiments.movingai import FAMILIES, VARIANTS
 from steerable.experiments.report import Report, met, table
-from steerable.maps.grid_map import GridMap
 
 BAR = 0.999
 """The issue's bar: at least 99.9% of queries optimal, no illegal move."""
 
 
+def summed(files: list[dict[str, Any]]) -> dict[str, Any]:
+    """Over ``files``: maps, queries, and of each run the optimal share, illegal moves, ms a query and the moves
+    of free cells its model has and gets wrong; pyastar2d's ms a query (None where it was not timed)."""
+    queries = sum(f["queries"] for f in files)
+
+    def ms_per_query(seconds: list[float]) -> float:
+        return 1000 * sum(s * f["queries"] for s, f in zip(seconds, files, strict=True)) / queries
+
+    row: dict[str, Any] = {"maps": len(files), "queries": queries}
+    for key in VARIANTS:
+        errors = [f[key]["model_errors"] for f in files]
+        row[f"optimal_{key}"] = sum(f[key]["optimal"] for f in files) / queries
+        row[f"illegal_{key}"] = sum(f[key]["illegal_moves"] for f in files)
+        row[f"ms_{key}"] = ms_per_query([f[key]["seconds_per_query"] for f in files])
+        row[f"wrong_{key}"] = sum(e["wall_moves_wrong"] + e["open_moves_wrong"] for e in errors)
+        row[f"closed_wrongly_{key}"] = sum(e["open_moves_wrong"] for e in errors)
+        row[f"moves_{key}"] = sum(e["wall_moves"] + e["open_moves"] for e in errors)
+    for name in ("pyastar2d", "pyastar2d_diagonal"):
+        timed = [f[f"{name}_seconds_per_query"] for f in files]
+        row[f"ms_{name}"] = None if None in timed else ms_per_query(timed)
+    return row
+
+
 def family_rows(results: dict[str, Any]) -> list[dict[str, Any]]:
-    """Per family (in `FAMILIES` order, those present): maps, queries, optimal shares, illegal moves, ms a query."""
-    rows = []
-    for family in FAMILIES:
-        files = [f for f in results["files"] if f["family"] == family]
-        if not files:
-            continue
-        queries = sum(f["queries"] for f in files)
-        row: dict[str, Any] = {"family": family, "maps": len(files), "queries": queries}
-        for key in VARIANTS:
-            row[f"optimal_{key}"] = sum(f[key]["optimal"] for f in files) / queries
-            row[f"illegal_{key}"] = sum(f[key]["illegal_moves"] for f in files)
-            row[f"ms_{key}"] = 1000 * sum(f[key]["seconds_per_query"] * f["queries"] for f in files) / queries
-            errors = [f[key]["model_errors"] for f in files]
-            row[f"wrong_{key}"] = sum(e["wall_moves_wrong"] + e["open_moves_wrong"] for e in errors)
-            row[f"closed_wrongly_{key}"] = sum(e["open_moves_wrong"] for e in errors)
-            row[f"moves_{key}"] = sum(e["wall_moves"] + e["open_moves"] for e in errors)
-        for name in ("pyastar2d", "pyastar2d_diagonal"):
-            timed = [f[f"{name}_seconds_per_query"] for f in files]
-            row[f"ms_{name}"] = (
-                None
-                if None in timed
-                else 1000 * sum(p * f["queries"] for p, f in zip(timed, files, strict=True)) / queries
-            )
-        rows.append(row)
-    return rows
+    """Per family (in `FAMILIES` order, those present): its files `summed`."""
+    grouped = {family: [f for f in results["files"] if f["family"] == family] for family in FAMILIES}
+    return [{"family": family, **summed(files)} for family, files in grouped.items() if files]
 
 
 def movingai_markdown(results: dict[str, Any]) -> str:
@@ -77,29 +77,16 @@ def model_errors_markdown(results: dict[str, Any]) -> str:
 
 
 def overall(results: dict[str, Any]) -> dict[str, Any]:
-    """All queries together: optimal shares, illegal moves, and whether the bar holds."""
-    files = results["files"]
-    queries = sum(f["queries"] for f in files)
-    out: dict[str, Any] = {"queries": queries}
-    for key in VARIANTS:
-        out[f"optimal_{key}"] = sum(f[key]["optimal"] for f in files) / queries
-        out[f"illegal_{key}"] = sum(f[key]["illegal_moves"] for f in files)
+    """All queries together (`summed`), and whether the bar holds."""
+    out = summed(results["files"])
     out["bar_met"] = all(out[f"optimal_{k}"] >= BAR and out[f"illegal_{k}"] == 0 for k in ("moves_8", "moves_4"))
     return out
 
 
-def draw_movingai_paths(results: dict[str, Any], maps_dir: Path, out: Path) -> Path | None:
-    """Steered paths (8 moves, the files' last queries: their longest) on the figure maps."""
-    shown = [f for f in results["files"] if f["moves_8"]["paths"]]
-    if not shown:
-        return None
-    panels = [(GridMap.from_file(maps_dir / f"{e['map']}.map"), e["map"], e["moves_8"]["paths"]) for e in shown]
-    return draw_paths_on_maps(panels, out)
-
-
 def _fill(results: dict[str, Any], figures: Path, *, maps_dir: Path, **_: Any) -> dict[str, Any]:
     """Draws the figure (its maps from ``maps_dir``); the movingai template's values."""
-    figure = draw_movingai_paths(results, maps_dir, figures / "movingai_paths.png")
+    shown = [(f["map"], f["moves_8"]["paths"]) for f in results["files"]]  # 8 moves, the files' longest queries
+    figure = draw_benchmark_paths(maps_dir, shown, figures / "movingai_paths.png")
     total = overall(results)
     return {
         "num_files": len(results["files"]),

@@ -133,17 +133,12 @@ def drawn(run: Any, name: str, measured: dict[str, Any]) -> dict[str, Any]:
 
 def jobs_of(budget: Budget) -> list[dict[str, Any]]:
     """Every (dataset, seed) at its whole data, then the ``tenth`` datasets from a tenth of it."""
-    jobs = [
-        {"dataset": name, "seed": seed, "fraction": 1.0, "budget": dict(budget)}
-        for name in budget.datasets
+    fractions = [(name, 1.0) for name in budget.datasets] + [(name, 0.1) for name in budget.tenth]
+    return [
+        {"dataset": name, "seed": seed, "fraction": fraction, "budget": dict(budget)}
+        for name, fraction in fractions
         for seed in range(budget.seeds)
     ]
-    jobs += [
-        {"dataset": name, "seed": seed, "fraction": 0.1, "budget": dict(budget)}
-        for name in budget.tenth
-        for seed in range(budget.seeds)
-    ]
-    return jobs
 
 
 def reproduce_ogbench(*, budget: Budget, runner: Runner | None = None, log: Log = print) -> dict[str, Any]:
@@ -159,9 +154,7 @@ def reproduce_ogbench(*, budget: Budget, runner: Runner | None = None, log: Log 
             f"official {official['success']:.0%}, trained in {result['train_seconds']:.1f} s"
         )
 
-    trials = run_all(
-        trial, jobs, runner=runner, workers=runner.workers if runner else 2, log=landed, fresh_processes=True
-    )
+    trials = run_all(trial, jobs, runner=runner, log=landed, fresh_processes=True)
     return results_of(
         "ogbench",
         started,

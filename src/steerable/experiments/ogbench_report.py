@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from steerable.envs.pointmaze.env import maze_of
-from steerable.experiments.report import Report, table
+from steerable.experiments.report import Report, met, table
 
 BARS = {"deterministic": (99.0, 1.0), "tenth": (95.0, None), "teleport": (95.0, 1.15)}
 """(success %, steps over the fair oracle's) each kind of row must reach."""
@@ -41,22 +41,9 @@ def meets(row: dict[str, Any]) -> bool:
 
 def ogbench_markdown(results: dict[str, Any]) -> str:
     """Ours: a row a dataset (and its tenth), against its bars."""
-    header = [
-        "dataset",
-        "data",
-        "official tasks",
-        "steps × oracle",
-        "pairs",
-        "× oracle",
-        "tours",
-        "× oracle",
-        "train s",
-        "peak MB",
-        "bars",
-    ]
-    rows = []
-    for r in results["rows"]:
-        cells = [
+    header = "dataset, data, official tasks, steps × oracle, pairs, × oracle, tours, × oracle, train s, peak MB, bars"
+    rows = [
+        [
             r["dataset"],
             f"{r['fraction']:.0%}",
             f"{r['official'][0]:.1f} ± {r['official'][1]:.1f}",
@@ -67,9 +54,11 @@ def ogbench_markdown(results: dict[str, Any]) -> str:
             _ratio(r.get("tours_ratio")),
             f"{r['train_seconds']:.1f}",
             f"{r['peak_mb']:.0f}",
+            met(meets(r)),
         ]
-        rows.append([*cells, "met" if meets(r) else "NOT met"])
-    return table(header, rows)
+        for r in results["rows"]
+    ]
+    return table(header.split(", "), rows)
 
 
 def paper_variant_markdown(results: dict[str, Any]) -> str:
@@ -90,14 +79,8 @@ def paper_variant_markdown(results: dict[str, Any]) -> str:
                 f"{paper['train_seconds']:.0f}",
             ]
         )
-    header = [
-        "dataset",
-        "the paper's: official tasks",
-        "its steps × oracle (tasks it reached)",
-        "ours",
-        "train s (both)",
-    ]
-    return table(header, rows)
+    header = "dataset; the paper's: official tasks; its steps × oracle (tasks it reached); ours; train s (both)"
+    return table(header.split("; "), rows)
 
 
 def published_markdown(results: dict[str, Any]) -> str:
@@ -118,9 +101,7 @@ def published_markdown(results: dict[str, Any]) -> str:
 
 def _bar(results: dict[str, Any], kind: str) -> str:
     rows = [r for r in results["rows"] if kind_of_row(r) == kind]
-    if not rows:
-        return "not measured here"
-    return "met" if all(meets(r) for r in rows) else "NOT met"
+    return met(all(map(meets, rows))) if rows else "not measured here"
 
 
 def draw_ogbench(results: dict[str, Any], figures: Path) -> str:
@@ -147,39 +128,31 @@ def draw_ogbench(results: dict[str, Any], figures: Path) -> str:
     lines = []
     tour = next((n for n in drawn if "giant" in n and "tour" in drawn[n]), None)
     if tour is not None:
-        fig = new_figure((7.0, 5.6))
-        draw_points_on(
-            fig.add_subplot(),
-            tour,
-            coverage=drawn[tour]["coverage"],
-            steered=[drawn[tour]["tour"]],
-            title=f"{tour}: a tour",
-        )
-        fig.tight_layout()
-        save_figure(fig, figures / "ogbench_tour.png")
+        _draw_one(figures / "ogbench_tour.png", tour, drawn[tour], [drawn[tour]["tour"]], f"{tour}: a tour")
         lines.append("![a tour through four goals on giant](figures/ogbench_tour.png)")
     teleport = next((n for n in drawn if "teleport" in n), None)
     if teleport is not None:
         d = drawn[teleport]
-        fig = new_figure((7.0, 5.6))
         steered = [d["task"], *([d["tour"]] if "tour" in d else [])]
         title = f"{teleport}: the teleporters walked around (x: where the run saw jumps)"
-        draw_points_on(
-            fig.add_subplot(),
-            teleport,
-            coverage=d["coverage"],
-            steered=steered,
-            jump_sites=d["jump_sites"],
-            title=title,
-        )
-        fig.tight_layout()
-        save_figure(fig, figures / "ogbench_teleport.png")
+        _draw_one(figures / "ogbench_teleport.png", teleport, d, steered, title, jump_sites=d["jump_sites"])
         lines.append(
             "The teleport maze: shaded, the env's teleporters (drawn from its truth for the reader); x, where the run "
             "saw jumps in its data; its paths walk around them, since one exit is walled in.\n\n"
             "![the teleport maze, teleporters walked around](figures/ogbench_teleport.png)"
         )
     return "\n\n".join(lines)
+
+
+def _draw_one(out: Path, name: str, drawn: dict[str, Any], steered: list[Any], title: str, **marks: Any) -> None:
+    """One maze's figure: the run's coverage and ``steered`` paths over it (``marks``: `draw_points_on`'s)."""
+    from steerable.evaluation.drawing import new_figure, save_figure
+    from steerable.evaluation.points import draw_points_on
+
+    fig = new_figure((7.0, 5.6))
+    draw_points_on(fig.add_subplot(), name, coverage=drawn["coverage"], steered=steered, title=title, **marks)
+    fig.tight_layout()
+    save_figure(fig, out)
 
 
 def fill_ogbench(results: dict[str, Any], figures: Path, **_: Any) -> dict[str, Any]:
@@ -198,7 +171,7 @@ def fill_ogbench(results: dict[str, Any], figures: Path, **_: Any) -> dict[str, 
         "bar_deterministic": _bar(results, "deterministic"),
         "bar_tenth": _bar(results, "tenth"),
         "bar_teleport": _bar(results, "teleport"),
-        "bar_cost": "met" if cost else "NOT met",
+        "bar_cost": met(cost),
         "published": published_markdown(results),
         "paper_table": paper_variant_markdown(results),
         "source": results["published_source"],

@@ -9,10 +9,9 @@ from typing import Any
 import numpy as np
 
 from steerable.evaluation.drawing import new_figure, save_figure
-from steerable.experiments.figures import draw_paths_on_maps, format_spread
+from steerable.experiments.figures import draw_benchmark_paths, format_spread
 from steerable.experiments.places import TARGET_SHARE
 from steerable.experiments.report import Report, met, phrases, render, table
-from steerable.maps.grid_map import GridMap
 
 COVERAGE_GOAL = 2.0
 """The goal set for exploring: 95% coverage in at most twice the frontier explorer's steps."""
@@ -138,21 +137,11 @@ def draw_coverage(results: dict[str, Any], out: Path) -> Path:
     return save_figure(fig, out)
 
 
-def draw_places_paths(results: dict[str, Any], maps_dir: Path, out: Path) -> Path | None:
-    """Steered paths on the figure maps, over the true walls."""
-    shown = [p for p in results["places"] if p["steering"]["anywhere"]["paths"]]
-    if not shown:
-        return None
-    panels = [
-        (GridMap.from_file(maps_dir / f"{p['map']}.map"), p["map"], p["steering"]["anywhere"]["paths"]) for p in shown
-    ]
-    return draw_paths_on_maps(panels, out)
-
-
 def _fill(results: dict[str, Any], figures: Path, *, maps_dir: Path, **_: Any) -> dict[str, Any]:
     """Draws the figures (the paths' maps from ``maps_dir``); the places template's values."""
     coverage_figure = draw_coverage(results, figures / "places_coverage.png")
-    paths_figure = draw_places_paths(results, maps_dir, figures / "places_paths.png")
+    shown = [(p["map"], p["steering"]["anywhere"]["paths"]) for p in results["places"]]  # over the true walls
+    paths_figure = draw_benchmark_paths(maps_dir, shown, figures / "places_paths.png")
     held, variants = bars(results), places_variants_markdown(results)
     return {
         "num_maps": len(results["budget"]["maps"]),
