@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from steerable.evaluation.drawing import new_figure, save_figure
+from steerable.evaluation.drawing import format_value, new_figure, save_figure
 from steerable.experiments.effects import CONTROLLERS, WORLD
 from steerable.experiments.report import Report, met, table
+from steerable.experiments.terrain_report import maps_named, painted_panels
 
 SUCCESS_BAR, RATIO_BAR = 0.99, 1.03
 """Ours where the optimal policy is sure to arrive: success at least this, mean cost over the optimal expected
@@ -32,26 +33,26 @@ def _kinds(row: dict[str, Any]) -> str:
     return "; ".join(parts)
 
 
-def _steps(row: dict[str, Any]) -> str:
-    return f"{row['env_steps']:,} ({row['steps_per_free_cell']:.2f})"
-
-
 def learning_markdown(results: dict[str, Any]) -> str:
     """Per learned map: the walk's steps and deaths, and each kind as learned (the truth in brackets)."""
     return table(
         ["map", "env steps (per free cell)", "deaths", "learn s", "each kind as learned (the truth)"],
-        ((r["map"], _steps(r), r["deaths"], f"{r['train_seconds']:.1f}", _kinds(r)) for r in results["rows"]),
+        (
+            (
+                r["map"],
+                f"{r['env_steps']:,} ({r['steps_per_free_cell']:.2f})",
+                r["deaths"],
+                f"{r['train_seconds']:.1f}",
+                _kinds(r),
+            )
+            for r in results["rows"]
+        ),
     )
 
 
 def _cell(v: dict[str, Any]) -> str:
-    share, ratio, hazard = v["success_share"], v["mean_cost_ratio"], v["hazard_share"]
-    return (
-        (f"{share:.1%}" if share is not None else "-")
-        + f" | {hazard:.1%} | "
-        + (f"{ratio:.4f}" if ratio is not None else "-")
-        + f" | {v['ms_per_rollout']:.1f}"
-    )
+    share, ratio = format_value(v["success_share"], ".1%"), format_value(v["mean_cost_ratio"], ".4f")
+    return f"{share} | {v['hazard_share']:.1%} | {ratio} | {v['ms_per_rollout']:.1f}"
 
 
 def rollouts_markdown(results: dict[str, Any]) -> str:
@@ -157,15 +158,9 @@ def effects_headline(results: dict[str, Any]) -> dict[str, float]:
 def draw_rollouts(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
     """The first learned map in colour, with the first scenario's rollouts drawn faint: ours beside A* over the
     learned costs and the learned model planned as if nothing slipped."""
-    from steerable.experiments.terrain import PAINT_SEED
-    from steerable.maps.terrain import read_terrain
-
-    row = results["rows"][0]
-    terrain = read_terrain(out_dir / "maps" / f"{row['map']}-terrain-{PAINT_SEED}.map")
-    names = ("ours", "no_slip", "costs")
-    fig = new_figure((6 * len(names), 6))
-    for ax, name in zip(fig.subplots(1, len(names), squeeze=False)[0], names, strict=True):
-        ax.imshow(terrain.colours, interpolation="nearest")
+    row, names = results["rows"][0], ("ours", "no_slip", "costs")
+    _, fig, axes = painted_panels(out_dir, row["map"], len(names))
+    for ax, name in zip(axes, names, strict=True):
         shown = row["steered"][name]["shown"][0]
         for rollout in shown["rollouts"]:
             path = np.asarray(rollout["path"])
@@ -177,8 +172,6 @@ def draw_rollouts(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
             ax.plot(x, y, "o", color="gold", ms=6, mec="black")
         ax.plot(*shown["start"], "s", color="white", ms=6, mec="black")
         ax.set_title(f"{CONTROLLERS[name].split(':')[0]}: {shown['success_share']:.0%} arrive", fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
     fig.suptitle(f"{row['map']} in world {WORLD}: {len(shown['rollouts'])} rollouts each (red: met a hazard)")
     fig.tight_layout()
     return save_figure(fig, out, dpi=100)
@@ -193,10 +186,9 @@ def _fill(results: dict[str, Any], figures: Path, *, out: Path) -> dict[str, Any
     """Draws the figures (over the painted map in ``out``); the effects template's values."""
     figure = draw_rollouts(results, out, figures / "rollouts.png")
     small_figure = draw_small_world(results, figures / "small-world.png")
-    budget, held = results["budget"], effects_bars(results)
+    held = effects_bars(results)
     return {
-        "learn_maps": ", ".join(budget["learn_maps"]),
-        "transfer_maps": ", ".join(budget["transfer_maps"]),
+        **maps_named(results),
         "world_name": WORLD,
         "world_line": ", ".join(
             f"`{k}` cost {v['cost']:g}"

@@ -373,9 +373,7 @@ def reproduce_places(
         started,
         budget={
             "maps": list(budget.maps),
-            "seeds": budget.seeds,
-            "scenarios": budget.scenarios,
-            "maps_episodes": budget.maps_episodes,
+            **{key: budget[key] for key in ("seeds", "scenarios", "maps_episodes")},
             "memory": MEMORY,
             "paper_budget": PAPER_BUDGET,
         },

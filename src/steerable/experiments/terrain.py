@@ -80,22 +80,28 @@ def painted(maps_dir: Path, name: str, seed: int, out: Path) -> TerrainMap:
     return read_terrain(path)
 
 
+def written_world(out: Path, name: str, data: dict[str, Any]) -> World:
+    """The world ``data``, written to ``out/worlds/NAME.json`` and read from there (its source that file)."""
+    return world_of(data, source=write_json_atomic(out / "worlds" / f"{name}.json", data))
+
+
 def scenarios_on(grid_map: GridMap, count: int) -> ScenarioSet:
     """The held-out scenarios of a map: 0-2 sub-goals, a fifth round trips, seed `SCENARIO_SEED`."""
     drawn = random_scenarios(grid_map, count=count, seed=SCENARIO_SEED, subgoals=(0, 2), round_trips=0.2)
     return ScenarioSet(drawn.scenarios, grid_map, drawn.order, map_budget(grid_map), source=drawn.source)
 
 
-def steered_three(
-    terrain: TerrainMap, world: World, learned: np.ndarray, moves: int, count: int
+def steered_over(
+    terrain: TerrainMap, world: World, learned: dict[str, np.ndarray], moves: int, count: int
 ) -> dict[str, dict[str, Any]]:
-    """Ours (over ``learned``), the terrain-blind planner and the oracle on the map's held-out scenarios."""
+    """A* over each of the ``learned`` cost grids, the terrain-blind planner (every move 1) and the oracle (the
+    world's true costs) on the map's held-out scenarios, each measured at the true costs; by name."""
     true_costs = world.cell_costs(terrain)
     scenario_set = scenarios_on(terrain.grid_map, count)
-    blind = np.where(terrain.passable, 1.0, np.inf)
+    grids = {**learned, "blind": np.where(terrain.passable, 1.0, np.inf), "oracle": true_costs}
     return {
         name: measured(WeightedController(terrain.grid_map, costs, moves), scenario_set, true_costs)
-        for name, costs in (("ours", learned), ("blind", blind), ("oracle", true_costs))
+        for name, costs in grids.items()
     }
 
 
@@ -103,10 +109,7 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: Budget, log: Log) ->
     """Run the experiment (see the module's docstring); the painted maps and the worlds are written under
     ``out`` so that every number can be checked against them."""
     started = time.perf_counter()
-    worlds = {}
-    for name, data in WORLDS.items():
-        path = write_json_atomic(out / "worlds" / f"{name}.json", data)
-        worlds[name] = world_of(data, source=path)
+    worlds = {name: written_world(out, name, data) for name, data in WORLDS.items()}
     transfer = [painted(maps_dir, name, TRANSFER_SEED, out) for name in budget.transfer_maps]
     rows, transfers = [], []
     for map_name in budget.learn_maps:
@@ -116,12 +119,12 @@ def reproduce_terrain(maps_dir: Path, out: Path, *, budget: Budget, log: Log) ->
             for moves in budget.moves:
                 result = train_terrain(terrain, world, TerrainConfig(moves=moves, effects=False), start=start)
                 learned = result.model.cost_grid(terrain)
-                steered = steered_three(terrain, world, learned, moves, budget.scenarios)
+                steered = steered_over(terrain, world, {"ours": learned}, moves, budget.scenarios)
                 row = {"map": map_name, "world": world_name, "moves": moves, **_walk(result.summary), **steered}
                 rows.append(row)
                 log(_line(row))
                 for other in transfer:
-                    moved = steered_three(other, world, result.model.cost_grid(other), moves, budget.scenarios)
+                    moved = steered_over(other, world, {"ours": result.model.cost_grid(other)}, moves, budget.scenarios)
                     transfers.append(
                         {"learned_on": map_name, "map": other.source, "world": world_name, "moves": moves, **moved}
                     )
@@ -222,29 +225,23 @@ def shaded_case(maps_dir: Path, name: str, out: Path, count: int, log: Log) -> d
     image.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(pixels).save(image)
     np.save(out / "worlds" / "shaded-costs.npy", costs)
-    world_path = write_json_atomic(out / "worlds" / "shaded.json", {"costs": "shaded-costs.npy", "noise": 0.1})
-    world = world_of(json.loads(world_path.read_text("utf-8")), source=world_path)
+    world = written_world(out, "shaded", {"costs": "shaded-costs.npy", "noise": 0.1})
     terrain = read_terrain(image)
     start = first_cell_of_largest(terrain.grid_map)
     result = train_terrain(terrain, world, TerrainConfig(model="shade", effects=False), start=start)
     model = result.model
     assert isinstance(model, ShadeCosts)
     true_costs = world.cell_costs(terrain)
-    scenario_set = scenarios_on(terrain.grid_map, count)
     learned = {"network": model.cost_grid(terrain), "table": colour_table(model, terrain)}
-    learned["blind"] = np.where(terrain.passable, 1.0, np.inf)
-    learned["oracle"] = true_costs
-    passable = terrain.passable
-    stepped = np.zeros_like(passable)
+    row: dict[str, Any] = {"map": name, "colours": len(terrain.labels), **_walk(result.summary)}
+    row.update(steered_over(terrain, world, learned, 4, count))
+    stepped = np.zeros_like(terrain.passable)
     for x, y in result.path:
         stepped[y, x] = True
-    unseen = passable & ~stepped
-    row: dict[str, Any] = {"map": name, "colours": len(terrain.labels), **_walk(result.summary)}
+    unseen = terrain.passable & ~stepped
     for label, grid in learned.items():
-        row[label] = measured(WeightedController(terrain.grid_map, grid, 4), scenario_set, true_costs)
-        if label in ("network", "table"):
-            error = np.abs(grid[unseen] - true_costs[unseen]) / true_costs[unseen]
-            row[label]["mean_cost_error_unstepped"] = float(error.mean())
+        error = np.abs(grid[unseen] - true_costs[unseen]) / true_costs[unseen]
+        row[label]["mean_cost_error_unstepped"] = float(error.mean())
     log(
         f"{name} shaded: {row['env_steps']} steps; network {row['network']['mean_cost_ratio']:.4f}, table "
         f"{row['table']['mean_cost_ratio']:.4f}, blind {row['blind']['mean_cost_ratio']:.4f}"

@@ -49,17 +49,11 @@ def transfer_markdown(results: dict[str, Any]) -> str:
 
 def appearance_markdown(results: dict[str, Any]) -> str:
     a = results["appearance"]
-    names = {
-        "network": "ours: shade network",
-        "table": "table of colours (unseen: mean)",
-        "blind": "terrain-blind",
-        "oracle": "oracle",
-    }
     return table(
         ["cost model", "cost / optimal", "mean cost error on cells never stepped on"],
         (
             (name, _ratios(a[label]), format_value(a[label].get("mean_cost_error_unstepped"), ".1%"))
-            for label, name in names.items()
+            for label, name in labels("terrain")["appearance"].items()
         ),
     )
 
@@ -101,13 +95,15 @@ def paper_markdown(results: dict[str, Any]) -> str:
     if not seeds:
         return ""
     error = [s["reverse_cost_error"] for s in seeds]
-    lines = [
-        "| what steers | success | cost / optimal (successful) | within 1.02 | reversed steps costed wrong "
-        "(mean error) |",
-        "|---|---|---|---|---|",
-    ]
+
+    def cells(label: str, rows: list[dict[str, Any]], wrong: str) -> list[str]:
+        def spread(key: str, spec: str) -> str:
+            return format_spread([r[key] for r in rows if r[key] is not None], spec)
+
+        return [label, spread("success", ".0%"), spread("mean_cost_ratio", ".3f"), spread("within_1_02", ".0%"), wrong]
+
+    lines = []
     for name, label in PAPER_NAMES.items():
-        rows = [s["variants"][name] for s in seeds]
         rule = {"paper": "forward", "entered": "entered"}.get(name)
         wrong = (
             f"{format_spread([e[f'{rule}_wrong_share'] for e in error], '.1%')} "
@@ -115,19 +111,11 @@ def paper_markdown(results: dict[str, Any]) -> str:
             if rule
             else "- (none reversed)"
         )
-        lines.append(
-            f"| {label} (SIL sub-goal network) | {format_spread([r['success'] for r in rows], '.0%')} | "
-            f"{format_spread([r['mean_cost_ratio'] for r in rows if r['mean_cost_ratio'] is not None], '.3f')} | "
-            f"{format_spread([r['within_1_02'] for r in rows if r['within_1_02'] is not None], '.0%')} | {wrong} |"
-        )
+        lines.append(cells(f"{label} (SIL sub-goal network)", [s["variants"][name] for s in seeds], wrong))
     for key, label in (("ours", "ours: A* over costs learned from its own steps"), ("blind", "terrain-blind A*")):
-        rows = [s[key] for s in seeds]
-        lines.append(
-            f"| {label} | {format_spread([r['success'] for r in rows], '.0%')} | "
-            f"{format_spread([r['mean_cost_ratio'] for r in rows], '.3f')} | "
-            f"{format_spread([r['within_1_02'] for r in rows], '.0%')} | - |"
-        )
-    return "\n".join(lines)
+        lines.append(cells(label, [s[key] for s in seeds], "-"))
+    header = "what steers; success; cost / optimal (successful); within 1.02; reversed steps costed wrong (mean error)"
+    return table(header.split("; "), lines)
 
 
 def _paper_finding(seeds: list[dict[str, Any]]) -> str:
@@ -172,48 +160,60 @@ def paper_section(results: dict[str, Any]) -> str:
     )
 
 
+def painted_panels(out_dir: Path, name: str, count: int) -> tuple[Any, Any, Any]:
+    """The learned map ``name`` as painted under ``out_dir/maps``, and a figure of ``count`` panels side by side,
+    each that map in colour without ticks: (the terrain map, the figure, its axes)."""
+    from steerable.experiments.terrain import PAINT_SEED
+    from steerable.maps.terrain import read_terrain
+
+    terrain = read_terrain(out_dir / "maps" / f"{name}-terrain-{PAINT_SEED}.map")
+    fig = new_figure((6 * count, 6))
+    axes = fig.subplots(1, count, squeeze=False)[0]
+    for ax in axes:
+        ax.imshow(terrain.colours, interpolation="nearest")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    return terrain, fig, axes
+
+
 def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
     """One panel per world: the first learned map in colour, with ours and the terrain-blind planner's path of
     the longest scenario (8 moves where measured)."""
     from steerable.envs.world import read_world
     from steerable.evaluation.controllers import WeightedController
-    from steerable.experiments.terrain import PAINT_SEED
-    from steerable.maps.terrain import read_terrain
     from steerable.planning.astar import astar_path
 
-    first = results["budget"]["learn_maps"][0]
-    terrain = read_terrain(out_dir / "maps" / f"{first}-terrain-{PAINT_SEED}.map")
-    worlds = list(results["worlds"])
+    first, worlds = results["budget"]["learn_maps"][0], list(results["worlds"])
     moves = max(results["budget"]["moves"])
-    fig = new_figure((6 * len(worlds), 6))
-    axes = fig.subplots(1, len(worlds), squeeze=False)[0]
-    labels_free = np.argwhere(terrain.passable)
-    a, b = labels_free[0], labels_free[-1]
-    start, goal = (int(a[1]), int(a[0])), (int(b[1]), int(b[0]))
+    terrain, fig, axes = painted_panels(out_dir, first, len(worlds))
+    free = np.argwhere(terrain.passable)
+    start, goal = (int(free[0][1]), int(free[0][0])), (int(free[-1][1]), int(free[-1][0]))
     for ax, name in zip(axes, worlds, strict=True):
         costs = read_world(out_dir / "worlds" / f"{name}.json").cell_costs(terrain)
         passable = np.isfinite(costs)
         ours = astar_path(passable, start, goal, moves=moves, costs=np.where(passable, costs, 1.0))
         blind = WeightedController(terrain.grid_map, np.where(passable, 1.0, np.inf), moves).planned_path(start, goal)
-        ax.imshow(terrain.colours, interpolation="nearest")
         if len(ours.path):
             ax.plot(ours.path[:, 0], ours.path[:, 1], color="crimson", lw=1.5, label="least cost (ours = oracle here)")
         ax.plot(blind[:, 0], blind[:, 1], color="black", lw=1.0, ls="--", label="terrain-blind")
         ax.set_title(f"{first}, world {name}, {moves} moves")
         ax.legend(loc="lower left", fontsize=8)
-        ax.set_xticks([])
-        ax.set_yticks([])
     fig.tight_layout()
     return save_figure(fig, out)
+
+
+def maps_named(results: dict[str, Any]) -> dict[str, str]:
+    """The template's names of the maps learned and of those for transfer."""
+    budget = results["budget"]
+    return {"learn_maps": ", ".join(budget["learn_maps"]), "transfer_maps": ", ".join(budget["transfer_maps"])}
 
 
 def _fill(results: dict[str, Any], figures: Path, *, out: Path) -> dict[str, Any]:
     """Draws the figure (over the painted map and worlds in ``out``); the terrain template's values."""
     figure = draw_terrain_paths(results, out, figures / "terrain_paths.png")
-    held, budget = terrain_bars(results), results["budget"]
+    held = terrain_bars(results)
     return {
-        "learn_maps": ", ".join(budget["learn_maps"]),
-        "transfer_maps": ", ".join(budget["transfer_maps"]),
+        **maps_named(results),
         "worlds_line": "; ".join(
             f"`{name}`: " + ", ".join(f"{k} {v['cost']:g}" for k, v in w["terrain"].items()) + f", noise {w['noise']:g}"
             for name, w in results["worlds"].items()
