@@ -42,23 +42,14 @@ BUDGETS = {"full": {"episodes": 1500, "queries": 100}, "quick": {"episodes": 700
 """How much of the benchmark (`budget_of`): training maps per run and queries per scenario file."""
 
 
+PREFIXES = {"berlin": "street", "boston": "street", "paris": "street", "32room": "room"}
+"""The beginnings of map names that are not their family's name (a game map's name says none)."""
+
+
 def family_of(map_name: str) -> str:
     """The benchmark family of a map, from its name."""
-    name = map_name.lower()
-    for prefix, family in (
-        ("berlin", "street"),
-        ("boston", "street"),
-        ("paris", "street"),
-        ("maze", "maze"),
-        ("room", "room"),
-        ("32room", "room"),
-        ("random", "random"),
-        ("warehouse", "warehouse"),
-        ("empty", "empty"),
-    ):
-        if name.startswith(prefix):
-            return family
-    return "game"
+    prefixes = {**PREFIXES, **{family: family for family in FAMILIES[2:]}}
+    return next((family for prefix, family in prefixes.items() if map_name.lower().startswith(prefix)), "game")
 
 
 def spread_queries(count: int, wanted: int) -> list[int]:
@@ -117,7 +108,9 @@ def reproduce_movingai(
             rows = [r.to_json() for r in report.scenarios]
             assert isinstance(run.net, MapsSubgoalNet)
             entry[key] = {
-                "optimal": sum(_optimal(r, scen.tolerance_of(q.optimal)) for r, q in _with_queries(rows, scen, picked)),
+                "optimal": sum(
+                    _optimal(r, scen.tolerance_of(scen.queries[i].optimal)) for r, i in zip(rows, picked, strict=True)
+                ),
                 "success": sum(r["success"] for r in rows),
                 "illegal_moves": sum(illegal_moves(grid_map, r["path"], moves) for r in rows),
                 "seconds_per_query": seconds / len(rows),
@@ -140,10 +133,6 @@ def reproduce_movingai(
         files=files,
         train={key: run.summary for key, run in runs.items()},
     )
-
-
-def _with_queries(rows: list[dict[str, Any]], scen: Any, picked: list[int]) -> list[tuple[dict[str, Any], Any]]:
-    return [(row, scen.queries[i]) for row, i in zip(rows, picked, strict=True)]
 
 
 def _optimal(row: dict[str, Any], tolerance: float) -> bool:

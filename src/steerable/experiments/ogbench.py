@@ -65,10 +65,6 @@ their episodes, and the paper's sub-goal network with its inverse module: the da
 first seed's data, beside ours), its epochs and its episodes a task."""
 
 
-def _peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
-
 def trial(job: dict[str, Any]) -> dict[str, Any]:
     """One job: make ``job["dataset"]``'s data with seed ``job["seed"]``, learn from ``job["fraction"]`` of
     it, and measure; plain data back."""
@@ -80,7 +76,7 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     paper = job["fraction"] == 1 and seed == 0 and name in budget.paper
     config = PointConfig(seed=seed, fraction=job["fraction"], paper_epochs=budget.paper_epochs if paper else 0)
     run = train_points(config, data, name)
-    peak = _peak_mb()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     evaluate_seed = derive_seed(seed, "evaluate")
     measured = evaluate_points(
         run.agent(),
