@@ -119,14 +119,22 @@ class SB3Controller(StepByStep):
         return int(action)
 
 
-def _task_set(terrain: TerrainMap, name: str, start: Pos, target: Pos) -> ScenarioSet:
-    return ScenarioSet((Scenario(name, start, (), target),), terrain.grid_map, budget_per_subgoal=LEG_BUDGET)
+def task_player(
+    terrain: TerrainMap, truth: Effects, task: tuple[str, Pos, Pos], rollouts: int
+) -> tuple[float, Callable[[Callable[[], Any]], dict[str, Any]]]:
+    """The optimal expected cost of ``task`` (name, start, target), and what plays it: a fresh controller of
+    ``make`` each of ``rollouts`` plays with the world's chance (seed 0), its success, hazards and cost back."""
+    name, start, target = task
+    scenarios = ScenarioSet((Scenario(name, start, (), target),), terrain.grid_map, budget_per_subgoal=LEG_BUDGET)
+    optimum = optimal_expected(truth, scenarios.scenarios[0])
 
+    def play(make: Callable[[], Any]) -> dict[str, Any]:
+        row = rollout_rows(
+            make, truth, scenarios, rollouts=rollouts, seed=0, budget_per_leg=LEG_BUDGET, optima=[optimum]
+        )
+        return {key: row[0][key] for key in ("success_share", "hazard_share", "mean_cost", "cost_ratio")}
 
-def _played(make: Callable[[], Any], truth: Effects, scenarios: ScenarioSet, rollouts: int, optimum: Any) -> dict:
-    row = rollout_rows(make, truth, scenarios, rollouts=rollouts, seed=0, budget_per_leg=LEG_BUDGET, optima=[optimum])
-    keep = ("success_share", "hazard_share", "mean_cost", "cost_ratio")
-    return {key: row[0][key] for key in keep}
+    return optimum[0], play
 
 
 def sb3_task(
@@ -141,14 +149,13 @@ def sb3_task(
     torch.set_num_threads(1)
     env = SB3Task(TerrainEnv(terrain_map=terrain, world=world, start=start, target=target, max_steps=LEG_BUDGET))
     model = DQN("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **DQN_PARAMS)
-    scenarios = _task_set(terrain, name, start, target)
-    optimum = optimal_expected(truth, scenarios.scenarios[0])
+    optimum, play = task_player(terrain, truth, task, budget.rollouts)
     curve: list[dict[str, Any]] = []
 
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps % budget.eval_every == 0:
-                played = _played(lambda: SB3Controller(model, env), truth, scenarios, budget.rollouts, optimum)
+                played = play(lambda: SB3Controller(model, env))
                 curve.append({"env_steps": self.num_timesteps, "deaths": env.deaths, **played})
             return True
 
@@ -163,7 +170,7 @@ def sb3_task(
     )
     return {
         "task": name,
-        "optimal_expected_cost": optimum[0],
+        "optimal_expected_cost": optimum,
         "best": best,
         "steps_to_best": first["env_steps"],
         "deaths_to_best": first["deaths"],
@@ -183,17 +190,10 @@ def ours_small(terrain: TerrainMap, world: World, truth: Effects, budget: Budget
     learned = result.effects.effects(terrain, result.model.cost_grid(terrain), 4)
     solved: dict[Any, Any] = {}
     tasks = []
-    for name, start, target in SMALL_WORLD_TASKS:
-        scenarios = _task_set(terrain, name, start, target)
-        optimum = optimal_expected(truth, scenarios.scenarios[0])
-        played = _played(
-            lambda: ExpectedCostController(terrain.grid_map, learned, shared=solved),
-            truth,
-            scenarios,
-            budget.rollouts,
-            optimum,
-        )
-        tasks.append({"task": name, "optimal_expected_cost": optimum[0], **played})
+    for task in SMALL_WORLD_TASKS:
+        optimum, play = task_player(terrain, truth, task, budget.rollouts)
+        played = play(lambda: ExpectedCostController(terrain.grid_map, learned, shared=solved))
+        tasks.append({"task": task[0], "optimal_expected_cost": optimum, **played})
     summary = result.summary
     return {
         "env_steps": summary["env_steps"],

@@ -7,6 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from steerable.envs.pointmaze.env import maze_of
+from steerable.evaluation.drawing import new_figure, save_figure
+from steerable.evaluation.points import draw_points_on
 from steerable.experiments.report import Report, met, table
 
 BARS = {"deterministic": (99.0, 1.0), "tenth": (95.0, None), "teleport": (95.0, 1.15)}
@@ -107,9 +109,6 @@ def _bar(results: dict[str, Any], kind: str) -> str:
 def draw_ogbench(results: dict[str, Any], figures: Path) -> str:
     """The figures: the first task's path on each maze (navigate's run, else stitch's), a tour on giant, and the
     teleport maze with where the run saw jumps. Gives the report's lines for the last two."""
-    from steerable.evaluation.drawing import new_figure, save_figure
-    from steerable.evaluation.points import draw_points_on
-
     drawn = {t["dataset"]: t["drawn"] for t in results["trials"] if "drawn" in t}
     if not drawn:
         return ""
@@ -146,9 +145,6 @@ def draw_ogbench(results: dict[str, Any], figures: Path) -> str:
 
 def _draw_one(out: Path, name: str, drawn: dict[str, Any], steered: list[Any], title: str, **marks: Any) -> None:
     """One maze's figure: the run's coverage and ``steered`` paths over it (``marks``: `draw_points_on`'s)."""
-    from steerable.evaluation.drawing import new_figure, save_figure
-    from steerable.evaluation.points import draw_points_on
-
     fig = new_figure((7.0, 5.6))
     draw_points_on(fig.add_subplot(), name, coverage=drawn["coverage"], steered=steered, title=title, **marks)
     fig.tight_layout()

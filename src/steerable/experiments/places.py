@@ -13,6 +13,8 @@ from __future__ import annotations
 import itertools
 import math
 import resource
+import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
@@ -26,12 +28,21 @@ from steerable.agent.frontier import coverage_of, frontier_explore
 from steerable.config import TrainConfig
 from steerable.envs.vector import grid_task
 from steerable.errors import InputError
-from steerable.evaluation.scenarios import ScenarioSet
+from steerable.evaluation.controllers import MapController
+from steerable.evaluation.protocol import evaluate
+from steerable.evaluation.random_scenarios import random_scenarios
+from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.experiments.parallel import Budget, Runner, results_of, run_all
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.methods.maps.config import MapsConfig
+from steerable.methods.maps.run import MapsRun
+from steerable.methods.maps.train import train_maps
+from steerable.methods.paper.controllers import SubgoalController
+from steerable.methods.paper.train import train
+from steerable.methods.registry import load_run, save_run
 from steerable.planning.bfs import regions
 from steerable.seeding import derive_seed
+from steerable.subgoals.move_table import MoveTable
 
 MAPS = ("room-64-64-8", "den312d", "maze-128-128-2", "lak303d", "Berlin_1_256")
 """The issue's five maps, smallest first (the bar is the first four; Berlin_1_256 is the aim)."""
@@ -78,8 +89,6 @@ def place_task(grid_map: GridMap, start: Pos) -> Any:
 def explore_with_memory(grid_map: GridMap, start: Pos, seed: int) -> tuple[Any, Belief, float]:
     """Ours: `train grid` exploring with memory from ``start``; its result, the belief its memory wrote
     (`Belief.of_transitions`), and the training seconds."""
-    from steerable.methods.paper.train import train
-
     began = time.perf_counter()
     result = train(TrainConfig(**MEMORY, seed=seed), place_task(grid_map, start))
     seconds = time.perf_counter() - began
@@ -122,9 +131,6 @@ def scenarios_in(
 ) -> ScenarioSet:
     """``count`` random scenarios drawn on ``region_map`` (of four times as many) whose every cell ``keep``
     accepts, steered on ``grid_map`` (the true walls)."""
-    from steerable.evaluation.random_scenarios import random_scenarios
-    from steerable.evaluation.scenarios import map_budget
-
     drawn = random_scenarios(region_map, count=4 * count, seed=seed)
     chosen = [s for s in drawn.scenarios if all(keep(c) for c in (s.start, *s.subgoals, s.target))][:count]
     return ScenarioSet(tuple(chosen), grid_map, drawn.order, map_budget(grid_map), source=f"seed {seed}")
@@ -133,8 +139,6 @@ def scenarios_in(
 def steer_summary(controller: Any, scenario_set: ScenarioSet, *, paths: int = 0) -> dict[str, Any]:
     """Success, sub-goals reached and mean steps over the optimum (bumps counted) of ``controller`` on
     ``scenario_set``, with the first ``paths`` steered paths."""
-    from steerable.evaluation.protocol import evaluate
-
     rows = evaluate(controller, scenario_set).scenarios
     ratios = [r.optimal_ratio for r in rows if r.success and r.optimal_ratio is not None]
     return {
@@ -149,8 +153,6 @@ def steer_summary(controller: Any, scenario_set: ScenarioSet, *, paths: int = 0)
 def known_route_summary(run: Any, belief: Belief, scenario_set: ScenarioSet) -> dict[str, Any]:
     """The known-map route: ``run``'s planner over ``belief``'s explored part alone. A scenario with a cell the
     walk never stood on has no such route and counts as a failure, not steered."""
-    from steerable.evaluation.controllers import MapController
-
     visited = belief.visited
     seen = [s for s in scenario_set.scenarios if all(visited[c[1], c[0]] for c in (s.start, *s.subgoals, s.target))]
     known = steer_summary(
@@ -163,8 +165,6 @@ def known_route_summary(run: Any, belief: Belief, scenario_set: ScenarioSet) -> 
 
 def model_equals_belief(run: Any, belief: Belief) -> bool:
     """Whether ``run``'s move model, over ``belief``'s map, says exactly the moves the belief's walls do."""
-    from steerable.subgoals.move_table import MoveTable
-
     believed = belief.grid_map().wall_mask
     return bool(np.array_equal(run.move_table.believed(believed), MoveTable.rule(run.config.moves).believed(believed)))
 
@@ -173,8 +173,6 @@ def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: i
     """`train grid` with ``config`` (the paper's agent) from ``start``, stopped after ``env_steps`` env steps
     (its episodes end off the map or after 200 steps, so a budget in episodes would not say how many steps),
     its coverage logged at every update."""
-    from steerable.methods.paper.train import train
-
     config = config.replace(episodes=10**9, log_every=1)
     return train(config, place_task(grid_map, start), callback=lambda steps, nets: steps >= env_steps, callback_every=1)
 
@@ -183,8 +181,6 @@ def measure_place(
     grid_map: GridMap, name: str, seed: int, run: Any, budget: Budget, log: Callable[[str], None]
 ) -> dict[str, Any]:
     """One map and seed: coverage of the three walkers, and steering on the beliefs (the module's doc)."""
-    from steerable.evaluation.controllers import MapController
-
     labels, sizes = regions(grid_map)
     region = int(np.argmax(sizes))
     reachable = int(sizes[region])
@@ -273,9 +269,6 @@ def paper_variants(
     """The paper's sub-goal network (SIL on bidirectionally edited walks) steered on ``scenario_set``: learned
     from the paper's own agent (ASIL + RND, ``paper_steps`` env steps) and from our memory's walks; visited
     shares are of the start's region ``in_region``."""
-    from steerable.methods.paper.controllers import SubgoalController
-    from steerable.methods.paper.train import train
-
     configs = {
         "paper: ASIL + RND, SIL sub-goal network": TrainConfig(seed=seed, subgoal_objective="sil"),
         "ours' walks, SIL sub-goal network": TrainConfig(
@@ -309,10 +302,6 @@ def check_maps(maps_dir: Path, budget: Budget) -> None:
 def place_job(payload: dict[str, Any]) -> dict[str, Any]:
     """One map and seed in a worker process of its own (so its peak memory is its own): `measure_place` with
     the seed's `train maps` run, read from ``payload["run"]``; its log lines go to stderr."""
-    import sys
-
-    from steerable.methods.registry import load_run
-
     grid_map = GridMap.from_file(payload["map_path"])
     budget = Budget(payload["budget"])
     run = load_run(payload["run"])
@@ -332,12 +321,6 @@ def reproduce_places(
     """Every map of ``budget`` over its seeds (the module's doc), each map and seed a job on ``runner`` (default:
     two local worker processes); returns the ``results.json`` data. ``runs``: the `train maps` run (4 moves)
     that steers each seed, where one is given; the others are trained here."""
-    import tempfile
-
-    from steerable.methods.maps.run import MapsRun
-    from steerable.methods.maps.train import train_maps
-    from steerable.methods.registry import save_run
-
     maps_dir = Path(maps_dir)
     check_maps(maps_dir, budget)
     started = time.perf_counter()

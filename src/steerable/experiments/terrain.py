@@ -18,13 +18,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 
+from steerable.envs.registry import TERRAIN
+from steerable.envs.terrain import shipped_map_path
 from steerable.envs.world import COST_WORLDS, World, shipped_world_path, world_of
+from steerable.errors import InputError
 from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.evaluation.terrain_costs import measured
 from steerable.experiments.parallel import Budget, Log, machine, results_of
+from steerable.experiments.terrain_paper import terrain_paper
 from steerable.files import write_json_atomic
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import LETTER_COLOURS, TerrainMap, paint_terrain, read_terrain, write_terrain
@@ -66,8 +71,6 @@ agent's episodes and seeds (`steerable.experiments.terrain_paper`; the full row:
 
 def check_terrain_maps(maps_dir: Path, names: Iterable[str], experiment: str = "terrain") -> None:
     """Refuse, in one line, a maps folder without every benchmark map ``reproduce EXPERIMENT`` paints."""
-    from steerable.errors import InputError
-
     for name in names:
         if not (maps_dir / f"{name}.map").is_file():
             raise InputError(f"{maps_dir}: no {name}.map (reproduce {experiment} paints these benchmark maps)")
@@ -152,10 +155,6 @@ PAPER_START, PAPER_TARGET = (12, 6), (23, 12)
 def paper_case(world: World, budget: Budget, log: Log) -> list[dict[str, Any]]:
     """The paper's agent on the shipped small terrain map in ``world``, one entry a seed
     (`steerable.experiments.terrain_paper.terrain_paper`)."""
-    from steerable.envs.registry import TERRAIN
-    from steerable.envs.terrain import shipped_map_path
-    from steerable.experiments.terrain_paper import terrain_paper
-
     terrain = read_terrain(shipped_map_path(TERRAIN.map_file))
     scenario_set = scenarios_on(terrain.grid_map, 40)
     seeds = []
@@ -217,8 +216,6 @@ def colour_table(model: ShadeCosts, terrain: TerrainMap) -> np.ndarray:
 
 def shaded_case(maps_dir: Path, name: str, out: Path, count: int, log: Log) -> dict[str, Any]:
     """The appearance case on map ``name`` (see the module's docstring), 4 moves."""
-    from PIL import Image
-
     letters = painted(maps_dir, name, PAINT_SEED, out)
     pixels, costs = shaded_terrain(letters, PAINT_SEED)
     image = out / "maps" / f"{name}-shaded.png"

@@ -41,7 +41,7 @@ from steerable.methods.paper.controllers import SubgoalController
 from steerable.methods.paper.train import train
 from steerable.methods.terrain.config import TerrainConfig
 from steerable.methods.terrain.train import train_terrain
-from steerable.subgoals.editing import EditSettings, Segments, reverse_step_costs, trim_off_grid
+from steerable.subgoals.editing import EditSettings, Segments, reverse_segments, reverse_step_costs, trim_off_grid
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
 
@@ -84,8 +84,6 @@ def reverse_cost_error(walks: Sequence[Trajectory], grid_map: GridMap, costs: np
 
 def _reversed_entered_cells(segments: Segments) -> np.ndarray:
     """The cell each step of the reversed walks enters (``p_k`` for the step ``p_{k+1} -> p_k``), in their order."""
-    from steerable.subgoals.editing import reverse_segments
-
     order = reverse_segments(segments, np.arange(len(segments.actions))).actions
     here, _ = segments.step_cells()
     return segments.cells[here[order]]

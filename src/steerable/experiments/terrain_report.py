@@ -8,9 +8,14 @@ from typing import Any
 
 import numpy as np
 
+from steerable.envs.world import read_world
+from steerable.evaluation.controllers import WeightedController
 from steerable.evaluation.drawing import format_value, new_figure, save_figure
 from steerable.experiments.figures import format_spread
 from steerable.experiments.report import Report, labels, met, phrases, render, table
+from steerable.experiments.terrain import PAINT_SEED
+from steerable.maps.terrain import read_terrain
+from steerable.planning.astar import astar_path
 
 RATIO_BAR, WITHIN_BAR = 1.01, 0.99
 """The bars: mean cost over optimal at most 1.01, and at least 99% of scenarios within 1.02."""
@@ -163,9 +168,6 @@ def paper_section(results: dict[str, Any]) -> str:
 def painted_panels(out_dir: Path, name: str, count: int) -> tuple[Any, Any, Any]:
     """The learned map ``name`` as painted under ``out_dir/maps``, and a figure of ``count`` panels side by side,
     each that map in colour without ticks: (the terrain map, the figure, its axes)."""
-    from steerable.experiments.terrain import PAINT_SEED
-    from steerable.maps.terrain import read_terrain
-
     terrain = read_terrain(out_dir / "maps" / f"{name}-terrain-{PAINT_SEED}.map")
     fig = new_figure((6 * count, 6))
     axes = fig.subplots(1, count, squeeze=False)[0]
@@ -179,10 +181,6 @@ def painted_panels(out_dir: Path, name: str, count: int) -> tuple[Any, Any, Any]
 def draw_terrain_paths(results: dict[str, Any], out_dir: Path, out: Path) -> Path:
     """One panel per world: the first learned map in colour, with ours and the terrain-blind planner's path of
     the longest scenario (8 moves where measured)."""
-    from steerable.envs.world import read_world
-    from steerable.evaluation.controllers import WeightedController
-    from steerable.planning.astar import astar_path
-
     first, worlds = results["budget"]["learn_maps"][0], list(results["worlds"])
     moves = max(results["budget"]["moves"])
     terrain, fig, axes = painted_panels(out_dir, first, len(worlds))
