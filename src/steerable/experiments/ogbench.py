@@ -78,15 +78,8 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     run = train_points(config, data, name)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     evaluate_seed = derive_seed(seed, "evaluate")
-    measured = evaluate_points(
-        run.agent(),
-        name,
-        episodes=budget.episodes,
-        pairs=budget.pairs,
-        tours=budget.tours,
-        tour_goals=budget.tour_goals,
-        seed=evaluate_seed,
-    )
+    sizes = {key: budget[key] for key in ("episodes", "pairs", "tours", "tour_goals")}
+    measured = evaluate_points(run.agent(), name, **sizes, seed=evaluate_seed)
     measured.pop("published")
     result = {
         "dataset": name,

@@ -32,7 +32,7 @@ from steerable.evaluation.controllers import MapController
 from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget
-from steerable.experiments.parallel import Budget, Runner, results_of, run_all
+from steerable.experiments.parallel import Budget, Log, Runner, results_of, run_all
 from steerable.maps.grid_map import GridMap, Pos
 from steerable.methods.maps.config import MapsConfig
 from steerable.methods.maps.run import MapsRun
@@ -177,9 +177,7 @@ def paper_agent(grid_map: GridMap, start: Pos, config: TrainConfig, env_steps: i
     return train(config, place_task(grid_map, start), callback=lambda steps, nets: steps >= env_steps, callback_every=1)
 
 
-def measure_place(
-    grid_map: GridMap, name: str, seed: int, run: Any, budget: Budget, log: Callable[[str], None]
-) -> dict[str, Any]:
+def measure_place(grid_map: GridMap, name: str, seed: int, run: Any, budget: Budget, log: Log) -> dict[str, Any]:
     """One map and seed: coverage of the three walkers, and steering on the beliefs (the module's doc)."""
     labels, sizes = regions(grid_map)
     region = int(np.argmax(sizes))
@@ -264,7 +262,7 @@ def paper_variants(
     seed: int,
     paper_steps: int,
     scenario_set: ScenarioSet,
-    log: Callable[[str], None],
+    log: Log,
 ) -> dict[str, Any]:
     """The paper's sub-goal network (SIL on bidirectionally edited walks) steered on ``scenario_set``: learned
     from the paper's own agent (ASIL + RND, ``paper_steps`` env steps) and from our memory's walks; visited
@@ -316,7 +314,7 @@ def reproduce_places(
     budget: Budget,
     runner: Runner | None = None,
     runs: Mapping[int, str | Path] | None = None,
-    log: Callable[[str], None] = lambda line: None,
+    log: Log = lambda line: None,
 ) -> dict[str, Any]:
     """Every map of ``budget`` over its seeds (the module's doc), each map and seed a job on ``runner`` (default:
     two local worker processes); returns the ``results.json`` data. ``runs``: the `train maps` run (4 moves)
