@@ -121,7 +121,7 @@ class SB3Controller(StepByStep):
 
 def task_player(
     terrain: TerrainMap, truth: Effects, task: tuple[str, Pos, Pos], rollouts: int
-) -> tuple[float, Callable[[Callable[[], Any]], dict[str, Any]]]:
+) -> tuple[float | None, Callable[[Callable[[], Any]], dict[str, Any]]]:
     """The optimal expected cost of ``task`` (name, start, target), and what plays it: a fresh controller of
     ``make`` each of ``rollouts`` plays with the world's chance (seed 0), its success, hazards and cost back."""
     name, start, target = task

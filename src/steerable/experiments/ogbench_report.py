@@ -35,7 +35,7 @@ def meets(row: dict[str, Any]) -> bool:
     ok = row["official"][0] >= success
     if kind_of_row(row) != "tenth":
         ok &= row.get("pairs", 100.0) >= success
-        ok &= row["official_ratio"] is not None and row["official_ratio"] <= ratio  # type: ignore[operator]
+        ok &= row["official_ratio"] is not None and row["official_ratio"] <= ratio
         tours = 100.0 if kind_of_row(row) == "deterministic" else 80.0
         ok &= row.get("tours", 100.0) >= tours
     return bool(ok)
