@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from steerable.envs.world import shipped_world_path, world_of
+from steerable.envs.world import shipped_world_path
 from steerable.evaluation.controllers import Controller, WeightedController
 from steerable.evaluation.policies import ExpectedCostController
 from steerable.evaluation.random_scenarios import random_scenarios
@@ -29,8 +29,7 @@ from steerable.evaluation.scenarios import ScenarioSet, map_budget
 from steerable.experiments.effects_sb3 import SMALL_BUDGETS, small_world
 from steerable.experiments.parallel import Budget, Log, budget_of, machine, results_of
 from steerable.experiments.report import labels
-from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted
-from steerable.files import write_json_atomic
+from steerable.experiments.terrain import PAINT_SEED, TRANSFER_SEED, painted, written_world
 from steerable.maps.grid_map import GridMap
 from steerable.maps.terrain import TerrainMap
 from steerable.maps.wallset import WallSet
@@ -117,7 +116,7 @@ def reproduce_effects(maps_dir: Path, out: Path, *, budget: Budget, log: Log) ->
     """Run the experiment (see the module's docstring); the painted maps and the world are written under ``out``."""
     started = time.perf_counter()
     data = json.loads(shipped_world_path(WORLD).read_text("utf-8"))
-    world = world_of(data, source=write_json_atomic(out / "worlds" / f"{WORLD}.json", data))
+    world = written_world(out, WORLD, data)
     transfer = [painted(maps_dir, name, TRANSFER_SEED, out) for name in budget.transfer_maps]
     rows: list[dict[str, Any]] = []
     transfers: list[dict[str, Any]] = []
