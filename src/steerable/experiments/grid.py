@@ -20,12 +20,12 @@ from steerable.evaluation.protocol import EvalReport, evaluate, greedy_rollout
 from steerable.evaluation.results import mean_of
 from steerable.evaluation.scenarios import ScenarioSet
 from steerable.experiments.parallel import SUMMARY_METRICS, Budget, Runner, over_runs, results_of, run_all
-from steerable.experiments.report import labels
 from steerable.maps.grid_map import GridMap
 from steerable.methods.paper.controllers import PolicyController, SubgoalController
 from steerable.methods.paper.train import TrainResult, train
 from steerable.subgoals.learn import learn_subgoals
 from steerable.subgoals.walks import Trajectory
+from steerable.words import labels
 
 # name -> (objective, editing, shaping) of the sub-goal network: the paper's ablations (docs/protocol.md, Method,
 # step 6), all SIL, and ours, the shortest paths of the walks' graph ("paths", `steerable.subgoals.paths`).

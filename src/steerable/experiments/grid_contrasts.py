@@ -10,7 +10,7 @@ import numpy as np
 
 from steerable.evaluation.drawing import format_value
 from steerable.experiments.grid import LABELS, LATE_EPISODES
-from steerable.experiments.report import phrases, table
+from steerable.words import phrases, table
 
 
 def versus(table: dict[str, Any], better: str, worse: str, key: str = "grid26") -> str:

@@ -16,7 +16,8 @@ from steerable.experiments.figures import draw_heatmaps, draw_training_curves, f
 from steerable.experiments.grid import ABLATIONS, LABELS, PAPER_GRID, SET_KEYS
 from steerable.experiments.grid_contrasts import contrasts, spread_section
 from steerable.experiments.parallel import machine_info
-from steerable.experiments.report import Report, table
+from steerable.experiments.report import Report
+from steerable.words import table
 
 # The scenarios shown for the failure modes (the paper's Fig. 6).
 FIG6_SCENARIOS = ("swap-direct", "round-trip-top-right", "unvisited-bottom-left", "border-walk-right")

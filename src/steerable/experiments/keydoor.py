@@ -31,7 +31,6 @@ from steerable.evaluation.random_scenarios import random_keydoor_scenarios
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.grid import evaluate_sets
 from steerable.experiments.parallel import Budget, Runner, over_runs, results_of, run_jobs
-from steerable.experiments.report import labels
 from steerable.files import write_json_atomic
 from steerable.maps.stages import Stage, default_stages
 from steerable.methods.paper.checkpoint import Checkpointing
@@ -40,6 +39,7 @@ from steerable.methods.paper.rollout import greedy_task_rollout
 from steerable.methods.paper.train import train
 from steerable.subgoals.learn import SubgoalLearning, learn_subgoals
 from steerable.subgoals.walks import Trajectory, read_walks, write_walks
+from steerable.words import labels
 
 SCENARIOS = "keydoor"
 """The shipped scenario set (`steerable/data/scenarios/keydoor.json`)."""

@@ -14,8 +14,9 @@ from steerable.evaluation.protocol import mean_of
 from steerable.evaluation.scenarios import load_keydoor_scenarios
 from steerable.experiments.figures import format_spread, shaping_verdict
 from steerable.experiments.keydoor import HELD_OUT, VARIANT_LABELS, keydoor_summary
-from steerable.experiments.report import Report, phrases, render, row, table
+from steerable.experiments.report import Report
 from steerable.maps.stages import Stage, default_stages
+from steerable.words import phrases, render, row, table
 
 
 def _policy_paths(trial: dict[str, Any], stages: Sequence[Stage]) -> list[list[tuple[int, int]] | None]:

@@ -65,10 +65,6 @@ their episodes, and the paper's sub-goal network with its inverse module: the da
 first seed's data, beside ours), its epochs and its episodes a task."""
 
 
-def _peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
-
 def trial(job: dict[str, Any]) -> dict[str, Any]:
     """One job: make ``job["dataset"]``'s data with seed ``job["seed"]``, learn from ``job["fraction"]`` of
     it, and measure; plain data back."""
@@ -80,17 +76,10 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     paper = job["fraction"] == 1 and seed == 0 and name in budget.paper
     config = PointConfig(seed=seed, fraction=job["fraction"], paper_epochs=budget.paper_epochs if paper else 0)
     run = train_points(config, data, name)
-    peak = _peak_mb()
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     evaluate_seed = derive_seed(seed, "evaluate")
-    measured = evaluate_points(
-        run.agent(),
-        name,
-        episodes=budget.episodes,
-        pairs=budget.pairs,
-        tours=budget.tours,
-        tour_goals=budget.tour_goals,
-        seed=evaluate_seed,
-    )
+    sizes = {key: budget[key] for key in ("episodes", "pairs", "tours", "tour_goals")}
+    measured = evaluate_points(run.agent(), name, **sizes, seed=evaluate_seed)
     measured.pop("published")
     result = {
         "dataset": name,
@@ -133,17 +122,12 @@ def drawn(run: Any, name: str, measured: dict[str, Any]) -> dict[str, Any]:
 
 def jobs_of(budget: Budget) -> list[dict[str, Any]]:
     """Every (dataset, seed) at its whole data, then the ``tenth`` datasets from a tenth of it."""
-    jobs = [
-        {"dataset": name, "seed": seed, "fraction": 1.0, "budget": dict(budget)}
-        for name in budget.datasets
+    fractions = [(name, 1.0) for name in budget.datasets] + [(name, 0.1) for name in budget.tenth]
+    return [
+        {"dataset": name, "seed": seed, "fraction": fraction, "budget": dict(budget)}
+        for name, fraction in fractions
         for seed in range(budget.seeds)
     ]
-    jobs += [
-        {"dataset": name, "seed": seed, "fraction": 0.1, "budget": dict(budget)}
-        for name in budget.tenth
-        for seed in range(budget.seeds)
-    ]
-    return jobs
 
 
 def reproduce_ogbench(*, budget: Budget, runner: Runner | None = None, log: Log = print) -> dict[str, Any]:
@@ -159,9 +143,7 @@ def reproduce_ogbench(*, budget: Budget, runner: Runner | None = None, log: Log 
             f"official {official['success']:.0%}, trained in {result['train_seconds']:.1f} s"
         )
 
-    trials = run_all(
-        trial, jobs, runner=runner, workers=runner.workers if runner else 2, log=landed, fresh_processes=True
-    )
+    trials = run_all(trial, jobs, runner=runner, log=landed, fresh_processes=True)
     return results_of(
         "ogbench",
         started,

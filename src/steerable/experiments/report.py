@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from steerable.files import write_json_atomic, write_text_atomic
-from steerable.words import labels, met, phrases, render, row, table  # noqa: F401  (the reports' words, here for their callers)
+from steerable.words import render
 
 
 def write_report(out_dir: str | Path, data: Any, markdown: Callable[[Path], str], *, name: str = "report.md") -> Path:

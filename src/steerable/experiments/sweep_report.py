@@ -8,7 +8,8 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from steerable.evaluation.drawing import save_figure
-from steerable.experiments.report import Report, table
+from steerable.experiments.report import Report
+from steerable.words import table
 
 
 def _cell(stat: dict[str, Any], spec: str) -> str:

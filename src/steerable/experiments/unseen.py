@@ -24,12 +24,12 @@ from steerable.evaluation.protocol import evaluate
 from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import ScenarioSet, map_budget, scenario_set_to_json
 from steerable.experiments.parallel import Budget, Runner, over_runs, results_of, run_all, runs_of
-from steerable.experiments.report import labels
 from steerable.maps.generate import family_map
 from steerable.maps.grid_map import GridMap
 from steerable.methods.maps.config import MapsConfig, maps_config_from_dict
 from steerable.methods.maps.train import train_maps
 from steerable.subgoals.maps_net import MapsSubgoalNet, move_model_errors
+from steerable.words import labels
 
 VARIANTS: dict[str, dict[str, Any]] = {
     "ours": {},

@@ -11,8 +11,9 @@ from matplotlib.figure import Figure
 from steerable.evaluation.drawing import draw_scenario, save_figure
 from steerable.evaluation.scenarios import parse_scenarios
 from steerable.experiments.figures import format_spread
-from steerable.experiments.report import Report, table
+from steerable.experiments.report import Report
 from steerable.experiments.unseen import FAMILY_LABELS, VARIANT_LABELS, VARIANTS
+from steerable.words import table
 
 
 def _verdict(success: list[float | None], ratio: list[float | None]) -> str:

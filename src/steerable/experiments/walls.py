@@ -22,11 +22,11 @@ from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.evaluation.scenarios import load_scenarios
 from steerable.experiments.grid import evaluate_sets
 from steerable.experiments.parallel import SUMMARY_METRICS, Budget, Runner, over_runs, results_of, run_all, runs_of
-from steerable.experiments.report import labels
 from steerable.maps.grid_map import GridMap
 from steerable.methods.paper.controllers import SubgoalController
 from steerable.methods.paper.train import train
 from steerable.subgoals.learn import learn_subgoals
+from steerable.words import labels
 
 MAPS = ("four-rooms", "two-rooms")
 """Shipped maps (``steerable/data/maps/NAME.txt``); a shipped scenario set of the same name is steered too."""

@@ -15,8 +15,9 @@ from steerable.evaluation.random_scenarios import random_scenarios
 from steerable.experiments.figures import format_spread, shaping_verdict, steered_paths
 from steerable.experiments.grid_report import without_later_paths
 from steerable.experiments.parallel import runs_of
-from steerable.experiments.report import Report, phrases, table
+from steerable.experiments.report import Report
 from steerable.experiments.walls import MAPS, VARIANT_LABELS, shipped_map
+from steerable.words import phrases, table
 
 DIAGNOSIS_COLUMNS = {
     "greedy_shortest": ".1%",
