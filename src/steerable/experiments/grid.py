@@ -118,7 +118,7 @@ def grid_seed(
     policy = PolicyController(result.nets.policy, grid_map)
     out["variants"]["policy"] = evaluate_sets(policy, scenario_sets, name="policy")
     late = result.trajectories[-late_episodes:]
-    for name in SUBGOAL_VARIANTS:
+    for name in (n for n in SUBGOAL_VARIANTS if n != "bidirectional_pair_inverse"):  # that one: its own run, below
         out["variants"][name] = _subgoal_variant(name, late, result, config, scenario_sets)
     for name in ("forward_all", "bidirectional_shaped_all", "paths_all"):
         out["variants"][name] = _subgoal_variant(name, result.trajectories, result, config, scenario_sets)
