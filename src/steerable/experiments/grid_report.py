@@ -15,8 +15,8 @@ from steerable.evaluation.scenarios import ScenarioSet, load_scenarios
 from steerable.experiments.figures import draw_heatmaps, draw_training_curves, format_spread, steered_paths
 from steerable.experiments.grid import ABLATIONS, LABELS, PAPER_GRID, SET_KEYS
 from steerable.experiments.grid_contrasts import contrasts, spread_section
-from steerable.experiments.parallel import machine_info
 from steerable.experiments.report import Report
+from steerable.machine import machine_info
 from steerable.words import table
 
 # The scenarios shown for the failure modes (the paper's Fig. 6).
