@@ -42,14 +42,16 @@ BUDGETS = {"full": {"episodes": 1500, "queries": 100}, "quick": {"episodes": 700
 """How much of the benchmark (`budget_of`): training maps per run and queries per scenario file."""
 
 
-PREFIXES = {"berlin": "street", "boston": "street", "paris": "street", "32room": "room"}
-"""The beginnings of map names that are not their family's name (a game map's name says none)."""
+PREFIXES = {
+    **{"berlin": "street", "boston": "street", "paris": "street", "32room": "room"},
+    **{family: family for family in ("maze", "room", "random", "warehouse", "empty")},
+}
+"""The family of a map whose name begins so (a game map's name says none)."""
 
 
 def family_of(map_name: str) -> str:
     """The benchmark family of a map, from its name."""
-    prefixes = {**PREFIXES, **{family: family for family in FAMILIES[2:]}}
-    return next((family for prefix, family in prefixes.items() if map_name.lower().startswith(prefix)), "game")
+    return next((family for prefix, family in PREFIXES.items() if map_name.lower().startswith(prefix)), "game")
 
 
 def spread_queries(count: int, wanted: int) -> list[int]:
