@@ -51,11 +51,6 @@ def peak_memory_of_train(episodes: int) -> float:
     return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # Linux reports KiB
 
 
-def _loop_of(runs: list[dict[str, float]], rounds: dict[str, list[float]]) -> dict[str, float]:
-    median = runs[int(np.argsort(rounds["steerable"])[len(runs) // 2])]
-    return {"policy_seconds": median["policy_seconds"], "updates": median["updates"]}
-
-
 def run_bench(*, quick: bool) -> dict[str, Any]:
     """Every measurement; ``quick`` shortens each (the same keys)."""
     config = TrainConfig()
@@ -68,6 +63,8 @@ def run_bench(*, quick: bool) -> dict[str, Any]:
         config.replace(episodes=episodes), sb3_steps=sb3_steps, ppo_steps=ppo_steps, rounds=3 if quick else ROUNDS
     )
     median = {name: float(np.median(values)) for name, values in rounds.items()}
+    training = runs[int(np.argsort(rounds["steerable"])[len(runs) // 2])]  # the median round's run
+    loop = {"policy_seconds": training["policy_seconds"], "updates": training["updates"]}
     results: dict[str, Any] = {
         "quick": quick,
         "machine": machine(),
@@ -77,9 +74,9 @@ def run_bench(*, quick: bool) -> dict[str, Any]:
             "forward_limit": forward_limit(num_envs=config.num_envs, hidden=config.hidden, seconds=seconds),
         },
         "throughput_rounds": rounds,
-        "training": runs[int(np.argsort(rounds["steerable"])[len(runs) // 2])],  # the median round's run
+        "training": training,
         "time_to_steer": time_to_steer(quick=quick),
-        "updates": update_costs(config, seconds=seconds, loop=_loop_of(runs, rounds), rounds=3 if quick else ROUNDS),
+        "updates": update_costs(config, seconds=seconds, loop=loop, rounds=3 if quick else ROUNDS),
         "memory": {"peak_rss_mib_train_grid": peak_memory_of_train(episodes)},
     }
     t = results["throughput"]
